@@ -1,0 +1,61 @@
+/*
+ * Camera and projector lens model: pinhole with Brown-Conrady distortion, exactly as
+ * OpenCV's projectPoints with dist = [k1, k2, p1, p2, k3] (docs/capture-format.md,
+ * "Conventions"). The projector is an inverse camera with the same model; a point
+ * X_c in camera coordinates is X_p = R X_c + t in projector coordinates.
+ *
+ * Image coordinates: pixel (column i, row j) has its centre at (x = i, y = j).
+ */
+#ifndef PDECORE_CAMERA_H
+#define PDECORE_CAMERA_H
+
+#include "pdecore/pde.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct pde_lens {
+    int width, height;      /* image size in pixels */
+    pde_real fx, fy;        /* focal lengths in pixels, > 0 */
+    pde_real cx, cy;        /* principal point in pixels */
+    pde_real dist[5];       /* k1, k2, p1, p2, k3 */
+} pde_lens;
+
+/* Camera + projector, as a capture's "calibration" block. */
+typedef struct pde_rig {
+    pde_lens camera;
+    pde_lens projector;
+    pde_real R[9];          /* projector_from_camera rotation, row-major */
+    pde_real t[3];          /* projector_from_camera translation, mm */
+} pde_rig;
+
+/* Checks a lens (finite values, fx, fy > 0, |dist| < 10, size 1..16384).
+ * Returns 0, PDE_EDOM or PDE_EINVAL. */
+int pde_lens_check(const pde_lens *lens);
+
+/* Checks a rig: both lenses, R a rotation (R^T R = I within 1e-4, det +1), t not zero. */
+int pde_rig_check(const pde_rig *rig);
+
+/* Distortion of normalised coordinates (x, y) -> (xd, yd). */
+void pde_lens_distort(const pde_lens *lens, pde_real x, pde_real y, pde_real *xd, pde_real *yd);
+
+/* Projects a point in the lens's own frame (Z > 0) to pixel coordinates.
+ * Returns 0, or PDE_EDOM when Z <= 0 or the input is not finite. */
+int pde_lens_project(const pde_lens *lens, const pde_real X[3], pde_real *u, pde_real *v);
+
+/* Inverse of the distortion: the normalised, undistorted (x, y) whose image is pixel
+ * (u, v). Fixed-point iteration on the distortion, then Newton polish; stops when the
+ * re-distorted point is within 1e-12 (double) or 1e-6 (float) of the target in
+ * normalised units (about 1e-9 px at f = 1400 in double), or after 50 iterations.
+ * Returns 0, or PDE_ECONV when the distortion is not invertible there. */
+int pde_lens_undistort(const pde_lens *lens, pde_real u, pde_real v, pde_real *x, pde_real *y);
+
+/* Transforms a camera-frame point into the projector frame: Xp = R Xc + t. */
+void pde_rig_to_projector(const pde_rig *rig, const pde_real Xc[3], pde_real Xp[3]);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* PDECORE_CAMERA_H */

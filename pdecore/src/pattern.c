@@ -1,0 +1,141 @@
+/*
+ * Pattern definitions shared by projector, simulator and decoder.
+ */
+#include "pdecore/pattern.h"
+#include "pdecore/pdmath.h"
+
+int pde_pattern_check(const pde_pattern *p, int proj_width, int proj_height)
+{
+    if (p == NULL || proj_width < 1 || proj_height < 1) {
+        return PDE_EINVAL;
+    }
+    switch (p->kind) {
+    case PDE_PATTERN_WHITE:
+    case PDE_PATTERN_BLACK:
+        return 0;
+    case PDE_PATTERN_GRAY: {
+        if (p->axis != PDE_AXIS_X && p->axis != PDE_AXIS_Y) {
+            return PDE_EINVAL;
+        }
+        int n = p->axis == PDE_AXIS_X ? proj_width : proj_height;
+        if (p->bit < 0 || p->bit >= 16 || (1L << p->bit) >= (long)n) {
+            return PDE_EINVAL;
+        }
+        return 0;
+    }
+    case PDE_PATTERN_PHASE:
+        if (p->axis != PDE_AXIS_X && p->axis != PDE_AXIS_Y) {
+            return PDE_EINVAL;
+        }
+        if (!pde_isfinite(p->period)) {
+            return PDE_EDOM;
+        }
+        if (!(p->period > PDE_R(0)) || p->steps < 3 || p->steps > 64 || p->step < 0 ||
+            p->step >= p->steps) {
+            return PDE_EINVAL;
+        }
+        return 0;
+    default:
+        return PDE_EINVAL;
+    }
+}
+
+pde_real pde_pattern_value(const pde_pattern *p, int c)
+{
+    switch (p->kind) {
+    case PDE_PATTERN_WHITE:
+        return PDE_R(1);
+    case PDE_PATTERN_GRAY: {
+        unsigned g = (unsigned)c ^ ((unsigned)c >> 1);
+        bool on = ((g >> (unsigned)p->bit) & 1u) != 0u;
+        return on != p->inverted ? PDE_R(1) : PDE_R(0);
+    }
+    case PDE_PATTERN_PHASE: {
+        pde_real ph = PDE_TWO_PI * ((pde_real)c + PDE_R(0.5)) / p->period -
+                      PDE_TWO_PI * (pde_real)p->step / (pde_real)p->steps;
+        return PDE_R(0.5) + PDE_R(0.5) * pde_cos(ph);
+    }
+    default:
+        return PDE_R(0);
+    }
+}
+
+int pde_pattern_row(const pde_pattern *p, int proj_width, int proj_height, int y, pde_real *out)
+{
+    int err = pde_pattern_check(p, proj_width, proj_height);
+    if (err) {
+        return err;
+    }
+    if (y < 0 || y >= proj_height || out == NULL) {
+        return PDE_EINVAL;
+    }
+    for (int x = 0; x < proj_width; x++) {
+        out[x] = pde_pattern_value(p, p->axis == PDE_AXIS_Y ? y : x);
+    }
+    return 0;
+}
+
+int pde_pattern_row_u8(const pde_pattern *p, int proj_width, int proj_height, int y,
+                       pde_real gamma, uint8_t *out)
+{
+    int err = pde_pattern_check(p, proj_width, proj_height);
+    if (err) {
+        return err;
+    }
+    if (y < 0 || y >= proj_height || out == NULL || !pde_isfinite(gamma) || !(gamma > PDE_R(0))) {
+        return PDE_EINVAL;
+    }
+    const pde_real inv = PDE_R(1) / gamma;
+    for (int x = 0; x < proj_width; x++) {
+        pde_real v = pde_pattern_value(p, p->axis == PDE_AXIS_Y ? y : x);
+        pde_real e = v > PDE_R(0) ? pde_exp(inv * pde_log(v)) : PDE_R(0);
+        out[x] = (uint8_t)pde_round(PDE_R(255) * pde_fmin(e, PDE_R(1)));
+    }
+    return 0;
+}
+
+int pde_pattern_gray_top_bit(int n)
+{
+    int b = 0;
+    while ((1L << (b + 1)) < (long)n) {
+        b++;
+    }
+    return b;
+}
+
+int pde_pattern_standard_set(int proj_width, pde_pattern *out, int cap, int *count)
+{
+    if (count == NULL || proj_width < 2 * PDE_STD_PERIOD) {
+        return PDE_EINVAL;
+    }
+    int top = pde_pattern_gray_top_bit(proj_width);
+    int n = 2 + 2 * (top - PDE_STD_GRAY_LOW_BIT + 1) + PDE_STD_STEPS;
+    *count = n;
+    if (cap < n || out == NULL) {
+        return cap == 0 && out == NULL ? 0 : PDE_ENOSPC;
+    }
+    const pde_pattern zero = {PDE_PATTERN_WHITE, PDE_AXIS_X, 0, false, PDE_R(0), 0, 0};
+    int k = 0;
+    out[k] = zero;
+    out[k++].kind = PDE_PATTERN_WHITE;
+    out[k] = zero;
+    out[k++].kind = PDE_PATTERN_BLACK;
+    for (int b = top; b >= PDE_STD_GRAY_LOW_BIT; b--) {
+        for (int inv = 0; inv < 2; inv++) {
+            out[k] = zero;
+            out[k].kind = PDE_PATTERN_GRAY;
+            out[k].bit = b;
+            out[k].inverted = inv != 0;
+            k++;
+        }
+    }
+    for (int s = 0; s < PDE_STD_STEPS; s++) {
+        out[k] = zero;
+        out[k].kind = PDE_PATTERN_PHASE;
+        out[k].period = PDE_R(PDE_STD_PERIOD);
+        out[k].steps = PDE_STD_STEPS;
+        out[k].step = s;
+        k++;
+    }
+    return 0;
+}
