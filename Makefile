@@ -13,6 +13,9 @@
 #   bench/bench_*.c          benchmarks (make bench)
 
 SHELL := /bin/bash
+# V=1 shows every command
+Q := $(if $(V),,@)
+say = $(if $(V),,@echo '  $(1)';)
 .SUFFIXES:
 .DELETE_ON_ERROR:
 
@@ -70,10 +73,10 @@ cfgdir = $(if $(filter $(CROSS_TARGETS),$(1)),$(B)/cross/$(1),$(B)/$(1))
 define pdecore_lib
 $(call cfgdir,$(1))/obj/%.o: pdecore/src/%.c | deps
 	@mkdir -p $$(@D)
-	$$(CFG_$(1)_CC) $$(PDE_WARN) $$(CFG_$(1)_FLAGS) $$(PDE_INC) -MMD -MP -c $$< -o $$@
+	$$(call say,CC [$(1)] $$<)$$(CFG_$(1)_CC) $$(PDE_WARN) $$(CFG_$(1)_FLAGS) $$(PDE_INC) -MMD -MP -c $$< -o $$@
 $(call cfgdir,$(1))/libpdecore.a: $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))/obj/%.o,$(PDE_SRC))
 	@rm -f $$@
-	$$(if $$(filter aarch64-linux,$(1)),aarch64-linux-gnu-ar,$$(if $$(filter cortex-%,$(1)),arm-none-eabi-ar,$$(if $$(filter rv32%,$(1)),riscv64-unknown-elf-ar,ar))) rcs $$@ $$^
+	$$(Q)$$(if $$(filter aarch64-linux,$(1)),aarch64-linux-gnu-ar,$$(if $$(filter cortex-%,$(1)),arm-none-eabi-ar,$$(if $$(filter rv32%,$(1)),riscv64-unknown-elf-ar,ar))) rcs $$@ $$^
 -include $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))/obj/%.d,$(PDE_SRC))
 endef
 $(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(CROSS_TARGETS),$(eval $(call pdecore_lib,$(c))))
@@ -82,7 +85,7 @@ $(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(CROSS_TARGETS),$(eval $(call pdecore_lib,
 define pdecore_host_tests
 $(B)/$(1)/tests/%: tests/pdecore/%.c $(B)/$(1)/libpdecore.a tests/testkit.h
 	@mkdir -p $$(@D)
-	$$(CFG_$(1)_CC) $$(TEST_CFLAGS) $$(filter-out -O2 -O1,$$(CFG_$(1)_FLAGS)) -O1 $$(PDE_INC) $$< -o $$@ $(B)/$(1)/libpdecore.a -lcmocka -lm
+	$$(call say,TEST [$(1)] $$@)$$(CFG_$(1)_CC) $$(TEST_CFLAGS) $$(filter-out -O2 -O1,$$(CFG_$(1)_FLAGS)) -O1 $$(PDE_INC) $$< -o $$@ $(B)/$(1)/libpdecore.a -lcmocka -lm
 endef
 $(foreach c,$(HOST_CFGS) $(SAN_CFGS),$(eval $(call pdecore_host_tests,$(c))))
 
@@ -93,10 +96,10 @@ PDE_FX_TEST_NAMES := $(patsubst tests/pdecore/%.c,%,$(PDE_FX_TESTS))
 HOSTED_CFLAGS := -O2 -g $(HOSTED_WARN) $(HOSTED_INC)
 $(B)/hosted/obj/%.o: %.c | deps
 	@mkdir -p $(@D)
-	$(HOSTCC) $(HOSTED_CFLAGS) -MMD -MP -c $< -o $@
+	$(call say,CC [hosted] $<)$(HOSTCC) $(HOSTED_CFLAGS) -MMD -MP -c $< -o $@
 $(B)/hosted/san/%.o: %.c | deps
 	@mkdir -p $(@D)
-	$(HOSTCC) $(filter-out -O2,$(HOSTED_CFLAGS)) $(SAN) -MMD -MP -c $< -o $@
+	$(call say,CC [hosted-san] $<)$(HOSTCC) $(filter-out -O2,$(HOSTED_CFLAGS)) $(SAN) -MMD -MP -c $< -o $@
 -include $(shell find $(B)/hosted -name '*.d' 2>/dev/null)
 
 hosted_objs = $(patsubst %.c,$(B)/hosted/$(1)/%.o,$(FW_SRC) $(SIM_SRC) $(HAL_SRC))
@@ -105,19 +108,19 @@ HOSTED_SAN_OBJS := $(call hosted_objs,san)
 
 $(B)/bin/woundscan: $(B)/hosted/obj/firmware/woundscan.o $(HOSTED_OBJS) $(B)/host-double/libpdecore.a
 	@mkdir -p $(@D)
-	$(HOSTCC) -o $@ $^ $(HOSTED_LIBS)
+	$(call say,LINK $@)$(HOSTCC) -o $@ $^ $(HOSTED_LIBS)
 $(B)/bin/woundsim: $(B)/hosted/obj/host-sim/woundsim.o $(HOSTED_OBJS) $(B)/host-double/libpdecore.a
 	@mkdir -p $(@D)
-	$(HOSTCC) -o $@ $^ $(HOSTED_LIBS)
+	$(call say,LINK $@)$(HOSTCC) -o $@ $^ $(HOSTED_LIBS)
 
 HOSTED_TEST_BINS := $(patsubst tests/%.c,$(B)/hosted/tests/%,$(HOSTED_TESTS))
 HOSTED_SAN_TEST_BINS := $(patsubst tests/%.c,$(B)/hosted/san-tests/%,$(HOSTED_TESTS))
 $(B)/hosted/tests/%: tests/%.c $(HOSTED_OBJS) $(B)/host-double/libpdecore.a tests/testkit.h
 	@mkdir -p $(@D)
-	$(HOSTCC) $(TEST_CFLAGS) -O1 -g $(HOSTED_INC) $< -o $@ $(HOSTED_OBJS) $(B)/host-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
+	$(call say,TEST $@)$(HOSTCC) $(TEST_CFLAGS) -O1 -g $(HOSTED_INC) $< -o $@ $(HOSTED_OBJS) $(B)/host-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
 $(B)/hosted/san-tests/%: tests/%.c $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore.a tests/testkit.h
 	@mkdir -p $(@D)
-	$(HOSTCC) $(TEST_CFLAGS) $(SAN) $(HOSTED_INC) $< -o $@ $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
+	$(call say,TEST $@)$(HOSTCC) $(TEST_CFLAGS) $(SAN) $(HOSTED_INC) $< -o $@ $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
 
 # ---- targets ----------------------------------------------------------------------------
 .PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols bench \
@@ -151,15 +154,15 @@ MINI := tests/target/minitest.c
 CM_LINK := -nostartfiles --specs=rdimon.specs -T tests/target/cm.ld -Wl,--gc-sections
 $(B)/cm4f-tests/%.elf: tests/pdecore/%.c $(B)/cross/cortex-m4f/libpdecore.a $(MINI) tests/target/cm_startup.c
 	@mkdir -p $(@D)
-	arm-none-eabi-gcc $(TEST_CFLAGS) $(CFG_cortex-m4f_FLAGS) -DTESTKIT_MINI $(PDE_INC) $< $(MINI) tests/target/cm_startup.c \
+	$(call say,TEST $@)arm-none-eabi-gcc $(TEST_CFLAGS) $(CFG_cortex-m4f_FLAGS) -DTESTKIT_MINI $(PDE_INC) $< $(MINI) tests/target/cm_startup.c \
 	  $(B)/cross/cortex-m4f/libpdecore.a $(CM_LINK) -lm -o $@
 $(B)/cm0-tests/%.elf: tests/pdecore/%.c $(B)/cross/cortex-m0plus/libpdecore.a $(MINI) tests/target/cm_startup.c
 	@mkdir -p $(@D)
-	arm-none-eabi-gcc $(TEST_CFLAGS) $(CFG_cortex-m0plus_FLAGS) -DTESTKIT_MINI $(PDE_INC) $< $(MINI) tests/target/cm_startup.c \
+	$(call say,TEST $@)arm-none-eabi-gcc $(TEST_CFLAGS) $(CFG_cortex-m0plus_FLAGS) -DTESTKIT_MINI $(PDE_INC) $< $(MINI) tests/target/cm_startup.c \
 	  $(B)/cross/cortex-m0plus/libpdecore.a $(CM_LINK) -lm -o $@
 $(B)/a64-tests/%: tests/pdecore/%.c $(B)/cross/aarch64-linux/libpdecore.a $(MINI)
 	@mkdir -p $(@D)
-	aarch64-linux-gnu-gcc $(TEST_CFLAGS) $(CFG_aarch64-linux_FLAGS) -DTESTKIT_MINI $(PDE_INC) $< $(MINI) \
+	$(call say,TEST $@)aarch64-linux-gnu-gcc $(TEST_CFLAGS) $(CFG_aarch64-linux_FLAGS) -DTESTKIT_MINI $(PDE_INC) $< $(MINI) \
 	  $(B)/cross/aarch64-linux/libpdecore.a -static -lm -o $@
 
 CM4F_ELFS := $(addprefix $(B)/cm4f-tests/,$(addsuffix .elf,$(PDE_TEST_NAMES)))
@@ -178,7 +181,7 @@ test-aarch64: $(A64_BINS) | deps
 BENCH_BINS := $(patsubst bench/%.c,$(B)/bench/%,$(BENCH_SRC))
 $(B)/bench/%: bench/%.c $(HOSTED_OBJS) $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a
 	@mkdir -p $(@D)
-	$(HOSTCC) -O2 -g -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE $(HOSTED_INC) -Ibench $< -o $@ \
+	$(call say,BENCH $@)$(HOSTCC) -O2 -g -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE $(HOSTED_INC) -Ibench $< -o $@ \
 	  $(HOSTED_OBJS) $(B)/host-double/libpdecore.a $(HOSTED_LIBS)
 
 bench: $(BENCH_BINS) $(PROGRAMS)

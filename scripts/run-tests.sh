@@ -37,7 +37,7 @@ for prog in "$@"; do
     grep -aE '^\[  (FAILED|ERROR) |^\[   LINE   \]' <<<"$out"
   fi
   [ "$f" -ne 0 ] && echo "FAILED: $label $(basename "$prog"): $f failed"
-  printf '  %-10s %-28s %4d passed %3d failed\n' "$label" "$(basename "$prog")" "$p" "$f"
+  printf "  %-10s %-44s %4d passed %3d failed\n" "$label" "${prog#build/}" "$p" "$f"
   passed=$((passed + p)); failed=$((failed + f))
 done
 echo "$label: $passed passed, $failed failed"

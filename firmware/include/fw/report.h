@@ -1,0 +1,50 @@
+/*
+ * The measurement report: what `woundscan measure` tells a nurse, as text a clinician
+ * reads (cm, cm², mL, with uncertainties and the ruler figures for paper charts) and as
+ * the JSON object of docs/measurements.md ("The report as JSON").
+ */
+#ifndef WOUNDSCAN_FW_REPORT_H
+#define WOUNDSCAN_FW_REPORT_H
+
+#include <stdbool.h>
+#include <stdio.h>
+
+#define FW_REPORT_MAX_WARNINGS 8
+
+typedef struct fw_metrics {
+    double area_mm2, projected_area_mm2, bed_area_mm2;
+    double volume_mm3, raised_volume_mm3;
+    double max_depth_mm, mean_depth_mm;
+    double perimeter_mm, length_mm, width_mm;
+    double lxw_mm2, ellipse_area_mm2, kundin_volume_mm3;
+    double mass_g;
+} fw_metrics;
+
+typedef struct fw_report {
+    char capture[1024];
+    char captured_at[64];
+    fw_metrics m;
+    struct { double area_mm2, volume_mm3, max_depth_mm, perimeter_mm, length_mm, width_mm; } sd;
+    struct { bool automatic; int vertices; } margin;
+    struct { int modes; double rms_mm; int record_bytes; double area_mm2, volume_mm3; } model;
+    struct { double density_g_cm3, mass_g, solid_mass_g; } mass;
+    struct {
+        double valid_fraction, valid_fraction_in_margin;
+        int nwarnings;
+        const char *warnings[FW_REPORT_MAX_WARNINGS];
+    } quality;
+} fw_report;
+
+/* Adds a warning (a constant string) if there is room. */
+void fw_report_warn(fw_report *r, const char *warning);
+
+/* Fills the ruler figures (L×W, ellipse, Kundin) and mean depth from the others. */
+void fw_report_derive(fw_report *r);
+
+/* Writes the JSON object (one line per key group, UTF-8) to out. Returns 0 or -1. */
+int fw_report_write_json(const fw_report *r, FILE *out);
+
+/* Writes the clinician's text report to out. Returns 0 or -1. */
+int fw_report_write_text(const fw_report *r, FILE *out);
+
+#endif
