@@ -1,0 +1,171 @@
+/*
+ * The capture session's state machine (policy in fw/session.h).
+ */
+#include "fw/session.h"
+
+#include <stdbool.h>
+#include <stdio.h>
+#include <string.h>
+
+fw_session_opts fw_session_defaults(void)
+{
+    fw_session_opts o;
+    memset(&o, 0, sizeof o);
+    o.nbuffers = 4;
+    o.timeout_ms = 500;
+    o.max_retries = 3;
+    o.max_restarts = 2;
+    return o;
+}
+
+enum outcome { GOT_FRAME, RETRY_PATTERN, RESTART, FAIL };
+
+/* Waits for the frame that shows pattern k. On GOT_FRAME *f is lent (caller requeues). */
+static enum outcome take_frame(const hal_camera *cam, int k, const fw_session_opts *o,
+                               uint32_t *last_seq, bool *have_seq, hal_frame *f,
+                               fw_session_stats *st, int *rc)
+{
+    for (int spins = 0; spins < 64; spins++) {
+        *rc = cam->ops->dequeue(cam->ctx, f, o->timeout_ms);
+        if (*rc == HAL_EAGAIN || *rc == HAL_EINTR) {
+            st->again++;
+            continue;
+        }
+        if (*rc == HAL_ETIMEDOUT) {
+            st->timeouts++;
+            return RETRY_PATTERN;
+        }
+        if (*rc == HAL_EIO) {
+            return RESTART;
+        }
+        if (*rc != 0) {
+            return FAIL;
+        }
+        bool dup = *have_seq && f->sequence == *last_seq;
+        bool gap = *have_seq && f->sequence != *last_seq + 1u && !dup;
+        if (dup) {
+            st->duplicates_skipped++;
+            cam->ops->requeue(cam->ctx, f);
+            continue;
+        }
+        *last_seq = f->sequence;
+        *have_seq = true;
+        if (f->flags & HAL_FRAME_ERR_CORRUPT) {
+            st->corrupt_retried++;
+            cam->ops->requeue(cam->ctx, f);
+            return RETRY_PATTERN;
+        }
+        if (f->pattern_index != HAL_PATTERN_UNKNOWN && f->pattern_index != k) {
+            /* a frame of an earlier pattern still in the queue: take the next one */
+            st->stale_skipped++;
+            cam->ops->requeue(cam->ctx, f);
+            continue;
+        }
+        if ((f->flags & HAL_FRAME_ERR_DROPPED) || gap) {
+            /* frames were lost: the scene may have moved between the halves */
+            cam->ops->requeue(cam->ctx, f);
+            return RESTART;
+        }
+        if (f->flags & HAL_FRAME_ERR_LATE) {
+            st->late_retried++;
+            cam->ops->requeue(cam->ctx, f);
+            return RETRY_PATTERN;
+        }
+        return GOT_FRAME;
+    }
+    *rc = HAL_ETIMEDOUT;
+    return FAIL;
+}
+
+static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_pattern *patterns,
+                    int n, const fw_session_opts *o, const fw_sink *sink, fw_session_stats *st,
+                    bool *restart, char *err, size_t errlen)
+{
+    *restart = false;
+    int rc = sink->begin(sink->ctx, patterns, n);
+    if (rc) {
+        snprintf(err, errlen, "the decoder refused the pattern sequence (%d)", rc);
+        return rc;
+    }
+    uint32_t last_seq = 0;
+    bool have_seq = false;
+    for (int k = 0; k < n; k++) {
+        int tries = 0;
+        for (;;) {
+            rc = proj->ops->show(proj->ctx, k);
+            if (rc) {
+                snprintf(err, errlen, "the projector failed to show pattern %d: %s", k, hal_strerror(rc));
+                return rc;
+            }
+            hal_frame f;
+            enum outcome out = take_frame(cam, k, o, &last_seq, &have_seq, &f, st, &rc);
+            if (out == GOT_FRAME) {
+                int frc = sink->feed(sink->ctx, &f, k);
+                cam->ops->requeue(cam->ctx, &f);
+                if (frc) {
+                    snprintf(err, errlen, "frame %d was refused by the decoder (%d)", k, frc);
+                    return frc;
+                }
+                st->frames_fed++;
+                break;
+            }
+            if (out == RESTART) {
+                *restart = true;
+                snprintf(err, errlen, "frames were lost at pattern %d (%s)", k,
+                         rc ? hal_strerror(rc) : "dropped frame");
+                return rc ? rc : HAL_EIO;
+            }
+            if (out == FAIL) {
+                snprintf(err, errlen, "camera error at pattern %d: %s", k, hal_strerror(rc));
+                return rc;
+            }
+            if (++tries > o->max_retries) {
+                snprintf(err, errlen, "the camera stopped delivering frames at pattern %d (%s): scan again",
+                         k, hal_strerror(rc ? rc : HAL_EIO));
+                return rc ? rc : HAL_EIO;
+            }
+        }
+    }
+    return 0;
+}
+
+int fw_session_run(const hal_camera *cam, const hal_projector *proj, const pde_pattern *patterns,
+                   int n, const fw_session_opts *opts, const fw_sink *sink,
+                   fw_session_stats *stats, char *err, size_t errlen)
+{
+    fw_session_opts o = opts != NULL ? *opts : fw_session_defaults();
+    fw_session_stats local;
+    fw_session_stats *st = stats != NULL ? stats : &local;
+    memset(st, 0, sizeof *st);
+    if (n < 1) {
+        snprintf(err, errlen, "no patterns to capture");
+        return HAL_EINVAL;
+    }
+    int rc = proj->ops->load(proj->ctx, patterns, n);
+    if (rc) {
+        snprintf(err, errlen, "the projector refused the pattern set: %s", hal_strerror(rc));
+        return rc;
+    }
+    if (o.exposure_us > 0) {
+        rc = cam->ops->set_exposure(cam->ctx, o.exposure_us, o.gain > 0 ? o.gain : 1.0f);
+        if (rc) {
+            snprintf(err, errlen, "the camera refused the exposure: %s", hal_strerror(rc));
+            return rc;
+        }
+    }
+    for (int attempt = 0;; attempt++) {
+        rc = cam->ops->start(cam->ctx, o.nbuffers);
+        if (rc) {
+            snprintf(err, errlen, "the camera did not start: %s", hal_strerror(rc));
+            return rc;
+        }
+        bool restart = false;
+        rc = run_once(cam, proj, patterns, n, &o, sink, st, &restart, err, errlen);
+        cam->ops->stop(cam->ctx);
+        proj->ops->blank(proj->ctx);
+        if (rc == 0 || !restart || attempt >= o.max_restarts) {
+            return rc;
+        }
+        st->restarts++;
+    }
+}
