@@ -31,8 +31,10 @@ size_t hal_row_bytes(hal_pixfmt format, int width)
     switch (format) {
     case HAL_PIX_Y8: return w;
     case HAL_PIX_Y16: return 2u * w;
-    case HAL_PIX_Y10P: return (w * 5u + 3u) / 4u;
-    case HAL_PIX_Y12P: return (w * 3u + 1u) / 2u;
+    /* packed formats come in whole groups (a partial last group keeps its low-bits
+     * byte at the group's end, where hal_frame_pixel reads it) */
+    case HAL_PIX_Y10P: return (w + 3u) / 4u * 5u;
+    case HAL_PIX_Y12P: return (w + 1u) / 2u * 3u;
     default: return 0;
     }
 }
