@@ -85,7 +85,7 @@ $(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(CROSS_TARGETS),$(eval $(call pdecore_lib,
 define pdecore_host_tests
 $(B)/$(1)/tests/%: tests/pdecore/%.c $(B)/$(1)/libpdecore.a tests/testkit.h
 	@mkdir -p $$(@D)
-	$$(call say,TEST [$(1)] $$@)$$(CFG_$(1)_CC) $$(TEST_CFLAGS) $$(filter-out -O2 -O1,$$(CFG_$(1)_FLAGS)) -O1 $$(PDE_INC) $$< -o $$@ $(B)/$(1)/libpdecore.a -lcmocka -lm
+	$$(call say,TEST [$(1)] $$@)$$(CFG_$(1)_CC) $$(TEST_CFLAGS) -MMD -MP $$(filter-out -O2 -O1,$$(CFG_$(1)_FLAGS)) -O1 $$(PDE_INC) $$< -o $$@ $(B)/$(1)/libpdecore.a -lcmocka -lm
 endef
 $(foreach c,$(HOST_CFGS) $(SAN_CFGS),$(eval $(call pdecore_host_tests,$(c))))
 
@@ -100,7 +100,7 @@ $(B)/hosted/obj/%.o: %.c | deps
 $(B)/hosted/san/%.o: %.c | deps
 	@mkdir -p $(@D)
 	$(call say,CC [hosted-san] $<)$(HOSTCC) $(filter-out -O2,$(HOSTED_CFLAGS)) $(SAN) -MMD -MP -c $< -o $@
--include $(shell find $(B)/hosted -name '*.d' 2>/dev/null)
+-include $(shell find $(B) -name '*.d' 2>/dev/null)
 
 hosted_objs = $(patsubst %.c,$(B)/hosted/$(1)/%.o,$(FW_SRC) $(SIM_SRC) $(HAL_SRC))
 HOSTED_OBJS := $(call hosted_objs,obj)
@@ -117,10 +117,10 @@ HOSTED_TEST_BINS := $(patsubst tests/%.c,$(B)/hosted/tests/%,$(HOSTED_TESTS))
 HOSTED_SAN_TEST_BINS := $(patsubst tests/%.c,$(B)/hosted/san-tests/%,$(HOSTED_TESTS))
 $(B)/hosted/tests/%: tests/%.c $(HOSTED_OBJS) $(B)/host-double/libpdecore.a tests/testkit.h
 	@mkdir -p $(@D)
-	$(call say,TEST $@)$(HOSTCC) $(TEST_CFLAGS) -O1 -g $(HOSTED_INC) $< -o $@ $(HOSTED_OBJS) $(B)/host-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
+	$(call say,TEST $@)$(HOSTCC) $(TEST_CFLAGS) -MMD -MP -O1 -g $(HOSTED_INC) $< -o $@ $(HOSTED_OBJS) $(B)/host-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
 $(B)/hosted/san-tests/%: tests/%.c $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore.a tests/testkit.h
 	@mkdir -p $(@D)
-	$(call say,TEST $@)$(HOSTCC) $(TEST_CFLAGS) $(SAN) $(HOSTED_INC) $< -o $@ $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
+	$(call say,TEST $@)$(HOSTCC) $(TEST_CFLAGS) -MMD -MP $(SAN) $(HOSTED_INC) $< -o $@ $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
 
 # ---- targets ----------------------------------------------------------------------------
 .PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols bench \
