@@ -29,6 +29,11 @@ typedef struct hal_device {
     /* the calibration in force, when the backend knows it (NULL otherwise) */
     const pde_rig *rig;
     int black_level;
+    /* what the device knows of the shot beyond frames, as a capture manifest: sensor,
+     * calibration, annotations (aim point, outline), truth for a simulated scene; the
+     * frame list names the patterns. NULL when the backend has none (a live camera
+     * before the nurse traces). Owned by the backend. */
+    const struct hal_capture *capture;
     void *backend_state;
 } hal_device;
 
