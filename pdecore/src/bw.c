@@ -249,10 +249,33 @@ int pde_bw_plan_init(pde_bw_plan *plan, pde_real a, int N, int conditions, pde_r
     return 0;
 }
 
+
 static bool plan_ok(const pde_bw_plan *plan)
 {
     return plan != NULL && plan->N >= 1 && plan->N <= PDE_BW_MAX_N && plan->a > PDE_R(0) &&
            (plan->conditions == PDE_BW_POSITIONAL || plan->conditions == PDE_BW_TANGENT);
+}
+
+int pde_bw_cardinal(const pde_bw_plan *plan, int n, pde_real u, int deriv, pde_real g[4])
+{
+    if (!plan_ok(plan) || g == NULL || n < 0 || n > plan->N + 1 || deriv < 0 || deriv > 4) {
+        return PDE_EINVAL;
+    }
+    if (!pde_isfinite(u)) {
+        return PDE_EDOM;
+    }
+    if (!(u >= PDE_R(0) && u <= PDE_R(1))) {
+        return PDE_EINVAL;
+    }
+    pde_real tab[5][4];
+    basis_any(plan->a * (pde_real)n, u, deriv, tab);
+    for (int k = 0; k < 4; k++) {
+        g[k] = PDE_R(0);
+        for (int i = 0; i < 4; i++) {
+            g[k] += tab[deriv][i] * plan->inv[n][4 * i + k];
+        }
+    }
+    return 0;
 }
 
 /* ---- angles ---------------------------------------------------------------------------- */
@@ -642,7 +665,6 @@ int pde_bw_properties(const pde_bw_patch *const *patches, const int *orient, int
         return PDE_EINVAL;
     }
     pde_real scale = PDE_R(0);
-    int nq_max = 1;
     for (int i = 0; i < count; i++) {
         if (!patch_ok(patches[i])) {
             return PDE_EINVAL;
@@ -655,7 +677,6 @@ int pde_bw_properties(const pde_bw_patch *const *patches, const int *orient, int
         if (err) {
             return err;
         }
-        nq_max = pde_imax(nq_max, q);
         scale = pde_fmax(scale, patches[i]->scale);
     }
     pde_real gx[PDE_BW_MAX_QUAD], gw[PDE_BW_MAX_QUAD];
@@ -679,7 +700,6 @@ int pde_bw_properties(const pde_bw_patch *const *patches, const int *orient, int
         const pde_real sign = (orient != NULL && orient[i] < 0) ? PDE_R(-1) : PDE_R(1);
         integrate_patch(patches[i], sign, ref, q, gx, gw, qv, &acc);
     }
-    (void)nq_max;
     if (!pde_isfinite(acc.area) || !pde_isfinite(acc.vol)) {
         return PDE_EDOM;
     }
@@ -709,18 +729,18 @@ int pde_bw_properties(const pde_bw_patch *const *patches, const int *orient, int
 
 /* ---- building patches ----------------------------------------------------------------- */
 
-/* Coarse area and size checks shared by solve and from_coef: PDE_EDEGEN when the patch
- * has no area. */
+/* The zero-area check shared by solve and from_coef: a coarse quadrature (4 points in
+ * u, 2N+3 in v) is enough to tell a surface from a curve or a point. */
 static int check_area(pde_bw_patch *p)
 {
-    pde_real gx[8], gw[8];
-    int err = pde_linalg_gauss_legendre(8, PDE_R(0), PDE_R(1), gx, gw);
+    pde_real gx[4], gw[4];
+    int err = pde_linalg_gauss_legendre(4, PDE_R(0), PDE_R(1), gx, gw);
     if (err) {
         return err;
     }
     quad_acc acc = {PDE_R(0), PDE_R(0), {0}, {0}, {0}};
     const pde_real ref[3] = {PDE_R(0), PDE_R(0), PDE_R(0)};
-    integrate_patch(p, PDE_R(1), ref, 8, gx, gw, 4 * p->N + 8, &acc);
+    integrate_patch(p, PDE_R(1), ref, 4, gx, gw, 2 * p->N + 3, &acc);
     if (!pde_isfinite(acc.area)) {
         return PDE_EDOM;
     }

@@ -81,31 +81,43 @@ static bool is_face(const grid *g, int i, int k)
     return i == 0 || i == g->nu || k == 0 || k == g->nw;
 }
 
-/* Red-black Gauss-Seidel sweep on Delta x = f (interior nodes). nv is even, so the
+/* Offsets of the v-line (j, k) and of its periodic neighbours j-1 and j+1. */
+typedef struct line {
+    size_t base, bm, bp;
+} line;
+
+static inline line line_at(const grid *g, int j, int k)
+{
+    const size_t sv = (size_t)(g->nu + 1), row = (size_t)k * (size_t)g->nv;
+    const size_t jm = (size_t)(j == 0 ? g->nv - 1 : j - 1);
+    const size_t jp = (size_t)(j == g->nv - 1 ? 0 : j + 1);
+    line l = {(row + (size_t)j) * sv, (row + jm) * sv, (row + jp) * sv};
+    return l;
+}
+
+/* cu (x_W + x_E) + cv (x_S + x_N) + cw (x_D + x_U) at interior node i of a line. */
+static inline pde_real neighbours(const grid *g, const pde_real *x, const line *l, int i)
+{
+    const size_t p = l->base + (size_t)i, sw = (size_t)(g->nu + 1) * (size_t)g->nv;
+    return g->cu * (x[p - 1] + x[p + 1]) + g->cv * (x[l->bm + (size_t)i] + x[l->bp + (size_t)i]) +
+           g->cw * (x[p - sw] + x[p + sw]);
+}
+
+/* Red-black Gauss-Seidel sweeps on Delta x = f (interior nodes). nv is even, so the
  * colouring (i + j + k) mod 2 is consistent across the periodic seam. */
 static void smooth(grid *g, int sweeps)
 {
-    const pde_real cu = g->cu, cv = g->cv, cw = g->cw;
-    const pde_real inv_d = PDE_R(1) / (PDE_R(2) * (cu + cv + cw));
-    const size_t su = 1, sv = (size_t)(g->nu + 1), sw = sv * (size_t)g->nv;
+    const pde_real inv_d = PDE_R(1) / (PDE_R(2) * (g->cu + g->cv + g->cw));
     pde_real *x = g->x;
     const pde_real *f = g->f;
     for (int s = 0; s < sweeps; s++) {
         for (int colour = 0; colour < 2; colour++) {
             for (int k = 1; k < g->nw; k++) {
                 for (int j = 0; j < g->nv; j++) {
-                    const size_t jm = (size_t)(j == 0 ? g->nv - 1 : j - 1);
-                    const size_t jp = (size_t)(j == g->nv - 1 ? 0 : j + 1);
-                    const size_t base = ((size_t)k * (size_t)g->nv + (size_t)j) * sv;
-                    const size_t bm = ((size_t)k * (size_t)g->nv + jm) * sv;
-                    const size_t bp = ((size_t)k * (size_t)g->nv + jp) * sv;
-                    int i0 = 1 + ((1 + j + k + colour) & 1);
-                    for (int i = i0; i < g->nu; i += 2) {
-                        const size_t p = base + (size_t)i;
-                        const pde_real nb = cu * (x[p - su] + x[p + su]) +
-                                            cv * (x[bm + (size_t)i] + x[bp + (size_t)i]) +
-                                            cw * (x[p - sw] + x[p + sw]);
-                        x[p] = (nb - f[p]) * inv_d;
+                    const line l = line_at(g, j, k);
+                    for (int i = 1 + ((1 + j + k + colour) & 1); i < g->nu; i += 2) {
+                        const size_t p = l.base + (size_t)i;
+                        x[p] = (neighbours(g, x, &l, i) - f[p]) * inv_d;
                     }
                 }
             }
@@ -116,27 +128,19 @@ static void smooth(grid *g, int sweeps)
 /* r = f - Delta x on interior nodes, 0 on faces; returns max |r|. */
 static pde_real residual(grid *g)
 {
-    const pde_real cu = g->cu, cv = g->cv, cw = g->cw, d = PDE_R(2) * (cu + cv + cw);
-    const size_t su = 1, sv = (size_t)(g->nu + 1), sw = sv * (size_t)g->nv;
+    const pde_real d = PDE_R(2) * (g->cu + g->cv + g->cw);
     const pde_real *x = g->x;
     pde_real rmax = PDE_R(0);
     for (int k = 0; k <= g->nw; k++) {
         for (int j = 0; j < g->nv; j++) {
-            const size_t jm = (size_t)(j == 0 ? g->nv - 1 : j - 1);
-            const size_t jp = (size_t)(j == g->nv - 1 ? 0 : j + 1);
-            const size_t base = ((size_t)k * (size_t)g->nv + (size_t)j) * sv;
-            const size_t bm = ((size_t)k * (size_t)g->nv + jm) * sv;
-            const size_t bp = ((size_t)k * (size_t)g->nv + jp) * sv;
+            const line l = line_at(g, j, k);
             for (int i = 0; i <= g->nu; i++) {
-                const size_t p = base + (size_t)i;
+                const size_t p = l.base + (size_t)i;
                 if (is_face(g, i, k)) {
                     g->r[p] = PDE_R(0);
                     continue;
                 }
-                const pde_real lap = cu * (x[p - su] + x[p + su]) +
-                                     cv * (x[bm + (size_t)i] + x[bp + (size_t)i]) +
-                                     cw * (x[p - sw] + x[p + sw]) - d * x[p];
-                const pde_real r = g->f[p] - lap;
+                const pde_real r = g->f[p] - (neighbours(g, x, &l, i) - d * x[p]);
                 g->r[p] = r;
                 rmax = pde_fmax(rmax, pde_fabs(r));
             }

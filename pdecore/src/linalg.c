@@ -22,6 +22,15 @@ static bool all_finite(int m, int n, const pde_real *a, int lda)
     return true;
 }
 
+static void swap_rows(pde_real *a, int ld, int r1, int r2, int ncols)
+{
+    for (int j = 0; j < ncols; j++) {
+        pde_real t = a[r1 * ld + j];
+        a[r1 * ld + j] = a[r2 * ld + j];
+        a[r2 * ld + j] = t;
+    }
+}
+
 int pde_linalg_lu(int n, pde_real *a, int lda, int *piv)
 {
     if (a == NULL || piv == NULL || !sizes_ok(n, lda)) {
@@ -53,11 +62,7 @@ int pde_linalg_lu(int n, pde_real *a, int lda, int *piv)
             return PDE_ESINGULAR;
         }
         if (p != k) {
-            for (int j = 0; j < n; j++) {
-                pde_real t = a[k * lda + j];
-                a[k * lda + j] = a[p * lda + j];
-                a[p * lda + j] = t;
-            }
+            swap_rows(a, lda, k, p, n);
         }
         const pde_real d = a[k * lda + k];
         for (int i = k + 1; i < n; i++) {
@@ -86,11 +91,7 @@ int pde_linalg_lu_solve(int n, const pde_real *lu, int lda, const int *piv,
             return PDE_EINVAL;
         }
         if (p != k) {
-            for (int c = 0; c < nrhs; c++) {
-                pde_real t = b[k * ldb + c];
-                b[k * ldb + c] = b[p * ldb + c];
-                b[p * ldb + c] = t;
-            }
+            swap_rows(b, ldb, k, p, nrhs);
         }
     }
     for (int i = 1; i < n; i++) {
@@ -236,6 +237,20 @@ int pde_linalg_gauss_legendre(int n, pde_real lo, pde_real hi, pde_real *x, pde_
     return 0;
 }
 
+/* y -= 2 v (v . y) / (v . v) over rows j..m-1; v and y are columns with strides. */
+static void reflect(const pde_real *v, int vs, pde_real vtv, int j, int m, pde_real *y,
+                    int ys)
+{
+    pde_real s = PDE_R(0);
+    for (int i = j; i < m; i++) {
+        s += v[(size_t)i * (size_t)vs] * y[(size_t)i * (size_t)ys];
+    }
+    s = PDE_R(2) * s / vtv;
+    for (int i = j; i < m; i++) {
+        y[(size_t)i * (size_t)ys] -= s * v[(size_t)i * (size_t)vs];
+    }
+}
+
 size_t pde_linalg_lstsq_workspace_size(int m, int n, int nrhs)
 {
     if (m < 1 || n < 1 || nrhs < 1 || m < n || m > 1000000 || n > PDE_LINALG_MAX_N ||
@@ -310,24 +325,10 @@ int pde_linalg_lstsq(int m, int n, const pde_real *a, int lda, const pde_real *b
             vtv += Q(i, j) * Q(i, j);
         }
         for (int k = j + 1; k < n; k++) {
-            pde_real s = PDE_R(0);
-            for (int i = j; i < m; i++) {
-                s += Q(i, j) * Q(i, k);
-            }
-            s = PDE_R(2) * s / vtv;
-            for (int i = j; i < m; i++) {
-                Q(i, k) -= s * Q(i, j);
-            }
+            reflect(q + j, n, vtv, j, m, q + k, n);
         }
         for (int k = 0; k < nrhs; k++) {
-            pde_real s = PDE_R(0);
-            for (int i = j; i < m; i++) {
-                s += Q(i, j) * C(i, k);
-            }
-            s = PDE_R(2) * s / vtv;
-            for (int i = j; i < m; i++) {
-                C(i, k) -= s * Q(i, j);
-            }
+            reflect(q + j, n, vtv, j, m, c + k, nrhs);
         }
         diag[j] = alpha;
     }

@@ -756,6 +756,55 @@ static void test_coefficients_rebuild_the_same_patch(void **state)
     assert_rel(phi[3], 0.25 * exp(-2.7 * 0.25), 16 * EPS, 0);
 }
 
+static void test_cardinal_functions_interpolate_and_rebuild_modes(void **state)
+{
+    for (int set = 0; set < 2; set++) {
+        pde_bw_plan plan;
+        assert_ok(pde_bw_plan_init(&plan, PDE_R(0.8), 6, set, PDE_R(0.25), PDE_R(0.6)));
+        const double us[4] = {0, 0.25, 0.6, 1};
+        for (int n = 0; n <= 7; n++) {
+            for (int j = 0; j < 4; j++) {
+                pde_real g[4];
+                const double u = set == PDE_BW_POSITIONAL ? us[j] : (j < 2 ? 0 : 1);
+                const int d = set == PDE_BW_POSITIONAL ? 0 : (j & 1);
+                assert_ok(pde_bw_cardinal(&plan, n, (pde_real)u, d, g));
+                for (int k = 0; k < 4; k++) {
+                    assert_near(g[k], j == k ? 1.0 : 0.0, 1e3 * EPS);
+                }
+            }
+        }
+        /* a solved patch's mode 3 at u = 0.45 is the cardinal combination of the
+         * curves' DFT coefficients */
+        uint32_t seed = 77 + (uint32_t)set;
+        const int M = 15;
+        int counts[4] = {M, M, M, M};
+        for (int k = 0; k < 4; k++) {
+            random_curve(&seed, g_curves[k], M, false, 1.0);
+        }
+        pde_bw_patch p;
+        assert_ok(solve4(&plan, counts, PDE_BW_NO_REMAINDER, &p));
+        pde_real g[4], phi[4];
+        assert_ok(pde_bw_cardinal(&plan, 3, PDE_R(0.45), 1, g));
+        assert_ok(pde_bw_basis(PDE_R(0.8), 3, PDE_R(0.45), 1, phi));
+        for (int c = 0; c < 3; c++) {
+            double viacoef = 0, viacard = 0;
+            for (int i = 0; i < 4; i++) {
+                viacoef += (double)phi[i] * (double)p.coef[3][i][c];
+            }
+            for (int k = 0; k < 4; k++) {
+                double cm = 0;
+                for (int j = 0; j < M; j++) {
+                    cm += 2.0 / M * (double)g_curves[k][3 * j + c] * cos(3 * 2 * M_PI * j / M);
+                }
+                viacard += (double)g[k] * cm;
+            }
+            assert_near(viacard, viacoef, 1e3 * EPS);
+        }
+        assert_int_equal(pde_bw_cardinal(&plan, 8, 0, 0, g), PDE_EINVAL);
+        assert_int_equal(pde_bw_cardinal(&plan, 1, PDE_R(1.1), 0, g), PDE_EINVAL);
+    }
+}
+
 static void test_plan_is_reusable_and_unchanged_by_solves(void **state)
 {
     uint32_t seed = 909;
@@ -986,6 +1035,7 @@ int main(void)
         cmocka_unit_test(test_closed_mesh_is_welded_and_encloses_the_volume),
         cmocka_unit_test(test_two_patches_meet_exactly_along_the_shared_curve),
         cmocka_unit_test(test_coefficients_rebuild_the_same_patch),
+        cmocka_unit_test(test_cardinal_functions_interpolate_and_rebuild_modes),
         cmocka_unit_test(test_plan_is_reusable_and_unchanged_by_solves),
         cmocka_unit_test(test_normals_are_unit_and_orthogonal_to_tangents),
         cmocka_unit_test(test_mesh_area_converges_to_patch_area),

@@ -198,6 +198,8 @@ static void test_solid_mass_equals_rho_times_enclosed_volume(void **state)
     pde_bw_props pr;
     assert_ok(pde_bw_properties(set, orient, 2, 0, 0, &pr));
     assert_true(pr.volume > 0);
+    print_message("  bed + lid (%s): volume %.6g mm^3, closure %.3g\n", TEST_REAL_NAME,
+                  (double)pr.volume, (double)pr.closure);
     assert_true(pr.closure < 1e-4);
     const pde_bw_patch *lp[1] = {&lid}, *bp[1] = {&bed};
     const pde_bw_chain lc = {lp, 1}, bc = {bp, 1};

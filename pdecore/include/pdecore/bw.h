@@ -25,8 +25,9 @@
  *    every value in [0, 1]. The wound paper's a_n1, a_n2 (of e^{anu}, u e^{anu}) are
  *    ours times e^{-an}; a_n3, a_n4 are the same.
  *  - alpha < PDE_BW_SMALL_AN, including mode 0 (alpha = 0): with y = u - 1/2,
- *        phi_1 = cosh(alpha y),          phi_2 = sinh(alpha y) / alpha,
- *        phi_3 = y sinh(alpha y) / alpha, phi_4 = 3 (y cosh(alpha y) - sinh(alpha y)/alpha) / alpha^2,
+ *        phi_1 = cosh(alpha y),            phi_2 = sinh(alpha y) / alpha,
+ *        phi_3 = y sinh(alpha y) / alpha,
+ *        phi_4 = 3 (y cosh(alpha y) - sinh(alpha y) / alpha) / alpha^2,
  *    the same solution space, evaluated by power series, tending to 1, y, y^2, y^3
  *    as alpha -> 0 (so mode 0 is the cubic a_01 + a_02 y + a_03 y^2 + a_04 y^3 in
  *    y = u - 1/2). The e^{+-alpha u} basis degenerates to (1, u, 1, u) there.
@@ -52,15 +53,20 @@
  * Curves: M samples, sample j at v_j = 2*pi*j/M, 2N+1 <= M <= PDE_BW_MAX_M, the same M
  * for every curve of a patch; a curve may be a single point (count 1: a collapsed
  * curve such as the deepest point of a wound). Every curve of a patch must be
- * parameterised the same way round (DESIGN.md).
+ * parameterised the same way round (DESIGN.md). A curve's mode-m coefficients are its
+ * direct DFT, P(v_j) = c_0 + sum_m (c_m cos m v_j + d_m sin m v_j) with
+ * c_m = (2/M) sum_j P_j cos m v_j, d_m = (2/M) sum_j P_j sin m v_j (1/M and no sine for
+ * m = 0 and the Nyquist mode m = M/2); mode m of the surface is plan->inv[m] times the
+ * four curves' c_m (and d_m): see pde_bw_cardinal.
  *
  * Conditioning: each mode's 4x4 system is built from the basis values at the
  * condition points, its rows equilibrated (scaled to a largest entry of 1), and
  * inverted once per plan; pde_bw_plan.cond[n] is its 1-norm condition number.
- * Measured (docs/pdecore-bw.md): about 12-18 for s,t = 1/3,2/3 and a*n >= 5, 80-320
- * for a*n <= 2; 100-8e3 for s,t = 0.2,0.4 up to a*n = 30. Interior curves force high
- * modes through u = s and u = t, where they would otherwise decay: keep a*N <= ~10
- * when the interior curves come from measurements.
+ * Measured (docs/pdecore-bw.md): s,t = 1/3,2/3: 79 at a*n = 0.1, 81 at 1, 18 at 5,
+ * 12.7 at 10, 12 at 30; s,t = 0.2,0.4: 172, 182, 103, 171, 8.1e3; tangent set: 12, 14,
+ * 25, 44, 124 (the e^{+-anu} basis alone: 1.9e5 at a*n = 0.1 for 1/3,2/3). Interior
+ * curves force high modes through u = s and u = t, where they would otherwise decay:
+ * keep a*N <= ~10 when the interior curves come from measurements.
  *
  * Errors: every function returns 0 or a negative PDE_E* code: PDE_EINVAL (an argument
  * out of its documented range, NULL, s >= t, N outside 1..16, too few or too many
@@ -122,6 +128,16 @@ typedef struct pde_bw_plan {
 int pde_bw_plan_init(pde_bw_plan *plan, pde_real a, int N, int conditions, pde_real s,
                      pde_real t);
 
+/* The cardinal functions of mode n (0 <= n <= N+1) of a plan at u: g[k] is the deriv-th
+ * (0..4) u-derivative of the mode-n profile whose condition k has a unit coefficient
+ * and the other three zero, g[k] = sum_i phi_{n,i}^(deriv)(u) plan->inv[n][4i + k].
+ * So the cosine part of mode n of a solved surface is sum_k g[k] c_n(curve k) (the sine
+ * part likewise with d_n): linear in the curves' coefficients, which is what a
+ * least-squares fit of condition curves to measured points needs. g[k](u_j) = delta_jk
+ * at the condition points. Returns 0, PDE_EINVAL (bad plan, n or deriv out of range,
+ * NULL, u outside [0, 1]) or PDE_EDOM (u not finite). */
+int pde_bw_cardinal(const pde_bw_plan *plan, int n, pde_real u, int deriv, pde_real g[4]);
+
 /* The 1-norm condition number of the row-equilibrated 4x4 system at rate
  * alpha = a*n (0 <= alpha <= 1000; 0 is mode 0) for a condition set, as
  * pde_bw_plan_init computes it for each mode. Returns 0; PDE_EINVAL, PDE_EDOM as
@@ -169,10 +185,12 @@ size_t pde_bw_remainder_size(int M, int N);
  * modes above N go to the remainder unless flags has PDE_BW_NO_REMAINDER. rem, of
  * rem_bytes >= pde_bw_remainder_size(M, N), receives the remainder (may be NULL when
  * the remainder is off or M < 2N+2, where there is nothing above N).
- * Returns 0; PDE_EINVAL (NULL, counts not all M or 1, M outside 2N+1..1024, no curve
- * with more than one sample, bad plan); PDE_EDOM (a sample not finite); PDE_ENOSPC
+ * Returns 0; PDE_EINVAL (NULL, counts not all M or 1, M outside 2N+1..1024, unknown
+ * flags, bad plan); PDE_EDOM (a sample not finite); PDE_ENOSPC
  * (work or rem too small); PDE_EDEGEN (the patch has zero area: all data at one point,
- * or on a line). The patch is written only on success. */
+ * or on a line; four point curves). On PDE_EDEGEN the patch is cleared (N = 0, so using
+ * it fails with PDE_EINVAL) and rem may have been written; on the other errors neither
+ * is touched. */
 int pde_bw_solve(const pde_bw_plan *plan, const pde_bw_curve curves[4], unsigned flags,
                  pde_real *rem, size_t rem_bytes, void *work, size_t work_bytes,
                  pde_bw_patch *patch);
@@ -256,10 +274,11 @@ typedef struct pde_bw_props {
     pde_real closure;
 } pde_bw_props;
 
-/* Computes pde_bw_props with the quadrature of pde_bw_area. Returns 0, PDE_EINVAL
- * (NULL, count out of range, orient not +-1), PDE_EDEGEN (zero total area, or zero
- * volume when the centroid is asked for: the centroid is then not written, the rest
- * is). */
+/* Computes pde_bw_props with the quadrature of pde_bw_area (nq, nvq as there, per
+ * patch). When |volume| is below 1000 eps area^(3/2) (an open surface, or a wrong
+ * orientation cancelling) the centroid is undefined and set to the area centroid.
+ * Returns 0, PDE_EINVAL (NULL, count out of range, orient not +-1, bad nq or nvq),
+ * PDE_EDOM (non-finite result), PDE_EDEGEN (zero total area; nothing written). */
 int pde_bw_properties(const pde_bw_patch *const *patches, const int *orient, int count,
                       int nq, int nvq, pde_bw_props *out);
 
