@@ -123,7 +123,8 @@ static int32_t bits_get(bits *b, int width)
 {
     uint32_t v = 0;
     for (int k = 0; k < width; k++) {
-        if ((b->r[b->pos >> 3] >> (b->pos & 7u)) & 1u) {
+        unsigned byte = b->r[b->pos >> 3], sh = (unsigned)(b->pos & 7u);
+        if ((byte >> sh) & 1u) {
             v |= 1u << k;
         }
         b->pos++;

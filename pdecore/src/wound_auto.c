@@ -2,8 +2,9 @@
  * The automatic margin: from an aim point, the connected region that lies below a
  * robust skin estimate or differs in reflectance, traced to sub-pixel accuracy by
  * marching squares on a smoothed indicator. Two passes: the skin is first fitted on an
- * annulus of the search window, then refitted on the whole window outside the region
- * the first pass found.
+ * annulus of the search window and a rough region found on a grid of every other
+ * pixel; then the skin is refitted on the whole window outside that region and the
+ * margin traced at full resolution near it.
  */
 #include "wound_internal.h"
 
@@ -46,9 +47,9 @@ static int params_of(const pde_wound_auto_params *p, aparams *a)
 }
 
 typedef struct aspace {
-    pde_real *ind, *wgt, *sm, *tmp1, *tmp2;
+    pde_real *ind, *wgt, *sm, *tmp1, *tmp2, *lw;
     int *sidx;
-    pde_real *sres, *sabs, *sw, *sval;
+    pde_real *sres, *sabs, *sw, *sval, *sa, *sb;
     int *wind;
 } aspace;
 
@@ -60,11 +61,14 @@ static void carve(pde_wound__arena *a, int nw, int ww, aspace *s)
     s->sm = pde_wound__take(a, sizeof(pde_real) * n);
     s->tmp1 = pde_wound__take(a, sizeof(pde_real) * n);
     s->tmp2 = pde_wound__take(a, sizeof(pde_real) * n);
+    s->lw = pde_wound__take(a, sizeof(pde_real) * n);
     s->sidx = pde_wound__take(a, sizeof(int) * MAX_SAMPLES);
     s->sres = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
     s->sabs = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
     s->sw = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
     s->sval = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
+    s->sa = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
+    s->sb = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
     s->wind = pde_wound__take(a, sizeof(int) * (size_t)(ww + 1));
 }
 
@@ -122,24 +126,26 @@ static int n_terms(int degree)
 /* 1, a, b, a^2, ab, b^2, a^3, ... */
 static void basis(int degree, pde_real a, pde_real b, pde_real *phi)
 {
+    pde_real pa[5], pb[5];
+    pa[0] = pb[0] = PDE_R(1);
+    for (int d = 1; d <= degree; d++) {
+        pa[d] = pa[d - 1] * a;
+        pb[d] = pb[d - 1] * b;
+    }
     int k = 0;
     for (int d = 0; d <= degree; d++) {
         for (int e = 0; e <= d; e++) {
-            pde_real t = PDE_R(1);
-            for (int q = 0; q < d - e; q++) t *= a;
-            for (int q = 0; q < e; q++) t *= b;
-            phi[k++] = t;
+            phi[k++] = pa[d - e] * pb[e];
         }
     }
 }
 
-/* Tukey-weighted IRLS of val ~ poly(a, b) over the samples; coordinates from the
- * callback. Returns the robust scale (1.4826 MAD) or a negative status. */
-typedef void (*coord_fn)(const void *ctx, int idx, pde_real *a, pde_real *b);
-
-static pde_real robust_poly(const void *ctx, coord_fn coords, const int *idx, const pde_real *val,
-                            int ns, int degree, pde_real floor_scale, pde_real *beta,
-                            pde_real *res, pde_real *wk, pde_real *absr)
+/* Tukey-weighted IRLS of val ~ poly(sa, sb) over ns samples (at most 10 passes,
+ * fewer once the scale settles within 1%). Returns the robust scale (1.4826 MAD, at
+ * least floor_scale) or a negative status; res, wk and absr are ns-long scratch. */
+static pde_real robust_poly(const pde_real *sa, const pde_real *sb, const pde_real *val, int ns,
+                            int degree, pde_real floor_scale, pde_real *beta, pde_real *res,
+                            pde_real *wk, pde_real *absr)
 {
     int nt = n_terms(degree);
     for (int k = 0; k < ns; k++) {
@@ -154,9 +160,7 @@ static pde_real robust_poly(const void *ctx, coord_fn coords, const int *idx, co
             if (wk[k] <= PDE_R(0)) {
                 continue;
             }
-            pde_real a, b;
-            coords(ctx, idx[k], &a, &b);
-            basis(degree, a, b, phi);
+            basis(degree, sa[k], sb[k], phi);
             for (int r = 0; r < nt; r++) {
                 pde_real wr = wk[k] * phi[r];
                 rhs[r] += wr * val[k];
@@ -178,16 +182,17 @@ static pde_real robust_poly(const void *ctx, coord_fn coords, const int *idx, co
         }
         for (int r = 0; r < nt; r++) beta[r] = rhs[r];
         for (int k = 0; k < ns; k++) {
-            pde_real a, b;
-            coords(ctx, idx[k], &a, &b);
-            basis(degree, a, b, phi);
+            basis(degree, sa[k], sb[k], phi);
             pde_real p = PDE_R(0);
             for (int r = 0; r < nt; r++) p += beta[r] * phi[r];
             res[k] = val[k] - p;
             absr[k] = pde_fabs(res[k]);
         }
-        scale = PDE_R(1.4826) * select_kth(absr, ns, ns / 2);
-        scale = pde_fmax(scale, floor_scale);
+        pde_real prev = scale;
+        scale = pde_fmax(PDE_R(1.4826) * select_kth(absr, ns, ns / 2), floor_scale);
+        if (it >= 2 && pde_fabs(scale - prev) <= PDE_R(0.01) * scale) {
+            break;
+        }
         pde_real c = PDE_R(4.685) * scale;
         for (int k = 0; k < ns; k++) {
             pde_real u = res[k] / c;
@@ -201,43 +206,30 @@ static pde_real robust_poly(const void *ctx, coord_fn coords, const int *idx, co
 
 typedef struct skin {
     const pde_wound_surface *s;
-    const pde_cview *white;
-    int wx0, wy0, ww, wh;
-    pde_real ax, ay, h;
-    pde_real c[3], e1[3], e2[3], n[3], rho;
+    int fx0, fy0, fw, fh;     /* the search window, full resolution */
+    const pde_real *lw;       /* ln(white) per window pixel, NaN where invalid; or NULL */
+    pde_real ax, ay, h;       /* aim point, window half-size */
+    pde_real c[3], e1[3], e2[3], n[3], rho; /* the skin's plane and in-plane axes */
     int degree;
     pde_real beta[MAX_TERMS], gbeta[MAX_TERMS];
-    pde_real scale, gscale;
+    pde_real scale, gscale, trefl;
     bool have_white;
-    pde_real trefl;   /* the reflectance threshold in use */
 } skin;
 
-static void plane_coords(const void *ctx, int idx, pde_real *a, pde_real *b)
-{
-    const skin *k = ctx;
-    int i = k->wx0 + idx % k->ww, j = k->wy0 + idx / k->ww;
-    pde_real p[3];
-    (void)pde_wound__get(k->s, i, j, p);
-    pde_real d[3] = {p[0] - k->c[0], p[1] - k->c[1], p[2] - k->c[2]};
-    *a = pde_wound__dot3(d, k->e1) / k->rho;
-    *b = pde_wound__dot3(d, k->e2) / k->rho;
-}
+/* The indicator's grid: nodes at pixels (x0 + st i, y0 + st j), i < w, j < h, inside
+ * the search window. */
+typedef struct grid {
+    int x0, y0, w, h, st;
+} grid;
 
-static void image_coords(const void *ctx, int idx, pde_real *a, pde_real *b)
+/* ln(white) at pixel (x, y) of the window */
+static bool white_at(const skin *k, int x, int y, pde_real *l)
 {
-    const skin *k = ctx;
-    *a = ((pde_real)(k->wx0 + idx % k->ww) - k->ax) / k->h;
-    *b = ((pde_real)(k->wy0 + idx / k->ww) - k->ay) / k->h;
-}
-
-static bool white_at(const pde_cview *w, int i, int j, pde_real *l)
-{
-    pde_real v = w->data[(size_t)j * (size_t)w->stride + (size_t)i];
-    if (!(pde_isfinite(v) && v > PDE_R(0))) {
+    if (k->lw == NULL) {
         return false;
     }
-    *l = pde_log(v);
-    return true;
+    *l = k->lw[(y - k->fy0) * k->fw + (x - k->fx0)];
+    return pde_isfinite(*l);
 }
 
 /* Collects the valid window pixels in the annulus [r0, r1] about the aim point that
@@ -247,14 +239,14 @@ static int collect(const skin *k, pde_real r0, pde_real r1, const pde_real *excl
 {
     for (int st = 1;; st++) {
         int n = 0;
-        for (int j = 0; j < k->wh; j += st) {
-            for (int i = 0; i < k->ww; i += st) {
-                pde_real dx = (pde_real)(k->wx0 + i) - k->ax, dy = (pde_real)(k->wy0 + j) - k->ay;
-                pde_real r = pde_sqrt(dx * dx + dy * dy);
-                int id = j * k->ww + i;
+        for (int j = 0; j < k->fh; j += st) {
+            for (int i = 0; i < k->fw; i += st) {
+                pde_real dx = (pde_real)(k->fx0 + i) - k->ax, dy = (pde_real)(k->fy0 + j) - k->ay;
+                pde_real r2 = dx * dx + dy * dy;
+                int id = j * k->fw + i;
                 pde_real q[3];
-                if (r < r0 || r > r1 || (excl != NULL && excl[id] > PDE_R(0)) ||
-                    !pde_wound__get(k->s, k->wx0 + i, k->wy0 + j, q)) {
+                if (r2 < r0 * r0 || r2 > r1 * r1 || (excl != NULL && excl[id] > PDE_R(0)) ||
+                    !pde_wound__get(k->s, k->fx0 + i, k->fy0 + j, q)) {
                     continue;
                 }
                 if (n < MAX_SAMPLES) {
@@ -277,15 +269,15 @@ static int fit_skin(skin *k, const int *idx, int ns, aspace *w)
     }
     /* plane by the samples' covariance */
     pde_real mean[3] = {0, 0, 0}, p[3], ref[3];
-    (void)pde_wound__get(k->s, k->wx0 + idx[0] % k->ww, k->wy0 + idx[0] / k->ww, ref);
+    (void)pde_wound__get(k->s, k->fx0 + idx[0] % k->fw, k->fy0 + idx[0] / k->fw, ref);
     for (int q = 0; q < ns; q++) {
-        (void)pde_wound__get(k->s, k->wx0 + idx[q] % k->ww, k->wy0 + idx[q] / k->ww, p);
+        (void)pde_wound__get(k->s, k->fx0 + idx[q] % k->fw, k->fy0 + idx[q] / k->fw, p);
         for (int c = 0; c < 3; c++) mean[c] += p[c] - ref[c];
     }
     for (int c = 0; c < 3; c++) mean[c] /= (pde_real)ns;
     pde_real cov[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
     for (int q = 0; q < ns; q++) {
-        (void)pde_wound__get(k->s, k->wx0 + idx[q] % k->ww, k->wy0 + idx[q] / k->ww, p);
+        (void)pde_wound__get(k->s, k->fx0 + idx[q] % k->fw, k->fy0 + idx[q] / k->fw, p);
         pde_real d[3] = {p[0] - ref[0] - mean[0], p[1] - ref[1] - mean[1], p[2] - ref[2] - mean[2]};
         for (int r = 0; r < 3; r++) {
             for (int c = 0; c < 3; c++) cov[3 * r + c] += d[r] * d[c];
@@ -302,32 +294,37 @@ static int fit_skin(skin *k, const int *idx, int ns, aspace *w)
         for (int c = 0; c < 3; c++) k->n[c] = -k->n[c];
     }
     pde_wound__cross3(k->n, k->e1, k->e2);
-    k->rho = pde_fmax(pde_sqrt(ev[2] + ev[1]) / pde_sqrt((pde_real)ns) * PDE_R(2), PDE_R(1));
+    /* in-plane coordinates scaled to about [-1, 1] for the polynomial's conditioning */
+    k->rho = pde_fmax(PDE_R(2) * pde_sqrt((ev[2] + ev[1]) / (pde_real)ns), PDE_R(1));
     for (int q = 0; q < ns; q++) {
-        (void)pde_wound__get(k->s, k->wx0 + idx[q] % k->ww, k->wy0 + idx[q] / k->ww, p);
+        (void)pde_wound__get(k->s, k->fx0 + idx[q] % k->fw, k->fy0 + idx[q] / k->fw, p);
         pde_real d[3] = {p[0] - k->c[0], p[1] - k->c[1], p[2] - k->c[2]};
         w->sval[q] = pde_wound__dot3(d, k->n);
+        w->sa[q] = pde_wound__dot3(d, k->e1) / k->rho;
+        w->sb[q] = pde_wound__dot3(d, k->e2) / k->rho;
     }
-    pde_real sc = robust_poly(k, plane_coords, idx, w->sval, ns, k->degree, PDE_R(0.005), k->beta,
+    pde_real sc = robust_poly(w->sa, w->sb, w->sval, ns, k->degree, PDE_R(0.005), k->beta,
                               w->sres, w->sw, w->sabs);
     if (sc < PDE_R(0)) {
         return PDE_EEMPTY;
     }
     k->scale = sc;
     k->have_white = false;
-    if (k->white != NULL && k->white->data != NULL) {
+    if (k->lw != NULL) {
         int nv = 0;
         for (int q = 0; q < ns; q++) {
+            int x = k->fx0 + idx[q] % k->fw, y = k->fy0 + idx[q] / k->fw;
             pde_real l;
-            if (white_at(k->white, k->wx0 + idx[q] % k->ww, k->wy0 + idx[q] / k->ww, &l)) {
-                w->sidx[nv] = idx[q];
+            if (white_at(k, x, y, &l)) {
+                w->sa[nv] = ((pde_real)x - k->ax) / k->h;
+                w->sb[nv] = ((pde_real)y - k->ay) / k->h;
                 w->sval[nv] = l;
                 nv++;
             }
         }
         if (nv >= 30) {
-            pde_real gs = robust_poly(k, image_coords, w->sidx, w->sval, nv, 2, PDE_R(0.002),
-                                      k->gbeta, w->sres, w->sw, w->sabs);
+            pde_real gs = robust_poly(w->sa, w->sb, w->sval, nv, 2, PDE_R(0.002), k->gbeta,
+                                      w->sres, w->sw, w->sabs);
             if (gs > PDE_R(0)) {
                 k->gscale = gs;
                 k->have_white = true;
@@ -345,66 +342,77 @@ static pde_real poly_eval(const pde_real *beta, int degree, pde_real a, pde_real
     return v;
 }
 
-/* Indicator per window pixel, max(below / ttrace - 1, |ln r| / trefl - 1), the depth
- * part clamped to [-1, dmax] (dmax reaches the detection level tdetect / ttrace - 1)
- * and the reflectance part to [-1, 1] (a step's zero crossing stays at the step); then
- * its normalised 5x5 binomial smoothing into sm. */
-static void indicate(const skin *k, pde_real ttrace, pde_real dmax, pde_real trefl, aspace *w)
+/* The raw indicator at pixel (x, y): max(below / ttrace - 1, |ln r| / trefl - 1), the
+ * depth part clamped to [-1, dmax] (dmax reaches the detection level) and the
+ * reflectance part to [-1, 1] (a step's zero crossing stays at the step). false
+ * where neither is known. *refl: the reflectance part is at its detection level. */
+static bool raw_indicator(const skin *k, int x, int y, pde_real ttrace, pde_real dmax,
+                          pde_real *v, bool *refl)
 {
-    for (int j = 0; j < k->wh; j++) {
-        for (int i = 0; i < k->ww; i++) {
-            int id = j * k->ww + i;
-            pde_real v = -PDE_R(2);
-            bool have = false;
-            pde_real p[3];
-            if (pde_wound__get(k->s, k->wx0 + i, k->wy0 + j, p)) {
-                pde_real d[3] = {p[0] - k->c[0], p[1] - k->c[1], p[2] - k->c[2]};
-                pde_real a = pde_wound__dot3(d, k->e1) / k->rho, b = pde_wound__dot3(d, k->e2) / k->rho;
-                pde_real below = poly_eval(k->beta, k->degree, a, b) - pde_wound__dot3(d, k->n);
-                v = pde_fmax(-PDE_R(1), pde_fmin(below / ttrace - PDE_R(1), dmax));
-                have = true;
-            }
-            pde_real l;
-            if (k->have_white && white_at(k->white, k->wx0 + i, k->wy0 + j, &l)) {
-                pde_real a = ((pde_real)(k->wx0 + i) - k->ax) / k->h;
-                pde_real b = ((pde_real)(k->wy0 + j) - k->ay) / k->h;
-                pde_real r = pde_fabs(l - poly_eval(k->gbeta, 2, a, b)) / trefl - PDE_R(1);
-                r = pde_fmax(-PDE_R(1), pde_fmin(r, PDE_R(1)));
-                v = have ? pde_fmax(v, r) : r;
-                have = true;
-            }
+    bool have = false;
+    pde_real p[3];
+    *v = -PDE_R(1);
+    *refl = false;
+    if (pde_wound__get(k->s, x, y, p)) {
+        pde_real d[3] = {p[0] - k->c[0], p[1] - k->c[1], p[2] - k->c[2]};
+        pde_real a = pde_wound__dot3(d, k->e1) / k->rho, b = pde_wound__dot3(d, k->e2) / k->rho;
+        pde_real below = poly_eval(k->beta, k->degree, a, b) - pde_wound__dot3(d, k->n);
+        *v = pde_fmax(-PDE_R(1), pde_fmin(below / ttrace - PDE_R(1), dmax));
+        have = true;
+    }
+    pde_real l;
+    if (k->have_white && white_at(k, x, y, &l)) {
+        pde_real a = ((pde_real)x - k->ax) / k->h, b = ((pde_real)y - k->ay) / k->h;
+        pde_real r = pde_fabs(l - poly_eval(k->gbeta, 2, a, b)) / k->trefl - PDE_R(1);
+        *refl = r > PDE_R(0);
+        r = pde_fmax(-PDE_R(1), pde_fmin(r, PDE_R(1)));
+        *v = have ? pde_fmax(*v, r) : r;
+        have = true;
+    }
+    return have;
+}
+
+/* the raw indicator on the grid, then its normalised 5x5 binomial smoothing into sm */
+static void indicate(const skin *k, const grid *g, pde_real ttrace, pde_real dmax, aspace *w)
+{
+    for (int j = 0; j < g->h; j++) {
+        for (int i = 0; i < g->w; i++) {
+            int id = j * g->w + i;
+            pde_real v;
+            bool refl;
+            bool have = raw_indicator(k, g->x0 + g->st * i, g->y0 + g->st * j, ttrace, dmax, &v, &refl);
             w->wgt[id] = have ? PDE_R(1) : PDE_R(0);
             w->ind[id] = have ? v : PDE_R(0);
         }
     }
     static const pde_real K[5] = {PDE_R(0.0625), PDE_R(0.25), PDE_R(0.375), PDE_R(0.25), PDE_R(0.0625)};
     /* horizontal: tmp1 = K * (ind wgt), tmp2 = K * wgt */
-    for (int j = 0; j < k->wh; j++) {
-        for (int i = 0; i < k->ww; i++) {
+    for (int j = 0; j < g->h; j++) {
+        for (int i = 0; i < g->w; i++) {
             pde_real a = PDE_R(0), b = PDE_R(0);
             for (int t = -2; t <= 2; t++) {
                 int ii = i + t;
-                if (ii < 0 || ii >= k->ww) continue;
-                int id = j * k->ww + ii;
+                if (ii < 0 || ii >= g->w) continue;
+                int id = j * g->w + ii;
                 a += K[t + 2] * w->ind[id] * w->wgt[id];
                 b += K[t + 2] * w->wgt[id];
             }
-            w->tmp1[j * k->ww + i] = a;
-            w->tmp2[j * k->ww + i] = b;
+            w->tmp1[j * g->w + i] = a;
+            w->tmp2[j * g->w + i] = b;
         }
     }
-    for (int j = 0; j < k->wh; j++) {
-        for (int i = 0; i < k->ww; i++) {
+    for (int j = 0; j < g->h; j++) {
+        for (int i = 0; i < g->w; i++) {
             pde_real a = PDE_R(0), b = PDE_R(0);
             for (int t = -2; t <= 2; t++) {
                 int jj = j + t;
-                if (jj < 0 || jj >= k->wh) continue;
-                a += K[t + 2] * w->tmp1[jj * k->ww + i];
-                b += K[t + 2] * w->tmp2[jj * k->ww + i];
+                if (jj < 0 || jj >= g->h) continue;
+                a += K[t + 2] * w->tmp1[jj * g->w + i];
+                b += K[t + 2] * w->tmp2[jj * g->w + i];
             }
             pde_real v = b > PDE_R(0.05) ? a / b : -PDE_R(1);
             /* no exact zeros: a crossing never falls on a node */
-            w->sm[j * k->ww + i] = v == PDE_R(0) ? -PDE_R(1e-6) : v;
+            w->sm[j * g->w + i] = v == PDE_R(0) ? -PDE_R(1e-6) : v;
         }
     }
 }
@@ -412,12 +420,12 @@ static void indicate(const skin *k, pde_real ttrace, pde_real dmax, pde_real tre
 /* ---- marching squares ------------------------------------------------------------------ */
 
 typedef struct tracer {
-    const pde_real *f;
-    int ww, wh, x0, y0;
+    const pde_real *f;     /* values on the grid */
+    grid g;
     pde_real ax, ay;       /* aim point, image coordinates */
     pde_real *xy;
     int cap, n;
-    int wind;              /* crossings of the ray y = ay, x > ax */
+    int wind;              /* crossings of the half-line y = ay, x > ax */
     pde_real px, py, fx, fy;
     bool have_prev;
 } tracer;
@@ -454,7 +462,7 @@ static void tr_emit(tracer *t, pde_real x, pde_real y)
 
 static pde_real fval(const tracer *t, int i, int j)
 {
-    return t->f[j * t->ww + i];
+    return t->f[j * t->g.w + i];
 }
 
 /* corner k of cell (ci, cj): 0 (ci,cj) 1 (ci+1,cj) 2 (ci+1,cj+1) 3 (ci,cj+1) */
@@ -470,20 +478,20 @@ static void edge_point(const tracer *t, int ci, int cj, int e, pde_real *x, pde_
     corner(ci, cj, e, &ia, &ja);
     corner(ci, cj, (e + 1) % 4, &ib, &jb);
     pde_real fa = fval(t, ia, ja), fb = fval(t, ib, jb);
-    pde_real s = fa / (fa - fb);
-    *x = (pde_real)(t->x0 + ia) + s * (pde_real)(ib - ia);
-    *y = (pde_real)(t->y0 + ja) + s * (pde_real)(jb - ja);
+    pde_real s = fa / (fa - fb), st = (pde_real)t->g.st;
+    *x = (pde_real)t->g.x0 + st * ((pde_real)ia + s * (pde_real)(ib - ia));
+    *y = (pde_real)t->g.y0 + st * ((pde_real)ja + s * (pde_real)(jb - ja));
 }
 
-/* Traces the closed zero contour through cell (ci, cj) entered by edge e. Returns 0,
- * or PDE_ERANGE when it leaves the window. */
+/* Traces the closed zero contour through cell (ci, cj) entered by edge e (edges 0 top,
+ * 1 right, 2 bottom, 3 left). Returns 0, or PDE_ERANGE when it leaves the grid. */
 static int trace(tracer *t, int ci, int cj, int e)
 {
     int c0i = ci, c0j = cj, e0 = e;
     t->n = 0;
     t->wind = 0;
     t->have_prev = false;
-    long guard = 4L * (long)t->ww * (long)t->wh + 8;
+    long guard = 4L * (long)t->g.w * (long)t->g.h + 8;
     for (;;) {
         pde_real x, y;
         edge_point(t, ci, cj, e, &x, &y);
@@ -517,7 +525,7 @@ static int trace(tracer *t, int ci, int cj, int e)
         ci += di[ex];
         cj += dj[ex];
         e = (ex + 2) % 4;
-        if (ci < 0 || cj < 0 || ci > t->ww - 2 || cj > t->wh - 2) {
+        if (ci < 0 || cj < 0 || ci > t->g.w - 2 || cj > t->g.h - 2) {
             return PDE_ERANGE;
         }
         if ((ci == c0i && cj == c0j && e == e0) || --guard < 0) {
@@ -533,15 +541,15 @@ static int find_contour(tracer *t, int si, int sj)
 {
     int i = si;
     for (;;) {
-        while (i + 1 < t->ww && !(fval(t, i, sj) > PDE_R(0) && !(fval(t, i + 1, sj) > PDE_R(0)))) {
+        while (i + 1 < t->g.w && !(fval(t, i, sj) > PDE_R(0) && !(fval(t, i + 1, sj) > PDE_R(0)))) {
             i++;
         }
-        if (i + 1 >= t->ww) {
+        if (i + 1 >= t->g.w) {
             return PDE_ERANGE;
         }
         /* the crossing is on the edge (i, sj)-(i+1, sj): top edge of the cell below, or
-         * bottom edge of the cell above on the window's last row */
-        int err = sj + 1 < t->wh ? trace(t, i, sj, 0) : trace(t, i, sj - 1, 2);
+         * bottom edge of the cell above on the grid's last row */
+        int err = sj + 1 < t->g.h ? trace(t, i, sj, 0) : trace(t, i, sj - 1, 2);
         if (err) {
             return err;
         }
@@ -552,31 +560,65 @@ static int find_contour(tracer *t, int si, int sj)
     }
 }
 
-/* The region inside the contour holds at least 4 pixels at the detection level: below
- * the skin by tdetect (raw depth indicator >= dlev) or of other reflectance. */
-static bool detected(const skin *k, aspace *w, const pde_real *xy, int n, pde_real dlev)
+/* The region inside the contour holds at least 4 grid nodes at the detection level:
+ * below the skin by the detection depth (raw depth indicator >= dlev) or of other
+ * reflectance. */
+static bool detected(const skin *k, const grid *g, aspace *w, const pde_real *xy, int n,
+                     pde_real ttrace, pde_real dmax, pde_real dlev)
 {
-    int hits = 0;
-    for (int j = 0; j < k->wh && hits < 4; j++) {
-        pde_wound__wind_row(xy, n, (pde_real)k->wx0, (pde_real)(k->wy0 + j), k->ww, w->wind);
-        for (int i = 0; i < k->ww; i++) {
-            if (w->wind[i] == 0 || w->wgt[j * k->ww + i] <= PDE_R(0)) {
+    int hits = 0, span = (g->w - 1) * g->st + 1;
+    for (int j = 0; j < g->h && hits < 4; j++) {
+        pde_wound__wind_row(xy, n, (pde_real)g->x0, (pde_real)(g->y0 + g->st * j), span, w->wind);
+        for (int i = 0; i < g->w; i++) {
+            if (w->wind[g->st * i] == 0) {
                 continue;
             }
-            pde_real v = w->ind[j * k->ww + i];
-            pde_real l;
-            bool refl = false;
-            if (k->have_white && white_at(k->white, k->wx0 + i, k->wy0 + j, &l)) {
-                pde_real a = ((pde_real)(k->wx0 + i) - k->ax) / k->h;
-                pde_real b = ((pde_real)(k->wy0 + j) - k->ay) / k->h;
-                refl = pde_fabs(l - poly_eval(k->gbeta, 2, a, b)) > k->trefl;
-            }
-            if (v >= dlev * (PDE_R(1) - PDE_R(1e-6)) || refl) {
+            pde_real v;
+            bool refl;
+            if (raw_indicator(k, g->x0 + g->st * i, g->y0 + g->st * j, ttrace, dmax, &v, &refl) &&
+                (v >= dlev * (PDE_R(1) - PDE_R(1e-6)) || refl)) {
                 hits++;
             }
         }
     }
     return hits >= 4;
+}
+
+/* The indicator on grid g and the contour round the aim point (ai, aj). Returns
+ * PDE_WOUND_AUTO_OK or the reason it failed. */
+static int region(const skin *k, const grid *g, aspace *w, tracer *t, int ai, int aj,
+                  pde_real ttrace, pde_real dmax, pde_real dlev)
+{
+    indicate(k, g, ttrace, dmax, w);
+    t->f = w->sm;
+    t->g = *g;
+    /* start from the strongest node within 2 px of the aim point */
+    int si = -1, sj = -1;
+    pde_real best = PDE_R(0);
+    for (int j = 0; j < g->h; j++) {
+        int y = g->y0 + g->st * j;
+        if (y < aj - 2 || y > aj + 2) continue;
+        for (int i = 0; i < g->w; i++) {
+            int x = g->x0 + g->st * i;
+            if (x < ai - 2 || x > ai + 2) continue;
+            pde_real v = w->sm[j * g->w + i];
+            if (v > best) {
+                best = v;
+                si = i;
+                sj = j;
+            }
+        }
+    }
+    if (si < 0) {
+        return PDE_WOUND_AUTO_NO_REGION;
+    }
+    if (find_contour(t, si, sj) != 0) {
+        return PDE_WOUND_AUTO_OPEN;
+    }
+    if (t->n <= t->cap && !detected(k, g, w, t->xy, t->n, ttrace, dmax, dlev)) {
+        return PDE_WOUND_AUTO_NO_REGION;
+    }
+    return PDE_WOUND_AUTO_OK;
 }
 
 /* ---- the proposal ------------------------------------------------------------------------ */
@@ -587,6 +629,11 @@ static int give(pde_wound_auto_info *info, int reason, int code)
         info->reason = reason;
     }
     return code;
+}
+
+static int code_of(int reason)
+{
+    return reason == PDE_WOUND_AUTO_OPEN ? PDE_ERANGE : PDE_EDEGEN;
 }
 
 int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
@@ -618,22 +665,31 @@ int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
     skin k;
     pde_memset(&k, 0, sizeof(k));
     k.s = surf;
-    k.white = white;
     k.ax = p->aim_x;
     k.ay = p->aim_y;
     k.h = (pde_real)A.h;
     k.degree = A.degree;
     int ai = (int)pde_round(p->aim_x), aj = (int)pde_round(p->aim_y);
-    k.wx0 = pde_imax(0, ai - A.h);
-    k.wy0 = pde_imax(0, aj - A.h);
-    k.ww = pde_imin(surf->width - 1, ai + A.h) - k.wx0 + 1;
-    k.wh = pde_imin(surf->height - 1, aj + A.h) - k.wy0 + 1;
-    if (k.ww < 8 || k.wh < 8) {
+    k.fx0 = pde_imax(0, ai - A.h);
+    k.fy0 = pde_imax(0, aj - A.h);
+    k.fw = pde_imin(surf->width - 1, ai + A.h) - k.fx0 + 1;
+    k.fh = pde_imin(surf->height - 1, aj + A.h) - k.fy0 + 1;
+    if (k.fw < 8 || k.fh < 8) {
         return give(info, PDE_WOUND_AUTO_OUTSIDE, PDE_ERANGE);
     }
     pde_wound__arena ar = {work, 0, work_size};
     aspace w;
-    carve(&ar, k.ww * k.wh, k.ww, &w);
+    carve(&ar, k.fw * k.fh, k.fw, &w);
+    if (white != NULL && white->data != NULL) {
+        for (int j = 0; j < k.fh; j++) {
+            const pde_real *row = white->data + (size_t)(k.fy0 + j) * (size_t)white->stride + (size_t)k.fx0;
+            for (int i = 0; i < k.fw; i++) {
+                pde_real v = row[i];
+                w.lw[j * k.fw + i] = pde_isfinite(v) && v > PDE_R(0) ? pde_log(v) : pde_nan();
+            }
+        }
+        k.lw = w.lw;
+    }
 
     /* something valid at the aim point */
     int valid_near = 0;
@@ -649,72 +705,75 @@ int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
 
     tracer t;
     pde_memset(&t, 0, sizeof(t));
-    t.f = w.sm;
-    t.ww = k.ww;
-    t.wh = k.wh;
-    t.x0 = k.wx0;
-    t.y0 = k.wy0;
     t.ax = p->aim_x;
     t.ay = p->aim_y;
     t.xy = xy;
     t.cap = cap;
-    pde_real tdetect = A.depth, ttrace = A.trace, trefl = A.refl;
+    pde_real tdetect = A.depth, ttrace = A.trace;
     int ns = 0;
+    grid g0 = {k.fx0, k.fy0, k.fw, k.fh, 1};
+    if (k.fw >= 96 && k.fh >= 96) {
+        g0.st = 2;
+        g0.w = (k.fw - 1) / 2 + 1;
+        g0.h = (k.fh - 1) / 2 + 1;
+    }
     for (int pass = 0; pass < 2; pass++) {
         if (pass == 0) {
             ns = collect(&k, PDE_R(0.5) * k.h, k.h, NULL, w.sidx);
         } else {
-            /* refit outside the first region (its inside and where the indicator is near
-             * the threshold): exclusion marks in tmp1 */
-            for (int q = 0; q < k.ww * k.wh; q++) {
-                w.tmp1[q] = w.sm[q] > -PDE_R(0.5) ? PDE_R(1) : PDE_R(0);
-            }
-            if (t.n <= cap) {
-                for (int j = 0; j < k.wh; j++) {
-                    pde_wound__wind_row(xy, t.n, (pde_real)k.wx0, (pde_real)(k.wy0 + j), k.ww, w.wind);
-                    for (int i = 0; i < k.ww; i++) {
-                        if (w.wind[i] != 0) w.tmp1[j * k.ww + i] = PDE_R(1);
-                    }
+            /* refit outside the first region: its inside and where its indicator was
+             * near the threshold, marked at full resolution in tmp1 */
+            for (int j = 0; j < k.fh; j++) {
+                int gj = pde_imin(g0.h - 1, (j + g0.st / 2) / g0.st);
+                if (t.n <= cap) {
+                    pde_wound__wind_row(xy, t.n, (pde_real)k.fx0, (pde_real)(k.fy0 + j), k.fw, w.wind);
+                }
+                for (int i = 0; i < k.fw; i++) {
+                    int gi = pde_imin(g0.w - 1, (i + g0.st / 2) / g0.st);
+                    bool ex = w.sm[gj * g0.w + gi] > -PDE_R(0.5) || (t.n <= cap && w.wind[i] != 0);
+                    w.tmp1[j * k.fw + i] = ex ? PDE_R(1) : PDE_R(0);
                 }
             }
             ns = collect(&k, PDE_R(0), PDE_R(2) * k.h, w.tmp1, w.sidx);
         }
         err = fit_skin(&k, w.sidx, ns, &w);
-        if (err) {
-            return give(info, PDE_WOUND_AUTO_NOT_ON_SKIN, PDE_EEMPTY);
-        }
-        if (k.scale > PDE_R(1.5)) {
+        if (err || k.scale > PDE_R(1.5)) {
             return give(info, PDE_WOUND_AUTO_NOT_ON_SKIN, PDE_EEMPTY);
         }
         tdetect = pde_fmax(A.depth, PDE_R(5) * k.scale);
         ttrace = pde_fmin(tdetect, pde_fmax(A.trace, PDE_R(3) * k.scale));
-        trefl = pde_fmax(A.refl, k.have_white ? PDE_R(5) * k.gscale : PDE_R(0));
-        k.trefl = trefl;
-        indicate(&k, ttrace, pde_fmax(PDE_R(1), tdetect / ttrace - PDE_R(1)), trefl, &w);
-        /* start from the strongest node near the aim point */
-        int si = -1, sj = -1;
-        pde_real best = PDE_R(0);
-        for (int j = aj - 2; j <= aj + 2; j++) {
-            for (int i = ai - 2; i <= ai + 2; i++) {
-                int li = i - k.wx0, lj = j - k.wy0;
-                if (li < 0 || lj < 0 || li >= k.ww || lj >= k.wh) continue;
-                pde_real v = w.sm[lj * k.ww + li];
-                if (v > best) {
-                    best = v;
-                    si = li;
-                    sj = lj;
+        k.trefl = pde_fmax(A.refl, k.have_white ? PDE_R(5) * k.gscale : PDE_R(0));
+        pde_real dlev = tdetect / ttrace - PDE_R(1), dmax = pde_fmax(PDE_R(1), dlev);
+        int reason;
+        if (pass == 0) {
+            reason = region(&k, &g0, &w, &t, ai, aj, ttrace, dmax, dlev);
+        } else {
+            /* the margin lies near the first contour: trace it at full resolution on that
+             * contour's bounding box, padded, and on the whole window only if it reaches
+             * the box's edge */
+            grid g1 = {k.fx0, k.fy0, k.fw, k.fh, 1};
+            grid box = g1;
+            if (t.n <= cap) {
+                pde_real bx0 = xy[0], bx1 = xy[0], by0 = xy[1], by1 = xy[1];
+                for (int q = 1; q < t.n; q++) {
+                    bx0 = pde_fmin(bx0, xy[2 * q]);
+                    bx1 = pde_fmax(bx1, xy[2 * q]);
+                    by0 = pde_fmin(by0, xy[2 * q + 1]);
+                    by1 = pde_fmax(by1, xy[2 * q + 1]);
                 }
+                int pad = pde_imax(12, (int)(PDE_R(0.25) * pde_fmax(bx1 - bx0, by1 - by0)));
+                box.x0 = pde_imax(k.fx0, (int)pde_floor(bx0) - pad);
+                box.y0 = pde_imax(k.fy0, (int)pde_floor(by0) - pad);
+                box.w = pde_imin(k.fx0 + k.fw - 1, (int)pde_floor(bx1) + 1 + pad) - box.x0 + 1;
+                box.h = pde_imin(k.fy0 + k.fh - 1, (int)pde_floor(by1) + 1 + pad) - box.y0 + 1;
+            }
+            reason = region(&k, &box, &w, &t, ai, aj, ttrace, dmax, dlev);
+            if (reason == PDE_WOUND_AUTO_OPEN && (box.w != g1.w || box.h != g1.h)) {
+                reason = region(&k, &g1, &w, &t, ai, aj, ttrace, dmax, dlev);
             }
         }
-        if (si < 0) {
-            return give(info, PDE_WOUND_AUTO_NO_REGION, PDE_EDEGEN);
-        }
-        err = find_contour(&t, si, sj);
-        if (err) {
-            return give(info, PDE_WOUND_AUTO_OPEN, PDE_ERANGE);
-        }
-        if (t.n <= cap && !detected(&k, &w, xy, t.n, tdetect / ttrace - PDE_R(1))) {
-            return give(info, PDE_WOUND_AUTO_NO_REGION, PDE_EDEGEN);
+        if (reason != PDE_WOUND_AUTO_OK) {
+            return give(info, reason, code_of(reason));
         }
     }
     if (info != NULL) {
@@ -722,7 +781,7 @@ int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
         info->reflectance_scale = k.have_white ? k.gscale : PDE_R(0);
         info->depth_threshold_mm = tdetect;
         info->trace_depth_mm = ttrace;
-        info->reflectance_threshold = k.have_white ? trefl : PDE_R(0);
+        info->reflectance_threshold = k.have_white ? k.trefl : PDE_R(0);
         info->skin_samples = ns;
     }
     *n_out = t.n;

@@ -104,22 +104,25 @@ static void carve(pde_wound__arena *a, const wlayout *L, wspace *w)
     w->blk = pde_wound__take(a, sizeof(pde_real) * 4u * (size_t)L->nblk);
 }
 
-int pde_wound_workspace_size(const pde_wound_input *in, size_t *size)
+/* checks the input and sizes its workspace */
+static int size_of(const pde_wound_input *in, wlayout *L, size_t *size)
 {
-    if (size == NULL) {
-        return PDE_EINVAL;
-    }
     int err = input_check(in);
     if (err) {
         return err;
     }
-    wlayout L;
-    layout_of(in, &L);
+    layout_of(in, L);
     pde_wound__arena a = {NULL, 0, 0};
     wspace w;
-    carve(&a, &L, &w);
+    carve(&a, L, &w);
     *size = a.used;
     return 0;
+}
+
+int pde_wound_workspace_size(const pde_wound_input *in, size_t *size)
+{
+    wlayout L;
+    return size == NULL ? PDE_EINVAL : size_of(in, &L, size);
 }
 
 void pde_wound_ruler(pde_real length_mm, pde_real width_mm, pde_real max_depth_mm,
@@ -680,21 +683,17 @@ int pde_wound_measure(const pde_wound_input *in, void *work, size_t work_size,
     if (out == NULL) {
         return PDE_EINVAL;
     }
-    int err = input_check(in);
+    wlayout L;
+    size_t need = 0;
+    int err = size_of(in, &L, &need);
     if (err) {
         return err;
     }
-    wlayout L;
-    layout_of(in, &L);
-    pde_wound__arena a = {NULL, 0, 0};
-    wspace w;
-    carve(&a, &L, &w);
-    if (work == NULL || work_size < a.used) {
+    if (work == NULL || work_size < need) {
         return PDE_ENOSPC;
     }
-    a.base = work;
-    a.size = work_size;
-    a.used = 0;
+    pde_wound__arena a = {work, 0, work_size};
+    wspace w;
     carve(&a, &L, &w);
 
     int m = 0;

@@ -178,15 +178,17 @@ static void ray_cylinder(const scene *s, double dx, double dy, double *zl, doubl
     if (cyl_depth(s, th, t * dy) <= 0) {
         return;
     }
+    /* march to the first step inside the tissue (0.05 mm steps skip at most slivers
+     * thinner than that at the rim), then bisect */
     double lo = t, hi = t;
-    for (int k = 0; k < 4000; k++) {
-        hi = t + 0.01 * (k + 1);
+    for (int k = 0; k < 800; k++) {
+        hi = t + 0.05 * (k + 1);
         if (cyl_inside(s, hi, dx, dy) <= 0) {
             break;
         }
         lo = hi;
     }
-    for (int k = 0; k < 60; k++) {
+    for (int k = 0; k < 48; k++) {
         double mid = 0.5 * (lo + hi);
         if (cyl_inside(s, mid, dx, dy) <= 0) {
             hi = mid;
@@ -980,6 +982,19 @@ static double auto_area(auto_scene *a, const pde_real *xy, int n)
 #define AUTO_CAP 4096
 #define AUTO_HALF ((int)(11.5 * FOCAL / 150.0))
 
+/* proposes a margin aimed dx_mm right of the wound's centre; checks that it is a valid
+ * outline and returns the lid area it encloses */
+static double auto_found(auto_scene *a, double dx_mm, pde_real *xy, int *n, pde_wound_auto_info *info)
+{
+    pde_real ax, ay;
+    auto_aim(a, &ax, &ay);
+    ax += (pde_real)(dx_mm * a->s.f / a->s.z0);
+    assert_ok(auto_run(a, ax, ay, AUTO_HALF, xy, AUTO_CAP, n, info));
+    assert_int_equal(info->reason, PDE_WOUND_AUTO_OK);
+    assert_int_equal(pde_wound_margin_check(xy, *n, a->g.w, a->g.h, NULL), 0);
+    return auto_area(a, xy, *n);
+}
+
 static void test_auto_margin_finds_a_cavity_below_the_skin(void **state)
 {
     auto_scene a;
@@ -987,14 +1002,8 @@ static void test_auto_margin_finds_a_cavity_below_the_skin(void **state)
     static pde_real xy[2 * AUTO_CAP];
     int n = 0;
     pde_wound_auto_info info;
-    pde_real ax, ay;
-    auto_aim(&a, &ax, &ay);
     /* a clinician aims roughly: 1 mm off centre */
-    ax += (pde_real)(1.0 * a.s.f / a.s.z0);
-    assert_ok(auto_run(&a, ax, ay, AUTO_HALF, xy, AUTO_CAP, &n, &info));
-    assert_int_equal(info.reason, PDE_WOUND_AUTO_OK);
-    assert_int_equal(pde_wound_margin_check(xy, n, a.g.w, a.g.h, NULL), 0);
-    double area = auto_area(&a, xy, n), truth = M_PI * a.s.A * a.s.B;
+    double area = auto_found(&a, 1.0, xy, &n, &info), truth = M_PI * a.s.A * a.s.B;
     print_message("  auto margin, cavity 3 mm (%s): %d vertices, area %.3f vs %.3f (%+.2f%%), skin scale "
                   "%.3f mm, detection %.2f mm, trace %.2f mm, %d samples\n", TEST_REAL_NAME, n, area, truth,
                   100 * (area / truth - 1), (double)info.skin_scale_mm, (double)info.depth_threshold_mm,
@@ -1012,16 +1021,14 @@ static void test_auto_margin_finds_a_shallow_wound_by_its_reflectance(void **sta
     static pde_real xy[2 * AUTO_CAP];
     int n = 0;
     pde_wound_auto_info info;
-    pde_real ax, ay;
-    auto_aim(&a, &ax, &ay);
-    assert_ok(auto_run(&a, ax, ay, AUTO_HALF, xy, AUTO_CAP, &n, &info));
-    assert_int_equal(pde_wound_margin_check(xy, n, a.g.w, a.g.h, NULL), 0);
-    double area = auto_area(&a, xy, n), truth = M_PI * a.s.A * a.s.B;
+    double area = auto_found(&a, 0.0, xy, &n, &info), truth = M_PI * a.s.A * a.s.B;
     print_message("  auto margin, 0.2 mm deep, by reflectance (%s): %d vertices, area %.3f vs %.3f (%+.2f%%), "
                   "reflectance scale %.3f, threshold %.2f\n", TEST_REAL_NAME, n, area, truth,
                   100 * (area / truth - 1), (double)info.reflectance_scale, (double)info.reflectance_threshold);
     assert_rel(area, truth, 0.02, 1.0);
     /* without the white frame the same wound is too shallow to find */
+    pde_real ax, ay;
+    auto_aim(&a, &ax, &ay);
     free(a.white);
     a.white = NULL;
     assert_int_equal(auto_run(&a, ax, ay, AUTO_HALF, xy, AUTO_CAP, &n, &info), PDE_EDEGEN);

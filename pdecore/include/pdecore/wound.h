@@ -212,7 +212,7 @@ int pde_wound_workspace_size(const pde_wound_input *in, size_t *size);
  *   PDE_EEMPTY  the lid is invalid on a triangle the margin covers or crosses, or the
  *               bed is valid on less than min_valid_fraction of the inside;
  *   PDE_ENOSPC  work_size is below pde_wound_workspace_size;
- *   PDE_EDEGEN  the lifted margin is degenerate (zero length) or lies behind the camera.
+ *   PDE_EDEGEN  the lifted margin or the covered lid area is degenerate (zero).
  * Nothing is written to *m on failure.
  * Cost: O(n x rows of the margin) + O(pixels in the margin's bounding box) + O(P^2)
  * worst case for the length over P lifted points (pruned, near O(P log P) in practice). */
