@@ -312,8 +312,10 @@ void sim_renderer_timing(const sim_renderer *r, double *geom_s, double *frames_s
 /* value noise in [-1, 1] on a lattice of `scale` mm */
 static double vnoise(uint64_t seed, double x, double y)
 {
-    double fx = floor(x), fy = floor(y);
-    int64_t ix = (int64_t)fx, iy = (int64_t)fy;
+    int64_t ix = (int64_t)x, iy = (int64_t)y;
+    ix -= x < (double)ix;
+    iy -= y < (double)iy;
+    double fx = (double)ix, fy = (double)iy;
     double ax = x - fx, ay = y - fy;
     ax = ax * ax * (3.0 - 2.0 * ax);
     ay = ay * ay * (3.0 - 2.0 * ay);
@@ -326,16 +328,41 @@ static double vnoise(uint64_t seed, double x, double y)
     return a + (b - a) * ay;
 }
 
-static bool project_proj(const pde_rig *rig, const double Xc[3], double *u, double *v, double *zp)
+/* The projector coordinates of a camera-frame point and their gradients with respect
+ * to the point (the lens model differentiated: pinhole, Brown-Conrady, rig). */
+static bool project_jac(const pde_rig *rig, const double Xc[3], double *u, double *v, double *zp,
+                        double Ju[3], double Jv[3])
 {
     pde_real Xcr[3] = {Xc[0], Xc[1], Xc[2]}, Xp[3], uu, vv;
     pde_rig_to_projector(rig, Xcr, Xp);
     *zp = Xp[2];
-    if (pde_lens_project(&rig->projector, Xp, &uu, &vv) != 0) {
+    const pde_lens *L = &rig->projector;
+    if (pde_lens_project(L, Xp, &uu, &vv) != 0) {
         return false;
     }
     *u = uu;
     *v = vv;
+    double iz = 1.0 / Xp[2], x = Xp[0] * iz, y = Xp[1] * iz;
+    const pde_real *k = L->dist;
+    double r2 = x * x + y * y;
+    double rad = 1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]));
+    double drad = k[0] + r2 * (2.0 * k[1] + 3.0 * r2 * k[4]); /* d rad / d r^2 */
+    double xdx = rad + 2.0 * x * x * drad + 2.0 * k[2] * y + 6.0 * k[3] * x;
+    double xdy = 2.0 * x * y * drad + 2.0 * k[2] * x + 2.0 * k[3] * y;
+    double ydx = 2.0 * x * y * drad + 2.0 * k[2] * x + 2.0 * k[3] * y;
+    double ydy = rad + 2.0 * y * y * drad + 6.0 * k[2] * y + 2.0 * k[3] * x;
+    /* d(x, y)/d Xp: x = Xp/Zp, y = Yp/Zp */
+    double gx[3] = {iz, 0.0, -x * iz}, gy[3] = {0.0, iz, -y * iz};
+    double gu[3], gv[3];
+    for (int a = 0; a < 3; a++) {
+        gu[a] = L->fx * (xdx * gx[a] + xdy * gy[a]);
+        gv[a] = L->fy * (ydx * gx[a] + ydy * gy[a]);
+    }
+    /* d Xp / d Xc = R */
+    for (int a = 0; a < 3; a++) {
+        Ju[a] = gu[0] * rig->R[a] + gu[1] * rig->R[3 + a] + gu[2] * rig->R[6 + a];
+        Jv[a] = gv[0] * rig->R[a] + gv[1] * rig->R[3 + a] + gv[2] * rig->R[6 + a];
+    }
     return true;
 }
 
@@ -429,8 +456,8 @@ int sim_renderer_set_pose(sim_renderer *r, const sim_rigid *motion)
             }
             g->alb[p] = (float)(as + (ab - as) * bf);
             /* the projector */
-            double u, v, zp;
-            if (!project_proj(rig, Xc, &u, &v, &zp) || !isfinite(u) || !isfinite(v) ||
+            double u, v, zp, Ju[3], Jv[3];
+            if (!project_jac(rig, Xc, &u, &v, &zp, Ju, Jv) || !isfinite(u) || !isfinite(v) ||
                 fabs(u) > 1e5 || fabs(v) > 1e5) {
                 continue;
             }
@@ -474,16 +501,7 @@ int sim_renderer_set_pose(sim_renderer *r, const sim_rigid *motion)
                 T1[a] /= tl;
             }
             sim_cross3(nc, T1, T2);
-            const double eps = 1e-3;
-            double X1[3], X2[3], u1, v1, u2, v2, zz;
-            for (int a = 0; a < 3; a++) {
-                X1[a] = Xc[a] + eps * T1[a];
-                X2[a] = Xc[a] + eps * T2[a];
-            }
-            if (!project_proj(rig, X1, &u1, &v1, &zz) || !project_proj(rig, X2, &u2, &v2, &zz)) {
-                continue;
-            }
-            double J00 = (u1 - u) / eps, J01 = (u2 - u) / eps, J10 = (v1 - v) / eps, J11 = (v2 - v) / eps;
+            double J00 = sim_dot3(Ju, T1), J01 = sim_dot3(Ju, T2), J10 = sim_dot3(Jv, T1), J11 = sim_dot3(Jv, T2);
             double ssu2 = ss_mm * ss_mm * (J00 * J00 + J01 * J01);
             double ssv2 = ss_mm * ss_mm * (J10 * J10 + J11 * J11);
             double pu2 = 0, pv2 = 0;

@@ -1,0 +1,51 @@
+/*
+ * Writing a simulated capture directory (docs/capture-format.md) with its truth: the
+ * frames of a pattern set rendered over the hand's trajectory, capture.json through
+ * hal/capture.h, truth_depth.pfm, truth_mask.pgm, photo.ppm, and woundsim.json (the
+ * scene, the optics, the seed and the stated numerical error of each truth metric; a
+ * file the capture format does not list, so readers ignore it).
+ */
+#ifndef WOUNDSIM_EXPORT_H
+#define WOUNDSIM_EXPORT_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "pdecore/pattern.h"
+#include "sim/render.h"
+#include "sim/scene.h"
+#include "sim/truth.h"
+
+typedef struct sim_export_opts {
+    const pde_pattern *patterns;  /* NULL: pde_pattern_standard_set */
+    int npatterns;
+    double trace_jitter_mm;       /* outline_px: 0 = the true margin */
+    uint64_t seed;                /* sensor noise, tremor, trace jitter */
+    int64_t frame_period_us;      /* default 16667 (60 Hz) */
+    uint32_t exposure_us;         /* default 4000 */
+    int truth_resolution;         /* default SIM_TRUTH_RES_DEFAULT */
+    int margin_vertices;          /* truth.margin_px, default 360 */
+    int outline_vertices;         /* outline_px, default 120 */
+    bool photo;                   /* write photo.ppm (default true) */
+    const char *captured_at;      /* NULL: "2026-01-01T00:00:00Z" (fixed, so that the
+                                     same arguments give the same bytes) */
+} sim_export_opts;
+
+typedef struct sim_export_result {
+    sim_truth truth;
+    int nframes;
+    int poses;                    /* geometry passes */
+    double truth_cpu_s, geom_cpu_s, frames_cpu_s, write_cpu_s, total_cpu_s;
+    double total_wall_s;
+} sim_export_result;
+
+void sim_export_defaults(sim_export_opts *o);
+
+/* Renders and writes the capture of a prepared scene into dir (created if missing;
+ * existing files of the same names are replaced). Returns 0, or -1 with a one-line
+ * reason in err. res may be NULL. */
+int sim_export_capture(const sim_scene *sc, const sim_optics *optics, const sim_export_opts *o,
+                       const char *dir, sim_export_result *res, char *err, size_t errlen);
+
+#endif

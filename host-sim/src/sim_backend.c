@@ -1,0 +1,173 @@
+/*
+ * The simulator as a named HAL backend (hal/backend.h): "sim:SCENE[,KEY=VALUE...]",
+ * so that woundscan measures a simulated wound through the same HAL as the device.
+ *   SCENE        a built-in scene name or a scene file (*.json)
+ *   seed=S       noise, tremor and fault seed (default 1)
+ *   noise=L      realism level 0..3 (default 2)
+ *   latency=N    projector latency in frames (sync off by N)
+ *   pgamma=G     the projector emits v^G (gamma error at the source)
+ *   expo=F       exposure multiplier (saturation)
+ *   drift=X/Y/Z  scene drift, mm/s
+ *   and any fault of sim_fault_parse (drop=0.1, dup=@3, sync=1, ...), which wraps the
+ *   simulated camera in the fault injector.
+ */
+#include "hal/backend.h"
+#include "sim/fault.h"
+#include "sim/scene.h"
+#include "sim/simhal.h"
+#include "sim/util.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct sim_backend_state {
+    sim_scene scene;
+    sim_device dev;
+    sim_fault fault;
+    bool faulty;
+} sim_backend_state;
+
+static int parse_num(const char *key, const char *v, double lo, double hi, double *out, char *err,
+                     size_t errlen)
+{
+    char *end;
+    errno = 0;
+    double d = strtod(v, &end);
+    if (*v == '\0' || *end || errno || !(d >= lo && d <= hi)) {
+        return sim_fail(err, errlen, "sim: %s=%s: expected a number in [%g, %g]", key, v, lo, hi);
+    }
+    *out = d;
+    return 0;
+}
+
+static int sim_open(const char *arg, hal_device *dev, char *err, size_t errlen)
+{
+    char buf[1024];
+    if (strlen(arg) >= sizeof buf || arg[0] == '\0') {
+        sim_fail(err, errlen, "sim: expected sim:SCENE[,seed=S][,noise=L][,FAULT=...]");
+        return HAL_EINVAL;
+    }
+    strcpy(buf, arg);
+    sim_backend_state *st = calloc(1, sizeof *st);
+    if (st == NULL) {
+        return HAL_ENOMEM;
+    }
+    char *save = NULL, *tok = strtok_r(buf, ",", &save);
+    char inner[256];
+    if (strstr(tok, ".json") != NULL) {
+        sim_scene_default(&st->scene);
+        if (sim_scene_load(tok, &st->scene, inner, sizeof inner) != 0) {
+            free(st);
+            sim_fail(err, errlen, "sim: %s", inner);
+            return HAL_EINVAL;
+        }
+    } else if (sim_scene_builtin(tok, &st->scene) != 0) {
+        free(st);
+        sim_fail(err, errlen, "sim: '%s' is not a built-in scene (woundsim scenes lists them)", tok);
+        return HAL_EINVAL;
+    }
+    uint64_t seed = 1;
+    int noise = 2;
+    sim_device_knobs knobs;
+    memset(&knobs, 0, sizeof knobs);
+    sim_fault_config fc;
+    sim_fault_config_none(&fc);
+    char faults[1024] = "";
+    for (tok = strtok_r(NULL, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save)) {
+        char *eq = strchr(tok, '=');
+        double d;
+        int rc = 0;
+        if (eq == NULL) {
+            rc = sim_fail(err, errlen, "sim: '%s': expected KEY=VALUE", tok);
+        } else if (strncmp(tok, "seed=", 5) == 0) {
+            rc = parse_num("seed", eq + 1, 0, 9007199254740992.0, &d, err, errlen);
+            seed = (uint64_t)d;
+        } else if (strncmp(tok, "noise=", 6) == 0) {
+            rc = parse_num("noise", eq + 1, 0, 3, &d, err, errlen);
+            noise = (int)d;
+        } else if (strncmp(tok, "latency=", 8) == 0) {
+            rc = parse_num("latency", eq + 1, 0, 8, &d, err, errlen);
+            knobs.latency_frames = (int)d;
+        } else if (strncmp(tok, "pgamma=", 7) == 0) {
+            rc = parse_num("pgamma", eq + 1, 0.1, 10, &knobs.gamma, err, errlen);
+        } else if (strncmp(tok, "expo=", 5) == 0) {
+            rc = parse_num("expo", eq + 1, 0.01, 100, &knobs.exposure_gain, err, errlen);
+        } else if (strncmp(tok, "drift=", 6) == 0) {
+            if (sscanf(eq + 1, "%lf/%lf/%lf", &knobs.drift_mm_s[0], &knobs.drift_mm_s[1],
+                       &knobs.drift_mm_s[2]) != 3) {
+                rc = sim_fail(err, errlen, "sim: drift=%s: expected X/Y/Z in mm/s", eq + 1);
+            }
+        } else {
+            size_t used = strlen(faults);
+            if (used + strlen(tok) + 2 >= sizeof faults) {
+                rc = sim_fail(err, errlen, "sim: too many options");
+            } else {
+                snprintf(faults + used, sizeof faults - used, "%s%s", used ? "," : "", tok);
+            }
+        }
+        if (rc) {
+            free(st);
+            return HAL_EINVAL;
+        }
+    }
+    st->scene.seed = seed;
+    if (sim_scene_prepare(&st->scene, inner, sizeof inner) != 0) {
+        free(st);
+        sim_fail(err, errlen, "sim: %s", inner);
+        return HAL_EINVAL;
+    }
+    fc.seed = seed ^ 0x5eedull;
+    if (faults[0] != '\0' && sim_fault_parse(&fc, faults, inner, sizeof inner) != 0) {
+        free(st);
+        sim_fail(err, errlen, "sim: %s", inner);
+        return HAL_EINVAL;
+    }
+    sim_optics o;
+    sim_optics_level(noise, &o);
+    if (sim_device_init(&st->dev, &st->scene, &o, seed, inner, sizeof inner) != 0) {
+        free(st);
+        sim_fail(err, errlen, "sim: %s", inner);
+        return HAL_ENOMEM;
+    }
+    sim_device_set_knobs(&st->dev, &knobs);
+    dev->camera = sim_device_camera(&st->dev);
+    if (faults[0] != '\0') {
+        sim_fault_init(&st->fault, dev->camera, &fc);
+        dev->camera = sim_fault_camera(&st->fault);
+        st->faulty = true;
+    }
+    dev->projector = sim_device_projector(&st->dev);
+    dev->clock = sim_device_clock(&st->dev);
+    dev->patterns = NULL;
+    dev->npatterns = 0;
+    dev->rig = &st->scene.rig;
+    dev->black_level = st->scene.sensor.black_level;
+    dev->backend_state = st;
+    return 0;
+}
+
+static void sim_close(hal_device *dev)
+{
+    sim_backend_state *st = dev->backend_state;
+    if (st == NULL) {
+        return;
+    }
+    if (st->faulty) {
+        sim_fault_free(&st->fault);
+    }
+    sim_device_free(&st->dev);
+    free(st);
+    dev->backend_state = NULL;
+}
+
+static const hal_backend g_sim_backend = {
+    "sim", "sim:SCENE[,seed=S][,noise=0..3][,latency=N][,pgamma=G][,expo=F][,drift=X/Y/Z][,drop=P|@K|%N,...]",
+    sim_open, sim_close};
+
+__attribute__((constructor)) static void sim_backend_register(void)
+{
+    hal_backend_register(&g_sim_backend);
+}
