@@ -77,7 +77,7 @@ static const char *const g_suite_help =
 
 static const char *const g_sheet_help =
     "usage: woundsim sheet CAPTURE --png OUT.png [--cols N] [--shrink N]\n"
-    "Draws every frame of a capture shrunk (default 4x) with its pattern, then the truth\n"
+    "Draws a contact sheet (PNG): every frame of a capture shrunk (default 4x) with its pattern, then the truth\n"
     "depth map and the photo, the true margin (green) and the outline (red) drawn over the\n"
     "first frame and the depth map.\n";
 
@@ -889,7 +889,7 @@ out:
 int woundsim_main(int argc, char **argv, FILE *out, FILE *errs)
 {
     if (argc < 2) {
-        fputs(g_usage, errs);
+        fprintf(errs, "woundsim: expected a command: render, scenes, suite or sheet (woundsim --help)\n");
         return EXIT_USAGE;
     }
     const char *cmd = argv[1];

@@ -5,6 +5,8 @@
 #include "sim/simhal.h"
 #include "sim/util.h"
 
+#include "hal/capture.h"
+
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -124,13 +126,11 @@ static void unpack(const hal_frame *fr, const uint8_t *data, uint16_t *px)
 static void pack(const hal_frame *fr, uint8_t *data, const uint16_t *px)
 {
     for (int y = 0; y < fr->height; y++) {
-        uint8_t *row = data + (size_t)y * fr->stride;
-        for (int x = 0; x < fr->width; x++) {
-            sim_frame_put(row, fr->format, x, px[(size_t)y * fr->width + x]);
-        }
+        hal_pack_row(fr->format, px + (size_t)y * fr->width, fr->width, data + (size_t)y * fr->stride);
     }
 }
 
+/* a band of 8-64 rows replaced by random samples */
 static void damage_band(sim_fault *f, const hal_frame *fr, uint8_t *data)
 {
     int h = 8 + (int)(sim_rng_uniform(&f->rng) * 57.0);
@@ -139,12 +139,17 @@ static void damage_band(sim_fault *f, const hal_frame *fr, uint8_t *data)
     }
     int y0 = (int)(sim_rng_uniform(&f->rng) * (fr->height - h + 1));
     uint32_t maxv = (1u << fr->bit_depth) - 1u;
-    for (int y = y0; y < y0 + h; y++) {
-        uint8_t *row = data + (size_t)y * fr->stride;
-        for (int x = 0; x < fr->width; x++) {
-            sim_frame_put(row, fr->format, x, (uint16_t)(sim_rng_u64(&f->rng) % (maxv + 1u)));
-        }
+    uint16_t *row = malloc(sizeof(uint16_t) * (size_t)fr->width);
+    if (row == NULL) {
+        return;
     }
+    for (int y = y0; y < y0 + h; y++) {
+        for (int x = 0; x < fr->width; x++) {
+            row[x] = (uint16_t)(sim_rng_u64(&f->rng) % (maxv + 1u));
+        }
+        hal_pack_row(fr->format, row, fr->width, data + (size_t)y * fr->stride);
+    }
+    free(row);
 }
 
 static int fault_open(void *ctx, hal_camera_format *want)

@@ -5,6 +5,8 @@
 #include "sim/rng.h"
 #include "sim/util.h"
 
+#include "hal/capture.h"
+
 #include <stdlib.h>
 #include <string.h>
 
@@ -86,50 +88,11 @@ hal_clock sim_device_clock(sim_device *d)
 
 /* ---- frame packing ---------------------------------------------------------------------- */
 
-void sim_frame_put(uint8_t *row, hal_pixfmt format, int x, uint16_t v)
-{
-    switch (format) {
-    case HAL_PIX_Y8:
-        row[x] = (uint8_t)v;
-        break;
-    case HAL_PIX_Y16:
-        row[2 * x] = (uint8_t)(v & 0xff);
-        row[2 * x + 1] = (uint8_t)(v >> 8);
-        break;
-    case HAL_PIX_Y10P: {
-        uint8_t *g = row + (x / 4) * 5;
-        int k = x % 4;
-        g[k] = (uint8_t)(v >> 2);
-        g[4] = (uint8_t)((g[4] & ~(0x3 << (2 * k))) | ((v & 0x3) << (2 * k)));
-        break;
-    }
-    case HAL_PIX_Y12P: {
-        uint8_t *g = row + (x / 2) * 3;
-        int k = x % 2;
-        g[k] = (uint8_t)(v >> 4);
-        g[2] = (uint8_t)((g[2] & ~(0xf << (4 * k))) | ((v & 0xf) << (4 * k)));
-        break;
-    }
-    }
-}
-
 void sim_frame_pack(uint8_t *data, hal_pixfmt format, int width, int height, const uint16_t *px)
 {
     size_t stride = hal_row_bytes(format, width);
     for (int y = 0; y < height; y++) {
-        uint8_t *row = data + (size_t)y * stride;
-        const uint16_t *src = px + (size_t)y * width;
-        if (format == HAL_PIX_Y16) {
-            for (int x = 0; x < width; x++) {
-                row[2 * x] = (uint8_t)(src[x] & 0xff);
-                row[2 * x + 1] = (uint8_t)(src[x] >> 8);
-            }
-        } else {
-            memset(row, 0, stride);
-            for (int x = 0; x < width; x++) {
-                sim_frame_put(row, format, x, src[x]);
-            }
-        }
+        hal_pack_row(format, px + (size_t)y * width, width, data + (size_t)y * stride);
     }
 }
 

@@ -99,10 +99,8 @@ hal_camera sim_device_camera(sim_device *d);
 hal_projector sim_device_projector(sim_device *d);
 hal_clock sim_device_clock(sim_device *d);
 
-/* Writes pixel (x, y) of a frame buffer in any HAL format (the inverse of
- * hal_frame_pixel), for backends that build frames. */
-void sim_frame_put(uint8_t *row, hal_pixfmt format, int x, uint16_t value);
-/* Packs width x height values into data (stride = hal_row_bytes(format, width)). */
+/* Packs width x height values into data (stride = hal_row_bytes(format, width)), with
+ * hal_pack_row. */
 void sim_frame_pack(uint8_t *data, hal_pixfmt format, int width, int height, const uint16_t *px);
 
 #endif
