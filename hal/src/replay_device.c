@@ -101,14 +101,6 @@ static int replay_open(const char *arg, hal_device *dev, char *err, size_t errle
         d->patterns[k] = d->cap.frames[k].pattern;
     }
     hal_replay_init(&d->cam, &d->cap);
-    hal_camera_format want = {d->cap.width, d->cap.height, HAL_PIX_Y16, d->cap.bit_depth};
-    rc = hal_replay_ops.open(&d->cam, &want);
-    if (rc) {
-        snprintf(err, errlen, "replay: %s: %s", arg, d->cam.err[0] ? d->cam.err : hal_strerror(rc));
-        hal_capture_free(&d->cap);
-        free(d);
-        return rc;
-    }
     dev->camera.ops = &hal_replay_ops;
     dev->camera.ctx = &d->cam;
     dev->projector.ops = &replay_projector_ops;

@@ -122,6 +122,10 @@ static int setup(void **state)
         fprintf(stderr, "%s\n", err);
         return -1;
     }
+    hal_camera_format want = {FX_W, FX_H, HAL_PIX_Y16, FX_BITS};
+    if (fx->dev.camera.ops->open(fx->dev.camera.ctx, &want) != 0) {
+        return -1;
+    }
     *state = fx;
     return 0;
 }

@@ -17,7 +17,8 @@
 extern "C" {
 #endif
 
-/* What an opened device gives the session. The backend owns the contexts. */
+/* What an opened device gives the session. The backend owns the contexts. The camera
+ * is not opened yet: the caller opens it with the format it wants (camera.ops->open). */
 typedef struct hal_device {
     hal_camera camera;
     hal_projector projector;
