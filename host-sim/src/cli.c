@@ -40,8 +40,8 @@ static const char *const g_render_help =
     "photo.ppm and woundsim.json (scene, optics, stated error of each true metric).\n"
     "  --scene NAME|FILE   a built-in scene (woundsim scenes) or a scene file (JSON)\n"
     "  --out DIR           the capture directory (created if missing)\n"
-    "  --seed S            seed of noise, tremor and trace jitter, and of the scene's shape\n"
-    "                      unless --scene-seed is given (default 1)\n"
+    "  --seed S            seed of noise, tremor and trace jitter (default 1), and of the\n"
+    "                      scene's shape unless --scene-seed is given\n"
     "  --scene-seed S      seed of the irregular margin, granulation and albedo texture\n"
     "  --noise L           realism level of DESIGN.md: 0 ideal, 1 bench, 2 skin (default),\n"
     "                      3 hand-held\n"
@@ -384,7 +384,7 @@ static int cmd_render(int argc, char **argv, FILE *out, FILE *errs)
 {
     const char *scene_arg = NULL, *dir = NULL, *captured_at = NULL, *patset = "standard";
     uint64_t seed = 1, scene_seed = 0;
-    bool have_scene_seed = false, quiet = false, photo = true;
+    bool have_scene_seed = false, have_seed = false, quiet = false, photo = true;
     long noise = 2, truth_res = SIM_TRUTH_RES_DEFAULT;
     double jitter = 0, cam_scale = 1.0;
     /* overrides, kept in order */
@@ -413,6 +413,7 @@ static int cmd_render(int argc, char **argv, FILE *out, FILE *errs)
             if (!parse_u64(v, &seed)) {
                 return usage_err(errs, "render", "--seed %s: expected an integer >= 0%s", v, "");
             }
+            have_seed = true;
         } else if (strcmp(a, "--scene-seed") == 0) {
             if (!parse_u64(v, &scene_seed)) {
                 return usage_err(errs, "render", "--scene-seed %s: expected an integer >= 0%s", v, "");
@@ -471,7 +472,12 @@ static int cmd_render(int argc, char **argv, FILE *out, FILE *errs)
     if (load_scene_arg(scene_arg, &sc, "render", errs, &status) != 0) {
         return status;
     }
-    sc.seed = have_scene_seed ? scene_seed : seed;
+    /* the scene's shape: --scene-seed, else --seed, else the scene's (file) own */
+    if (have_scene_seed) {
+        sc.seed = scene_seed;
+    } else if (have_seed) {
+        sc.seed = seed;
+    }
     if (cam_scale != 1.0) {
         scale_camera(&sc, cam_scale);
     }

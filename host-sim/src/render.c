@@ -198,7 +198,7 @@ static int geom_alloc(sim_geom *g, int W, int H)
     g->width = W;
     g->height = H;
     g->flags = calloc(n, 1);
-    g->z = sim_big_alloc(sizeof(float) * n * 12);
+    g->z = sim_big_alloc(sizeof(float) * n * 13);
     if (g->flags == NULL || g->z == NULL) {
         geom_free(g);
         return -1;
@@ -214,6 +214,7 @@ static int geom_alloc(sim_geom *g, int W, int H)
     g->spec = g->alb + n;
     g->ts = g->spec + n;
     g->tt = g->ts + n;
+    g->ndv = g->tt + n;
     return 0;
 }
 
@@ -427,6 +428,7 @@ int sim_renderer_set_pose(sim_renderer *r, const sim_rigid *motion)
             g->alb[p] = 0;
             g->su[p] = g->sv[p] = g->su0[p] = g->sv0[p] = 0;
             g->u[p] = g->v[p] = -1e6f;
+            g->ndv[p] = 0;
             if (!sim_cast(r->caster, Os, ds, &hit)) {
                 g->z[p] = NAN;
                 g->ts[p] = g->tt[p] = NAN;
@@ -439,6 +441,7 @@ int sim_renderer_set_pose(sim_renderer *r, const sim_rigid *motion)
             }
             bool wound = hit.rho < 1.0;
             g->flags[p] = SIM_PX_HIT | (wound ? SIM_PX_WOUND : 0);
+            g->ndv[p] = (float)fmax(0.0, -sim_dot3(nc, dc));
             g->z[p] = (float)Xc[2];
             g->ts[p] = (float)hit.s;
             g->tt[p] = (float)hit.t;
@@ -910,10 +913,8 @@ int sim_renderer_photo(sim_renderer *r, uint8_t *rgb)
         bool wound = (f & SIM_PX_WOUND) != 0;
         const double *tint = wound ? bed : skin;
         double rel = g->alb[p] / (wound ? o->bed_albedo : o->skin_albedo);
-        /* diffuse light from the camera side: depth cue from the z gradient */
-        size_t pl = p % r->W > 0 ? p - 1 : p, pr = p % r->W + 1 < (size_t)r->W ? p + 1 : p;
-        double dz = (isfinite(g->z[pr]) && isfinite(g->z[pl])) ? (g->z[pr] - g->z[pl]) : 0.0;
-        double shade = 0.85 - 0.6 * fmax(-0.5, fmin(0.5, dz));
+        /* diffuse light from the camera side (a ring flash) */
+        double shade = 0.35 + 0.65 * g->ndv[p];
         for (int c = 0; c < 3; c++) {
             double v = tint[c] * rel * shade;
             v = v <= 0 ? 0 : pow(v > 1 ? 1 : v, 1.0 / 2.2);

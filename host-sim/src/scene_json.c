@@ -150,6 +150,16 @@ int sim_scene_from_json(sim_scene *sc, const char *text, char *err, size_t errle
         e = fail(err, errlen, "scene: must be a JSON object");
         goto out;
     }
+    /* a capture's woundsim.json: its scene */
+    const cJSON *fmt = cJSON_GetObjectItemCaseSensitive(root, "format");
+    if (cJSON_IsString(fmt) && strcmp(fmt->valuestring, "woundsim-truth") == 0) {
+        const cJSON *inner = cJSON_GetObjectItemCaseSensitive(root, "scene");
+        char *text2 = cJSON_IsObject(inner) ? cJSON_PrintUnformatted(inner) : NULL;
+        e = text2 != NULL ? sim_scene_from_json(sc, text2, err, errlen)
+                          : fail(err, errlen, "scene: woundsim.json without a scene object");
+        free(text2);
+        goto out;
+    }
     if ((e = only_keys(root, "", top, err, errlen))) {
         goto out;
     }

@@ -438,6 +438,59 @@ static void test_subsurface_sigma_maps_through_the_projector_jacobian(void **sta
     sim_renderer_destroy(r);
 }
 
+static void test_fringe_contrast_falls_as_the_gaussian_blur_predicts(void **state)
+{
+    sim_scene sc;
+    tilted_plane(&sc, 0.5);
+    sim_optics o;
+    sim_optics_level(1, &o);
+    o.read_noise_dn = 0;
+    o.e_per_dn = 0;
+    o.ambient = 0;
+    o.subsurface_mm = 0.3;
+    o.defocus_px = 0.7;
+    sim_renderer *r = sim_renderer_create(&sc, &o, NULL, 0);
+    assert_ok(sim_renderer_set_pose(r, NULL));
+    size_t n = (size_t)sc.rig.camera.width * sc.rig.camera.height;
+    const double P = 16.0;
+    uint16_t *w = malloc(sizeof(uint16_t) * n), *f[4];
+    pde_pattern white = {PDE_PATTERN_WHITE, PDE_AXIS_X, 0, false, 0, 0, 0};
+    assert_ok(sim_renderer_frame(r, &white, 1.0, 0, 0, w));
+    for (int k = 0; k < 4; k++) {
+        pde_pattern ph = {PDE_PATTERN_PHASE, PDE_AXIS_X, 0, false, P, 4, k};
+        f[k] = malloc(sizeof(uint16_t) * n);
+        assert_ok(sim_renderer_frame(r, &ph, 1.0, 0, 0, f[k]));
+    }
+    const sim_geom *g = sim_renderer_geom(r);
+    double err_max = 0, amp_sum = 0;
+    long m = 0;
+    for (size_t p = 0; p < n; p++) {
+        if (w[p] < 300 || g->u[p] < 20 || g->u[p] > 1000 || g->v[p] < 20 || g->v[p] > 740) {
+            continue;
+        }
+        /* 4-step modulation relative to white */
+        double re = (double)f[0][p] - f[2][p], im = (double)f[1][p] - f[3][p];
+        double amp = sqrt(re * re + im * im) / (w[p] - 16.0);
+        /* the column staircase (box of 1 px) blurred by a Gaussian of the pixel's sigma */
+        double sig2 = (double)g->su[p] * g->su[p] + o.defocus_px * o.defocus_px;
+        double want = exp(-2.0 * M_PI * M_PI * sig2 / (P * P)) * sin(M_PI / P) / (M_PI / P);
+        err_max = fmax(err_max, fabs(amp - want));
+        amp_sum += amp;
+        m++;
+    }
+    assert_true(m > 20000);
+    /* quantisation (+-0.5 DN on ~500 DN) and the sigma tables' quarter-pixel steps */
+    if (err_max > 0.01) {
+        fail_msg("fringe modulation off the Gaussian model by up to %.4f (mean %.3f)", err_max, amp_sum / m);
+    }
+    assert_true(amp_sum / m < 0.8); /* subsurface scattering did blur */
+    for (int k = 0; k < 4; k++) {
+        free(f[k]);
+    }
+    free(w);
+    sim_renderer_destroy(r);
+}
+
 /* ---- geometry: shadows and truth maps ------------------------------------------------------------ */
 
 /* a segment test of the scene's own geometry: does tissue (h >= D) lie between X and L? */
@@ -685,6 +738,7 @@ int main(void)
         cmocka_unit_test(test_bit_depth_scales_signal),
         cmocka_unit_test(test_projector_gamma_error_bends_the_phase_pattern),
         cmocka_unit_test(test_subsurface_sigma_maps_through_the_projector_jacobian),
+        cmocka_unit_test(test_fringe_contrast_falls_as_the_gaussian_blur_predicts),
         cmocka_unit_test(test_projector_shadows_match_a_segment_test),
         cmocka_unit_test(test_truth_depth_is_the_first_hit_on_the_tissue),
         cmocka_unit_test(test_margin_polygon_bounds_the_truth_mask),

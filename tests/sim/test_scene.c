@@ -117,6 +117,17 @@ static void test_scene_json_round_trip(void **state)
         assert_near(a.rig.camera.dist[0], b.rig.camera.dist[0], 0);
         assert_memory_equal(a.rig.R, b.rig.R, sizeof a.rig.R);
     }
+    /* a capture's sidecar holds its scene */
+    sim_scene a, b;
+    sim_scene_builtin("heel-ulcer", &a);
+    char *js = sim_scene_to_json(&a);
+    char wrapped[16384];
+    snprintf(wrapped, sizeof wrapped, "{\"format\": \"woundsim-truth\", \"version\": 1, \"optics\": {}, \"scene\": %s}", js);
+    free(js);
+    sim_scene_default(&b);
+    assert_ok(sim_scene_from_json(&b, wrapped, NULL, 0));
+    assert_int_equal(b.surface.kind, SIM_SURFACE_HEEL);
+    assert_string_equal(b.name, "heel-ulcer");
 }
 
 static void test_bad_scene_json_is_refused_by_key(void **state)

@@ -110,6 +110,7 @@ typedef struct sim_geom {
     float *alb;       /* albedo */
     float *spec;      /* specular factor */
     float *ts, *tt;   /* (s, t) of the hit (material coordinates) */
+    float *ndv;       /* cosine between the surface normal and the view direction */
 } sim_geom;
 
 typedef struct sim_renderer sim_renderer;

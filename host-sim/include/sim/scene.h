@@ -160,7 +160,8 @@ int sim_scene_prepare(sim_scene *sc, char *err, size_t errlen);
 
 /* Applies a JSON scene object onto sc (keys absent keep their values): see
  * docs/host-sim.md for the keys. Unknown keys are errors (a typo must not pass
- * silently). Returns 0 or -1 with the reason (naming the key) in err. */
+ * silently). A capture's woundsim.json is accepted too (its "scene" is used), so a
+ * capture can be rendered again. Returns 0 or -1 with the reason (naming the key). */
 int sim_scene_from_json(sim_scene *sc, const char *json_text, char *err, size_t errlen);
 /* Reads a scene file: "builtin" names a built-in scene to start from, then the rest
  * applies on top. Returns 0 or -1 (file unreadable, malformed, bad key). */
