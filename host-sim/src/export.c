@@ -132,6 +132,87 @@ static int write_sidecar(const char *dir, const sim_scene *sc, const sim_optics 
     return ok ? 0 : sim_fail(err, errlen, "%s: write error", path);
 }
 
+/* What a capture of this scene says beyond its frames (see sim/export.h). */
+int sim_export_describe(const sim_scene *sc, const sim_export_opts *x, const sim_truth *truth,
+                        const pde_pattern *pats, int np, hal_capture *cap)
+{
+    hal_capture_init(cap);
+    snprintf(cap->captured_at, sizeof cap->captured_at, "%s",
+             x->captured_at != NULL ? x->captured_at : "2026-01-01T00:00:00Z");
+    snprintf(cap->device_model, sizeof cap->device_model, "woundscan-sim");
+    snprintf(cap->device_serial, sizeof cap->device_serial, "SIM-0001");
+    snprintf(cap->device_firmware, sizeof cap->device_firmware, "0.1.0");
+    cap->width = sc->rig.camera.width;
+    cap->height = sc->rig.camera.height;
+    cap->bit_depth = sc->sensor.bit_depth;
+    cap->black_level = sc->sensor.black_level;
+    cap->rig = sc->rig;
+    snprintf(cap->calibration_id, sizeof cap->calibration_id, "SIM-0001-%s", sc->name);
+    snprintf(cap->calibration_date, sizeof cap->calibration_date, "2026-01-01");
+    cap->nframes = np;
+    for (int k = 0; k < np; k++) {
+        hal_capture_frame *fr = &cap->frames[k];
+        snprintf(fr->file, sizeof fr->file, "frame_%03d.pgm", k);
+        fr->pattern = pats[k];
+        fr->exposure_us = x->exposure_us;
+        fr->gain = 1.0;
+        fr->t_us = (double)k * (double)x->frame_period_us;
+    }
+    double aim[2], axis[2];
+    if (sim_aim_px(sc, aim, axis) == 0) {
+        cap->has_aim = true;
+        cap->aim[0] = aim[0];
+        cap->aim[1] = aim[1];
+        cap->has_body_axis = true;
+        cap->body_axis[0] = axis[0];
+        cap->body_axis[1] = axis[1];
+    }
+    if (sc->margin.kind != SIM_MARGIN_NONE) {
+        int nm = x->margin_vertices > 2 ? x->margin_vertices : 360;
+        int no = x->outline_vertices > 2 ? x->outline_vertices : 120;
+        double (*margin)[2] = malloc(sizeof(double[2]) * (size_t)nm);
+        double (*outline)[2] = malloc(sizeof(double[2]) * (size_t)no);
+        if (margin == NULL || outline == NULL) {
+            free(margin);
+            free(outline);
+            return -1;
+        }
+        sim_margin_px(sc, nm, margin);
+        sim_outline_px(sc, x->trace_jitter_mm, sim_rng_derive(x->seed, 11), no, outline);
+        bool finite = true;
+        for (int i = 0; i < nm; i++) {
+            finite = finite && isfinite(margin[i][0]) && isfinite(margin[i][1]);
+        }
+        for (int i = 0; i < no; i++) {
+            finite = finite && isfinite(outline[i][0]) && isfinite(outline[i][1]);
+        }
+        if (finite) {
+            cap->truth_margin = margin;
+            cap->truth_margin_n = nm;
+            cap->outline = outline;
+            cap->outline_n = no;
+        } else {
+            free(margin);
+            free(outline);
+        }
+    }
+    if (truth != NULL) {
+        cap->has_truth_metrics = true;
+        const sim_metrics *m = &truth->m;
+        cap->truth.area_mm2 = m->area_mm2;
+        cap->truth.projected_area_mm2 = m->projected_area_mm2;
+        cap->truth.bed_area_mm2 = m->bed_area_mm2;
+        cap->truth.volume_mm3 = m->volume_mm3;
+        cap->truth.raised_volume_mm3 = m->raised_volume_mm3;
+        cap->truth.max_depth_mm = m->max_depth_mm;
+        cap->truth.mean_depth_mm = m->mean_depth_mm;
+        cap->truth.perimeter_mm = m->perimeter_mm;
+        cap->truth.length_mm = m->length_mm;
+        cap->truth.width_mm = m->width_mm;
+    }
+    return 0;
+}
+
 int sim_export_capture(const sim_scene *sc, const sim_optics *optics, const sim_export_opts *x,
                        const char *dir, sim_export_result *res, char *err, size_t errlen)
 {
@@ -175,16 +256,12 @@ int sim_export_capture(const sim_scene *sc, const sim_optics *optics, const sim_
     uint16_t *px = malloc(sizeof(uint16_t) * n);
     double *t_us = malloc(sizeof(double) * (size_t)np);
     sim_rigid *poses = malloc(sizeof(sim_rigid) * (size_t)np);
-    int nm = x->margin_vertices > 2 ? x->margin_vertices : 360;
-    int no = x->outline_vertices > 2 ? x->outline_vertices : 120;
-    double (*margin)[2] = malloc(sizeof(double[2]) * (size_t)nm);
-    double (*outline)[2] = malloc(sizeof(double[2]) * (size_t)no);
     float *depth = malloc(sizeof(float) * n);
     uint8_t *rgb = malloc(3 * n);
     sim_renderer *r = NULL;
     int rc = -1;
-    if (cap == NULL || px == NULL || t_us == NULL || poses == NULL || margin == NULL ||
-        outline == NULL || depth == NULL || rgb == NULL) {
+    if (cap == NULL || px == NULL || t_us == NULL || poses == NULL ||
+        depth == NULL || rgb == NULL) {
         sim_fail(err, errlen, "out of memory");
         goto out;
     }
@@ -202,30 +279,15 @@ int sim_export_capture(const sim_scene *sc, const sim_optics *optics, const sim_
         sim_motion_init(&m, sim_rng_derive(x->seed, 7), optics->tremor_mm, optics->tremor_deg);
         sim_motion_sequence(&m, t_us, np, optics->tremor_mm, optics->tremor_deg, poses);
     }
-    hal_capture_init(cap);
+    if (sim_export_describe(sc, x, &res->truth, pats, np, cap) != 0) {
+        sim_fail(err, errlen, "out of memory");
+        goto out;
+    }
     snprintf(cap->dir, sizeof cap->dir, "%s", dir);
-    snprintf(cap->captured_at, sizeof cap->captured_at, "%s",
-             x->captured_at != NULL ? x->captured_at : "2026-01-01T00:00:00Z");
-    snprintf(cap->device_model, sizeof cap->device_model, "woundscan-sim");
-    snprintf(cap->device_serial, sizeof cap->device_serial, "SIM-0001");
-    snprintf(cap->device_firmware, sizeof cap->device_firmware, "0.1.0");
-    cap->width = W;
-    cap->height = H;
-    cap->bit_depth = sc->sensor.bit_depth;
-    cap->black_level = sc->sensor.black_level;
-    cap->rig = sc->rig;
-    snprintf(cap->calibration_id, sizeof cap->calibration_id, "SIM-0001-%s", sc->name);
-    snprintf(cap->calibration_date, sizeof cap->calibration_date, "2026-01-01");
-    cap->nframes = np;
     const int maxval = (1 << sc->sensor.bit_depth) - 1;
     double write_cpu = 0;
     for (int k = 0; k < np; k++) {
-        hal_capture_frame *fr = &cap->frames[k];
-        snprintf(fr->file, sizeof fr->file, "frame_%03d.pgm", k);
-        fr->pattern = pats[k];
-        fr->exposure_us = x->exposure_us;
-        fr->gain = 1.0;
-        fr->t_us = t_us[k];
+        const hal_capture_frame *fr = &cap->frames[k];
         if (sim_renderer_set_pose(r, moving ? &poses[k] : NULL) != 0 ||
             sim_renderer_frame(r, &pats[k], (double)x->exposure_us / 4000.0, 0,
                                sim_rng_derive(x->seed, 1000u + (uint64_t)k), px) != 0) {
@@ -271,44 +333,6 @@ int sim_export_capture(const sim_scene *sc, const sim_optics *optics, const sim_
         snprintf(cap->photo, sizeof cap->photo, "photo.ppm");
     }
     write_cpu += cpu_s() - tw;
-    double aim[2], axis[2];
-    if (sim_aim_px(sc, aim, axis) == 0) {
-        cap->has_aim = true;
-        cap->aim[0] = aim[0];
-        cap->aim[1] = aim[1];
-        cap->has_body_axis = true;
-        cap->body_axis[0] = axis[0];
-        cap->body_axis[1] = axis[1];
-    }
-    if (sc->margin.kind != SIM_MARGIN_NONE) {
-        sim_margin_px(sc, nm, margin);
-        sim_outline_px(sc, x->trace_jitter_mm, sim_rng_derive(x->seed, 11), no, outline);
-        bool finite = true;
-        for (int i = 0; i < nm; i++) {
-            finite = finite && isfinite(margin[i][0]) && isfinite(margin[i][1]);
-        }
-        for (int i = 0; i < no; i++) {
-            finite = finite && isfinite(outline[i][0]) && isfinite(outline[i][1]);
-        }
-        if (finite) {
-            cap->truth_margin = margin;
-            cap->truth_margin_n = nm;
-            cap->outline = outline;
-            cap->outline_n = no;
-        }
-    }
-    cap->has_truth_metrics = true;
-    const sim_metrics *m = &res->truth.m;
-    cap->truth.area_mm2 = m->area_mm2;
-    cap->truth.projected_area_mm2 = m->projected_area_mm2;
-    cap->truth.bed_area_mm2 = m->bed_area_mm2;
-    cap->truth.volume_mm3 = m->volume_mm3;
-    cap->truth.raised_volume_mm3 = m->raised_volume_mm3;
-    cap->truth.max_depth_mm = m->max_depth_mm;
-    cap->truth.mean_depth_mm = m->mean_depth_mm;
-    cap->truth.perimeter_mm = m->perimeter_mm;
-    cap->truth.length_mm = m->length_mm;
-    cap->truth.width_mm = m->width_mm;
     char inner[512];
     if (hal_capture_write_manifest(dir, cap, inner, sizeof inner) != 0) {
         sim_fail(err, errlen, "%s", inner);
@@ -324,12 +348,13 @@ int sim_export_capture(const sim_scene *sc, const sim_optics *optics, const sim_
     rc = 0;
 out:
     sim_renderer_destroy(r);
+    if (cap != NULL) {
+        hal_capture_free(cap);
+    }
     free(cap);
     free(px);
     free(t_us);
     free(poses);
-    free(margin);
-    free(outline);
     free(depth);
     free(rgb);
     res->total_cpu_s = cpu_s() - c0;

@@ -8,10 +8,12 @@
  *   pgamma=G     the projector emits v^G (gamma error at the source)
  *   expo=F       exposure multiplier (saturation)
  *   drift=X/Y/Z  scene drift, mm/s
+ *   jitter=MM    the outline is the true margin perturbed like a clinician's trace
  *   and any fault of sim_fault_parse (drop=0.1, dup=@3, sync=1, ...), which wraps the
  *   simulated camera in the fault injector.
  */
 #include "hal/backend.h"
+#include "sim/export.h"
 #include "sim/fault.h"
 #include "sim/scene.h"
 #include "sim/simhal.h"
@@ -28,6 +30,7 @@ typedef struct sim_backend_state {
     sim_device dev;
     sim_fault fault;
     bool faulty;
+    hal_capture cap;    /* the device's description: sensor, calibration, outline, truth */
 } sim_backend_state;
 
 static int parse_num(const char *key, const char *v, double lo, double hi, double *out, char *err,
@@ -71,6 +74,7 @@ static int sim_open(const char *arg, hal_device *dev, char *err, size_t errlen)
     }
     uint64_t seed = 1;
     int noise = 2;
+    double jitter = 0;
     sim_device_knobs knobs;
     memset(&knobs, 0, sizeof knobs);
     sim_fault_config fc;
@@ -88,6 +92,8 @@ static int sim_open(const char *arg, hal_device *dev, char *err, size_t errlen)
         } else if (strncmp(tok, "noise=", 6) == 0) {
             rc = parse_num("noise", eq + 1, 0, 3, &d, err, errlen);
             noise = (int)d;
+        } else if (strncmp(tok, "jitter=", 7) == 0) {
+            rc = parse_num("jitter", eq + 1, 0, 10, &jitter, err, errlen);
         } else if (strncmp(tok, "latency=", 8) == 0) {
             rc = parse_num("latency", eq + 1, 0, 8, &d, err, errlen);
             knobs.latency_frames = (int)d;
@@ -133,6 +139,22 @@ static int sim_open(const char *arg, hal_device *dev, char *err, size_t errlen)
         return HAL_ENOMEM;
     }
     sim_device_set_knobs(&st->dev, &knobs);
+    sim_export_opts xo;
+    sim_export_defaults(&xo);
+    xo.seed = seed;
+    xo.trace_jitter_mm = jitter;
+    pde_pattern std[64];
+    int np = 0;
+    sim_truth truth;
+    if (pde_pattern_standard_set(st->scene.rig.projector.width, std, 64, &np) != 0 ||
+        sim_truth_compute(&st->scene, xo.truth_resolution, 0, &truth) != 0 ||
+        sim_export_describe(&st->scene, &xo, &truth, std, np, &st->cap) != 0) {
+        sim_device_free(&st->dev);
+        free(st);
+        sim_fail(err, errlen, "sim: the scene could not be described");
+        return HAL_ENOMEM;
+    }
+    snprintf(st->cap.dir, sizeof st->cap.dir, "sim:%s", arg);
     dev->camera = sim_device_camera(&st->dev);
     if (faults[0] != '\0') {
         sim_fault_init(&st->fault, dev->camera, &fc);
@@ -145,6 +167,7 @@ static int sim_open(const char *arg, hal_device *dev, char *err, size_t errlen)
     dev->npatterns = 0;
     dev->rig = &st->scene.rig;
     dev->black_level = st->scene.sensor.black_level;
+    dev->capture = &st->cap;
     dev->backend_state = st;
     return 0;
 }
@@ -159,12 +182,13 @@ static void sim_close(hal_device *dev)
         sim_fault_free(&st->fault);
     }
     sim_device_free(&st->dev);
+    hal_capture_free(&st->cap);
     free(st);
     dev->backend_state = NULL;
 }
 
 static const hal_backend g_sim_backend = {
-    "sim", "sim:SCENE[,seed=S][,noise=0..3][,latency=N][,pgamma=G][,expo=F][,drift=X/Y/Z][,drop=P|@K|%N,...]",
+    "sim", "sim:SCENE[,seed=S][,noise=0..3][,jitter=MM][,latency=N][,pgamma=G][,expo=F][,drift=X/Y/Z][,drop=P|@K|%N,...]",
     sim_open, sim_close};
 
 __attribute__((constructor)) static void sim_backend_register(void)

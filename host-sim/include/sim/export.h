@@ -16,6 +16,7 @@
 #include "sim/render.h"
 #include "sim/scene.h"
 #include "sim/truth.h"
+#include "hal/capture.h"
 
 typedef struct sim_export_opts {
     const pde_pattern *patterns;  /* NULL: pde_pattern_standard_set */
@@ -41,6 +42,16 @@ typedef struct sim_export_result {
 } sim_export_result;
 
 void sim_export_defaults(sim_export_opts *o);
+
+/* Fills cap (after hal_capture_init) with what a capture of this prepared scene says
+ * beyond its frames: sensor, calibration, the frame list for patterns pats[0..np) (file
+ * names, exposure, times; no pixels), aim point and body axis, the outline (the true
+ * margin jittered by o->trace_jitter_mm), the true margin and, when truth is not NULL,
+ * the true metrics. The outline and margin arrays are malloc'ed (hal_capture_free).
+ * Used by sim_export_capture and by the "sim" HAL backend, whose device describes
+ * itself this way. Returns 0, or -1 when out of memory. */
+int sim_export_describe(const sim_scene *sc, const sim_export_opts *o, const sim_truth *truth,
+                        const pde_pattern *pats, int np, hal_capture *cap);
 
 /* Renders and writes the capture of a prepared scene into dir (created if missing;
  * existing files of the same names are replaced). Returns 0, or -1 with a one-line
