@@ -326,8 +326,22 @@ static pde_real rnorm(const grid_level *L, const pde_real *r)
     return pde_sqrt(dot(L, r, r));
 }
 
+static void axpy_runs(const grid_level *L, pde_real *y, pde_real a, const pde_real *x)
+{
+    for (int ri = 0; ri < L->nruns; ri++) {
+        ptrdiff_t o = L->runs[ri].off;
+        for (int t = 0; t < GRUN_LEN(L->runs[ri]); t++) {
+            y[o + t] += a * x[o + t];
+        }
+    }
+}
+
 /* Solves on level 0: x (knowns in place) -> solution. r lives in f(0), z in e(0), q in
- * res(0). Returns 0 or PDE_ECONV; rep gets cycles, residual, rate. */
+ * res(0). Convergence is judged on the true residual b - A x: conjugate gradients run
+ * until their recursive residual reaches tol, then the true one is computed and, if it
+ * is not there yet (rounding drift, float builds), they restart from x. A breakdown
+ * (p.Ap or r.z not positive: the rounding floor of a nearly singular problem in float)
+ * ends the solve with the last iterate. Returns 0 or PDE_ECONV. */
 static int solve(pde_grid_mg *mg, const pde_grid_inpaint_params *p, pde_real bnorm,
                  pde_grid_report *rep)
 {
@@ -335,66 +349,54 @@ static int solve(pde_grid_mg *mg, const pde_grid_inpaint_params *p, pde_real bno
     pde_real *x = (pde_real *)mg->x, *pp = (pde_real *)mg->p;
     pde_real *r = (pde_real *)L->f, *z = (pde_real *)L->e, *q = (pde_real *)L->res;
     int nu = p->sweeps, gamma = p->cycle;
+    bool plain = p->accel == PDE_GRID_VCYCLE, broke = false;
     resid_level_real(mg, 0, r, x, NULL);
     pde_real rel0 = rnorm(L, r) / bnorm;
     pde_real rel = rel0;
     int k = 0;
-    if (rel > p->tol && p->accel == PDE_GRID_VCYCLE) {
-        for (k = 1; k <= p->max_cycles; k++) {
+    while (rel > p->tol && k < p->max_cycles && !broke) {
+        if (plain) {
             precondition(mg, nu, gamma);
-            for (int ri = 0; ri < L->nruns; ri++) {
-                ptrdiff_t o = L->runs[ri].off;
-                for (int t = 0; t < GRUN_LEN(L->runs[ri]); t++) {
-                    x[o + t] += z[o + t];
-                }
-            }
-            resid_level_real(mg, 0, r, x, NULL);
-            rel = rnorm(L, r) / bnorm;
-            if (rel <= p->tol) {
-                break;
-            }
-        }
-    } else if (rel > p->tol) {
-        precondition(mg, nu, gamma);
-        for (int ri = 0; ri < L->nruns; ri++) {
-            ptrdiff_t o = L->runs[ri].off;
-            for (int t = 0; t < GRUN_LEN(L->runs[ri]); t++) {
-                pp[o + t] = z[o + t];
-            }
-        }
-        pde_real rz = dot(L, r, z);
-        for (k = 1; k <= p->max_cycles; k++) {
-            resid_level_real(mg, 0, q, pp, NULL);   /* q = -A p */
-            pde_real pq = -dot(L, pp, q);
-            if (!(pq > PDE_R(0)) || !(rz > PDE_R(0))) {
-                break;   /* the rounding floor: p carries nothing more */
-            }
-            pde_real alpha = rz / pq;
-            for (int ri = 0; ri < L->nruns; ri++) {
-                ptrdiff_t o = L->runs[ri].off;
-                for (int t = 0; t < GRUN_LEN(L->runs[ri]); t++) {
-                    x[o + t] += alpha * pp[o + t];
-                    r[o + t] += alpha * q[o + t];
-                }
-            }
-            rel = rnorm(L, r) / bnorm;
-            if (rel <= p->tol || k == p->max_cycles) {
-                break;
-            }
+            axpy_runs(L, x, PDE_R(1), z);
+            k++;
+        } else {
             precondition(mg, nu, gamma);
-            pde_real rz1 = dot(L, r, z);
-            pde_real beta = rz1 / rz;
-            rz = rz1;
+            k++;
             for (int ri = 0; ri < L->nruns; ri++) {
                 ptrdiff_t o = L->runs[ri].off;
                 for (int t = 0; t < GRUN_LEN(L->runs[ri]); t++) {
-                    pp[o + t] = z[o + t] + beta * pp[o + t];
+                    pp[o + t] = z[o + t];
+                }
+            }
+            pde_real rz = dot(L, r, z);
+            for (;;) {
+                resid_level_real(mg, 0, q, pp, NULL);   /* q = -A p */
+                pde_real pq = -dot(L, pp, q);
+                if (!(pq > PDE_R(0)) || !(rz > PDE_R(0))) {
+                    broke = true;
+                    break;
+                }
+                pde_real alpha = rz / pq;
+                axpy_runs(L, x, alpha, pp);
+                axpy_runs(L, r, alpha, q);
+                if (rnorm(L, r) / bnorm <= p->tol || k >= p->max_cycles) {
+                    break;
+                }
+                precondition(mg, nu, gamma);
+                k++;
+                pde_real rz1 = dot(L, r, z);
+                pde_real beta = rz1 / rz;
+                rz = rz1;
+                for (int ri = 0; ri < L->nruns; ri++) {
+                    ptrdiff_t o = L->runs[ri].off;
+                    for (int t = 0; t < GRUN_LEN(L->runs[ri]); t++) {
+                        pp[o + t] = z[o + t] + beta * pp[o + t];
+                    }
                 }
             }
         }
-    }
-    if (k > p->max_cycles) {
-        k = p->max_cycles;
+        resid_level_real(mg, 0, r, x, NULL);
+        rel = rnorm(L, r) / bnorm;
     }
     rep->cycles = k;
     rep->rel_residual = rel;
