@@ -289,16 +289,23 @@ static int cycles_for(int op, int n, int accel, double *rate, int shape, double 
     return rep.cycles;
 }
 
-static const int sizes[] = { 32, 128,
 #ifndef TESTKIT_MINI
-                             512
+static const int sizes[] = { 32, 128, 512 };
+#else
+/* QEMU's 4 MiB: the biharmonic workspace bound at 128^2 (worst case for the stored
+ * coarse rows, about 3.3 MB in float) does not fit beside the test's arrays */
+static const int sizes[] = { 32, 64, 128 };
 #endif
-};
 #define NSIZES ((int)(sizeof(sizes) / sizeof(sizes[0])))
 
 static void check_bounded(const char *what, int op, int accel, int shape, int bound, double tol)
 {
     for (int i = 0; i < NSIZES; i++) {
+#ifdef TESTKIT_MINI
+        if (op == PDE_GRID_BIHARMONIC && sizes[i] > 64) {
+            continue;
+        }
+#endif
         if (PDE_REAL_IS_FLOAT && shape == 1 && op == PDE_GRID_BIHARMONIC && sizes[i] > 128) {
             /* known limit: a 512^2 plate clamped on one edge only loses definiteness in
              * float rounding (PCG breaks down; PDE_ECONV, docs/pdecore-grid.md) */
