@@ -26,6 +26,8 @@
  * on unknown samples. */
 #define GL_MASK 3u
 #define GL_GENERIC 4u  /* level 0: stencil meets an outside sample; coarse: row stored */
+#define GL_SHIELD 4u   /* on a coarse OUTSIDE cell: no fine unknown next to it, so the
+                        * transfers may read it as zero (it lies behind known samples) */
 #define GL_INT 8u      /* biharmonic: an interior site of the energy partition;
                         * harmonic: a regular row (the level's constant stencil) */
 #define GL_BNZ 16u     /* the remainder B of the energy partition has a row here */
@@ -35,6 +37,8 @@
 #define GL_MARK 128u   /* scratch mark for the component search */
 #define GL_ACTIVE(l) (((l) & GL_MASK) != PDE_GRID_OUTSIDE)
 #define GL_UNKNOWN(l) (((l) & GL_MASK) == PDE_GRID_UNKNOWN)
+/* a coarse node the transfers may use (OUTSIDE only at a free edge is not) */
+#define GL_TACTIVE(l) (GL_ACTIVE(l) || ((l) & GL_SHIELD))
 
 /* A run: consecutive unknowns of one window row with equal GL_GENERIC flag. len's top
  * byte holds the flag. */

@@ -166,21 +166,64 @@ void grid_pool_shrink(pde_grid_mg *mg, size_t bytes, size_t used)
 }
 
 /* Coarse labels: level sample (I, J) is fine sample (2I, 2J); OUTSIDE beyond the fine
- * window (never read: see GRID_PAD). */
-static void coarse_labels(const grid_level *F, grid_level *C)
+ * window (never read: see GRID_PAD). An OUTSIDE coarse cell gets GL_SHIELD when it lies
+ * behind known samples: next to a fine KNOWN sample (a clamping ring that subsampling
+ * thins away), or out of reach (rp steps through OUTSIDE cells) of every fine unknown.
+ * The error is zero there anyway, so the transfers may read it as 0; only at a free edge
+ * (unknown next to OUTSIDE) do they go one-sided. mark: F->w * F->h bytes of scratch. */
+static void coarse_labels(const grid_level *F, grid_level *C, int rp, uint8_t *mark)
 {
+    size_t cells = (size_t)F->w * (size_t)F->h;
+    for (size_t k = 0; k < cells; k++) {
+        mark[k] = GL_UNKNOWN(F->lab[k]) ? 1u : 0u;
+    }
+    for (int step = 1; step <= rp; step++) {
+        for (int j = 1; j < F->h - 1; j++) {
+            for (int i = 1; i < F->w - 1; i++) {
+                ptrdiff_t o = grid_off(F, i, j);
+                if (mark[o] != 0u || (F->lab[o] & GL_MASK) != PDE_GRID_OUTSIDE) {
+                    continue;
+                }
+                for (int b = -1; b <= 1 && mark[o] == 0u; b++) {
+                    for (int a = -1; a <= 1; a++) {
+                        uint8_t m = mark[o + (ptrdiff_t)b * F->w + a];
+                        if (m != 0u && m <= (uint8_t)step) {
+                            mark[o] = (uint8_t)(step + 1);
+                            break;
+                        }
+                    }
+                }
+            }
+        }
+    }
     for (int j = 0; j < C->h; j++) {
         int fj = 2 * (C->oy + j) - F->oy;
         uint8_t *out = C->lab + (ptrdiff_t)j * C->w;
         for (int i = 0; i < C->w; i++) {
             int fi = 2 * (C->ox + i) - F->ox;
-            uint8_t v = PDE_GRID_OUTSIDE;
+            uint8_t v = PDE_GRID_OUTSIDE | GL_SHIELD;
             if (fi >= 0 && fi < F->w && fj >= 0 && fj < F->h) {
-                v = (uint8_t)(F->lab[grid_off(F, fi, fj)] & GL_MASK);
+                ptrdiff_t fo = grid_off(F, fi, fj);
+                v = (uint8_t)(F->lab[fo] & GL_MASK);
+                bool known_next = false;
+                for (int b = -1; b <= 1 && v == PDE_GRID_OUTSIDE && !known_next; b++) {
+                    for (int a = -1; a <= 1; a++) {
+                        int ii = fi + a, jj = fj + b;
+                        if (ii >= 0 && ii < F->w && jj >= 0 && jj < F->h &&
+                            (F->lab[grid_off(F, ii, jj)] & GL_MASK) == PDE_GRID_KNOWN) {
+                            known_next = true;
+                            break;
+                        }
+                    }
+                }
+                if (v == PDE_GRID_OUTSIDE && (mark[fo] == 0u || known_next)) {
+                    v |= GL_SHIELD;
+                }
             }
             out[i] = v;
         }
     }
+    pde_memset(mark, 0, cells);
 }
 
 /* Counts a level's unknowns; at level 0 also GL_GENERIC (incomplete stencil) and GL_INT
@@ -326,7 +369,7 @@ static void mark_transfer(grid_level *F, grid_level *C, int prolong)
             bool freet = false;
             for (int J = y0; J <= y1 && !freet; J++) {
                 for (int I = x0; I <= x1; I++) {
-                    if (!GL_ACTIVE(C->lab[grid_off(C, I - C->ox, J - C->oy)])) {
+                    if (!GL_TACTIVE(C->lab[grid_off(C, I - C->ox, J - C->oy)])) {
                         freet = true;
                         break;
                     }
@@ -363,7 +406,8 @@ static void mark_transfer(grid_level *F, grid_level *C, int prolong)
 int grid_build0(pde_grid_mg *mg, int *where_x, int *where_y)
 {
     for (int l = 1; l < mg->nlev; l++) {
-        coarse_labels(&mg->lev[l - 1], &mg->lev[l]);
+        coarse_labels(&mg->lev[l - 1], &mg->lev[l], grid_prolong_radius(mg->prolong),
+                      (uint8_t *)mg->lev[l - 1].res);
     }
     for (int l = 0; l < mg->nlev; l++) {
         mark_flags(mg->op, &mg->lev[l], l == 0);
@@ -440,7 +484,7 @@ static bool c_active(const grid_level *C, int I, int J)
     if (i < 0 || i >= C->w || j < 0 || j >= C->h) {
         return false;
     }
-    return GL_ACTIVE(C->lab[grid_off(C, i, j)]);
+    return GL_TACTIVE(C->lab[grid_off(C, i, j)]);
 }
 
 int grid_pweights(const grid_level *F, const grid_level *C, int prolong, int X, int Y,

@@ -246,7 +246,9 @@ static void test_biharmonic_inpaint_converges_to_r2logr_at_second_order(void **s
         problem_make(&p, n + 6, n + 6, 2.0 / n, s_square, n, f_r2logr, 0);
         pde_grid_inpaint_params prm;
         pde_grid_inpaint_defaults(&prm, PDE_GRID_BIHARMONIC);
-        prm.tol = PDE_REAL_IS_FLOAT ? (pde_real)1e-6 : (pde_real)1e-12;
+        if (!PDE_REAL_IS_FLOAT) {
+            prm.tol = (pde_real)1e-12;
+        }
         pde_grid_report rep;
         assert_ok(solve(&p, &prm, &rep));
         err[m] = problem_err(&p);
