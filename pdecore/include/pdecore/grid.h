@@ -150,10 +150,12 @@ size_t pde_grid_smooth_fx_workspace_size(int width);
  * the step delta = -(A u)_i * omega_q16 * 16 / (5 G_i * 65536) (biharmonic) or
  * -(L u)_i * omega_q16 / (deg_i * 65536) (harmonic) is formed exactly in int64
  * (|numerator| < 2^58) and rounded once to nearest; u_i + delta saturates to int32.
- * So each step adds at most 0.5 LSB of rounding per sample. Against pde_grid_smooth on
- * the same input (converted exactly), the largest difference after k steps stays
- * within k/2 + 1 LSB for omega <= 0.5 (tests/pdecore/test_grid_fx.c measures it;
- * docs/pdecore-grid.md gives the figures). PDE_GRID_FX_INVALID among the samples read:
+ * So each step adds at most 0.5 LSB of rounding per sample. Stated: against
+ * pde_grid_smooth on the same input (converted exactly), the largest difference after k
+ * steps stays within k/2 + 1 LSB (biharmonic omega <= 0.5, harmonic omega <= 0.8;
+ * measured 0.5, 1.0, 1.5 LSB after 1, 4, 16 biharmonic steps, test_grid_fx.c). Against
+ * a float build with samples of magnitude M the float path itself rounds by about
+ * M * 2^-24 per step (0.4 LSB at M = 100): add that. PDE_GRID_FX_INVALID among the samples read:
  * PDE_EDOM. Returns as pde_grid_smooth. */
 int pde_grid_smooth_fx(const pde_grid_fx *g, int op, int32_t omega_q16, int steps,
                        void *ws, size_t ws_bytes);
@@ -166,17 +168,37 @@ int pde_grid_smooth_fx(const pde_grid_fx *g, int op, int32_t omega_q16, int step
  * finite is, by default, treated as UNKNOWN and filled too (a lid's clamping ring with
  * dropouts): the caller's label map is never modified.
  *
- * The solver is geometric multigrid over the unknowns only (rows of consecutive unknowns
- * are the unit of every loop; the grid around them is never swept): level l holds the
- * samples (2^l I, 2^l J) of the labels, with the same operator re-discretised on it;
- * lexicographic Gauss-Seidel smoothing (forward before, backward after the coarse
- * correction), cubic interpolation (-1 9 9 -1)/16 and its transpose for the biharmonic
- * (bilinear transfers lose their rate on it, DESIGN.md), bilinear for the harmonic; the
- * coarsest level (<= 64 unknowns) factored by banded Cholesky. By default each V-cycle
- * preconditions a conjugate-gradient step (the V-cycle is symmetric positive definite),
- * which keeps the rate near its square-region value for ragged, free-bordered regions.
- * The relative residual is |b - A u|_2 / |b|_2 over the unknowns, b the known samples'
- * contribution.
+ * The solver is geometric multigrid over the unknowns only: rows of consecutive unknowns
+ * are the unit of every loop, the grid around them is never swept. Level l holds the
+ * samples (2^l I, 2^l J) of the labels. Smoothing is lexicographic Gauss-Seidel (forward
+ * before, backward after the coarse correction, so the cycle is symmetric).
+ *  - Harmonic: bilinear transfers, Galerkin coarse operators P^T A P (3 x 3), V-cycles.
+ *  - Biharmonic: cubic transfers (-1 9 9 -1)/16 (bilinear ones lose their rate on a
+ *    fourth-order operator, DESIGN.md) and coarse operators by an energy partition: the
+ *    energy sum (L e)^2 is split between coarse sites with bilinear hat weights; deep
+ *    inside the region a site's share is 4^-l (L_H e)^2, i.e. the plain 13-point scaled
+ *    by 4^-l, which Gauss-Seidel smooths well; near the boundary it stays the exact
+ *    Galerkin product, which sees the boundary where it really is and not where the
+ *    coarse grid would put it (re-discretised coarse operators over- or under-correct
+ *    next to boundaries that do not fall on coarse nodes, and the cycle then diverges).
+ *    Every term is a weighted square, so every level is symmetric positive definite.
+ *    W-cycles: a V-cycle's rate still degrades with depth next to such boundaries.
+ *  - Next to a free edge (an unknown beside OUTSIDE or the grid's edge) the
+ *    interpolation turns one-sided (cubic -> quadratic -> linear -> constant) instead of
+ *    reading missing coarse nodes as 0, so constants stay representable there; OUTSIDE
+ *    behind known samples is read as 0 (the error vanishes there anyway).
+ *  - The coarsest level (<= 64 unknowns, or where coarsening runs out) is factored by
+ *    banded Cholesky, or relaxed by 8 symmetric sweeps when that would be too large.
+ *  - By default each cycle preconditions a conjugate-gradient step. Convergence is
+ *    judged on the true residual |b - A u|_2 / |b|_2 over the unknowns (b the known
+ *    samples' contribution): conjugate gradients restart when their recursive residual
+ *    drifted; a breakdown (rounding on a nearly singular problem in float) ends the
+ *    solve with PDE_ECONV and the last, finite iterate.
+ * Measured (tests/pdecore/test_grid.c, docs/pdecore-grid.md): cycles to 1e-6 for a
+ * square of n^2 unknowns, n = 32, 128, 512: biharmonic 8, 8, 8 (0.16 per cycle; plain
+ * W-cycles 11, 11, 11 at 0.27); harmonic 5, 5, 6 (0.05-0.06; plain V 7, 7, 8 at 0.13-0.15).
+ * Rounding floor: about 64 eps |u| / |b|; in float 1e-5 is reachable for clamped
+ * regions, 1e-4 for a plate clamped along one edge only.
  */
 
 enum pde_grid_accel {
@@ -252,22 +274,27 @@ typedef struct pde_grid_report {
 
 /* Workspace bytes for pde_grid_inpaint on this grid and these parameters (it scans the
  * labels, and the data for non-finite known samples, in O(width * height)). *bytes = 0
- * when there is nothing to solve. The size depends on the unknowns' bounding box B
- * (about (5 + 1/3) sizeof(pde_real) + 1.4 bytes per sample of B padded by 4) and their
- * count (8 bytes each at most). Returns 0, PDE_EINVAL, PDE_EDOM (REFUSE_NONFINITE),
- * PDE_ERANGE. */
+ * when there is nothing to solve. The size is a worst-case bound: about
+ * (6 + 1/3) sizeof(pde_real) + 2 bytes per sample of the unknowns' bounding box padded
+ * by 6, 8 bytes per unknown, and room for every coarse row to be stored in full (about
+ * 130 sizeof(pde_real) per unknown / 4 at level 1 for the biharmonic). The hierarchy
+ * usually stores far fewer rows: rep->ws_used says how much was taken (a 193k-unknown
+ * lid: 19 MB of a 72 MB bound in double). Returns 0, PDE_EINVAL, PDE_EDOM
+ * (REFUSE_NONFINITE), PDE_ERANGE. */
 int pde_grid_inpaint_workspace_size(const pde_grid *g, const pde_grid_inpaint_params *p,
                                     size_t *bytes);
 
 /* Fills the UNKNOWN samples of g (and the non-finite KNOWN ones, unless refused) with the
- * solution. rep may be NULL. Returns:
+ * solution. rep may be NULL. The labels and the solution are shared by nothing: to fill
+ * X, Y and Z, call it once per channel (data = xyz + c, step = 3). Returns:
  *   0              solved to p->tol (also when there is no unknown: nothing written)
  *   PDE_ECONV      not within tol after max_cycles: the last iterate IS written, and
  *                  rep->rel_residual says how far it got
  *   PDE_EINVAL, PDE_ESINGULAR, PDE_EUNSUP, PDE_EDOM, PDE_ERANGE, PDE_ENOSPC: refused,
  *                  nothing written; rep->why and rep->x, y say why and where.
- * ws: at least pde_grid_inpaint_workspace_size bytes, PDE_ALIGN-aligned; the same grid
- * and parameters must be used for the query. */
+ * ws: PDE_ALIGN-aligned; pde_grid_inpaint_workspace_size bytes always suffice (the same
+ * grid and parameters as the query); fewer may, down to rep->ws_used of an earlier call
+ * on the same labels, else PDE_ENOSPC. */
 int pde_grid_inpaint(const pde_grid *g, const pde_grid_inpaint_params *p,
                      void *ws, size_t ws_bytes, pde_grid_report *rep);
 
@@ -278,10 +305,11 @@ int pde_grid_inpaint(const pde_grid *g, const pde_grid_inpaint_params *p,
  * lives at the start of its workspace and holds, per level l, a window of samples in
  * level coordinates (level sample (I, J) = grid sample (2^l I, 2^l J)) with three
  * arrays e (iterate/correction), f (right-hand side) and res (residual), all zero off
- * the unknowns. The operator is the one above with every non-UNKNOWN sample of the
- * window read as 0 (the error equation: KNOWN = 0 Dirichlet, OUTSIDE = free), except on
- * coarse sets of unknowns that lost their KNOWN neighbours by subsampling, where A + D/8
- * (D its diagonal) keeps the level definite.
+ * the unknowns. Level 0's operator is the one above with every non-UNKNOWN sample read
+ * as 0 (the error equation: KNOWN = 0 Dirichlet, OUTSIDE = free); coarser levels carry
+ * the operators described under inpainting. The Q16.16 hierarchy is built in integer
+ * arithmetic (exact int64 sums, one rounding per stored coefficient), so its coarse
+ * operators match the pde_real ones to about 2^-16 relative.
  */
 
 #define PDE_GRID_MAXLEV 16
@@ -345,13 +373,17 @@ int pde_grid_mg_prolong(pde_grid_mg *mg, int level);
  * values); sums are exact in int64, each stored result is rounded once to nearest and
  * saturated to int32.
  *  smooth_fx:   e_i = round((f_i + 8 sum N4 - 2 sum diag - sum dist2) / 20) where the
- *               stencil is complete, e_i += round((f_i - (A e)_i) / A_ii) elsewhere;
- *               each update rounds by <= 0.5 LSB, and later updates read it, so after s
- *               sweeps the result differs from the pde_real kernel's by a few LSB
- *               (test_grid_fx.c measures and bounds it).
- *  residual_fx: exact, then saturated (|f - A e| <= 2^31 (1 + 64) before saturation).
- *  restrict_fx: sum of (16 w_x)(16 w_y) res over the 5 x 5 (cubic) or 3 x 3 taps, times s,
- *               divided by 256 with one rounding: within 0.5 LSB of the exact value.
+ *               13-point stencil is complete, e_i = round((f_i 2^U - sum a_ij e_j) / a_ii)
+ *               with the stored row (units 2^-U) elsewhere; each update rounds by <= 0.5
+ *               LSB and later updates read it. Stated: within 8 LSB of the pde_real
+ *               kernel after 2 forward + 2 backward sweeps (measured 1.7 LSB).
+ *  residual_fx: exact in int64, one rounding, saturated. It amplifies the smoother's
+ *               difference by up to the stencil's sum |a_ij| (64 at level 0): stated
+ *               within 64 LSB after those sweeps (measured 14 LSB biharmonic, 3 harmonic).
+ *  restrict_fx: the sum of (16 w_x)(16 w_y) res over the 5 x 5 (cubic) or 3 x 3 taps,
+ *               divided by 256 with one rounding: within 0.5 LSB of the exact transfer of
+ *               its input (so within 4 x the input's difference + 1 LSB of the pde_real
+ *               kernel, as tested).
  *  prolong_fx:  e += round(sum (16 w_x)(16 w_y) e_coarse / 256): within 0.5 LSB. */
 int pde_grid_mg_smooth_fx(pde_grid_mg *mg, int level, int sweeps, bool backward);
 int pde_grid_mg_residual_fx(pde_grid_mg *mg, int level);
