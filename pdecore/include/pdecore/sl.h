@@ -1,0 +1,282 @@
+/*
+ * Structured-light decoding: for every camera pixel, which projector column lit it (to
+ * a fraction of a column), how strongly the pattern was seen there, and whether the
+ * answer can be trusted, with the reason when it cannot.
+ *
+ * The decoder streams: frames are fed one at a time, in capture order, each with its
+ * pattern, and it keeps a few bytes of integer state per pixel, never a frame. So the
+ * firmware can hand every camera buffer back as soon as pde_sl_feed returns.
+ *
+ *   pde_sl_config cfg = {...};            sequence, sizes, bit depth (thresholds 0 = default)
+ *   size_t n; pde_sl_workspace_size(&cfg, &n);          refuses undecodable sequences
+ *   pde_sl_decoder dec; pde_sl_init(&dec, &cfg, work, n);
+ *   for each frame k: pde_sl_feed(&dec, &frame_k, &pattern_k);
+ *   pde_sl_fx_finish(&dec, x_q16, modulation, status);  integer path (the fast one), or
+ *   pde_sl_finish(&dec, x, modulation, status);         pde_real reference path
+ * For a capture held in memory, pde_sl_fx_decode does all of it in one call, band by
+ * band, with the state of a band kept in cache (same results, bit for bit).
+ *
+ * ---- What it decodes (axis x patterns; axis y patterns are passed over) -------------
+ *  - white and black references: both required, exactly once each;
+ *  - Gray code, bits top..L where top = pde_pattern_gray_top_bit(proj_width) and
+ *    0 <= L <= top (a Gray code that stops short of bit 0 resolves blocks of 2^L
+ *    columns). Each bit either with its inverse (the pair is compared: albedo-free) or
+ *    alone (thresholded against the white/black midpoint); mixing is allowed;
+ *  - one N-step phase sequence (3 <= N <= 64, every step once) of any period P
+ *    (2 <= P < 32768, need not be an integer or a power of two);
+ *  - combined: the Gray code picks the period, the phase gives the position in it. This
+ *    needs 2^L <= P / 2, which is what makes the unwrapping robust: a Gray code wrong
+ *    by one block next to a block boundary (where its last bit is blurred) still lies
+ *    within P/2 of the truth, so the period is still right (docs/pdecore-sl.md).
+ *  - Gray alone (x is the centre of the 2^L block, exact columns when L = 0);
+ *  - phase alone when one period spans the projector (P >= proj_width).
+ * Anything else (no references, Gray bits missing at the top or with gaps, two x phase
+ * periods, a repeated pattern, 2^L > P/2, phase alone with P < proj_width) is refused
+ * by pde_sl_workspace_size and pde_sl_init with PDE_EUNSUP; invalid patterns with the
+ * code of pde_pattern_check.
+ *
+ * ---- Order (checked on the whole sequence at init, PDE_EORDER if broken) ------------
+ *  - white and black (either order) come before every axis-x Gray frame;
+ *  - a Gray pattern and its inverse are adjacent among the axis-x and reference frames
+ *    (either one first; axis-y frames may sit between them);
+ *  - everything else is free: Gray bits in any order, phase steps in any order and
+ *    anywhere (before, between or after the Gray pairs), axis-y frames anywhere.
+ * pde_sl_feed then requires the frames in exactly the configured order and returns
+ * PDE_EORDER for a frame whose pattern is not the next one configured.
+ *
+ * ---- State per pixel (pde_sl_state_bytes) --------------------------------------------
+ *   uint16 white-black contrast (or the saturation mark)           2
+ *   uint16 pending first frame of a Gray pair      (if any pair)   2
+ *   uint16 white/black midpoint     (if any Gray bit without inverse) 2
+ *   Gray code and weak-bit mask: uint16 up to 7 bits, else uint32  2 or 4
+ *   phase sums C, S (and R, the N/2 harmonic, for even N):
+ *     int16 each when N = 4 and bit_depth <= 14 (exact), else int32   4-6 or 8-12
+ * The standard set (white, black, Gray 9..4 with inverses, 4-step phase, period 32) at
+ * bit depths up to 14: 2 + 2 + 2 + 3 x 2 = 12 bytes per pixel.
+ *
+ * ---- Per-pixel output -------------------------------------------------------------
+ *   x            projector column coordinate, projector pixels, column c spans
+ *                [c - 0.5, c + 0.5) (docs/capture-format.md); fx path: int32 Q16.16,
+ *                PDE_SL_X_INVALID where invalid; float path: NaN where invalid
+ *   modulation   pattern amplitude in input DN: half the peak-to-peak swing of the
+ *                phase sinusoid (2/N |C + iS|); Gray-only sets: (white - black) / 2
+ *   status       pde_sl_status, the first check that failed
+ *
+ * ---- Arithmetic ----------------------------------------------------------------------
+ * Input of 8 to 16 bits. Accumulation is exact integer arithmetic shared by both paths
+ * (N = 4: weights 0 and +-1; other N: weights cos, sin rounded to Q(q) with q chosen so
+ * that the sums fit int32, q >= 7, giving a phase error below 2^-q rad). The fx finish
+ * uses an integer atan2 (octant reduction, a 257-entry table, linear interpolation:
+ * error <= 2^-22 turn) and Q16.16 positions; pde_sl_finish uses pde_atan2 in pde_real.
+ * They agree within 2e-3 projector pixels at P = 32 (1e-4 x P in general) where both
+ * are valid, and give the same status except where a threshold is met to the last bit.
+ *
+ * Every function returns 0 or a negative PDE_E* code.
+ */
+#ifndef PDECORE_SL_H
+#define PDECORE_SL_H
+
+#include "pdecore/pde.h"
+#include "pdecore/pattern.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- frames -------------------------------------------------------------------------- */
+
+/* Pixel layouts, read in place. The values equal the HAL's hal_pixfmt, so a firmware
+ * can pass a hal_frame's format through a cast. */
+typedef enum pde_sl_pixfmt {
+    PDE_SL_Y8 = 1,   /* one byte per pixel; bit_depth must be 8 */
+    PDE_SL_Y16 = 2,  /* 16-bit little-endian, value in the low bit_depth bits (higher
+                        bits are masked off) */
+    PDE_SL_Y10P = 3, /* MIPI RAW10: groups of 4 pixels in 5 bytes, the 4 high bytes
+                        (bits 9..2) then one byte of the low bit pairs, pixel 0 in bits
+                        1..0; bit_depth 10, width a multiple of 4 */
+    PDE_SL_Y12P = 4  /* MIPI RAW12: groups of 2 pixels in 3 bytes, the 2 high bytes
+                        (bits 11..4) then one byte of the low nibbles, pixel 0 in bits
+                        3..0; bit_depth 12, width a multiple of 2 */
+} pde_sl_pixfmt;
+
+/* A camera frame the decoder reads in place; the caller owns the memory, which the
+ * decoder does not keep after pde_sl_feed returns. */
+typedef struct pde_sl_frame {
+    const uint8_t *data;   /* first byte of row 0 */
+    size_t size;           /* bytes readable at data: at least
+                              (height - 1) * stride + pde_sl_row_bytes(format, width) */
+    int width, height;     /* pixels; must equal the decoder's */
+    int stride;            /* bytes from one row to the next, >= the row's bytes */
+    pde_sl_pixfmt format;
+    int bit_depth;         /* must equal the decoder's bit_depth */
+} pde_sl_frame;
+
+/* Bytes of one row of width pixels (0 for an unknown format). */
+size_t pde_sl_row_bytes(pde_sl_pixfmt format, int width);
+
+/* ---- results ------------------------------------------------------------------------- */
+
+typedef enum pde_sl_status {
+    PDE_SL_VALID = 0,
+    PDE_SL_SHADOW = 1,       /* white - black below min_contrast, or the phase
+                                modulation below min_modulation: no usable light */
+    PDE_SL_SATURATED = 2,    /* the white reference reached sat_level */
+    PDE_SL_INCONSISTENT = 3, /* the frames do not fit the patterns: a Gray pair or
+                                phase amplitude larger than white - black allows, or
+                                (even N) a phase residual above residual_q8 */
+    PDE_SL_AMBIGUOUS = 4,    /* a Gray bit too weak to read, away from its own
+                                transition (where blur would explain it) */
+    PDE_SL_MISMATCH = 5,     /* a confidently read Gray bit disagrees with the
+                                phase-unwrapped column */
+    PDE_SL_OUTSIDE = 6,      /* the decoded column lies outside the projector */
+    PDE_SL_NSTATUS = 7
+} pde_sl_status;
+
+/* A short constant English name of a status ("shadow"); never NULL. */
+const char *pde_sl_status_name(int status);
+
+/* x_q16 of an invalid pixel in the fixed-point output. */
+#define PDE_SL_X_INVALID INT32_MIN
+
+/* ---- configuration ------------------------------------------------------------------- */
+
+#define PDE_SL_MAX_FRAMES 256
+
+typedef struct pde_sl_config {
+    int width, height;            /* camera image, 1..16384 each */
+    int bit_depth;                /* 8..16 */
+    int proj_width, proj_height;  /* projector, for the patterns' valid ranges */
+    const pde_pattern *patterns;  /* the capture's sequence in capture order; read by
+                                     init only (not kept) */
+    int count;                    /* 1..PDE_SL_MAX_FRAMES */
+
+    /* Thresholds; 0 selects the default given. */
+    int min_contrast;      /* DN, white - black below it is shadow; 2^(bit_depth-6) */
+    int min_modulation;    /* DN, phase modulation below it is shadow; 2^(bit_depth-7) */
+    int sat_level;         /* DN, a white at or above it is saturated; 2^bit_depth - 1 */
+    int weak_shift;        /* a Gray bit is weak when its contrast is below
+                              (white - black) >> weak_shift (pairs; half that for
+                              single patterns); 1..8, default 1 (one half) */
+    int window_q4;         /* 1/16 projector px: a weak bit is accepted within this
+                              distance of its own transition; default 2^L / 4 px (at
+                              least 1 px) with phase, 2^(L-1) px + 1/16 for Gray alone */
+    int strong_window_q4;  /* 1/16 projector px: a confidently read bit that disagrees
+                              with the phase is accepted within this distance of its
+                              transition (hand motion between frames); default 0 */
+    int residual_q8;       /* even N: |R| above residual_q8/256 of |C + iS| is
+                              inconsistent (R is the N/2 harmonic, 0 for a sinusoid;
+                              a 10% gamma error gives about 0.05); default 64 */
+    int max_bad_q8;        /* the finish functions return PDE_ECORRUPT when more than
+                              max_bad_q8/256 of the lit, unsaturated pixels are
+                              inconsistent, ambiguous, mismatched or outside; default 51
+                              (20%) */
+} pde_sl_config;
+
+/* ---- the decoder --------------------------------------------------------------------- */
+
+/* The decoder object. The caller owns it (a static or stack object, about 5 KiB) and
+ * the workspace it points into; every field is private to sl.c and sl_fx.c. */
+typedef struct pde_sl_decoder {
+    int width, height, bits, proj_width, proj_height;
+    int count, next;               /* frames in the sequence, index of the next one */
+    int has_phase, has_gray, has_pairs, has_singles, compact, even;
+    int low_bit, gray_bits, steps, q;
+    int min_contrast, min_modulation, sat_level, weak_shift;
+    int32_t window_q16, strong_window_q16, residual_q8;
+    int32_t period_q16;            /* P in Q16.16 */
+    int64_t inv_period_q48;        /* 2^48 / period_q16 */
+    uint32_t mod_scale_q32;        /* phase |C + iS| -> DN: 2^32 * 2 / (N 2^q) */
+    pde_real period;               /* P, for the pde_real path */
+    uint8_t op[PDE_SL_MAX_FRAMES];    /* per frame: what feeding it does */
+    uint8_t arg[PDE_SL_MAX_FRAMES];   /* Gray bit index j = bit - L, or phase step */
+    uint8_t first[PDE_SL_MAX_FRAMES]; /* first-touch flags: store, do not accumulate */
+    uint32_t key[PDE_SL_MAX_FRAMES];  /* the pattern's integer fields, for feed's check */
+    uint64_t pbits[PDE_SL_MAX_FRAMES];/* a phase pattern's period, bit for bit */
+    int32_t wc[64], ws[64];           /* phase weights, Q(q) */
+    uint16_t *ref, *pend, *mid;       /* state planes, width * height each (or NULL) */
+    uint16_t *code16;
+    uint32_t *code32;
+    int16_t *c16, *s16, *r16;
+    int32_t *c32, *s32, *r32;
+    int max_bad_q8;
+    uint32_t counts[PDE_SL_NSTATUS];  /* per status, filled by the finish functions */
+    int64_t dir_in, dir_cross;        /* the direction check's sums (sl_internal.h) */
+    uint32_t n_in, n_cross;
+} pde_sl_decoder;
+
+/* Workspace bytes for a configuration, into *bytes. Validates everything init does, so
+ * an undecodable sequence is refused here already: PDE_EINVAL (sizes, bit depth, an
+ * invalid pattern), PDE_EDOM (a non-finite period), PDE_EUNSUP (a set this decoder
+ * does not decode, see the top of this file), PDE_EORDER (a decodable set in an order
+ * it cannot stream). */
+int pde_sl_workspace_size(const pde_sl_config *cfg, size_t *bytes);
+
+/* State bytes per pixel for a configuration (the figure of the header's table), or a
+ * negative code as pde_sl_workspace_size. */
+int pde_sl_state_bytes(const pde_sl_config *cfg);
+
+/* Prepares dec for one sequence. work: work_size bytes, aligned to PDE_ALIGN, owned by
+ * the caller until the decoder is no longer used; no need to clear it. Returns 0, the
+ * codes of pde_sl_workspace_size, or PDE_ENOSPC when work_size is too small. */
+int pde_sl_init(pde_sl_decoder *dec, const pde_sl_config *cfg, void *work, size_t work_size);
+
+/* Starts the same sequence over (the state is overwritten by the first frames). */
+void pde_sl_reset(pde_sl_decoder *dec);
+
+/* Feeds the next frame of the sequence. pattern: what the frame shows, checked against
+ * the configured next pattern (NULL: take it as that one). Integer only.
+ * Returns 0; PDE_EORDER when the pattern is not the next configured one or the
+ * sequence is complete (the state is unchanged: the caller may feed the right frame);
+ * PDE_EINVAL when the frame's size, format, bit depth, stride or byte count is wrong. */
+int pde_sl_feed(pde_sl_decoder *dec, const pde_sl_frame *frame, const pde_pattern *pattern);
+
+/* Feeds count frames at once (frames[k] shows patterns[k]; patterns may be NULL),
+ * processing the image in bands of rows so that a band's state stays in cache: the
+ * result equals count calls of pde_sl_feed. Every frame is checked before any is
+ * used; on error nothing is fed. */
+int pde_sl_feed_all(pde_sl_decoder *dec, const pde_sl_frame *frames,
+                    const pde_pattern *patterns, int count);
+
+/* True when every frame of the sequence has been fed. */
+bool pde_sl_complete(const pde_sl_decoder *dec);
+
+/* The pde_real reference path: x (projector px, NaN where invalid), modulation (DN;
+ * may be NULL) and status (may be NULL), width * height each, row-major, dense.
+ * Fills dec->counts (pixels per pde_sl_status).
+ * Returns 0; PDE_ECORRUPT, with every output written, when the capture as a whole
+ * fails (a sequence error: more than max_bad_q8 of the lit pixels fail the per-pixel
+ * consistency checks, or the phase advances against the Gray code, the signature of
+ * swapped phase steps; a frame swapped, moved or the projector sync slipped);
+ * PDE_EORDER when the sequence is incomplete; PDE_EINVAL for a NULL x. */
+int pde_sl_finish(pde_sl_decoder *dec, pde_real *x, pde_real *modulation, uint8_t *status);
+
+/* The integer path: x_q16 (projector px in Q16.16, PDE_SL_X_INVALID where invalid),
+ * modulation (DN, saturated to 65535; may be NULL), status (may be NULL). No floating
+ * point. Fills dec->counts. Returns as pde_sl_finish (0, PDE_ECORRUPT with the outputs
+ * written, PDE_EORDER, PDE_EINVAL). */
+int pde_sl_fx_finish(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modulation, uint8_t *status);
+
+/* pde_sl_feed_all followed by pde_sl_fx_finish, band by band: the fastest way to
+ * decode a capture held in memory. Same results and codes as the two calls. */
+int pde_sl_fx_decode(pde_sl_decoder *dec, const pde_sl_frame *frames,
+                     const pde_pattern *patterns, int count,
+                     int32_t *x_q16, uint16_t *modulation, uint8_t *status);
+
+/* The projector-x noise of a valid pixel, in projector px, for an input noise of
+ * noise_dn (DN, per frame): P / (2 pi) sqrt(2 / N) noise_dn / modulation for phase
+ * sets, 2^L / sqrt(12) for Gray alone. Written as sigma_x = k / modulation + floor:
+ * fills *k (px DN) and *floor_px. For pde_tri_points. */
+void pde_sl_sigma_model(const pde_sl_decoder *dec, pde_real noise_dn, pde_real *k,
+                        pde_real *floor_px);
+
+/* The integer atan2 of the fx path, public for its test: the angle of (x, y) as a
+ * binary angle (2^32 = one turn, counter-clockwise from +x), and when amp is not
+ * NULL the magnitude sqrt(x^2 + y^2) (within 0.4% + 1). |x|, |y| < 2^30.
+ * Error <= 2^-22 turn; atan2(0, 0) = 0. */
+uint32_t pde_sl_fx_atan2(int32_t y, int32_t x, uint32_t *amp);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* PDECORE_SL_H */
