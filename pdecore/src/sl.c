@@ -457,8 +457,8 @@ void pde_sl_sigma_model(const pde_sl_decoder *dec, pde_real noise_dn, pde_real *
 
 /* ---- the pde_real reference finish -------------------------------------------------- */
 
-static int finish_pixel(const pde_sl_decoder *d, size_t i, pde_real *x_out, pde_real *mod_out,
-                        int32_t *xq_out, uint32_t *k_out)
+static int finish_pixel(const sl_fin *d, pde_real period, size_t i, pde_real *x_out,
+                        pde_real *mod_out, int32_t *xq_out, uint32_t *k_out)
 {
     uint32_t ref = d->ref[i], g = 0, weak = 0;
     bool flag = false;
@@ -476,15 +476,11 @@ static int finish_pixel(const pde_sl_decoder *d, size_t i, pde_real *x_out, pde_
         if (d->compact) {
             c = (pde_real)d->c16[i];
             s = (pde_real)d->s16[i];
-            if (d->even) {
-                r = (pde_real)d->r16[i];
-            }
+            r = d->even ? (pde_real)d->r16[i] : PDE_R(0);
         } else {
             c = (pde_real)d->c32[i];
             s = (pde_real)d->s32[i];
-            if (d->even) {
-                r = (pde_real)d->r32[i];
-            }
+            r = d->even ? (pde_real)d->r32[i] : PDE_R(0);
         }
         pde_real cs = pde_hypot(c, s);
         pde_real amp = cs * PDE_R(2) / ((pde_real)d->steps * (pde_real)(1L << d->q));
@@ -497,7 +493,7 @@ static int finish_pixel(const pde_sl_decoder *d, size_t i, pde_real *x_out, pde_
         if (th < PDE_R(0)) {
             th += PDE_TWO_PI;
         }
-        x = th / PDE_TWO_PI * d->period - PDE_R(0.5);
+        x = th / PDE_TWO_PI * period - PDE_R(0.5);
     }
     uint32_t k = 0;
     if (d->has_gray) {
@@ -505,7 +501,7 @@ static int finish_pixel(const pde_sl_decoder *d, size_t i, pde_real *x_out, pde_
         pde_real w = (pde_real)(1L << d->low_bit);
         pde_real centre = (pde_real)k * w + PDE_R(0.5) * (w - PDE_R(1));
         if (d->has_phase) {
-            x += d->period * pde_floor((centre - x) / d->period + PDE_R(0.5));
+            x += period * pde_floor((centre - x) / period + PDE_R(0.5));
         } else {
             x = centre;
         }
@@ -539,7 +535,10 @@ int pde_sl_finish(pde_sl_decoder *dec, pde_real *x, pde_real *modulation, uint8_
         return PDE_EORDER;
     }
     const pde_real nan = pde_nan();
-    sl_counts_clear(dec);
+    const sl_fin fin = sl_fin_of(dec);
+    const pde_real period = dec->period;
+    sl_tally t;
+    sl_tally_clear(&t);
     const size_t w = (size_t)dec->width;
     for (size_t y = 0; y < (size_t)dec->height; y++) {
         bool prev = false;
@@ -549,7 +548,7 @@ int pde_sl_finish(pde_sl_decoder *dec, pde_real *x, pde_real *modulation, uint8_
             pde_real xi = nan, mi;
             int32_t xq = 0;
             uint32_t k = 0;
-            int st = finish_pixel(dec, i, &xi, &mi, &xq, &k);
+            int st = finish_pixel(&fin, period, i, &xi, &mi, &xq, &k);
             x[i] = st == PDE_SL_VALID ? xi : nan;
             if (modulation != NULL) {
                 modulation[i] = mi;
@@ -557,14 +556,16 @@ int pde_sl_finish(pde_sl_decoder *dec, pde_real *x, pde_real *modulation, uint8_
             if (status != NULL) {
                 status[i] = (uint8_t)st;
             }
-            dec->counts[st]++;
+            t.counts[st]++;
             if (st == PDE_SL_VALID && prev) {
-                sl_dir_update(dec, xp, kp, xq, k);
+                sl_dir_update(&t, xp, kp, xq, k);
             }
             prev = st == PDE_SL_VALID;
             xp = xq;
             kp = k;
         }
     }
+    sl_counts_clear(dec);
+    sl_tally_add(dec, &t);
     return sl_verdict(dec);
 }

@@ -4,26 +4,54 @@
  * positions). No floating point at all: the Cortex-M0+ object is checked for soft-float
  * calls by `make check-symbols`.
  *
- * The feed works on blocks of SL_BLK pixels of one row: unpack the block into a small
- * array (the only copy, in L1), then run the frame's operation over it, in loops of a
- * constant trip count with restrict pointers so that the compiler can vectorise them.
+ * The feed works on blocks of SL_BLK pixels of one row, reading Y8 and Y16 rows in place
+ * and unpacking a packed row's block into a small array, in loops of a constant trip
+ * count with restrict pointers, 16-bit arithmetic where the ranges allow and no
+ * multiplications, so that the compiler vectorises them (8 pixels per SSE2/NEON op).
  */
 #include "pdecore/sl.h"
 #include "sl_internal.h"
 #include "sl_tables.h"
 
 #define SL_BLK 64
-/* the block kernels are inlined where the trip count is the constant SL_BLK */
+/* On SIMD targets the block kernels are inlined where the trip count is the constant
+ * SL_BLK, so that the compiler vectorises them; elsewhere they stay small. */
+#if defined(__x86_64__) || defined(__aarch64__) || defined(__ARM_NEON)
 #define SL_INLINE static inline __attribute__((always_inline))
+#else
+#define SL_INLINE static inline
+#endif
+/* The state planes, the frame and the block buffers never overlap (restrict says so,
+ * but is lost on some inlined paths); tell the vectoriser not to check. */
+#if defined(__GNUC__) && !defined(__clang__)
+#define SL_IVDEP _Pragma("GCC ivdep")
+#else
+#define SL_IVDEP
+#endif
+/* Where the compiler has 128-bit integer vectors, the two hottest kernels (Gray
+ * comparison, 4-step phase) run on full blocks in GCC's vector extensions, 8 pixels of
+ * 16 bits per operation; the scalar loops below do the same arithmetic for block tails
+ * and everywhere else (the tests decode images whose width mixes both). */
+#if (defined(__SSE2__) || defined(__ARM_NEON)) && defined(__BYTE_ORDER__) && \
+    __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+#define SL_SIMD 1
+typedef int16_t sl_v8 __attribute__((vector_size(16)));
+typedef uint8_t sl_b8 __attribute__((vector_size(8)));
+#else
+#define SL_SIMD 0
+#endif
 /* feed_all / fx_decode: rows per band so that a band's state is about this size */
+#ifndef SL_BAND_BYTES
 #define SL_BAND_BYTES (160u * 1024u)
+#endif
 
 /* ---- integer atan2 ---------------------------------------------------------------- */
 
 static inline uint32_t fx_atan2(int32_t y, int32_t x, uint32_t *amp)
 {
-    uint32_t ax = x < 0 ? 0u - (uint32_t)x : (uint32_t)x;
-    uint32_t ay = y < 0 ? 0u - (uint32_t)y : (uint32_t)y;
+    /* branch-free: the quadrant of a phase is as random as it gets */
+    const uint32_t mx = 0u - (uint32_t)(x < 0), my = 0u - (uint32_t)(y < 0);
+    const uint32_t ax = ((uint32_t)x ^ mx) - mx, ay = ((uint32_t)y ^ my) - my;
     bool swap = ay > ax;
     uint32_t hi = swap ? ay : ax, lo = swap ? ax : ay;
     if (hi == 0u) {
@@ -74,35 +102,33 @@ uint32_t pde_sl_fx_atan2(int32_t y, int32_t x, uint32_t *amp)
     return a;
 }
 
-/* ---- unpacking a block of one row ----------------------------------------------------- */
+/* ---- where a block's pixels come from ------------------------------------------------ */
 
-SL_INLINE void unpack(const pde_sl_frame *f, int y, int x0, int n, uint16_t *restrict v,
-                          uint16_t mask)
+/* Y8 and Y16 rows are read in place; a packed row's block is unpacked into a small
+ * array of native uint16 first (its only copy, in L1). */
+enum { SRC_U8 = 0, SRC_U16LE = 1, SRC_N16 = 2 };
+
+SL_INLINE int32_t px(const uint8_t *restrict src, int i, int kind, uint32_t mask)
 {
-    const uint8_t *row = f->data + (size_t)y * (size_t)f->stride;
-    switch (f->format) {
-    case PDE_SL_Y8: {
-        const uint8_t *p = row + x0;
-        for (int i = 0; i < n; i++) {
-            v[i] = p[i];
-        }
-        break;
+    if (kind == SRC_U8) {
+        return src[i];
     }
-    case PDE_SL_Y16: {
-        const uint8_t *p = row + 2 * x0;
+    uint16_t v;
+    if (kind == SRC_N16) {
+        pde_memcpy(&v, src + 2 * i, 2);
+        return v;
+    }
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
-        pde_memcpy(v, p, 2u * (size_t)n);
-        for (int i = 0; i < n; i++) {
-            v[i] &= mask;
-        }
+    pde_memcpy(&v, src + 2 * i, 2);
 #else
-        for (int i = 0; i < n; i++) {
-            v[i] = (uint16_t)((p[2 * i] | p[2 * i + 1] << 8) & mask);
-        }
+    v = (uint16_t)(src[2 * i] | src[2 * i + 1] << 8);
 #endif
-        break;
-    }
-    case PDE_SL_Y10P: {
+    return (int32_t)(v & mask);
+}
+
+static void unpack(const uint8_t *row, pde_sl_pixfmt format, int x0, int n, uint16_t *restrict v)
+{
+    if (format == PDE_SL_Y10P) {
         const uint8_t *p = row + (x0 / 4) * 5;
         for (int i = 0; i < n; i += 4, p += 5) {
             unsigned lo = p[4];
@@ -111,30 +137,24 @@ SL_INLINE void unpack(const pde_sl_frame *f, int y, int x0, int n, uint16_t *res
             v[i + 2] = (uint16_t)(p[2] << 2 | ((lo >> 4) & 3u));
             v[i + 3] = (uint16_t)(p[3] << 2 | (lo >> 6));
         }
-        break;
-    }
-    case PDE_SL_Y12P: {
+    } else {
         const uint8_t *p = row + (x0 / 2) * 3;
         for (int i = 0; i < n; i += 2, p += 3) {
             unsigned lo = p[2];
             v[i] = (uint16_t)(p[0] << 4 | (lo & 15u));
             v[i + 1] = (uint16_t)(p[1] << 4 | (lo >> 4));
         }
-        break;
-    }
-    default:
-        break;
     }
 }
 
 /* ---- per-frame operations on one block ------------------------------------------------ */
 
 /* A Gray comparison, its parameters hoisted out of the loops: the signed contrast is
- * sgn (v - other) (positive: bit set), the bit is weak below ref >> wsh, and the pixel is
- * inconsistent above (ref >> o1) + (ref >> o2) + slack (a pair's contrast cannot exceed
- * white - black, a single pattern's half of it). */
+ * (v - other) negated when neg (positive: bit set), the bit is weak below ref >> wsh,
+ * and the pixel is inconsistent above (ref >> o1) + (ref >> o2) + slack (a pair's
+ * contrast cannot exceed white - black, a single pattern's half of it). */
 typedef struct sl_gray_op {
-    int32_t sgn, slack;
+    int32_t neg, slack;
     unsigned j, wsh, o1, o2;
     bool first;
 } sl_gray_op;
@@ -143,8 +163,8 @@ static void gray_op_of(const pde_sl_decoder *d, int k, sl_gray_op *g)
 {
     const uint8_t fl = d->first[k];
     const bool single = d->op[k] == SL_OP_SINGLE;
-    g->sgn = !single && (fl & SL_F_POS_FIRST) != 0u ? -1 : 1;
-    g->slack = d->min_contrast;
+    g->neg = !single && (fl & SL_F_POS_FIRST) != 0u ? -1 : 0;
+    g->slack = d->min_contrast < 8192 ? d->min_contrast : 8192;
     g->j = d->arg[k];
     g->wsh = (unsigned)d->weak_shift + (single ? 1u : 0u);
     g->o1 = single ? 1u : 0u;
@@ -152,121 +172,196 @@ static void gray_op_of(const pde_sl_decoder *d, int k, sl_gray_op *g)
     g->first = (fl & SL_F_CODE) != 0u;
 }
 
+/* 16-bit arithmetic: inputs of at most 14 bits, a 16-bit code word */
+SL_INLINE void k_gray_narrow(const uint8_t *restrict src, int kind, uint32_t mask,
+                             const uint16_t *restrict other, const uint16_t *restrict ref,
+                             uint16_t *restrict code, int n, const sl_gray_op *g)
+{
+    const int16_t neg = (int16_t)g->neg, slack = (int16_t)g->slack;
+    const unsigned wsh = g->wsh, o1 = g->o1, o2 = g->o2;
+    const uint16_t bj = (uint16_t)(1u << g->j), wj = (uint16_t)(1u << (g->j + SL_C16_WS));
+    const uint16_t fj = (uint16_t)(1u << SL_C16_FLAG);
+    uint16_t w[SL_BLK];
+    SL_IVDEP
+    for (int i = 0; i < n; i++) {
+        int16_t dv = (int16_t)(px(src, i, kind, mask) - other[i]);
+        dv = (int16_t)((dv ^ neg) - neg);
+        int16_t ad = (int16_t)(dv < 0 ? -dv : dv);
+        int16_t r = (int16_t)ref[i];
+        int16_t wl = (int16_t)(r >> wsh);
+        int16_t ol = (int16_t)((r >> o1) + (r >> o2) + slack);
+        w[i] = (uint16_t)((dv > 0 ? bj : 0u) | (ad < wl ? wj : 0u) | (ad > ol ? fj : 0u));
+    }
+    if (g->first) {
+        SL_IVDEP
+        for (int i = 0; i < n; i++) {
+            code[i] = w[i];
+        }
+    } else {
+        SL_IVDEP
+        for (int i = 0; i < n; i++) {
+            code[i] = (uint16_t)(code[i] | w[i]);
+        }
+    }
+}
+
+/* 32-bit arithmetic: any depth, a 16- or 32-bit code word */
 SL_INLINE uint32_t gray_word(int32_t v, int32_t other, int32_t r, const sl_gray_op *g,
                              unsigned ws, unsigned flag)
 {
-    int32_t d = g->sgn * (v - other);
-    int32_t ad = d < 0 ? -d : d;
+    int32_t dv = ((v - other) ^ g->neg) - g->neg;
+    int32_t ad = dv < 0 ? -dv : dv;
     int32_t wl = r >> g->wsh, ol = (r >> g->o1) + (r >> g->o2) + g->slack;
-    return (uint32_t)(d > 0) << g->j | (uint32_t)(ad < wl) << (g->j + ws) |
+    return (uint32_t)(dv > 0) << g->j | (uint32_t)(ad < wl) << (g->j + ws) |
            (uint32_t)(ad > ol) << flag;
 }
 
-SL_INLINE void k_gray16(const uint16_t *restrict v, const uint16_t *restrict other,
-                        const uint16_t *restrict ref, uint16_t *restrict code, int n,
-                        const sl_gray_op *g)
+SL_INLINE void k_gray_wide(const uint8_t *restrict src, int kind, uint32_t mask,
+                           const uint16_t *restrict other, const uint16_t *restrict ref,
+                           uint16_t *restrict c16, uint32_t *restrict c32, int n,
+                           const sl_gray_op *g)
 {
     const sl_gray_op o = *g;
-    if (o.first) {
-        for (int i = 0; i < n; i++) {
-            code[i] = (uint16_t)gray_word(v[i], other[i], ref[i], &o, SL_C16_WS, SL_C16_FLAG);
-        }
-    } else {
-        for (int i = 0; i < n; i++) {
-            code[i] = (uint16_t)(code[i] |
-                                 gray_word(v[i], other[i], ref[i], &o, SL_C16_WS, SL_C16_FLAG));
+    SL_IVDEP
+    for (int i = 0; i < n; i++) {
+        int32_t r = ref[i] == SL_REF_SAT ? 0 : ref[i];
+        if (c16 != NULL) {
+            uint32_t w = gray_word(px(src, i, kind, mask), other[i], r, &o, SL_C16_WS, SL_C16_FLAG);
+            c16[i] = (uint16_t)(o.first ? w : (c16[i] | w));
+        } else {
+            uint32_t w = gray_word(px(src, i, kind, mask), other[i], r, &o, SL_C32_WS, SL_C32_FLAG);
+            c32[i] = o.first ? w : (c32[i] | w);
         }
     }
 }
 
-SL_INLINE void k_gray32(const uint16_t *restrict v, const uint16_t *restrict other,
-                        const uint16_t *restrict ref, uint32_t *restrict code, int n,
-                        const sl_gray_op *g)
+/* compact 4-step phase: acc +-= v (C for even steps, S for odd), r +-= v; the signs as
+ * masks (0: add, -1: subtract) */
+SL_INLINE void phase_loop(const uint8_t *restrict src, int kind, uint32_t mask,
+                          int16_t *restrict acc, int16_t *restrict r, int n, int16_t sa,
+                          int16_t sr, const bool fa, const bool fr)
 {
-    const sl_gray_op o = *g;
-    if (o.first) {
-        for (int i = 0; i < n; i++) {
-            code[i] = gray_word(v[i], other[i], ref[i], &o, SL_C32_WS, SL_C32_FLAG);
-        }
-    } else {
-        for (int i = 0; i < n; i++) {
-            code[i] |= gray_word(v[i], other[i], ref[i], &o, SL_C32_WS, SL_C32_FLAG);
-        }
+    SL_IVDEP
+    for (int i = 0; i < n; i++) {
+        int16_t v = (int16_t)px(src, i, kind, mask);
+        int16_t a = (int16_t)((v ^ sa) - sa), b = (int16_t)((v ^ sr) - sr);
+        acc[i] = fa ? a : (int16_t)(acc[i] + a);
+        r[i] = fr ? b : (int16_t)(r[i] + b);
     }
 }
 
-/* compact 4-step phase: acc +-= v (C for even steps, S for odd), r +-= v */
-SL_INLINE void k_phase16(const uint16_t *restrict v, int16_t *restrict acc, int16_t *restrict r,
-                             int n, int sign, int rsign, bool first_acc, bool first_r, bool has_r)
+SL_INLINE void k_phase_narrow(const uint8_t *restrict src, int kind, uint32_t mask,
+                              int16_t *restrict acc, int16_t *restrict r, int n, int16_t sa,
+                              int16_t sr, bool first_acc, bool first_r)
 {
-    if (first_acc) {
-        for (int i = 0; i < n; i++) {
-            acc[i] = (int16_t)(sign * (int32_t)v[i]);
-        }
+    /* the first-touch flags as constants, so that each loop is branch-free */
+    if (first_acc && first_r) {
+        phase_loop(src, kind, mask, acc, r, n, sa, sr, true, true);
+    } else if (first_acc) {
+        phase_loop(src, kind, mask, acc, r, n, sa, sr, true, false);
+    } else if (first_r) {
+        phase_loop(src, kind, mask, acc, r, n, sa, sr, false, true);
     } else {
-        for (int i = 0; i < n; i++) {
-            acc[i] = (int16_t)(acc[i] + sign * (int32_t)v[i]);
-        }
-    }
-    if (!has_r) {
-        return;
-    }
-    if (first_r) {
-        for (int i = 0; i < n; i++) {
-            r[i] = (int16_t)(rsign * (int32_t)v[i]);
-        }
-    } else {
-        for (int i = 0; i < n; i++) {
-            r[i] = (int16_t)(r[i] + rsign * (int32_t)v[i]);
-        }
+        phase_loop(src, kind, mask, acc, r, n, sa, sr, false, false);
     }
 }
 
-SL_INLINE void k_phase32(const uint16_t *restrict v, int32_t *restrict c, int32_t *restrict s,
-                         int32_t *restrict r, int n, int32_t wc, int32_t ws, int32_t rs,
-                         bool first)
+SL_INLINE void k_phase_wide(const uint8_t *restrict src, int kind, uint32_t mask,
+                            int32_t *restrict c, int32_t *restrict s, int32_t *restrict r, int n,
+                            int32_t wc, int32_t ws, int32_t rs, bool first)
 {
-    if (first) {
-        for (int i = 0; i < n; i++) {
-            c[i] = wc * (int32_t)v[i];
-            s[i] = ws * (int32_t)v[i];
-        }
-    } else {
-        for (int i = 0; i < n; i++) {
-            c[i] += wc * (int32_t)v[i];
-            s[i] += ws * (int32_t)v[i];
-        }
-    }
-    if (r == NULL) {
-        return;
-    }
-    if (first) {
-        for (int i = 0; i < n; i++) {
-            r[i] = rs * (int32_t)v[i];
-        }
-    } else {
-        for (int i = 0; i < n; i++) {
-            r[i] += rs * (int32_t)v[i];
+    SL_IVDEP
+    for (int i = 0; i < n; i++) {
+        int32_t v = px(src, i, kind, mask);
+        c[i] = (first ? 0 : c[i]) + wc * v;
+        s[i] = (first ? 0 : s[i]) + ws * v;
+        if (r != NULL) {
+            r[i] = (first ? 0 : r[i]) + ((v ^ rs) - rs);
         }
     }
 }
 
-/* One frame's operation over n pixels starting at state index base. */
-SL_INLINE void apply(const pde_sl_decoder *d, int k, const uint16_t *restrict v, size_t base,
-                         int n)
+#if SL_SIMD
+/* 8 pixels from src at i as int16 lanes */
+SL_INLINE sl_v8 vpx(const uint8_t *src, int i, int kind, int16_t mask)
+{
+    sl_v8 v;
+    if (kind == SRC_U8) {
+        sl_b8 b;
+        __builtin_memcpy(&b, src + i, 8);
+        return __builtin_convertvector(b, sl_v8);
+    }
+    __builtin_memcpy(&v, src + 2 * i, 16);
+    return kind == SRC_U16LE ? v & mask : v;
+}
+
+SL_INLINE sl_v8 vload(const void *p)
+{
+    sl_v8 v;
+    __builtin_memcpy(&v, p, 16);
+    return v;
+}
+
+SL_INLINE void vstore(void *p, sl_v8 v)
+{
+    __builtin_memcpy(p, &v, 16);
+}
+
+/* k_gray_narrow on a full block */
+static void v_gray(const uint8_t *restrict src, int kind, uint32_t mask,
+                   const uint16_t *restrict other, const uint16_t *restrict ref,
+                   uint16_t *restrict code, const sl_gray_op *g)
+{
+    const int16_t m16 = (int16_t)mask, neg = (int16_t)g->neg, slack = (int16_t)g->slack;
+    const int wsh = (int)g->wsh, o1 = (int)g->o1, o2 = (int)g->o2;
+    const int16_t bj = (int16_t)(1u << g->j), wj = (int16_t)(1u << (g->j + SL_C16_WS));
+    const int16_t fj = (int16_t)(1u << SL_C16_FLAG);
+    for (int i = 0; i < SL_BLK; i += 8) {
+        sl_v8 dv = vpx(src, i, kind, m16) - vload(other + i);
+        dv = (dv ^ neg) - neg;
+        sl_v8 sg = dv >> 15;
+        sl_v8 ad = (dv ^ sg) - sg;
+        sl_v8 r = vload(ref + i);
+        sl_v8 wl = r >> wsh, ol = (r >> o1) + (r >> o2) + slack;
+        sl_v8 w = ((dv > 0) & bj) | ((ad < wl) & wj) | ((ad > ol) & fj);
+        vstore(code + i, g->first ? w : vload(code + i) | w);
+    }
+}
+
+/* phase_loop on a full block */
+static void v_phase(const uint8_t *restrict src, int kind, uint32_t mask, int16_t *restrict acc,
+                    int16_t *restrict r, int16_t sa, int16_t sr, bool fa, bool fr)
+{
+    const int16_t m16 = (int16_t)mask;
+    const sl_v8 ka = fa ? (sl_v8){0} : ~(sl_v8){0}, kr = fr ? (sl_v8){0} : ~(sl_v8){0};
+    for (int i = 0; i < SL_BLK; i += 8) {
+        sl_v8 v = vpx(src, i, kind, m16);
+        vstore(acc + i, (vload(acc + i) & ka) + ((v ^ sa) - sa));
+        vstore(r + i, (vload(r + i) & kr) + ((v ^ sr) - sr));
+    }
+}
+#endif
+
+/* One frame's operation over n pixels read from src, starting at state index base. */
+SL_INLINE void apply(const pde_sl_decoder *d, int k, const uint8_t *restrict src, int kind,
+                     size_t base, int n)
 {
     const uint8_t op = d->op[k], fl = d->first[k];
+    const uint32_t mask = (1u << d->bits) - 1u;
     switch (op) {
     case SL_OP_REF_STORE: {
         uint16_t *restrict ref = d->ref + base;
         if (fl & SL_F_WHITE) {
-            const uint32_t sat = (uint32_t)d->sat_level;
+            const int32_t sat = d->sat_level;
+            SL_IVDEP
             for (int i = 0; i < n; i++) {
-                ref[i] = v[i] >= sat ? (uint16_t)SL_REF_SAT : v[i];
+                int32_t v = px(src, i, kind, mask);
+                ref[i] = (uint16_t)(v >= sat ? (int32_t)SL_REF_SAT : v);
             }
         } else {
+            SL_IVDEP
             for (int i = 0; i < n; i++) {
-                ref[i] = v[i];
+                ref[i] = (uint16_t)px(src, i, kind, mask);
             }
         }
         break;
@@ -275,34 +370,33 @@ SL_INLINE void apply(const pde_sl_decoder *d, int k, const uint16_t *restrict v,
     case SL_OP_BLACK_SECOND: {
         uint16_t *restrict ref = d->ref + base;
         uint16_t *restrict mid = d->mid != NULL ? d->mid + base : NULL;
-        const uint32_t sat = (uint32_t)d->sat_level;
-        if (op == SL_OP_WHITE_SECOND) {
-            if (mid != NULL) {
-                for (int i = 0; i < n; i++) {
-                    mid[i] = (uint16_t)(((uint32_t)v[i] + ref[i] + 1u) >> 1);
-                }
-            }
+        if (mid != NULL) {
+            SL_IVDEP
             for (int i = 0; i < n; i++) {
-                uint32_t w = v[i], b = ref[i];
-                ref[i] = w >= sat ? (uint16_t)SL_REF_SAT : (uint16_t)(w > b ? w - b : 0u);
+                mid[i] = (uint16_t)((px(src, i, kind, mask) + (int32_t)ref[i] + 1) >> 1);
+            }
+        }
+        if (op == SL_OP_WHITE_SECOND) {
+            const int32_t sat = d->sat_level;
+            SL_IVDEP
+            for (int i = 0; i < n; i++) {
+                int32_t w = px(src, i, kind, mask), b = ref[i];
+                ref[i] = (uint16_t)(w >= sat ? (int32_t)SL_REF_SAT : w > b ? w - b : 0);
             }
         } else {
-            if (mid != NULL) {
-                for (int i = 0; i < n; i++) {
-                    mid[i] = (uint16_t)(((uint32_t)v[i] + ref[i] + 1u) >> 1);
-                }
-            }
+            SL_IVDEP
             for (int i = 0; i < n; i++) {
-                uint32_t w = ref[i], b = v[i];
-                ref[i] = w == SL_REF_SAT ? (uint16_t)SL_REF_SAT : (uint16_t)(w > b ? w - b : 0u);
+                int32_t w = ref[i], b = px(src, i, kind, mask);
+                ref[i] = (uint16_t)(w == (int32_t)SL_REF_SAT ? w : w > b ? w - b : 0);
             }
         }
         break;
     }
     case SL_OP_PAIR_FIRST: {
         uint16_t *restrict pend = d->pend + base;
+        SL_IVDEP
         for (int i = 0; i < n; i++) {
-            pend[i] = v[i];
+            pend[i] = (uint16_t)px(src, i, kind, mask);
         }
         break;
     }
@@ -311,10 +405,18 @@ SL_INLINE void apply(const pde_sl_decoder *d, int k, const uint16_t *restrict v,
         sl_gray_op g;
         gray_op_of(d, k, &g);
         const uint16_t *other = (op == SL_OP_SINGLE ? d->mid : d->pend) + base;
-        if (d->code16 != NULL) {
-            k_gray16(v, other, d->ref + base, d->code16 + base, n, &g);
+        if (d->code16 != NULL && d->bits <= 14) {
+#if SL_SIMD
+            if (n == SL_BLK) {
+                v_gray(src, kind, mask, other, d->ref + base, d->code16 + base, &g);
+                break;
+            }
+#endif
+            k_gray_narrow(src, kind, mask, other, d->ref + base, d->code16 + base, n, &g);
         } else {
-            k_gray32(v, other, d->ref + base, d->code32 + base, n, &g);
+            k_gray_wide(src, kind, mask, other, d->ref + base,
+                        d->code16 != NULL ? d->code16 + base : NULL,
+                        d->code32 != NULL ? d->code32 + base : NULL, n, &g);
         }
         break;
     }
@@ -322,13 +424,20 @@ SL_INLINE void apply(const pde_sl_decoder *d, int k, const uint16_t *restrict v,
         const int s = d->arg[k];
         if (d->compact) {
             int16_t *acc = (s % 2 == 0 ? d->c16 : d->s16) + base;
-            int sign = s < 2 ? 1 : -1, rsign = s % 2 == 0 ? 1 : -1;
+            int16_t sa = (int16_t)(s < 2 ? 0 : -1), sr = (int16_t)(s % 2 == 0 ? 0 : -1);
             bool first_acc = (fl & (s % 2 == 0 ? SL_F_C : SL_F_S)) != 0u;
-            k_phase16(v, acc, d->r16 + base, n, sign, rsign, first_acc, (fl & SL_F_R) != 0u, true);
+#if SL_SIMD
+            if (n == SL_BLK) {
+                v_phase(src, kind, mask, acc, d->r16 + base, sa, sr, first_acc, (fl & SL_F_R) != 0u);
+                break;
+            }
+#endif
+            k_phase_narrow(src, kind, mask, acc, d->r16 + base, n, sa, sr, first_acc,
+                           (fl & SL_F_R) != 0u);
         } else {
-            int32_t rs = s % 2 == 0 ? 1 : -1;
-            k_phase32(v, d->c32 + base, d->s32 + base, d->even ? d->r32 + base : NULL, n,
-                      d->wc[s], d->ws[s], rs, (fl & SL_F_C) != 0u);
+            k_phase_wide(src, kind, mask, d->c32 + base, d->s32 + base,
+                         d->even ? d->r32 + base : NULL, n, d->wc[s], d->ws[s],
+                         s % 2 == 0 ? 0 : -1, (fl & SL_F_C) != 0u);
         }
         break;
     }
@@ -343,19 +452,38 @@ static void feed_rows(const pde_sl_decoder *d, int k, const pde_sl_frame *f, int
     if (d->op[k] == SL_OP_SKIP) {
         return;
     }
-    const uint16_t mask = (uint16_t)((1u << d->bits) - 1u);
-    const int w = d->width;
+    const int w = d->width, tail = w % SL_BLK, full = w - tail;
     uint16_t v[SL_BLK];
     for (int y = y0; y < y1; y++) {
-        size_t base = (size_t)y * (size_t)w;
-        int x0 = 0;
-        for (; x0 + SL_BLK <= w; x0 += SL_BLK) {
-            unpack(f, y, x0, SL_BLK, v, mask);
-            apply(d, k, v, base + (size_t)x0, SL_BLK);
-        }
-        if (x0 < w) {
-            unpack(f, y, x0, w - x0, v, mask);
-            apply(d, k, v, base + (size_t)x0, w - x0);
+        const uint8_t *row = f->data + (size_t)y * (size_t)f->stride;
+        const size_t base = (size_t)y * (size_t)w;
+        switch (f->format) {
+        case PDE_SL_Y8:
+            for (int x0 = 0; x0 < full; x0 += SL_BLK) {
+                apply(d, k, row + x0, SRC_U8, base + (size_t)x0, SL_BLK);
+            }
+            if (tail) {
+                apply(d, k, row + full, SRC_U8, base + (size_t)full, tail);
+            }
+            break;
+        case PDE_SL_Y16:
+            for (int x0 = 0; x0 < full; x0 += SL_BLK) {
+                apply(d, k, row + 2 * x0, SRC_U16LE, base + (size_t)x0, SL_BLK);
+            }
+            if (tail) {
+                apply(d, k, row + 2 * full, SRC_U16LE, base + (size_t)full, tail);
+            }
+            break;
+        default:
+            for (int x0 = 0; x0 < full; x0 += SL_BLK) {
+                unpack(row, f->format, x0, SL_BLK, v);
+                apply(d, k, (const uint8_t *)v, SRC_N16, base + (size_t)x0, SL_BLK);
+            }
+            if (tail) {
+                unpack(row, f->format, full, tail, v);
+                apply(d, k, (const uint8_t *)v, SRC_N16, base + (size_t)full, tail);
+            }
+            break;
         }
     }
 }
@@ -477,62 +605,65 @@ int pde_sl_feed_all(pde_sl_decoder *dec, const pde_sl_frame *frames, const pde_p
 
 /* ---- the fixed-point finish ------------------------------------------------------------- */
 
-static inline int fx_pixel(const pde_sl_decoder *d, size_t i, int32_t *x_out, uint32_t *mod_out,
-                           uint32_t *k_out)
+/* One pixel. The layout flags are parameters so that the row loop below can be
+ * instantiated for the standard set's layout with them as constants. */
+SL_INLINE int fx_pixel(const sl_fin *f, size_t i, int32_t *x_out, uint32_t *mod_out,
+                       uint32_t *k_out, const bool has_gray, const bool has_phase,
+                       const bool compact, const bool even, const bool c16)
 {
-    uint32_t ref = d->ref[i], g = 0, weak = 0;
+    uint32_t ref = f->ref[i], g = 0, weak = 0;
     bool flag = false;
-    if (d->has_gray) {
-        sl_code_of(d, i, &g, &weak, &flag);
+    if (has_gray) {
+        uint32_t w = c16 ? f->code16[i] : f->code32[i];
+        uint32_t ws = c16 ? SL_C16_WS : SL_C32_WS, fl = c16 ? SL_C16_FLAG : SL_C32_FLAG;
+        g = w & f->gmask;
+        weak = (w >> ws) & f->gmask;
+        flag = ((w >> fl) & 1u) != 0u;
     }
     *mod_out = ref == SL_REF_SAT ? 0u : ref / 2u;
-    int st = sl_check_refs(d, ref, flag);
+    int st = sl_check_refs(f, ref, flag);
     if (st != PDE_SL_VALID) {
         return st;
     }
     int32_t x = 0;
-    if (d->has_phase) {
-        int32_t c, s, r = 0;
-        if (d->compact) {
-            c = d->c16[i];
-            s = d->s16[i];
-            if (d->even) {
-                r = d->r16[i];
-            }
+    if (has_phase) {
+        int32_t c, s, r;
+        if (compact) {
+            c = f->c16[i];
+            s = f->s16[i];
+            r = even ? f->r16[i] : 0;
         } else {
-            c = d->c32[i];
-            s = d->s32[i];
-            if (d->even) {
-                r = d->r32[i];
-            }
+            c = f->c32[i];
+            s = f->s32[i];
+            r = even ? f->r32[i] : 0;
         }
         uint32_t cs;
         uint32_t th = fx_atan2(s, c, &cs);
-        uint32_t amp = (uint32_t)(((uint64_t)cs * d->mod_scale_q32 + 0x80000000u) >> 32);
+        uint32_t amp = (uint32_t)(((uint64_t)cs * f->mod_scale_q32 + 0x80000000u) >> 32);
         *mod_out = amp;
-        st = sl_check_phase(d, ref, amp, cs, r < 0 ? 0u - (uint32_t)r : (uint32_t)r);
+        st = sl_check_phase(f, ref, amp, cs, r < 0 ? 0u - (uint32_t)r : (uint32_t)r);
         if (st != PDE_SL_VALID) {
             return st;
         }
-        x = (int32_t)(((uint64_t)th * (uint32_t)d->period_q16 + 0x80000000u) >> 32) - 32768;
+        x = (int32_t)(((uint64_t)th * (uint32_t)f->period_q16 + 0x80000000u) >> 32) - 32768;
     }
     uint32_t k = 0;
-    if (d->has_gray) {
+    if (has_gray) {
         k = sl_gray_to_binary(g);
-        int32_t centre = sl_block_centre_q16(d, k);
-        if (d->has_phase) {
+        int32_t centre = sl_block_centre_q16(f, k);
+        if (has_phase) {
             int64_t diff = (int64_t)centre - x;
-            int64_t n = sl_floor_shift(diff * d->inv_period_q48 + ((int64_t)1 << 47), 48);
-            x = (int32_t)(x + n * d->period_q16);
+            int64_t n = sl_floor_shift(diff * f->inv_period_q48 + ((int64_t)1 << 47), 48);
+            x = (int32_t)(x + n * f->period_q16);
         } else {
             x = centre;
         }
-        st = sl_check_bits(d, g, weak, x);
+        st = sl_check_bits(f, g, weak, x);
         if (st != PDE_SL_VALID) {
             return st;
         }
     }
-    if (!sl_inside(d, x)) {
+    if (!sl_inside(f, x)) {
         return PDE_SL_OUTSIDE;
     }
     *x_out = x;
@@ -540,35 +671,57 @@ static inline int fx_pixel(const pde_sl_decoder *d, size_t i, int32_t *x_out, ui
     return PDE_SL_VALID;
 }
 
-/* rows y0..y1-1 */
-static void fx_finish_rows(pde_sl_decoder *d, int y0, int y1, int32_t *x_q16, uint16_t *modulation,
-                           uint8_t *status)
+SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x_q16,
+                      uint16_t *restrict modulation, uint8_t *restrict status, sl_tally *t,
+                      const bool has_gray, const bool has_phase, const bool compact,
+                      const bool even, const bool c16)
 {
+    bool prev = false;
+    int32_t xp = 0;
+    uint32_t kp = 0;
+    for (size_t i = i0; i < i1; i++) {
+        int32_t x = PDE_SL_X_INVALID;
+        uint32_t m, k = 0;
+        int st = fx_pixel(f, i, &x, &m, &k, has_gray, has_phase, compact, even, c16);
+        bool ok = st == PDE_SL_VALID;
+        x_q16[i] = ok ? x : PDE_SL_X_INVALID;
+        if (modulation != NULL) {
+            modulation[i] = (uint16_t)(m > 65535u ? 65535u : m);
+        }
+        if (status != NULL) {
+            status[i] = (uint8_t)st;
+        }
+        t->counts[st]++;
+        if (ok && prev) {
+            sl_dir_update(t, xp, kp, x, k);
+        }
+        prev = ok;
+        xp = x;
+        kp = k;
+    }
+}
+
+/* rows y0..y1-1 */
+static void fx_finish_rows(pde_sl_decoder *d, int y0, int y1, int32_t *restrict x_q16,
+                           uint16_t *restrict modulation, uint8_t *restrict status)
+{
+    const sl_fin fin = sl_fin_of(d);
     const size_t w = (size_t)d->width;
+    /* the standard set's layout gets its own instance of the loop */
+    const bool standard = fin.has_gray && fin.has_phase && fin.compact && fin.even &&
+                          fin.code16 != NULL;
+    sl_tally t;
+    sl_tally_clear(&t);
     for (size_t y = (size_t)y0; y < (size_t)y1; y++) {
-        bool prev = false;
-        int32_t xp = 0;
-        uint32_t kp = 0;
-        for (size_t i = y * w; i < y * w + w; i++) {
-            int32_t x = PDE_SL_X_INVALID;
-            uint32_t m, k = 0;
-            int st = fx_pixel(d, i, &x, &m, &k);
-            x_q16[i] = st == PDE_SL_VALID ? x : PDE_SL_X_INVALID;
-            if (modulation != NULL) {
-                modulation[i] = (uint16_t)(m > 65535u ? 65535u : m);
-            }
-            if (status != NULL) {
-                status[i] = (uint8_t)st;
-            }
-            d->counts[st]++;
-            if (st == PDE_SL_VALID && prev) {
-                sl_dir_update(d, xp, kp, x, k);
-            }
-            prev = st == PDE_SL_VALID;
-            xp = x;
-            kp = k;
+        if (standard) {
+            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, &t, true, true, true, true,
+                   true);
+        } else {
+            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, &t, fin.has_gray,
+                   fin.has_phase, fin.compact, fin.even, fin.code16 != NULL);
         }
     }
+    sl_tally_add(d, &t);
 }
 
 int pde_sl_fx_finish(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modulation, uint8_t *status)

@@ -76,57 +76,134 @@ static inline int64_t sl_floor_shift(int64_t v, int s)
     return v >= 0 ? v >> s : -((-v + ((int64_t)1 << s) - 1) >> s);
 }
 
-/* The word of pixel i: Gray bits, weak bits and flag, unpacked. */
-static inline void sl_code_of(const pde_sl_decoder *d, size_t i, uint32_t *g, uint32_t *weak,
-                              bool *flag)
+/* What the finish reads of the decoder, copied into a local object by each finish so
+ * that the compiler can keep it in registers (the status outputs are bytes, which could
+ * alias any field of the decoder). */
+typedef struct sl_fin {
+    const uint16_t *ref, *code16;
+    const uint32_t *code32;
+    const int16_t *c16, *s16, *r16;
+    const int32_t *c32, *s32, *r32;
+    bool has_gray, has_phase, compact, even;
+    int low_bit, gray_bits, steps, q, proj_width;
+    uint32_t gmask, min_contrast, min_modulation, residual_q8;
+    uint32_t window_q16, strong_window_q16, mod_scale_q32;
+    int32_t period_q16;
+    int64_t inv_period_q48;
+} sl_fin;
+
+static inline sl_fin sl_fin_of(const pde_sl_decoder *d)
 {
-    uint32_t mask = (1u << d->gray_bits) - 1u;
-    if (d->code16 != NULL) {
-        uint32_t w = d->code16[i];
-        *g = w & mask;
-        *weak = (w >> SL_C16_WS) & mask;
-        *flag = ((w >> SL_C16_FLAG) & 1u) != 0u;
-    } else {
-        uint32_t w = d->code32[i];
-        *g = w & mask;
-        *weak = (w >> SL_C32_WS) & mask;
-        *flag = ((w >> SL_C32_FLAG) & 1u) != 0u;
+    sl_fin f;
+    f.ref = d->ref;
+    f.code16 = d->code16;
+    f.code32 = d->code32;
+    f.c16 = d->c16;
+    f.s16 = d->s16;
+    f.r16 = d->r16;
+    f.c32 = d->c32;
+    f.s32 = d->s32;
+    f.r32 = d->r32;
+    f.has_gray = d->has_gray != 0;
+    f.has_phase = d->has_phase != 0;
+    f.compact = d->compact != 0;
+    f.even = d->even != 0;
+    f.low_bit = d->low_bit;
+    f.gray_bits = d->gray_bits;
+    f.steps = d->steps;
+    f.q = d->q;
+    f.proj_width = d->proj_width;
+    f.gmask = (1u << d->gray_bits) - 1u;
+    f.min_contrast = (uint32_t)d->min_contrast;
+    f.min_modulation = (uint32_t)d->min_modulation;
+    f.residual_q8 = (uint32_t)d->residual_q8;
+    f.window_q16 = (uint32_t)d->window_q16;
+    f.strong_window_q16 = (uint32_t)d->strong_window_q16;
+    f.mod_scale_q32 = d->mod_scale_q32;
+    f.period_q16 = d->period_q16;
+    f.inv_period_q48 = d->inv_period_q48;
+    return f;
+}
+
+/* A finish's counts and direction sums, kept locally and added to the decoder after. */
+typedef struct sl_tally {
+    uint32_t counts[PDE_SL_NSTATUS];
+    int64_t dir_in, dir_cross;
+    uint32_t n_in, n_cross;
+} sl_tally;
+
+static inline void sl_tally_clear(sl_tally *t)
+{
+    pde_memset(t, 0, sizeof *t);
+}
+
+static inline void sl_tally_add(pde_sl_decoder *d, const sl_tally *t)
+{
+    for (int s = 0; s < PDE_SL_NSTATUS; s++) {
+        d->counts[s] += t->counts[s];
     }
+    d->dir_in += t->dir_in;
+    d->dir_cross += t->dir_cross;
+    d->n_in += t->n_in;
+    d->n_cross += t->n_cross;
+}
+
+static inline void sl_counts_clear(pde_sl_decoder *d)
+{
+    for (int s = 0; s < PDE_SL_NSTATUS; s++) {
+        d->counts[s] = 0;
+    }
+    d->dir_in = d->dir_cross = 0;
+    d->n_in = d->n_cross = 0;
+}
+
+/* The word of pixel i: Gray bits, weak bits and flag, unpacked. */
+static inline void sl_code_of(const sl_fin *f, size_t i, uint32_t *g, uint32_t *weak, bool *flag)
+{
+    uint32_t w, ws, fl;
+    if (f->code16 != NULL) {
+        w = f->code16[i];
+        ws = SL_C16_WS;
+        fl = SL_C16_FLAG;
+    } else {
+        w = f->code32[i];
+        ws = SL_C32_WS;
+        fl = SL_C32_FLAG;
+    }
+    *g = w & f->gmask;
+    *weak = (w >> ws) & f->gmask;
+    *flag = ((w >> fl) & 1u) != 0u;
 }
 
 /* The checks before any phase: saturation and shadow from the references, the Gray
  * word's consistency flag. Returns a status (PDE_SL_VALID: go on). */
-static inline int sl_check_refs(const pde_sl_decoder *d, uint32_t ref, bool flag)
+static inline int sl_check_refs(const sl_fin *f, uint32_t ref, bool flag)
 {
     if (ref == SL_REF_SAT) {
         return PDE_SL_SATURATED;
     }
-    if (ref < (uint32_t)d->min_contrast) {
+    if (ref < f->min_contrast) {
         return PDE_SL_SHADOW;
     }
-    if (flag) {
-        return PDE_SL_INCONSISTENT;
-    }
-    return PDE_SL_VALID;
+    return flag ? PDE_SL_INCONSISTENT : PDE_SL_VALID;
 }
 
 /* The phase amplitude checks: amp_dn against min_modulation and white - black, and for
  * even N the residual. cs: |C + iS| in the sums' own scale (Q(q)), r_abs: |R|. */
-static inline int sl_check_phase(const pde_sl_decoder *d, uint32_t ref, uint32_t amp_dn,
-                                 uint64_t cs, uint64_t r_abs)
+static inline int sl_check_phase(const sl_fin *f, uint32_t ref, uint32_t amp_dn, uint64_t cs,
+                                 uint64_t r_abs)
 {
-    if (amp_dn < (uint32_t)d->min_modulation) {
+    if (amp_dn < f->min_modulation) {
         return PDE_SL_SHADOW;
     }
-    if (amp_dn > ref / 2u + ref / 8u + (uint32_t)d->min_contrast) {
+    if (amp_dn > ref / 2u + ref / 8u + f->min_contrast) {
         return PDE_SL_INCONSISTENT;
     }
-    if (d->even) {
+    if (f->even) {
         /* |R| 2^q <= residual/256 |C + iS| + slack, slack N min_modulation / 2 in DN */
-        uint64_t lhs = r_abs << (unsigned)d->q;
-        uint64_t slack = ((uint64_t)(uint32_t)d->steps * (uint32_t)d->min_modulation / 2u)
-                         << (unsigned)d->q;
-        if (lhs > ((cs * (uint64_t)(uint32_t)d->residual_q8) >> 8) + slack) {
+        uint64_t lhs = r_abs << (unsigned)f->q;
+        uint64_t slack = ((uint64_t)(uint32_t)f->steps * f->min_modulation / 2u) << (unsigned)f->q;
+        if (lhs > ((cs * f->residual_q8) >> 8) + slack) {
             return PDE_SL_INCONSISTENT;
         }
     }
@@ -134,10 +211,10 @@ static inline int sl_check_phase(const pde_sl_decoder *d, uint32_t ref, uint32_t
 }
 
 /* The Gray block's centre in Q16.16: block k covers columns k 2^L .. k 2^L + 2^L - 1. */
-static inline int32_t sl_block_centre_q16(const pde_sl_decoder *d, uint32_t k)
+static inline int32_t sl_block_centre_q16(const sl_fin *f, uint32_t k)
 {
-    return (int32_t)((k << (unsigned)(d->low_bit + 16)) +
-                     ((((uint32_t)1u << (unsigned)d->low_bit) - 1u) << 15));
+    return (int32_t)((k << (unsigned)(f->low_bit + 16)) +
+                     ((((uint32_t)1u << (unsigned)f->low_bit) - 1u) << 15));
 }
 
 /* Gray bits against the final x (Q16.16): a weak bit must lie near its own transition
@@ -145,26 +222,26 @@ static inline int32_t sl_block_centre_q16(const pde_sl_decoder *d, uint32_t k)
  * with the column of x must lie within the strong window, else MISMATCH. Weak bits are
  * judged first: a weak bit read wrong moves the unwrapping, but flipping bit b reflects
  * the column about one of bit b's transitions, so the distance to it survives. */
-static inline int sl_check_bits(const pde_sl_decoder *d, uint32_t g, uint32_t weak, int32_t x_q16)
+static inline int sl_check_bits(const sl_fin *f, uint32_t g, uint32_t weak, int32_t x_q16)
 {
     int32_t col = (int32_t)sl_floor_shift((int64_t)x_q16 + 32768, 16);
-    const int32_t last = ((int32_t)1 << (d->low_bit + d->gray_bits)) - 1;
+    const int32_t last = ((int32_t)1 << (f->low_bit + f->gray_bits)) - 1;
     col = col < 0 ? 0 : col > last ? last : col;
-    uint32_t k = (uint32_t)col >> (unsigned)d->low_bit;
-    uint32_t expect = (k ^ (k >> 1)) & ((1u << d->gray_bits) - 1u);
+    uint32_t k = (uint32_t)col >> (unsigned)f->low_bit;
+    uint32_t expect = (k ^ (k >> 1)) & f->gmask;
     uint32_t wrong = (expect ^ g) & ~weak;
     if ((wrong | weak) == 0u) {
         return PDE_SL_VALID;
     }
     for (int pass = 0; pass < 2; pass++) {
         uint32_t bits = pass == 0 ? weak : wrong;
-        uint32_t lim = (uint32_t)(pass == 0 ? d->window_q16 : d->strong_window_q16);
-        for (int j = 0; j < d->gray_bits; j++) {
+        uint32_t lim = pass == 0 ? f->window_q16 : f->strong_window_q16;
+        for (int j = 0; j < f->gray_bits; j++) {
             if (((bits >> j) & 1u) == 0u) {
                 continue;
             }
             /* transitions of bit b = L + j at x = 2^b - 1/2 + m 2^(b+1) */
-            unsigned b = (unsigned)(d->low_bit + j);
+            unsigned b = (unsigned)(f->low_bit + j);
             uint32_t per = 1u << (b + 17u);
             uint32_t u = ((uint32_t)x_q16 + 32768u - (1u << (b + 16u))) & (per - 1u);
             uint32_t dist = u < per - u ? u : per - u;
@@ -180,26 +257,17 @@ static inline int sl_check_bits(const pde_sl_decoder *d, uint32_t g, uint32_t we
  * block k): the phase must advance the same way as the Gray code. A 4-step sequence
  * with steps 0 and 2 swapped is a perfect sinusoid mirrored within each half period,
  * which no per-pixel test can see; this one sees it. */
-static inline void sl_dir_update(pde_sl_decoder *d, int32_t x0, uint32_t k0, int32_t x1, uint32_t k1)
+static inline void sl_dir_update(sl_tally *t, int32_t x0, uint32_t k0, int32_t x1, uint32_t k1)
 {
     if (k0 == k1) {
         if (x1 != x0) {
-            d->dir_in += x1 > x0 ? 1 : -1;
-            d->n_in++;
+            t->dir_in += x1 > x0 ? 1 : -1;
+            t->n_in++;
         }
     } else {
-        d->dir_cross += k1 > k0 ? 1 : -1;
-        d->n_cross++;
+        t->dir_cross += k1 > k0 ? 1 : -1;
+        t->n_cross++;
     }
-}
-
-static inline void sl_counts_clear(pde_sl_decoder *d)
-{
-    for (int s = 0; s < PDE_SL_NSTATUS; s++) {
-        d->counts[s] = 0;
-    }
-    d->dir_in = d->dir_cross = 0;
-    d->n_in = d->n_cross = 0;
 }
 
 /* The capture-level verdict after a finish: PDE_ECORRUPT when too many lit pixels fail
@@ -223,9 +291,9 @@ static inline int sl_verdict(const pde_sl_decoder *d)
 }
 
 /* x (Q16.16) inside the projector, [-1/2, W - 1/2)? */
-static inline bool sl_inside(const pde_sl_decoder *d, int32_t x_q16)
+static inline bool sl_inside(const sl_fin *f, int32_t x_q16)
 {
-    return x_q16 >= -32768 && (int64_t)x_q16 < ((int64_t)d->proj_width << 16) - 32768;
+    return x_q16 >= -32768 && (int64_t)x_q16 < ((int64_t)f->proj_width << 16) - 32768;
 }
 
 #endif /* PDECORE_SL_INTERNAL_H */
