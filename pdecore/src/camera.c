@@ -97,37 +97,58 @@ int pde_lens_project(const pde_lens *lens, const pde_real X[3], pde_real *u, pde
     return 0;
 }
 
+void pde_lens_distort_jac(const pde_lens *lens, pde_real x, pde_real y, pde_real *xd,
+                          pde_real *yd, pde_real J[4])
+{
+    const pde_real *d = lens->dist;
+    const pde_real k1 = d[0], k2 = d[1], p1 = d[2], p2 = d[3], k3 = d[4];
+    pde_real r2 = x * x + y * y;
+    pde_real radial = PDE_R(1) + r2 * (k1 + r2 * (k2 + r2 * k3));
+    pde_real dr = k1 + r2 * (PDE_R(2) * k2 + PDE_R(3) * k3 * r2); /* d radial / d r^2 */
+    *xd = x * radial + PDE_R(2) * p1 * x * y + p2 * (r2 + PDE_R(2) * x * x);
+    *yd = y * radial + p1 * (r2 + PDE_R(2) * y * y) + PDE_R(2) * p2 * x * y;
+    pde_real cross = PDE_R(2) * (x * y * dr + p1 * x + p2 * y);
+    J[0] = radial + PDE_R(2) * x * x * dr + PDE_R(2) * p1 * y + PDE_R(6) * p2 * x;
+    J[1] = cross;
+    J[2] = cross;
+    J[3] = radial + PDE_R(2) * y * y * dr + PDE_R(6) * p1 * y + PDE_R(2) * p2 * x;
+}
+
+bool pde_lens_is_pinhole(const pde_lens *lens)
+{
+    for (int i = 0; i < 5; i++) {
+        if (lens->dist[i] != PDE_R(0)) {
+            return false;
+        }
+    }
+    return true;
+}
+
 int pde_lens_undistort(const pde_lens *lens, pde_real u, pde_real v, pde_real *x, pde_real *y)
 {
-    const pde_real tol = PDE_REAL_IS_FLOAT ? PDE_R(1e-6) : PDE_R(1e-12);
+    const pde_real tol = PDE_REAL_IS_FLOAT ? PDE_R(5e-7) : PDE_R(1e-13);
     pde_real tx = (u - lens->cx) / lens->fx, ty = (v - lens->cy) / lens->fy;
     if (!pde_isfinite(tx) || !pde_isfinite(ty)) {
         return PDE_EDOM;
     }
     pde_real px = tx, py = ty;
-    const pde_real h = PDE_REAL_IS_FLOAT ? PDE_R(1e-3) : PDE_R(1e-7);
     for (int it = 0; it < 50; it++) {
-        pde_real dx, dy;
-        pde_lens_distort(lens, px, py, &dx, &dy);
+        pde_real dx, dy, J[4];
+        pde_lens_distort_jac(lens, px, py, &dx, &dy, J);
         pde_real ex = dx - tx, ey = dy - ty;
         if (pde_fabs(ex) <= tol && pde_fabs(ey) <= tol) {
             *x = px;
             *y = py;
             return 0;
         }
-        /* Newton step with a finite-difference Jacobian of the distortion */
-        pde_real ax, ay, bx, by;
-        pde_lens_distort(lens, px + h, py, &ax, &ay);
-        pde_lens_distort(lens, px, py + h, &bx, &by);
-        pde_real j00 = (ax - dx) / h, j10 = (ay - dy) / h;
-        pde_real j01 = (bx - dx) / h, j11 = (by - dy) / h;
-        pde_real det = j00 * j11 - j01 * j10;
+        pde_real det = J[0] * J[3] - J[1] * J[2];
         if (!(pde_fabs(det) > PDE_R(1e-6))) {
             return PDE_ECONV;
         }
-        px -= (j11 * ex - j01 * ey) / det;
-        py -= (-j10 * ex + j00 * ey) / det;
-        if (!pde_isfinite(px) || !pde_isfinite(py)) {
+        px -= (J[3] * ex - J[1] * ey) / det;
+        py -= (-J[2] * ex + J[0] * ey) / det;
+        if (!pde_isfinite(px) || !pde_isfinite(py) || pde_fabs(px) > PDE_R(100) ||
+            pde_fabs(py) > PDE_R(100)) {
             return PDE_ECONV;
         }
     }

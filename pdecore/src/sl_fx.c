@@ -58,22 +58,16 @@ static inline uint32_t fx_atan2(int32_t y, int32_t x, uint32_t *amp)
         *amp = 0u;
         return 0u;
     }
-    /* bring hi into [2^15, 2^16): exact upwards, rounded downwards */
-    uint32_t h = hi, l = lo;
+    /* lo / hi in Q16, 0..65536: small values (the 16-bit sums) are first brought up to
+     * [2^15, 2^16), exactly; large ones (int32 sums) take a 64-bit division */
+    uint32_t t;
     int s = __builtin_clz(hi) - 16;
-    if (s > 0) {
-        h <<= s;
-        l <<= s;
-    } else if (s < 0) {
-        unsigned r = (unsigned)-s;
-        h = (hi + (1u << (r - 1u))) >> r;
-        l = (lo + (1u << (r - 1u))) >> r;
-        if (h > 65535u) { /* rounding carried into bit 16 */
-            h >>= 1;
-            l >>= 1;
-        }
+    if (s >= 0) {
+        uint32_t h = hi << s, l = lo << s;
+        t = ((l << 16) + h / 2u) / h;
+    } else {
+        t = (uint32_t)((((uint64_t)lo << 16) + hi / 2u) / hi);
     }
-    uint32_t t = ((l << 16) + h / 2u) / h; /* lo / hi in Q16, 0..65536 */
     uint32_t idx = t >> 8, f = t & 255u;
     uint32_t a = sl_atan_tab[idx];
     if (idx < 256u) {

@@ -34,6 +34,7 @@ typedef struct scene {
     double noise;               /* Gaussian noise sigma, DN (0: none) */
     int continuous;             /* phase evaluated at the continuous projector x */
     double gamma;               /* projector response v^gamma (1: linear) */
+    double phase_gain;          /* continuous phase: amplitude factor (0 means 1) */
     /* a saturated disc: camera pixels within sat_r of (sat_x, sat_y) get albedo x 4 */
     double sat_x, sat_y, sat_r;
     /* called on every rendered frame k (values in DN) before it is packed, or NULL */
@@ -238,6 +239,7 @@ static inline double scene_pattern(const scene *s, const pde_pattern *p, double 
     if (p->kind == PDE_PATTERN_PHASE && s->continuous) {
         double P = (double)p->period;
         double amp = s->blur > 0 ? exp(-2 * M_PI * M_PI * s->blur * s->blur / (P * P)) : 1.0;
+        amp *= s->phase_gain > 0 ? s->phase_gain : 1.0;
         return 0.5 + 0.5 * amp * cos(2 * M_PI * (c + 0.5) / P - 2 * M_PI * p->step / p->steps);
     }
     if (s->blur <= 0 || p->axis != PDE_AXIS_X) {

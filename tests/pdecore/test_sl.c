@@ -5,11 +5,15 @@
 #include "slscene.h"
 
 #ifdef TESTKIT_MINI
-#define CW 64
-#define CH 40
+/* QEMU runs 10-50x slower and the scenes are rendered in soft double: small images and
+ * every SUBSET-th case only */
+#define CW 48
+#define CH 30
+#define SUBSET 4
 #else
 #define CW 160
 #define CH 100
+#define SUBSET 1
 #endif
 
 typedef struct decoded {
@@ -122,6 +126,9 @@ static void test_standard_set_decodes_exact_columns_in_every_format(void **state
         {PDE_SL_Y16, 10, "Y16 10-bit"}, {PDE_SL_Y8, 8, "Y8"}, {PDE_SL_Y10P, 10, "RAW10"},
         {PDE_SL_Y12P, 12, "RAW12"}, {PDE_SL_Y16, 14, "Y16 14-bit"}, {PDE_SL_Y16, 16, "Y16 16-bit"}};
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        if (c % SUBSET != 0) {
+            continue;
+        }
         scene s = make_scene(1.0, cases[c].bits);
         /* point-sampled columns: the phase gives the column's centre; quantisation of an
          * amplitude of 350 DN at 8 bits (about 87 DN) costs up to ~0.03 px */
@@ -151,6 +158,9 @@ static void test_other_sets_decode_exact_columns(void **state)
         {-1, 0, 1024, 8, 16, 0, "phase alone, one period over the projector"},
     };
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        if (c % SUBSET != 0) {
+            continue;
+        }
         pde_pattern pats[64];
         int n = scene_sequence(pats, 1024, cases[c].low, cases[c].inv, cases[c].period,
                                cases[c].steps);
@@ -403,9 +413,13 @@ static void test_streaming_batch_and_banded_decoding_agree_bit_for_bit(void **st
     int n;
     assert_ok(pde_pattern_standard_set(1024, pats, 32, &n));
     scene s;
+#ifdef TESTKIT_MINI
+    scene_rig(&s, 72, 13, 1.0);
+#else
     scene_rig(&s, 200, 37, 1.0); /* 200: not a multiple of the block, 37 rows: odd bands */
-    s.noise = 3;
     s.blur = 1.5;
+#endif
+    s.noise = 3;
     scene_truth(&s);
     size_t np = (size_t)s.cw * s.ch;
     pde_sl_config cfg = scene_config(&s, pats, n);
@@ -555,7 +569,7 @@ static void check_sequence_faults(scene *s, const char *what)
     /* every frame moved to every other position (the swaps of neighbours included) */
     for (int a = 0; a < n; a++) {
         for (int b = 0; b < n; b++) {
-            if (a == b) {
+            if (a == b || (a * n + b) % SUBSET != 0) {
                 continue;
             }
             int m = 0;
@@ -580,6 +594,9 @@ static void check_sequence_faults(scene *s, const char *what)
     /* every other pair swapped */
     for (int a = 0; a < n; a++) {
         for (int b = a + 2; b < n; b++) {
+            if ((a * n + b) % SUBSET != 0 && !(a == 14 && b == 16)) {
+                continue;
+            }
             for (int k = 0; k < n; k++) {
                 order[k] = k;
             }
@@ -622,7 +639,9 @@ static void test_swapped_moved_or_lagging_frames_are_never_silently_wrong(void *
 {
     scene s;
 #ifdef TESTKIT_MINI
-    scene_rig(&s, 32, 20, 1.0);
+    /* zoomed so that neighbouring pixels share Gray blocks, as on the device (the
+     * direction check needs that) */
+    scene_rig(&s, 24, 16, 6.0);
 #else
     scene_rig(&s, 96, 60, 1.0);
 #endif
@@ -649,7 +668,7 @@ static void test_blurred_noisy_frames_decode_to_the_right_period(void **state)
     assert_ok(pde_pattern_standard_set(1024, pats, 32, &n));
 #ifdef TESTKIT_MINI
     static const double blurs[] = {2.4};
-    const int cw = 48, ch = 30;
+    const int cw = 24, ch = 16;
 #else
     static const double blurs[] = {1.0, 2.4, 4.0};
     const int cw = 2 * CW, ch = 2 * CH;
@@ -753,7 +772,7 @@ static void test_low_modulation_is_shadow(void **state)
     scene s;
     scene_rig(&s, CW, CH, 1.0);
     s.continuous = 1;
-    s.blur = 14; /* the period-32 sinusoid keeps exp(-2 pi^2 14^2 / 32^2) = 2.3% */
+    s.phase_gain = 0.023; /* as a blur of 14 px would leave of a period of 32 */
     s.albedo = 400;
     scene_truth(&s);
     decoded d = decode(&s, pats, n, NULL, PDE_SL_Y16, 5);

@@ -40,15 +40,24 @@ int pde_rig_check(const pde_rig *rig);
 /* Distortion of normalised coordinates (x, y) -> (xd, yd). */
 void pde_lens_distort(const pde_lens *lens, pde_real x, pde_real y, pde_real *xd, pde_real *yd);
 
+/* The distortion and its Jacobian J = d(xd, yd)/d(x, y), row-major {dxd/dx, dxd/dy,
+ * dyd/dx, dyd/dy} (the Brown-Conrady Jacobian is symmetric: J[1] = J[2]). */
+void pde_lens_distort_jac(const pde_lens *lens, pde_real x, pde_real y, pde_real *xd,
+                          pde_real *yd, pde_real J[4]);
+
+/* True when every distortion coefficient is zero (the lens is a pinhole). */
+bool pde_lens_is_pinhole(const pde_lens *lens);
+
 /* Projects a point in the lens's own frame (Z > 0) to pixel coordinates.
  * Returns 0, or PDE_EDOM when Z <= 0 or the input is not finite. */
 int pde_lens_project(const pde_lens *lens, const pde_real X[3], pde_real *u, pde_real *v);
 
 /* Inverse of the distortion: the normalised, undistorted (x, y) whose image is pixel
- * (u, v). Fixed-point iteration on the distortion, then Newton polish; stops when the
- * re-distorted point is within 1e-12 (double) or 1e-6 (float) of the target in
- * normalised units (about 1e-9 px at f = 1400 in double), or after 50 iterations.
- * Returns 0, or PDE_ECONV when the distortion is not invertible there. */
+ * (u, v). Newton's method with the analytic Jacobian from (x, y) = the distorted point;
+ * stops when the re-distorted point is within 1e-13 (double) or 5e-7 (float) of the
+ * target in normalised units (1.4e-10 px, 7e-4 px at f = 1400), or after 50 steps.
+ * Returns 0; PDE_EDOM for non-finite input; PDE_ECONV when the distortion is not
+ * invertible there (a singular Jacobian, divergence, or no convergence). */
 int pde_lens_undistort(const pde_lens *lens, pde_real u, pde_real v, pde_real *x, pde_real *y);
 
 /* Transforms a camera-frame point into the projector frame: Xp = R Xc + t. */

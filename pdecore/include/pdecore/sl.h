@@ -66,8 +66,8 @@
  * Input of 8 to 16 bits. Accumulation is exact integer arithmetic shared by both paths
  * (N = 4: weights 0 and +-1; other N: weights cos, sin rounded to Q(q) with q chosen so
  * that the sums fit int32, q >= 7, giving a phase error below 2^-q rad). The fx finish
- * uses an integer atan2 (octant reduction, a 257-entry table, linear interpolation:
- * error <= 2^-22 turn) and Q16.16 positions; pde_sl_finish uses pde_atan2 in pde_real.
+ * uses an integer atan2 (octant reduction, one division, a 257-entry table, linear
+ * interpolation: error <= 2^-19 turn) and Q16.16 positions; pde_sl_finish uses pde_atan2 in pde_real.
  * They agree within 2e-3 projector pixels at P = 32 (1e-4 x P in general) where both
  * are valid, and give the same status except where a threshold is met to the last bit.
  *
@@ -272,7 +272,8 @@ void pde_sl_sigma_model(const pde_sl_decoder *dec, pde_real noise_dn, pde_real *
 /* The integer atan2 of the fx path, public for its test: the angle of (x, y) as a
  * binary angle (2^32 = one turn, counter-clockwise from +x), and when amp is not
  * NULL the magnitude sqrt(x^2 + y^2) (within 0.4% + 1). |x|, |y| < 2^30.
- * Error <= 2^-22 turn; atan2(0, 0) = 0. */
+ * Error <= 2^-19 turn (measured by tests/pdecore/test_sl_fx.c) where |(x, y)| >= 2^10,
+ * below that within 1/|(x, y)| turn (the inputs' own resolution); atan2(0, 0) = 0. */
 uint32_t pde_sl_fx_atan2(int32_t y, int32_t x, uint32_t *amp);
 
 #ifdef __cplusplus

@@ -1,0 +1,309 @@
+/*
+ * Triangulation: camera rays meet projector column surfaces (planes for a pinhole
+ * projector, ruled surfaces for a distorting one), precomputed per calibration.
+ */
+#include "pdecore/tri.h"
+#include "pdecore/pdmath.h"
+
+static size_t ray_bytes(const pde_rig *rig)
+{
+    return pde_align_up(2u * (size_t)rig->camera.width * (size_t)rig->camera.height *
+                        sizeof(pde_real));
+}
+
+static size_t col_bytes(const pde_rig *rig)
+{
+    return pde_lens_is_pinhole(&rig->projector)
+               ? 0u
+               : pde_align_up(3u * (size_t)rig->projector.width * sizeof(pde_real));
+}
+
+int pde_tri_workspace_size(const pde_rig *rig, size_t *bytes)
+{
+    if (bytes == NULL) {
+        return PDE_EINVAL;
+    }
+    int err = pde_rig_check(rig);
+    if (err) {
+        return err;
+    }
+    *bytes = ray_bytes(rig) + col_bytes(rig);
+    return 0;
+}
+
+/* The normalised projector a with fx Dx(a, b) + cx = u, b fixed (1D Newton). */
+static int column_at(const pde_lens *p, pde_real u, pde_real b, pde_real *a_out)
+{
+    const pde_real tol = PDE_REAL_IS_FLOAT ? PDE_R(2e-3) : PDE_R(1e-10);
+    pde_real a = (u - p->cx) / p->fx;
+    for (int it = 0; it < 40; it++) {
+        pde_real xd, yd, J[4];
+        pde_lens_distort_jac(p, a, b, &xd, &yd, J);
+        pde_real f = p->fx * xd + p->cx - u;
+        if (pde_fabs(f) <= tol) {
+            *a_out = a;
+            return 0;
+        }
+        if (!(J[0] > PDE_R(0.05))) {
+            return PDE_ECONV;
+        }
+        a -= f / (p->fx * J[0]);
+    }
+    return PDE_ECONV;
+}
+
+int pde_tri_init(pde_tri *t, const pde_rig *rig, void *work, size_t work_size)
+{
+    size_t need;
+    if (t == NULL) {
+        return PDE_EINVAL;
+    }
+    int err = pde_tri_workspace_size(rig, &need);
+    if (err) {
+        return err;
+    }
+    if (work == NULL || work_size < need) {
+        return PDE_ENOSPC;
+    }
+    if (((uintptr_t)work & (PDE_ALIGN - 1u)) != 0u) {
+        return PDE_EINVAL;
+    }
+    pde_memset(t, 0, sizeof *t);
+    t->width = rig->camera.width;
+    t->height = rig->camera.height;
+    t->proj_width = rig->projector.width;
+    t->proj_height = rig->projector.height;
+    for (int i = 0; i < 9; i++) {
+        t->R[i] = rig->R[i];
+    }
+    for (int i = 0; i < 3; i++) {
+        t->t[i] = rig->t[i];
+    }
+    t->cam = rig->camera;
+    t->proj = rig->projector;
+    t->pinhole = pde_lens_is_pinhole(&rig->projector);
+    t->tol_px = PDE_REAL_IS_FLOAT ? PDE_R(1e-3) : PDE_R(1e-9);
+    t->max_iter = 8;
+    t->rays = (pde_real *)work;
+    const size_t n = (size_t)t->width * (size_t)t->height;
+    pde_real *rx = t->rays, *ry = t->rays + n;
+    const pde_real nan = pde_nan();
+    for (int j = 0; j < t->height; j++) {
+        for (int i = 0; i < t->width; i++) {
+            size_t k = (size_t)j * (size_t)t->width + (size_t)i;
+            pde_real x, y;
+            if (pde_lens_undistort(&rig->camera, (pde_real)i, (pde_real)j, &x, &y) == 0) {
+                rx[k] = x;
+                ry[k] = y;
+            } else {
+                rx[k] = ry[k] = nan;
+            }
+        }
+    }
+    if (t->pinhole) {
+        return 0;
+    }
+    /* the span of the projector's rows in undistorted b, from its border */
+    const pde_lens *p = &rig->projector;
+    pde_real bmin = PDE_REAL_MAX, bmax = -PDE_REAL_MAX;
+    const int steps = 64;
+    for (int s = 0; s <= steps; s++) {
+        pde_real fu = PDE_R(-0.5) + (pde_real)p->width * (pde_real)s / (pde_real)steps;
+        pde_real fv = PDE_R(-0.5) + (pde_real)p->height * (pde_real)s / (pde_real)steps;
+        const pde_real pu[4] = {fu, fu, PDE_R(-0.5), (pde_real)p->width - PDE_R(0.5)};
+        const pde_real pv[4] = {PDE_R(-0.5), (pde_real)p->height - PDE_R(0.5), fv, fv};
+        for (int e = 0; e < 4; e++) {
+            pde_real x, y;
+            err = pde_lens_undistort(p, pu[e], pv[e], &x, &y);
+            if (err) {
+                return PDE_ECONV;
+            }
+            bmin = pde_fmin(bmin, y);
+            bmax = pde_fmax(bmax, y);
+        }
+    }
+    t->bm = PDE_R(0.5) * (bmin + bmax);
+    t->bh = pde_fmax(PDE_R(0.5) * (bmax - bmin), PDE_R(1e-3));
+    t->cols = (pde_real *)(void *)((uint8_t *)work + ray_bytes(rig));
+    for (int c = 0; c < p->width; c++) {
+        pde_real a[3];
+        for (int m = 0; m < 3; m++) {
+            err = column_at(p, (pde_real)c, t->bm + (pde_real)(m - 1) * t->bh, &a[m]);
+            if (err) {
+                return err;
+            }
+        }
+        pde_real *q = t->cols + 3 * c;
+        q[0] = a[1];
+        q[1] = PDE_R(0.5) * (a[2] - a[0]);
+        q[2] = PDE_R(0.5) * (a[2] + a[0]) - a[1];
+    }
+    return 0;
+}
+
+/* the tabulated column surface: a at (sub-pixel column u, undistorted b) */
+static inline pde_real column_a(const pde_tri *t, pde_real u, pde_real b)
+{
+    pde_real fl = pde_floor(u);
+    int c0 = (int)fl;
+    c0 = c0 < 0 ? 0 : c0 > t->proj_width - 2 ? t->proj_width - 2 : c0;
+    pde_real f = u - (pde_real)c0, s = (b - t->bm) / t->bh;
+    const pde_real *q = t->cols + 3 * c0;
+    pde_real a0 = q[0] + s * (q[1] + s * q[2]);
+    pde_real a1 = q[3] + s * (q[4] + s * q[5]);
+    return a0 + f * (a1 - a0);
+}
+
+/* The depth Z along the ray (xn, yn, 1) lit by column u, and dZ/du. */
+static inline bool solve(const pde_tri *t, pde_real xn, pde_real yn, pde_real u, pde_real *z_out,
+                         pde_real *dzdu)
+{
+    const pde_real *R = t->R, *T = t->t;
+    const pde_real fx = t->proj.fx, cx = t->proj.cx;
+    const pde_real a0 = R[0] * xn + R[1] * yn + R[2];
+    const pde_real a1 = R[3] * xn + R[4] * yn + R[5];
+    const pde_real a2 = R[6] * xn + R[7] * yn + R[8];
+    pde_real a = (u - cx) / fx;
+    pde_real den = a0 - a * a2;
+    if (!(pde_fabs(den) > PDE_R(1e-9))) {
+        return false;
+    }
+    pde_real z = (a * T[2] - T[0]) / den;
+    if (t->pinhole) {
+        *dzdu = (T[2] * a0 - T[0] * a2) / (den * den * fx);
+        *z_out = z;
+        return z > PDE_R(0) && z * a2 + T[2] > PDE_R(0);
+    }
+    /* onto the ruled surface: the epipolar point's b picks the surface's a */
+    for (int s = 0; s < 2; s++) {
+        pde_real w = z * a2 + T[2];
+        if (!(w > PDE_R(0))) {
+            return false;
+        }
+        a = column_a(t, u, (z * a1 + T[1]) / w);
+        den = a0 - a * a2;
+        if (!(pde_fabs(den) > PDE_R(1e-9))) {
+            return false;
+        }
+        z = (a * T[2] - T[0]) / den;
+    }
+    /* Newton on Z with the exact projector model */
+    for (int it = 0; it < t->max_iter; it++) {
+        pde_real w = z * a2 + T[2];
+        if (!(w > PDE_R(0)) || !(z > PDE_R(0))) {
+            return false;
+        }
+        pde_real iw = PDE_R(1) / w;
+        pde_real pa = (z * a0 + T[0]) * iw, pb = (z * a1 + T[1]) * iw;
+        pde_real xd, yd, J[4];
+        pde_lens_distort_jac(&t->proj, pa, pb, &xd, &yd, J);
+        pde_real f = fx * xd + cx - u;
+        pde_real da = (a0 * T[2] - a2 * T[0]) * iw * iw, db = (a1 * T[2] - a2 * T[1]) * iw * iw;
+        pde_real fp = fx * (J[0] * da + J[1] * db);
+        if (!(pde_fabs(fp) > PDE_R(0))) {
+            return false;
+        }
+        if (pde_fabs(f) <= t->tol_px) {
+            *dzdu = PDE_R(1) / fp;
+            *z_out = z;
+            return true;
+        }
+        z -= f / fp;
+    }
+    return false;
+}
+
+int pde_tri_point(const pde_tri *t, pde_real cu, pde_real cv, pde_real u, pde_real X[3],
+                  pde_real *dzdu)
+{
+    if (t == NULL || X == NULL) {
+        return PDE_EINVAL;
+    }
+    if (!pde_isfinite(cu) || !pde_isfinite(cv) || !pde_isfinite(u)) {
+        return PDE_EDOM;
+    }
+    pde_real xn, yn, z, g;
+    int err = pde_lens_undistort(&t->cam, cu, cv, &xn, &yn);
+    if (err) {
+        return err == PDE_EDOM ? PDE_EDOM : PDE_ECONV;
+    }
+    if (!solve(t, xn, yn, u, &z, &g)) {
+        return t->pinhole ? PDE_EDEGEN : PDE_ECONV;
+    }
+    X[0] = z * xn;
+    X[1] = z * yn;
+    X[2] = z;
+    if (dzdu != NULL) {
+        *dzdu = g;
+    }
+    return 0;
+}
+
+/* The grid, from either decoder's x (xq or xr) and modulation (mq or mr). */
+static size_t points(const pde_tri *t, const int32_t *xq, const pde_real *xr, const uint16_t *mq,
+                     const pde_real *mr, pde_real k, pde_real floor_px, pde_real *X, pde_real *Y,
+                     pde_real *Z, pde_real *S)
+{
+    const size_t n = (size_t)t->width * (size_t)t->height;
+    const pde_real *rx = t->rays, *ry = t->rays + n;
+    const pde_real nan = pde_nan(), q16 = PDE_R(1) / PDE_R(65536);
+    size_t valid = 0;
+    for (size_t i = 0; i < n; i++) {
+        pde_real u;
+        if (xq != NULL) {
+            u = xq[i] == INT32_MIN ? nan : (pde_real)xq[i] * q16;
+        } else {
+            u = xr[i];
+        }
+        pde_real z = nan, g = nan;
+        bool ok = pde_isfinite(u) && pde_isfinite(rx[i]) && solve(t, rx[i], ry[i], u, &z, &g);
+        if (!ok) {
+            z = nan;
+        }
+        valid += ok;
+        Z[i] = z;
+        if (X != NULL) {
+            X[i] = z * rx[i];
+        }
+        if (Y != NULL) {
+            Y[i] = z * ry[i];
+        }
+        if (S != NULL) {
+            pde_real m = mq != NULL ? (pde_real)mq[i] : mr != NULL ? mr[i] : PDE_R(0);
+            pde_real su = floor_px;
+            if ((mq != NULL || mr != NULL) && k > PDE_R(0)) {
+                su += m > PDE_R(0) ? k / m : pde_inf();
+            }
+            S[i] = ok ? pde_fabs(g) * su : nan;
+        }
+    }
+    return valid;
+}
+
+int pde_tri_points_fx(const pde_tri *t, const int32_t *x_q16, const uint16_t *modulation,
+                      pde_real k, pde_real floor_px, pde_real *X, pde_real *Y, pde_real *Z,
+                      pde_real *sigma_z, size_t *valid)
+{
+    if (t == NULL || x_q16 == NULL || Z == NULL) {
+        return PDE_EINVAL;
+    }
+    size_t v = points(t, x_q16, NULL, modulation, NULL, k, floor_px, X, Y, Z, sigma_z);
+    if (valid != NULL) {
+        *valid = v;
+    }
+    return 0;
+}
+
+int pde_tri_points(const pde_tri *t, const pde_real *x, const pde_real *modulation, pde_real k,
+                   pde_real floor_px, pde_real *X, pde_real *Y, pde_real *Z, pde_real *sigma_z,
+                   size_t *valid)
+{
+    if (t == NULL || x == NULL || Z == NULL) {
+        return PDE_EINVAL;
+    }
+    size_t v = points(t, NULL, x, NULL, modulation, k, floor_px, X, Y, Z, sigma_z);
+    if (valid != NULL) {
+        *valid = v;
+    }
+    return 0;
+}
