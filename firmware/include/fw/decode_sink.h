@@ -1,0 +1,38 @@
+/*
+ * The streaming decoder as a session sink: each frame the camera lends is fed to
+ * pde_sl in place and handed straight back, so a capture never needs more than the
+ * camera's own buffers. The workspace is allocated once per sink (the device's Linux
+ * build allocates at start-up; nothing per frame).
+ */
+#ifndef WOUNDSCAN_FW_DECODE_SINK_H
+#define WOUNDSCAN_FW_DECODE_SINK_H
+
+#include "fw/session.h"
+#include "pdecore/sl.h"
+
+typedef struct fw_decode_sink {
+    pde_sl_config cfg;
+    pde_sl_decoder dec;
+    void *work;
+    size_t work_size;
+    /* where the white reference frame's values go (width * height, owned by the
+     * caller), for the report's picture and the automatic margin; NULL: not kept */
+    uint16_t *white;
+    int white_index;
+    /* the pattern set given to begin (owned by the caller) */
+    const pde_pattern *patterns;
+    int npatterns;
+} fw_decode_sink;
+
+/* Prepares a sink for frames of width x height at bit_depth, for a projector of
+ * proj_width x proj_height. white: where to keep the white frame, or NULL. The decoder's
+ * workspace is allocated at the first begin. */
+void fw_decode_sink_init(fw_decode_sink *s, int width, int height, int bit_depth,
+                         int proj_width, int proj_height, uint16_t *white);
+
+/* The fw_sink that feeds this decoder. */
+fw_sink fw_decode_sink_ops(fw_decode_sink *s);
+
+void fw_decode_sink_free(fw_decode_sink *s);
+
+#endif

@@ -1,0 +1,59 @@
+/*
+ * The wound measurement after a scan: fill small holes, take the margin (the
+ * clinician's outline or a proposal from the aim point), build the lid (biharmonic
+ * interpolation of the skin across the wound, clamped on a ring outside the margin),
+ * measure (pdecore/wound), fit the PDE model (pdecore/model) and encode the record
+ * (pdecore/record). The result fills a fw_report (fw/report.h).
+ *
+ * Refusals (the caller prints err and exits 1): under half the image decoded ("scan
+ * again"), no outline and no --auto-margin, an outline that crosses itself or leaves
+ * the image, no valid data along the outline, an aim point not on skin, under half of
+ * the inside with a valid bed.
+ */
+#ifndef WOUNDSCAN_FW_MEASURE_H
+#define WOUNDSCAN_FW_MEASURE_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "fw/report.h"
+#include "fw/scan.h"
+#include "hal/capture.h"
+
+typedef struct fw_measure_opts {
+    const double *outline;   /* x0, y0, x1, y1, ... image coordinates; NULL: the capture's */
+    int outline_n;
+    bool auto_margin;        /* ignore any outline and propose one from the aim point */
+    double density_g_cm3;    /* 0: 1.05 */
+    double margin_sd_mm;     /* the trace's positional sd for the uncertainties; < 0: 0.2 */
+    int ring_px;             /* width of the skin ring the lid is clamped on; 0: 4 */
+    int max_hole_px;         /* invalid patches up to this size are filled; 0: 2500 */
+} fw_measure_opts;
+
+typedef struct fw_measurement {
+    fw_report report;
+    int width, height;
+    pde_real *lid_X, *lid_Y, *lid_Z;   /* width * height, NaN off the lid */
+    uint8_t *mask;                     /* PDE_WOUND_INSIDE / RING / OUTSIDE per pixel */
+    double *margin;                    /* the margin used, 2 per vertex */
+    int margin_n;
+    bool has_aim;
+    double aim[2];
+    int filled_px;                     /* invalid pixels filled before measuring */
+    uint8_t record[1024];
+    size_t record_bytes;
+    /* in-process stage times, ms */
+    double t_fill, t_margin, t_lid, t_metrics, t_model, t_record;
+} fw_measurement;
+
+fw_measure_opts fw_measure_defaults(void);
+
+/* Measures a scan. meta gives the annotations (outline_px, aim_px) and the capture
+ * name; scan is modified (holes filled). Returns 0, or a negative code with a one-line
+ * reason in err. */
+int fw_measure(fw_scan *scan, const hal_capture *meta, const fw_measure_opts *opts,
+               fw_measurement *out, char *err, size_t errlen);
+
+void fw_measurement_free(fw_measurement *m);
+
+#endif

@@ -1,0 +1,62 @@
+/*
+ * One scan: the capture session through the HAL, streamed into the decoder, then
+ * triangulated into an organised point grid (XYZ per camera pixel, camera mm) with a
+ * per-pixel depth sigma. This is `woundscan depth` and the first half of
+ * `woundscan measure`.
+ *
+ * The device must say what it is (hal_device.capture: sensor size and bit depth,
+ * calibration; a replayed capture and the simulator do; a live camera gets it from its
+ * calibration file). The pattern set is the device's when it fixes one (a recording),
+ * else the standard set for skin (pdecore/pattern.h).
+ */
+#ifndef WOUNDSCAN_FW_SCAN_H
+#define WOUNDSCAN_FW_SCAN_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "fw/session.h"
+#include "hal/backend.h"
+#include "pdecore/camera.h"
+#include "pdecore/sl.h"
+
+typedef struct fw_scan_opts {
+    fw_session_opts session;
+    bool keep_white;        /* keep the white reference frame (for reports, auto margin) */
+    double noise_dn;        /* sensor noise per frame in DN for the depth sigma; 0: 3 DN at
+                               10 bits, scaled with bit depth */
+} fw_scan_opts;
+
+typedef struct fw_scan {
+    int width, height, bit_depth;
+    pde_rig rig;
+    /* per pixel, width * height, row-major; NaN where invalid */
+    pde_real *X, *Y, *Z, *sigma;
+    int32_t *x_q16;          /* decoded projector column (Q16.16), PDE_SL_X_INVALID */
+    uint16_t *modulation;    /* DN */
+    uint8_t *status;         /* pde_sl_status */
+    uint16_t *white;         /* the white frame's values, or NULL */
+    uint32_t counts[PDE_SL_NSTATUS];
+    size_t valid;            /* pixels with a point */
+    double valid_fraction;   /* valid / (width * height) */
+    fw_session_stats session;
+    double decode_ms, triangulate_ms;  /* in-process, this scan */
+} fw_scan;
+
+fw_scan_opts fw_scan_defaults(void);
+
+/* Runs the session on dev (opening its camera at the sensor's size), decodes and
+ * triangulates. Returns 0, or a negative code with a one-line reason in err. */
+int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *scan, char *err, size_t errlen);
+
+/* Triangulates decoded columns already in scan->x_q16 / modulation (used by fw_scan_run
+ * and by the timing loop of `woundscan depth --time`). */
+int fw_scan_triangulate(fw_scan *scan, const pde_sl_decoder *dec, double noise_dn, char *err,
+                        size_t errlen);
+
+/* Allocates the per-pixel arrays of a width x height scan. Returns 0 or -12. */
+int fw_scan_alloc(fw_scan *scan, int width, int height, bool keep_white);
+
+void fw_scan_free(fw_scan *scan);
+
+#endif

@@ -1,0 +1,82 @@
+/*
+ * Session sink -> pde_sl streaming decoder.
+ */
+#include "fw/decode_sink.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+void fw_decode_sink_init(fw_decode_sink *s, int width, int height, int bit_depth,
+                         int proj_width, int proj_height, uint16_t *white)
+{
+    memset(s, 0, sizeof *s);
+    s->cfg.width = width;
+    s->cfg.height = height;
+    s->cfg.bit_depth = bit_depth;
+    s->cfg.proj_width = proj_width;
+    s->cfg.proj_height = proj_height;
+    s->white_index = -1;
+    s->white = white;
+}
+
+static int sink_begin(void *ctx, const pde_pattern *patterns, int n)
+{
+    fw_decode_sink *s = ctx;
+    s->cfg.patterns = patterns;
+    s->cfg.count = n;
+    s->patterns = patterns;
+    s->npatterns = n;
+    size_t need = 0;
+    int rc = pde_sl_workspace_size(&s->cfg, &need);
+    if (rc) {
+        return rc;
+    }
+    if (need > s->work_size) {
+        free(s->work);
+        s->work = malloc(need);
+        s->work_size = s->work != NULL ? need : 0;
+        if (s->work == NULL) {
+            return -12;
+        }
+    }
+    s->white_index = -1;
+    return pde_sl_init(&s->dec, &s->cfg, s->work, s->work_size);
+}
+
+static void keep_white(fw_decode_sink *s, const hal_frame *f)
+{
+    for (int y = 0; y < f->height; y++) {
+        for (int x = 0; x < f->width; x++) {
+            s->white[(size_t)y * (size_t)f->width + (size_t)x] = hal_frame_pixel(f, x, y);
+        }
+    }
+}
+
+static int sink_feed(void *ctx, const hal_frame *f, int k)
+{
+    fw_decode_sink *s = ctx;
+    pde_sl_frame sf = {
+        .data = f->data, .size = f->size, .width = f->width, .height = f->height,
+        .stride = f->stride, .format = (pde_sl_pixfmt)f->format, .bit_depth = f->bit_depth,
+    };
+    int rc = pde_sl_feed(&s->dec, &sf, &s->patterns[k]);
+    if (rc == 0 && s->white != NULL && s->patterns[k].kind == PDE_PATTERN_WHITE &&
+        f->width == s->cfg.width && f->height == s->cfg.height) {
+        keep_white(s, f);
+        s->white_index = k;
+    }
+    return rc;
+}
+
+fw_sink fw_decode_sink_ops(fw_decode_sink *s)
+{
+    fw_sink k = {sink_begin, sink_feed, s};
+    return k;
+}
+
+void fw_decode_sink_free(fw_decode_sink *s)
+{
+    free(s->work);
+    s->work = NULL;
+    s->work_size = 0;
+}

@@ -1,0 +1,492 @@
+/*
+ * Scan -> filled surface -> margin -> lid -> metrics -> model -> record -> report.
+ */
+#include "fw/measure.h"
+#include "pdecore/grid.h"
+#include "pdecore/record.h"
+#include "pdecore/wound.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+static double now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
+}
+
+fw_measure_opts fw_measure_defaults(void)
+{
+    fw_measure_opts o;
+    memset(&o, 0, sizeof o);
+    o.margin_sd_mm = -1;
+    return o;
+}
+
+void fw_measurement_free(fw_measurement *m)
+{
+    free(m->lid_X);
+    free(m->lid_Y);
+    free(m->lid_Z);
+    free(m->mask);
+    free(m->margin);
+    m->lid_X = m->lid_Y = m->lid_Z = NULL;
+    m->mask = NULL;
+    m->margin = NULL;
+}
+
+static bool finite_px(const fw_scan *s, size_t i)
+{
+    return isfinite(s->Z[i]);
+}
+
+/* The normalised ray (x/z, y/z) of pixel (i, j): from the scan where it has a point,
+ * else by undistorting the pixel centre. */
+static int pixel_ray(const fw_scan *s, int i, int j, pde_real *xn, pde_real *yn)
+{
+    size_t k = (size_t)j * (size_t)s->width + (size_t)i;
+    if (finite_px(s, k) && s->Z[k] > 0) {
+        *xn = s->X[k] / s->Z[k];
+        *yn = s->Y[k] / s->Z[k];
+        return 0;
+    }
+    return pde_lens_undistort(&s->rig.camera, (pde_real)i, (pde_real)j, xn, yn);
+}
+
+static int inpaint(pde_real *data, uint8_t *label, int w, int h, int op, pde_grid_report *rep)
+{
+    pde_grid g = {data, w, h, w, 1, label, w};
+    pde_grid_inpaint_params p;
+    pde_grid_inpaint_defaults(&p, op);
+    size_t bytes = 0;
+    int rc = pde_grid_inpaint_workspace_size(&g, &p, &bytes);
+    if (rc || bytes == 0) {
+        return rc;
+    }
+    void *ws = malloc(bytes);
+    if (ws == NULL) {
+        return -12;
+    }
+    rc = pde_grid_inpaint(&g, &p, ws, bytes, rep);
+    free(ws);
+    return rc == PDE_ECONV ? 0 : rc; /* the last iterate is written; good enough to fill */
+}
+
+/* Fills invalid patches of the surface up to max_px pixels that do not touch the image
+ * border (specular highlights, small shadows) by biharmonic inpainting of Z. */
+static int fill_holes(fw_scan *s, int max_px, int *filled)
+{
+    int w = s->width, h = s->height;
+    size_t n = (size_t)w * (size_t)h;
+    uint8_t *label = malloc(n);
+    int32_t *queue = malloc(n * sizeof *queue);
+    int32_t *comp = malloc(((size_t)max_px + 1) * sizeof *comp);
+    if (!label || !queue || !comp) {
+        free(label);
+        free(queue);
+        free(comp);
+        return -12;
+    }
+    for (size_t k = 0; k < n; k++) {
+        label[k] = finite_px(s, k) ? PDE_GRID_KNOWN : 255;
+    }
+    *filled = 0;
+    for (size_t k0 = 0; k0 < n; k0++) {
+        if (label[k0] != 255) {
+            continue;
+        }
+        /* flood this invalid component, marking it OUTSIDE provisionally */
+        size_t head = 0, tail = 0, size = 0;
+        bool border = false;
+        queue[tail++] = (int32_t)k0;
+        label[k0] = PDE_GRID_OUTSIDE;
+        while (head < tail) {
+            int32_t k = queue[head++];
+            int x = k % w, y = k / w;
+            if (size <= (size_t)max_px) {
+                comp[size] = k;
+            }
+            size++;
+            if (x == 0 || y == 0 || x == w - 1 || y == h - 1) {
+                border = true;
+            }
+            const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+            for (int d = 0; d < 4; d++) {
+                int xx = x + nb[d][0], yy = y + nb[d][1];
+                if (xx < 0 || yy < 0 || xx >= w || yy >= h) {
+                    continue;
+                }
+                size_t kk = (size_t)yy * (size_t)w + (size_t)xx;
+                if (label[kk] == 255) {
+                    label[kk] = PDE_GRID_OUTSIDE;
+                    queue[tail++] = (int32_t)kk;
+                }
+            }
+        }
+        if (!border && size <= (size_t)max_px) {
+            for (size_t i = 0; i < size; i++) {
+                label[comp[i]] = PDE_GRID_UNKNOWN;
+            }
+            *filled += (int)size;
+        }
+    }
+    int rc = 0;
+    if (*filled > 0) {
+        pde_grid_report rep;
+        rc = inpaint(s->Z, label, w, h, PDE_GRID_BIHARMONIC, &rep);
+        /* sigma of a filled pixel: twice the median of the valid ones (a fill is an
+         * interpolation, not a measurement) */
+        double sig = 0;
+        size_t cnt = 0;
+        for (size_t k = 0; k < n; k += 97) {
+            if (label[k] == PDE_GRID_KNOWN && isfinite(s->sigma[k])) {
+                sig += s->sigma[k];
+                cnt++;
+            }
+        }
+        sig = cnt ? 2.0 * sig / (double)cnt : 0.1;
+        for (size_t k = 0; rc == 0 && k < n; k++) {
+            if (label[k] != PDE_GRID_UNKNOWN) {
+                continue;
+            }
+            pde_real xn, yn;
+            if (!isfinite(s->Z[k]) ||
+                pde_lens_undistort(&s->rig.camera, (pde_real)(k % (size_t)w),
+                                   (pde_real)(k / (size_t)w), &xn, &yn) != 0) {
+                s->Z[k] = NAN;
+                continue;
+            }
+            s->X[k] = xn * s->Z[k];
+            s->Y[k] = yn * s->Z[k];
+            s->sigma[k] = (pde_real)sig;
+        }
+    }
+    free(label);
+    free(queue);
+    free(comp);
+    return rc;
+}
+
+static int margin_error(int rc, int where, const char *what, char *err, size_t errlen)
+{
+    switch (rc) {
+    case PDE_EDEGEN:
+        snprintf(err, errlen, "the %s crosses or touches itself (edge %d): trace it again", what, where);
+        break;
+    case PDE_ERANGE:
+        snprintf(err, errlen, "the %s leaves the image (vertex %d)", what, where);
+        break;
+    case PDE_EDOM:
+        snprintf(err, errlen, "the %s has a coordinate that is not a number (vertex %d)", what, where);
+        break;
+    default:
+        snprintf(err, errlen, "the %s needs at least 3 distinct points", what);
+        break;
+    }
+    return rc;
+}
+
+/* the margin: the given or recorded outline, or a proposal from the aim point */
+static int take_margin(fw_scan *s, const hal_capture *meta, const fw_measure_opts *o,
+                       fw_measurement *m, char *err, size_t errlen)
+{
+    if (meta != NULL && meta->has_aim) {
+        m->has_aim = true;
+        m->aim[0] = meta->aim[0];
+        m->aim[1] = meta->aim[1];
+    }
+    if (o->auto_margin) {
+        pde_wound_surface surf = {s->X, s->Y, s->Z, s->width, s->height, s->width, 1};
+        pde_wound_auto_params p;
+        memset(&p, 0, sizeof p);
+        p.aim_x = (pde_real)(m->has_aim ? m->aim[0] : (s->width - 1) / 2.0);
+        p.aim_y = (pde_real)(m->has_aim ? m->aim[1] : (s->height - 1) / 2.0);
+        p.window_half_px = 360;
+        size_t bytes = 0;
+        int rc = pde_wound_auto_workspace_size(&p, &bytes);
+        if (rc) {
+            snprintf(err, errlen, "automatic margin: %s", pde_strerror(rc));
+            return rc;
+        }
+        void *ws = malloc(bytes);
+        pde_real *white = NULL;
+        size_t n = (size_t)s->width * (size_t)s->height;
+        if (s->white != NULL) {
+            white = malloc(n * sizeof *white);
+        }
+        const int cap = 8192;
+        pde_real *xy = malloc(2 * (size_t)cap * sizeof *xy);
+        if (ws == NULL || xy == NULL || (s->white != NULL && white == NULL)) {
+            free(ws);
+            free(white);
+            free(xy);
+            snprintf(err, errlen, "out of memory for the automatic margin");
+            return -12;
+        }
+        pde_cview wv = {NULL, 0, 0, 0};
+        if (white != NULL) {
+            int black = meta != NULL ? meta->black_level : 0;
+            for (size_t k = 0; k < n; k++) {
+                white[k] = (pde_real)((int)s->white[k] - black);
+            }
+            wv.data = white;
+            wv.width = s->width;
+            wv.height = s->height;
+            wv.stride = s->width;
+        }
+        pde_wound_auto_info info;
+        int nv = 0;
+        rc = pde_wound_auto_margin(&surf, &wv, &p, xy, cap, &nv, &info, ws, bytes);
+        free(ws);
+        free(white);
+        if (rc) {
+            free(xy);
+            snprintf(err, errlen, "no wound found at the aim point: %s",
+                     pde_wound_auto_reason_str(info.reason));
+            return rc;
+        }
+        m->margin = malloc(2 * (size_t)nv * sizeof *m->margin);
+        for (int i = 0; m->margin != NULL && i < 2 * nv; i++) {
+            m->margin[i] = (double)xy[i];
+        }
+        free(xy);
+        m->margin_n = nv;
+        m->report.margin.automatic = true;
+    } else {
+        const double *src = o->outline;
+        int nv = o->outline_n;
+        if (src == NULL && meta != NULL && meta->outline_n > 0) {
+            src = &meta->outline[0][0];
+            nv = meta->outline_n;
+        }
+        if (src == NULL || nv == 0) {
+            snprintf(err, errlen, "the capture has no outline: trace the wound (--outline FILE) or use --auto-margin");
+            return PDE_EINVAL;
+        }
+        m->margin = malloc(2 * (size_t)nv * sizeof *m->margin);
+        if (m->margin != NULL) {
+            memcpy(m->margin, src, 2 * (size_t)nv * sizeof *m->margin);
+        }
+        m->margin_n = nv;
+    }
+    if (m->margin == NULL) {
+        snprintf(err, errlen, "out of memory for the margin");
+        return -12;
+    }
+    m->report.margin.vertices = m->margin_n;
+    return 0;
+}
+
+int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
+               fw_measurement *m, char *err, size_t errlen)
+{
+    fw_measure_opts o = opts != NULL ? *opts : fw_measure_defaults();
+    if (o.ring_px <= 0) o.ring_px = 4;
+    if (o.max_hole_px <= 0) o.max_hole_px = 2500;
+    if (o.margin_sd_mm < 0) o.margin_sd_mm = 0.2;
+    if (o.density_g_cm3 <= 0) o.density_g_cm3 = 1.05;
+    memset(m, 0, sizeof *m);
+    m->width = s->width;
+    m->height = s->height;
+    fw_report *r = &m->report;
+    if (meta != NULL) {
+        snprintf(r->capture, sizeof r->capture, "%s", meta->dir);
+        snprintf(r->captured_at, sizeof r->captured_at, "%s", meta->captured_at);
+    }
+    r->quality.valid_fraction = s->valid_fraction;
+    r->mass.density_g_cm3 = o.density_g_cm3;
+    if (s->valid_fraction < 0.5) {
+        snprintf(err, errlen, "only %.0f%% of the image could be decoded (at least 50%% needed): scan again",
+                 100.0 * s->valid_fraction);
+        return PDE_EEMPTY;
+    }
+    int w = s->width, h = s->height;
+    size_t n = (size_t)w * (size_t)h;
+
+    double t0 = now_ms();
+    int rc = fill_holes(s, o.max_hole_px, &m->filled_px);
+    m->t_fill = now_ms() - t0;
+    if (rc) {
+        snprintf(err, errlen, "hole filling failed: %s", pde_strerror(rc));
+        return rc;
+    }
+
+    t0 = now_ms();
+    rc = take_margin(s, meta, &o, m, err, errlen);
+    m->t_margin = now_ms() - t0;
+    if (rc) {
+        return rc;
+    }
+    pde_real *xy = malloc(2 * (size_t)m->margin_n * sizeof *xy);
+    if (xy == NULL) {
+        snprintf(err, errlen, "out of memory");
+        return -12;
+    }
+    for (int i = 0; i < 2 * m->margin_n; i++) {
+        xy[i] = (pde_real)m->margin[i];
+    }
+    int where = -1;
+    rc = pde_wound_margin_check(xy, m->margin_n, w, h, &where);
+    if (rc) {
+        free(xy);
+        return margin_error(rc, where, m->report.margin.automatic ? "proposed margin" : "outline",
+                            err, errlen);
+    }
+
+    /* the lid: Z of the skin ring, biharmonic across the inside */
+    t0 = now_ms();
+    m->mask = malloc(n);
+    m->lid_X = malloc(n * sizeof *m->lid_X);
+    m->lid_Y = malloc(n * sizeof *m->lid_Y);
+    m->lid_Z = malloc(n * sizeof *m->lid_Z);
+    uint8_t *label = malloc(n);
+    size_t mws = pde_wound_mask_workspace_size(w);
+    void *mwork = malloc(mws);
+    if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !label || !mwork) {
+        free(xy);
+        free(label);
+        free(mwork);
+        snprintf(err, errlen, "out of memory for the lid");
+        return -12;
+    }
+    rc = pde_wound_margin_mask(xy, m->margin_n, o.ring_px, m->mask, w, h, w, mwork, mws);
+    free(mwork);
+    size_t ring_valid = 0, ring_total = 0;
+    double ring_sigma = 0;
+    for (size_t k = 0; rc == 0 && k < n; k++) {
+        m->lid_X[k] = m->lid_Y[k] = m->lid_Z[k] = NAN;
+        if (m->mask[k] == PDE_WOUND_INSIDE) {
+            label[k] = PDE_GRID_UNKNOWN;
+        } else if (m->mask[k] == PDE_WOUND_RING) {
+            ring_total++;
+            /* an invalid ring sample is filled with the inside (grid's default) */
+            label[k] = PDE_GRID_KNOWN;
+            m->lid_Z[k] = s->Z[k];
+            if (isfinite(s->Z[k])) {
+                ring_valid++;
+                ring_sigma += isfinite(s->sigma[k]) ? s->sigma[k] : 0;
+            }
+        } else {
+            label[k] = PDE_GRID_OUTSIDE;
+        }
+    }
+    if (rc == 0 && ring_valid < ring_total / 2) {
+        free(xy);
+        free(label);
+        snprintf(err, errlen, "too little valid skin round the outline (%zu of %zu samples): scan again",
+                 ring_valid, ring_total);
+        return PDE_EEMPTY;
+    }
+    if (rc == 0) {
+        pde_grid_report rep;
+        rc = inpaint(m->lid_Z, label, w, h, PDE_GRID_BIHARMONIC, &rep);
+        if (rc) {
+            snprintf(err, errlen, "the lid could not be built: %s", pde_strerror(rc));
+        }
+    }
+    free(label);
+    for (int j = 0; rc == 0 && j < h; j++) {
+        for (int i = 0; i < w; i++) {
+            size_t k = (size_t)j * (size_t)w + (size_t)i;
+            if (m->mask[k] == PDE_WOUND_OUTSIDE || !isfinite(m->lid_Z[k])) {
+                continue;
+            }
+            pde_real xn, yn;
+            if (pixel_ray(s, i, j, &xn, &yn) != 0) {
+                m->lid_Z[k] = NAN;
+                continue;
+            }
+            m->lid_X[k] = xn * m->lid_Z[k];
+            m->lid_Y[k] = yn * m->lid_Z[k];
+        }
+    }
+    m->t_lid = now_ms() - t0;
+    if (rc) {
+        free(xy);
+        return rc;
+    }
+
+    /* metrics */
+    t0 = now_ms();
+    pde_wound_input in;
+    memset(&in, 0, sizeof in);
+    pde_wound_surface bed = {s->X, s->Y, s->Z, w, h, w, 1};
+    pde_wound_surface lid = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1};
+    pde_cview sig = {s->sigma, w, h, w};
+    in.bed = bed;
+    in.bed_sigma = sig;
+    in.lid = lid;
+    in.margin_xy = xy;
+    in.margin_n = m->margin_n;
+    in.margin_sd_mm = (pde_real)o.margin_sd_mm;
+    /* the lid's offset error: the ring's noise averaged over its samples */
+    in.lid_sd_mm = ring_valid ? (pde_real)(ring_sigma / (double)ring_valid / sqrt((double)ring_valid / 9.0)) : 0;
+    in.noise_corr_px = 1;
+    size_t wbytes = 0;
+    rc = pde_wound_workspace_size(&in, &wbytes);
+    void *work = rc == 0 ? malloc(wbytes) : NULL;
+    pde_wound_metrics wm;
+    if (rc == 0 && work == NULL) {
+        rc = -12;
+    }
+    if (rc == 0) {
+        rc = pde_wound_measure(&in, work, wbytes, &wm);
+    }
+    free(work);
+    free(xy);
+    m->t_metrics = now_ms() - t0;
+    if (rc == PDE_EEMPTY) {
+        snprintf(err, errlen, "too few valid points inside or along the outline to measure: scan again");
+        return rc;
+    }
+    if (rc) {
+        snprintf(err, errlen, "the measurement failed: %s", pde_strerror(rc));
+        return rc;
+    }
+    fw_metrics *fm = &r->m;
+    fm->area_mm2 = wm.area_mm2;
+    fm->projected_area_mm2 = wm.projected_area_mm2;
+    fm->bed_area_mm2 = wm.bed_area_mm2;
+    fm->volume_mm3 = wm.volume_mm3;
+    fm->raised_volume_mm3 = wm.raised_volume_mm3;
+    fm->max_depth_mm = wm.max_depth_mm;
+    fm->perimeter_mm = wm.perimeter_mm;
+    fm->length_mm = wm.length_mm;
+    fm->width_mm = wm.width_mm;
+    r->sd.area_mm2 = wm.area_sd;
+    r->sd.volume_mm3 = wm.volume_sd;
+    r->sd.max_depth_mm = wm.max_depth_sd;
+    r->sd.perimeter_mm = wm.perimeter_sd;
+    r->sd.length_mm = wm.length_sd;
+    r->sd.width_mm = wm.width_sd;
+    r->quality.valid_fraction_in_margin = wm.valid_fraction;
+    fw_report_derive(r);
+    if (m->filled_px > 0) {
+        fw_report_warn(r, "small gaps in the scan (highlights, shadows) were filled by interpolation");
+    }
+    if (wm.valid_fraction < 0.9) {
+        fw_report_warn(r, "part of the wound bed was not seen; its depth was estimated");
+    }
+    if (wm.raised_volume_mm3 > 0.05 * (wm.volume_mm3 + 1.0)) {
+        fw_report_warn(r, "tissue raised above the skin line (hypergranulation?)");
+    }
+
+    /* the record (metrics; the PDE model's patches join it in fw_model) */
+    t0 = now_ms();
+    pde_record rec;
+    memset(&rec, 0, sizeof rec);
+    rec.margin_source = r->margin.automatic ? 1 : 0;
+    pde_record_set_metrics(&rec, &wm);
+    rc = pde_record_encode(&rec, m->record, sizeof m->record, &m->record_bytes);
+    m->t_record = now_ms() - t0;
+    if (rc) {
+        snprintf(err, errlen, "the record could not be encoded: %s", pde_strerror(rc));
+        return rc;
+    }
+    r->model.record_bytes = (int)m->record_bytes;
+    return 0;
+}

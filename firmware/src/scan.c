@@ -1,0 +1,172 @@
+/*
+ * Session -> streaming decoder -> triangulation.
+ */
+#include "fw/scan.h"
+#include "fw/decode_sink.h"
+#include "hal/capture.h"
+#include "pdecore/tri.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+static double now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
+}
+
+fw_scan_opts fw_scan_defaults(void)
+{
+    fw_scan_opts o;
+    memset(&o, 0, sizeof o);
+    o.session = fw_session_defaults();
+    o.keep_white = true;
+    return o;
+}
+
+int fw_scan_alloc(fw_scan *s, int width, int height, bool keep_white)
+{
+    size_t n = (size_t)width * (size_t)height;
+    s->width = width;
+    s->height = height;
+    s->X = malloc(n * sizeof *s->X);
+    s->Y = malloc(n * sizeof *s->Y);
+    s->Z = malloc(n * sizeof *s->Z);
+    s->sigma = malloc(n * sizeof *s->sigma);
+    s->x_q16 = malloc(n * sizeof *s->x_q16);
+    s->modulation = malloc(n * sizeof *s->modulation);
+    s->status = malloc(n);
+    s->white = keep_white ? calloc(n, sizeof *s->white) : NULL;
+    if (!s->X || !s->Y || !s->Z || !s->sigma || !s->x_q16 || !s->modulation || !s->status ||
+        (keep_white && !s->white)) {
+        fw_scan_free(s);
+        return -12;
+    }
+    return 0;
+}
+
+void fw_scan_free(fw_scan *s)
+{
+    free(s->X);
+    free(s->Y);
+    free(s->Z);
+    free(s->sigma);
+    free(s->x_q16);
+    free(s->modulation);
+    free(s->status);
+    free(s->white);
+    s->X = s->Y = s->Z = s->sigma = NULL;
+    s->x_q16 = NULL;
+    s->modulation = NULL;
+    s->status = NULL;
+    s->white = NULL;
+}
+
+int fw_scan_triangulate(fw_scan *s, const pde_sl_decoder *dec, double noise_dn, char *err,
+                        size_t errlen)
+{
+    size_t need = 0;
+    int rc = pde_tri_workspace_size(&s->rig, &need);
+    if (rc) {
+        snprintf(err, errlen, "calibration refused by triangulation: %s", pde_strerror(rc));
+        return rc;
+    }
+    void *work = malloc(need);
+    if (work == NULL) {
+        snprintf(err, errlen, "out of memory for triangulation");
+        return -12;
+    }
+    pde_tri t;
+    double t0 = now_ms();
+    rc = pde_tri_init(&t, &s->rig, work, need);
+    if (rc == 0) {
+        pde_real k = 0, floor_px = 0;
+        if (noise_dn <= 0) {
+            noise_dn = 3.0 * pow(2.0, s->bit_depth - 10);
+        }
+        pde_sl_sigma_model(dec, (pde_real)noise_dn, &k, &floor_px);
+        rc = pde_tri_points_fx(&t, s->x_q16, s->modulation, k, floor_px, s->X, s->Y, s->Z,
+                               s->sigma, &s->valid);
+    }
+    s->triangulate_ms = now_ms() - t0;
+    free(work);
+    if (rc) {
+        snprintf(err, errlen, "triangulation failed: %s", pde_strerror(rc));
+        return rc;
+    }
+    s->valid_fraction = (double)s->valid / ((double)s->width * (double)s->height);
+    return 0;
+}
+
+int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *s, char *err, size_t errlen)
+{
+    fw_scan_opts o = opts != NULL ? *opts : fw_scan_defaults();
+    memset(s, 0, sizeof *s);
+    const hal_capture *meta = dev->capture;
+    if (meta == NULL) {
+        snprintf(err, errlen, "the device gives no sensor size or calibration");
+        return HAL_EINVAL;
+    }
+    s->rig = dev->rig != NULL ? *dev->rig : meta->rig;
+    s->bit_depth = meta->bit_depth;
+    pde_pattern std[64];
+    const pde_pattern *patterns = dev->patterns;
+    int n = dev->npatterns;
+    if (n == 0) {
+        int rc = pde_pattern_standard_set(s->rig.projector.width, std, 64, &n);
+        if (rc) {
+            snprintf(err, errlen, "no standard pattern set for a projector %d px wide",
+                     s->rig.projector.width);
+            return rc;
+        }
+        patterns = std;
+    }
+    hal_camera_format want = {meta->width, meta->height,
+                              meta->bit_depth <= 8 ? HAL_PIX_Y8 : HAL_PIX_Y16, meta->bit_depth};
+    int rc = dev->camera.ops->open(dev->camera.ctx, &want);
+    if (rc) {
+        snprintf(err, errlen, "the camera did not open: %s", hal_strerror(rc));
+        return rc;
+    }
+    if (want.width != meta->width || want.height != meta->height) {
+        snprintf(err, errlen, "the camera gives %dx%d frames, the calibration is for %dx%d",
+                 want.width, want.height, meta->width, meta->height);
+        return HAL_EINVAL;
+    }
+    if (fw_scan_alloc(s, meta->width, meta->height, o.keep_white) != 0) {
+        snprintf(err, errlen, "out of memory for a %dx%d scan", meta->width, meta->height);
+        return -12;
+    }
+    s->bit_depth = want.bit_depth;
+    fw_decode_sink ds;
+    fw_decode_sink_init(&ds, s->width, s->height, s->bit_depth, s->rig.projector.width,
+                        s->rig.projector.height, s->white);
+    {
+        fw_sink sink = fw_decode_sink_ops(&ds);
+        double t0 = now_ms();
+        rc = fw_session_run(&dev->camera, &dev->projector, patterns, n, &o.session, &sink,
+                            &s->session, err, errlen);
+        if (rc == 0) {
+            rc = pde_sl_fx_finish(&ds.dec, s->x_q16, s->modulation, s->status);
+            if (rc == PDE_ECORRUPT) {
+                snprintf(err, errlen, "the frames do not fit the patterns (moved, or out of sync): scan again");
+            } else if (rc) {
+                snprintf(err, errlen, "decoding failed: %s", pde_strerror(rc));
+            }
+        }
+        s->decode_ms = now_ms() - t0;
+        memcpy(s->counts, ds.dec.counts, sizeof s->counts);
+        if (rc == 0) {
+            rc = fw_scan_triangulate(s, &ds.dec, o.noise_dn, err, errlen);
+        }
+    }
+    fw_decode_sink_free(&ds);
+    if (rc) {
+        fw_scan_free(s);
+    }
+    return rc;
+}
