@@ -57,9 +57,10 @@ static int pixel_ray(const fw_scan *s, int i, int j, pde_real *xn, pde_real *yn)
     return pde_lens_undistort(&s->rig.camera, (pde_real)i, (pde_real)j, xn, yn);
 }
 
-static int inpaint(pde_real *data, uint8_t *label, int w, int h, int op, pde_grid_report *rep)
+static int inpaint_view(pde_real *data, uint8_t *label, int w, int h, int stride, int op,
+                        pde_grid_report *rep)
 {
-    pde_grid g = {data, w, h, w, 1, label, w};
+    pde_grid g = {data, w, h, stride, 1, label, stride};
     pde_grid_inpaint_params p;
     pde_grid_inpaint_defaults(&p, op);
     size_t bytes = 0;
@@ -77,43 +78,56 @@ static int inpaint(pde_real *data, uint8_t *label, int w, int h, int op, pde_gri
 }
 
 /* Fills invalid patches of the surface up to max_px pixels that do not touch the image
- * border (specular highlights, small shadows) by biharmonic inpainting of Z. */
+ * border (specular highlights, small shadows) by biharmonic inpainting of Z, each patch
+ * in a window of its own (the solver's cost follows the unknowns' bounding box). */
 static int fill_holes(fw_scan *s, int max_px, int *filled)
 {
+    const int pad = 3; /* the 13-point stencil reaches 2 samples */
     int w = s->width, h = s->height;
     size_t n = (size_t)w * (size_t)h;
     uint8_t *label = malloc(n);
     int32_t *queue = malloc(n * sizeof *queue);
-    int32_t *comp = malloc(((size_t)max_px + 1) * sizeof *comp);
-    if (!label || !queue || !comp) {
+    if (!label || !queue) {
         free(label);
         free(queue);
-        free(comp);
         return -12;
     }
     for (size_t k = 0; k < n; k++) {
         label[k] = finite_px(s, k) ? PDE_GRID_KNOWN : 255;
     }
     *filled = 0;
-    for (size_t k0 = 0; k0 < n; k0++) {
+    int rc = 0;
+    double sig = 0;
+    size_t cnt = 0;
+    for (size_t k = 0; k < n; k += 97) {
+        if (label[k] == PDE_GRID_KNOWN && isfinite(s->sigma[k])) {
+            sig += s->sigma[k];
+            cnt++;
+        }
+    }
+    /* sigma of a filled pixel: twice the mean of the valid ones (a fill is an
+     * interpolation, not a measurement) */
+    sig = cnt ? 2.0 * sig / (double)cnt : 0.1;
+    /* pass 1: label every invalid component, UNKNOWN when small and inside the image;
+     * the small ones' pixels stay listed in queue, one run each */
+    typedef struct { int x0, y0, x1, y1; size_t start, count; } comp_t;
+    size_t ncomp = 0, capcomp = 64, tail = 0;
+    comp_t *comps = malloc(capcomp * sizeof *comps);
+    for (size_t k0 = 0; k0 < n && comps != NULL; k0++) {
         if (label[k0] != 255) {
             continue;
         }
-        /* flood this invalid component, marking it OUTSIDE provisionally */
-        size_t head = 0, tail = 0, size = 0;
-        bool border = false;
+        size_t start = tail, head = tail;
+        int x0 = w, y0 = h, x1 = -1, y1 = -1;
         queue[tail++] = (int32_t)k0;
-        label[k0] = PDE_GRID_OUTSIDE;
+        label[k0] = PDE_GRID_UNKNOWN;
         while (head < tail) {
             int32_t k = queue[head++];
             int x = k % w, y = k / w;
-            if (size <= (size_t)max_px) {
-                comp[size] = k;
-            }
-            size++;
-            if (x == 0 || y == 0 || x == w - 1 || y == h - 1) {
-                border = true;
-            }
+            x0 = x < x0 ? x : x0;
+            x1 = x > x1 ? x : x1;
+            y0 = y < y0 ? y : y0;
+            y1 = y > y1 ? y : y1;
             const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
             for (int d = 0; d < 4; d++) {
                 int xx = x + nb[d][0], yy = y + nb[d][1];
@@ -122,53 +136,119 @@ static int fill_holes(fw_scan *s, int max_px, int *filled)
                 }
                 size_t kk = (size_t)yy * (size_t)w + (size_t)xx;
                 if (label[kk] == 255) {
-                    label[kk] = PDE_GRID_OUTSIDE;
+                    label[kk] = PDE_GRID_UNKNOWN;
                     queue[tail++] = (int32_t)kk;
                 }
             }
         }
-        if (!border && size <= (size_t)max_px) {
-            for (size_t i = 0; i < size; i++) {
-                label[comp[i]] = PDE_GRID_UNKNOWN;
+        bool border = x0 == 0 || y0 == 0 || x1 == w - 1 || y1 == h - 1;
+        if (border || tail - start > (size_t)max_px) {
+            for (size_t i = start; i < tail; i++) {
+                label[queue[i]] = PDE_GRID_OUTSIDE;
             }
-            *filled += (int)size;
+            tail = start; /* forget its pixels */
+            continue;
         }
+        if (ncomp == capcomp) {
+            capcomp *= 2;
+            comp_t *t = realloc(comps, capcomp * sizeof *comps);
+            if (t == NULL) {
+                free(comps);
+                comps = NULL;
+                break;
+            }
+            comps = t;
+        }
+        comp_t c = {x0, y0, x1, y1, start, tail - start};
+        comps[ncomp++] = c;
     }
-    int rc = 0;
-    if (*filled > 0) {
+    if (comps == NULL) {
+        free(label);
+        free(queue);
+        return -12;
+    }
+    /* pass 2: each patch solved in its own window (a neighbour partly in the window is
+     * solved again, properly, in its own) and then held as known */
+    for (size_t c = 0; c < ncomp && rc == 0; c++) {
+        const comp_t *cp = &comps[c];
+        int wx0 = cp->x0 - pad > 0 ? cp->x0 - pad : 0, wy0 = cp->y0 - pad > 0 ? cp->y0 - pad : 0;
+        int wx1 = cp->x1 + pad < w - 1 ? cp->x1 + pad : w - 1;
+        int wy1 = cp->y1 + pad < h - 1 ? cp->y1 + pad : h - 1;
+        size_t off = (size_t)wy0 * (size_t)w + (size_t)wx0;
         pde_grid_report rep;
-        rc = inpaint(s->Z, label, w, h, PDE_GRID_BIHARMONIC, &rep);
-        /* sigma of a filled pixel: twice the median of the valid ones (a fill is an
-         * interpolation, not a measurement) */
-        double sig = 0;
-        size_t cnt = 0;
-        for (size_t k = 0; k < n; k += 97) {
-            if (label[k] == PDE_GRID_KNOWN && isfinite(s->sigma[k])) {
-                sig += s->sigma[k];
-                cnt++;
-            }
-        }
-        sig = cnt ? 2.0 * sig / (double)cnt : 0.1;
-        for (size_t k = 0; rc == 0 && k < n; k++) {
-            if (label[k] != PDE_GRID_UNKNOWN) {
-                continue;
-            }
+        rc = inpaint_view(s->Z + off, label + off, wx1 - wx0 + 1, wy1 - wy0 + 1, w,
+                          PDE_GRID_BIHARMONIC, &rep);
+        for (size_t i = cp->start; i < cp->start + cp->count && rc == 0; i++) {
+            size_t k = (size_t)queue[i];
             pde_real xn, yn;
+            label[k] = PDE_GRID_KNOWN;
             if (!isfinite(s->Z[k]) ||
                 pde_lens_undistort(&s->rig.camera, (pde_real)(k % (size_t)w),
                                    (pde_real)(k / (size_t)w), &xn, &yn) != 0) {
                 s->Z[k] = NAN;
+                label[k] = PDE_GRID_OUTSIDE;
                 continue;
             }
             s->X[k] = xn * s->Z[k];
             s->Y[k] = yn * s->Z[k];
             s->sigma[k] = (pde_real)sig;
         }
+        *filled += (int)cp->count;
     }
+    free(comps);
     free(label);
     free(queue);
-    free(comp);
     return rc;
+}
+
+/* The skin round the margin, denoised: at every RING pixel, the value at the pixel of a
+ * least-squares plane through the valid skin samples (not INSIDE) within radius r. A
+ * plane keeps a tilted or gently curved skin unbiased where a mean would not (the
+ * window is one-sided next to the wound). */
+static void smooth_ring(const fw_scan *s, const uint8_t *mask, int r, pde_real *out)
+{
+    int w = s->width, h = s->height;
+    for (int j = 0; j < h; j++) {
+        for (int i = 0; i < w; i++) {
+            size_t k = (size_t)j * (size_t)w + (size_t)i;
+            if (mask[k] != PDE_WOUND_RING) {
+                continue;
+            }
+            double S = 0, Sx = 0, Sy = 0, Sxx = 0, Sxy = 0, Syy = 0, Sz = 0, Sxz = 0, Syz = 0;
+            for (int dy = -r; dy <= r; dy++) {
+                int y = j + dy;
+                if (y < 0 || y >= h) continue;
+                for (int dx = -r; dx <= r; dx++) {
+                    int x = i + dx;
+                    if (x < 0 || x >= w) continue;
+                    size_t q = (size_t)y * (size_t)w + (size_t)x;
+                    if (mask[q] == PDE_WOUND_INSIDE || !isfinite(s->Z[q])) continue;
+                    double z = s->Z[q];
+                    S += 1; Sx += dx; Sy += dy; Sxx += dx * dx; Sxy += dx * dy; Syy += dy * dy;
+                    Sz += z; Sxz += dx * z; Syz += dy * z;
+                }
+            }
+            if (S < 6) {
+                out[k] = s->Z[k];
+                continue;
+            }
+            /* solve the 3x3 normal equations for (a, b, c) of z = a + b dx + c dy */
+            double A[3][4] = {{S, Sx, Sy, Sz}, {Sx, Sxx, Sxy, Sxz}, {Sy, Sxy, Syy, Syz}};
+            bool ok = true;
+            for (int c = 0; c < 3 && ok; c++) {
+                int piv = c;
+                for (int rr = c + 1; rr < 3; rr++) if (fabs(A[rr][c]) > fabs(A[piv][c])) piv = rr;
+                if (fabs(A[piv][c]) < 1e-9) { ok = false; break; }
+                for (int cc = 0; cc < 4; cc++) { double t = A[c][cc]; A[c][cc] = A[piv][cc]; A[piv][cc] = t; }
+                for (int rr = 0; rr < 3; rr++) {
+                    if (rr == c) continue;
+                    double f = A[rr][c] / A[c][c];
+                    for (int cc = c; cc < 4; cc++) A[rr][cc] -= f * A[c][cc];
+                }
+            }
+            out[k] = ok ? (pde_real)(A[0][3] / A[0][0]) : s->Z[k];
+        }
+    }
 }
 
 static int margin_error(int rc, int where, const char *what, char *err, size_t errlen)
@@ -383,7 +463,8 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     }
     if (rc == 0) {
         pde_grid_report rep;
-        rc = inpaint(m->lid_Z, label, w, h, PDE_GRID_BIHARMONIC, &rep);
+        smooth_ring(s, m->mask, o.ring_px, m->lid_Z);
+        rc = inpaint_view(m->lid_Z, label, w, h, w, PDE_GRID_BIHARMONIC, &rep);
         if (rc) {
             snprintf(err, errlen, "the lid could not be built: %s", pde_strerror(rc));
         }
