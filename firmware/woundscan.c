@@ -155,7 +155,8 @@ static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errl
 
 static void print_counts(const fw_scan *s)
 {
-    printf("valid pixels: %zu of %d (%.1f%%)\n", s->valid, s->width * s->height, 100.0 * s->valid_fraction);
+    printf("valid pixels: %zu of %d, %.1f%% of the %zu lit\n", s->valid, s->width * s->height,
+           100.0 * s->valid_fraction, s->lit);
     printf("rejected:");
     for (int k = 1; k < PDE_SL_NSTATUS; k++) {
         printf(" %s %u%s", pde_sl_status_name(k), s->counts[k], k + 1 < PDE_SL_NSTATUS ? "," : "\n");

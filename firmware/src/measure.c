@@ -205,13 +205,14 @@ static int fill_holes(fw_scan *s, int max_px, int *filled)
  * least-squares plane through the valid skin samples (not INSIDE) within radius r. A
  * plane keeps a tilted or gently curved skin unbiased where a mean would not (the
  * window is one-sided next to the wound). */
-static void smooth_ring(const fw_scan *s, const uint8_t *mask, int r, pde_real *out)
+static void smooth_ring(const fw_scan *s, const uint8_t *mask, const uint8_t *gap, int r,
+                        pde_real *out)
 {
     int w = s->width, h = s->height;
     for (int j = 0; j < h; j++) {
         for (int i = 0; i < w; i++) {
             size_t k = (size_t)j * (size_t)w + (size_t)i;
-            if (mask[k] != PDE_WOUND_RING) {
+            if (mask[k] != PDE_WOUND_RING || gap[k] != PDE_WOUND_OUTSIDE) {
                 continue;
             }
             double S = 0, Sx = 0, Sy = 0, Sxx = 0, Sxy = 0, Syy = 0, Sz = 0, Sxz = 0, Syz = 0;
@@ -222,7 +223,7 @@ static void smooth_ring(const fw_scan *s, const uint8_t *mask, int r, pde_real *
                     int x = i + dx;
                     if (x < 0 || x >= w) continue;
                     size_t q = (size_t)y * (size_t)w + (size_t)x;
-                    if (mask[q] == PDE_WOUND_INSIDE || !isfinite(s->Z[q])) continue;
+                    if (mask[q] == PDE_WOUND_INSIDE || gap[q] != PDE_WOUND_OUTSIDE || !isfinite(s->Z[q])) continue;
                     double z = s->Z[q];
                     S += 1; Sx += dx; Sy += dy; Sxx += dx * dx; Sxy += dx * dy; Syy += dy * dy;
                     Sz += z; Sxz += dx * z; Syz += dy * z;
@@ -249,6 +250,72 @@ static void smooth_ring(const fw_scan *s, const uint8_t *mask, int r, pde_real *
             out[k] = ok ? (pde_real)(A[0][3] / A[0][0]) : s->Z[k];
         }
     }
+}
+
+/* Smooths the bed inside the margin: `steps` damped biharmonic averaging steps
+ * (pdecore/grid, the 3D data paper's mask) on the valid INSIDE samples, the skin round
+ * them held fixed. The update reproduces cubic surfaces exactly, so the wound's shape
+ * is kept while pixel noise (which would inflate the bed's area) is damped; the skin
+ * ring, whose slope the lid is clamped to, is not touched. */
+static int smooth_bed(fw_scan *s, const uint8_t *mask, int steps)
+{
+    int w = s->width, h = s->height;
+    int x0 = w, y0 = h, x1 = -1, y1 = -1;
+    for (int j = 0; j < h; j++) {
+        for (int i = 0; i < w; i++) {
+            if (mask[(size_t)j * (size_t)w + (size_t)i] == PDE_WOUND_INSIDE) {
+                x0 = i < x0 ? i : x0;
+                x1 = i > x1 ? i : x1;
+                y0 = j < y0 ? j : y0;
+                y1 = j > y1 ? j : y1;
+            }
+        }
+    }
+    x0 = x0 - 2 > 0 ? x0 - 2 : 0;
+    y0 = y0 - 2 > 0 ? y0 - 2 : 0;
+    x1 = x1 + 2 < w - 1 ? x1 + 2 : w - 1;
+    y1 = y1 + 2 < h - 1 ? y1 + 2 : h - 1;
+    int ww = x1 - x0 + 1, wh = y1 - y0 + 1;
+    if (ww < 5 || wh < 5) {
+        return 0;
+    }
+    size_t n = (size_t)ww * (size_t)wh;
+    uint8_t *label = malloc(n);
+    pde_real *rx = malloc(2 * n * sizeof *rx);
+    size_t wsb = pde_grid_smooth_workspace_size(ww);
+    void *ws = malloc(wsb);
+    if (!label || !rx || !ws) {
+        free(label);
+        free(rx);
+        free(ws);
+        return -12;
+    }
+    for (int j = 0; j < wh; j++) {
+        for (int i = 0; i < ww; i++) {
+            size_t k = (size_t)(y0 + j) * (size_t)w + (size_t)(x0 + i), q = (size_t)j * (size_t)ww + (size_t)i;
+            bool ok = isfinite(s->Z[k]) && s->Z[k] > 0;
+            label[q] = !ok ? PDE_GRID_OUTSIDE
+                           : mask[k] == PDE_WOUND_INSIDE ? PDE_GRID_UNKNOWN : PDE_GRID_KNOWN;
+            rx[2 * q] = ok ? s->X[k] / s->Z[k] : 0;
+            rx[2 * q + 1] = ok ? s->Y[k] / s->Z[k] : 0;
+        }
+    }
+    size_t off = (size_t)y0 * (size_t)w + (size_t)x0;
+    pde_grid g = {s->Z + off, ww, wh, w, 1, label, ww};
+    int rc = pde_grid_smooth(&g, PDE_GRID_BIHARMONIC, (pde_real)0.5, steps, ws, wsb);
+    for (int j = 0; rc == 0 && j < wh; j++) {
+        for (int i = 0; i < ww; i++) {
+            size_t k = off + (size_t)j * (size_t)w + (size_t)i, q = (size_t)j * (size_t)ww + (size_t)i;
+            if (label[q] == PDE_GRID_UNKNOWN) {
+                s->X[k] = rx[2 * q] * s->Z[k];
+                s->Y[k] = rx[2 * q + 1] * s->Z[k];
+            }
+        }
+    }
+    free(label);
+    free(rx);
+    free(ws);
+    return rc;
 }
 
 static int margin_error(int rc, int where, const char *what, char *err, size_t errlen)
@@ -366,7 +433,11 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
 {
     fw_measure_opts o = opts != NULL ? *opts : fw_measure_defaults();
     if (o.ring_px <= 0) o.ring_px = 4;
+    if (o.gap_px < 0) o.gap_px = 0;
+    else if (o.gap_px == 0) o.gap_px = 3;
     if (o.max_hole_px <= 0) o.max_hole_px = 2500;
+    if (o.smooth_steps < 0) o.smooth_steps = 0;
+    else if (o.smooth_steps == 0) o.smooth_steps = 8;
     if (o.margin_sd_mm < 0) o.margin_sd_mm = 0.2;
     if (o.density_g_cm3 <= 0) o.density_g_cm3 = 1.05;
     memset(m, 0, sizeof *m);
@@ -380,7 +451,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     r->quality.valid_fraction = s->valid_fraction;
     r->mass.density_g_cm3 = o.density_g_cm3;
     if (s->valid_fraction < 0.5) {
-        snprintf(err, errlen, "only %.0f%% of the image could be decoded (at least 50%% needed): scan again",
+        snprintf(err, errlen, "only %.0f%% of the lit image could be decoded (at least 50%% needed): scan again",
                  100.0 * s->valid_fraction);
         return PDE_EEMPTY;
     }
@@ -433,13 +504,27 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         snprintf(err, errlen, "out of memory for the lid");
         return -12;
     }
-    rc = pde_wound_margin_mask(xy, m->margin_n, o.ring_px, m->mask, w, h, w, mwork, mws);
+    /* the skin just outside the margin is skipped (gap_px): its decoding is disturbed
+     * by the wound's wall (blur and shadow at the rim), and the lid, clamped to the
+     * ring's slope, would carry that across the wound */
+    uint8_t *gap = malloc(n);
+    rc = gap == NULL ? -12 : pde_wound_margin_mask(xy, m->margin_n, o.gap_px + o.ring_px, m->mask, w, h, w, mwork, mws);
+    if (rc == 0 && o.gap_px > 0) {
+        rc = pde_wound_margin_mask(xy, m->margin_n, o.gap_px, gap, w, h, w, mwork, mws);
+    } else if (rc == 0) {
+        memset(gap, PDE_WOUND_OUTSIDE, n);
+    }
     free(mwork);
+    if (rc == 0 && o.smooth_steps > 0) {
+        rc = smooth_bed(s, m->mask, o.smooth_steps);
+    }
     size_t ring_valid = 0, ring_total = 0;
     double ring_sigma = 0;
     for (size_t k = 0; rc == 0 && k < n; k++) {
         m->lid_X[k] = m->lid_Y[k] = m->lid_Z[k] = NAN;
         if (m->mask[k] == PDE_WOUND_INSIDE) {
+            label[k] = PDE_GRID_UNKNOWN;
+        } else if (m->mask[k] == PDE_WOUND_RING && gap[k] == PDE_WOUND_RING) {
             label[k] = PDE_GRID_UNKNOWN;
         } else if (m->mask[k] == PDE_WOUND_RING) {
             ring_total++;
@@ -457,19 +542,21 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     if (rc == 0 && ring_valid < ring_total / 2) {
         free(xy);
         free(label);
+        free(gap);
         snprintf(err, errlen, "too little valid skin round the outline (%zu of %zu samples): scan again",
                  ring_valid, ring_total);
         return PDE_EEMPTY;
     }
     if (rc == 0) {
         pde_grid_report rep;
-        smooth_ring(s, m->mask, o.ring_px, m->lid_Z);
+        smooth_ring(s, m->mask, gap, o.ring_px, m->lid_Z);
         rc = inpaint_view(m->lid_Z, label, w, h, w, PDE_GRID_BIHARMONIC, &rep);
         if (rc) {
             snprintf(err, errlen, "the lid could not be built: %s", pde_strerror(rc));
         }
     }
     free(label);
+    free(gap);
     for (int j = 0; rc == 0 && j < h; j++) {
         for (int i = 0; i < w; i++) {
             size_t k = (size_t)j * (size_t)w + (size_t)i;

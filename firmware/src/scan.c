@@ -98,7 +98,9 @@ int fw_scan_triangulate(fw_scan *s, const pde_sl_decoder *dec, double noise_dn, 
         snprintf(err, errlen, "triangulation failed: %s", pde_strerror(rc));
         return rc;
     }
-    s->valid_fraction = (double)s->valid / ((double)s->width * (double)s->height);
+    size_t total = (size_t)s->width * (size_t)s->height;
+    s->lit = total > s->counts[PDE_SL_SHADOW] ? total - s->counts[PDE_SL_SHADOW] : 0;
+    s->valid_fraction = s->lit ? (double)s->valid / (double)s->lit : 0.0;
     return 0;
 }
 

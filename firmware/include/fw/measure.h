@@ -27,7 +27,11 @@ typedef struct fw_measure_opts {
     double density_g_cm3;    /* 0: 1.05 */
     double margin_sd_mm;     /* the trace's positional sd for the uncertainties; < 0: 0.2 */
     int ring_px;             /* width of the skin ring the lid is clamped on; 0: 4 */
+    int gap_px;              /* pixels between the margin and that ring (the rim, left
+                                to the lid's interpolation); 0: 3, < 0: none */
     int max_hole_px;         /* invalid patches up to this size are filled; 0: 2500 */
+    int smooth_steps;        /* damped biharmonic smoothing steps over the wound's window
+                                before measuring; 0: 8, < 0: none */
 } fw_measure_opts;
 
 typedef struct fw_measurement {

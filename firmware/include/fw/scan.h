@@ -38,7 +38,9 @@ typedef struct fw_scan {
     uint16_t *white;         /* the white frame's values, or NULL */
     uint32_t counts[PDE_SL_NSTATUS];
     size_t valid;            /* pixels with a point */
-    double valid_fraction;   /* valid / (width * height) */
+    size_t lit;              /* pixels that saw the projector (not rejected as shadow) */
+    double valid_fraction;   /* valid / lit: how much of what was lit decoded (0 when
+                                nothing was lit) */
     fw_session_stats session;
     double decode_ms, triangulate_ms;  /* in-process, this scan */
 } fw_scan;
