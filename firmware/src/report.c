@@ -121,12 +121,12 @@ int fw_report_write_text(const fw_report *r, FILE *out)
             r->margin.automatic ? "proposed automatically: confirm it" : "clinician's outline",
             r->margin.vertices);
     fprintf(out, "  area          %7.2f cm²   ± %.2f\n", m->area_mm2 / 100.0, r->sd.area_mm2 / 100.0);
-    fprintf(out, "  volume        %7.2f mL    ± %.2f\n", m->volume_mm3 / 1000.0, r->sd.volume_mm3 / 1000.0);
+    fprintf(out, "  volume        %7.2f mL    ± %.3f\n", m->volume_mm3 / 1000.0, r->sd.volume_mm3 / 1000.0);
     if (m->raised_volume_mm3 > 0.5) {
         fprintf(out, "  raised tissue %7.2f mL    (above the skin line, not subtracted)\n",
                 m->raised_volume_mm3 / 1000.0);
     }
-    fprintf(out, "  max depth     %7.2f cm    ± %.2f\n", m->max_depth_mm / 10.0, r->sd.max_depth_mm / 10.0);
+    fprintf(out, "  max depth     %7.2f cm    ± %.3f\n", m->max_depth_mm / 10.0, r->sd.max_depth_mm / 10.0);
     fprintf(out, "  mean depth    %7.2f cm\n", m->mean_depth_mm / 10.0);
     fprintf(out, "  length        %7.2f cm    (longest extent)\n", m->length_mm / 10.0);
     fprintf(out, "  width         %7.2f cm    (perpendicular to length)\n", m->width_mm / 10.0);
