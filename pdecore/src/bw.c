@@ -86,7 +86,23 @@ static void basis_any(pde_real al, pde_real u, int jmax, pde_real phi[][4])
 
 int pde_bw_basis(pde_real a, int n, pde_real u, int deriv, pde_real phi[4])
 {
-    if (phi == NULL || n < 0 || n > PDE_BW_MAX_N + 1 || deriv < 0 || deriv > 4) {
+    if (phi == NULL) {
+        return PDE_EINVAL;
+    }
+    pde_real tab[5][4];
+    int err = pde_bw_basis_derivs(a, n, u, deriv, tab);
+    if (err) {
+        return err;
+    }
+    for (int i = 0; i < 4; i++) {
+        phi[i] = tab[deriv][i];
+    }
+    return 0;
+}
+
+int pde_bw_basis_derivs(pde_real a, int n, pde_real u, int dmax, pde_real phi[][4])
+{
+    if (phi == NULL || n < 0 || n > PDE_BW_MAX_N + 1 || dmax < 0 || dmax > 4) {
         return PDE_EINVAL;
     }
     if (!pde_isfinite(a) || !pde_isfinite(u)) {
@@ -95,11 +111,7 @@ int pde_bw_basis(pde_real a, int n, pde_real u, int deriv, pde_real phi[4])
     if (!(a > PDE_R(0))) {
         return PDE_EINVAL;
     }
-    pde_real tab[5][4];
-    basis_any(a * (pde_real)n, u, deriv, tab);
-    for (int i = 0; i < 4; i++) {
-        phi[i] = tab[deriv][i];
-    }
+    basis_any(a * (pde_real)n, u, dmax, phi);
     return 0;
 }
 

@@ -756,6 +756,35 @@ static void test_coefficients_rebuild_the_same_patch(void **state)
     assert_rel(phi[3], 0.25 * exp(-2.7 * 0.25), 16 * EPS, 0);
 }
 
+/* pde_bw_basis_derivs gives, in one call, what pde_bw_basis gives one derivative at a
+ * time, on both sides of the basis switch (a*n = 2), and rejects what it rejects */
+static void test_basis_derivs_match_basis_one_derivative_at_a_time(void **state)
+{
+    (void)state;
+    const double as[3] = {0.25, 0.5, 1.0};
+    for (int ia = 0; ia < 3; ia++) {
+        for (int n = 0; n <= PDE_BW_MAX_N + 1; n += 3) {
+            for (int k = 0; k <= 8; k++) {
+                const pde_real u = (pde_real)(k / 8.0);
+                pde_real all[5][4], one[4];
+                assert_ok(pde_bw_basis_derivs((pde_real)as[ia], n, u, 4, all));
+                for (int d = 0; d <= 4; d++) {
+                    assert_ok(pde_bw_basis((pde_real)as[ia], n, u, d, one));
+                    for (int i = 0; i < 4; i++) {
+                        assert_true(all[d][i] == one[i]);
+                    }
+                }
+            }
+        }
+    }
+    pde_real t[5][4];
+    assert_int_equal(pde_bw_basis_derivs(1, 0, 0, 5, t), PDE_EINVAL);
+    assert_int_equal(pde_bw_basis_derivs(1, -1, 0, 1, t), PDE_EINVAL);
+    assert_int_equal(pde_bw_basis_derivs(0, 1, 0, 1, t), PDE_EINVAL);
+    assert_int_equal(pde_bw_basis_derivs(1, 1, (pde_real)NAN, 1, t), PDE_EDOM);
+    assert_int_equal(pde_bw_basis_derivs(1, 1, 0, 1, NULL), PDE_EINVAL);
+}
+
 static void test_cardinal_functions_interpolate_and_rebuild_modes(void **state)
 {
     for (int set = 0; set < 2; set++) {
@@ -1035,6 +1064,7 @@ int main(void)
         cmocka_unit_test(test_closed_mesh_is_welded_and_encloses_the_volume),
         cmocka_unit_test(test_two_patches_meet_exactly_along_the_shared_curve),
         cmocka_unit_test(test_coefficients_rebuild_the_same_patch),
+        cmocka_unit_test(test_basis_derivs_match_basis_one_derivative_at_a_time),
         cmocka_unit_test(test_cardinal_functions_interpolate_and_rebuild_modes),
         cmocka_unit_test(test_plan_is_reusable_and_unchanged_by_solves),
         cmocka_unit_test(test_normals_are_unit_and_orthogonal_to_tangents),

@@ -208,6 +208,12 @@ int pde_bw_patch_from_coef(pde_bw_patch *patch, pde_real a, int N, const pde_rea
  * deriv outside 0..4, a <= 0, NULL) or PDE_EDOM (not finite). */
 int pde_bw_basis(pde_real a, int n, pde_real u, int deriv, pde_real phi[4]);
 
+/* The same for every derivative 0..dmax (0..4) at once, phi[d][i] the d-th
+ * u-derivative of basis function i: one evaluation of the exponentials or the series
+ * instead of dmax + 1 (what tabulations of a patch's mode profiles use). Returns as
+ * pde_bw_basis. */
+int pde_bw_basis_derivs(pde_real a, int n, pde_real u, int dmax, pde_real phi[][4]);
+
 /* ---- evaluation -------------------------------------------------------------------- */
 
 /* A point of a patch with its first and second derivatives and the unit normal
