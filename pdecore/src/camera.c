@@ -136,12 +136,18 @@ int pde_lens_undistort(const pde_lens *lens, pde_real u, pde_real v, pde_real *x
         pde_real dx, dy, J[4];
         pde_lens_distort_jac(lens, px, py, &dx, &dy, J);
         pde_real ex = dx - tx, ey = dy - ty;
+        pde_real det = J[0] * J[3] - J[1] * J[2];
         if (pde_fabs(ex) <= tol && pde_fabs(ey) <= tol) {
+            /* a root past a fold of the distortion (where the image turns over, or
+             * through the centre) is not the point the lens saw: there the Jacobian,
+             * the identity for a pinhole, is no longer positive definite */
+            if (!(det > PDE_R(0)) || !(J[0] > PDE_R(0)) || !(J[3] > PDE_R(0))) {
+                return PDE_ECONV;
+            }
             *x = px;
             *y = py;
             return 0;
         }
-        pde_real det = J[0] * J[3] - J[1] * J[2];
         if (!(pde_fabs(det) > PDE_R(1e-6))) {
             return PDE_ECONV;
         }

@@ -51,8 +51,11 @@ pde_real pde_pattern_value(const pde_pattern *p, int c)
         return on != p->inverted ? PDE_R(1) : PDE_R(0);
     }
     case PDE_PATTERN_PHASE: {
-        pde_real ph = PDE_TWO_PI * ((pde_real)c + PDE_R(0.5)) / p->period -
-                      PDE_TWO_PI * (pde_real)p->step / (pde_real)p->steps;
+        /* reduce c + 1/2 modulo P first (exact for integer periods), so that the angle
+         * stays within a turn and float keeps its precision across wide projectors */
+        pde_real x = (pde_real)c + PDE_R(0.5);
+        x -= p->period * pde_floor(x / p->period);
+        pde_real ph = PDE_TWO_PI * (x / p->period - (pde_real)p->step / (pde_real)p->steps);
         return PDE_R(0.5) + PDE_R(0.5) * pde_cos(ph);
     }
     default:

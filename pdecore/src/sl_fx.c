@@ -32,7 +32,7 @@
  * comparison, 4-step phase) run on full blocks in GCC's vector extensions, 8 pixels of
  * 16 bits per operation; the scalar loops below do the same arithmetic for block tails
  * and everywhere else (the tests decode images whose width mixes both). */
-#if (defined(__SSE2__) || defined(__ARM_NEON)) && defined(__BYTE_ORDER__) && \
+#if !defined(SL_NO_SIMD) && (defined(__SSE2__) || defined(__ARM_NEON)) && defined(__BYTE_ORDER__) && \
     __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
 #define SL_SIMD 1
 typedef int16_t sl_v8 __attribute__((vector_size(16)));
@@ -58,16 +58,10 @@ static inline uint32_t fx_atan2(int32_t y, int32_t x, uint32_t *amp)
         *amp = 0u;
         return 0u;
     }
-    /* lo / hi in Q16, 0..65536: small values (the 16-bit sums) are first brought up to
-     * [2^15, 2^16), exactly; large ones (int32 sums) take a 64-bit division */
-    uint32_t t;
-    int s = __builtin_clz(hi) - 16;
-    if (s >= 0) {
-        uint32_t h = hi << s, l = lo << s;
-        t = ((l << 16) + h / 2u) / h;
-    } else {
-        t = (uint32_t)((((uint64_t)lo << 16) + hi / 2u) / hi);
-    }
+    /* lo / hi in Q16, 0..65536, rounded: a 32-bit division for the 16-bit sums, a 64-bit
+     * one for larger (int32) sums */
+    uint32_t t = hi < 65536u ? ((lo << 16) + hi / 2u) / hi
+                             : (uint32_t)((((uint64_t)lo << 16) + hi / 2u) / hi);
     uint32_t idx = t >> 8, f = t & 255u;
     uint32_t a = sl_atan_tab[idx];
     if (idx < 256u) {
@@ -665,6 +659,243 @@ SL_INLINE int fx_pixel(const sl_fin *f, size_t i, int32_t *x_out, uint32_t *mod_
     return PDE_SL_VALID;
 }
 
+/* The counts and the direction check of n pixels (their status, x and block k already
+ * written); prev, xp, kp carry the row's last pixel across calls. Branch-free, and the
+ * counts in four interleaved histograms, so that runs of one status do not chain. */
+static inline void fx_tally(sl_tally *t, const uint8_t *st, const int32_t *x, const uint32_t *k,
+                            int n, bool *prev, int32_t *xp, uint32_t *kp)
+{
+    uint32_t h[4][PDE_SL_NSTATUS + 1] = {{0}};
+    int64_t din = 0, dcr = 0;
+    uint32_t nin = 0, ncr = 0;
+    bool pv = *prev;
+    int32_t px = *xp;
+    uint32_t pk = *kp;
+    for (int i = 0; i < n; i++) {
+        h[i & 3][st[i]]++;
+        bool ok = st[i] == PDE_SL_VALID;
+        bool both = ok && pv;
+        bool same = k[i] == pk, moved = x[i] != px;
+        int sx = (x[i] > px) - (x[i] < px), sk = (k[i] > pk) - (k[i] < pk);
+        din += both && same ? sx : 0;
+        nin += both && same && moved;
+        dcr += both && !same ? sk : 0;
+        ncr += both && !same;
+        pv = ok;
+        px = x[i];
+        pk = k[i];
+    }
+    for (int s = 0; s < PDE_SL_NSTATUS; s++) {
+        t->counts[s] += h[0][s] + h[1][s] + h[2][s] + h[3][s];
+    }
+    t->dir_in += din;
+    t->dir_cross += dcr;
+    t->n_in += nin;
+    t->n_cross += ncr;
+    *prev = pv;
+    *xp = px;
+    *kp = pk;
+}
+
+#if SL_SIMD
+typedef int32_t sl_v4 __attribute__((vector_size(16)));
+typedef uint32_t sl_u4 __attribute__((vector_size(16)));
+typedef uint16_t sl_h4 __attribute__((vector_size(8)));
+typedef int16_t sl_s4 __attribute__((vector_size(8)));
+#define SL_PENDING 255
+
+/* The standard layout, where the finish vectorises: 4 steps in 16-bit sums, a 16-bit
+ * Gray word, and a period of exactly two Gray blocks, so that the unwrapping is shifts
+ * and one correction. The same arithmetic as fx_pixel, bit for bit. */
+static bool fx_std(const sl_fin *f)
+{
+    return f->has_gray && f->has_phase && f->compact && f->even && f->code16 != NULL &&
+           f->steps == 4 && f->low_bit <= 13 && f->period_q16 == (int32_t)1 << (f->low_bit + 17) &&
+           f->residual_q8 <= 4096u && f->min_contrast < 16384u && f->min_modulation < 16384u;
+}
+
+SL_INLINE sl_v4 sel(sl_v4 m, sl_v4 a, sl_v4 b)
+{
+    return (m & a) | (~m & b);
+}
+
+/* pixels i0..i0+SL_BLK-1: x (or the candidate x of a pixel whose Gray bits need the
+ * scalar check, marked SL_PENDING), modulation, status, Gray block */
+static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint32_t *restrict mo,
+                         uint8_t *restrict so, uint32_t *restrict ko)
+{
+    /* fx_atan2 in three stages, the same arithmetic: octant reduction in vectors, the
+     * division and the table in scalar code, the octant's reconstruction in vectors */
+    uint32_t th[SL_BLK], cs[SL_BLK], hi[SL_BLK], lo[SL_BLK];
+    int32_t oct[SL_BLK];
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_s4 cq, sq;
+        __builtin_memcpy(&cq, f->c16 + i0 + (size_t)i, 8);
+        __builtin_memcpy(&sq, f->s16 + i0 + (size_t)i, 8);
+        const sl_v4 cx = __builtin_convertvector(cq, sl_v4), sy = __builtin_convertvector(sq, sl_v4);
+        const sl_v4 ax = sel(cx < 0, -cx, cx), ay = sel(sy < 0, -sy, sy);
+        const sl_v4 swap = ay > ax;
+        const sl_v4 h = sel(swap, ay, ax), l = sel(swap, ax, ay);
+        const sl_v4 o = (swap & 1) | ((cx < 0) & 2) | ((sy < 0) & 4);
+        __builtin_memcpy(hi + i, &h, 16);
+        __builtin_memcpy(lo + i, &l, 16);
+        __builtin_memcpy(oct + i, &o, 16);
+    }
+    for (int i = 0; i < SL_BLK; i++) {
+        uint32_t h = hi[i] ? hi[i] : 1u;
+        uint32_t t = ((lo[i] << 16) + h / 2u) / h;
+        uint32_t idx = t >> 8, fr = t & 255u;
+        uint32_t a = sl_atan_tab[idx];
+        if (idx < 256u) {
+            a += ((sl_atan_tab[idx + 1u] - a) * fr + 128u) >> 8;
+        }
+        th[i] = a;
+        cs[i] = sl_mag_tab[(t + 128u) >> 8];
+    }
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_v4 a, m, h, o;
+        __builtin_memcpy(&a, th + i, 16);
+        __builtin_memcpy(&m, cs + i, 16);
+        __builtin_memcpy(&h, hi + i, 16);
+        __builtin_memcpy(&o, oct + i, 16);
+        const sl_v4 zero = h == 0;
+        m = (h * m + 16384) >> 15; /* h < 2^15, m < 2^16: no overflow */
+        a = sel((o & 1) != 0, (sl_v4){1 << 30, 1 << 30, 1 << 30, 1 << 30} - a, a);
+        a = sel((o & 2) != 0, (sl_v4)((sl_u4){1u << 31, 1u << 31, 1u << 31, 1u << 31} - (sl_u4)a), a);
+        a = sel((o & 4) != 0, (sl_v4)((sl_u4){0} - (sl_u4)a), a);
+        a = sel(zero, (sl_v4){0}, a);
+        m = sel(zero, (sl_v4){0}, m);
+        __builtin_memcpy(th + i, &a, 16);
+        __builtin_memcpy(cs + i, &m, 16);
+    }
+    const int L = f->low_bit;
+    const int32_t P = f->period_q16, half = P >> 1, gm = (int32_t)f->gmask;
+    const int32_t minc = (int32_t)f->min_contrast, minm = (int32_t)f->min_modulation;
+    const int32_t res = (int32_t)f->residual_q8, slack = 2 * minm; /* N min_mod / 2 */
+    const int32_t cmid = (int32_t)((((1u << L) - 1u) << 15));
+    const int32_t xhi = (f->proj_width << 16) - 32768;
+    const int32_t last = ((int32_t)1 << (L + f->gray_bits)) - 1;
+    const uint32_t rnd = 1u << (14 - L);
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_h4 h;
+        sl_s4 q;
+        __builtin_memcpy(&h, f->ref + i0 + (size_t)i, 8);
+        const sl_v4 ref = __builtin_convertvector(h, sl_v4);
+        __builtin_memcpy(&h, f->code16 + i0 + (size_t)i, 8);
+        const sl_v4 w = __builtin_convertvector(h, sl_v4);
+        __builtin_memcpy(&q, f->r16 + i0 + (size_t)i, 8);
+        const sl_v4 r = __builtin_convertvector(q, sl_v4);
+        sl_v4 csv;
+        sl_u4 thu;
+        __builtin_memcpy(&csv, cs + i, 16);
+        __builtin_memcpy(&thu, th + i, 16);
+        const sl_v4 g = w & gm, weak = (w >> SL_C16_WS) & gm, flag = (w >> SL_C16_FLAG) & 1;
+        const sl_v4 amp = (csv + 1) >> 1;
+        const sl_v4 ra = sel(r < 0, -r, r);
+        const sl_v4 c1 = ref == 0xFFFF, c2 = ref < minc, c3 = flag != 0, c4 = amp < minm;
+        const sl_v4 c5 = amp > (ref >> 1) + (ref >> 3) + minc;
+        const sl_v4 c6 = ra > ((csv * res) >> 8) + slack;
+        /* the phase in Q16.16 px, the Gray block, the period nearest to its centre */
+        sl_v4 x = (sl_v4)((thu + rnd) >> (15 - L)) - 32768;
+        sl_v4 k = g;
+        k ^= k >> 1;
+        k ^= k >> 2;
+        k ^= k >> 4;
+        const sl_v4 centre = (k << (L + 16)) + cmid;
+        x += (k >> 1) << (L + 17);
+        const sl_v4 d = x - centre;
+        x -= (d > half) & P;
+        x += (d <= -half) & P;
+        sl_v4 col = (x + 32768) >> 16;
+        col = sel(col < 0, (sl_v4){0}, col);
+        col = sel(col > last, (sl_v4){last, last, last, last}, col);
+        const sl_v4 expect = ((col >> L) ^ (col >> (L + 1))) & gm;
+        const sl_v4 need = ((expect ^ g) | weak) != 0;
+        const sl_v4 inside = (x >= -32768) & (x < xhi);
+        sl_v4 st = sel(inside, (sl_v4){0}, (sl_v4){PDE_SL_OUTSIDE, PDE_SL_OUTSIDE, PDE_SL_OUTSIDE, PDE_SL_OUTSIDE});
+        st = sel(need, (sl_v4){SL_PENDING, SL_PENDING, SL_PENDING, SL_PENDING}, st);
+        st = sel(c6 | c5 | c3, (sl_v4){PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT}, st);
+        st = sel(c4, (sl_v4){PDE_SL_SHADOW, PDE_SL_SHADOW, PDE_SL_SHADOW, PDE_SL_SHADOW}, st);
+        st = sel(c3, (sl_v4){PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT}, st);
+        st = sel(c2, (sl_v4){PDE_SL_SHADOW, PDE_SL_SHADOW, PDE_SL_SHADOW, PDE_SL_SHADOW}, st);
+        st = sel(c1, (sl_v4){PDE_SL_SATURATED, PDE_SL_SATURATED, PDE_SL_SATURATED, PDE_SL_SATURATED}, st);
+        const sl_v4 early = c1 | c2 | c3;
+        const sl_v4 mod = sel(early, sel(c1, (sl_v4){0}, ref >> 1), amp);
+        const sl_v4 keep = (st == 0) | (st == SL_PENDING);
+        const sl_v4 xv = sel(keep, x, (sl_v4){PDE_SL_X_INVALID, PDE_SL_X_INVALID, PDE_SL_X_INVALID, PDE_SL_X_INVALID});
+        __builtin_memcpy(xo + i, &xv, 16);
+        __builtin_memcpy(mo + i, &mod, 16);
+        __builtin_memcpy(ko + i, &k, 16);
+        for (int j = 0; j < 4; j++) {
+            so[i + j] = (uint8_t)st[j];
+        }
+    }
+    /* the Gray bits that disagree with x or were weak: the scalar check */
+    for (int i = 0; i < SL_BLK; i++) {
+        if (so[i] == SL_PENDING) {
+            uint32_t w = f->code16[i0 + (size_t)i];
+            int st = sl_check_bits(f, w & f->gmask, (w >> SL_C16_WS) & f->gmask, xo[i]);
+            if (st == PDE_SL_VALID && !sl_inside(f, xo[i])) {
+                st = PDE_SL_OUTSIDE;
+            }
+            so[i] = (uint8_t)st;
+            if (st != PDE_SL_VALID) {
+                xo[i] = PDE_SL_X_INVALID;
+            }
+        }
+    }
+}
+
+/* fx_tally for a full block, the direction check in vectors (neighbour against
+ * neighbour through arrays shifted by one, the carried last pixel in front) */
+static void fx_tally_block(sl_tally *t, const uint8_t *st, const int32_t *x, const uint32_t *k,
+                           bool *prev, int32_t *xp, uint32_t *kp)
+{
+    int32_t xs[SL_BLK + 4], ks[SL_BLK + 4], vs[SL_BLK + 4];
+    xs[3] = *xp;
+    ks[3] = (int32_t)*kp;
+    vs[3] = *prev ? -1 : 0;
+    for (int i = 0; i < SL_BLK; i++) {
+        xs[4 + i] = x[i];
+        ks[4 + i] = (int32_t)k[i];
+        vs[4 + i] = st[i] == PDE_SL_VALID ? -1 : 0;
+    }
+    sl_v4 din = {0}, nin = {0}, dcr = {0}, ncr = {0}, nv = {0};
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_v4 a, ap, ka, kq, va, vq;
+        __builtin_memcpy(&a, xs + 4 + i, 16);
+        __builtin_memcpy(&ap, xs + 3 + i, 16);
+        __builtin_memcpy(&ka, ks + 4 + i, 16);
+        __builtin_memcpy(&kq, ks + 3 + i, 16);
+        __builtin_memcpy(&va, vs + 4 + i, 16);
+        __builtin_memcpy(&vq, vs + 3 + i, 16);
+        const sl_v4 both = va & vq, same = ka == kq;
+        din += both & same & ((a < ap) - (a > ap));
+        nin -= both & same & (a != ap);
+        dcr += both & ~same & ((ka < kq) - (ka > kq));
+        ncr -= both & ~same;
+        nv -= va;
+    }
+    uint32_t h[4][PDE_SL_NSTATUS] = {{0}};
+    for (int i = 0; i < SL_BLK; i++) {
+        if (st[i] != PDE_SL_VALID) {
+            h[i & 3][st[i]]++;
+        }
+    }
+    for (int s = 1; s < PDE_SL_NSTATUS; s++) {
+        t->counts[s] += h[0][s] + h[1][s] + h[2][s] + h[3][s];
+    }
+    t->counts[PDE_SL_VALID] += (uint32_t)(nv[0] + nv[1] + nv[2] + nv[3]);
+    t->dir_in += din[0] + din[1] + din[2] + din[3];
+    t->n_in += (uint32_t)(nin[0] + nin[1] + nin[2] + nin[3]);
+    t->dir_cross += dcr[0] + dcr[1] + dcr[2] + dcr[3];
+    t->n_cross += (uint32_t)(ncr[0] + ncr[1] + ncr[2] + ncr[3]);
+    *prev = vs[3 + SL_BLK] != 0;
+    *xp = xs[3 + SL_BLK];
+    *kp = (uint32_t)ks[3 + SL_BLK];
+}
+#endif
+
 SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x_q16,
                       uint16_t *restrict modulation, uint8_t *restrict status, sl_tally *t,
                       const bool has_gray, const bool has_phase, const bool compact,
@@ -673,7 +904,26 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     bool prev = false;
     int32_t xp = 0;
     uint32_t kp = 0;
-    for (size_t i = i0; i < i1; i++) {
+    size_t i = i0;
+#if SL_SIMD
+    if (fx_std(f)) {
+        uint32_t m[SL_BLK], k[SL_BLK];
+        uint8_t st[SL_BLK];
+        for (; i + SL_BLK <= i1; i += SL_BLK) {
+            fx_block_std(f, i, x_q16 + i, m, st, k);
+            if (modulation != NULL) {
+                for (int j = 0; j < SL_BLK; j++) {
+                    modulation[i + (size_t)j] = (uint16_t)(m[j] > 65535u ? 65535u : m[j]);
+                }
+            }
+            if (status != NULL) {
+                pde_memcpy(status + i, st, SL_BLK);
+            }
+            fx_tally_block(t, st, x_q16 + i, k, &prev, &xp, &kp);
+        }
+    }
+#endif
+    for (; i < i1; i++) {
         int32_t x = PDE_SL_X_INVALID;
         uint32_t m, k = 0;
         int st = fx_pixel(f, i, &x, &m, &k, has_gray, has_phase, compact, even, c16);
@@ -685,13 +935,8 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
         if (status != NULL) {
             status[i] = (uint8_t)st;
         }
-        t->counts[st]++;
-        if (ok && prev) {
-            sl_dir_update(t, xp, kp, x, k);
-        }
-        prev = ok;
-        xp = x;
-        kp = k;
+        uint8_t s8 = (uint8_t)st;
+        fx_tally(t, &s8, &x, &k, 1, &prev, &xp, &kp);
     }
 }
 

@@ -239,42 +239,160 @@ int pde_tri_point(const pde_tri *t, pde_real cu, pde_real cv, pde_real u, pde_re
     return 0;
 }
 
-/* The grid, from either decoder's x (xq or xr) and modulation (mq or mr). */
-static size_t points(const pde_tri *t, const int32_t *xq, const pde_real *xr, const uint16_t *mq,
-                     const pde_real *mr, pde_real k, pde_real floor_px, pde_real *X, pde_real *Y,
-                     pde_real *Z, pde_real *S)
+/* ---- the grid ---------------------------------------------------------------------- */
+
+#define TRI_BLK 64
+
+/* A pinhole projector's block of n pixels: Z = (a t2 - t0) / (R0.d - a R2.d). u: the
+ * columns (NaN where invalid), su: sigma_u. Writes Z, X, Y, S (NaN where invalid),
+ * returns the count of valid points. A NaN column or ray fails every comparison. */
+#if defined(__SSE2__) || defined(__ARM_NEON)
+/* In GCC's vector extensions (2 doubles or 4 floats per operation): the compiler will not
+ * if-convert the floating-point selects of the plain loop by itself. */
+#if PDE_REAL_IS_FLOAT
+typedef float tri_v __attribute__((vector_size(16)));
+typedef int32_t tri_m __attribute__((vector_size(16)));
+#else
+typedef double tri_v __attribute__((vector_size(16)));
+typedef int64_t tri_m __attribute__((vector_size(16)));
+#endif
+#define TRI_VL ((int)(16 / sizeof(pde_real)))
+#define TRI_SIMD 1
+#else
+#define TRI_SIMD 0
+#endif
+
+static size_t pin_block(const pde_tri *t, size_t i0, int n, const pde_real *restrict u,
+                        const pde_real *restrict su, pde_real *restrict Z, pde_real *restrict X,
+                        pde_real *restrict Y, pde_real *restrict S)
 {
-    const size_t n = (size_t)t->width * (size_t)t->height;
-    const pde_real *rx = t->rays, *ry = t->rays + n;
+    const size_t np = (size_t)t->width * (size_t)t->height;
+    const pde_real *restrict rx = t->rays + i0, *restrict ry = t->rays + np + i0;
+    const pde_real *R = t->R, *T = t->t;
+    const pde_real ifx = PDE_R(1) / t->proj.fx, ocx = -t->proj.cx / t->proj.fx;
+    const pde_real R0 = R[0], R1 = R[1], R2 = R[2], R6 = R[6], R7 = R[7], R8 = R[8];
+    const pde_real t0 = T[0], t2 = T[2];
+    const pde_real nan = pde_nan();
+    int valid = 0, i = 0;
+#if TRI_SIMD
+    const tri_v vnan = nan - (tri_v){0};
+    for (; i + TRI_VL <= n; i += TRI_VL) {
+        tri_v xn, yn, uu, s;
+        __builtin_memcpy(&xn, rx + i, sizeof xn);
+        __builtin_memcpy(&yn, ry + i, sizeof yn);
+        __builtin_memcpy(&uu, u + i, sizeof uu);
+        __builtin_memcpy(&s, su + i, sizeof s);
+        tri_v a = uu * ifx + ocx;
+        tri_v a0 = R0 * xn + R1 * yn + R2, a2 = R6 * xn + R7 * yn + R8;
+        tri_v den = a0 - a * a2;
+        tri_v inv = PDE_R(1) / den;
+        tri_v z = (a * t2 - t0) * inv;
+        tri_v g = (t2 * a0 - t0 * a2) * inv * inv * ifx;
+        tri_m ok = (z > PDE_R(0)) & (z * a2 + t2 > PDE_R(0)) & (den * den > PDE_R(1e-18));
+        tri_v zz = (tri_v)(((tri_m)z & ok) | ((tri_m)vnan & ~ok));
+        tri_m gm = (tri_m)g & ~(tri_m)((tri_v){0} - (pde_real)-0.0); /* |g|: clear the sign */
+        tri_v sg = (tri_v)gm * s;
+        tri_v ss = (tri_v)(((tri_m)sg & ok) | ((tri_m)vnan & ~ok));
+        tri_v xx = zz * xn, yy = zz * yn;
+        __builtin_memcpy(Z + i, &zz, sizeof zz);
+        __builtin_memcpy(X + i, &xx, sizeof xx);
+        __builtin_memcpy(Y + i, &yy, sizeof yy);
+        __builtin_memcpy(S + i, &ss, sizeof ss);
+        for (int l = 0; l < TRI_VL; l++) {
+            valid -= (int)ok[l];
+        }
+    }
+#endif
+    for (; i < n; i++) {
+        pde_real xn = rx[i], yn = ry[i];
+        pde_real a = u[i] * ifx + ocx;
+        pde_real a0 = R0 * xn + R1 * yn + R2, a2 = R6 * xn + R7 * yn + R8;
+        pde_real den = a0 - a * a2;
+        pde_real inv = PDE_R(1) / den;
+        pde_real z = (a * t2 - t0) * inv;
+        pde_real g = (t2 * a0 - t0 * a2) * inv * inv * ifx;
+        bool ok = z > PDE_R(0) && z * a2 + t2 > PDE_R(0) && den * den > PDE_R(1e-18);
+        valid += ok;
+        pde_real zz = ok ? z : nan;
+        Z[i] = zz;
+        X[i] = zz * xn;
+        Y[i] = zz * yn;
+        S[i] = ok ? pde_fabs(g) * su[i] : nan;
+    }
+    return (size_t)valid;
+}
+
+/* the block's columns and sigma_u from either decoder's output */
+static void block_inputs(size_t i0, int n, const int32_t *xq, const pde_real *xr, const uint16_t *mq,
+                         const pde_real *mr, pde_real k, pde_real floor_px, pde_real *u, pde_real *su)
+{
+    const pde_real nan = pde_nan(), q16 = PDE_R(1) / PDE_R(65536);
+    for (int i = 0; i < n; i++) {
+        size_t j = i0 + (size_t)i;
+        u[i] = xq != NULL ? (xq[j] == INT32_MIN ? nan : (pde_real)xq[j] * q16) : xr[j];
+    }
+    for (int i = 0; i < n; i++) {
+        size_t j = i0 + (size_t)i;
+        pde_real m = mq != NULL ? (pde_real)mq[j] : mr != NULL ? mr[j] : PDE_R(0);
+        su[i] = (mq != NULL || mr != NULL) && k > PDE_R(0) ? floor_px + k / m : floor_px;
+    }
+}
+
+/* A distorting projector's pixels, one by one (the ruled surface, then Newton). */
+static size_t general_block(const pde_tri *t, size_t i0, int n, const int32_t *xq, const pde_real *xr,
+                            const uint16_t *mq, const pde_real *mr, pde_real k, pde_real floor_px,
+                            pde_real *Z, pde_real *X, pde_real *Y, pde_real *S)
+{
+    const size_t np = (size_t)t->width * (size_t)t->height;
+    const pde_real *rx = t->rays, *ry = t->rays + np;
     const pde_real nan = pde_nan(), q16 = PDE_R(1) / PDE_R(65536);
     size_t valid = 0;
-    for (size_t i = 0; i < n; i++) {
-        pde_real u;
-        if (xq != NULL) {
-            u = xq[i] == INT32_MIN ? nan : (pde_real)xq[i] * q16;
-        } else {
-            u = xr[i];
-        }
+    for (int j = 0; j < n; j++) {
+        size_t i = i0 + (size_t)j;
+        pde_real u = xq != NULL ? (xq[i] == INT32_MIN ? nan : (pde_real)xq[i] * q16) : xr[i];
         pde_real z = nan, g = nan;
         bool ok = pde_isfinite(u) && pde_isfinite(rx[i]) && solve(t, rx[i], ry[i], u, &z, &g);
         if (!ok) {
             z = nan;
         }
         valid += ok;
-        Z[i] = z;
+        Z[j] = z;
+        X[j] = z * rx[i];
+        Y[j] = z * ry[i];
+        pde_real m = mq != NULL ? (pde_real)mq[i] : mr != NULL ? mr[i] : PDE_R(0);
+        pde_real su = (mq != NULL || mr != NULL) && k > PDE_R(0) ? floor_px + k / m : floor_px;
+        S[j] = ok ? pde_fabs(g) * su : nan;
+    }
+    return valid;
+}
+
+/* The grid, from either decoder's x (xq or xr) and modulation (mq or mr), block by
+ * block through small buffers that are copied to the outputs the caller asked for. */
+static size_t points(const pde_tri *t, const int32_t *xq, const pde_real *xr, const uint16_t *mq,
+                     const pde_real *mr, pde_real k, pde_real floor_px, pde_real *X, pde_real *Y,
+                     pde_real *Z, pde_real *S)
+{
+    const size_t n = (size_t)t->width * (size_t)t->height;
+    pde_real zb[TRI_BLK], xb[TRI_BLK], yb[TRI_BLK], sb[TRI_BLK], ub[TRI_BLK], sub[TRI_BLK];
+    size_t valid = 0;
+    for (size_t i0 = 0; i0 < n; i0 += TRI_BLK) {
+        int m = n - i0 < TRI_BLK ? (int)(n - i0) : TRI_BLK;
+        if (!t->pinhole) {
+            valid += general_block(t, i0, m, xq, xr, mq, mr, k, floor_px, zb, xb, yb, sb);
+        } else {
+            block_inputs(i0, m, xq, xr, mq, mr, k, floor_px, ub, sub);
+            valid += pin_block(t, i0, m, ub, sub, zb, xb, yb, sb);
+        }
+        const size_t bytes = (size_t)m * sizeof(pde_real);
+        pde_memcpy(Z + i0, zb, bytes);
         if (X != NULL) {
-            X[i] = z * rx[i];
+            pde_memcpy(X + i0, xb, bytes);
         }
         if (Y != NULL) {
-            Y[i] = z * ry[i];
+            pde_memcpy(Y + i0, yb, bytes);
         }
         if (S != NULL) {
-            pde_real m = mq != NULL ? (pde_real)mq[i] : mr != NULL ? mr[i] : PDE_R(0);
-            pde_real su = floor_px;
-            if ((mq != NULL || mr != NULL) && k > PDE_R(0)) {
-                su += m > PDE_R(0) ? k / m : pde_inf();
-            }
-            S[i] = ok ? pde_fabs(g) * su : nan;
+            pde_memcpy(S + i0, sb, bytes);
         }
     }
     return valid;

@@ -57,7 +57,8 @@ int pde_lens_project(const pde_lens *lens, const pde_real X[3], pde_real *u, pde
  * stops when the re-distorted point is within 1e-13 (double) or 5e-7 (float) of the
  * target in normalised units (1.4e-10 px, 7e-4 px at f = 1400), or after 50 steps.
  * Returns 0; PDE_EDOM for non-finite input; PDE_ECONV when the distortion is not
- * invertible there (a singular Jacobian, divergence, or no convergence). */
+ * invertible there (a singular Jacobian, divergence, no convergence, or a root beyond a
+ * fold of the distortion, where its Jacobian is not positive definite). */
 int pde_lens_undistort(const pde_lens *lens, pde_real u, pde_real v, pde_real *x, pde_real *y);
 
 /* Transforms a camera-frame point into the projector frame: Xp = R Xc + t. */

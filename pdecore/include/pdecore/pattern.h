@@ -9,8 +9,31 @@
  *   phase   0.5 + 0.5 cos(2 pi (c + 0.5) / P - 2 pi k / N)
  * where c is the projector column (axis x) or row (axis y).
  *
- * The standard set (pde_pattern_standard_set) is chosen for skin; see docs/pdecore.md
- * ("The standard pattern set") for the reasons.
+ * The standard set (pde_pattern_standard_set) is chosen for skin (docs/pdecore-sl.md,
+ * "The standard set", has the measurements):
+ *  - Skin scatters light under its surface: a point-spread sigma of 0.2-0.5 mm
+ *    (DESIGN.md), 1.6-4 projector pixels at 150 mm where one pixel is 0.125 mm. A
+ *    Gaussian keeps exp(-2 pi^2 sigma^2 / L^2) of a sinusoid of period L: 0.95-0.73 at
+ *    32 px (4 mm), but 0.82-0.29 at 16 px and 0.45-0.007 at 8 px. So the sub-pixel
+ *    position comes from a phase of period 32, and the Gray code stops at bit 4 (bit b
+ *    has stripes 2^(b+1) px wide: bit 3's 16-px stripes would be blurred over much of
+ *    their width, bit 2's and below would be gone).
+ *  - Gray bits 9..4 resolve blocks of 2^4 = 16 columns = P/2. Next to a block boundary
+ *    the blur makes the last bit uncertain, but either reading is a block whose centre
+ *    lies within P/2 of the truth, so the period index from "nearest period to the
+ *    block centre" is still right: the unwrapping is robust exactly at the boundaries.
+ *    Stopping at bit 5 (blocks of P) would leave no margin; going on to bit 3 costs two
+ *    frames for a bit that is unreadable next to every one of its many edges.
+ *  - Every Gray pattern comes with its inverse: the bit is the sign of the pair's
+ *    difference, independent of albedo (a dark wound bed next to bright skin).
+ *  - 4 phase steps: an N-step phase picks up harmonic h of the projected profile when
+ *    h = +-1 mod N. A gamma error is mostly a 2nd harmonic, which N = 3 aliases into the
+ *    phase and N = 4 rejects; the 4-step N/2 residual then measures it (the decoder's
+ *    gamma check).
+ *  - Fewer frames mean less hand motion: white, black, 6 pairs, 4 steps = 18 frames for
+ *    a 1024-column projector, 0.3 s at 60 Hz. The measured alternatives (P = 16: 20
+ *    frames and 15% of pixels lost at sigma 4 px; P = 64: 16 frames but twice the
+ *    noise; N = 3: 17 frames but 4x the error under a 10% gamma error) are worse.
  */
 #ifndef PDECORE_PATTERN_H
 #define PDECORE_PATTERN_H

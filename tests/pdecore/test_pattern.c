@@ -1,0 +1,208 @@
+/* Patterns exactly as docs/capture-format.md defines them, and the standard set. */
+#include <string.h>
+#include "testkit.h"
+#include "pdecore/pattern.h"
+#include "pdecore/pdmath.h"
+
+#if defined(PDE_REAL_FLOAT)
+#define VTOL 2e-6
+#else
+#define VTOL 1e-13
+#endif
+
+static pde_pattern gray(int bit, bool inv)
+{
+    pde_pattern p;
+    memset(&p, 0, sizeof p);
+    p.kind = PDE_PATTERN_GRAY;
+    p.axis = PDE_AXIS_X;
+    p.bit = bit;
+    p.inverted = inv;
+    return p;
+}
+
+static pde_pattern phase(double period, int steps, int step)
+{
+    pde_pattern p;
+    memset(&p, 0, sizeof p);
+    p.kind = PDE_PATTERN_PHASE;
+    p.axis = PDE_AXIS_X;
+    p.period = (pde_real)period;
+    p.steps = steps;
+    p.step = step;
+    return p;
+}
+
+static void test_gray_patterns_follow_the_reflected_binary_code(void **state)
+{
+    for (int b = 0; b < 10; b++) {
+        for (int inv = 0; inv < 2; inv++) {
+            pde_pattern p = gray(b, inv != 0);
+            for (int c = 0; c < 1024; c++) {
+                /* the spec's g(c) = c XOR (c >> 1), bit b */
+                int g = c ^ (c >> 1);
+                int on = ((g >> b) & 1) != inv;
+                double v = (double)pde_pattern_value(&p, c);
+                if (v != (double)on) {
+                    fail_msg("gray bit %d%s at column %d: %g, expected %d", b, inv ? " inverted" : "",
+                             c, v, on);
+                }
+            }
+        }
+    }
+    /* neighbouring columns differ in exactly one bit, so a boundary blurs one bit only */
+    for (int c = 1; c < 1024; c++) {
+        int changed = 0;
+        for (int b = 0; b < 10; b++) {
+            pde_pattern p = gray(b, false);
+            changed += pde_pattern_value(&p, c) != pde_pattern_value(&p, c - 1);
+        }
+        assert_int_equal(changed, 1);
+    }
+}
+
+static void test_phase_patterns_follow_the_capture_format(void **state)
+{
+    static const double periods[] = {32, 20, 37.5, 1024};
+    for (int k = 0; k < 4; k++) {
+        for (int n = 3; n <= 8; n += 5) {
+            for (int s = 0; s < n; s++) {
+                pde_pattern p = phase(periods[k], n, s);
+                for (int c = 0; c < 1024; c += 7) {
+                    double want = 0.5 + 0.5 * cos(2 * M_PI * (c + 0.5) / periods[k] - 2 * M_PI * s / n);
+                    assert_near(pde_pattern_value(&p, c), want, VTOL);
+                }
+            }
+        }
+    }
+    /* white and black; axis y reads the row */
+    pde_pattern w = {PDE_PATTERN_WHITE, PDE_AXIS_X, 0, false, 0, 0, 0};
+    pde_pattern b = {PDE_PATTERN_BLACK, PDE_AXIS_X, 0, false, 0, 0, 0};
+    assert_true(pde_pattern_value(&w, 5) == PDE_R(1));
+    assert_true(pde_pattern_value(&b, 5) == PDE_R(0));
+    pde_pattern y = gray(3, false);
+    y.axis = PDE_AXIS_Y;
+    pde_real row[64];
+    assert_ok(pde_pattern_row(&y, 64, 64, 8, row));
+    for (int x = 0; x < 64; x++) {
+        assert_true(row[x] == pde_pattern_value(&y, 8));
+    }
+    pde_pattern px = phase(16, 4, 1);
+    assert_ok(pde_pattern_row(&px, 64, 64, 3, row));
+    for (int x = 0; x < 64; x++) {
+        assert_true(row[x] == pde_pattern_value(&px, x));
+    }
+}
+
+static void test_u8_rows_are_gamma_encoded(void **state)
+{
+    pde_pattern p = phase(32, 4, 2);
+    uint8_t row[256];
+    const double gammas[] = {1.0, 2.2};
+    for (int g = 0; g < 2; g++) {
+        assert_ok(pde_pattern_row_u8(&p, 256, 8, 0, (pde_real)gammas[g], row));
+        for (int x = 0; x < 256; x++) {
+            double v = 0.5 + 0.5 * cos(2 * M_PI * (x + 0.5) / 32 - M_PI);
+            double want = 255 * pow(v, 1 / gammas[g]);
+            assert_true(fabs(row[x] - want) <= 0.5 + 1e-3);
+        }
+    }
+    assert_int_equal(pde_pattern_row_u8(&p, 256, 8, 0, PDE_R(0), row), PDE_EINVAL);
+    assert_int_equal(pde_pattern_row_u8(&p, 256, 8, 8, PDE_R(1), row), PDE_EINVAL);
+}
+
+static void test_invalid_patterns_are_refused(void **state)
+{
+    pde_pattern p = gray(9, false);
+    assert_ok(pde_pattern_check(&p, 1024, 768));
+    p.bit = 10; /* 2^10 = 1024 is not < width */
+    assert_int_equal(pde_pattern_check(&p, 1024, 768), PDE_EINVAL);
+    p.bit = -1;
+    assert_int_equal(pde_pattern_check(&p, 1024, 768), PDE_EINVAL);
+    p = gray(9, false);
+    p.axis = PDE_AXIS_Y; /* 2^9 < 768 */
+    assert_ok(pde_pattern_check(&p, 1024, 768));
+    p.bit = 10;
+    assert_int_equal(pde_pattern_check(&p, 4096, 768), PDE_EINVAL);
+    p.axis = (pde_axis)7;
+    assert_int_equal(pde_pattern_check(&p, 1024, 768), PDE_EINVAL);
+    pde_pattern q = phase(32, 4, 0);
+    assert_ok(pde_pattern_check(&q, 1024, 768));
+    q.steps = 2;
+    assert_int_equal(pde_pattern_check(&q, 1024, 768), PDE_EINVAL);
+    q.steps = 65;
+    assert_int_equal(pde_pattern_check(&q, 1024, 768), PDE_EINVAL);
+    q = phase(32, 4, 4);
+    assert_int_equal(pde_pattern_check(&q, 1024, 768), PDE_EINVAL);
+    q = phase(0, 4, 0);
+    assert_int_equal(pde_pattern_check(&q, 1024, 768), PDE_EINVAL);
+    q = phase(32, 4, 0);
+    q.period = pde_nan();
+    assert_int_equal(pde_pattern_check(&q, 1024, 768), PDE_EDOM);
+    q.kind = (pde_pattern_kind)9;
+    assert_int_equal(pde_pattern_check(&q, 1024, 768), PDE_EINVAL);
+    assert_int_equal(pde_pattern_check(NULL, 1024, 768), PDE_EINVAL);
+}
+
+static void test_standard_set_is_white_black_gray_9_to_4_pairs_and_4_phase_steps(void **state)
+{
+    pde_pattern s[32];
+    int n = -1;
+    assert_ok(pde_pattern_standard_set(1024, NULL, 0, &n)); /* a count query */
+    assert_int_equal(n, 18);
+    assert_int_equal(pde_pattern_standard_set(1024, s, 17, &n), PDE_ENOSPC);
+    assert_int_equal(n, 18);
+    assert_ok(pde_pattern_standard_set(1024, s, 32, &n));
+    assert_int_equal(s[0].kind, PDE_PATTERN_WHITE);
+    assert_int_equal(s[1].kind, PDE_PATTERN_BLACK);
+    for (int b = 9, k = 2; b >= PDE_STD_GRAY_LOW_BIT; b--, k += 2) {
+        assert_int_equal(s[k].kind, PDE_PATTERN_GRAY);
+        assert_int_equal(s[k].bit, b);
+        assert_false(s[k].inverted);
+        assert_int_equal(s[k + 1].bit, b);
+        assert_true(s[k + 1].inverted);
+        assert_int_equal(s[k].axis, PDE_AXIS_X);
+    }
+    for (int k = 14; k < 18; k++) {
+        assert_int_equal(s[k].kind, PDE_PATTERN_PHASE);
+        assert_true(s[k].period == PDE_R(PDE_STD_PERIOD));
+        assert_int_equal(s[k].steps, PDE_STD_STEPS);
+        assert_int_equal(s[k].step, k - 14);
+    }
+    for (int k = 0; k < 18; k++) {
+        assert_ok(pde_pattern_check(&s[k], 1024, 768));
+    }
+    /* the Gray code stops where the phase period takes over: blocks of P / 2 */
+    assert_int_equal(1 << PDE_STD_GRAY_LOW_BIT, PDE_STD_PERIOD / 2);
+    /* other widths: the top bit follows the width */
+    assert_ok(pde_pattern_standard_set(912, s, 32, &n));
+    assert_int_equal(n, 18);
+    assert_ok(pde_pattern_standard_set(1920, s, 32, &n));
+    assert_int_equal(n, 20);
+    assert_int_equal(s[2].bit, 10);
+    assert_int_equal(pde_pattern_standard_set(63, s, 32, &n), PDE_EINVAL);
+}
+
+static void test_gray_top_bit_covers_the_width(void **state)
+{
+    for (int n = 2; n <= 16384; n = n * 3 / 2 + 1) {
+        int b = pde_pattern_gray_top_bit(n);
+        assert_true((1L << (b + 1)) >= n);
+        assert_true(b == 0 || (1L << b) < n);
+    }
+    assert_int_equal(pde_pattern_gray_top_bit(1024), 9);
+    assert_int_equal(pde_pattern_gray_top_bit(1025), 10);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_gray_patterns_follow_the_reflected_binary_code),
+        cmocka_unit_test(test_phase_patterns_follow_the_capture_format),
+        cmocka_unit_test(test_u8_rows_are_gamma_encoded),
+        cmocka_unit_test(test_invalid_patterns_are_refused),
+        cmocka_unit_test(test_standard_set_is_white_black_gray_9_to_4_pairs_and_4_phase_steps),
+        cmocka_unit_test(test_gray_top_bit_covers_the_width),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
