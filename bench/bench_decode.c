@@ -11,7 +11,8 @@
  *   plain_read_1280x800x18                 summing the frames' 16-bit words
  * ratio_to_plain_read is the time over the plain read of the same frames; ns_per_pixel_frame
  * is the time over width x height x frames; vs_opencv is DESIGN.md's 13.9 ns per pixel per
- * image for OpenCV's Gray-code getProjPixel over ns_per_pixel_frame.
+ * image for OpenCV's Gray-code getProjPixel over ns_per_pixel_frame. cpu_median_ms is the
+ * median of the thread's CPU time, which a machine shared with other jobs inflates less.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -29,6 +30,15 @@ static double now_ms(void)
 {
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec * 1e3 + (double)t.tv_nsec * 1e-6;
+}
+
+/* the thread's own CPU time: on a shared machine, the wall clock also counts the time
+ * other processes had the core */
+static double cpu_ms(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
     return (double)t.tv_sec * 1e3 + (double)t.tv_nsec * 1e-6;
 }
 
@@ -148,9 +158,10 @@ static void teardown(pipeline *p)
 
 enum { MODE_BANDED, MODE_STREAMING, MODE_DECODE_ONLY, MODE_REAL };
 
-/* one run; returns the total ms and the decode part in *dec_ms */
-static double run(pipeline *p, capture *c, int mode, double *dec_ms, size_t *valid)
+/* one run; returns the total ms and the decode part in *dec_ms, the CPU time in *cpu */
+static double run(pipeline *p, capture *c, int mode, double *dec_ms, size_t *valid, double *cpu)
 {
+    double c0 = cpu_ms();
     double t0 = now_ms();
     pde_sl_reset(&p->dec);
     int err;
@@ -176,6 +187,7 @@ static double run(pipeline *p, capture *c, int mode, double *dec_ms, size_t *val
         pde_tri_points_fx(&p->tri, p->x, p->mod, p->k, p->floor_px, p->X, p->Y, p->Z, p->S, valid);
     }
     double t2 = now_ms();
+    *cpu = cpu_ms() - c0;
     *dec_ms = t1 - t0;
     return t2 - t0;
 }
@@ -203,19 +215,19 @@ static double plain_read(const capture *c)
 
 static void report(const char *name, pipeline *p, capture *c, int mode, double read_ms)
 {
-    double tot[RUNS], dec[RUNS];
+    double tot[RUNS], dec[RUNS], cpu[RUNS];
     size_t valid = 0;
-    run(p, c, mode, &dec[0], &valid); /* warm-up */
+    run(p, c, mode, &dec[0], &valid, &cpu[0]); /* warm-up */
     for (int r = 0; r < RUNS; r++) {
-        tot[r] = run(p, c, mode, &dec[r], &valid);
+        tot[r] = run(p, c, mode, &dec[r], &valid, &cpu[r]);
     }
-    double mt = median(tot, RUNS), md = median(dec, RUNS);
+    double mt = median(tot, RUNS), md = median(dec, RUNS), mc = median(cpu, RUNS);
     double npf = mt * 1e6 / ((double)W * H * c->n);
     printf("{\"bench\": \"%s\", \"median_ms\": %.3f, \"ns_per_pixel_frame\": %.4f, "
            "\"ratio_to_plain_read\": %.2f, \"decode_ms\": %.3f, \"triangulate_ms\": %.3f, "
-           "\"min_ms\": %.3f, \"runs\": %d, \"frames\": %d, \"valid_fraction\": %.4f, "
-           "\"state_bytes_per_pixel\": %d, \"vs_opencv\": %.1f}\n",
-           name, mt, npf, mt / read_ms, md, mt - md, tot[0], RUNS, c->n,
+           "\"min_ms\": %.3f, \"cpu_median_ms\": %.3f, \"runs\": %d, \"frames\": %d, "
+           "\"valid_fraction\": %.4f, \"state_bytes_per_pixel\": %d, \"vs_opencv\": %.1f}\n",
+           name, mt, npf, mt / read_ms, md, mt - md, tot[0], mc, RUNS, c->n,
            (double)valid / ((double)W * H), pde_sl_state_bytes(&(pde_sl_config){
                .width = W, .height = H, .bit_depth = c->s.bits, .proj_width = 1024,
                .proj_height = 768, .patterns = c->pats, .count = c->n}),

@@ -97,23 +97,6 @@ int pde_lens_project(const pde_lens *lens, const pde_real X[3], pde_real *u, pde
     return 0;
 }
 
-void pde_lens_distort_jac(const pde_lens *lens, pde_real x, pde_real y, pde_real *xd,
-                          pde_real *yd, pde_real J[4])
-{
-    const pde_real *d = lens->dist;
-    const pde_real k1 = d[0], k2 = d[1], p1 = d[2], p2 = d[3], k3 = d[4];
-    pde_real r2 = x * x + y * y;
-    pde_real radial = PDE_R(1) + r2 * (k1 + r2 * (k2 + r2 * k3));
-    pde_real dr = k1 + r2 * (PDE_R(2) * k2 + PDE_R(3) * k3 * r2); /* d radial / d r^2 */
-    *xd = x * radial + PDE_R(2) * p1 * x * y + p2 * (r2 + PDE_R(2) * x * x);
-    *yd = y * radial + p1 * (r2 + PDE_R(2) * y * y) + PDE_R(2) * p2 * x * y;
-    pde_real cross = PDE_R(2) * (x * y * dr + p1 * x + p2 * y);
-    J[0] = radial + PDE_R(2) * x * x * dr + PDE_R(2) * p1 * y + PDE_R(6) * p2 * x;
-    J[1] = cross;
-    J[2] = cross;
-    J[3] = radial + PDE_R(2) * y * y * dr + PDE_R(6) * p1 * y + PDE_R(2) * p2 * x;
-}
-
 bool pde_lens_is_pinhole(const pde_lens *lens)
 {
     for (int i = 0; i < 5; i++) {

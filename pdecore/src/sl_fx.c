@@ -719,15 +719,21 @@ SL_INLINE sl_v4 sel(sl_v4 m, sl_v4 a, sl_v4 b)
     return (m & a) | (~m & b);
 }
 
-/* pixels i0..i0+SL_BLK-1: x (or the candidate x of a pixel whose Gray bits need the
- * scalar check, marked SL_PENDING), modulation, status, Gray block */
+/* the status of the first failed check, by the position of the lowest set bit of the
+ * block's check word (bit 7 always set: valid) */
+static const uint8_t sl_first_fail[8] = {PDE_SL_SATURATED, PDE_SL_SHADOW, PDE_SL_INCONSISTENT,
+                                         PDE_SL_SHADOW, PDE_SL_INCONSISTENT, SL_PENDING,
+                                         PDE_SL_OUTSIDE, PDE_SL_VALID};
+
+/* pixels i0..i0+SL_BLK-1: x, modulation, status, Gray block */
 static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint32_t *restrict mo,
                          uint8_t *restrict so, uint32_t *restrict ko)
 {
-    /* fx_atan2 in three stages, the same arithmetic: octant reduction in vectors, the
-     * division and the table in scalar code, the octant's reconstruction in vectors */
+    /* fx_atan2 in three steps, the same arithmetic: the octant reduction in vectors, the
+     * division and the tables in scalar code, the octant's reconstruction in vectors
+     * (in the main loop) */
     uint32_t th[SL_BLK], cs[SL_BLK], hi[SL_BLK], lo[SL_BLK];
-    int32_t oct[SL_BLK];
+    int32_t oct[SL_BLK], bits[SL_BLK];
     for (int i = 0; i < SL_BLK; i += 4) {
         sl_s4 cq, sq;
         __builtin_memcpy(&cq, f->c16 + i0 + (size_t)i, 8);
@@ -736,7 +742,7 @@ static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint3
         const sl_v4 ax = sel(cx < 0, -cx, cx), ay = sel(sy < 0, -sy, sy);
         const sl_v4 swap = ay > ax;
         const sl_v4 h = sel(swap, ay, ax), l = sel(swap, ax, ay);
-        const sl_v4 o = (swap & 1) | ((cx < 0) & 2) | ((sy < 0) & 4);
+        const sl_v4 o = (swap & 1) | ((cx < 0) & 2) | ((sy < 0) & 4) | ((h == 0) & 8);
         __builtin_memcpy(hi + i, &h, 16);
         __builtin_memcpy(lo + i, &l, 16);
         __builtin_memcpy(oct + i, &o, 16);
@@ -750,28 +756,14 @@ static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint3
             a += ((sl_atan_tab[idx + 1u] - a) * fr + 128u) >> 8;
         }
         th[i] = a;
-        cs[i] = sl_mag_tab[(t + 128u) >> 8];
-    }
-    for (int i = 0; i < SL_BLK; i += 4) {
-        sl_v4 a, m, h, o;
-        __builtin_memcpy(&a, th + i, 16);
-        __builtin_memcpy(&m, cs + i, 16);
-        __builtin_memcpy(&h, hi + i, 16);
-        __builtin_memcpy(&o, oct + i, 16);
-        const sl_v4 zero = h == 0;
-        m = (h * m + 16384) >> 15; /* h < 2^15, m < 2^16: no overflow */
-        a = sel((o & 1) != 0, (sl_v4){1 << 30, 1 << 30, 1 << 30, 1 << 30} - a, a);
-        a = sel((o & 2) != 0, (sl_v4)((sl_u4){1u << 31, 1u << 31, 1u << 31, 1u << 31} - (sl_u4)a), a);
-        a = sel((o & 4) != 0, (sl_v4)((sl_u4){0} - (sl_u4)a), a);
-        a = sel(zero, (sl_v4){0}, a);
-        m = sel(zero, (sl_v4){0}, m);
-        __builtin_memcpy(th + i, &a, 16);
-        __builtin_memcpy(cs + i, &m, 16);
+        cs[i] = (hi[i] * sl_mag_tab[(t + 128u) >> 8] + 16384u) >> 15;
     }
     const int L = f->low_bit;
     const int32_t P = f->period_q16, half = P >> 1, gm = (int32_t)f->gmask;
     const int32_t minc = (int32_t)f->min_contrast, minm = (int32_t)f->min_modulation;
     const int32_t res = (int32_t)f->residual_q8, slack = 2 * minm; /* N min_mod / 2 */
+    const bool pow2 = (res & (res - 1)) == 0 && res <= 256 && res > 0;
+    const int rsh = pow2 ? 8 - __builtin_ctz((unsigned)res) : 0;
     const int32_t cmid = (int32_t)((((1u << L) - 1u) << 15));
     const int32_t xhi = (f->proj_width << 16) - 32768;
     const int32_t last = ((int32_t)1 << (L + f->gray_bits)) - 1;
@@ -785,18 +777,26 @@ static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint3
         const sl_v4 w = __builtin_convertvector(h, sl_v4);
         __builtin_memcpy(&q, f->r16 + i0 + (size_t)i, 8);
         const sl_v4 r = __builtin_convertvector(q, sl_v4);
-        sl_v4 csv;
-        sl_u4 thu;
+        sl_v4 csv, a, o;
         __builtin_memcpy(&csv, cs + i, 16);
-        __builtin_memcpy(&thu, th + i, 16);
+        __builtin_memcpy(&a, th + i, 16);
+        __builtin_memcpy(&o, oct + i, 16);
+        /* the angle out of its octant (binary angle, 2^32 = a turn) */
+        a = sel((o & 1) != 0, (sl_v4){1 << 30, 1 << 30, 1 << 30, 1 << 30} - a, a);
+        a = sel((o & 2) != 0, (sl_v4)((sl_u4){1u << 31, 1u << 31, 1u << 31, 1u << 31} - (sl_u4)a), a);
+        a = sel((o & 4) != 0, (sl_v4)((sl_u4){0} - (sl_u4)a), a);
+        const sl_v4 zero = (o & 8) != 0;
+        a &= ~zero;
+        csv &= ~zero;
         const sl_v4 g = w & gm, weak = (w >> SL_C16_WS) & gm, flag = (w >> SL_C16_FLAG) & 1;
         const sl_v4 amp = (csv + 1) >> 1;
         const sl_v4 ra = sel(r < 0, -r, r);
         const sl_v4 c1 = ref == 0xFFFF, c2 = ref < minc, c3 = flag != 0, c4 = amp < minm;
         const sl_v4 c5 = amp > (ref >> 1) + (ref >> 3) + minc;
-        const sl_v4 c6 = ra > ((csv * res) >> 8) + slack;
+        const sl_v4 rhs = pow2 ? csv >> rsh : (csv * res) >> 8;
+        const sl_v4 c6 = ra > rhs + slack;
         /* the phase in Q16.16 px, the Gray block, the period nearest to its centre */
-        sl_v4 x = (sl_v4)((thu + rnd) >> (15 - L)) - 32768;
+        sl_v4 x = (sl_v4)(((sl_u4)a + rnd) >> (15 - L)) - 32768;
         sl_v4 k = g;
         k ^= k >> 1;
         k ^= k >> 2;
@@ -807,42 +807,31 @@ static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint3
         x -= (d > half) & P;
         x += (d <= -half) & P;
         sl_v4 col = (x + 32768) >> 16;
-        col = sel(col < 0, (sl_v4){0}, col);
+        col &= ~(col < 0);
         col = sel(col > last, (sl_v4){last, last, last, last}, col);
         const sl_v4 expect = ((col >> L) ^ (col >> (L + 1))) & gm;
         const sl_v4 need = ((expect ^ g) | weak) != 0;
-        const sl_v4 inside = (x >= -32768) & (x < xhi);
-        sl_v4 st = sel(inside, (sl_v4){0}, (sl_v4){PDE_SL_OUTSIDE, PDE_SL_OUTSIDE, PDE_SL_OUTSIDE, PDE_SL_OUTSIDE});
-        st = sel(need, (sl_v4){SL_PENDING, SL_PENDING, SL_PENDING, SL_PENDING}, st);
-        st = sel(c6 | c5 | c3, (sl_v4){PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT}, st);
-        st = sel(c4, (sl_v4){PDE_SL_SHADOW, PDE_SL_SHADOW, PDE_SL_SHADOW, PDE_SL_SHADOW}, st);
-        st = sel(c3, (sl_v4){PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT, PDE_SL_INCONSISTENT}, st);
-        st = sel(c2, (sl_v4){PDE_SL_SHADOW, PDE_SL_SHADOW, PDE_SL_SHADOW, PDE_SL_SHADOW}, st);
-        st = sel(c1, (sl_v4){PDE_SL_SATURATED, PDE_SL_SATURATED, PDE_SL_SATURATED, PDE_SL_SATURATED}, st);
-        const sl_v4 early = c1 | c2 | c3;
-        const sl_v4 mod = sel(early, sel(c1, (sl_v4){0}, ref >> 1), amp);
-        const sl_v4 keep = (st == 0) | (st == SL_PENDING);
-        const sl_v4 xv = sel(keep, x, (sl_v4){PDE_SL_X_INVALID, PDE_SL_X_INVALID, PDE_SL_X_INVALID, PDE_SL_X_INVALID});
-        __builtin_memcpy(xo + i, &xv, 16);
+        const sl_v4 outside = (x < -32768) | (x >= xhi);
+        const sl_v4 b = (c1 & 1) | (c2 & 2) | (c3 & 4) | (c4 & 8) | ((c5 | c6) & 16) | (need & 32) |
+                        (outside & 64);
+        const sl_v4 mod = sel(c1 | c2 | c3, sel(c1, (sl_v4){0}, ref >> 1), amp);
+        __builtin_memcpy(xo + i, &x, 16);
         __builtin_memcpy(mo + i, &mod, 16);
         __builtin_memcpy(ko + i, &k, 16);
-        for (int j = 0; j < 4; j++) {
-            so[i + j] = (uint8_t)st[j];
-        }
+        __builtin_memcpy(bits + i, &b, 16);
     }
-    /* the Gray bits that disagree with x or were weak: the scalar check */
+    /* the statuses; the Gray bits that disagree with x or were weak get the scalar check */
     for (int i = 0; i < SL_BLK; i++) {
-        if (so[i] == SL_PENDING) {
+        int st = sl_first_fail[__builtin_ctz((unsigned)bits[i] | 128u)];
+        if (st == SL_PENDING) {
             uint32_t w = f->code16[i0 + (size_t)i];
-            int st = sl_check_bits(f, w & f->gmask, (w >> SL_C16_WS) & f->gmask, xo[i]);
-            if (st == PDE_SL_VALID && !sl_inside(f, xo[i])) {
+            st = sl_check_bits(f, w & f->gmask, (w >> SL_C16_WS) & f->gmask, xo[i]);
+            if (st == PDE_SL_VALID && (bits[i] & 64) != 0) {
                 st = PDE_SL_OUTSIDE;
             }
-            so[i] = (uint8_t)st;
-            if (st != PDE_SL_VALID) {
-                xo[i] = PDE_SL_X_INVALID;
-            }
         }
+        so[i] = (uint8_t)st;
+        xo[i] = st == PDE_SL_VALID ? xo[i] : PDE_SL_X_INVALID;
     }
 }
 

@@ -11,11 +11,14 @@ static size_t ray_bytes(const pde_rig *rig)
                         sizeof(pde_real));
 }
 
+/* Chebyshev coefficients of a(b) per projector column */
+#define TRI_CHEB 9
+
 static size_t col_bytes(const pde_rig *rig)
 {
     return pde_lens_is_pinhole(&rig->projector)
                ? 0u
-               : pde_align_up(3u * (size_t)rig->projector.width * sizeof(pde_real));
+               : pde_align_up(TRI_CHEB * (size_t)rig->projector.width * sizeof(pde_real));
 }
 
 int pde_tri_workspace_size(const pde_rig *rig, size_t *bytes)
@@ -83,6 +86,9 @@ int pde_tri_init(pde_tri *t, const pde_rig *rig, void *work, size_t work_size)
     t->proj = rig->projector;
     t->pinhole = pde_lens_is_pinhole(&rig->projector);
     t->tol_px = PDE_REAL_IS_FLOAT ? PDE_R(1e-3) : PDE_R(1e-9);
+    /* one Newton step from a residual e leaves about e^2 |F''/2F'| ~ e^2 / 100 px */
+    t->quad_px = PDE_REAL_IS_FLOAT ? PDE_R(1e-3) : PDE_R(1e-4);
+    t->ifx = PDE_R(1) / rig->projector.fx;
     t->max_iter = 8;
     t->rays = (pde_real *)work;
     const size_t n = (size_t)t->width * (size_t)t->height;
@@ -124,34 +130,53 @@ int pde_tri_init(pde_tri *t, const pde_rig *rig, void *work, size_t work_size)
     }
     t->bm = PDE_R(0.5) * (bmin + bmax);
     t->bh = pde_fmax(PDE_R(0.5) * (bmax - bmin), PDE_R(1e-3));
+    t->ibh = PDE_R(1) / t->bh;
     t->cols = (pde_real *)(void *)((uint8_t *)work + ray_bytes(rig));
+    /* a(b) of each column interpolated at the Chebyshev nodes of [bm - bh, bm + bh] */
+    pde_real cosk[TRI_CHEB][TRI_CHEB];
+    for (int j = 0; j < TRI_CHEB; j++) {
+        for (int m = 0; m < TRI_CHEB; m++) {
+            cosk[j][m] = pde_cos(PDE_PI * (pde_real)j * ((pde_real)m + PDE_R(0.5)) / (pde_real)TRI_CHEB);
+        }
+    }
     for (int c = 0; c < p->width; c++) {
-        pde_real a[3];
-        for (int m = 0; m < 3; m++) {
-            err = column_at(p, (pde_real)c, t->bm + (pde_real)(m - 1) * t->bh, &a[m]);
+        pde_real a[TRI_CHEB];
+        for (int m = 0; m < TRI_CHEB; m++) {
+            err = column_at(p, (pde_real)c, t->bm + t->bh * cosk[1][m], &a[m]);
             if (err) {
                 return err;
             }
         }
-        pde_real *q = t->cols + 3 * c;
-        q[0] = a[1];
-        q[1] = PDE_R(0.5) * (a[2] - a[0]);
-        q[2] = PDE_R(0.5) * (a[2] + a[0]) - a[1];
+        pde_real *q = t->cols + TRI_CHEB * c;
+        for (int j = 0; j < TRI_CHEB; j++) {
+            pde_real sum = PDE_R(0);
+            for (int m = 0; m < TRI_CHEB; m++) {
+                sum += a[m] * cosk[j][m];
+            }
+            q[j] = sum * PDE_R(2) / (pde_real)TRI_CHEB;
+        }
+        q[0] *= PDE_R(0.5);
     }
     return 0;
 }
 
-/* the tabulated column surface: a at (sub-pixel column u, undistorted b) */
+/* the tabulated column surface: a at (sub-pixel column u, undistorted b): Clenshaw on
+ * the interpolated coefficients of the two neighbouring columns */
 static inline pde_real column_a(const pde_tri *t, pde_real u, pde_real b)
 {
-    pde_real fl = pde_floor(u);
-    int c0 = (int)fl;
+    int c0 = (int)u; /* truncation: the clamp and the extrapolation below cover u < 0 */
     c0 = c0 < 0 ? 0 : c0 > t->proj_width - 2 ? t->proj_width - 2 : c0;
-    pde_real f = u - (pde_real)c0, s = (b - t->bm) / t->bh;
-    const pde_real *q = t->cols + 3 * c0;
-    pde_real a0 = q[0] + s * (q[1] + s * q[2]);
-    pde_real a1 = q[3] + s * (q[4] + s * q[5]);
-    return a0 + f * (a1 - a0);
+    pde_real f = u - (pde_real)c0, s = (b - t->bm) * t->ibh;
+    s = s < PDE_R(-1.2) ? PDE_R(-1.2) : s > PDE_R(1.2) ? PDE_R(1.2) : s;
+    const pde_real *q0 = t->cols + TRI_CHEB * c0, *q1 = q0 + TRI_CHEB;
+    pde_real b1 = PDE_R(0), b2 = PDE_R(0);
+    for (int j = TRI_CHEB - 1; j >= 1; j--) {
+        pde_real cj = q0[j] + f * (q1[j] - q0[j]);
+        pde_real b0 = PDE_R(2) * s * b1 - b2 + cj;
+        b2 = b1;
+        b1 = b0;
+    }
+    return s * b1 - b2 + q0[0] + f * (q1[0] - q0[0]);
 }
 
 /* The depth Z along the ray (xn, yn, 1) lit by column u, and dZ/du. */
@@ -163,14 +188,14 @@ static inline bool solve(const pde_tri *t, pde_real xn, pde_real yn, pde_real u,
     const pde_real a0 = R[0] * xn + R[1] * yn + R[2];
     const pde_real a1 = R[3] * xn + R[4] * yn + R[5];
     const pde_real a2 = R[6] * xn + R[7] * yn + R[8];
-    pde_real a = (u - cx) / fx;
+    pde_real a = (u - cx) * t->ifx;
     pde_real den = a0 - a * a2;
     if (!(pde_fabs(den) > PDE_R(1e-9))) {
         return false;
     }
     pde_real z = (a * T[2] - T[0]) / den;
     if (t->pinhole) {
-        *dzdu = (T[2] * a0 - T[0] * a2) / (den * den * fx);
+        *dzdu = (T[2] * a0 - T[0] * a2) * t->ifx / (den * den);
         *z_out = z;
         return z > PDE_R(0) && z * a2 + T[2] > PDE_R(0);
     }
@@ -187,7 +212,10 @@ static inline bool solve(const pde_tri *t, pde_real xn, pde_real yn, pde_real u,
         }
         z = (a * T[2] - T[0]) / den;
     }
-    /* Newton on Z with the exact projector model */
+    /* Newton on Z with the exact projector model. From the table's guess (within about
+     * 1e-5 px) one step converges quadratically, so a residual below 1e-4 px is taken
+     * with one step and no second evaluation; a poorer guess iterates to tol_px. */
+    const pde_real da0 = a0 * T[2] - a2 * T[0], db0 = a1 * T[2] - a2 * T[1];
     for (int it = 0; it < t->max_iter; it++) {
         pde_real w = z * a2 + T[2];
         if (!(w > PDE_R(0)) || !(z > PDE_R(0))) {
@@ -198,17 +226,22 @@ static inline bool solve(const pde_tri *t, pde_real xn, pde_real yn, pde_real u,
         pde_real xd, yd, J[4];
         pde_lens_distort_jac(&t->proj, pa, pb, &xd, &yd, J);
         pde_real f = fx * xd + cx - u;
-        pde_real da = (a0 * T[2] - a2 * T[0]) * iw * iw, db = (a1 * T[2] - a2 * T[1]) * iw * iw;
-        pde_real fp = fx * (J[0] * da + J[1] * db);
+        pde_real fp = fx * (J[0] * da0 + J[1] * db0) * iw * iw;
         if (!(pde_fabs(fp) > PDE_R(0))) {
             return false;
         }
-        if (pde_fabs(f) <= t->tol_px) {
+        pde_real af = pde_fabs(f);
+        if (af <= t->tol_px) {
             *dzdu = PDE_R(1) / fp;
             *z_out = z;
             return true;
         }
         z -= f / fp;
+        if (af <= t->quad_px) {
+            *dzdu = PDE_R(1) / fp;
+            *z_out = z;
+            return z > PDE_R(0);
+        }
     }
     return false;
 }
@@ -338,30 +371,98 @@ static void block_inputs(size_t i0, int n, const int32_t *xq, const pde_real *xr
     }
 }
 
-/* A distorting projector's pixels, one by one (the ruled surface, then Newton). */
+/* A distorting projector's pixels, TRI_LANES at a time in lockstep: solve() is one long
+ * chain of dependent divisions, so independent pixels are interleaved stage by stage
+ * (the table's guess, one Newton step); a pixel whose residual was not yet small
+ * enough for that one step, or that failed a check, goes through solve() itself. */
+#define TRI_LANES 8
+
+static int solve_lanes(const pde_tri *t, int n, const pde_real *xn, const pde_real *yn,
+                       const pde_real *u, pde_real *z, pde_real *g, bool *ok)
+{
+    const pde_real *R = t->R, *T = t->t;
+    const pde_real fx = t->proj.fx, cx = t->proj.cx;
+    pde_real a0[TRI_LANES], a1[TRI_LANES], a2[TRI_LANES], zz[TRI_LANES];
+    bool good[TRI_LANES];
+    for (int l = 0; l < n; l++) {
+        a0[l] = R[0] * xn[l] + R[1] * yn[l] + R[2];
+        a1[l] = R[3] * xn[l] + R[4] * yn[l] + R[5];
+        a2[l] = R[6] * xn[l] + R[7] * yn[l] + R[8];
+        pde_real a = (u[l] - cx) * t->ifx;
+        zz[l] = (a * T[2] - T[0]) / (a0[l] - a * a2[l]);
+    }
+    for (int s = 0; s < 2; s++) {
+        for (int l = 0; l < n; l++) {
+            pde_real w = zz[l] * a2[l] + T[2];
+            pde_real a = column_a(t, u[l], (zz[l] * a1[l] + T[1]) / w);
+            zz[l] = (a * T[2] - T[0]) / (a0[l] - a * a2[l]);
+        }
+    }
+    int redo = 0;
+    for (int l = 0; l < n; l++) {
+        pde_real w = zz[l] * a2[l] + T[2];
+        pde_real iw = PDE_R(1) / w;
+        pde_real pa = (zz[l] * a0[l] + T[0]) * iw, pb = (zz[l] * a1[l] + T[1]) * iw;
+        pde_real xd, yd, J[4];
+        pde_lens_distort_jac(&t->proj, pa, pb, &xd, &yd, J);
+        pde_real f = fx * xd + cx - u[l];
+        pde_real fp = fx * (J[0] * (a0[l] * T[2] - a2[l] * T[0]) + J[1] * (a1[l] * T[2] - a2[l] * T[1])) *
+                      iw * iw;
+        pde_real zn = zz[l] - f / fp;
+        good[l] = pde_fabs(f) <= t->quad_px && w > PDE_R(0) && zn > PDE_R(0) &&
+                  zn * a2[l] + T[2] > PDE_R(0) && pde_fabs(fp) > PDE_R(0);
+        z[l] = zn;
+        g[l] = PDE_R(1) / fp;
+    }
+    for (int l = 0; l < n; l++) {
+        ok[l] = good[l] || solve(t, xn[l], yn[l], u[l], &z[l], &g[l]);
+        redo += !good[l];
+    }
+    return redo;
+}
+
 static size_t general_block(const pde_tri *t, size_t i0, int n, const int32_t *xq, const pde_real *xr,
                             const uint16_t *mq, const pde_real *mr, pde_real k, pde_real floor_px,
                             pde_real *Z, pde_real *X, pde_real *Y, pde_real *S)
 {
     const size_t np = (size_t)t->width * (size_t)t->height;
     const pde_real *rx = t->rays, *ry = t->rays + np;
-    const pde_real nan = pde_nan(), q16 = PDE_R(1) / PDE_R(65536);
+    pde_real u[TRI_BLK], su[TRI_BLK];
+    block_inputs(i0, n, xq, xr, mq, mr, k, floor_px, u, su);
+    const pde_real nan = pde_nan();
     size_t valid = 0;
     for (int j = 0; j < n; j++) {
+        Z[j] = X[j] = Y[j] = S[j] = nan;
+    }
+    /* gather the block's pixels that have a column and a ray */
+    int idx[TRI_BLK], m = 0;
+    for (int j = 0; j < n; j++) {
         size_t i = i0 + (size_t)j;
-        pde_real u = xq != NULL ? (xq[i] == INT32_MIN ? nan : (pde_real)xq[i] * q16) : xr[i];
-        pde_real z = nan, g = nan;
-        bool ok = pde_isfinite(u) && pde_isfinite(rx[i]) && solve(t, rx[i], ry[i], u, &z, &g);
-        if (!ok) {
-            z = nan;
+        if (pde_isfinite(u[j]) && pde_isfinite(rx[i])) {
+            idx[m++] = j;
         }
-        valid += ok;
-        Z[j] = z;
-        X[j] = z * rx[i];
-        Y[j] = z * ry[i];
-        pde_real m = mq != NULL ? (pde_real)mq[i] : mr != NULL ? mr[i] : PDE_R(0);
-        pde_real su = (mq != NULL || mr != NULL) && k > PDE_R(0) ? floor_px + k / m : floor_px;
-        S[j] = ok ? pde_fabs(g) * su : nan;
+    }
+    for (int l0 = 0; l0 < m; l0 += TRI_LANES) {
+        int nl = m - l0 < TRI_LANES ? m - l0 : TRI_LANES;
+        pde_real xn[TRI_LANES], yn[TRI_LANES], uu[TRI_LANES], z[TRI_LANES], g[TRI_LANES];
+        bool ok[TRI_LANES];
+        for (int l = 0; l < nl; l++) {
+            size_t i = i0 + (size_t)idx[l0 + l];
+            xn[l] = rx[i];
+            yn[l] = ry[i];
+            uu[l] = u[idx[l0 + l]];
+        }
+        solve_lanes(t, nl, xn, yn, uu, z, g, ok);
+        for (int l = 0; l < nl; l++) {
+            if (ok[l]) {
+                int j = idx[l0 + l];
+                valid++;
+                Z[j] = z[l];
+                X[j] = z[l] * xn[l];
+                Y[j] = z[l] * yn[l];
+                S[j] = pde_fabs(g[l]) * su[j];
+            }
+        }
     }
     return valid;
 }

@@ -68,8 +68,11 @@
  * that the sums fit int32, q >= 7, giving a phase error below 2^-q rad). The fx finish
  * uses an integer atan2 (octant reduction, one division, a 257-entry table, linear
  * interpolation: error <= 2^-19 turn) and Q16.16 positions; pde_sl_finish uses pde_atan2 in pde_real.
- * They agree within 2e-3 projector pixels at P = 32 (1e-4 x P in general) where both
- * are valid, and give the same status except where a threshold is met to the last bit.
+ * Where both are valid they agree within 1e-4 projector px at P = 32 (measured 5e-5;
+ * 3e-6 P in general; the tests allow 2e-3 px), and they give the same status except
+ * where a threshold is met to the last bit (none in the tests' captures).
+ * On SSE2/NEON targets the feed and, for the standard layout, the finish run in GCC
+ * vector extensions; the scalar code elsewhere gives the same bits.
  *
  * Every function returns 0 or a negative PDE_E* code.
  */
@@ -247,7 +250,9 @@ bool pde_sl_complete(const pde_sl_decoder *dec);
  * fails (a sequence error: more than max_bad_q8 of the lit pixels fail the per-pixel
  * consistency checks, or the phase advances against the Gray code, the signature of
  * swapped phase steps; a frame swapped, moved or the projector sync slipped);
- * PDE_EORDER when the sequence is incomplete; PDE_EINVAL for a NULL x. */
+ * PDE_EORDER when the sequence is incomplete; PDE_EINVAL for a NULL x.
+ * The direction check needs neighbouring camera pixels that share Gray blocks (camera
+ * sampling finer than 2^L projector px, as on the device: about 0.8 px per pixel). */
 int pde_sl_finish(pde_sl_decoder *dec, pde_real *x, pde_real *modulation, uint8_t *status);
 
 /* The integer path: x_q16 (projector px in Q16.16, PDE_SL_X_INVALID where invalid),

@@ -9,13 +9,13 @@
  *    to 1e-13 in normalised units in double);
  *  - when the projector lens distorts, a column is not a plane but a ruled surface: the
  *    projector rays (a, b, 1) whose distorted image lies on column u. For every integer
- *    column the surface is tabulated as a(b), a quadratic in b through three exact
- *    points spanning the projector's rows; a sub-pixel column interpolates its
- *    neighbours. Per pixel, the camera ray's epipolar line meets this surface (two
- *    fixed-point steps from the pinhole column plane), and Newton's method on the depth
- *    with the exact projector model polishes the point until the reprojected column is
- *    within tol_px (1e-9 projector px in double, 1e-3 in float; at most 8 steps,
- *    typically 1-2). Triangulating a point projected through both lenses recovers it to
+ *    column the surface is tabulated as a(b), a degree-8 Chebyshev interpolant over the
+ *    projector's rows (9 exact points); a sub-pixel column interpolates its neighbours'
+ *    coefficients. Per pixel, the camera ray's epipolar line meets this surface (two
+ *    fixed-point steps from the pinhole column plane, within about 1e-5 px), then one
+ *    Newton step on the depth with the exact projector model (its residual squared:
+ *    ~1e-12 px); pixels whose guess was off by more than quad_px iterate Newton until the
+ *    reprojected column is within tol_px (1e-9 px in double, 1e-3 in float). Triangulating a point projected through both lenses recovers it to
  *    better than 1e-6 mm in double (tests/pdecore/test_tri.c).
  *  - Without projector distortion a column is a plane whose coefficients are linear in
  *    the column, so the depth is one division: Z = (a t2 - t0) / (R0.d - a R2.d),
@@ -47,9 +47,10 @@ typedef struct pde_tri {
     pde_lens cam, proj;
     bool pinhole;                 /* the projector lens does not distort */
     pde_real *rays;               /* width * height xn, then as many yn (NaN: no ray) */
-    pde_real *cols;               /* 3 per projector column: a(b) = c0 + c1 s + c2 s^2 */
-    pde_real bm, bh;              /* s = (b - bm) / bh */
-    pde_real tol_px;
+    pde_real *cols;               /* 9 per projector column: a(b), Chebyshev in s */
+    pde_real bm, bh, ibh;         /* s = (b - bm) / bh */
+    pde_real ifx;                 /* 1 / projector fx */
+    pde_real tol_px, quad_px;     /* Newton: converged; one last step suffices */
     int max_iter;
 } pde_tri;
 
