@@ -3,6 +3,7 @@
  */
 #include "fw/measure.h"
 #include "pdecore/grid.h"
+#include "pdecore/model.h"
 #include "pdecore/record.h"
 #include "pdecore/wound.h"
 
@@ -428,6 +429,73 @@ static int take_margin(fw_scan *s, const hal_capture *meta, const fw_measure_opt
     return 0;
 }
 
+/* The lifted margin (3D, on the lid) and the model fit over the inside pixels. */
+static int fit_model(const fw_scan *s, const fw_measurement *m, const pde_real *xy,
+                     const fw_measure_opts *o, pde_model *model)
+{
+    int w = s->width, h = s->height;
+    pde_wound_surface lid = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1};
+    int count = 0;
+    int rc = pde_wound_margin_lift_count(xy, m->margin_n, &count);
+    pde_real *mxyz = rc == 0 ? malloc(3 * (size_t)count * sizeof *mxyz) : NULL;
+    if (rc == 0 && mxyz == NULL) {
+        return -12;
+    }
+    if (rc == 0) {
+        rc = pde_wound_margin_lift(&lid, xy, m->margin_n, mxyz, NULL, count, &count);
+    }
+    pde_model_params p;
+    pde_model_params_default(&p);
+    p.density_g_cm3 = (pde_real)o->density_g_cm3;
+    size_t bytes = pde_model_workspace_size(&p);
+    void *work = rc == 0 ? malloc(bytes) : NULL;
+    if (rc == 0 && work == NULL) {
+        rc = -12;
+    }
+    if (rc == 0) {
+        pde_model_cloud bed = {s->X, s->Y, s->Z, w, h, w, 1, m->mask, w, PDE_WOUND_INSIDE,
+                               s->sigma, w};
+        pde_model_cloud lc = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1, m->mask, w,
+                              PDE_WOUND_INSIDE, NULL, 0};
+        rc = pde_model_fit(mxyz, count, &bed, &lc, &p, work, bytes, model);
+    }
+    free(work);
+    free(mxyz);
+    return rc;
+}
+
+/* How closely the bed rebuilt from the encoded record matches the measured bed: RMS
+ * along the model's axis, mm (NaN when the record cannot be read back). */
+static double record_rms(const fw_scan *s, const fw_measurement *m, const uint8_t *buf, size_t len)
+{
+    pde_record rec;
+    size_t need = 0;
+    if (pde_record_decode(buf, len, &rec, NULL, 0, &need) != PDE_ENOSPC && need == 0) {
+        return NAN;
+    }
+    pde_real *coef = malloc((need ? need : 1) * sizeof *coef);
+    if (coef == NULL || pde_record_decode(buf, len, &rec, coef, need, &need) != 0 || rec.n_patches < 1) {
+        free(coef);
+        return NAN;
+    }
+    pde_bw_patch *bed = malloc(sizeof *bed);
+    double out = NAN;
+    if (bed != NULL && pde_model_patch_import(bed, rec.patch[0].a, rec.patch[0].n_modes, rec.patch[0].coef) == 0) {
+        size_t bytes = pde_model_rms_workspace_size(rec.patch[0].n_modes);
+        void *work = malloc(bytes);
+        pde_model_cloud cloud = {s->X, s->Y, s->Z, s->width, s->height, s->width, 1, m->mask,
+                                 s->width, PDE_WOUND_INSIDE, NULL, 0};
+        pde_model_rms_info info;
+        if (work != NULL && pde_model_rms(bed, &cloud, 4096, work, bytes, &info) == 0) {
+            out = info.rms_mm;
+        }
+        free(work);
+    }
+    free(bed);
+    free(coef);
+    return out;
+}
+
 int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
                fw_measurement *m, char *err, size_t errlen)
 {
@@ -605,14 +673,14 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         rc = pde_wound_measure(&in, work, wbytes, &wm);
     }
     free(work);
-    free(xy);
     m->t_metrics = now_ms() - t0;
-    if (rc == PDE_EEMPTY) {
-        snprintf(err, errlen, "too few valid points inside or along the outline to measure: scan again");
-        return rc;
-    }
     if (rc) {
-        snprintf(err, errlen, "the measurement failed: %s", pde_strerror(rc));
+        free(xy);
+        if (rc == PDE_EEMPTY) {
+            snprintf(err, errlen, "too few valid points inside or along the outline to measure: scan again");
+        } else {
+            snprintf(err, errlen, "the measurement failed: %s", pde_strerror(rc));
+        }
         return rc;
     }
     fw_metrics *fm = &r->m;
@@ -643,13 +711,81 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         fw_report_warn(r, "tissue raised above the skin line (hypergranulation?)");
     }
 
-    /* the record (metrics; the PDE model's patches join it in fw_model) */
+    /* the PDE model: Bloor-Wilson bed and lid patches on the lifted margin */
+    t0 = now_ms();
+    pde_model *model = calloc(1, sizeof *model);
+    rc = model != NULL ? fit_model(s, m, xy, &o, model) : -12;
+    free(xy);
+    m->t_model = now_ms() - t0;
+    bool have_model = rc == 0;
+    if (!have_model) {
+        fw_report_warn(r, "the PDE model could not be fitted to this wound; metrics are from the grid");
+    }
+
+    /* the record: metrics and the model's coefficients */
     t0 = now_ms();
     pde_record rec;
     memset(&rec, 0, sizeof rec);
     rec.margin_source = r->margin.automatic ? 1 : 0;
     pde_record_set_metrics(&rec, &wm);
+    pde_real *coef = NULL;
+    if (have_model) {
+        int nc = PDE_MODEL_COEFS(model->N);
+        coef = malloc(2 * (size_t)nc * sizeof *coef);
+        const pde_bw_patch *pp[2] = {&model->bed, &model->lid};
+        for (int k = 0; coef != NULL && k < 2; k++) {
+            if (pde_model_patch_export(pp[k], coef + k * nc, nc) != 0) {
+                free(coef);
+                coef = NULL;
+                break;
+            }
+            pde_record_patch *rp = &rec.patch[k];
+            rp->n_modes = model->N;
+            rp->conditions = PDE_BW_POSITIONAL;
+            rp->origin_mask = PDE_MODEL_ORIGIN_MASK;
+            rp->a = model->a;
+            rp->s = model->s;
+            rp->t = model->t;
+            rp->coef = coef + k * nc;
+        }
+        rec.n_patches = coef != NULL ? 2 : 0;
+        const struct { int key; pde_real v; } vals[] = {
+            {PDE_REC_MODEL_RMS, model->rms_mm}, {PDE_REC_MODEL_AREA, model->area_mm2},
+            {PDE_REC_MODEL_VOLUME, model->volume_mm3},
+            {PDE_REC_DENSITY, (pde_real)o.density_g_cm3},
+            {PDE_REC_MASS, (pde_real)(o.density_g_cm3 * wm.volume_mm3 / 1000.0)},
+            {PDE_REC_SOLID_MASS, model->solid_mass_g},
+        };
+        for (size_t i = 0; i < sizeof vals / sizeof vals[0]; i++) {
+            rec.value[vals[i].key] = vals[i].v;
+            rec.present |= 1u << vals[i].key;
+        }
+        r->model.modes = model->N;
+        r->model.rms_mm = model->rms_mm;
+        r->model.area_mm2 = model->area_mm2;
+        r->model.volume_mm3 = model->volume_mm3;
+        r->mass.solid_mass_g = model->solid_mass_g;
+    } else {
+        r->model.rms_mm = NAN;
+        r->model.area_mm2 = NAN;
+        r->model.volume_mm3 = NAN;
+        r->mass.solid_mass_g = NAN;
+    }
     rc = pde_record_encode(&rec, m->record, sizeof m->record, &m->record_bytes);
+    free(coef);
+    if (rc == 0 && have_model) {
+        r->model.record_rms_mm = record_rms(s, m, m->record, m->record_bytes);
+        if (!(r->model.record_rms_mm <= 0.2)) {
+            fw_report_warn(r, "the stored model rebuilds the bed less closely than 0.2 mm RMS");
+        }
+        double dm = fabs(r->mass.solid_mass_g - r->mass.mass_g);
+        if (!(dm <= 0.005 * fabs(r->mass.mass_g) + 1e-4)) {
+            fw_report_warn(r, "the PDE solid's mass and density x volume differ by more than 0.5%");
+        }
+    } else {
+        r->model.record_rms_mm = NAN;
+    }
+    free(model);
     m->t_record = now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "the record could not be encoded: %s", pde_strerror(rc));

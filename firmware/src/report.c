@@ -88,6 +88,7 @@ int fw_report_write_json(const fw_report *r, FILE *out)
     cJSON_AddNumberToObject(jo, "record_bytes", r->model.record_bytes);
     add_num(jo, "area_mm2", r->model.area_mm2);
     add_num(jo, "volume_mm3", r->model.volume_mm3);
+    add_num(jo, "record_rms_mm", r->model.record_rms_mm);
     cJSON *ja = cJSON_AddObjectToObject(root, "mass");
     add_num(ja, "density_g_cm3", r->mass.density_g_cm3);
     add_num(ja, "mass_g", r->mass.mass_g);
@@ -134,8 +135,11 @@ int fw_report_write_text(const fw_report *r, FILE *out)
     fprintf(out, "  for paper charts: L×W %.2f cm², ellipse %.2f cm², Kundin volume %.2f mL\n",
             m->lxw_mm2 / 100.0, m->ellipse_area_mm2 / 100.0, m->kundin_volume_mm3 / 1000.0);
     if (r->model.modes > 0) {
-        fprintf(out, "  PDE model     %d modes, %.2f mm RMS, stored in %d bytes\n", r->model.modes,
-                r->model.rms_mm, r->model.record_bytes);
+        fprintf(out, "  PDE model     %d modes, %.2f mm RMS, stored in %d bytes (rebuilds the bed to %.2f mm)\n",
+                r->model.modes, r->model.rms_mm, r->model.record_bytes, r->model.record_rms_mm);
+        fprintf(out, "                area %.2f cm², volume %.2f mL; mass %.2f g (PDE solid %.2f g)\n",
+                r->model.area_mm2 / 100.0, r->model.volume_mm3 / 1000.0, r->mass.mass_g,
+                r->mass.solid_mass_g);
     }
     fprintf(out, "  scan quality  %.0f%% valid, %.0f%% inside the margin\n",
             100.0 * r->quality.valid_fraction, 100.0 * r->quality.valid_fraction_in_margin);

@@ -26,7 +26,7 @@ typedef struct fw_report {
     fw_metrics m;
     struct { double area_mm2, volume_mm3, max_depth_mm, perimeter_mm, length_mm, width_mm; } sd;
     struct { bool automatic; int vertices; } margin;
-    struct { int modes; double rms_mm; int record_bytes; double area_mm2, volume_mm3; } model;
+    struct { int modes; double rms_mm; int record_bytes; double area_mm2, volume_mm3, record_rms_mm; } model;
     struct { double density_g_cm3, mass_g, solid_mass_g; } mass;
     struct {
         double valid_fraction, valid_fraction_in_margin;
