@@ -33,9 +33,13 @@ int main(void)
         const char *name;
         wound w;
     } cases[] = {
-        {"half_ellipsoid_plane", {SKIN_PLANE, BED_ELLIPSOID, 15, 10, 5, 0, 0, 0, 0, 0, 0.05, 1}},
-        {"limb_cavity", {SKIN_CYLINDER, BED_ELLIPSOID, 15, 10, 5, 40, 0, 0, 0, 0.1, 0.05, 3}},
-        {"wavy_bowl_tilted", {SKIN_PLANE, BED_BOWL, 14, 10, 4, 0, 0.3, 0, 0.12, 0.2, 0.05, 5}},
+        {"half_ellipsoid_plane", {.skin = SKIN_PLANE, .bed = BED_ELLIPSOID, .A = 15,
+                                  .B = 10, .C = 5, .noise = 0.05, .seed = 1}},
+        {"limb_cavity", {.skin = SKIN_CYLINDER, .bed = BED_ELLIPSOID, .A = 15, .B = 10,
+                         .C = 5, .Rc = 40, .tilt = 0.1, .noise = 0.05, .seed = 3}},
+        {"lobed_bowl_tilted", {.skin = SKIN_PLANE, .bed = BED_BOWL, .A = 14, .B = 10,
+                              .C = 4, .slope = 0.3, .wobble = 0.12, .tilt = 0.2,
+                              .noise = 0.05, .seed = 5}},
     };
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         const wound *w = &cases[c].w;

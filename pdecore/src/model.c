@@ -427,6 +427,7 @@ typedef struct fitctx {
     pde_real scale;         /* margin perimeter / pi */
     pde_real tol;           /* Newton tolerance, mm */
     pde_real kappa;         /* radial profile in use */
+    pde_real ka, kb;        /* normalised in-plane coordinates (ka xi, kb eta) */
     pde_real *R;            /* M ray radii */
     pde_real *P;            /* M x 3 margin samples, local */
     pde_real marg[MAXMC][3];/* margin Fourier terms, local: 0 mean, 2n-1 cos, 2n sin */
@@ -468,20 +469,21 @@ static pde_real warp_inv(pde_real k, pde_real f)
 }
 
 /* The radius fraction f = r / R(theta) of a local point and its polar angle theta in
- * [0, 2 pi): 0, or 1 when outside the margin. */
+ * [0, 2 pi), both in the normalised coordinates: 0, or 1 when outside the margin. */
 static int radius_fraction(const fitctx *cx, const pde_real q[3], pde_real *f, pde_real *theta)
 {
-    const pde_real r = pde_hypot(q[0], q[1]);
-    pde_real th = pde_atan2(q[1], q[0]);
+    const pde_real x = cx->ka * q[0], y = cx->kb * q[1];
+    const pde_real r = pde_hypot(x, y);
+    pde_real th = pde_atan2(y, x);
     if (th < PDE_R(0)) {
         th += PDE_TWO_PI;
     }
-    const pde_real x = th * (pde_real)cx->M / PDE_TWO_PI;
-    int j = (int)x;
+    const pde_real a = th * (pde_real)cx->M / PDE_TWO_PI;
+    int j = (int)a;
     if (j >= cx->M) {
         j = cx->M - 1;
     }
-    const pde_real fr = x - (pde_real)j;
+    const pde_real fr = a - (pde_real)j;
     const pde_real R = cx->R[j] * (PDE_R(1) - fr) + cx->R[(j + 1) % cx->M] * fr;
     *f = r / R;
     *theta = th;
@@ -953,21 +955,74 @@ static int margin_frame(const pde_real *m, int K, const pde_real hint[3], frame 
     return 0;
 }
 
-/* Area centroid of the margin projected on the plane (local xi, eta). */
-static void margin_area_centroid(const pde_real *m, int K, const frame *f, pde_real c[2])
+/* Area moments of the margin projected on the plane (local xi, eta), each times a
+ * constant: mo[0] = 2 area, mo[1], mo[2] = 6 area x centroid, mo[3], mo[4], mo[5] =
+ * 12 int xi^2, 12 int eta^2, 24 int xi eta. */
+static void margin_moments(const pde_real *m, int K, const frame *f, pde_real mo[6])
 {
-    pde_real A = PDE_R(0), cx = PDE_R(0), cy = PDE_R(0);
+    for (int i = 0; i < 6; i++) {
+        mo[i] = PDE_R(0);
+    }
     for (int k = 0; k < K; k++) {
         pde_real a[3], b[3];
         to_local(f, m + 3 * k, a);
         to_local(f, m + 3 * ((k + 1) % K), b);
         const pde_real cr = a[0] * b[1] - b[0] * a[1];
-        A += cr;
-        cx += cr * (a[0] + b[0]);
-        cy += cr * (a[1] + b[1]);
+        mo[0] += cr;
+        mo[1] += cr * (a[0] + b[0]);
+        mo[2] += cr * (a[1] + b[1]);
+        mo[3] += cr * (a[0] * a[0] + a[0] * b[0] + b[0] * b[0]);
+        mo[4] += cr * (a[1] * a[1] + a[1] * b[1] + b[1] * b[1]);
+        mo[5] += cr * (a[0] * b[1] + PDE_R(2) * a[0] * a[1] + PDE_R(2) * b[0] * b[1] + b[0] * a[1]);
     }
-    c[0] = cx / (PDE_R(3) * A);
-    c[1] = cy / (PDE_R(3) * A);
+}
+
+/* Turns e1, e2 to the principal axes of the projected margin (its area's second
+ * moments about its area centroid, e1 the major axis, towards the camera's +x) and
+ * returns the scales ka, kb (ka kb = 1) that make its inertia ellipse a circle: the
+ * "normalised" in-plane coordinates (ka xi, kb eta), whose polar angle is v. */
+static void margin_axes(const pde_real *m, int K, frame *f, pde_real *ka, pde_real *kb)
+{
+    pde_real mo[6];
+    margin_moments(m, K, f, mo);
+    const pde_real A = mo[0], area = PDE_R(0.5) * A;
+    const pde_real gx = mo[1] / (PDE_R(3) * A), gy = mo[2] / (PDE_R(3) * A);
+    const pde_real ixx = mo[3] / PDE_R(12) / area - gx * gx;
+    const pde_real iyy = mo[4] / PDE_R(12) / area - gy * gy;
+    const pde_real ixy = mo[5] / PDE_R(24) / area - gx * gy;
+    const pde_real tr = PDE_R(0.5) * (ixx + iyy);
+    const pde_real dd = pde_sqrt(PDE_R(0.25) * (ixx - iyy) * (ixx - iyy) + ixy * ixy);
+    const pde_real l1 = tr + dd, l2 = pde_fmax(tr - dd, PDE_R(1e-6) * l1);
+    const pde_real phi = PDE_R(0.5) * pde_atan2(PDE_R(2) * ixy, ixx - iyy);
+    pde_real sp, cp;
+    pde_sincos(phi, &sp, &cp);
+    pde_real e1[3], e2[3];
+    for (int c = 0; c < 3; c++) {
+        e1[c] = cp * f->e[0][c] + sp * f->e[1][c];
+    }
+    if (e1[0] < PDE_R(0)) {
+        for (int c = 0; c < 3; c++) {
+            e1[c] = -e1[c];
+        }
+    }
+    cross3(f->e[2], e1, e2);
+    for (int c = 0; c < 3; c++) {
+        f->e[0][c] = e1[c];
+        f->e[1][c] = e2[c];
+    }
+    /* sqrt(l1) : sqrt(l2) is the inertia ellipse's aspect */
+    const pde_real q = pde_sqrt(pde_sqrt(l1 / l2));
+    *ka = PDE_R(1) / q;
+    *kb = q;
+}
+
+/* Area centroid of the margin projected on the plane (local xi, eta). */
+static void margin_area_centroid(const pde_real *m, int K, const frame *f, pde_real c[2])
+{
+    pde_real mo[6];
+    margin_moments(m, K, f, mo);
+    c[0] = mo[1] / (PDE_R(3) * mo[0]);
+    c[1] = mo[2] / (PDE_R(3) * mo[0]);
 }
 
 static pde_real wrap_pi(pde_real d)
@@ -981,11 +1036,12 @@ static pde_real wrap_pi(pde_real d)
     return d;
 }
 
-/* Resamples the margin on M rays from the centre c (local xi, eta), the outermost
- * crossing of each; R[j], P[j] (local, relative to c in xi, eta). PDE_EUNSUP when the
- * margin is not star-shaped about c. */
-static int margin_rays(const pde_real *m, int K, const frame *f, const pde_real c[2], int M,
-                       pde_real *R, pde_real *P)
+/* Resamples the margin on M rays from the centre c (local xi, eta) at the angles
+ * 2 pi j / M of the normalised coordinates (ka xi, kb eta), the outermost crossing of
+ * each: R[j] its normalised radius, P[j] the point (local, relative to c in xi, eta).
+ * PDE_EUNSUP when the margin is not star-shaped about c. */
+static int margin_rays(const pde_real *m, int K, const frame *f, const pde_real c[2],
+                       pde_real ka, pde_real kb, int M, pde_real *R, pde_real *P)
 {
     for (int j = 0; j < M; j++) {
         R[j] = PDE_R(-1);
@@ -1000,10 +1056,10 @@ static int margin_rays(const pde_real *m, int K, const frame *f, const pde_real 
         pde_real a[3], b[3];
         to_local(f, ma, a);
         to_local(f, mb, b);
-        a[0] -= c[0];
-        a[1] -= c[1];
-        b[0] -= c[0];
-        b[1] -= c[1];
+        a[0] = ka * (a[0] - c[0]);
+        a[1] = kb * (a[1] - c[1]);
+        b[0] = ka * (b[0] - c[0]);
+        b[1] = kb * (b[1] - c[1]);
         const pde_real ra = pde_hypot(a[0], a[1]), rb = pde_hypot(b[0], b[1]);
         if (!(ra > PDE_R(0)) || !(rb > PDE_R(0))) {
             return PDE_EUNSUP;
@@ -1039,8 +1095,8 @@ static int margin_rays(const pde_real *m, int K, const frame *f, const pde_real 
             }
             if (r > R[j]) {
                 R[j] = r;
-                P[3 * j] = x;
-                P[3 * j + 1] = y;
+                P[3 * j] = x / ka;
+                P[3 * j + 1] = y / kb;
                 P[3 * j + 2] = a[2] + lam * (b[2] - a[2]);
             }
         }
@@ -1072,11 +1128,11 @@ void pde_model_params_default(pde_model_params *p)
     p->t = PDE_R(2.0 / 3.0);
     p->radial = PDE_R(-1);
     p->rms_rel = PDE_R(0.05);
-    p->rms_abs_mm = PDE_R(0);
+    p->rms_abs_mm = PDE_R(0.01);
     p->margin_tol_mm = PDE_R(0.05);
     p->fit_points = 2048;
     p->rms_points = 4096;
-    p->centre = PDE_MODEL_CENTRE_VOLUME;
+    p->centre = PDE_MODEL_CENTRE_AREA;
     p->margin_samples = 256;
     p->density_g_cm3 = PDE_R(1.05);
     p->solid_nu = 8;
@@ -1228,7 +1284,21 @@ int pde_model_solid_mass(const pde_bw_patch *lid, const pde_bw_patch *bed, int n
     if (err) {
         return err;
     }
-    return pde_bw_solid_mass(xyz, nu, nv, nw, density_g_cm3 * PDE_R(1e-3), mass_g, NULL, fold);
+    pde_real mass, vol, fl;
+    err = pde_bw_solid_mass(xyz, nu, nv, nw, density_g_cm3 * PDE_R(1e-3), &mass, &vol, &fl);
+    if (err == PDE_EDEGEN) { /* a wound with no volume: no mass */
+        mass = vol = fl = PDE_R(0);
+        err = 0;
+    }
+    if (err) {
+        return err;
+    }
+    /* signed like the enclosed volume: det J > 0 for a bed behind its lid */
+    *mass_g = vol < PDE_R(0) ? -mass : mass;
+    if (fold != NULL) {
+        *fold = fl;
+    }
+    return 0;
 }
 
 /* ---- coefficients ---------------------------------------------------------------------- */
@@ -1595,6 +1665,7 @@ int pde_model_fit(const pde_real *margin, int K, const pde_model_cloud *bed,
     if (err) {
         return err;
     }
+    margin_axes(margin, K, &cx.fr, &cx.ka, &cx.kb);
     cx.scale = perim / PDE_PI;
     cx.tol = pde_fmax(PDE_R(64) * PDE_REAL_EPS, PDE_R(1e-8)) * cx.scale;
 
@@ -1640,12 +1711,12 @@ int pde_model_fit(const pde_real *margin, int K, const pde_model_cloud *bed,
         c_try[0] = c_area[0];
         c_try[1] = c_area[1];
     }
-    err = margin_rays(margin, K, &cx.fr, c_try, cx.M, cx.R, cx.P);
+    err = margin_rays(margin, K, &cx.fr, c_try, cx.ka, cx.kb, cx.M, cx.R, cx.P);
     if (err == PDE_EUNSUP && centre != PDE_MODEL_CENTRE_AREA) {
         centre = PDE_MODEL_CENTRE_AREA;
         c_try[0] = c_area[0];
         c_try[1] = c_area[1];
-        err = margin_rays(margin, K, &cx.fr, c_try, cx.M, cx.R, cx.P);
+        err = margin_rays(margin, K, &cx.fr, c_try, cx.ka, cx.kb, cx.M, cx.R, cx.P);
     }
     if (err) {
         return err;
@@ -1931,6 +2002,8 @@ int pde_model_fit(const pde_real *margin, int K, const pde_model_cloud *bed,
         model->e2[c] = cx.fr.e[1][c];
         model->axis[c] = cx.fr.e[2][c];
     }
+    model->ka = cx.ka;
+    model->kb = cx.kb;
     model->rms_mm = bi.rms_mm;
     model->max_abs_mm = bi.max_abs_mm;
     model->lid_rms_mm = li.rms_mm;

@@ -50,7 +50,8 @@ static int same_wound(const wound *a, const wound *b)
     return a->skin == b->skin && a->bed == b->bed && a->A == b->A && a->B == b->B &&
            a->C == b->C && a->Rc == b->Rc && a->slope == b->slope && a->power == b->power &&
            a->wobble == b->wobble && a->tilt == b->tilt && a->noise == b->noise &&
-           a->seed == b->seed;
+           a->seed == b->seed && a->pd == b->pd && a->ps == b->ps && a->py == b->py &&
+           a->pr == b->pr;
 }
 
 /* The scene of wound w (margin listed in reverse when asked), rendered once. */
@@ -129,11 +130,16 @@ static void check_figures(const scene *s, const pde_model *m, double area_rel, d
     assert_true(m->solid_fold < 1e-3);
 }
 
-static const wound ELLIPSOID = {SKIN_PLANE, BED_ELLIPSOID, 15, 10, 5, 0, 0, 0, 0, 0, 0, 1};
-static const wound BOWL = {SKIN_PLANE, BED_BOWL, 14, 9, 4, 0, 0.5, 0, 0, 0.35, 0, 2};
-static const wound LIMB = {SKIN_CYLINDER, BED_ELLIPSOID, 15, 10, 5, 40, 0, 0, 0, 0.1, 0, 3};
-static const wound ABRASION = {SKIN_PLANE, BED_PLATEAU, 12, 8, 0.5, 0, 0, 3, 0, 0, 0, 4};
-static const wound WAVY = {SKIN_PLANE, BED_BOWL, 14, 10, 4, 0, 0.3, 0, 0.12, 0.2, 0, 5};
+static const wound ELLIPSOID = {.skin = SKIN_PLANE, .bed = BED_ELLIPSOID, .A = 15, .B = 10,
+                                .C = 5, .seed = 1};
+static const wound BOWL = {.skin = SKIN_PLANE, .bed = BED_BOWL, .A = 14, .B = 9, .C = 4,
+                           .slope = 0.5, .tilt = 0.35, .seed = 2};
+static const wound LIMB = {.skin = SKIN_CYLINDER, .bed = BED_ELLIPSOID, .A = 15, .B = 10,
+                           .C = 5, .Rc = 40, .tilt = 0.1, .seed = 3};
+static const wound ABRASION = {.skin = SKIN_PLANE, .bed = BED_PLATEAU, .A = 12, .B = 8,
+                               .C = 0.5, .power = 3, .seed = 4};
+static const wound WAVY = {.skin = SKIN_PLANE, .bed = BED_BOWL, .A = 14, .B = 10, .C = 4,
+                           .slope = 0.3, .wobble = 0.12, .tilt = 0.2, .seed = 5};
 
 /* ---- tests --------------------------------------------------------------------------- */
 
@@ -152,6 +158,10 @@ static void test_half_ellipsoid_in_a_plane_gives_pi_ab_and_two_thirds_pi_abc(voi
     assert_near(g_model.bed_centre[1], 0, 0.1);
     assert_near(g_model.bed_centre[2], WOUND_DIST + 5, 0.1);
     assert_near(g_model.axis[2], -1, 1e-6);
+    /* an elliptical margin is one mode in the normalised angle: N = 2 suffices (what is
+     * left is the margin polygon's own, 0.002 mm with 128 vertices) */
+    assert_int_equal(g_model.N, 2);
+    assert_true(g_model.margin_trunc_mm[2] < 0.005);
 }
 
 static void test_margin_orientation_does_not_change_the_model(void **state)
@@ -179,8 +189,22 @@ static void test_tilted_asymmetric_bowl_is_fitted_within_tolerance(void **state)
     check_figures(sc, &g_model, 0.01, 0.02, 0.03);
     /* the axis is the skin's normal, 0.35 rad from the camera's */
     assert_near(acos(-(double)g_model.axis[2]), 0.35, 1e-4);
-    /* the volume centroid sits on the deep side (+s, i.e. camera +x) */
-    assert_true(g_model.bed_centre[0] > 0.5);
+    /* the centre is the margin's area centroid (on the camera's axis); the volume
+     * centroid would sit on the deep side (+s, camera +x) */
+    assert_near(g_model.bed_centre[0], 0, 0.05);
+    assert_int_equal(g_model.centre_used, PDE_MODEL_CENTRE_AREA);
+    pde_model_params p;
+    pde_model_params_default(&p);
+    p.centre = PDE_MODEL_CENTRE_VOLUME;
+    assert_ok(fit(sc, &p, &g_model2));
+    assert_int_equal(g_model2.centre_used, PDE_MODEL_CENTRE_VOLUME);
+    assert_true(g_model2.bed_centre[0] > 0.5);
+    assert_rel(g_model2.volume_mm3, g_model.volume_mm3, 1e-3, 0);
+    p.centre = PDE_MODEL_CENTRE_DEEPEST;
+    assert_ok(fit(sc, &p, &g_model2));
+    assert_int_equal(g_model2.centre_used, PDE_MODEL_CENTRE_DEEPEST);
+    assert_true(g_model2.bed_centre[0] > 1);
+    assert_rel(g_model2.volume_mm3, g_model.volume_mm3, 1e-3, 0);
 }
 
 static void test_cavity_on_a_limb_has_the_curved_lid_and_its_volume(void **state)
@@ -208,6 +232,66 @@ static void test_shallow_abrasion_volume_is_within_0_05_mm_times_area(void **sta
     assert_near(g_model.volume_mm3, sc->volume, 0.05 * sc->area);
 }
 
+/* in the angle of the margin's normalised inertia ellipse an elliptical margin is one
+ * Fourier mode, however elongated: a 30 x 6 mm ulcer needs no more modes than a circle */
+static void test_elongated_elliptical_margin_needs_one_mode(void **state)
+{
+    (void)state;
+    const wound w = {.skin = SKIN_PLANE, .bed = BED_BOWL, .A = 30, .B = 6, .C = 3,
+                     .slope = 0.2, .tilt = 0.15, .seed = 7};
+    scene *sc = render(&w, 0);
+    assert_ok(fit(sc, NULL, &g_model));
+    report("elongated 30x6x3 bowl", sc, &g_model);
+    check_figures(sc, &g_model, 0.002, 0.01, 0.02);
+    assert_int_equal(g_model.N, 2);
+    /* (what is left is the 256-gon's own: chords 0.7 mm long where it turns in 1.2 mm) */
+    assert_true(g_model.margin_trunc_mm[2] < 0.01);
+    /* the frame's e1 is the long axis (camera x), the scales its aspect: sqrt(30 / 6) */
+    assert_near(fabs((double)g_model.e1[0]), 1, 1e-3);
+    assert_rel(g_model.kb / g_model.ka, 5, 0.02, 0);
+}
+
+/* a deeper pocket off the middle of a bowl (a shape no coordinate choice makes simple):
+ * more modes, the figures within tolerance, and the RMS at one patch's radial limit (two
+ * free rings per mode: 0.11 mm, under the 0.2 mm a record must keep; centred on the
+ * deepest samples 0.08) */
+static void test_bowl_with_an_off_centre_pocket_takes_more_modes(void **state)
+{
+    (void)state;
+    const wound w = {.skin = SKIN_PLANE, .bed = BED_BOWL, .A = 15, .B = 11, .C = 2.5,
+                     .wobble = 0.06, .tilt = 0.25, .seed = 9, .pd = 3.0, .ps = 6.0,
+                     .py = -3.0, .pr = 3.5};
+    scene *sc = render(&w, 0);
+    assert_ok(fit(sc, NULL, &g_model));
+    report("bowl with a pocket", sc, &g_model);
+    check_figures(sc, &g_model, 0.01, 0.02, 0.15);
+    assert_true(g_model.N >= 4);
+    /* the deepest samples are in the pocket: the volume centroid is pulled towards it */
+    pde_model_params p;
+    pde_model_params_default(&p);
+    p.centre = PDE_MODEL_CENTRE_DEEPEST;
+    assert_ok(fit(sc, &p, &g_model2));
+    assert_true(g_model2.bed_centre[0] > 3);
+    report("bowl with a pocket, deepest centre", sc, &g_model2);
+    check_figures(sc, &g_model2, 0.01, 0.02, 0.1);
+    assert_true(g_model2.rms_mm < g_model.rms_mm);
+}
+
+/* no depth at all: a model, zero volume, zero mass, no error */
+static void test_flat_wound_has_zero_volume_and_mass(void **state)
+{
+    (void)state;
+    const wound w = {.skin = SKIN_PLANE, .bed = BED_BOWL, .A = 12, .B = 8, .C = 0,
+                     .tilt = 0.1, .seed = 8};
+    scene *sc = render(&w, 0);
+    assert_ok(fit(sc, NULL, &g_model));
+    assert_near(g_model.volume_mm3, 0, 1e-3 * sc->area);
+    assert_near(g_model.solid_mass_g, 0, 1e-6 * sc->area);
+    assert_rel(g_model.area_mm2, sc->area, 0.002, 0);
+    assert_true(g_model.rms_mm < 1e-3);
+    assert_int_equal(g_model.centre_used, PDE_MODEL_CENTRE_AREA);
+}
+
 static void test_mode_choice_takes_the_smallest_n_meeting_the_rule(void **state)
 {
     (void)state;
@@ -228,12 +312,19 @@ static void test_mode_choice_takes_the_smallest_n_meeting_the_rule(void **state)
         }
     }
     const int N = g_model.N;
-    assert_true(r[N] <= 1.05 * best + 1e-9 && mt[N] <= 0.05);
+    const double good = fmax(1.05 * best, (double)p.rms_abs_mm);
+    assert_true(r[N] <= good + 1e-9 && mt[N] <= 0.05);
     for (int n = p.n_min; n < N; n++) {
-        assert_false(r[n] <= 1.05 * best && mt[n] <= 0.05);
+        assert_false(r[n] <= good && mt[n] <= 0.05);
     }
-    /* a three-lobed margin needs more than the ellipse's modes */
-    assert_true(N >= 6);
+    /* a three-lobed margin needs more than an ellipse's one mode: 2 and 4 at least */
+    assert_true(N >= 4);
+    /* without the absolute floor, the rule chases the last 5% */
+    p.rms_abs_mm = 0;
+    assert_ok(fit(sc, &p, &g_model2));
+    assert_true(g_model2.N >= N);
+    assert_true(g_model2.fit_rms_mm[g_model2.N] <= 1.05 * best + 1e-9);
+    pde_model_params_default(&p);
     /* loose tolerances: the smallest N there is */
     p.rms_abs_mm = 1;
     p.margin_tol_mm = 10;
@@ -546,6 +637,9 @@ int main(void)
         cmocka_unit_test(test_tilted_asymmetric_bowl_is_fitted_within_tolerance),
         cmocka_unit_test(test_cavity_on_a_limb_has_the_curved_lid_and_its_volume),
         cmocka_unit_test(test_shallow_abrasion_volume_is_within_0_05_mm_times_area),
+        cmocka_unit_test(test_elongated_elliptical_margin_needs_one_mode),
+        cmocka_unit_test(test_bowl_with_an_off_centre_pocket_takes_more_modes),
+        cmocka_unit_test(test_flat_wound_has_zero_volume_and_mass),
         cmocka_unit_test(test_mode_choice_takes_the_smallest_n_meeting_the_rule),
         cmocka_unit_test(test_noise_sets_the_rms_floor),
         cmocka_unit_test(test_bed_rebuilt_from_quantised_coefficients_is_within_0_2_mm),

@@ -23,6 +23,9 @@ typedef struct wound {
     double tilt;      /* view tilt about the camera's x axis, rad */
     double noise;     /* depth noise along the ray, sd, mm */
     unsigned seed;
+    /* an off-centre pocket added to the depth inside the margin: pd e^{-|q - p|^2 / pr^2}
+     * at (ps, py) (arc length, mm), tapered to 0 at the margin by (1 - rho^2) */
+    double pd, ps, py, pr;
 } wound;
 
 #define WOUND_DIST 150.0 /* camera to wound, mm */
@@ -86,13 +89,15 @@ static double depth_at(const wound *w, double s, double y)
     if (r >= 1) {
         return 0;
     }
+    const double pocket = w->pd == 0 ? 0 : w->pd * (1 - r * r) *
+        exp(-((s - w->ps) * (s - w->ps) + (y - w->py) * (y - w->py)) / (w->pr * w->pr));
     switch (w->bed) {
     case BED_ELLIPSOID:
-        return w->C * sqrt(1 - r * r);
+        return w->C * sqrt(1 - r * r) + pocket;
     case BED_BOWL:
-        return w->C * (1 - r * r) * (1 + w->slope * s / w->A);
+        return w->C * (1 - r * r) * (1 + w->slope * s / w->A) + pocket;
     default:
-        return w->C * (1 - pow(r * r, w->power));
+        return w->C * (1 - pow(r * r, w->power)) + pocket;
     }
 }
 
@@ -128,7 +133,7 @@ static double true_area(const wound *w)
 static double true_volume(const wound *w, int quad)
 {
     const double pab = M_PI * w->A * w->B;
-    if (w->wobble == 0) {
+    if (w->wobble == 0 && w->pd == 0) {
         const double k = w->power;
         switch (w->bed) {
         case BED_ELLIPSOID: /* int d - d^2 / (2 Rc) */
@@ -210,7 +215,7 @@ static int wound_render(const wound *w, double fpx, int x0, int y0, int ww, int 
         Ow[2] = -(c * q2);
     }
     int inside = 0;
-    const double dmax = w->C * (1 + fabs(w->slope)) + 1;
+    const double dmax = w->C * (1 + fabs(w->slope)) + w->pd + 1;
     for (int j = 0; j < wh; j++) {
         for (int i = 0; i < ww; i++) {
             const int o = j * ww + i;

@@ -11,19 +11,24 @@
  * by Stokes' theorem S equals the integral of the normal over any surface the margin
  * bounds, so e3 is the lid's area-weighted mean normal over the wound, computed from the
  * margin alone. Its sign puts it towards params.axis_hint (default: towards the origin,
- * the camera; so e3 points out of the skin). e1 is the camera's x axis projected on the
- * plane normal to e3 (its y axis when x is nearly parallel to e3), e2 = e3 x e1. Local
- * coordinates of a point p are (xi, eta, h) = ((p - o) . e1, (p - o) . e2, (p - o) . e3)
- * with o the centre's foot (below).
+ * the camera; so e3 points out of the skin). e1 is the major axis of the margin
+ * projected on the plane normal to e3 (of its area's second moments; the sign towards
+ * the camera's +x), e2 = e3 x e1. Local coordinates of a point p are (xi, eta, h) =
+ * ((p - o) . e1, (p - o) . e2, (p - o) . e3) with o the centre's foot (below), and the
+ * normalised in-plane coordinates (xi', eta') = (ka xi, kb eta), ka kb = 1, make the
+ * margin's inertia ellipse a circle: an elliptical margin is then a single Fourier mode.
  *
  * Centre. A point c of the plane (xi, eta), chosen by params.centre:
- *  - PDE_MODEL_CENTRE_VOLUME (default): the centroid of the wound's volume as seen
- *    along the axis, the bed points weighted by their depth below the margin's mean
- *    height (the deepest point of a bowl, the middle of a flat-bottomed wound, which
- *    the deepest pixel is not: on a flat floor it is wherever the noise puts it);
- *  - PDE_MODEL_CENTRE_DEEPEST: the mean position of the bed points deeper than 90% of
- *    the largest depth;
- *  - PDE_MODEL_CENTRE_AREA: the area centroid of the margin projected on the plane.
+ *  - PDE_MODEL_CENTRE_AREA (default): the area centroid of the margin projected on the
+ *    plane: from the margin alone, so the same margin gives the same parameterisation
+ *    at every visit (on the test wounds it gave the smallest RMS but on an off-centre
+ *    pocket, where DEEPEST did better);
+ *  - PDE_MODEL_CENTRE_VOLUME: the centroid of the wound's volume as seen along the
+ *    axis, the bed samples weighted by their depth below the margin's mean height (the
+ *    deepest point of a bowl, the middle of a flat floor, where the deepest pixel is
+ *    wherever the noise puts it); the area centroid when there is no depth;
+ *  - PDE_MODEL_CENTRE_DEEPEST: the mean position of the bed samples deeper than 90% of
+ *    the largest depth.
  * The margin must be star-shaped about c seen along the axis (every ray from c crosses
  * it once; a backtrack of its polar angle up to 0.1 rad in total, as a traced outline's
  * jitter gives, is tolerated and the outermost crossing taken). When it is not about the
@@ -31,15 +36,17 @@
  * o is c at the margin's mean height.
  *
  * Boundary curves, parameterised consistently (DESIGN.md): v is the polar angle about
- * the axis through c (from e1 towards e2), the same on every curve. The margin (u = 0)
- * is resampled where the rays at v_j = 2 pi j / margin_samples cross it (linear along
- * its edges) and enters the model as its Fourier series truncated at N modes (direct
- * DFT of those samples): both patches share exactly these coefficients, so lid + bed is
- * a closed surface. The centre (u = 1) is a point, the degenerate curve. The two
- * interior rings (u = s, t) sit at fixed fractions of the way from the margin to the
- * centre, not on iso-depth contours (which are not closed on a sloping or flat-bottomed
- * wound): a sample at radius r from c in direction v, where the margin is at radius
- * R(v), has the fraction f = r / R(v) and the parameter u solving
+ * the centre in the normalised coordinates (from e1 towards e2: the eccentric anomaly of
+ * the margin's inertia ellipse), the same on every curve. The margin (u = 0) is
+ * resampled where the rays at v_j = 2 pi j / margin_samples cross it (linear along its
+ * edges) and enters the model as its Fourier series truncated at N modes (direct DFT of
+ * those samples): both patches share exactly these coefficients, so lid + bed is a
+ * closed surface. The centre (u = 1) is a point, the degenerate curve. The two interior
+ * rings (u = s, t) sit at fixed fractions of the way from the margin to the centre, not
+ * on iso-depth contours (which are not closed on a sloping or flat-bottomed wound): a
+ * sample at normalised radius r from c in direction v, where the margin is at R(v), has
+ * the fraction f = r / R(v) (the same in real coordinates: a homothety about c) and the
+ * parameter u solving
  *     rho(u) = 1 - (1 - k) u - k u^2 = f,     k in {0, 1/2, 1} (params.radial),
  * rho being the fraction of the margin's radius left at u. k = 0 is linear (a bowl whose
  * depth falls linearly to the margin is then a quadratic in u); k = 1 is rho = 1 - u^2,
@@ -54,18 +61,19 @@
  * cosine and sine) and the centre point: 3 + 4N columns, the same for x, y and z. They
  * minimise sum w_p |X(u_p, v_p) - p|^2 over the fit samples (w_p = 1 / sigma_p^2, or 1;
  * fit_points of them, evenly spread over the valid samples), solved by the
- * column-equilibrated normal equations (LU, pde_linalg; condition numbers 3 to 7 on the
- * test wounds) for every N in n_min..n_max from one pass (columns ordered by mode, so
+ * column-equilibrated normal equations (LU, pde_linalg; condition numbers 1.8 to 11 on
+ * the test wounds) for every N in n_min..n_max from one pass (columns ordered by mode, so
  * N's system is the leading block). The fitted in-plane part of X(u, v) maps the
  * parameters nearly as the construction above; at the chosen N the parameters are
  * corrected once by inverting it exactly (Newton on the fitted in-plane map, per
  * sample) and the height refitted with the in-plane part fixed, so that the fit's
  * residual is the distance along the axis between each sample and the model surface.
  *
- * Mode choice: for each N the RMS of the axial residuals at the fit samples, and the
- * RMS distance of the margin's samples from its N-mode series. The chosen N is the
- * smallest whose bed RMS is within (1 + rms_rel) of the smallest (or at most rms_abs_mm)
- * and whose margin is within margin_tol_mm; failing that, the largest N solved. The lid
+ * Mode choice: for each N the RMS of the axial residuals at the fit samples (at the
+ * construction's parameters), and the RMS distance of the margin's samples from its
+ * N-mode series. The chosen N is the smallest whose bed RMS is within (1 + rms_rel) of
+ * the smallest or at most rms_abs_mm, and whose margin is within margin_tol_mm; failing
+ * that, the largest N solved. The lid
  * patch takes the same N (its margin must be the bed's) and is fitted the same way (no
  * parameter correction: it moved the figures by under 3e-5 relative) to
  * max(1024, fit_points / 4) lid samples.
@@ -112,9 +120,9 @@
  * PDE_ESINGULAR (no N in the range gives a solvable fit: the samples do not cover the
  * wound), and the codes of pdecore/bw. On an error *model is untouched.
  *
- * Cost (host, one core, docs/pdecore-model.md): 12-20 ms for a wound of 33-35k bed
+ * Cost (host, one core, docs/pdecore-model.md): about 10 ms of CPU for a wound of 34k bed
  * pixels with the defaults (the fit on 2048, the RMS on 4096 samples, the solid map
- * 8 x 32 x 4); the RMS over every sample adds 0.6 us a sample.
+ * 8 x 32 x 4); the RMS over every sample costs 0.6 us a sample.
  */
 #ifndef PDECORE_MODEL_H
 #define PDECORE_MODEL_H
@@ -180,14 +188,15 @@ static inline pde_model_cloud pde_model_cloud_grid(const pde_real *xyz, int widt
 /* Parameters; pde_model_params_default() gives the defaults quoted. */
 typedef struct pde_model_params {
     int n_min, n_max;        /* modes tried, 1 <= n_min <= n_max <= 16 (2, 10) */
-    pde_real a;              /* smoothing parameter, > 0, a * n_max <= 10 (0.25: the
-                              * fitted margin bulges outwards by under 0.3 um where
-                              * rho'(0) = 0, 3 um at 0.5) */
+    pde_real a;              /* smoothing parameter, > 0, a * n_max <= 10 (0.25: where
+                              * rho'(0) = 0 the fitted map bulges out of the margin by
+                              * under 0.05 um at N = 2, 0.4 um at a = 0.5) */
     pde_real s, t;           /* interior rings' u, 0 < s < t < 1 (1/3, 2/3) */
     pde_real radial;         /* k of the radial profile rho(u), 0..1, or -1: chosen
                               * among 0, 1/2, 1 (-1) */
     pde_real rms_rel;        /* mode choice: within (1 + rms_rel) of the best (0.05) */
-    pde_real rms_abs_mm;     /* ... or at most this RMS, mm (0: off) */
+    pde_real rms_abs_mm;     /* ... or at most this RMS, mm (0.01: a tenth of the
+                              * scanner's noise; 0: off) */
     pde_real margin_tol_mm;  /* ... and the margin's N-mode series within this RMS of
                               * its samples, mm (0.05) */
     int fit_points;          /* most bed samples in the fit, evenly spread over the
@@ -195,13 +204,13 @@ typedef struct pde_model_params {
                               * workspace holds them. The lid takes max(1024, 1/4 of it) */
     int rms_points;          /* most bed samples in the reported RMS, evenly spread and
                               * offset from the fit's by half a stride; 0: all (4096) */
-    int centre;              /* enum pde_model_centre (VOLUME) */
+    int centre;              /* enum pde_model_centre (AREA) */
     int margin_samples;      /* rays resampling the margin, 32..1024, >= 4 n_max + 4
                               * (256) */
     pde_real axis_hint[3];   /* the side e3 points to; zero: towards the origin */
     pde_real density_g_cm3;  /* > 0 (1.05, soft tissue) */
-    /* the solid map's grid (pde_bw_solid_map: even, nv >= 4; 8, 32, 4: within 5e-4 of
-     * density x volume on the test wounds, 3e-5 at 16, 64, 8); nu = 0 skips it */
+    /* the solid map's grid (pde_bw_solid_map: even, nv >= 4; 8, 32, 4: within 2e-4 of
+     * density x volume on the test wounds, 1.4e-5 at 16, 64, 8); nu = 0 skips it */
     int solid_nu, solid_nv, solid_nw;
     int quad_nq, quad_nv;    /* area / volume quadrature: Gauss-Legendre points in u
                               * (pde_bw_area; 16) and trapezoid points in v (0: 4N + 8) */
@@ -221,6 +230,7 @@ typedef struct pde_model {
     pde_real bed_centre[3], lid_centre[3];   /* the points at u = 1 */
     pde_real origin[3];      /* o: the centre at the margin's mean height */
     pde_real axis[3], e1[3], e2[3];          /* the frame (unit, right-handed) */
+    pde_real ka, kb;         /* the normalised coordinates (ka xi, kb eta), ka kb = 1 */
 
     /* fit */
     pde_real rms_mm;         /* reconstruction RMS (pde_model_rms over rms_points) */
@@ -248,7 +258,8 @@ typedef struct pde_model {
     pde_real closure;        /* pde_bw_props.closure of lid + bed (0 when closed) */
     pde_real density_g_cm3;
     pde_real mass_g;         /* density x volume_mm3 / 1000 */
-    pde_real solid_mass_g;   /* rho * triple integral of det J (0 when skipped) */
+    pde_real solid_mass_g;   /* rho * triple integral of det J, signed like the volume
+                              * (0 when skipped or when the volume is zero) */
     pde_real solid_fold;     /* pde_bw_solid_mass's fold figure (0: no fold) */
 } pde_model;
 
@@ -270,10 +281,12 @@ int pde_model_fit(const pde_real *margin, int K, const pde_model_cloud *bed,
                   const pde_model_cloud *lid, const pde_model_params *p, void *work,
                   size_t work_bytes, pde_model *model);
 
-/* The bed's mass through the solid mapping alone, for a patch pair (e.g. rebuilt from a
- * record): pde_bw_solid_map on an nu x nv x nw grid then pde_bw_solid_mass with
- * density_g_cm3 / 1000 g / mm^3. Workspace: pde_model_solid_workspace_size. Returns 0
- * or the codes of pdecore/bw (PDE_EINVAL, PDE_ENOSPC, ...). */
+/* The wound's mass through the solid mapping alone, for a patch pair (e.g. rebuilt from
+ * a record): pde_bw_solid_map on an nu x nv x nw grid then pde_bw_solid_mass with
+ * density_g_cm3 / 1000 g / mm^3, signed like the enclosed volume (negative for a bed in
+ * front of its lid; 0 for no volume). fold may be NULL. Workspace:
+ * pde_model_solid_workspace_size. Returns 0 or the codes of pdecore/bw (PDE_EINVAL,
+ * PDE_ENOSPC, ...). */
 size_t pde_model_solid_workspace_size(int nu, int nv, int nw);
 int pde_model_solid_mass(const pde_bw_patch *lid, const pde_bw_patch *bed, int nu, int nv,
                          int nw, pde_real density_g_cm3, void *work, size_t work_bytes,
@@ -294,7 +307,8 @@ int pde_model_patch_import(pde_bw_patch *patch, pde_real a, int N, const pde_rea
 
 typedef struct pde_model_rms_info {
     pde_real rms_mm;         /* RMS axial distance, sample minus surface */
-    pde_real mean_mm;        /* mean signed axial distance (+: the sample above) */
+    pde_real mean_mm;        /* mean signed axial distance (+: the sample on the side
+                              * the axis points to, the camera's for a fitted patch) */
     pde_real max_abs_mm;     /* largest |distance| */
     int samples;             /* samples compared */
     int outside;             /* valid samples outside the patch's margin (skipped) */
@@ -306,8 +320,8 @@ typedef struct pde_model_rms_info {
 size_t pde_model_rms_workspace_size(int N);
 
 /* The RMS distance along the axis between a patch ending in a point at u = 1 (a wound
- * bed or lid, fitted or rebuilt) and a sample set, over at most max_points valid
- * samples evenly spread in storage order (0: all). The axis and centre come from the
+ * bed or lid, fitted or rebuilt) and a sample set, over at most max_points (>= 0) valid
+ * samples evenly spread in storage order, half a stride off the fit's pick (0: all). The axis and centre come from the
  * patch (see the header comment). Returns 0, PDE_EINVAL (NULL, bad patch, a patch whose
  * margin has no area), PDE_ENOSPC, PDE_EDOM (a sigma NaN: sigma is not used here but
  * must be valid), PDE_EEMPTY (no sample inside the patch's margin). */
