@@ -16,7 +16,6 @@
 #define MAXMC NMC(MAXN)
 #define RMS_RAYS 128          /* margin samples of the RMS check's initial guess */
 #define RMS_RADII 33          /* radial-profile samples of the same */
-#define BACKTRACK_MAX PDE_R(0.1) /* rad of polar-angle backtrack tolerated on the margin */
 #define OUTSIDE_FRACTION PDE_R(1.02) /* beyond this radius fraction a sample is outside */
 
 /* ---- small vector helpers ------------------------------------------------------------ */
@@ -1036,79 +1035,162 @@ static pde_real wrap_pi(pde_real d)
     return d;
 }
 
+/* One margin edge in normalised coordinates relative to the centre: its end points
+ * (2D, with heights) and polar angles. 1 when usable, 0 for a zero-length edge,
+ * PDE_EUNSUP when the centre lies on it. */
+typedef struct medge {
+    pde_real a[3], b[3];    /* normalised xi', eta' relative to c, and h */
+    pde_real fa, d;         /* angle of a, signed angular span to b */
+} medge;
+
+static int margin_edge(const pde_real *m, int K, int k, const frame *f, const pde_real c[2],
+                       pde_real ka, pde_real kb, medge *e)
+{
+    const pde_real *ma = m + 3 * k, *mb = m + 3 * ((k + 1) % K);
+    if (same3(ma, mb)) {
+        return 0;
+    }
+    to_local(f, ma, e->a);
+    to_local(f, mb, e->b);
+    e->a[0] = ka * (e->a[0] - c[0]);
+    e->a[1] = kb * (e->a[1] - c[1]);
+    e->b[0] = ka * (e->b[0] - c[0]);
+    e->b[1] = kb * (e->b[1] - c[1]);
+    if (!(pde_hypot(e->a[0], e->a[1]) > PDE_R(0)) || !(pde_hypot(e->b[0], e->b[1]) > PDE_R(0))) {
+        return PDE_EUNSUP;
+    }
+    e->fa = pde_atan2(e->a[1], e->a[0]);
+    e->d = wrap_pi(pde_atan2(e->b[1], e->b[0]) - e->fa);
+    if (pde_fabs(e->d) > PDE_PI - PDE_R(1e-4)) {
+        return PDE_EUNSUP; /* the centre is on this edge */
+    }
+    return 1;
+}
+
+/* The point of an edge on the ray at angle th (within its span): x, y (normalised), the
+ * edge parameter lam, and the radius r. */
+static void edge_at(const medge *e, pde_real th, pde_real *x, pde_real *y, pde_real *lam,
+                    pde_real *r)
+{
+    pde_real sd, cd;
+    pde_sincos(th, &sd, &cd);
+    const pde_real e0 = e->b[0] - e->a[0], e1 = e->b[1] - e->a[1];
+    const pde_real den = cd * e1 - sd * e0;
+    pde_real l = den != PDE_R(0) ? (e->a[0] * sd - e->a[1] * cd) / den : PDE_R(0);
+    l = pde_fmin(PDE_R(1), pde_fmax(PDE_R(0), l));
+    *x = e->a[0] + l * e0;
+    *y = e->a[1] + l * e1;
+    *lam = l;
+    *r = *x * cd + *y * sd;
+}
+
 /* Resamples the margin on M rays from the centre c (local xi, eta) at the angles
- * 2 pi j / M of the normalised coordinates (ka xi, kb eta), the outermost crossing of
- * each: R[j] its normalised radius, P[j] the point (local, relative to c in xi, eta).
- * PDE_EUNSUP when the margin is not star-shaped about c. */
+ * theta_j = 2 pi j / M of the normalised coordinates (ka xi, kb eta). The radius R[j]
+ * keeps the area the margin sweeps in the bin |theta - theta_j| < pi / M,
+ * R_j^2 = 2 area_j / bin (so the resampled margin encloses the polygon's area, and an
+ * outline that zig-zags a little is averaged, not enveloped); the height of P[j] is the
+ * margin's at its crossing of ray j nearest R[j]. PDE_EUNSUP when the margin does not
+ * wind once round c, or folds back along some ray by more than 10% of its radius (not
+ * star-shaped about c). P[j] is local, relative to c in xi, eta. */
 static int margin_rays(const pde_real *m, int K, const frame *f, const pde_real c[2],
                        pde_real ka, pde_real kb, int M, pde_real *R, pde_real *P)
 {
-    for (int j = 0; j < M; j++) {
-        R[j] = PDE_R(-1);
-    }
     const pde_real hstep = PDE_TWO_PI / (pde_real)M;
-    pde_real wind = PDE_R(0), absum = PDE_R(0);
+    for (int j = 0; j < M; j++) {
+        R[j] = PDE_R(0);
+    }
+    /* pass 1: the area swept in each bin, edges split at the bin boundaries */
+    pde_real wind = PDE_R(0);
     for (int k = 0; k < K; k++) {
-        const pde_real *ma = m + 3 * k, *mb = m + 3 * ((k + 1) % K);
-        if (same3(ma, mb)) {
+        medge e;
+        const int got = margin_edge(m, K, k, f, c, ka, kb, &e);
+        if (got < 0) {
+            return got;
+        }
+        if (got == 0) {
             continue;
         }
-        pde_real a[3], b[3];
-        to_local(f, ma, a);
-        to_local(f, mb, b);
-        a[0] = ka * (a[0] - c[0]);
-        a[1] = kb * (a[1] - c[1]);
-        b[0] = ka * (b[0] - c[0]);
-        b[1] = kb * (b[1] - c[1]);
-        const pde_real ra = pde_hypot(a[0], a[1]), rb = pde_hypot(b[0], b[1]);
-        if (!(ra > PDE_R(0)) || !(rb > PDE_R(0))) {
+        wind += e.d;
+        const pde_real lo = e.d >= PDE_R(0) ? e.fa : e.fa + e.d;
+        const pde_real hi = e.d >= PDE_R(0) ? e.fa + e.d : e.fa;
+        /* boundaries (q + 1/2) h inside (lo, hi), walked from lo */
+        pde_real th0 = lo, x0, y0, l0, r0;
+        edge_at(&e, th0, &x0, &y0, &l0, &r0);
+        int q = (int)pde_floor(lo / hstep - PDE_R(0.5)) + 1;
+        for (;;) {
+            pde_real th1 = ((pde_real)q + PDE_R(0.5)) * hstep;
+            const bool last = !(th1 < hi);
+            if (last) {
+                th1 = hi;
+            }
+            pde_real x1, y1, l1, r1;
+            edge_at(&e, th1, &x1, &y1, &l1, &r1);
+            /* the sub-edge lies in bin q (angles ((q - 1/2) h, (q + 1/2) h)) */
+            int jb = q % M;
+            if (jb < 0) {
+                jb += M;
+            }
+            const pde_real tri = PDE_R(0.5) * (x0 * y1 - x1 * y0);
+            /* walked from lo: the edge's own direction when d >= 0, against it else */
+            R[jb] += e.d >= PDE_R(0) ? tri : -tri;
+            if (last) {
+                break;
+            }
+            x0 = x1;
+            y0 = y1;
+            q++;
+        }
+    }
+    if (pde_fabs(pde_fabs(wind) - PDE_TWO_PI) > PDE_R(0.1)) {
+        return PDE_EUNSUP; /* c outside the margin, or the margin winds twice */
+    }
+    const pde_real sgn = wind > PDE_R(0) ? PDE_R(1) : PDE_R(-1);
+    for (int j = 0; j < M; j++) {
+        const pde_real area = sgn * R[j];
+        if (!(area > PDE_R(0))) {
             return PDE_EUNSUP;
         }
-        const pde_real fa = pde_atan2(a[1], a[0]);
-        const pde_real d = wrap_pi(pde_atan2(b[1], b[0]) - fa);
-        if (pde_fabs(d) > PDE_PI - PDE_R(1e-4)) {
-            return PDE_EUNSUP; /* the centre is on this edge */
+        R[j] = pde_sqrt(PDE_R(2) * area / hstep);
+        P[3 * j] = PDE_R(-1); /* the best crossing's distance from R[j], below */
+    }
+    /* pass 2: the crossings of every ray: the fold-back test and the heights */
+    for (int k = 0; k < K; k++) {
+        medge e;
+        if (margin_edge(m, K, k, f, c, ka, kb, &e) != 1) {
+            continue;
         }
-        wind += d;
-        absum += pde_fabs(d);
-        const pde_real lo = d >= PDE_R(0) ? fa : fa + d, hi = d >= PDE_R(0) ? fa + d : fa;
-        const int jlo = (int)pde_floor(lo / hstep) + 1, jhi = (int)pde_floor(hi / hstep);
-        const pde_real e0 = b[0] - a[0], e1 = b[1] - a[1];
-        for (int jj = jlo - 1; jj <= jhi; jj++) {
+        const pde_real lo = e.d >= PDE_R(0) ? e.fa : e.fa + e.d;
+        const pde_real hi = e.d >= PDE_R(0) ? e.fa + e.d : e.fa;
+        const int jlo = (int)pde_floor(lo / hstep), jhi = (int)pde_floor(hi / hstep) + 1;
+        for (int jj = jlo; jj <= jhi; jj++) {
             const pde_real th = (pde_real)jj * hstep;
             if (th < lo || th > hi) {
                 continue;
             }
-            pde_real sd, cd;
-            pde_sincos(th, &sd, &cd);
-            const pde_real den = cd * e1 - sd * e0;
-            if (den == PDE_R(0)) {
-                continue;
-            }
-            pde_real lam = (a[0] * sd - a[1] * cd) / den;
-            lam = pde_fmin(PDE_R(1), pde_fmax(PDE_R(0), lam));
-            const pde_real x = a[0] + lam * e0, y = a[1] + lam * e1;
-            const pde_real r = x * cd + y * sd;
             int j = jj % M;
             if (j < 0) {
                 j += M;
             }
-            if (r > R[j]) {
-                R[j] = r;
-                P[3 * j] = x / ka;
-                P[3 * j + 1] = y / kb;
-                P[3 * j + 2] = a[2] + lam * (b[2] - a[2]);
+            pde_real x, y, lam, r;
+            edge_at(&e, th, &x, &y, &lam, &r);
+            const pde_real dev = pde_fabs(r - R[j]);
+            if (dev > PDE_R(0.1) * R[j]) {
+                return PDE_EUNSUP;
+            }
+            if (P[3 * j] < PDE_R(0) || dev < P[3 * j]) {
+                P[3 * j] = dev;
+                P[3 * j + 2] = e.a[2] + lam * (e.b[2] - e.a[2]);
             }
         }
     }
-    if (pde_fabs(pde_fabs(wind) - PDE_TWO_PI) > PDE_R(0.1) ||
-        (absum - pde_fabs(wind)) * PDE_R(0.5) > BACKTRACK_MAX) {
-        return PDE_EUNSUP;
-    }
     for (int j = 0; j < M; j++) {
-        if (!(R[j] > PDE_R(0))) {
-            return PDE_EUNSUP;
+        if (P[3 * j] < PDE_R(0)) {
+            return PDE_EUNSUP; /* a ray the margin never crosses */
         }
+        pde_real sd, cd;
+        pde_sincos((pde_real)j * hstep, &sd, &cd);
+        P[3 * j] = R[j] * cd / ka;
+        P[3 * j + 1] = R[j] * sd / kb;
     }
     return 0;
 }

@@ -277,6 +277,43 @@ static void test_bowl_with_an_off_centre_pocket_takes_more_modes(void **state)
     assert_true(g_model2.rms_mm < g_model.rms_mm);
 }
 
+/* a traced outline that zig-zags (0.2 mm of independent jitter across the margin on
+ * every vertex, 0.4 to 0.7 mm apart) is accepted: the model's margin keeps the polygon's
+ * area (the resampling preserves the area swept per ray), and N goes up to follow it */
+static void test_jittered_outline_keeps_the_polygon_area(void **state)
+{
+    (void)state;
+    scene *sc = render(&ELLIPSOID, 0);
+    static pde_real jit[3 * MARGIN_K];
+    unsigned st = 11;
+    const wound *w = &ELLIPSOID;
+    for (int k = 0; k < MARGIN_K; k++) {
+        const double phi = 2 * M_PI * k / MARGIN_K, dr = 0.2 * gauss(&st);
+        const double nx = cos(phi) / w->A, ny = sin(phi) / w->B, nn = hypot(nx, ny);
+        const double pw[3] = {w->A * cos(phi) + dr * nx / nn, w->B * sin(phi) + dr * ny / nn, 0};
+        double pc[3];
+        w2c(w, pw, pc);
+        for (int c = 0; c < 3; c++) {
+            jit[3 * k + c] = (pde_real)pc[c];
+        }
+    }
+    /* the polygon's area (the skin is the plane z = DIST here) */
+    double a2 = 0;
+    for (int k = 0; k < MARGIN_K; k++) {
+        const int k1 = (k + 1) % MARGIN_K;
+        a2 += (double)jit[3 * k] * (double)jit[3 * k1 + 1] - (double)jit[3 * k1] * (double)jit[3 * k + 1];
+    }
+    const double poly = fabs(a2) / 2;
+    const pde_model_cloud bed = bed_of(sc), lid = lid_of(sc);
+    assert_ok(pde_model_fit(jit, MARGIN_K, &bed, &lid, NULL, g_work, sizeof g_work, &g_model));
+    print_message("  jittered outline [%s]: N %d, margin %.3f mm, area %.2f (polygon %.2f), RMS "
+                  "%.4f\n", TEST_REAL_NAME, g_model.N, (double)g_model.margin_rms_mm,
+                  (double)g_model.area_mm2, poly, (double)g_model.rms_mm);
+    assert_rel(g_model.area_mm2, poly, 5e-4, 0);
+    assert_rel(g_model.volume_mm3, sc->volume, 0.01, 0);
+    assert_true(g_model.N > 2);
+}
+
 /* no depth at all: a model, zero volume, zero mass, no error */
 static void test_flat_wound_has_zero_volume_and_mass(void **state)
 {
@@ -639,6 +676,7 @@ int main(void)
         cmocka_unit_test(test_shallow_abrasion_volume_is_within_0_05_mm_times_area),
         cmocka_unit_test(test_elongated_elliptical_margin_needs_one_mode),
         cmocka_unit_test(test_bowl_with_an_off_centre_pocket_takes_more_modes),
+        cmocka_unit_test(test_jittered_outline_keeps_the_polygon_area),
         cmocka_unit_test(test_flat_wound_has_zero_volume_and_mass),
         cmocka_unit_test(test_mode_choice_takes_the_smallest_n_meeting_the_rule),
         cmocka_unit_test(test_noise_sets_the_rms_floor),

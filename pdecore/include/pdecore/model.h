@@ -29,19 +29,23 @@
  *    wherever the noise puts it); the area centroid when there is no depth;
  *  - PDE_MODEL_CENTRE_DEEPEST: the mean position of the bed samples deeper than 90% of
  *    the largest depth.
- * The margin must be star-shaped about c seen along the axis (every ray from c crosses
- * it once; a backtrack of its polar angle up to 0.1 rad in total, as a traced outline's
- * jitter gives, is tolerated and the outermost crossing taken). When it is not about the
- * chosen centre, the area centroid is tried; when not about that either, PDE_EUNSUP.
+ * The margin must be star-shaped about c seen along the axis: it must wind once round c
+ * and no ray from c may cross it more than 10% of its radius away from the resampled
+ * margin below (a traced outline's zig-zag of a few tenths of a mm passes; a crescent
+ * does not). When it is not about the chosen centre, the area centroid is tried; when
+ * not about that either, PDE_EUNSUP.
  * o is c at the margin's mean height.
  *
  * Boundary curves, parameterised consistently (DESIGN.md): v is the polar angle about
  * the centre in the normalised coordinates (from e1 towards e2: the eccentric anomaly of
  * the margin's inertia ellipse), the same on every curve. The margin (u = 0) is
- * resampled where the rays at v_j = 2 pi j / margin_samples cross it (linear along its
- * edges) and enters the model as its Fourier series truncated at N modes (direct DFT of
- * those samples): both patches share exactly these coefficients, so lid + bed is a
- * closed surface. The centre (u = 1) is a point, the degenerate curve. The two interior
+ * resampled on the rays at v_j = 2 pi j / margin_samples: the radius R_j keeps the area
+ * the polygon sweeps in the bin |v - v_j| < pi / margin_samples (R_j^2 = 2 area / bin,
+ * normalised coordinates), so the resampled margin encloses the polygon's own area and
+ * a zig-zag is averaged rather than enveloped; its height is the polygon's at the
+ * crossing nearest R_j. It enters the model as its Fourier series truncated at N modes
+ * (direct DFT of those samples): both patches share exactly these coefficients, so lid
+ * + bed is a closed surface. The centre (u = 1) is a point, the degenerate curve. The two interior
  * rings (u = s, t) sit at fixed fractions of the way from the margin to the centre, not
  * on iso-depth contours (which are not closed on a sloping or flat-bottomed wound): a
  * sample at normalised radius r from c in direction v, where the margin is at R(v), has
