@@ -126,7 +126,8 @@
  *
  * Cost (host, one core, docs/pdecore-model.md): about 10 ms of CPU for a wound of 34k bed
  * pixels with the defaults (the fit on 2048, the RMS on 4096 samples, the solid map
- * 8 x 32 x 4); the RMS over every sample costs 0.6 us a sample.
+ * 8 x 32 x 4: 9.5 ms wall at N = 2, 14.6 at N = 4); the RMS over every sample costs
+ * 0.4 us a sample.
  */
 #ifndef PDECORE_MODEL_H
 #define PDECORE_MODEL_H
