@@ -16,7 +16,6 @@
 #define MAXMC NMC(MAXN)
 #define RMS_RAYS 128          /* margin samples of the RMS check's initial guess */
 #define RMS_RADII 33          /* radial-profile samples of the same */
-#define BACKTRACK_MAX PDE_R(0.1) /* rad of polar-angle backtrack tolerated on the margin */
 #define OUTSIDE_FRACTION PDE_R(1.02) /* beyond this radius fraction a sample is outside */
 
 /* ---- small vector helpers ------------------------------------------------------------ */
@@ -427,6 +426,7 @@ typedef struct fitctx {
     pde_real scale;         /* margin perimeter / pi */
     pde_real tol;           /* Newton tolerance, mm */
     pde_real kappa;         /* radial profile in use */
+    pde_real ka, kb;        /* normalised in-plane coordinates (ka xi, kb eta) */
     pde_real *R;            /* M ray radii */
     pde_real *P;            /* M x 3 margin samples, local */
     pde_real marg[MAXMC][3];/* margin Fourier terms, local: 0 mean, 2n-1 cos, 2n sin */
@@ -468,20 +468,21 @@ static pde_real warp_inv(pde_real k, pde_real f)
 }
 
 /* The radius fraction f = r / R(theta) of a local point and its polar angle theta in
- * [0, 2 pi): 0, or 1 when outside the margin. */
+ * [0, 2 pi), both in the normalised coordinates: 0, or 1 when outside the margin. */
 static int radius_fraction(const fitctx *cx, const pde_real q[3], pde_real *f, pde_real *theta)
 {
-    const pde_real r = pde_hypot(q[0], q[1]);
-    pde_real th = pde_atan2(q[1], q[0]);
+    const pde_real x = cx->ka * q[0], y = cx->kb * q[1];
+    const pde_real r = pde_hypot(x, y);
+    pde_real th = pde_atan2(y, x);
     if (th < PDE_R(0)) {
         th += PDE_TWO_PI;
     }
-    const pde_real x = th * (pde_real)cx->M / PDE_TWO_PI;
-    int j = (int)x;
+    const pde_real a = th * (pde_real)cx->M / PDE_TWO_PI;
+    int j = (int)a;
     if (j >= cx->M) {
         j = cx->M - 1;
     }
-    const pde_real fr = x - (pde_real)j;
+    const pde_real fr = a - (pde_real)j;
     const pde_real R = cx->R[j] * (PDE_R(1) - fr) + cx->R[(j + 1) % cx->M] * fr;
     *f = r / R;
     *theta = th;
@@ -953,21 +954,74 @@ static int margin_frame(const pde_real *m, int K, const pde_real hint[3], frame 
     return 0;
 }
 
-/* Area centroid of the margin projected on the plane (local xi, eta). */
-static void margin_area_centroid(const pde_real *m, int K, const frame *f, pde_real c[2])
+/* Area moments of the margin projected on the plane (local xi, eta), each times a
+ * constant: mo[0] = 2 area, mo[1], mo[2] = 6 area x centroid, mo[3], mo[4], mo[5] =
+ * 12 int xi^2, 12 int eta^2, 24 int xi eta. */
+static void margin_moments(const pde_real *m, int K, const frame *f, pde_real mo[6])
 {
-    pde_real A = PDE_R(0), cx = PDE_R(0), cy = PDE_R(0);
+    for (int i = 0; i < 6; i++) {
+        mo[i] = PDE_R(0);
+    }
     for (int k = 0; k < K; k++) {
         pde_real a[3], b[3];
         to_local(f, m + 3 * k, a);
         to_local(f, m + 3 * ((k + 1) % K), b);
         const pde_real cr = a[0] * b[1] - b[0] * a[1];
-        A += cr;
-        cx += cr * (a[0] + b[0]);
-        cy += cr * (a[1] + b[1]);
+        mo[0] += cr;
+        mo[1] += cr * (a[0] + b[0]);
+        mo[2] += cr * (a[1] + b[1]);
+        mo[3] += cr * (a[0] * a[0] + a[0] * b[0] + b[0] * b[0]);
+        mo[4] += cr * (a[1] * a[1] + a[1] * b[1] + b[1] * b[1]);
+        mo[5] += cr * (a[0] * b[1] + PDE_R(2) * a[0] * a[1] + PDE_R(2) * b[0] * b[1] + b[0] * a[1]);
     }
-    c[0] = cx / (PDE_R(3) * A);
-    c[1] = cy / (PDE_R(3) * A);
+}
+
+/* Turns e1, e2 to the principal axes of the projected margin (its area's second
+ * moments about its area centroid, e1 the major axis, towards the camera's +x) and
+ * returns the scales ka, kb (ka kb = 1) that make its inertia ellipse a circle: the
+ * "normalised" in-plane coordinates (ka xi, kb eta), whose polar angle is v. */
+static void margin_axes(const pde_real *m, int K, frame *f, pde_real *ka, pde_real *kb)
+{
+    pde_real mo[6];
+    margin_moments(m, K, f, mo);
+    const pde_real A = mo[0], area = PDE_R(0.5) * A;
+    const pde_real gx = mo[1] / (PDE_R(3) * A), gy = mo[2] / (PDE_R(3) * A);
+    const pde_real ixx = mo[3] / PDE_R(12) / area - gx * gx;
+    const pde_real iyy = mo[4] / PDE_R(12) / area - gy * gy;
+    const pde_real ixy = mo[5] / PDE_R(24) / area - gx * gy;
+    const pde_real tr = PDE_R(0.5) * (ixx + iyy);
+    const pde_real dd = pde_sqrt(PDE_R(0.25) * (ixx - iyy) * (ixx - iyy) + ixy * ixy);
+    const pde_real l1 = tr + dd, l2 = pde_fmax(tr - dd, PDE_R(1e-6) * l1);
+    const pde_real phi = PDE_R(0.5) * pde_atan2(PDE_R(2) * ixy, ixx - iyy);
+    pde_real sp, cp;
+    pde_sincos(phi, &sp, &cp);
+    pde_real e1[3], e2[3];
+    for (int c = 0; c < 3; c++) {
+        e1[c] = cp * f->e[0][c] + sp * f->e[1][c];
+    }
+    if (e1[0] < PDE_R(0)) {
+        for (int c = 0; c < 3; c++) {
+            e1[c] = -e1[c];
+        }
+    }
+    cross3(f->e[2], e1, e2);
+    for (int c = 0; c < 3; c++) {
+        f->e[0][c] = e1[c];
+        f->e[1][c] = e2[c];
+    }
+    /* sqrt(l1) : sqrt(l2) is the inertia ellipse's aspect */
+    const pde_real q = pde_sqrt(pde_sqrt(l1 / l2));
+    *ka = PDE_R(1) / q;
+    *kb = q;
+}
+
+/* Area centroid of the margin projected on the plane (local xi, eta). */
+static void margin_area_centroid(const pde_real *m, int K, const frame *f, pde_real c[2])
+{
+    pde_real mo[6];
+    margin_moments(m, K, f, mo);
+    c[0] = mo[1] / (PDE_R(3) * mo[0]);
+    c[1] = mo[2] / (PDE_R(3) * mo[0]);
 }
 
 static pde_real wrap_pi(pde_real d)
@@ -981,78 +1035,162 @@ static pde_real wrap_pi(pde_real d)
     return d;
 }
 
-/* Resamples the margin on M rays from the centre c (local xi, eta), the outermost
- * crossing of each; R[j], P[j] (local, relative to c in xi, eta). PDE_EUNSUP when the
- * margin is not star-shaped about c. */
-static int margin_rays(const pde_real *m, int K, const frame *f, const pde_real c[2], int M,
-                       pde_real *R, pde_real *P)
+/* One margin edge in normalised coordinates relative to the centre: its end points
+ * (2D, with heights) and polar angles. 1 when usable, 0 for a zero-length edge,
+ * PDE_EUNSUP when the centre lies on it. */
+typedef struct medge {
+    pde_real a[3], b[3];    /* normalised xi', eta' relative to c, and h */
+    pde_real fa, d;         /* angle of a, signed angular span to b */
+} medge;
+
+static int margin_edge(const pde_real *m, int K, int k, const frame *f, const pde_real c[2],
+                       pde_real ka, pde_real kb, medge *e)
 {
-    for (int j = 0; j < M; j++) {
-        R[j] = PDE_R(-1);
+    const pde_real *ma = m + 3 * k, *mb = m + 3 * ((k + 1) % K);
+    if (same3(ma, mb)) {
+        return 0;
     }
+    to_local(f, ma, e->a);
+    to_local(f, mb, e->b);
+    e->a[0] = ka * (e->a[0] - c[0]);
+    e->a[1] = kb * (e->a[1] - c[1]);
+    e->b[0] = ka * (e->b[0] - c[0]);
+    e->b[1] = kb * (e->b[1] - c[1]);
+    if (!(pde_hypot(e->a[0], e->a[1]) > PDE_R(0)) || !(pde_hypot(e->b[0], e->b[1]) > PDE_R(0))) {
+        return PDE_EUNSUP;
+    }
+    e->fa = pde_atan2(e->a[1], e->a[0]);
+    e->d = wrap_pi(pde_atan2(e->b[1], e->b[0]) - e->fa);
+    if (pde_fabs(e->d) > PDE_PI - PDE_R(1e-4)) {
+        return PDE_EUNSUP; /* the centre is on this edge */
+    }
+    return 1;
+}
+
+/* The point of an edge on the ray at angle th (within its span): x, y (normalised), the
+ * edge parameter lam, and the radius r. */
+static void edge_at(const medge *e, pde_real th, pde_real *x, pde_real *y, pde_real *lam,
+                    pde_real *r)
+{
+    pde_real sd, cd;
+    pde_sincos(th, &sd, &cd);
+    const pde_real e0 = e->b[0] - e->a[0], e1 = e->b[1] - e->a[1];
+    const pde_real den = cd * e1 - sd * e0;
+    pde_real l = den != PDE_R(0) ? (e->a[0] * sd - e->a[1] * cd) / den : PDE_R(0);
+    l = pde_fmin(PDE_R(1), pde_fmax(PDE_R(0), l));
+    *x = e->a[0] + l * e0;
+    *y = e->a[1] + l * e1;
+    *lam = l;
+    *r = *x * cd + *y * sd;
+}
+
+/* Resamples the margin on M rays from the centre c (local xi, eta) at the angles
+ * theta_j = 2 pi j / M of the normalised coordinates (ka xi, kb eta). The radius R[j]
+ * keeps the area the margin sweeps in the bin |theta - theta_j| < pi / M,
+ * R_j^2 = 2 area_j / bin (so the resampled margin encloses the polygon's area, and an
+ * outline that zig-zags a little is averaged, not enveloped); the height of P[j] is the
+ * margin's at its crossing of ray j nearest R[j]. PDE_EUNSUP when the margin does not
+ * wind once round c, or folds back along some ray by more than 10% of its radius (not
+ * star-shaped about c). P[j] is local, relative to c in xi, eta. */
+static int margin_rays(const pde_real *m, int K, const frame *f, const pde_real c[2],
+                       pde_real ka, pde_real kb, int M, pde_real *R, pde_real *P)
+{
     const pde_real hstep = PDE_TWO_PI / (pde_real)M;
-    pde_real wind = PDE_R(0), absum = PDE_R(0);
+    for (int j = 0; j < M; j++) {
+        R[j] = PDE_R(0);
+    }
+    /* pass 1: the area swept in each bin, edges split at the bin boundaries */
+    pde_real wind = PDE_R(0);
     for (int k = 0; k < K; k++) {
-        const pde_real *ma = m + 3 * k, *mb = m + 3 * ((k + 1) % K);
-        if (same3(ma, mb)) {
+        medge e;
+        const int got = margin_edge(m, K, k, f, c, ka, kb, &e);
+        if (got < 0) {
+            return got;
+        }
+        if (got == 0) {
             continue;
         }
-        pde_real a[3], b[3];
-        to_local(f, ma, a);
-        to_local(f, mb, b);
-        a[0] -= c[0];
-        a[1] -= c[1];
-        b[0] -= c[0];
-        b[1] -= c[1];
-        const pde_real ra = pde_hypot(a[0], a[1]), rb = pde_hypot(b[0], b[1]);
-        if (!(ra > PDE_R(0)) || !(rb > PDE_R(0))) {
+        wind += e.d;
+        const pde_real lo = e.d >= PDE_R(0) ? e.fa : e.fa + e.d;
+        const pde_real hi = e.d >= PDE_R(0) ? e.fa + e.d : e.fa;
+        /* boundaries (q + 1/2) h inside (lo, hi), walked from lo */
+        pde_real th0 = lo, x0, y0, l0, r0;
+        edge_at(&e, th0, &x0, &y0, &l0, &r0);
+        int q = (int)pde_floor(lo / hstep - PDE_R(0.5)) + 1;
+        for (;;) {
+            pde_real th1 = ((pde_real)q + PDE_R(0.5)) * hstep;
+            const bool last = !(th1 < hi);
+            if (last) {
+                th1 = hi;
+            }
+            pde_real x1, y1, l1, r1;
+            edge_at(&e, th1, &x1, &y1, &l1, &r1);
+            /* the sub-edge lies in bin q (angles ((q - 1/2) h, (q + 1/2) h)) */
+            int jb = q % M;
+            if (jb < 0) {
+                jb += M;
+            }
+            const pde_real tri = PDE_R(0.5) * (x0 * y1 - x1 * y0);
+            /* walked from lo: the edge's own direction when d >= 0, against it else */
+            R[jb] += e.d >= PDE_R(0) ? tri : -tri;
+            if (last) {
+                break;
+            }
+            x0 = x1;
+            y0 = y1;
+            q++;
+        }
+    }
+    if (pde_fabs(pde_fabs(wind) - PDE_TWO_PI) > PDE_R(0.1)) {
+        return PDE_EUNSUP; /* c outside the margin, or the margin winds twice */
+    }
+    const pde_real sgn = wind > PDE_R(0) ? PDE_R(1) : PDE_R(-1);
+    for (int j = 0; j < M; j++) {
+        const pde_real area = sgn * R[j];
+        if (!(area > PDE_R(0))) {
             return PDE_EUNSUP;
         }
-        const pde_real fa = pde_atan2(a[1], a[0]);
-        const pde_real d = wrap_pi(pde_atan2(b[1], b[0]) - fa);
-        if (pde_fabs(d) > PDE_PI - PDE_R(1e-4)) {
-            return PDE_EUNSUP; /* the centre is on this edge */
+        R[j] = pde_sqrt(PDE_R(2) * area / hstep);
+        P[3 * j] = PDE_R(-1); /* the best crossing's distance from R[j], below */
+    }
+    /* pass 2: the crossings of every ray: the fold-back test and the heights */
+    for (int k = 0; k < K; k++) {
+        medge e;
+        if (margin_edge(m, K, k, f, c, ka, kb, &e) != 1) {
+            continue;
         }
-        wind += d;
-        absum += pde_fabs(d);
-        const pde_real lo = d >= PDE_R(0) ? fa : fa + d, hi = d >= PDE_R(0) ? fa + d : fa;
-        const int jlo = (int)pde_floor(lo / hstep) + 1, jhi = (int)pde_floor(hi / hstep);
-        const pde_real e0 = b[0] - a[0], e1 = b[1] - a[1];
-        for (int jj = jlo - 1; jj <= jhi; jj++) {
+        const pde_real lo = e.d >= PDE_R(0) ? e.fa : e.fa + e.d;
+        const pde_real hi = e.d >= PDE_R(0) ? e.fa + e.d : e.fa;
+        const int jlo = (int)pde_floor(lo / hstep), jhi = (int)pde_floor(hi / hstep) + 1;
+        for (int jj = jlo; jj <= jhi; jj++) {
             const pde_real th = (pde_real)jj * hstep;
             if (th < lo || th > hi) {
                 continue;
             }
-            pde_real sd, cd;
-            pde_sincos(th, &sd, &cd);
-            const pde_real den = cd * e1 - sd * e0;
-            if (den == PDE_R(0)) {
-                continue;
-            }
-            pde_real lam = (a[0] * sd - a[1] * cd) / den;
-            lam = pde_fmin(PDE_R(1), pde_fmax(PDE_R(0), lam));
-            const pde_real x = a[0] + lam * e0, y = a[1] + lam * e1;
-            const pde_real r = x * cd + y * sd;
             int j = jj % M;
             if (j < 0) {
                 j += M;
             }
-            if (r > R[j]) {
-                R[j] = r;
-                P[3 * j] = x;
-                P[3 * j + 1] = y;
-                P[3 * j + 2] = a[2] + lam * (b[2] - a[2]);
+            pde_real x, y, lam, r;
+            edge_at(&e, th, &x, &y, &lam, &r);
+            const pde_real dev = pde_fabs(r - R[j]);
+            if (dev > PDE_R(0.1) * R[j]) {
+                return PDE_EUNSUP;
+            }
+            if (P[3 * j] < PDE_R(0) || dev < P[3 * j]) {
+                P[3 * j] = dev;
+                P[3 * j + 2] = e.a[2] + lam * (e.b[2] - e.a[2]);
             }
         }
     }
-    if (pde_fabs(pde_fabs(wind) - PDE_TWO_PI) > PDE_R(0.1) ||
-        (absum - pde_fabs(wind)) * PDE_R(0.5) > BACKTRACK_MAX) {
-        return PDE_EUNSUP;
-    }
     for (int j = 0; j < M; j++) {
-        if (!(R[j] > PDE_R(0))) {
-            return PDE_EUNSUP;
+        if (P[3 * j] < PDE_R(0)) {
+            return PDE_EUNSUP; /* a ray the margin never crosses */
         }
+        pde_real sd, cd;
+        pde_sincos((pde_real)j * hstep, &sd, &cd);
+        P[3 * j] = R[j] * cd / ka;
+        P[3 * j + 1] = R[j] * sd / kb;
     }
     return 0;
 }
@@ -1072,11 +1210,11 @@ void pde_model_params_default(pde_model_params *p)
     p->t = PDE_R(2.0 / 3.0);
     p->radial = PDE_R(-1);
     p->rms_rel = PDE_R(0.05);
-    p->rms_abs_mm = PDE_R(0);
+    p->rms_abs_mm = PDE_R(0.01);
     p->margin_tol_mm = PDE_R(0.05);
     p->fit_points = 2048;
     p->rms_points = 4096;
-    p->centre = PDE_MODEL_CENTRE_VOLUME;
+    p->centre = PDE_MODEL_CENTRE_AREA;
     p->margin_samples = 256;
     p->density_g_cm3 = PDE_R(1.05);
     p->solid_nu = 8;
@@ -1228,7 +1366,21 @@ int pde_model_solid_mass(const pde_bw_patch *lid, const pde_bw_patch *bed, int n
     if (err) {
         return err;
     }
-    return pde_bw_solid_mass(xyz, nu, nv, nw, density_g_cm3 * PDE_R(1e-3), mass_g, NULL, fold);
+    pde_real mass, vol, fl;
+    err = pde_bw_solid_mass(xyz, nu, nv, nw, density_g_cm3 * PDE_R(1e-3), &mass, &vol, &fl);
+    if (err == PDE_EDEGEN) { /* a wound with no volume: no mass */
+        mass = vol = fl = PDE_R(0);
+        err = 0;
+    }
+    if (err) {
+        return err;
+    }
+    /* signed like the enclosed volume: det J > 0 for a bed behind its lid */
+    *mass_g = vol < PDE_R(0) ? -mass : mass;
+    if (fold != NULL) {
+        *fold = fl;
+    }
+    return 0;
 }
 
 /* ---- coefficients ---------------------------------------------------------------------- */
@@ -1595,6 +1747,7 @@ int pde_model_fit(const pde_real *margin, int K, const pde_model_cloud *bed,
     if (err) {
         return err;
     }
+    margin_axes(margin, K, &cx.fr, &cx.ka, &cx.kb);
     cx.scale = perim / PDE_PI;
     cx.tol = pde_fmax(PDE_R(64) * PDE_REAL_EPS, PDE_R(1e-8)) * cx.scale;
 
@@ -1640,12 +1793,12 @@ int pde_model_fit(const pde_real *margin, int K, const pde_model_cloud *bed,
         c_try[0] = c_area[0];
         c_try[1] = c_area[1];
     }
-    err = margin_rays(margin, K, &cx.fr, c_try, cx.M, cx.R, cx.P);
+    err = margin_rays(margin, K, &cx.fr, c_try, cx.ka, cx.kb, cx.M, cx.R, cx.P);
     if (err == PDE_EUNSUP && centre != PDE_MODEL_CENTRE_AREA) {
         centre = PDE_MODEL_CENTRE_AREA;
         c_try[0] = c_area[0];
         c_try[1] = c_area[1];
-        err = margin_rays(margin, K, &cx.fr, c_try, cx.M, cx.R, cx.P);
+        err = margin_rays(margin, K, &cx.fr, c_try, cx.ka, cx.kb, cx.M, cx.R, cx.P);
     }
     if (err) {
         return err;
@@ -1931,6 +2084,8 @@ int pde_model_fit(const pde_real *margin, int K, const pde_model_cloud *bed,
         model->e2[c] = cx.fr.e[1][c];
         model->axis[c] = cx.fr.e[2][c];
     }
+    model->ka = cx.ka;
+    model->kb = cx.kb;
     model->rms_mm = bi.rms_mm;
     model->max_abs_mm = bi.max_abs_mm;
     model->lid_rms_mm = li.rms_mm;
