@@ -80,8 +80,11 @@ static int inpaint_view(pde_real *data, uint8_t *label, int w, int h, int stride
 
 /* Fills invalid patches of the surface up to max_px pixels that do not touch the image
  * border (specular highlights, small shadows) by biharmonic inpainting of Z, each patch
- * in a window of its own (the solver's cost follows the unknowns' bounding box). */
-static int fill_holes(fw_scan *s, int max_px, int *filled)
+ * in a window of its own (the solver's cost follows the unknowns' bounding box). With
+ * `within` (a margin mask), the invalid pixels inside the margin and its ring are
+ * filled, whatever their size (a wall's shadow inside a deep wound, bounded by the bed
+ * and the skin at the rim); invalid pixels beyond are left as they are. */
+static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled)
 {
     const int pad = 3; /* the 13-point stencil reaches 2 samples */
     int w = s->width, h = s->height;
@@ -94,7 +97,8 @@ static int fill_holes(fw_scan *s, int max_px, int *filled)
         return -12;
     }
     for (size_t k = 0; k < n; k++) {
-        label[k] = finite_px(s, k) ? PDE_GRID_KNOWN : 255;
+        label[k] = finite_px(s, k) ? PDE_GRID_KNOWN
+                   : within != NULL && within[k] == PDE_WOUND_OUTSIDE ? PDE_GRID_OUTSIDE : 255;
     }
     *filled = 0;
     int rc = 0;
@@ -142,7 +146,7 @@ static int fill_holes(fw_scan *s, int max_px, int *filled)
                 }
             }
         }
-        bool border = x0 == 0 || y0 == 0 || x1 == w - 1 || y1 == h - 1;
+        bool border = within == NULL && (x0 == 0 || y0 == 0 || x1 == w - 1 || y1 == h - 1);
         if (border || tail - start > (size_t)max_px) {
             for (size_t i = start; i < tail; i++) {
                 label[queue[i]] = PDE_GRID_OUTSIDE;
@@ -527,7 +531,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     size_t n = (size_t)w * (size_t)h;
 
     double t0 = now_ms();
-    int rc = fill_holes(s, o.max_hole_px, &m->filled_px);
+    int rc = fill_holes(s, o.max_hole_px, NULL, &m->filled_px);
     m->t_fill = now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "hole filling failed: %s", pde_strerror(rc));
@@ -583,6 +587,11 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         memset(gap, PDE_WOUND_OUTSIDE, n);
     }
     free(mwork);
+    if (rc == 0) {
+        int more = 0;
+        rc = fill_holes(s, w * h, m->mask, &more);
+        m->filled_px += more;
+    }
     if (rc == 0 && o.smooth_steps > 0) {
         rc = smooth_bed(s, m->mask, o.smooth_steps);
     }
