@@ -39,8 +39,10 @@ SIM_SRC := $(sort $(wildcard host-sim/src/*.c))
 FW_SRC := $(sort $(wildcard firmware/src/*.c))
 HOSTED_TESTS := $(sort $(wildcard tests/hal/test_*.c tests/sim/test_*.c tests/firmware/test_*.c))
 BENCH_SRC := $(sort $(wildcard bench/bench_*.c))
+TOOL_SRC := $(sort $(wildcard tools/*.c))
 PROGRAMS := $(if $(wildcard firmware/woundscan.c),$(B)/bin/woundscan) \
-            $(if $(wildcard host-sim/woundsim.c),$(B)/bin/woundsim)
+            $(if $(wildcard host-sim/woundsim.c),$(B)/bin/woundsim) \
+            $(patsubst tools/%.c,$(B)/bin/%,$(TOOL_SRC))
 
 # ---- configurations of pdecore -------------------------------------------------------
 # name, compiler, flags
@@ -110,6 +112,10 @@ $(B)/bin/woundscan: $(B)/hosted/obj/firmware/woundscan.o $(HOSTED_OBJS) $(B)/hos
 	@mkdir -p $(@D)
 	$(call say,LINK $@)$(HOSTCC) -o $@ $^ $(HOSTED_LIBS)
 $(B)/bin/woundsim: $(B)/hosted/obj/host-sim/woundsim.o $(HOSTED_OBJS) $(B)/host-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(HOSTCC) -o $@ $^ $(HOSTED_LIBS)
+# tools/NAME.c -> build/bin/NAME (host programs over the hosted modules, like the benchmarks)
+$(B)/bin/%: $(B)/hosted/obj/tools/%.o $(HOSTED_OBJS) $(B)/host-double/libpdecore.a
 	@mkdir -p $(@D)
 	$(call say,LINK $@)$(HOSTCC) -o $@ $^ $(HOSTED_LIBS)
 
@@ -190,8 +196,9 @@ bench: $(BENCH_BINS) $(PROGRAMS)
 demo: all
 	@scripts/demo.sh
 
-accuracy: all
-	@scripts/accuracy.sh
+# a report, not a timed test (a few minutes); ACCURACY_FLAGS=--quick for the short form
+accuracy: $(B)/bin/accuracy
+	@$(B)/bin/accuracy --jobs 2 --markdown $(B)/accuracy.md $(ACCURACY_FLAGS)
 
 clean:
 	rm -rf $(B)
@@ -206,4 +213,4 @@ help:
 	@echo "make test-cortex-m  pdecore tests on QEMU mps2-an386 (M4F) and fixed-point on mps2-an385 (M0+ code)"
 	@echo "make test-aarch64   pdecore tests (float) under qemu-aarch64"
 	@echo "make bench      benchmarks (JSON lines; a report, not a test)"
-	@echo "make accuracy   the accuracy table over host-sim's suite"
+	@echo "make accuracy   the accuracy tables over host-sim's suite (also build/accuracy.md)"

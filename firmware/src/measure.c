@@ -323,6 +323,54 @@ static int smooth_bed(fw_scan *s, const uint8_t *mask, int steps)
     return rc;
 }
 
+/* Refuses a scan whose decoded data (before any filling) do not support a measurement:
+ * under half of the inside, of the skin ring, or of the pixels along the outline valid.
+ * A device would ask the nurse to scan again; filling would give plausible numbers. */
+static int check_coverage(const uint8_t *raw, const uint8_t *mask, const uint8_t *gap, int w,
+                          int h, char *err, size_t errlen)
+{
+    size_t in = 0, in_ok = 0, ring = 0, ring_ok = 0, edge = 0, edge_ok = 0;
+    for (int j = 0; j < h; j++) {
+        for (int i = 0; i < w; i++) {
+            size_t k = (size_t)j * (size_t)w + (size_t)i;
+            if (mask[k] == PDE_WOUND_INSIDE) {
+                in++;
+                in_ok += raw[k];
+                bool border = i == 0 || j == 0 || i == w - 1 || j == h - 1 ||
+                              mask[k - 1] != PDE_WOUND_INSIDE || mask[k + 1] != PDE_WOUND_INSIDE ||
+                              mask[k - (size_t)w] != PDE_WOUND_INSIDE || mask[k + (size_t)w] != PDE_WOUND_INSIDE;
+                if (border) {
+                    edge++;
+                    edge_ok += raw[k];
+                }
+            } else if (mask[k] == PDE_WOUND_RING) {
+                ring++;
+                ring_ok += raw[k];
+                if (gap[k] == PDE_WOUND_RING) {
+                    edge++;
+                    edge_ok += raw[k];
+                }
+            }
+        }
+    }
+    if (2 * edge_ok < edge) {
+        snprintf(err, errlen, "no valid data along the outline (%.0f%% of it decoded, at least 50%% needed): scan again",
+                 edge ? 100.0 * (double)edge_ok / (double)edge : 0.0);
+        return PDE_EEMPTY;
+    }
+    if (2 * in_ok < in) {
+        snprintf(err, errlen, "too little of the wound decoded (%.0f%%, at least 50%% needed): scan again",
+                 in ? 100.0 * (double)in_ok / (double)in : 0.0);
+        return PDE_EEMPTY;
+    }
+    if (2 * ring_ok < ring) {
+        snprintf(err, errlen, "too little skin round the outline decoded (%.0f%%, at least 50%% needed): scan again",
+                 ring ? 100.0 * (double)ring_ok / (double)ring : 0.0);
+        return PDE_EEMPTY;
+    }
+    return 0;
+}
+
 static int margin_error(int rc, int where, const char *what, char *err, size_t errlen)
 {
     switch (rc) {
@@ -530,11 +578,21 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     int w = s->width, h = s->height;
     size_t n = (size_t)w * (size_t)h;
 
+    /* what was decoded, before anything is filled: the gates below judge it */
+    uint8_t *raw = malloc(n);
+    if (raw == NULL) {
+        snprintf(err, errlen, "out of memory");
+        return -12;
+    }
+    for (size_t k = 0; k < n; k++) {
+        raw[k] = finite_px(s, k);
+    }
     double t0 = now_ms();
     int rc = fill_holes(s, o.max_hole_px, NULL, &m->filled_px);
     m->t_fill = now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "hole filling failed: %s", pde_strerror(rc));
+        free(raw);
         return rc;
     }
 
@@ -542,11 +600,13 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     rc = take_margin(s, meta, &o, m, err, errlen);
     m->t_margin = now_ms() - t0;
     if (rc) {
+        free(raw);
         return rc;
     }
     pde_real *xy = malloc(2 * (size_t)m->margin_n * sizeof *xy);
     if (xy == NULL) {
         snprintf(err, errlen, "out of memory");
+        free(raw);
         return -12;
     }
     for (int i = 0; i < 2 * m->margin_n; i++) {
@@ -556,6 +616,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     rc = pde_wound_margin_check(xy, m->margin_n, w, h, &where);
     if (rc) {
         free(xy);
+        free(raw);
         return margin_error(rc, where, m->report.margin.automatic ? "proposed margin" : "outline",
                             err, errlen);
     }
@@ -574,6 +635,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         free(label);
         free(mwork);
         snprintf(err, errlen, "out of memory for the lid");
+        free(raw);
         return -12;
     }
     /* the skin just outside the margin is skipped (gap_px): its decoding is disturbed
@@ -587,6 +649,18 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         memset(gap, PDE_WOUND_OUTSIDE, n);
     }
     free(mwork);
+    if (rc == 0) {
+        rc = check_coverage(raw, m->mask, gap, w, h, err, errlen);
+        if (rc) {
+            free(xy);
+            free(label);
+            free(gap);
+            free(raw);
+            return rc;
+        }
+    }
+    free(raw);
+    raw = NULL;
     if (rc == 0) {
         int more = 0;
         rc = fill_holes(s, w * h, m->mask, &more);
