@@ -206,55 +206,100 @@ static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled
     return rc;
 }
 
-/* The skin round the margin, denoised: at every RING pixel, the value at the pixel of a
- * least-squares plane through the valid skin samples (not INSIDE) within radius r. A
- * plane keeps a tilted or gently curved skin unbiased where a mean would not (the
- * window is one-sided next to the wound). */
+/* z = a + b dx + c dy through the samples of one window, by the 3x3 normal equations;
+ * false when they are singular (too few or collinear samples). */
+static bool plane_fit(const double *dx, const double *dy, const double *z, const bool *use, int n,
+                      double abc[3])
+{
+    double A[3][4] = {{0}};
+    int used = 0;
+    for (int q = 0; q < n; q++) {
+        if (!use[q]) continue;
+        double r[3] = {1, dx[q], dy[q]};
+        for (int i = 0; i < 3; i++) {
+            for (int j = 0; j < 3; j++) A[i][j] += r[i] * r[j];
+            A[i][3] += r[i] * z[q];
+        }
+        used++;
+    }
+    if (used < 6) return false;
+    for (int c = 0; c < 3; c++) {
+        int piv = c;
+        for (int rr = c + 1; rr < 3; rr++) if (fabs(A[rr][c]) > fabs(A[piv][c])) piv = rr;
+        if (fabs(A[piv][c]) < 1e-9) return false;
+        for (int cc = 0; cc < 4; cc++) { double t = A[c][cc]; A[c][cc] = A[piv][cc]; A[piv][cc] = t; }
+        for (int rr = 0; rr < 3; rr++) {
+            if (rr == c) continue;
+            double f = A[rr][c] / A[c][c];
+            for (int cc = c; cc < 4; cc++) A[rr][cc] -= f * A[c][cc];
+        }
+    }
+    for (int i = 0; i < 3; i++) abc[i] = A[i][3] / A[i][i];
+    return true;
+}
+
+/* The skin round the margin, denoised and cleaned: at every clamping-ring pixel, the
+ * value at the pixel of a least-squares plane through the valid skin samples within
+ * radius r, refitted once without the samples off it by more than max(0.25 mm, 3 x its
+ * RMS). A plane keeps a tilted or gently curved skin unbiased where a mean would not
+ * (the window is one-sided next to the wound); the rejection drops wall or floor pixels
+ * that a trace or an oblique view puts in the ring, which would tilt the lid. */
 static void smooth_ring(const fw_scan *s, const uint8_t *mask, const uint8_t *gap, int r,
                         pde_real *out)
 {
     int w = s->width, h = s->height;
+    int cap = (2 * r + 1) * (2 * r + 1);
+    double *dx = malloc((size_t)cap * sizeof *dx), *dy = malloc((size_t)cap * sizeof *dy);
+    double *z = malloc((size_t)cap * sizeof *z);
+    bool *use = malloc((size_t)cap * sizeof *use);
+    if (!dx || !dy || !z || !use) {
+        free(dx); free(dy); free(z); free(use);
+        return; /* the raw ring stays */
+    }
     for (int j = 0; j < h; j++) {
         for (int i = 0; i < w; i++) {
             size_t k = (size_t)j * (size_t)w + (size_t)i;
             if (mask[k] != PDE_WOUND_RING || gap[k] != PDE_WOUND_OUTSIDE) {
                 continue;
             }
-            double S = 0, Sx = 0, Sy = 0, Sxx = 0, Sxy = 0, Syy = 0, Sz = 0, Sxz = 0, Syz = 0;
-            for (int dy = -r; dy <= r; dy++) {
-                int y = j + dy;
+            int n = 0;
+            for (int ddy = -r; ddy <= r; ddy++) {
+                int y = j + ddy;
                 if (y < 0 || y >= h) continue;
-                for (int dx = -r; dx <= r; dx++) {
-                    int x = i + dx;
+                for (int ddx = -r; ddx <= r; ddx++) {
+                    int x = i + ddx;
                     if (x < 0 || x >= w) continue;
                     size_t q = (size_t)y * (size_t)w + (size_t)x;
                     if (mask[q] == PDE_WOUND_INSIDE || gap[q] != PDE_WOUND_OUTSIDE || !isfinite(s->Z[q])) continue;
-                    double z = s->Z[q];
-                    S += 1; Sx += dx; Sy += dy; Sxx += dx * dx; Sxy += dx * dy; Syy += dy * dy;
-                    Sz += z; Sxz += dx * z; Syz += dy * z;
+                    dx[n] = ddx;
+                    dy[n] = ddy;
+                    z[n] = s->Z[q];
+                    use[n] = true;
+                    n++;
                 }
             }
-            if (S < 6) {
-                out[k] = s->Z[k];
-                continue;
+            double abc[3];
+            if (!plane_fit(dx, dy, z, use, n, abc)) {
+                continue; /* out[k] keeps the raw sample */
             }
-            /* solve the 3x3 normal equations for (a, b, c) of z = a + b dx + c dy */
-            double A[3][4] = {{S, Sx, Sy, Sz}, {Sx, Sxx, Sxy, Sxz}, {Sy, Sxy, Syy, Syz}};
-            bool ok = true;
-            for (int c = 0; c < 3 && ok; c++) {
-                int piv = c;
-                for (int rr = c + 1; rr < 3; rr++) if (fabs(A[rr][c]) > fabs(A[piv][c])) piv = rr;
-                if (fabs(A[piv][c]) < 1e-9) { ok = false; break; }
-                for (int cc = 0; cc < 4; cc++) { double t = A[c][cc]; A[c][cc] = A[piv][cc]; A[piv][cc] = t; }
-                for (int rr = 0; rr < 3; rr++) {
-                    if (rr == c) continue;
-                    double f = A[rr][c] / A[c][c];
-                    for (int cc = c; cc < 4; cc++) A[rr][cc] -= f * A[c][cc];
-                }
+            double ss = 0;
+            for (int q = 0; q < n; q++) {
+                double e = z[q] - (abc[0] + abc[1] * dx[q] + abc[2] * dy[q]);
+                ss += e * e;
             }
-            out[k] = ok ? (pde_real)(A[0][3] / A[0][0]) : s->Z[k];
+            double lim = fmax(0.25, 3.0 * sqrt(ss / n));
+            int kept = 0;
+            for (int q = 0; q < n; q++) {
+                use[q] = fabs(z[q] - (abc[0] + abc[1] * dx[q] + abc[2] * dy[q])) <= lim;
+                kept += use[q];
+            }
+            if (kept < n) {
+                plane_fit(dx, dy, z, use, n, abc);
+            }
+            out[k] = (pde_real)abc[0];
         }
     }
+    free(dx); free(dy); free(z); free(use);
 }
 
 /* Smooths the bed inside the margin: `steps` damped biharmonic averaging steps
