@@ -369,7 +369,8 @@ static int smooth_bed(fw_scan *s, const uint8_t *mask, int steps)
 }
 
 /* Refuses a scan whose decoded data (before any filling) do not support a measurement:
- * under half of the inside, of the skin ring, or of the pixels along the outline valid.
+ * under half of the inside or of the skin ring valid, or under a quarter of the pixels
+ * along the outline.
  * A device would ask the nurse to scan again; filling would give plausible numbers. */
 static int check_coverage(const uint8_t *raw, const uint8_t *mask, const uint8_t *gap, int w,
                           int h, char *err, size_t errlen)
@@ -398,11 +399,6 @@ static int check_coverage(const uint8_t *raw, const uint8_t *mask, const uint8_t
             }
         }
     }
-    if (2 * edge_ok < edge) {
-        snprintf(err, errlen, "no valid data along the outline (%.0f%% of it decoded, at least 50%% needed): scan again",
-                 edge ? 100.0 * (double)edge_ok / (double)edge : 0.0);
-        return PDE_EEMPTY;
-    }
     if (2 * in_ok < in) {
         snprintf(err, errlen, "too little of the wound decoded (%.0f%%, at least 50%% needed): scan again",
                  in ? 100.0 * (double)in_ok / (double)in : 0.0);
@@ -411,6 +407,13 @@ static int check_coverage(const uint8_t *raw, const uint8_t *mask, const uint8_t
     if (2 * ring_ok < ring) {
         snprintf(err, errlen, "too little skin round the outline decoded (%.0f%%, at least 50%% needed): scan again",
                  ring ? 100.0 * (double)ring_ok / (double)ring : 0.0);
+        return PDE_EEMPTY;
+    }
+    /* the rim is where hand motion and the wall's blur cost most pixels, so a quarter
+     * decoded along it is enough when the inside and the skin ring hold up */
+    if (4 * edge_ok < edge) {
+        snprintf(err, errlen, "no valid data along the outline (%.0f%% of it decoded, at least 25%% needed): scan again",
+                 edge ? 100.0 * (double)edge_ok / (double)edge : 0.0);
         return PDE_EEMPTY;
     }
     return 0;

@@ -5,7 +5,8 @@
  * measure (pdecore/wound), fit the PDE model (pdecore/model) and encode the record
  * (pdecore/record). The result fills a fw_report (fw/report.h).
  *
- * Refusals (the caller prints err and exits 1): under half the image decoded ("scan
+ * Refusals (the caller prints err and exits 1): under half the lit image, of the inside
+ * or of the skin ring round it decoded, or under a quarter along the outline ("scan
  * again"), no outline and no --auto-margin, an outline that crosses itself or leaves
  * the image, no valid data along the outline, an aim point not on skin, under half of
  * the inside with a valid bed.
