@@ -9,6 +9,7 @@
  * ("sim:limb-ulcer,seed=3" renders a simulated wound on the fly). Exit status: 0
  * success; 1 failure, with one line saying why; 2 usage error.
  */
+#include "fw/clock.h"
 #include "fw/measure.h"
 #include "fw/output.h"
 #include "fw/report.h"
@@ -62,13 +63,6 @@ static void device_spec(const char *capture, char *spec, size_t len)
     } else {
         snprintf(spec, len, "%s", capture);
     }
-}
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
 }
 
 static int cmp_double(const void *a, const void *b)
@@ -125,12 +119,12 @@ static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errl
     double td[16], tt[16];
     pde_sl_decoder *dec = malloc(sizeof *dec);
     for (int r = 0; rc == 0 && r < runs; r++) {
-        double t0 = now_ms();
+        double t0 = fw_now_ms();
         rc = pde_sl_init(dec, &cfg, work, need);
         if (rc == 0) {
             rc = pde_sl_fx_decode(dec, views, pats, n, s->x_q16, s->modulation, s->status);
         }
-        td[r] = now_ms() - t0;
+        td[r] = fw_now_ms() - t0;
         if (rc == 0) {
             rc = fw_scan_triangulate(s, dec, 0, err, errlen);
             tt[r] = s->triangulate_ms;
@@ -352,14 +346,14 @@ static int cmd_measure(int argc, char **argv)
         free(xy);
         return fail(capture, err);
     }
-    double t0 = now_ms();
+    double t0 = fw_now_ms();
     fw_scan s;
     int rc = fw_scan_run(&dev, NULL, &s, err, sizeof err);
     fw_measurement m;
     memset(&m, 0, sizeof m);
     if (rc == 0) {
         rc = fw_measure(&s, dev.capture, &mo, &m, err, sizeof err);
-        double total = now_ms() - t0;
+        double total = fw_now_ms() - t0;
         if (rc == 0) {
             snprintf(m.report.capture, sizeof m.report.capture, "%s", capture);
             rc = json ? fw_report_write_json(&m.report, stdout) : fw_report_write_text(&m.report, stdout);

@@ -214,19 +214,6 @@ typedef struct item {
     char dir[4300];        /* --suite: the capture directory */
 } item;
 
-/* The two poses of woundsim suite: a copy of host-sim/src/cli.c's suite_pose (static
- * there), so that a capture rendered here is the suite's; keep the two in step. */
-static void suite_pose(char pose, sim_scene *sc)
-{
-    if (pose == 'b') {
-        sc->pose.distance_mm = 140;
-        sc->pose.tilt_x_deg = 15;
-        sc->pose.tilt_y_deg = -12;
-        sc->pose.roll_deg = 25;
-        sc->pose.offset_mm[0] = 4;
-        sc->pose.offset_mm[1] = -3;
-    }
-}
 
 /* The items of `woundsim suite` (quick: its --quick set), noise seeds seed * 1000 + i, in
  * cmd_suite's order (host-sim/src/cli.c). */
@@ -434,7 +421,7 @@ static int prepare_scene(capture *c, const item *it, char *err, size_t errlen)
         snprintf(err, errlen, "'%s' is not a built-in scene", it->scene);
         return -1;
     }
-    suite_pose(it->pose, &c->sc);
+    sim_suite_pose(it->pose, &c->sc);
     if (sim_scene_prepare(&c->sc, inner, sizeof inner) != 0) {
         snprintf(err, errlen, "%s: %s", it->scene, inner);
         return -1;

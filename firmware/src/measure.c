@@ -1,6 +1,7 @@
 /*
  * Scan -> filled surface -> margin -> lid -> metrics -> model -> record -> report.
  */
+#include "fw/clock.h"
 #include "fw/measure.h"
 #include "pdecore/grid.h"
 #include "pdecore/model.h"
@@ -12,13 +13,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
-}
 
 fw_measure_opts fw_measure_defaults(void)
 {
@@ -635,18 +629,18 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     for (size_t k = 0; k < n; k++) {
         raw[k] = finite_px(s, k);
     }
-    double t0 = now_ms();
+    double t0 = fw_now_ms();
     int rc = fill_holes(s, o.max_hole_px, NULL, &m->filled_px);
-    m->t_fill = now_ms() - t0;
+    m->t_fill = fw_now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "hole filling failed: %s", pde_strerror(rc));
         free(raw);
         return rc;
     }
 
-    t0 = now_ms();
+    t0 = fw_now_ms();
     rc = take_margin(s, meta, &o, m, err, errlen);
-    m->t_margin = now_ms() - t0;
+    m->t_margin = fw_now_ms() - t0;
     if (rc) {
         free(raw);
         return rc;
@@ -670,7 +664,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     }
 
     /* the lid: Z of the skin ring, biharmonic across the inside */
-    t0 = now_ms();
+    t0 = fw_now_ms();
     m->mask = malloc(n);
     m->lid_X = malloc(n * sizeof *m->lid_X);
     m->lid_Y = malloc(n * sizeof *m->lid_Y);
@@ -771,14 +765,14 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
             m->lid_Y[k] = yn * m->lid_Z[k];
         }
     }
-    m->t_lid = now_ms() - t0;
+    m->t_lid = fw_now_ms() - t0;
     if (rc) {
         free(xy);
         return rc;
     }
 
     /* metrics */
-    t0 = now_ms();
+    t0 = fw_now_ms();
     pde_wound_input in;
     memset(&in, 0, sizeof in);
     pde_wound_surface bed = {s->X, s->Y, s->Z, w, h, w, 1};
@@ -804,7 +798,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         rc = pde_wound_measure(&in, work, wbytes, &wm);
     }
     free(work);
-    m->t_metrics = now_ms() - t0;
+    m->t_metrics = fw_now_ms() - t0;
     if (rc) {
         free(xy);
         if (rc == PDE_EEMPTY) {
@@ -843,18 +837,18 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     }
 
     /* the PDE model: Bloor-Wilson bed and lid patches on the lifted margin */
-    t0 = now_ms();
+    t0 = fw_now_ms();
     pde_model *model = calloc(1, sizeof *model);
     rc = model != NULL ? fit_model(s, m, xy, &o, model) : -12;
     free(xy);
-    m->t_model = now_ms() - t0;
+    m->t_model = fw_now_ms() - t0;
     bool have_model = rc == 0;
     if (!have_model) {
         fw_report_warn(r, "the PDE model could not be fitted to this wound; metrics are from the grid");
     }
 
     /* the record: metrics and the model's coefficients */
-    t0 = now_ms();
+    t0 = fw_now_ms();
     pde_record rec;
     memset(&rec, 0, sizeof rec);
     rec.margin_source = r->margin.automatic ? 1 : 0;
@@ -917,7 +911,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         r->model.record_rms_mm = NAN;
     }
     free(model);
-    m->t_record = now_ms() - t0;
+    m->t_record = fw_now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "the record could not be encoded: %s", pde_strerror(rc));
         return rc;

@@ -1,6 +1,7 @@
 /*
  * Session -> streaming decoder -> triangulation.
  */
+#include "fw/clock.h"
 #include "fw/scan.h"
 #include "fw/decode_sink.h"
 #include "hal/capture.h"
@@ -11,13 +12,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
-}
 
 fw_scan_opts fw_scan_defaults(void)
 {
@@ -81,7 +75,7 @@ int fw_scan_triangulate(fw_scan *s, const pde_sl_decoder *dec, double noise_dn, 
         return -12;
     }
     pde_tri t;
-    double t0 = now_ms();
+    double t0 = fw_now_ms();
     rc = pde_tri_init(&t, &s->rig, work, need);
     if (rc == 0) {
         pde_real k = 0, floor_px = 0;
@@ -92,7 +86,7 @@ int fw_scan_triangulate(fw_scan *s, const pde_sl_decoder *dec, double noise_dn, 
         rc = pde_tri_points_fx(&t, s->x_q16, s->modulation, k, floor_px, s->X, s->Y, s->Z,
                                s->sigma, &s->valid);
     }
-    s->triangulate_ms = now_ms() - t0;
+    s->triangulate_ms = fw_now_ms() - t0;
     free(work);
     if (rc) {
         snprintf(err, errlen, "triangulation failed: %s", pde_strerror(rc));
@@ -149,7 +143,7 @@ int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *s, char *err
                         s->rig.projector.height, s->white);
     {
         fw_sink sink = fw_decode_sink_ops(&ds);
-        double t0 = now_ms();
+        double t0 = fw_now_ms();
         rc = fw_session_run(&dev->camera, &dev->projector, patterns, n, &o.session, &sink,
                             &s->session, err, errlen);
         if (rc == 0) {
@@ -160,7 +154,7 @@ int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *s, char *err
                 snprintf(err, errlen, "decoding failed: %s", pde_strerror(rc));
             }
         }
-        s->decode_ms = now_ms() - t0;
+        s->decode_ms = fw_now_ms() - t0;
         memcpy(s->counts, ds.dec.counts, sizeof s->counts);
         if (rc == 0) {
             rc = fw_scan_triangulate(s, &ds.dec, o.noise_dn, err, errlen);

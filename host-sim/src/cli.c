@@ -617,17 +617,6 @@ typedef struct suite_item {
     char pose;
 } suite_item;
 
-static void suite_pose(char pose, sim_scene *sc)
-{
-    if (pose == 'b') {
-        sc->pose.distance_mm = 140;
-        sc->pose.tilt_x_deg = 15;
-        sc->pose.tilt_y_deg = -12;
-        sc->pose.roll_deg = 25;
-        sc->pose.offset_mm[0] = 4;
-        sc->pose.offset_mm[1] = -3;
-    }
-}
 
 static int cmd_suite(int argc, char **argv, FILE *out, FILE *errs)
 {
@@ -702,7 +691,7 @@ static int cmd_suite(int argc, char **argv, FILE *out, FILE *errs)
     for (int i = 0; i < n; i++) {
         sim_scene sc;
         sim_scene_builtin(items[i].scene, &sc);
-        suite_pose(items[i].pose, &sc);
+        sim_suite_pose(items[i].pose, &sc);
         if (cam_scale != 1.0) {
             scale_camera(&sc, cam_scale);
         }

@@ -843,3 +843,16 @@ int sim_scene_prepare(sim_scene *sc, char *err, size_t errlen)
     sc->d.prepared = true;
     return 0;
 }
+
+/* The poses of the validation suite (sim/scene.h). */
+void sim_suite_pose(char pose, sim_scene *sc)
+{
+    if (pose == 'b') {
+        sc->pose.distance_mm = 140;
+        sc->pose.tilt_x_deg = 15;
+        sc->pose.tilt_y_deg = -12;
+        sc->pose.roll_deg = 25;
+        sc->pose.offset_mm[0] = 4;
+        sc->pose.offset_mm[1] = -3;
+    }
+}

@@ -212,4 +212,9 @@ void sim_camera_dir_to_skin(const sim_scene *sc, const double dc[3], double ds[3
  * with depth in [h_lo, h_hi] and |s| <= s_ext (the ray-marching step bound). */
 double sim_param_speed(const sim_scene *sc, double h_lo, double h_hi, double s_ext);
 
+/* The validation suite's poses (woundsim suite, tools/accuracy): 'a' leaves the scene's
+ * default (facing at 150 mm); 'b' tilts it (140 mm, 15 deg about x, -12 about y, rolled
+ * 25 deg, offset 4/-3 mm). */
+void sim_suite_pose(char pose, sim_scene *sc);
+
 #endif
