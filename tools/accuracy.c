@@ -388,9 +388,12 @@ static int scene_truth_maps(capture *c, int noise, char *err, size_t errlen)
         snprintf(err, errlen, "out of memory");
         return -1;
     }
+    /* lit: hit, facing the projector, not in its shadow, and inside its image */
+    const double pw = c->sc.rig.projector.width - 0.5, ph = c->sc.rig.projector.height - 0.5;
     for (size_t k = 0; k < n; k++) {
         c->lit[k] = (g->flags[k] & (SIM_PX_HIT | SIM_PX_LIT)) == (SIM_PX_HIT | SIM_PX_LIT) &&
-                    isfinite(c->truth_z[k]);
+                    isfinite(c->truth_z[k]) && g->u[k] >= -0.5f && g->u[k] < pw &&
+                    g->v[k] >= -0.5f && g->v[k] < ph;
         c->wound[k] = (g->flags[k] & SIM_PX_WOUND) != 0;
     }
     sim_renderer_destroy(r);
@@ -1158,7 +1161,7 @@ static void depth_table(const item_result *irs, int n, FILE *md)
         cell_num(row[11], d->p99, 3, false);
         cellf(row[12], "%zu", d->outliers);
     }
-    tab_note(&t, "lit = the ray hits tissue lit by the projector (host-sim's geometry at the nominal "
+    tab_note(&t, "lit = the ray hits tissue that faces the projector, outside its shadow and inside its image (host-sim's geometry at the nominal "
                  "pose: the decodable surface); valid %% truth = of every pixel with a finite true depth. "
                  "Targets (issue 5): RMS <= 0.1 mm on plane at level 2, valid >= 98%% of the lit surface "
                  "('!' marks a miss). At level 3 the frames move about the nominal pose (0.3 mm RMS "

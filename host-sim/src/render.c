@@ -621,16 +621,14 @@ static void build_bin(float *T, int len, const float *V, int n, int b, const int
             int cl = (int)floor(lo + 0.5);
             double acc = (cl >= 0 && cl < n) ? V[cl] : 0.0;
             /* edges[k] = column c where the value changes between c-1 and c (x = c - 0.5) */
-            while (e0 < nedges && edges[e0] - 0.5 < lo) {
+            /* an edge at lo itself is already in acc: V[cl] is the value right of it */
+            while (e0 < nedges && edges[e0] - 0.5 <= lo) {
                 e0++;
             }
             for (int k = e0; k < nedges && edges[k] - 0.5 <= hi; k++) {
                 int c = edges[k];
                 double before = (c - 1 >= 0 && c - 1 < n) ? V[c - 1] : 0.0;
                 double after = (c >= 0 && c < n) ? V[c] : 0.0;
-                if (edges[k] - 0.5 < lo + 0.0) {
-                    continue;
-                }
                 /* acc already holds the value left of the window; add this step's share */
                 acc += (after - before) * Phi_fast((u - (c - 0.5)) * inv_sigma);
             }

@@ -233,6 +233,71 @@ static void test_level1_plane_decode_exact_three_sigma_from_boundaries(void **st
     check_decode(1, 2.5, 3);
 }
 
+/* Complementary patterns add up to white: the blur tables are linear in the pattern, so a
+ * Gray frame plus its inverse, and phase steps k and k + N/2, equal white + black at every
+ * pixel (noise off; each value rounded, so within 2 DN). A table sample that counts a
+ * stripe edge twice (or not at all) breaks this on whole columns. Level-2 optics (defocus,
+ * subsurface blur, specular highlights, texture) on the tilted, distorted plane. */
+static void test_complementary_patterns_sum_to_white_plus_black(void **state)
+{
+    sim_scene sc;
+    tilted_plane(&sc, 0.5);
+    sim_optics o;
+    assert_ok(sim_optics_level(2, &o));
+    o.read_noise_dn = 0;
+    o.e_per_dn = 0;
+    sim_renderer *r = sim_renderer_create(&sc, &o, NULL, 0);
+    assert_non_null(r);
+    pde_pattern pats[40];
+    int n = gray_full(pats, sc.rig.projector.width), pa[24], pb[24], npairs = 0;
+    for (int k = 2; k < n; k += 2) {
+        pa[npairs] = k;
+        pb[npairs++] = k + 1;
+    }
+    for (int k = 0; k < 4; k++) {
+        pde_pattern *q = &pats[n + k];
+        memset(q, 0, sizeof *q);
+        q->kind = PDE_PATTERN_PHASE;
+        q->period = 32;
+        q->steps = 4;
+        q->step = k;
+    }
+    for (int k = 0; k < 2; k++) {
+        pa[npairs] = n + k;
+        pb[npairs++] = n + k + 2;
+    }
+    n += 4;
+    const size_t np = (size_t)sc.rig.camera.width * sc.rig.camera.height;
+    uint16_t **f = render_set(r, pats, n, np, 5);
+    const int maxv = (1 << sc.sensor.bit_depth) - 1;
+    long checked = 0, bad = 0, first = -1, first_k = 0, first_d = 0;
+    for (int i = 0; i < npairs; i++) {
+        for (size_t p = 0; p < np; p++) {
+            int w = f[0][p], bl = f[1][p], x = f[pa[i]][p], y = f[pb[i]][p];
+            if (w >= maxv || x >= maxv || y >= maxv || w - bl < 50) {
+                continue;
+            }
+            checked++;
+            int d = x + y - w - bl;
+            if (d > 2 || d < -2) {
+                if (first < 0) {
+                    first = (long)p;
+                    first_k = pa[i];
+                    first_d = d;
+                }
+                bad++;
+            }
+        }
+    }
+    free_set(f, n);
+    sim_renderer_destroy(r);
+    if (bad != 0) {
+        fail_msg("%ld of %ld pixel pairs do not add up to white + black; first at pixel %ld of "
+                 "frame %d, off by %d DN (expected within 2)", bad, checked, first, first_k, first_d);
+    }
+    assert_true(checked > 100000);
+}
+
 /* ---- the sensor ---------------------------------------------------------------------------- */
 
 static void test_black_pattern_gives_black_level_and_overexposure_saturates(void **state)
@@ -733,6 +798,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_level0_plane_gray_decode_equals_pixel_centre_column),
         cmocka_unit_test(test_level1_plane_decode_exact_three_sigma_from_boundaries),
+        cmocka_unit_test(test_complementary_patterns_sum_to_white_plus_black),
         cmocka_unit_test(test_black_pattern_gives_black_level_and_overexposure_saturates),
         cmocka_unit_test(test_noise_variance_is_read_plus_shot_noise),
         cmocka_unit_test(test_bit_depth_scales_signal),
