@@ -448,6 +448,9 @@ static int take_margin(fw_scan *s, const hal_capture *meta, const fw_measure_opt
         p.aim_x = (pde_real)(m->has_aim ? m->aim[0] : (s->width - 1) / 2.0);
         p.aim_y = (pde_real)(m->has_aim ? m->aim[1] : (s->height - 1) / 2.0);
         p.window_half_px = 360;
+        /* the 720 px window spans a strongly curved limb or heel: a quadric skin leaves the
+         * dome's flanks "below the skin" and the region leaks (heel-ulcer: +97% area) */
+        p.skin_degree = 4;
         size_t bytes = 0;
         int rc = pde_wound_auto_workspace_size(&p, &bytes);
         if (rc) {

@@ -42,6 +42,7 @@ static char g_tmp[64]; /* the command-line tests' scratch directory */
 
 static scanned g_bowl = {.spec = "sim:bowl-plane,seed=1,noise=2"};
 static scanned g_limb = {.spec = "sim:limb-ulcer,seed=1,noise=2"};
+static scanned g_heel = {.spec = "sim:heel-ulcer,seed=1,noise=2"};
 
 static size_t scan_bytes(const fw_scan *s)
 {
@@ -118,6 +119,7 @@ static int teardown_group(void **state)
     (void)state;
     release(&g_bowl);
     release(&g_limb);
+    release(&g_heel);
     if (g_tmp[0] != '\0') {
         char cmd[160];
         snprintf(cmd, sizeof cmd, "rm -rf '%s'", g_tmp);
@@ -312,6 +314,31 @@ static void test_auto_margin_refuses_an_aim_point_on_healthy_skin(void **s)
     mo.auto_margin = true;
     expect_refusal(c, cp, &mo, "no wound");
     free(cp);
+}
+
+/* The automatic margin on a heel, a dome strongly curved across the whole search window:
+ * the proposal must hug the true margin (area and perimeter within 2%), not leak onto
+ * the skin of the dome's flanks. */
+static void test_auto_margin_on_a_heel_follows_the_true_margin(void **s)
+{
+    (void)s;
+    scanned *c = get(&g_heel);
+    fw_measure_opts mo = fw_measure_defaults();
+    mo.auto_margin = true;
+    fw_measurement m;
+    char err[512] = "";
+    int rc = fw_measure(&c->scan, c->dev.capture, &mo, &m, err, sizeof err);
+    if (rc != 0) {
+        fail_msg("%s: the automatic margin was refused (%d): %s", c->spec, rc, err);
+    }
+    const hal_truth_metrics *t = &c->dev.capture->truth;
+    print_message("%s auto: area %.1f (true %.1f), perimeter %.2f (true %.2f) mm\n", c->spec,
+                  m.report.m.area_mm2, t->area_mm2, m.report.m.perimeter_mm, t->perimeter_mm);
+    assert_true(m.report.margin.automatic);
+    double area = m.report.m.area_mm2, perim = m.report.m.perimeter_mm;
+    fw_measurement_free(&m);
+    assert_rel(area, t->area_mm2, 0.02, 1.0);
+    assert_rel(perim, t->perimeter_mm, 0.02, 1.0);
 }
 
 static void test_no_valid_pixels_along_the_outline_is_refused(void **s)
@@ -572,6 +599,7 @@ int main(void)
         cmocka_unit_test(test_outline_that_leaves_the_image_is_refused),
         cmocka_unit_test(test_auto_margin_refuses_an_aim_point_off_the_skin),
         cmocka_unit_test(test_auto_margin_refuses_an_aim_point_on_healthy_skin),
+        cmocka_unit_test(test_auto_margin_on_a_heel_follows_the_true_margin),
         cmocka_unit_test(test_no_valid_pixels_along_the_outline_is_refused),
         cmocka_unit_test(test_capture_under_half_valid_is_refused),
         cmocka_unit_test(test_cli_measure_json_is_the_report_object),
