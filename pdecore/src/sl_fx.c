@@ -1,8 +1,10 @@
 /*
  * Structured-light decoder, integer path: the streaming feed (frames read in place, a
  * few bytes of state per pixel) and the fixed-point finish (table atan2, Q16.16
- * positions). No floating point at all: the Cortex-M0+ object is checked for soft-float
- * calls by `make check-symbols`.
+ * positions). No floating point, except that where the standard layout's finish runs in
+ * vectors (SSE2/NEON only) the atan2's one division is an IEEE double division, exact
+ * for its operands (see fx_block_std_k). The Cortex-M0+ object is checked for
+ * soft-float calls by `make check-symbols`.
  *
  * The feed works on blocks of SL_BLK pixels of one row, reading Y8 and Y16 rows in place
  * and unpacking a packed row's block into a small array, in loops of a constant trip
@@ -702,6 +704,9 @@ typedef int32_t sl_v4 __attribute__((vector_size(16)));
 typedef uint32_t sl_u4 __attribute__((vector_size(16)));
 typedef uint16_t sl_h4 __attribute__((vector_size(8)));
 typedef int16_t sl_s4 __attribute__((vector_size(8)));
+typedef int32_t sl_i2 __attribute__((vector_size(8)));
+typedef double sl_d2 __attribute__((vector_size(16)));
+typedef uint8_t sl_b4 __attribute__((vector_size(4)));
 #define SL_PENDING 255
 
 /* The standard layout, where the finish vectorises: 4 steps in 16-bit sums, a 16-bit
@@ -719,55 +724,78 @@ SL_INLINE sl_v4 sel(sl_v4 m, sl_v4 a, sl_v4 b)
     return (m & a) | (~m & b);
 }
 
-/* the status of the first failed check, by the position of the lowest set bit of the
- * block's check word (bit 7 always set: valid) */
-static const uint8_t sl_first_fail[8] = {PDE_SL_SATURATED, PDE_SL_SHADOW, PDE_SL_INCONSISTENT,
-                                         PDE_SL_SHADOW, PDE_SL_INCONSISTENT, SL_PENDING,
-                                         PDE_SL_OUTSIDE, PDE_SL_VALID};
-
-/* pixels i0..i0+SL_BLK-1: x, modulation, status, Gray block */
-static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint32_t *restrict mo,
-                         uint8_t *restrict so, uint32_t *restrict ko)
+SL_INLINE sl_v4 splat(int32_t v)
 {
-    /* fx_atan2 in three steps, the same arithmetic: the octant reduction in vectors, the
-     * division and the tables in scalar code, the octant's reconstruction in vectors
-     * (in the main loop) */
-    uint32_t th[SL_BLK], cs[SL_BLK], hi[SL_BLK], lo[SL_BLK];
-    int32_t oct[SL_BLK], bits[SL_BLK];
+    return (sl_v4){v, v, v, v};
+}
+
+/* Pixels i0..i0+SL_BLK-1 of the standard layout: x, modulation and status written, the
+ * counts and the direction check added to t; prev, xp, kp carry the row's last pixel
+ * (as fx_tally). L (the lowest Gray bit) and rsh (the residual's shift, -1: multiply) are
+ * constants where the caller can make them so. */
+SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
+                              uint16_t *restrict mo, uint8_t *restrict so, sl_tally *t,
+                              bool *prev, int32_t *xp, uint32_t *kp, const int L, const int rsh)
+{
+    /* fx_atan2 in three steps, the same arithmetic: the octant reduction and the
+     * division in vectors, the tables in scalar code, the octant's reconstruction in
+     * vectors (in the main loop) */
+    uint32_t th[SL_BLK], tq[SL_BLK];
+    int32_t cs[SL_BLK], hi[SL_BLK], oct[SL_BLK], num[SL_BLK], den[SL_BLK];
     for (int i = 0; i < SL_BLK; i += 4) {
         sl_s4 cq, sq;
         __builtin_memcpy(&cq, f->c16 + i0 + (size_t)i, 8);
         __builtin_memcpy(&sq, f->s16 + i0 + (size_t)i, 8);
         const sl_v4 cx = __builtin_convertvector(cq, sl_v4), sy = __builtin_convertvector(sq, sl_v4);
-        const sl_v4 ax = sel(cx < 0, -cx, cx), ay = sel(sy < 0, -sy, sy);
+        const sl_v4 mx = cx >> 31, my = sy >> 31;
+        const sl_v4 ax = (cx ^ mx) - mx, ay = (sy ^ my) - my;
         const sl_v4 swap = ay > ax;
-        const sl_v4 h = sel(swap, ay, ax), l = sel(swap, ax, ay);
-        const sl_v4 o = (swap & 1) | ((cx < 0) & 2) | ((sy < 0) & 4) | ((h == 0) & 8);
+        const sl_v4 h = sel(swap, ay, ax), l = (ax ^ ay) ^ h;
+        const sl_v4 zero = h == 0;
+        /* the octant as masks: bit 0 swap, 1 x < 0, 2 y < 0, 3 hi = 0 */
+        const sl_v4 o = (swap & 1) | (mx & 2) | (my & 4) | (zero & 8);
+        const sl_v4 d = h - zero, n = (l << 16) + (h >> 1);
         __builtin_memcpy(hi + i, &h, 16);
-        __builtin_memcpy(lo + i, &l, 16);
         __builtin_memcpy(oct + i, &o, 16);
+        __builtin_memcpy(num + i, &n, 16);
+        __builtin_memcpy(den + i, &d, 16);
+    }
+    /* t = ((lo << 16) + hi / 2) / hi by IEEE double division, 2 lanes at a time: the
+     * numerator (< 2^31) and hi (< 2^15) are exact, the rounded quotient (< 2^17) is
+     * within 2^-36 of the exact one, and a quotient that is not an integer lies at
+     * least 1/hi > 2^-15 below the next integer, so truncation gives the integer
+     * quotient bit for bit (hi = 0: lo = 0, divided by 1) */
+    for (int i = 0; i < SL_BLK; i += 2) {
+        sl_i2 n2, d2;
+        __builtin_memcpy(&n2, num + i, 8);
+        __builtin_memcpy(&d2, den + i, 8);
+        const sl_i2 q2 = __builtin_convertvector(__builtin_convertvector(n2, sl_d2) /
+                                                 __builtin_convertvector(d2, sl_d2), sl_i2);
+        __builtin_memcpy(tq + i, &q2, 8);
     }
     for (int i = 0; i < SL_BLK; i++) {
-        uint32_t h = hi[i] ? hi[i] : 1u;
-        uint32_t t = ((lo[i] << 16) + h / 2u) / h;
-        uint32_t idx = t >> 8, fr = t & 255u;
+        uint32_t tt = tq[i];
+        uint32_t idx = tt >> 8, fr = tt & 255u;
         uint32_t a = sl_atan_tab[idx];
         if (idx < 256u) {
             a += ((sl_atan_tab[idx + 1u] - a) * fr + 128u) >> 8;
         }
         th[i] = a;
-        cs[i] = (hi[i] * sl_mag_tab[(t + 128u) >> 8] + 16384u) >> 15;
+        cs[i] = (int32_t)(((uint32_t)hi[i] * sl_mag_tab[(tt + 128u) >> 8] + 16384u) >> 15);
     }
-    const int L = f->low_bit;
-    const int32_t P = f->period_q16, half = P >> 1, gm = (int32_t)f->gmask;
+    const int32_t P = (int32_t)1 << (L + 17), half = P >> 1, gm = (int32_t)f->gmask;
     const int32_t minc = (int32_t)f->min_contrast, minm = (int32_t)f->min_modulation;
     const int32_t res = (int32_t)f->residual_q8, slack = 2 * minm; /* N min_mod / 2 */
-    const bool pow2 = (res & (res - 1)) == 0 && res <= 256 && res > 0;
-    const int rsh = pow2 ? 8 - __builtin_ctz((unsigned)res) : 0;
     const int32_t cmid = (int32_t)((((1u << L) - 1u) << 15));
     const int32_t xhi = (f->proj_width << 16) - 32768;
     const int32_t last = ((int32_t)1 << (L + f->gray_bits)) - 1;
     const uint32_t rnd = 1u << (14 - L);
+    /* x, Gray block and status of each pixel, behind the row's previous pixel */
+    int32_t xs[SL_BLK + 4], ks[SL_BLK + 4], ss[SL_BLK + 4];
+    xs[3] = *xp;
+    ks[3] = (int32_t)*kp;
+    ss[3] = *prev ? PDE_SL_VALID : PDE_SL_SHADOW;
+    sl_v4 pending = {0};
     for (int i = 0; i < SL_BLK; i += 4) {
         sl_h4 h;
         sl_s4 q;
@@ -782,18 +810,20 @@ static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint3
         __builtin_memcpy(&a, th + i, 16);
         __builtin_memcpy(&o, oct + i, 16);
         /* the angle out of its octant (binary angle, 2^32 = a turn) */
-        a = sel((o & 1) != 0, (sl_v4){1 << 30, 1 << 30, 1 << 30, 1 << 30} - a, a);
-        a = sel((o & 2) != 0, (sl_v4)((sl_u4){1u << 31, 1u << 31, 1u << 31, 1u << 31} - (sl_u4)a), a);
-        a = sel((o & 4) != 0, (sl_v4)((sl_u4){0} - (sl_u4)a), a);
-        const sl_v4 zero = (o & 8) != 0;
-        a &= ~zero;
+        /* (a ^ m) - m is -a where m = -1; the same for 2^30 - a and 2^31 - a mod 2^32 */
+        const sl_v4 m1 = (o << 31) >> 31, m2 = (o << 30) >> 31, m4 = (o << 29) >> 31;
+        const sl_v4 zero = (o << 28) >> 31;
+        sl_u4 au = (((sl_u4)a ^ (sl_u4)m1) - (sl_u4)m1) + ((sl_u4)m1 & (1u << 30));
+        au = ((au ^ (sl_u4)m2) - (sl_u4)m2) + ((sl_u4)m2 & (1u << 31));
+        au = (au ^ (sl_u4)m4) - (sl_u4)m4;
+        a = (sl_v4)au & ~zero;
         csv &= ~zero;
         const sl_v4 g = w & gm, weak = (w >> SL_C16_WS) & gm, flag = (w >> SL_C16_FLAG) & 1;
         const sl_v4 amp = (csv + 1) >> 1;
         const sl_v4 ra = sel(r < 0, -r, r);
         const sl_v4 c1 = ref == 0xFFFF, c2 = ref < minc, c3 = flag != 0, c4 = amp < minm;
         const sl_v4 c5 = amp > (ref >> 1) + (ref >> 3) + minc;
-        const sl_v4 rhs = pow2 ? csv >> rsh : (csv * res) >> 8;
+        const sl_v4 rhs = rsh >= 0 ? csv >> rsh : (csv * res) >> 8;
         const sl_v4 c6 = ra > rhs + slack;
         /* the phase in Q16.16 px, the Gray block, the period nearest to its centre */
         sl_v4 x = (sl_v4)(((sl_u4)a + rnd) >> (15 - L)) - 32768;
@@ -808,80 +838,91 @@ static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint3
         x += (d <= -half) & P;
         sl_v4 col = (x + 32768) >> 16;
         col &= ~(col < 0);
-        col = sel(col > last, (sl_v4){last, last, last, last}, col);
+        col = sel(col > last, splat(last), col);
         const sl_v4 expect = ((col >> L) ^ (col >> (L + 1))) & gm;
         const sl_v4 need = ((expect ^ g) | weak) != 0;
         const sl_v4 outside = (x < -32768) | (x >= xhi);
-        const sl_v4 b = (c1 & 1) | (c2 & 2) | (c3 & 4) | (c4 & 8) | ((c5 | c6) & 16) | (need & 32) |
-                        (outside & 64);
+        /* the first failed check (need: the Gray bits get the scalar check below) */
+        sl_v4 st = outside & PDE_SL_OUTSIDE;
+        st = sel(need, splat(SL_PENDING), st);
+        st = sel(c5 | c6, splat(PDE_SL_INCONSISTENT), st);
+        st = sel(c4, splat(PDE_SL_SHADOW), st);
+        st = sel(c3, splat(PDE_SL_INCONSISTENT), st);
+        st = sel(c2, splat(PDE_SL_SHADOW), st);
+        st = sel(c1, splat(PDE_SL_SATURATED), st);
+        pending |= st == SL_PENDING;
         const sl_v4 mod = sel(c1 | c2 | c3, sel(c1, (sl_v4){0}, ref >> 1), amp);
-        __builtin_memcpy(xo + i, &x, 16);
-        __builtin_memcpy(mo + i, &mod, 16);
-        __builtin_memcpy(ko + i, &k, 16);
-        __builtin_memcpy(bits + i, &b, 16);
+        const sl_h4 m16 = __builtin_convertvector(mod, sl_h4);
+        __builtin_memcpy(xs + 4 + i, &x, 16);
+        __builtin_memcpy(ks + 4 + i, &k, 16);
+        __builtin_memcpy(ss + 4 + i, &st, 16);
+        __builtin_memcpy(mo + i, &m16, 8);
     }
-    /* the statuses; the Gray bits that disagree with x or were weak get the scalar check */
-    for (int i = 0; i < SL_BLK; i++) {
-        int st = sl_first_fail[__builtin_ctz((unsigned)bits[i] | 128u)];
-        if (st == SL_PENDING) {
-            uint32_t w = f->code16[i0 + (size_t)i];
-            st = sl_check_bits(f, w & f->gmask, (w >> SL_C16_WS) & f->gmask, xo[i]);
-            if (st == PDE_SL_VALID && (bits[i] & 64) != 0) {
-                st = PDE_SL_OUTSIDE;
+    if ((pending[0] | pending[1] | pending[2] | pending[3]) != 0) {
+        for (int i = 0; i < SL_BLK; i++) {
+            if (ss[4 + i] == SL_PENDING) {
+                uint32_t w = f->code16[i0 + (size_t)i];
+                int st = sl_check_bits(f, w & f->gmask, (w >> SL_C16_WS) & f->gmask, xs[4 + i]);
+                if (st == PDE_SL_VALID && !sl_inside(f, xs[4 + i])) {
+                    st = PDE_SL_OUTSIDE;
+                }
+                ss[4 + i] = st;
             }
         }
-        so[i] = (uint8_t)st;
-        xo[i] = st == PDE_SL_VALID ? xo[i] : PDE_SL_X_INVALID;
     }
-}
-
-/* fx_tally for a full block, the direction check in vectors (neighbour against
- * neighbour through arrays shifted by one, the carried last pixel in front) */
-static void fx_tally_block(sl_tally *t, const uint8_t *st, const int32_t *x, const uint32_t *k,
-                           bool *prev, int32_t *xp, uint32_t *kp)
-{
-    int32_t xs[SL_BLK + 4], ks[SL_BLK + 4], vs[SL_BLK + 4];
-    xs[3] = *xp;
-    ks[3] = (int32_t)*kp;
-    vs[3] = *prev ? -1 : 0;
-    for (int i = 0; i < SL_BLK; i++) {
-        xs[4 + i] = x[i];
-        ks[4 + i] = (int32_t)k[i];
-        vs[4 + i] = st[i] == PDE_SL_VALID ? -1 : 0;
-    }
-    sl_v4 din = {0}, nin = {0}, dcr = {0}, ncr = {0}, nv = {0};
+    /* the outputs, the counts and the direction check (neighbour against neighbour
+     * through the arrays shifted by one) */
+    sl_v4 din = {0}, nin = {0}, dcr = {0}, ncr = {0}, n[7] = {{0}};
+    _Static_assert(PDE_SL_NSTATUS == 7, "one count per status");
     for (int i = 0; i < SL_BLK; i += 4) {
-        sl_v4 a, ap, ka, kq, va, vq;
-        __builtin_memcpy(&a, xs + 4 + i, 16);
-        __builtin_memcpy(&ap, xs + 3 + i, 16);
-        __builtin_memcpy(&ka, ks + 4 + i, 16);
+        sl_v4 x, xq, k, kq, s, sq;
+        __builtin_memcpy(&x, xs + 4 + i, 16);
+        __builtin_memcpy(&xq, xs + 3 + i, 16);
+        __builtin_memcpy(&k, ks + 4 + i, 16);
         __builtin_memcpy(&kq, ks + 3 + i, 16);
-        __builtin_memcpy(&va, vs + 4 + i, 16);
-        __builtin_memcpy(&vq, vs + 3 + i, 16);
-        const sl_v4 both = va & vq, same = ka == kq;
-        din += both & same & ((a < ap) - (a > ap));
-        nin -= both & same & (a != ap);
-        dcr += both & ~same & ((ka < kq) - (ka > kq));
+        __builtin_memcpy(&s, ss + 4 + i, 16);
+        __builtin_memcpy(&sq, ss + 3 + i, 16);
+        const sl_v4 va = s == PDE_SL_VALID, both = va & (sq == PDE_SL_VALID), same = k == kq;
+        din += both & same & ((x < xq) - (x > xq));
+        nin -= both & same & (x != xq);
+        dcr += both & ~same & ((k < kq) - (k > kq));
         ncr -= both & ~same;
-        nv -= va;
+        n[0] -= s == 0; /* written out: the counts stay in registers */
+        n[1] -= s == 1;
+        n[2] -= s == 2;
+        n[3] -= s == 3;
+        n[4] -= s == 4;
+        n[5] -= s == 5;
+        n[6] -= s == 6;
+        const sl_v4 xv = sel(va, x, splat(PDE_SL_X_INVALID));
+        const sl_b4 s8 = __builtin_convertvector(s, sl_b4);
+        __builtin_memcpy(xo + i, &xv, 16);
+        __builtin_memcpy(so + i, &s8, 4);
     }
-    uint32_t h[4][PDE_SL_NSTATUS] = {{0}};
-    for (int i = 0; i < SL_BLK; i++) {
-        if (st[i] != PDE_SL_VALID) {
-            h[i & 3][st[i]]++;
-        }
+    for (int j = 0; j < PDE_SL_NSTATUS; j++) {
+        t->counts[j] += (uint32_t)(n[j][0] + n[j][1] + n[j][2] + n[j][3]);
     }
-    for (int s = 1; s < PDE_SL_NSTATUS; s++) {
-        t->counts[s] += h[0][s] + h[1][s] + h[2][s] + h[3][s];
-    }
-    t->counts[PDE_SL_VALID] += (uint32_t)(nv[0] + nv[1] + nv[2] + nv[3]);
     t->dir_in += din[0] + din[1] + din[2] + din[3];
     t->n_in += (uint32_t)(nin[0] + nin[1] + nin[2] + nin[3]);
     t->dir_cross += dcr[0] + dcr[1] + dcr[2] + dcr[3];
     t->n_cross += (uint32_t)(ncr[0] + ncr[1] + ncr[2] + ncr[3]);
-    *prev = vs[3 + SL_BLK] != 0;
+    *prev = ss[3 + SL_BLK] == PDE_SL_VALID;
     *xp = xs[3 + SL_BLK];
     *kp = (uint32_t)ks[3 + SL_BLK];
+}
+
+/* fx_block_std_k with the standard set's constants (L = 4, residual 1/4) folded in */
+static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint16_t *restrict mo,
+                         uint8_t *restrict so, sl_tally *t, bool *prev, int32_t *xp, uint32_t *kp)
+{
+    const int32_t res = (int32_t)f->residual_q8;
+    const bool pow2 = (res & (res - 1)) == 0 && res <= 256 && res > 0;
+    const int rsh = pow2 ? 8 - __builtin_ctz((unsigned)res) : -1;
+    if (f->low_bit == 4 && rsh == 2) {
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 4, 2);
+    } else {
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh);
+    }
 }
 #endif
 
@@ -896,19 +937,11 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     size_t i = i0;
 #if SL_SIMD
     if (fx_std(f)) {
-        uint32_t m[SL_BLK], k[SL_BLK];
+        uint16_t m[SL_BLK];
         uint8_t st[SL_BLK];
         for (; i + SL_BLK <= i1; i += SL_BLK) {
-            fx_block_std(f, i, x_q16 + i, m, st, k);
-            if (modulation != NULL) {
-                for (int j = 0; j < SL_BLK; j++) {
-                    modulation[i + (size_t)j] = (uint16_t)(m[j] > 65535u ? 65535u : m[j]);
-                }
-            }
-            if (status != NULL) {
-                pde_memcpy(status + i, st, SL_BLK);
-            }
-            fx_tally_block(t, st, x_q16 + i, k, &prev, &xp, &kp);
+            fx_block_std(f, i, x_q16 + i, modulation != NULL ? modulation + i : m,
+                         status != NULL ? status + i : st, t, &prev, &xp, &kp);
         }
     }
 #endif

@@ -72,7 +72,8 @@
  * 3e-6 P in general; the tests allow 2e-3 px), and they give the same status except
  * where a threshold is met to the last bit (none in the tests' captures).
  * On SSE2/NEON targets the feed and, for the standard layout, the finish run in GCC
- * vector extensions; the scalar code elsewhere gives the same bits.
+ * vector extensions (there the atan2's division is an IEEE double division, which is
+ * exact for its operands); the scalar code elsewhere gives the same bits.
  *
  * Every function returns 0 or a negative PDE_E* code.
  */
