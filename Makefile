@@ -190,6 +190,13 @@ $(B)/bench/%: bench/%.c $(HOSTED_OBJS) $(B)/host-double/libpdecore.a $(B)/host-f
 	$(call say,BENCH $@)$(HOSTCC) -O2 -g -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE $(HOSTED_INC) -Ibench $< -o $@ \
 	  $(HOSTED_OBJS) $(B)/host-double/libpdecore.a $(HOSTED_LIBS)
 
+# bench_decode again in the device's precision (pdecore float; it links no hosted module)
+BENCH_BINS += $(B)/bench/bench_decode_float
+$(B)/bench/bench_decode_float: bench/bench_decode.c $(B)/host-float/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,BENCH $@)$(HOSTCC) -O2 -g -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE -DPDE_REAL_FLOAT $(HOSTED_INC) -Ibench $< -o $@ \
+	  $(B)/host-float/libpdecore.a -lm
+
 bench: $(BENCH_BINS) $(PROGRAMS)
 	@for b in $(BENCH_BINS); do $$b || exit 1; done
 

@@ -9,10 +9,17 @@
  *   decode_1280x800_<format>               decode only, per pixel format
  *   decode_1280x800_real_reference         the pde_real finish (pde_atan2 per pixel)
  *   plain_read_1280x800x18                 summing the frames' 16-bit words
+ * decode_ms is the decoder's part of median_ms (each a median on its own), feed_ms the
+ * 18 pde_sl_feed of the streaming line (0 elsewhere), triangulate_ms the rest.
  * ratio_to_plain_read is the time over the plain read of the same frames; ns_per_pixel_frame
  * is the time over width x height x frames; vs_opencv is DESIGN.md's 13.9 ns per pixel per
  * image for OpenCV's Gray-code getProjPixel over ns_per_pixel_frame. cpu_median_ms is the
  * median of the thread's CPU time, which a machine shared with other jobs inflates less.
+ *
+ * Built a second time with -DPDE_REAL_FLOAT against the float pdecore (the device's
+ * precision; build/bench/bench_decode_float), it prints the three decode + triangulate
+ * lines again with the suffix _float: the decoder is integer and the same, the
+ * triangulation writes float X, Y, Z, sigma (half the bytes of the double build's).
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -158,8 +165,10 @@ static void teardown(pipeline *p)
 
 enum { MODE_BANDED, MODE_STREAMING, MODE_DECODE_ONLY, MODE_REAL };
 
-/* one run; returns the total ms and the decode part in *dec_ms, the CPU time in *cpu */
-static double run(pipeline *p, capture *c, int mode, double *dec_ms, size_t *valid, double *cpu)
+/* one run; returns the total ms and the decode part in *dec_ms (of which the feed in
+ * *feed_ms when streaming), the CPU time in *cpu */
+static double run(pipeline *p, capture *c, int mode, double *dec_ms, double *feed_ms,
+                  size_t *valid, double *cpu)
 {
     double c0 = cpu_ms();
     double t0 = now_ms();
@@ -172,6 +181,7 @@ static double run(pipeline *p, capture *c, int mode, double *dec_ms, size_t *val
         for (int k = 0; k < c->n && !err; k++) {
             err = pde_sl_feed(&p->dec, &c->frames[k], &c->pats[k]);
         }
+        *feed_ms = now_ms() - t0;
         if (!err) {
             err = mode == MODE_REAL ? pde_sl_finish(&p->dec, p->xr, NULL, p->st)
                                     : pde_sl_fx_finish(&p->dec, p->x, p->mod, p->st);
@@ -215,25 +225,32 @@ static double plain_read(const capture *c)
 
 static void report(const char *name, pipeline *p, capture *c, int mode, double read_ms)
 {
-    double tot[RUNS], dec[RUNS], cpu[RUNS];
+    double tot[RUNS], dec[RUNS], feed[RUNS] = {0}, cpu[RUNS];
     size_t valid = 0;
-    run(p, c, mode, &dec[0], &valid, &cpu[0]); /* warm-up */
+    run(p, c, mode, &dec[0], &feed[0], &valid, &cpu[0]); /* warm-up */
     for (int r = 0; r < RUNS; r++) {
-        tot[r] = run(p, c, mode, &dec[r], &valid, &cpu[r]);
+        tot[r] = run(p, c, mode, &dec[r], &feed[r], &valid, &cpu[r]);
     }
     double mt = median(tot, RUNS), md = median(dec, RUNS), mc = median(cpu, RUNS);
+    double mf = median(feed, RUNS);
     double npf = mt * 1e6 / ((double)W * H * c->n);
     printf("{\"bench\": \"%s\", \"median_ms\": %.3f, \"ns_per_pixel_frame\": %.4f, "
-           "\"ratio_to_plain_read\": %.2f, \"decode_ms\": %.3f, \"triangulate_ms\": %.3f, "
+           "\"ratio_to_plain_read\": %.2f, \"decode_ms\": %.3f, \"feed_ms\": %.3f, \"triangulate_ms\": %.3f, "
            "\"min_ms\": %.3f, \"cpu_median_ms\": %.3f, \"runs\": %d, \"frames\": %d, "
            "\"valid_fraction\": %.4f, \"state_bytes_per_pixel\": %d, \"vs_opencv\": %.1f}\n",
-           name, mt, npf, mt / read_ms, md, mt - md, tot[0], mc, RUNS, c->n,
+           name, mt, npf, mt / read_ms, md, mf, mt - md, tot[0], mc, RUNS, c->n,
            (double)valid / ((double)W * H), pde_sl_state_bytes(&(pde_sl_config){
                .width = W, .height = H, .bit_depth = c->s.bits, .proj_width = 1024,
                .proj_height = 768, .patterns = c->pats, .count = c->n}),
            13.9 / npf);
     fflush(stdout);
 }
+
+#ifdef PDE_REAL_FLOAT
+#define SUFFIX "_float"
+#else
+#define SUFFIX ""
+#endif
 
 int main(void)
 {
@@ -242,20 +259,25 @@ int main(void)
     synthesise(&c, 0, PDE_SL_Y16, 10);
     double read_ms = plain_read(&c);
     setup(&p, &c);
-    report("decode_triangulate_1280x800", &p, &c, MODE_BANDED, read_ms);
-    report("decode_triangulate_1280x800_streaming", &p, &c, MODE_STREAMING, read_ms);
+    report("decode_triangulate_1280x800" SUFFIX, &p, &c, MODE_BANDED, read_ms);
+    report("decode_triangulate_1280x800_streaming" SUFFIX, &p, &c, MODE_STREAMING, read_ms);
+#ifndef PDE_REAL_FLOAT
     report("decode_1280x800_y16", &p, &c, MODE_DECODE_ONLY, read_ms);
     report("decode_1280x800_real_reference", &p, &c, MODE_REAL, read_ms);
     printf("{\"bench\": \"plain_read_1280x800x18\", \"median_ms\": %.3f, \"ns_per_pixel_frame\": "
            "%.4f, \"ratio_to_plain_read\": 1.00}\n", read_ms, read_ms * 1e6 / ((double)W * H * c.n));
+#endif
     teardown(&p);
     release(&c);
 
     synthesise(&c, 1, PDE_SL_Y16, 10);
     setup(&p, &c);
-    report("decode_triangulate_1280x800_distorted", &p, &c, MODE_BANDED, read_ms);
+    report("decode_triangulate_1280x800_distorted" SUFFIX, &p, &c, MODE_BANDED, read_ms);
     teardown(&p);
     release(&c);
+#ifdef PDE_REAL_FLOAT
+    return 0;
+#endif
 
     static const struct { pde_sl_pixfmt f; int bits; const char *name; } fmts[] = {
         {PDE_SL_Y8, 8, "decode_1280x800_y8"}, {PDE_SL_Y10P, 10, "decode_1280x800_raw10"}};
