@@ -3,7 +3,11 @@
  * target <= 50 ms, median): a host-sim capture is written to a scratch directory, then
  * each run reads the manifest, replays the frames through the HAL into the streaming
  * decoder (fw_scan_run), measures (fw_measure) and writes the JSON report. Prints one
- * JSON line per capture with the median wall and CPU time and the median of each stage:
+ * JSON line per capture with the median wall and CPU time and the median of each stage,
+ * first for a device's steady state ("measure_capture_files_steady": the second and later
+ * measurements in one persistent context, fw/ctx.h: nothing allocated, the triangulator
+ * kept for the calibration), then cold ("measure_capture_files": the one-shot calls, as
+ * `woundscan measure` runs once per process):
  *   {"bench": "measure_capture_files", "scene": ..., "median_ms": ..., "cpu_ms": ...,
  *    "read_ms", "session_decode_ms", "triangulate_ms", "fill_ms", "margin_ms", "lid_ms",
  *    "metrics_ms", "model_ms", "record_ms", "report_ms", "sys_ms", "minor_faults", "runs"}
@@ -91,8 +95,9 @@ static const char *const stage_key[NS] = {"read_ms",  "session_decode_ms", "tria
                                           "metrics_ms", "model_ms",        "record_ms",
                                           "report_ms"};
 
-/* One measurement from the files; fills the stage times. Returns 0 or -1. */
-static int measure_once(const char *dir, double *stage, double *total, double *cpu, double *sys,
+/* One measurement from the files; fills the stage times. ctx: the device's persistent
+ * context (fw/ctx.h), or NULL for the one-shot calls. Returns 0 or -1. */
+static int measure_once(const char *dir, fw_ctx *ctx, double *stage, double *total, double *cpu, double *sys,
                         double *faults)
 {
     char spec[4200], err[512] = "";
@@ -108,11 +113,13 @@ static int measure_once(const char *dir, double *stage, double *total, double *c
     }
     stage[S_READ] = wall_ms() - t0;
     fw_scan s;
-    int rc = fw_scan_run(&dev, NULL, &s, err, sizeof err);
+    int rc = ctx != NULL ? fw_scan_run_in(ctx, &dev, NULL, &s, err, sizeof err)
+                         : fw_scan_run(&dev, NULL, &s, err, sizeof err);
     fw_measurement m;
     memset(&m, 0, sizeof m);
     if (rc == 0) {
-        rc = fw_measure(&s, dev.capture, NULL, &m, err, sizeof err);
+        rc = ctx != NULL ? fw_measure_in(ctx, &s, dev.capture, NULL, &m, err, sizeof err)
+                         : fw_measure(&s, dev.capture, NULL, &m, err, sizeof err);
         if (rc == 0) {
             double r0 = wall_ms();
             char *buf = NULL;
@@ -149,19 +156,32 @@ static int measure_once(const char *dir, double *stage, double *total, double *c
     return 0;
 }
 
-static int bench_measure(const char *name, const char *scene, const char *dir)
+/* RUNS measurements; with steady, all in one context after one to warm it (a device's
+ * second and later measurements), else each with the one-shot calls. */
+static int bench_measure(const char *name, const char *scene, const char *dir, bool steady)
 {
     double st[NS][RUNS], tot[RUNS], cpu[RUNS], sys[RUNS], flt[RUNS];
     memset(st, 0, sizeof st);
+    fw_ctx *ctx = NULL;
+    if (steady) {
+        double one[NS], a, b, c, d;
+        ctx = fw_ctx_new();
+        if (ctx == NULL || measure_once(dir, ctx, one, &a, &b, &c, &d) != 0) {
+            fw_ctx_delete(ctx);
+            return -1;
+        }
+    }
     for (int r = 0; r < RUNS; r++) {
         double one[NS] = {0};
-        if (measure_once(dir, one, &tot[r], &cpu[r], &sys[r], &flt[r]) != 0) {
+        if (measure_once(dir, ctx, one, &tot[r], &cpu[r], &sys[r], &flt[r]) != 0) {
+            fw_ctx_delete(ctx);
             return -1;
         }
         for (int k = 0; k < NS; k++) {
             st[k][r] = one[k];
         }
     }
+    fw_ctx_delete(ctx);
     printf("{\"bench\": \"%s\", \"scene\": \"%s\", \"median_ms\": %.1f, \"cpu_ms\": %.1f", name,
            scene, median(tot, RUNS), median(cpu, RUNS));
     for (int k = 0; k < NS; k++) {
@@ -289,7 +309,10 @@ int main(void)
         snprintf(sub[i], sizeof sub[i], "%s/%s", dir, scenes[i]);
         rc = render(scenes[i], sub[i]);
         if (rc == 0) {
-            rc = bench_measure("measure_capture_files", scenes[i], sub[i]);
+            rc = bench_measure("measure_capture_files_steady", scenes[i], sub[i], true);
+        }
+        if (rc == 0) {
+            rc = bench_measure("measure_capture_files", scenes[i], sub[i], false);
         }
         if (rc == 0 && i == 0) {
             rc = bench_decode(sub[i]);
@@ -301,7 +324,7 @@ int main(void)
     mallopt(M_MMAP_MAX, 0);
     mallopt(M_TRIM_THRESHOLD, INT_MAX);
     for (int i = 0; i < NSC && rc == 0; i++) {
-        rc = bench_measure("measure_capture_files_warm_heap", scenes[i], sub[i]);
+        rc = bench_measure("measure_capture_files_warm_heap", scenes[i], sub[i], false);
     }
     char cmd[128];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);

@@ -31,7 +31,13 @@ static int sink_begin(void *ctx, const pde_pattern *patterns, int n)
     if (rc) {
         return rc;
     }
-    if (need > s->work_size) {
+    if (s->ctx != NULL) {
+        s->work = fw_ctx_buf(s->ctx, FW_CTX_DECODER, need);
+        s->work_size = s->work != NULL ? need : 0;
+        if (s->work == NULL) {
+            return -12;
+        }
+    } else if (need > s->work_size) {
         free(s->work);
         s->work = malloc(need);
         s->work_size = s->work != NULL ? need : 0;
@@ -76,7 +82,9 @@ fw_sink fw_decode_sink_ops(fw_decode_sink *s)
 
 void fw_decode_sink_free(fw_decode_sink *s)
 {
-    free(s->work);
+    if (s->ctx == NULL) {
+        free(s->work);
+    }
     s->work = NULL;
     s->work_size = 0;
 }

@@ -24,10 +24,13 @@ fw_measure_opts fw_measure_defaults(void)
 
 void fw_measurement_free(fw_measurement *m)
 {
-    free(m->lid_X);
-    free(m->lid_Y);
-    free(m->lid_Z);
-    free(m->mask);
+    if (!m->borrowed) {
+        free(m->lid_X);
+        free(m->lid_Y);
+        free(m->lid_Z);
+        free(m->mask);
+    }
+    m->borrowed = false;
     free(m->margin);
     m->lid_X = m->lid_Y = m->lid_Z = NULL;
     m->mask = NULL;
@@ -52,8 +55,8 @@ static int pixel_ray(const fw_scan *s, int i, int j, pde_real *xn, pde_real *yn)
     return pde_lens_undistort(&s->rig.camera, (pde_real)i, (pde_real)j, xn, yn);
 }
 
-static int inpaint_view(pde_real *data, uint8_t *label, int w, int h, int stride, int op,
-                        pde_grid_report *rep)
+static int inpaint_view(fw_ctx *c, pde_real *data, uint8_t *label, int w, int h, int stride,
+                        int op, pde_grid_report *rep)
 {
     pde_grid g = {data, w, h, stride, 1, label, stride};
     pde_grid_inpaint_params p;
@@ -63,12 +66,11 @@ static int inpaint_view(pde_real *data, uint8_t *label, int w, int h, int stride
     if (rc || bytes == 0) {
         return rc;
     }
-    void *ws = malloc(bytes);
+    void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, bytes);
     if (ws == NULL) {
         return -12;
     }
     rc = pde_grid_inpaint(&g, &p, ws, bytes, rep);
-    free(ws);
     return rc == PDE_ECONV ? 0 : rc; /* the last iterate is written; good enough to fill */
 }
 
@@ -78,16 +80,14 @@ static int inpaint_view(pde_real *data, uint8_t *label, int w, int h, int stride
  * `within` (a margin mask), the invalid pixels inside the margin and its ring are
  * filled, whatever their size (a wall's shadow inside a deep wound, bounded by the bed
  * and the skin at the rim); invalid pixels beyond are left as they are. */
-static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled)
+static int fill_holes(fw_ctx *ctx, fw_scan *s, int max_px, const uint8_t *within, int *filled)
 {
     const int pad = 3; /* the 13-point stencil reaches 2 samples */
     int w = s->width, h = s->height;
     size_t n = (size_t)w * (size_t)h;
-    uint8_t *label = malloc(n);
-    int32_t *queue = malloc(n * sizeof *queue);
+    uint8_t *label = fw_ctx_buf(ctx, FW_CTX_FILL_LABEL, n);
+    int32_t *queue = fw_ctx_buf(ctx, FW_CTX_FILL_QUEUE, n * sizeof *queue);
     if (!label || !queue) {
-        free(label);
-        free(queue);
         return -12;
     }
     for (size_t k = 0; k < n; k++) {
@@ -162,8 +162,6 @@ static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled
         comps[ncomp++] = c;
     }
     if (comps == NULL) {
-        free(label);
-        free(queue);
         return -12;
     }
     /* pass 2: each patch solved in its own window (a neighbour partly in the window is
@@ -175,7 +173,7 @@ static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled
         int wy1 = cp->y1 + pad < h - 1 ? cp->y1 + pad : h - 1;
         size_t off = (size_t)wy0 * (size_t)w + (size_t)wx0;
         pde_grid_report rep;
-        rc = inpaint_view(s->Z + off, label + off, wx1 - wx0 + 1, wy1 - wy0 + 1, w,
+        rc = inpaint_view(ctx, s->Z + off, label + off, wx1 - wx0 + 1, wy1 - wy0 + 1, w,
                           PDE_GRID_BIHARMONIC, &rep);
         for (size_t i = cp->start; i < cp->start + cp->count && rc == 0; i++) {
             size_t k = (size_t)queue[i];
@@ -195,8 +193,6 @@ static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled
         *filled += (int)cp->count;
     }
     free(comps);
-    free(label);
-    free(queue);
     return rc;
 }
 
@@ -301,7 +297,7 @@ static void smooth_ring(const fw_scan *s, const uint8_t *mask, const uint8_t *ga
  * them held fixed. The update reproduces cubic surfaces exactly, so the wound's shape
  * is kept while pixel noise (which would inflate the bed's area) is damped; the skin
  * ring, whose slope the lid is clamped to, is not touched. */
-static int smooth_bed(fw_scan *s, const uint8_t *mask, int steps)
+static int smooth_bed(fw_ctx *c, fw_scan *s, const uint8_t *mask, int steps)
 {
     int w = s->width, h = s->height;
     int x0 = w, y0 = h, x1 = -1, y1 = -1;
@@ -324,14 +320,11 @@ static int smooth_bed(fw_scan *s, const uint8_t *mask, int steps)
         return 0;
     }
     size_t n = (size_t)ww * (size_t)wh;
-    uint8_t *label = malloc(n);
-    pde_real *rx = malloc(2 * n * sizeof *rx);
+    uint8_t *label = fw_ctx_buf(c, FW_CTX_WINDOW, n);
+    pde_real *rx = fw_ctx_buf(c, FW_CTX_WINDOW2, 2 * n * sizeof *rx);
     size_t wsb = pde_grid_smooth_workspace_size(ww);
-    void *ws = malloc(wsb);
+    void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, wsb);
     if (!label || !rx || !ws) {
-        free(label);
-        free(rx);
-        free(ws);
         return -12;
     }
     for (int j = 0; j < wh; j++) {
@@ -356,9 +349,6 @@ static int smooth_bed(fw_scan *s, const uint8_t *mask, int steps)
             }
         }
     }
-    free(label);
-    free(rx);
-    free(ws);
     return rc;
 }
 
@@ -433,7 +423,7 @@ static int margin_error(int rc, int where, const char *what, char *err, size_t e
 }
 
 /* the margin: the given or recorded outline, or a proposal from the aim point */
-static int take_margin(fw_scan *s, const hal_capture *meta, const fw_measure_opts *o,
+static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measure_opts *o,
                        fw_measurement *m, char *err, size_t errlen)
 {
     if (meta != NULL && meta->has_aim) {
@@ -454,17 +444,15 @@ static int take_margin(fw_scan *s, const hal_capture *meta, const fw_measure_opt
             snprintf(err, errlen, "automatic margin: %s", pde_strerror(rc));
             return rc;
         }
-        void *ws = malloc(bytes);
+        void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, bytes);
         pde_real *white = NULL;
         size_t n = (size_t)s->width * (size_t)s->height;
         if (s->white != NULL) {
-            white = malloc(n * sizeof *white);
+            white = fw_ctx_buf(c, FW_CTX_WINDOW, n * sizeof *white);
         }
         const int cap = 8192;
         pde_real *xy = malloc(2 * (size_t)cap * sizeof *xy);
         if (ws == NULL || xy == NULL || (s->white != NULL && white == NULL)) {
-            free(ws);
-            free(white);
             free(xy);
             snprintf(err, errlen, "out of memory for the automatic margin");
             return -12;
@@ -483,8 +471,6 @@ static int take_margin(fw_scan *s, const hal_capture *meta, const fw_measure_opt
         pde_wound_auto_info info;
         int nv = 0;
         rc = pde_wound_auto_margin(&surf, &wv, &p, xy, cap, &nv, &info, ws, bytes);
-        free(ws);
-        free(white);
         if (rc) {
             free(xy);
             snprintf(err, errlen, "no wound found at the aim point: %s",
@@ -524,7 +510,7 @@ static int take_margin(fw_scan *s, const hal_capture *meta, const fw_measure_opt
 }
 
 /* The lifted margin (3D, on the lid) and the model fit over the inside pixels. */
-static int fit_model(const fw_scan *s, const fw_measurement *m, const pde_real *xy,
+static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const pde_real *xy,
                      const fw_measure_opts *o, pde_model *model)
 {
     int w = s->width, h = s->height;
@@ -542,7 +528,7 @@ static int fit_model(const fw_scan *s, const fw_measurement *m, const pde_real *
     pde_model_params_default(&p);
     p.density_g_cm3 = (pde_real)o->density_g_cm3;
     size_t bytes = pde_model_workspace_size(&p);
-    void *work = rc == 0 ? malloc(bytes) : NULL;
+    void *work = rc == 0 ? fw_ctx_buf(c, FW_CTX_MODEL, bytes) : NULL;
     if (rc == 0 && work == NULL) {
         rc = -12;
     }
@@ -553,14 +539,14 @@ static int fit_model(const fw_scan *s, const fw_measurement *m, const pde_real *
                               PDE_WOUND_INSIDE, NULL, 0};
         rc = pde_model_fit(mxyz, count, &bed, &lc, &p, work, bytes, model);
     }
-    free(work);
     free(mxyz);
     return rc;
 }
 
 /* How closely the bed rebuilt from the encoded record matches the measured bed: RMS
  * along the model's axis, mm (NaN when the record cannot be read back). */
-static double record_rms(const fw_scan *s, const fw_measurement *m, const uint8_t *buf, size_t len)
+static double record_rms(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const uint8_t *buf,
+                         size_t len)
 {
     pde_record rec;
     size_t need = 0;
@@ -576,22 +562,21 @@ static double record_rms(const fw_scan *s, const fw_measurement *m, const uint8_
     double out = NAN;
     if (bed != NULL && pde_model_patch_import(bed, rec.patch[0].a, rec.patch[0].n_modes, rec.patch[0].coef) == 0) {
         size_t bytes = pde_model_rms_workspace_size(rec.patch[0].n_modes);
-        void *work = malloc(bytes);
+        void *work = fw_ctx_buf(c, FW_CTX_MODEL, bytes);
         pde_model_cloud cloud = {s->X, s->Y, s->Z, s->width, s->height, s->width, 1, m->mask,
                                  s->width, PDE_WOUND_INSIDE, NULL, 0};
         pde_model_rms_info info;
         if (work != NULL && pde_model_rms(bed, &cloud, 4096, work, bytes, &info) == 0) {
             out = info.rms_mm;
         }
-        free(work);
     }
     free(bed);
     free(coef);
     return out;
 }
 
-int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
-               fw_measurement *m, char *err, size_t errlen)
+int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
+                  fw_measurement *m, char *err, size_t errlen)
 {
     fw_measure_opts o = opts != NULL ? *opts : fw_measure_defaults();
     if (o.ring_px <= 0) o.ring_px = 4;
@@ -603,6 +588,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     if (o.margin_sd_mm < 0) o.margin_sd_mm = 0.2;
     if (o.density_g_cm3 <= 0) o.density_g_cm3 = 1.05;
     memset(m, 0, sizeof *m);
+    m->borrowed = true; /* the lid and mask arrays are c's */
     m->width = s->width;
     m->height = s->height;
     fw_report *r = &m->report;
@@ -621,7 +607,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     size_t n = (size_t)w * (size_t)h;
 
     /* what was decoded, before anything is filled: the gates below judge it */
-    uint8_t *raw = malloc(n);
+    uint8_t *raw = fw_ctx_buf(c, FW_CTX_RAW, n);
     if (raw == NULL) {
         snprintf(err, errlen, "out of memory");
         return -12;
@@ -630,7 +616,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         raw[k] = finite_px(s, k);
     }
     double t0 = fw_now_ms();
-    int rc = fill_holes(s, o.max_hole_px, NULL, &m->filled_px);
+    int rc = fill_holes(c, s, o.max_hole_px, NULL, &m->filled_px);
     m->t_fill = fw_now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "hole filling failed: %s", pde_strerror(rc));
@@ -639,7 +625,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     }
 
     t0 = fw_now_ms();
-    rc = take_margin(s, meta, &o, m, err, errlen);
+    rc = take_margin(c, s, meta, &o, m, err, errlen);
     m->t_margin = fw_now_ms() - t0;
     if (rc) {
         free(raw);
@@ -665,51 +651,43 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
 
     /* the lid: Z of the skin ring, biharmonic across the inside */
     t0 = fw_now_ms();
-    m->mask = malloc(n);
-    m->lid_X = malloc(n * sizeof *m->lid_X);
-    m->lid_Y = malloc(n * sizeof *m->lid_Y);
-    m->lid_Z = malloc(n * sizeof *m->lid_Z);
-    uint8_t *label = malloc(n);
+    m->mask = fw_ctx_buf(c, FW_CTX_MASK, n);
+    m->lid_X = fw_ctx_buf(c, FW_CTX_LID_X, n * sizeof *m->lid_X);
+    m->lid_Y = fw_ctx_buf(c, FW_CTX_LID_Y, n * sizeof *m->lid_Y);
+    m->lid_Z = fw_ctx_buf(c, FW_CTX_LID_Z, n * sizeof *m->lid_Z);
+    uint8_t *label = fw_ctx_buf(c, FW_CTX_LABEL, n);
     size_t mws = pde_wound_mask_workspace_size(w);
-    void *mwork = malloc(mws);
+    void *mwork = fw_ctx_buf(c, FW_CTX_SOLVER2, mws);
     if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !label || !mwork) {
         free(xy);
-        free(label);
-        free(mwork);
         snprintf(err, errlen, "out of memory for the lid");
-        free(raw);
         return -12;
     }
     /* the skin just outside the margin is skipped (gap_px): its decoding is disturbed
      * by the wound's wall (blur and shadow at the rim), and the lid, clamped to the
      * ring's slope, would carry that across the wound */
-    uint8_t *gap = malloc(n);
+    uint8_t *gap = fw_ctx_buf(c, FW_CTX_GAP, n);
     rc = gap == NULL ? -12 : pde_wound_margin_mask(xy, m->margin_n, o.gap_px + o.ring_px, m->mask, w, h, w, mwork, mws);
     if (rc == 0 && o.gap_px > 0) {
         rc = pde_wound_margin_mask(xy, m->margin_n, o.gap_px, gap, w, h, w, mwork, mws);
     } else if (rc == 0) {
         memset(gap, PDE_WOUND_OUTSIDE, n);
     }
-    free(mwork);
     if (rc == 0) {
         rc = check_coverage(raw, m->mask, gap, w, h, err, errlen);
         if (rc) {
             free(xy);
-            free(label);
-            free(gap);
-            free(raw);
             return rc;
         }
     }
-    free(raw);
     raw = NULL;
     if (rc == 0) {
         int more = 0;
-        rc = fill_holes(s, w * h, m->mask, &more);
+        rc = fill_holes(c, s, w * h, m->mask, &more);
         m->filled_px += more;
     }
     if (rc == 0 && o.smooth_steps > 0) {
-        rc = smooth_bed(s, m->mask, o.smooth_steps);
+        rc = smooth_bed(c, s, m->mask, o.smooth_steps);
     }
     size_t ring_valid = 0, ring_total = 0;
     double ring_sigma = 0;
@@ -734,8 +712,6 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     }
     if (rc == 0 && ring_valid < ring_total / 2) {
         free(xy);
-        free(label);
-        free(gap);
         snprintf(err, errlen, "too little valid skin round the outline (%zu of %zu samples): scan again",
                  ring_valid, ring_total);
         return PDE_EEMPTY;
@@ -743,13 +719,11 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     if (rc == 0) {
         pde_grid_report rep;
         smooth_ring(s, m->mask, gap, o.ring_px, m->lid_Z);
-        rc = inpaint_view(m->lid_Z, label, w, h, w, PDE_GRID_BIHARMONIC, &rep);
+        rc = inpaint_view(c, m->lid_Z, label, w, h, w, PDE_GRID_BIHARMONIC, &rep);
         if (rc) {
             snprintf(err, errlen, "the lid could not be built: %s", pde_strerror(rc));
         }
     }
-    free(label);
-    free(gap);
     for (int j = 0; rc == 0 && j < h; j++) {
         for (int i = 0; i < w; i++) {
             size_t k = (size_t)j * (size_t)w + (size_t)i;
@@ -789,7 +763,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     in.noise_corr_px = 1;
     size_t wbytes = 0;
     rc = pde_wound_workspace_size(&in, &wbytes);
-    void *work = rc == 0 ? malloc(wbytes) : NULL;
+    void *work = rc == 0 ? fw_ctx_buf(c, FW_CTX_MODEL, wbytes) : NULL;
     pde_wound_metrics wm;
     if (rc == 0 && work == NULL) {
         rc = -12;
@@ -797,7 +771,6 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     if (rc == 0) {
         rc = pde_wound_measure(&in, work, wbytes, &wm);
     }
-    free(work);
     m->t_metrics = fw_now_ms() - t0;
     if (rc) {
         free(xy);
@@ -839,7 +812,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     /* the PDE model: Bloor-Wilson bed and lid patches on the lifted margin */
     t0 = fw_now_ms();
     pde_model *model = calloc(1, sizeof *model);
-    rc = model != NULL ? fit_model(s, m, xy, &o, model) : -12;
+    rc = model != NULL ? fit_model(c, s, m, xy, &o, model) : -12;
     free(xy);
     m->t_model = fw_now_ms() - t0;
     bool have_model = rc == 0;
@@ -899,7 +872,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     rc = pde_record_encode(&rec, m->record, sizeof m->record, &m->record_bytes);
     free(coef);
     if (rc == 0 && have_model) {
-        r->model.record_rms_mm = record_rms(s, m, m->record, m->record_bytes);
+        r->model.record_rms_mm = record_rms(c, s, m, m->record, m->record_bytes);
         if (!(r->model.record_rms_mm <= 0.2)) {
             fw_report_warn(r, "the stored model rebuilds the bed less closely than 0.2 mm RMS");
         }
@@ -918,4 +891,20 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     }
     r->model.record_bytes = (int)m->record_bytes;
     return 0;
+}
+
+int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
+               fw_measurement *m, char *err, size_t errlen)
+{
+    fw_ctx c;
+    fw_ctx_init(&c);
+    int rc = fw_measure_in(&c, s, meta, opts, m, err, errlen);
+    /* the outputs become the measurement's own (also on failure: whatever was built) */
+    if (m->lid_X != NULL) m->lid_X = fw_ctx_take(&c, FW_CTX_LID_X);
+    if (m->lid_Y != NULL) m->lid_Y = fw_ctx_take(&c, FW_CTX_LID_Y);
+    if (m->lid_Z != NULL) m->lid_Z = fw_ctx_take(&c, FW_CTX_LID_Z);
+    if (m->mask != NULL) m->mask = fw_ctx_take(&c, FW_CTX_MASK);
+    m->borrowed = false;
+    fw_ctx_release(&c);
+    return rc;
 }

@@ -27,6 +27,7 @@ int fw_scan_alloc(fw_scan *s, int width, int height, bool keep_white)
     size_t n = (size_t)width * (size_t)height;
     s->width = width;
     s->height = height;
+    s->borrowed = false;
     s->X = malloc(n * sizeof *s->X);
     s->Y = malloc(n * sizeof *s->Y);
     s->Z = malloc(n * sizeof *s->Z);
@@ -45,6 +46,15 @@ int fw_scan_alloc(fw_scan *s, int width, int height, bool keep_white)
 
 void fw_scan_free(fw_scan *s)
 {
+    if (s->borrowed) {
+        s->X = s->Y = s->Z = s->sigma = NULL;
+        s->x_q16 = NULL;
+        s->modulation = NULL;
+        s->status = NULL;
+        s->white = NULL;
+        s->borrowed = false;
+        return;
+    }
     free(s->X);
     free(s->Y);
     free(s->Z);
@@ -60,34 +70,18 @@ void fw_scan_free(fw_scan *s)
     s->white = NULL;
 }
 
-int fw_scan_triangulate(fw_scan *s, const pde_sl_decoder *dec, double noise_dn, char *err,
-                        size_t errlen)
+/* The points from a ready triangulator; t0 is when triangulation started. */
+static int triangulate_with(fw_scan *s, const pde_tri *t, const pde_sl_decoder *dec,
+                            double noise_dn, double t0, char *err, size_t errlen)
 {
-    size_t need = 0;
-    int rc = pde_tri_workspace_size(&s->rig, &need);
-    if (rc) {
-        snprintf(err, errlen, "calibration refused by triangulation: %s", pde_strerror(rc));
-        return rc;
+    pde_real k = 0, floor_px = 0;
+    if (noise_dn <= 0) {
+        noise_dn = 3.0 * pow(2.0, s->bit_depth - 10);
     }
-    void *work = malloc(need);
-    if (work == NULL) {
-        snprintf(err, errlen, "out of memory for triangulation");
-        return -12;
-    }
-    pde_tri t;
-    double t0 = fw_now_ms();
-    rc = pde_tri_init(&t, &s->rig, work, need);
-    if (rc == 0) {
-        pde_real k = 0, floor_px = 0;
-        if (noise_dn <= 0) {
-            noise_dn = 3.0 * pow(2.0, s->bit_depth - 10);
-        }
-        pde_sl_sigma_model(dec, (pde_real)noise_dn, &k, &floor_px);
-        rc = pde_tri_points_fx(&t, s->x_q16, s->modulation, k, floor_px, s->X, s->Y, s->Z,
+    pde_sl_sigma_model(dec, (pde_real)noise_dn, &k, &floor_px);
+    int rc = pde_tri_points_fx(t, s->x_q16, s->modulation, k, floor_px, s->X, s->Y, s->Z,
                                s->sigma, &s->valid);
-    }
     s->triangulate_ms = fw_now_ms() - t0;
-    free(work);
     if (rc) {
         snprintf(err, errlen, "triangulation failed: %s", pde_strerror(rc));
         return rc;
@@ -98,7 +92,60 @@ int fw_scan_triangulate(fw_scan *s, const pde_sl_decoder *dec, double noise_dn, 
     return 0;
 }
 
-int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *s, char *err, size_t errlen)
+int fw_scan_triangulate_in(fw_ctx *c, fw_scan *s, const pde_sl_decoder *dec, double noise_dn,
+                           char *err, size_t errlen)
+{
+    double t0 = fw_now_ms();
+    const pde_tri *t = NULL;
+    int rc = fw_ctx_tri(c, &s->rig, &t);
+    if (rc) {
+        s->triangulate_ms = fw_now_ms() - t0;
+        snprintf(err, errlen, rc == -12 ? "out of memory for triangulation"
+                                        : "calibration refused by triangulation: %s",
+                 pde_strerror(rc));
+        return rc;
+    }
+    return triangulate_with(s, t, dec, noise_dn, t0, err, errlen);
+}
+
+int fw_scan_triangulate(fw_scan *s, const pde_sl_decoder *dec, double noise_dn, char *err,
+                        size_t errlen)
+{
+    fw_ctx c;
+    fw_ctx_init(&c);
+    int rc = fw_scan_triangulate_in(&c, s, dec, noise_dn, err, errlen);
+    fw_ctx_release(&c);
+    return rc;
+}
+
+/* The per-pixel arrays of a width x height scan in c's slots. Returns 0 or -12. */
+static int scan_arrays_in(fw_ctx *c, fw_scan *s, int width, int height, bool keep_white)
+{
+    size_t n = (size_t)width * (size_t)height;
+    s->width = width;
+    s->height = height;
+    s->borrowed = true;
+    s->X = fw_ctx_buf(c, FW_CTX_SCAN_X, n * sizeof *s->X);
+    s->Y = fw_ctx_buf(c, FW_CTX_SCAN_Y, n * sizeof *s->Y);
+    s->Z = fw_ctx_buf(c, FW_CTX_SCAN_Z, n * sizeof *s->Z);
+    s->sigma = fw_ctx_buf(c, FW_CTX_SCAN_SIGMA, n * sizeof *s->sigma);
+    s->x_q16 = fw_ctx_buf(c, FW_CTX_SCAN_XQ16, n * sizeof *s->x_q16);
+    s->modulation = fw_ctx_buf(c, FW_CTX_SCAN_MOD, n * sizeof *s->modulation);
+    s->status = fw_ctx_buf(c, FW_CTX_SCAN_STATUS, n);
+    s->white = keep_white ? fw_ctx_buf(c, FW_CTX_SCAN_WHITE, n * sizeof *s->white) : NULL;
+    if (!s->X || !s->Y || !s->Z || !s->sigma || !s->x_q16 || !s->modulation || !s->status ||
+        (keep_white && !s->white)) {
+        fw_scan_free(s);
+        return -12;
+    }
+    if (keep_white) {
+        memset(s->white, 0, n * sizeof *s->white); /* a capture without a white frame */
+    }
+    return 0;
+}
+
+int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan *s,
+                   char *err, size_t errlen)
 {
     fw_scan_opts o = opts != NULL ? *opts : fw_scan_defaults();
     memset(s, 0, sizeof *s);
@@ -133,7 +180,7 @@ int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *s, char *err
                  want.width, want.height, meta->width, meta->height);
         return HAL_EINVAL;
     }
-    if (fw_scan_alloc(s, meta->width, meta->height, o.keep_white) != 0) {
+    if (scan_arrays_in(c, s, meta->width, meta->height, o.keep_white) != 0) {
         snprintf(err, errlen, "out of memory for a %dx%d scan", meta->width, meta->height);
         return -12;
     }
@@ -141,6 +188,7 @@ int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *s, char *err
     fw_decode_sink ds;
     fw_decode_sink_init(&ds, s->width, s->height, s->bit_depth, s->rig.projector.width,
                         s->rig.projector.height, s->white);
+    ds.ctx = c;
     {
         fw_sink sink = fw_decode_sink_ops(&ds);
         double t0 = fw_now_ms();
@@ -157,12 +205,33 @@ int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *s, char *err
         s->decode_ms = fw_now_ms() - t0;
         memcpy(s->counts, ds.dec.counts, sizeof s->counts);
         if (rc == 0) {
-            rc = fw_scan_triangulate(s, &ds.dec, o.noise_dn, err, errlen);
+            rc = fw_scan_triangulate_in(c, s, &ds.dec, o.noise_dn, err, errlen);
         }
     }
     fw_decode_sink_free(&ds);
     if (rc) {
         fw_scan_free(s);
     }
+    return rc;
+}
+
+int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *s, char *err, size_t errlen)
+{
+    fw_ctx c;
+    fw_ctx_init(&c);
+    int rc = fw_scan_run_in(&c, dev, opts, s, err, errlen);
+    if (rc == 0) {
+        /* the arrays become the scan's own; the rest of the context goes */
+        s->X = fw_ctx_take(&c, FW_CTX_SCAN_X);
+        s->Y = fw_ctx_take(&c, FW_CTX_SCAN_Y);
+        s->Z = fw_ctx_take(&c, FW_CTX_SCAN_Z);
+        s->sigma = fw_ctx_take(&c, FW_CTX_SCAN_SIGMA);
+        s->x_q16 = fw_ctx_take(&c, FW_CTX_SCAN_XQ16);
+        s->modulation = fw_ctx_take(&c, FW_CTX_SCAN_MOD);
+        s->status = fw_ctx_take(&c, FW_CTX_SCAN_STATUS);
+        s->white = s->white != NULL ? fw_ctx_take(&c, FW_CTX_SCAN_WHITE) : NULL;
+        s->borrowed = false;
+    }
+    fw_ctx_release(&c);
     return rc;
 }

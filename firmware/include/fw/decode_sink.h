@@ -7,6 +7,7 @@
 #ifndef WOUNDSCAN_FW_DECODE_SINK_H
 #define WOUNDSCAN_FW_DECODE_SINK_H
 
+#include "fw/ctx.h"
 #include "fw/session.h"
 #include "pdecore/sl.h"
 
@@ -22,6 +23,9 @@ typedef struct fw_decode_sink {
     /* the pattern set given to begin (owned by the caller) */
     const pde_pattern *patterns;
     int npatterns;
+    /* when not NULL, the workspace is this context's (slot FW_CTX_DECODER), kept after
+     * fw_decode_sink_free; set after fw_decode_sink_init */
+    fw_ctx *ctx;
 } fw_decode_sink;
 
 /* Prepares a sink for frames of width x height at bit_depth, for a projector of

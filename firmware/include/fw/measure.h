@@ -49,6 +49,7 @@ typedef struct fw_measurement {
     size_t record_bytes;
     /* in-process stage times, ms */
     double t_fill, t_margin, t_lid, t_metrics, t_model, t_record;
+    bool borrowed;                     /* lid_* and mask belong to a context (fw_measure_in) */
 } fw_measurement;
 
 fw_measure_opts fw_measure_defaults(void);
@@ -59,6 +60,13 @@ fw_measure_opts fw_measure_defaults(void);
 int fw_measure(fw_scan *scan, const hal_capture *meta, const fw_measure_opts *opts,
                fw_measurement *out, char *err, size_t errlen);
 
+/* fw_measure in a persistent context (fw/ctx.h): every full-image array and solver
+ * workspace is c's and is reused; out's lid_* and mask stay valid until c's next
+ * measurement (fw_measurement_free frees only the margin then). */
+int fw_measure_in(fw_ctx *c, fw_scan *scan, const hal_capture *meta, const fw_measure_opts *opts,
+                  fw_measurement *out, char *err, size_t errlen);
+
+/* Frees what the measurement owns. */
 void fw_measurement_free(fw_measurement *m);
 
 #endif

@@ -15,6 +15,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "fw/ctx.h"
 #include "fw/session.h"
 #include "hal/backend.h"
 #include "pdecore/camera.h"
@@ -43,6 +44,7 @@ typedef struct fw_scan {
                                 nothing was lit) */
     fw_session_stats session;
     double decode_ms, triangulate_ms;  /* in-process, this scan */
+    bool borrowed;           /* the arrays belong to a context (fw_scan_run_in) */
 } fw_scan;
 
 fw_scan_opts fw_scan_defaults(void);
@@ -51,14 +53,25 @@ fw_scan_opts fw_scan_defaults(void);
  * triangulates. Returns 0, or a negative code with a one-line reason in err. */
 int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *scan, char *err, size_t errlen);
 
+/* fw_scan_run in a persistent context (fw/ctx.h): the per-pixel arrays, the decoder's
+ * workspace and the triangulator (while the calibration is the same) are c's and are
+ * reused; scan's arrays stay valid until c's next scan. */
+int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan *scan,
+                   char *err, size_t errlen);
+
 /* Triangulates decoded columns already in scan->x_q16 / modulation (used by fw_scan_run
  * and by the timing loop of `woundscan depth --time`). */
 int fw_scan_triangulate(fw_scan *scan, const pde_sl_decoder *dec, double noise_dn, char *err,
                         size_t errlen);
 
+/* The same with the triangulator of a context (built at its first use for this rig). */
+int fw_scan_triangulate_in(fw_ctx *c, fw_scan *scan, const pde_sl_decoder *dec,
+                           double noise_dn, char *err, size_t errlen);
+
 /* Allocates the per-pixel arrays of a width x height scan. Returns 0 or -12. */
 int fw_scan_alloc(fw_scan *scan, int width, int height, bool keep_white);
 
+/* Frees the arrays the scan owns (none when they are a context's). */
 void fw_scan_free(fw_scan *scan);
 
 #endif
