@@ -51,6 +51,17 @@ static int sink_begin(void *ctx, const pde_pattern *patterns, int n)
 
 static void keep_white(fw_decode_sink *s, const hal_frame *f)
 {
+    if (f->format == HAL_PIX_Y16) {
+        /* little-endian 16-bit rows: assembled bytewise, whatever the host */
+        for (int y = 0; y < f->height; y++) {
+            const uint8_t *row = f->data + (size_t)y * (size_t)f->stride;
+            uint16_t *out = s->white + (size_t)y * (size_t)f->width;
+            for (int x = 0; x < f->width; x++) {
+                out[x] = (uint16_t)(row[2 * x] | row[2 * x + 1] << 8);
+            }
+        }
+        return;
+    }
     for (int y = 0; y < f->height; y++) {
         for (int x = 0; x < f->width; x++) {
             s->white[(size_t)y * (size_t)f->width + (size_t)x] = hal_frame_pixel(f, x, y);

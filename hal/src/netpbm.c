@@ -246,31 +246,68 @@ static int read_exact(FILE *fp, void *dst, size_t n, const char *name, char *err
     return 0;
 }
 
-/* Reads `count` samples (1 or 2 bytes each, big-endian) into out, refusing > maxval. */
+/* The first sample of out[0, n) above maxval (its index), or n. */
+static size_t first_above(const uint16_t *out, size_t n, unsigned maxval)
+{
+    for (size_t i = 0; i < n; i++) {
+        if (out[i] > maxval) {
+            return i;
+        }
+    }
+    return n;
+}
+
+/* Reads `count` samples (1 or 2 bytes each, big-endian) into out, refusing > maxval.
+ * Two-byte samples are read straight into out and swapped there, a chunk at a time
+ * (no staging copy; the swap and the range check vectorise). */
 static int read_samples(FILE *fp, int maxval, size_t count, int width, int channels,
                         const char *name, uint16_t *out, char *err, size_t errlen)
 {
     size_t bps = maxval < 256 ? 1u : 2u;
     uint8_t chunk[8192];
+    const size_t two_chunk = (size_t)1 << 16;
     size_t done = 0;
     while (done < count) {
         size_t n = count - done;
-        if (n > sizeof chunk / bps) {
-            n = sizeof chunk / bps;
-        }
-        int e = read_exact(fp, chunk, n * bps, name, err, errlen);
-        if (e) {
-            return e;
-        }
-        for (size_t i = 0; i < n; i++) {
-            unsigned v = bps == 1 ? chunk[i] : (unsigned)(chunk[2 * i] << 8 | chunk[2 * i + 1]);
-            if (v > (unsigned)maxval) {
-                size_t p = (done + i) / (size_t)channels;
-                return hal_fail(err, errlen, HAL_EFORMAT,
-                                "%s: sample %u at (%zu, %zu) exceeds maxval %d", name, v,
-                                p % (size_t)width, p / (size_t)width, maxval);
+        size_t bad = n;
+        if (bps == 2) {
+            n = n > two_chunk ? two_chunk : n;
+            int e = read_exact(fp, out + done, 2 * n, name, err, errlen);
+            if (e) {
+                return e;
             }
-            out[done + i] = (uint16_t)v;
+            uint16_t *o = out + done;
+            unsigned top = 0;
+            for (size_t i = 0; i < n; i++) {
+                const uint8_t *b = (const uint8_t *)(o + i);
+                uint16_t v = (uint16_t)(b[0] << 8 | b[1]);
+                o[i] = v;
+                top = v > top ? v : top;
+            }
+            if (top > (unsigned)maxval) {
+                bad = first_above(o, n, (unsigned)maxval);
+            }
+        } else {
+            n = n > sizeof chunk ? sizeof chunk : n;
+            int e = read_exact(fp, chunk, n, name, err, errlen);
+            if (e) {
+                return e;
+            }
+            unsigned top = 0;
+            for (size_t i = 0; i < n; i++) {
+                out[done + i] = chunk[i];
+                top = chunk[i] > top ? chunk[i] : top;
+            }
+            if (top > (unsigned)maxval) {
+                bad = first_above(out + done, n, (unsigned)maxval);
+            }
+        }
+        if (bad < n) {
+            size_t p = (done + bad) / (size_t)channels;
+            return hal_fail(err, errlen, HAL_EFORMAT,
+                            "%s: sample %u at (%zu, %zu) exceeds maxval %d", name,
+                            (unsigned)out[done + bad], p % (size_t)width, p / (size_t)width,
+                            maxval);
         }
         done += n;
     }

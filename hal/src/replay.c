@@ -151,17 +151,9 @@ static int rp_start(void *ctx, int nbuffers)
     if (nbuffers < 1 || nbuffers > HAL_REPLAY_MAX_BUFFERS) {
         return HAL_EINVAL;
     }
-    size_t px = (size_t)r->cap->width * (size_t)r->cap->height;
-    r->scratch = malloc(px * sizeof *r->scratch);
-    bool ok = r->scratch != NULL;
-    for (int i = 0; ok && i < nbuffers; i++) {
-        r->buf[i] = malloc(r->frame_bytes);
-        ok = r->buf[i] != NULL;
-    }
-    if (!ok) {
-        release_buffers(r);
-        return HAL_ENOMEM;
-    }
+    /* the buffers (and the unpacked frame, when the format needs packing) are allocated
+     * when first lent: a session that hands each frame back before taking the next
+     * touches one buffer, not nbuffers */
     r->nbuffers = nbuffers;
     r->lent = 0;
     r->next = 0;
@@ -190,12 +182,32 @@ static int rp_dequeue(void *ctx, hal_frame *frame, int timeout_ms)
     while (r->busy[b]) {
         b++;
     }
+    if (r->buf[b] == NULL) {
+        /* uint16_t-aligned: a Y16 frame on a little-endian host is loaded in place */
+        r->buf[b] = malloc((r->frame_bytes + 1) / 2 * 2);
+        if (r->buf[b] == NULL) {
+            return HAL_ENOMEM;
+        }
+    }
+    /* Y16 is little-endian 16-bit: on such a host the loaded samples are the frame */
+    const uint16_t one = 1;
+    uint8_t first;
+    memcpy(&first, &one, 1);
+    bool in_place = r->format == HAL_PIX_Y16 && first == 1 &&
+                    r->stride == 2 * c->width;
+    if (!in_place && r->scratch == NULL) {
+        r->scratch = malloc((size_t)c->width * (size_t)c->height * sizeof *r->scratch);
+        if (r->scratch == NULL) {
+            return HAL_ENOMEM;
+        }
+    }
     int k = r->next++;
-    int e = hal_capture_load_frame(c, k, r->scratch, r->err, sizeof r->err);
+    int e = hal_capture_load_frame(c, k, in_place ? (uint16_t *)(void *)r->buf[b] : r->scratch,
+                                   r->err, sizeof r->err);
     if (e) {
         return e;
     }
-    for (int j = 0; j < c->height; j++) {
+    for (int j = 0; !in_place && j < c->height; j++) {
         e = hal_pack_row(r->format, r->scratch + (size_t)j * (size_t)c->width, c->width,
                          r->buf[b] + (size_t)j * (size_t)r->stride);
         if (e) {
