@@ -74,6 +74,105 @@ static int inpaint_view(fw_ctx *c, pde_real *data, uint8_t *label, int w, int h,
     return rc == PDE_ECONV ? 0 : rc; /* the last iterate is written; good enough to fill */
 }
 
+/* The lid's biharmonic interpolation (the UNKNOWN samples of Z, and its non-finite
+ * KNOWN ones, as inpaint_view fills them) solved on every step-th pixel of the labels'
+ * window and interpolated back bilinearly. The lid is smooth (a clamped plate across
+ * the wound), so the coarse solve loses nothing measurable (docs/results.md "Speed")
+ * while the multigrid's setup and cycles, which follow the unknowns, cost step^2 times
+ * less. The coarse grid keeps the clamping: a ring of `ring` pixels holds ring/step
+ * coarse samples, two of them at step 2. Falls back to the fine solve when the coarse
+ * one is refused (a coarse region without known neighbours) or leaves a pixel without
+ * coarse values round it. */
+static int lid_inpaint(fw_ctx *c, pde_real *Z, uint8_t *label, int w, int h, int step,
+                       pde_grid_report *rep)
+{
+    if (step <= 1) {
+        return inpaint_view(c, Z, label, w, h, w, PDE_GRID_BIHARMONIC, rep);
+    }
+    int x0 = w, y0 = h, x1 = -1, y1 = -1;
+    for (int j = 0; j < h; j++) {
+        const uint8_t *row = label + (size_t)j * (size_t)w;
+        for (int i = 0; i < w; i++) {
+            if (row[i] != PDE_GRID_OUTSIDE) {
+                x0 = i < x0 ? i : x0;
+                x1 = i > x1 ? i : x1;
+                y0 = j < y0 ? j : y0;
+                y1 = j > y1 ? j : y1;
+            }
+        }
+    }
+    if (x1 < 0) {
+        return 0;
+    }
+    int cw = (x1 - x0 + step - 1) / step + 1, ch = (y1 - y0 + step - 1) / step + 1;
+    size_t cn = (size_t)cw * (size_t)ch;
+    pde_real *cz = fw_ctx_buf(c, FW_CTX_WINDOW, cn * sizeof *cz);
+    uint8_t *cl = fw_ctx_buf(c, FW_CTX_WINDOW2, cn);
+    if (cz == NULL || cl == NULL) {
+        return -12;
+    }
+    for (int J = 0; J < ch; J++) {
+        for (int I = 0; I < cw; I++) {
+            int x = x0 + step * I, y = y0 + step * J;
+            size_t q = (size_t)J * (size_t)cw + (size_t)I;
+            if (x >= w || y >= h) {
+                cl[q] = PDE_GRID_OUTSIDE;
+                cz[q] = NAN;
+                continue;
+            }
+            size_t k = (size_t)y * (size_t)w + (size_t)x;
+            cl[q] = label[k];
+            cz[q] = label[k] == PDE_GRID_KNOWN ? Z[k] : NAN;
+        }
+    }
+    int rc = inpaint_view(c, cz, cl, cw, ch, cw, PDE_GRID_BIHARMONIC, rep);
+    if (rc == 0) {
+        /* two passes: check that every pixel to fill has coarse values round it, then
+         * write (a fallback then starts from the caller's data) */
+        for (int pass = 0; pass < 2 && rc == 0; pass++) {
+            for (int y = y0; y <= y1 && rc == 0; y++) {
+                int J = (y - y0) / step;
+                pde_real fy = (pde_real)((y - y0) - step * J) / (pde_real)step;
+                int J1 = J + 1 < ch ? J + 1 : J;
+                for (int x = x0; x <= x1; x++) {
+                    size_t k = (size_t)y * (size_t)w + (size_t)x;
+                    if (label[k] == PDE_GRID_OUTSIDE ||
+                        (label[k] == PDE_GRID_KNOWN && isfinite(Z[k]))) {
+                        continue;
+                    }
+                    int I = (x - x0) / step;
+                    pde_real fx = (pde_real)((x - x0) - step * I) / (pde_real)step;
+                    int I1 = I + 1 < cw ? I + 1 : I;
+                    const size_t q[4] = {(size_t)J * (size_t)cw + (size_t)I,
+                                         (size_t)J * (size_t)cw + (size_t)I1,
+                                         (size_t)J1 * (size_t)cw + (size_t)I,
+                                         (size_t)J1 * (size_t)cw + (size_t)I1};
+                    const pde_real wt[4] = {(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy,
+                                            fx * fy};
+                    pde_real sum = 0, sw = 0;
+                    for (int t = 0; t < 4; t++) {
+                        if (wt[t] > 0 && isfinite(cz[q[t]])) {
+                            sum += wt[t] * cz[q[t]];
+                            sw += wt[t];
+                        }
+                    }
+                    if (!(sw > (pde_real)1e-6)) {
+                        rc = 1; /* a pixel without coarse values: the fine solve */
+                        break;
+                    }
+                    if (pass == 1) {
+                        Z[k] = sum / sw;
+                    }
+                }
+            }
+        }
+        if (rc == 0) {
+            return 0;
+        }
+    }
+    return inpaint_view(c, Z, label, w, h, w, PDE_GRID_BIHARMONIC, rep);
+}
+
 /* Fills invalid patches of the surface up to max_px pixels that do not touch the image
  * border (specular highlights, small shadows) by biharmonic inpainting of Z, each patch
  * in a window of its own (the solver's cost follows the unknowns' bounding box). With
@@ -509,9 +608,42 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
     return 0;
 }
 
+/* The bounding box of the pixels labelled `what` in a w x h mask: box = x0, y0, x1, y1
+ * (x1 < x0 when there is none). */
+static void label_box(const uint8_t *mask, int w, int h, uint8_t what, int box[4])
+{
+    box[0] = w;
+    box[1] = h;
+    box[2] = box[3] = -1;
+    for (int j = 0; j < h; j++) {
+        const uint8_t *row = mask + (size_t)j * (size_t)w;
+        for (int i = 0; i < w; i++) {
+            if (row[i] == what) {
+                box[0] = i < box[0] ? i : box[0];
+                box[2] = i > box[2] ? i : box[2];
+                box[1] = j < box[1] ? j : box[1];
+                box[3] = j > box[3] ? j : box[3];
+            }
+        }
+    }
+}
+
+/* A model cloud over the inside pixels' box of a w-wide grid (the model's sampling runs
+ * over the cloud's pixels: the box holds every inside pixel, in the same order). */
+static pde_model_cloud inside_cloud(const pde_real *X, const pde_real *Y, const pde_real *Z,
+                                    const pde_real *sigma, const uint8_t *mask, int w,
+                                    const int box[4])
+{
+    size_t off = (size_t)box[1] * (size_t)w + (size_t)box[0];
+    pde_model_cloud c = {X + off, Y + off, Z + off, box[2] - box[0] + 1, box[3] - box[1] + 1,
+                         w, 1, mask + off, w, PDE_WOUND_INSIDE,
+                         sigma != NULL ? sigma + off : NULL, sigma != NULL ? w : 0};
+    return c;
+}
+
 /* The lifted margin (3D, on the lid) and the model fit over the inside pixels. */
 static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const pde_real *xy,
-                     const fw_measure_opts *o, pde_model *model)
+                     const fw_measure_opts *o, const int box[4], pde_model *model)
 {
     int w = s->width, h = s->height;
     pde_wound_surface lid = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1};
@@ -533,10 +665,8 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
         rc = -12;
     }
     if (rc == 0) {
-        pde_model_cloud bed = {s->X, s->Y, s->Z, w, h, w, 1, m->mask, w, PDE_WOUND_INSIDE,
-                               s->sigma, w};
-        pde_model_cloud lc = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1, m->mask, w,
-                              PDE_WOUND_INSIDE, NULL, 0};
+        pde_model_cloud bed = inside_cloud(s->X, s->Y, s->Z, s->sigma, m->mask, w, box);
+        pde_model_cloud lc = inside_cloud(m->lid_X, m->lid_Y, m->lid_Z, NULL, m->mask, w, box);
         rc = pde_model_fit(mxyz, count, &bed, &lc, &p, work, bytes, model);
     }
     free(mxyz);
@@ -546,7 +676,7 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
 /* How closely the bed rebuilt from the encoded record matches the measured bed: RMS
  * along the model's axis, mm (NaN when the record cannot be read back). */
 static double record_rms(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const uint8_t *buf,
-                         size_t len)
+                         size_t len, const int box[4])
 {
     pde_record rec;
     size_t need = 0;
@@ -563,8 +693,7 @@ static double record_rms(fw_ctx *c, const fw_scan *s, const fw_measurement *m, c
     if (bed != NULL && pde_model_patch_import(bed, rec.patch[0].a, rec.patch[0].n_modes, rec.patch[0].coef) == 0) {
         size_t bytes = pde_model_rms_workspace_size(rec.patch[0].n_modes);
         void *work = fw_ctx_buf(c, FW_CTX_MODEL, bytes);
-        pde_model_cloud cloud = {s->X, s->Y, s->Z, s->width, s->height, s->width, 1, m->mask,
-                                 s->width, PDE_WOUND_INSIDE, NULL, 0};
+        pde_model_cloud cloud = inside_cloud(s->X, s->Y, s->Z, NULL, m->mask, s->width, box);
         pde_model_rms_info info;
         if (work != NULL && pde_model_rms(bed, &cloud, 4096, work, bytes, &info) == 0) {
             out = info.rms_mm;
@@ -583,6 +712,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (o.gap_px < 0) o.gap_px = 0;
     else if (o.gap_px == 0) o.gap_px = 3;
     if (o.max_hole_px <= 0) o.max_hole_px = 2500;
+    if (o.lid_step <= 0) o.lid_step = 2;
     if (o.smooth_steps < 0) o.smooth_steps = 0;
     else if (o.smooth_steps == 0) o.smooth_steps = 8;
     if (o.margin_sd_mm < 0) o.margin_sd_mm = 0.2;
@@ -719,7 +849,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (rc == 0) {
         pde_grid_report rep;
         smooth_ring(s, m->mask, gap, o.ring_px, m->lid_Z);
-        rc = inpaint_view(c, m->lid_Z, label, w, h, w, PDE_GRID_BIHARMONIC, &rep);
+        rc = lid_inpaint(c, m->lid_Z, label, w, h, o.lid_step, &rep);
         if (rc) {
             snprintf(err, errlen, "the lid could not be built: %s", pde_strerror(rc));
         }
@@ -812,7 +942,9 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     /* the PDE model: Bloor-Wilson bed and lid patches on the lifted margin */
     t0 = fw_now_ms();
     pde_model *model = calloc(1, sizeof *model);
-    rc = model != NULL ? fit_model(c, s, m, xy, &o, model) : -12;
+    int box[4];
+    label_box(m->mask, w, h, PDE_WOUND_INSIDE, box);
+    rc = model == NULL ? -12 : box[2] < box[0] ? PDE_EEMPTY : fit_model(c, s, m, xy, &o, box, model);
     free(xy);
     m->t_model = fw_now_ms() - t0;
     bool have_model = rc == 0;
@@ -872,7 +1004,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     rc = pde_record_encode(&rec, m->record, sizeof m->record, &m->record_bytes);
     free(coef);
     if (rc == 0 && have_model) {
-        r->model.record_rms_mm = record_rms(c, s, m, m->record, m->record_bytes);
+        r->model.record_rms_mm = record_rms(c, s, m, m->record, m->record_bytes, box);
         if (!(r->model.record_rms_mm <= 0.2)) {
             fw_report_warn(r, "the stored model rebuilds the bed less closely than 0.2 mm RMS");
         }

@@ -33,6 +33,9 @@ typedef struct fw_measure_opts {
     int max_hole_px;         /* invalid patches up to this size are filled; 0: 2500 */
     int smooth_steps;        /* damped biharmonic smoothing steps over the wound's window
                                 before measuring; 0: 8, < 0: none */
+    int lid_step;            /* the lid is solved on every lid_step-th pixel of its window
+                                and interpolated back bilinearly; 1: on every pixel (the
+                                fine solve); 0: 2 */
 } fw_measure_opts;
 
 typedef struct fw_measurement {
