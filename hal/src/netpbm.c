@@ -246,6 +246,14 @@ static int read_exact(FILE *fp, void *dst, size_t n, const char *name, char *err
     return 0;
 }
 
+static bool host_little_endian(void)
+{
+    const uint16_t one = 1;
+    uint8_t b;
+    memcpy(&b, &one, 1);
+    return b == 1;
+}
+
 /* The first sample of out[0, n) above maxval (its index), or n. */
 static size_t first_above(const uint16_t *out, size_t n, unsigned maxval)
 {
@@ -278,11 +286,32 @@ static int read_samples(FILE *fp, int maxval, size_t count, int width, int chann
             }
             uint16_t *o = out + done;
             unsigned top = 0;
-            for (size_t i = 0; i < n; i++) {
-                const uint8_t *b = (const uint8_t *)(o + i);
-                uint16_t v = (uint16_t)(b[0] << 8 | b[1]);
-                o[i] = v;
-                top = v > top ? v : top;
+            size_t i = 0;
+            if (host_little_endian()) {
+                /* four samples at a time in a 64-bit word: the bytes of each swapped,
+                 * their bits or-ed (a maxval of 2^k - 1, a sensor's, is checked on the
+                 * or; any other by first_above below) */
+                const uint64_t lo = 0x00ff00ff00ff00ffull;
+                uint64_t any = 0;
+                for (; i + 4 <= n; i += 4) {
+                    uint64_t x;
+                    memcpy(&x, o + i, 8);
+                    x = (x & lo) << 8 | (x >> 8 & lo);
+                    memcpy(o + i, &x, 8);
+                    any |= x;
+                }
+                any |= any >> 32;
+                any |= any >> 16;
+                top = (unsigned)(any & 0xffffu);
+                for (; i < n; i++) {
+                    o[i] = (uint16_t)(o[i] << 8 | o[i] >> 8);
+                    top |= o[i];
+                }
+                if ((((unsigned)maxval + 1) & (unsigned)maxval) != 0) {
+                    top = 65535; /* not 2^k - 1: look sample by sample */
+                }
+            } else {
+                top = 65535;
             }
             if (top > (unsigned)maxval) {
                 bad = first_above(o, n, (unsigned)maxval);
@@ -319,14 +348,6 @@ int hal_pnm_read_gray(FILE *fp, const hal_pnm_info *info, const char *name, uint
 {
     size_t count = (size_t)info->width * (size_t)info->height;
     return read_samples(fp, info->maxval, count, info->width, 1, name, out, err, errlen);
-}
-
-static bool host_little_endian(void)
-{
-    const uint16_t one = 1;
-    uint8_t b;
-    memcpy(&b, &one, 1);
-    return b == 1;
 }
 
 int hal_pnm_read_pfm(FILE *fp, const hal_pnm_info *info, const char *name, float *out,
