@@ -40,6 +40,13 @@ void fw_ctx_release(fw_ctx *c)
 
 void *fw_ctx_buf(fw_ctx *c, int slot, size_t bytes)
 {
+    bool fresh;
+    return fw_ctx_buf_fresh(c, slot, bytes, &fresh);
+}
+
+void *fw_ctx_buf_fresh(fw_ctx *c, int slot, size_t bytes, bool *fresh)
+{
+    *fresh = false;
     if (slot < 0 || slot >= FW_CTX_NSLOTS) {
         return NULL;
     }
@@ -49,6 +56,7 @@ void *fw_ctx_buf(fw_ctx *c, int slot, size_t bytes)
     if (c->buf[slot].p != NULL && c->buf[slot].bytes >= bytes) {
         return c->buf[slot].p;
     }
+    *fresh = true;
     free(c->buf[slot].p);
     size_t n = (bytes + 63) / 64 * 64;
     c->buf[slot].p = aligned_alloc(64, n);
@@ -62,6 +70,9 @@ void *fw_ctx_take(fw_ctx *c, int slot)
         return NULL;
     }
     void *p = c->buf[slot].p;
+    if (slot == FW_CTX_LID_X || slot == FW_CTX_LID_Y || slot == FW_CTX_LID_Z) {
+        c->lid_box_valid = false;
+    }
     c->buf[slot].p = NULL;
     c->buf[slot].bytes = 0;
     return p;

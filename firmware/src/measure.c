@@ -76,23 +76,23 @@ static int inpaint_view(fw_ctx *c, pde_real *data, uint8_t *label, int w, int h,
 
 /* The lid's biharmonic interpolation (the UNKNOWN samples of Z, and its non-finite
  * KNOWN ones, as inpaint_view fills them) solved on every step-th pixel of the labels'
- * window and interpolated back bilinearly. The lid is smooth (a clamped plate across
+ * window (within win: OUTSIDE beyond it) and interpolated back bilinearly. The lid is smooth (a clamped plate across
  * the wound), so the coarse solve loses nothing measurable (docs/results.md "Speed")
  * while the multigrid's setup and cycles, which follow the unknowns, cost step^2 times
  * less. The coarse grid keeps the clamping: a ring of `ring` pixels holds ring/step
  * coarse samples, two of them at step 2. Falls back to the fine solve when the coarse
  * one is refused (a coarse region without known neighbours) or leaves a pixel without
  * coarse values round it. */
-static int lid_inpaint(fw_ctx *c, pde_real *Z, uint8_t *label, int w, int h, int step,
-                       pde_grid_report *rep)
+static int lid_inpaint(fw_ctx *c, pde_real *Z, uint8_t *label, int w, int h, const int win[4],
+                       int step, pde_grid_report *rep)
 {
     if (step <= 1) {
         return inpaint_view(c, Z, label, w, h, w, PDE_GRID_BIHARMONIC, rep);
     }
     int x0 = w, y0 = h, x1 = -1, y1 = -1;
-    for (int j = 0; j < h; j++) {
+    for (int j = win[1]; j <= win[3]; j++) {
         const uint8_t *row = label + (size_t)j * (size_t)w;
-        for (int i = 0; i < w; i++) {
+        for (int i = win[0]; i <= win[2]; i++) {
             if (row[i] != PDE_GRID_OUTSIDE) {
                 x0 = i < x0 ? i : x0;
                 x1 = i > x1 ? i : x1;
@@ -608,15 +608,15 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
     return 0;
 }
 
-/* The bounding box of the pixels labelled `what` in a w x h mask: box = x0, y0, x1, y1
- * (x1 < x0 when there is none). */
-static void label_box(const uint8_t *mask, int w, int h, uint8_t what, int box[4])
+/* The bounding box of the pixels labelled `what` in a w x h mask of rows `stride` apart:
+ * box = x0, y0, x1, y1 (x1 < x0 when there is none). */
+static void label_box_in(const uint8_t *mask, int w, int h, int stride, uint8_t what, int box[4])
 {
     box[0] = w;
     box[1] = h;
     box[2] = box[3] = -1;
     for (int j = 0; j < h; j++) {
-        const uint8_t *row = mask + (size_t)j * (size_t)w;
+        const uint8_t *row = mask + (size_t)j * (size_t)stride;
         for (int i = 0; i < w; i++) {
             if (row[i] == what) {
                 box[0] = i < box[0] ? i : box[0];
@@ -704,6 +704,60 @@ static double record_rms(fw_ctx *c, const fw_scan *s, const fw_measurement *m, c
     return out;
 }
 
+/* The window of the margin's masks: the margin's vertices' box widened by `pad` pixels,
+ * clipped to the image (x0, y0, x1, y1). Every pixel a mask of ring <= pad labels
+ * INSIDE or RING lies in it. */
+static void margin_window(const pde_real *xy, int n, int pad, int w, int h, int box[4])
+{
+    double x0 = xy[0], y0 = xy[1], x1 = xy[0], y1 = xy[1];
+    for (int i = 1; i < n; i++) {
+        x0 = fmin(x0, (double)xy[2 * i]);
+        x1 = fmax(x1, (double)xy[2 * i]);
+        y0 = fmin(y0, (double)xy[2 * i + 1]);
+        y1 = fmax(y1, (double)xy[2 * i + 1]);
+    }
+    box[0] = (int)fmax(0.0, floor(x0) - pad - 1);
+    box[1] = (int)fmax(0.0, floor(y0) - pad - 1);
+    box[2] = (int)fmin(w - 1.0, ceil(x1) + pad + 1);
+    box[3] = (int)fmin(h - 1.0, ceil(y1) + pad + 1);
+}
+
+/* pde_wound_margin_mask over the whole w x h image, computed in box only (OUTSIDE
+ * beyond it): the same labels, at the cost of the window. The margin is shifted into
+ * the window by whole pixels, which is exact. */
+static int margin_mask(fw_ctx *c, const pde_real *xy, int n, int ring, uint8_t *mask, int w,
+                       int h, const int box[4])
+{
+    memset(mask, PDE_WOUND_OUTSIDE, (size_t)w * (size_t)h);
+    int bw = box[2] - box[0] + 1, bh = box[3] - box[1] + 1;
+    size_t mws = pde_wound_mask_workspace_size(bw);
+    void *mwork = fw_ctx_buf(c, FW_CTX_SOLVER2, mws);
+    pde_real *sxy = malloc(2 * (size_t)n * sizeof *sxy);
+    if (mwork == NULL || sxy == NULL) {
+        free(sxy);
+        return -12;
+    }
+    for (int i = 0; i < n; i++) {
+        sxy[2 * i] = xy[2 * i] - (pde_real)box[0];
+        sxy[2 * i + 1] = xy[2 * i + 1] - (pde_real)box[1];
+    }
+    size_t off = (size_t)box[1] * (size_t)w + (size_t)box[0];
+    int rc = pde_wound_margin_mask(sxy, n, ring, mask + off, bw, bh, w, mwork, mws);
+    free(sxy);
+    return rc;
+}
+
+/* Fills the rows x0..x1 of rows y0..y1 of a w-wide array with NaN. */
+static void nan_box(pde_real *a, int w, const int box[4])
+{
+    for (int j = box[1]; j <= box[3]; j++) {
+        pde_real *row = a + (size_t)j * (size_t)w;
+        for (int i = box[0]; i <= box[2]; i++) {
+            row[i] = NAN;
+        }
+    }
+}
+
 int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
                   fw_measurement *m, char *err, size_t errlen)
 {
@@ -750,7 +804,6 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     m->t_fill = fw_now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "hole filling failed: %s", pde_strerror(rc));
-        free(raw);
         return rc;
     }
 
@@ -758,13 +811,11 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     rc = take_margin(c, s, meta, &o, m, err, errlen);
     m->t_margin = fw_now_ms() - t0;
     if (rc) {
-        free(raw);
         return rc;
     }
     pde_real *xy = malloc(2 * (size_t)m->margin_n * sizeof *xy);
     if (xy == NULL) {
         snprintf(err, errlen, "out of memory");
-        free(raw);
         return -12;
     }
     for (int i = 0; i < 2 * m->margin_n; i++) {
@@ -774,32 +825,43 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     rc = pde_wound_margin_check(xy, m->margin_n, w, h, &where);
     if (rc) {
         free(xy);
-        free(raw);
         return margin_error(rc, where, m->report.margin.automatic ? "proposed margin" : "outline",
                             err, errlen);
     }
 
     /* the lid: Z of the skin ring, biharmonic across the inside */
     t0 = fw_now_ms();
+    bool fresh[3];
     m->mask = fw_ctx_buf(c, FW_CTX_MASK, n);
-    m->lid_X = fw_ctx_buf(c, FW_CTX_LID_X, n * sizeof *m->lid_X);
-    m->lid_Y = fw_ctx_buf(c, FW_CTX_LID_Y, n * sizeof *m->lid_Y);
-    m->lid_Z = fw_ctx_buf(c, FW_CTX_LID_Z, n * sizeof *m->lid_Z);
+    m->lid_X = fw_ctx_buf_fresh(c, FW_CTX_LID_X, n * sizeof *m->lid_X, &fresh[0]);
+    m->lid_Y = fw_ctx_buf_fresh(c, FW_CTX_LID_Y, n * sizeof *m->lid_Y, &fresh[1]);
+    m->lid_Z = fw_ctx_buf_fresh(c, FW_CTX_LID_Z, n * sizeof *m->lid_Z, &fresh[2]);
     uint8_t *label = fw_ctx_buf(c, FW_CTX_LABEL, n);
-    size_t mws = pde_wound_mask_workspace_size(w);
-    void *mwork = fw_ctx_buf(c, FW_CTX_SOLVER2, mws);
-    if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !label || !mwork) {
+    if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !label) {
         free(xy);
         snprintf(err, errlen, "out of memory for the lid");
         return -12;
+    }
+    /* everything below works in the masks' window: outside it the masks are OUTSIDE
+     * and the lid NaN (kept NaN from the context's last measurement, or filled now) */
+    int box[4];
+    margin_window(xy, m->margin_n, o.gap_px + o.ring_px, w, h, box);
+    {
+        int all[4] = {0, 0, w - 1, h - 1};
+        const int *dirty = c->lid_box_valid && !fresh[0] && !fresh[1] && !fresh[2] ? c->lid_box : all;
+        nan_box(m->lid_X, w, dirty);
+        nan_box(m->lid_Y, w, dirty);
+        nan_box(m->lid_Z, w, dirty);
+        memcpy(c->lid_box, box, sizeof box);
+        c->lid_box_valid = true;
     }
     /* the skin just outside the margin is skipped (gap_px): its decoding is disturbed
      * by the wound's wall (blur and shadow at the rim), and the lid, clamped to the
      * ring's slope, would carry that across the wound */
     uint8_t *gap = fw_ctx_buf(c, FW_CTX_GAP, n);
-    rc = gap == NULL ? -12 : pde_wound_margin_mask(xy, m->margin_n, o.gap_px + o.ring_px, m->mask, w, h, w, mwork, mws);
+    rc = gap == NULL ? -12 : margin_mask(c, xy, m->margin_n, o.gap_px + o.ring_px, m->mask, w, h, box);
     if (rc == 0 && o.gap_px > 0) {
-        rc = pde_wound_margin_mask(xy, m->margin_n, o.gap_px, gap, w, h, w, mwork, mws);
+        rc = margin_mask(c, xy, m->margin_n, o.gap_px, gap, w, h, box);
     } else if (rc == 0) {
         memset(gap, PDE_WOUND_OUTSIDE, n);
     }
@@ -821,8 +883,11 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     }
     size_t ring_valid = 0, ring_total = 0;
     double ring_sigma = 0;
-    for (size_t k = 0; rc == 0 && k < n; k++) {
-        m->lid_X[k] = m->lid_Y[k] = m->lid_Z[k] = NAN;
+    if (rc == 0) {
+        memset(label, PDE_GRID_OUTSIDE, n);
+    }
+    for (int j = box[1]; rc == 0 && j <= box[3]; j++) {
+    for (size_t k = (size_t)j * (size_t)w + (size_t)box[0]; k <= (size_t)j * (size_t)w + (size_t)box[2]; k++) {
         if (m->mask[k] == PDE_WOUND_INSIDE) {
             label[k] = PDE_GRID_UNKNOWN;
         } else if (m->mask[k] == PDE_WOUND_RING && gap[k] == PDE_WOUND_RING) {
@@ -840,6 +905,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
             label[k] = PDE_GRID_OUTSIDE;
         }
     }
+    }
     if (rc == 0 && ring_valid < ring_total / 2) {
         free(xy);
         snprintf(err, errlen, "too little valid skin round the outline (%zu of %zu samples): scan again",
@@ -849,13 +915,13 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (rc == 0) {
         pde_grid_report rep;
         smooth_ring(s, m->mask, gap, o.ring_px, m->lid_Z);
-        rc = lid_inpaint(c, m->lid_Z, label, w, h, o.lid_step, &rep);
+        rc = lid_inpaint(c, m->lid_Z, label, w, h, box, o.lid_step, &rep);
         if (rc) {
             snprintf(err, errlen, "the lid could not be built: %s", pde_strerror(rc));
         }
     }
-    for (int j = 0; rc == 0 && j < h; j++) {
-        for (int i = 0; i < w; i++) {
+    for (int j = box[1]; rc == 0 && j <= box[3]; j++) {
+        for (int i = box[0]; i <= box[2]; i++) {
             size_t k = (size_t)j * (size_t)w + (size_t)i;
             if (m->mask[k] == PDE_WOUND_OUTSIDE || !isfinite(m->lid_Z[k])) {
                 continue;
@@ -942,9 +1008,16 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     /* the PDE model: Bloor-Wilson bed and lid patches on the lifted margin */
     t0 = fw_now_ms();
     pde_model *model = calloc(1, sizeof *model);
-    int box[4];
-    label_box(m->mask, w, h, PDE_WOUND_INSIDE, box);
-    rc = model == NULL ? -12 : box[2] < box[0] ? PDE_EEMPTY : fit_model(c, s, m, xy, &o, box, model);
+    int ibox[4]; /* the inside's box, for the model's clouds */
+    {
+        size_t off = (size_t)box[1] * (size_t)w + (size_t)box[0];
+        label_box_in(m->mask + off, box[2] - box[0] + 1, box[3] - box[1] + 1, w, PDE_WOUND_INSIDE, ibox);
+        ibox[0] += box[0];
+        ibox[2] += box[0];
+        ibox[1] += box[1];
+        ibox[3] += box[1];
+    }
+    rc = model == NULL ? -12 : ibox[2] < ibox[0] ? PDE_EEMPTY : fit_model(c, s, m, xy, &o, ibox, model);
     free(xy);
     m->t_model = fw_now_ms() - t0;
     bool have_model = rc == 0;
@@ -1004,7 +1077,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     rc = pde_record_encode(&rec, m->record, sizeof m->record, &m->record_bytes);
     free(coef);
     if (rc == 0 && have_model) {
-        r->model.record_rms_mm = record_rms(c, s, m, m->record, m->record_bytes, box);
+        r->model.record_rms_mm = record_rms(c, s, m, m->record, m->record_bytes, ibox);
         if (!(r->model.record_rms_mm <= 0.2)) {
             fw_report_warn(r, "the stored model rebuilds the bed less closely than 0.2 mm RMS");
         }

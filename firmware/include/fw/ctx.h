@@ -53,6 +53,10 @@ typedef struct fw_ctx {
     void *tri_work;
     size_t tri_bytes;
     bool tri_ready;
+    /* the box of the lid arrays (FW_CTX_LID_*) the last measurement wrote; outside it
+     * they hold NaN (valid when lid_box_valid) */
+    int lid_box[4];
+    bool lid_box_valid;
 } fw_ctx;
 
 /* A new, empty context (nothing is allocated until it is used), or NULL. */
@@ -69,6 +73,9 @@ void fw_ctx_release(fw_ctx *c);
  * is kept when it does not grow, unspecified otherwise. NULL when out of memory (the
  * slot then holds nothing). */
 void *fw_ctx_buf(fw_ctx *c, int slot, size_t bytes);
+
+/* fw_ctx_buf, and *fresh: whether the buffer was (re)allocated by this call. */
+void *fw_ctx_buf_fresh(fw_ctx *c, int slot, size_t bytes, bool *fresh);
 
 /* Hands slot `slot`'s buffer over to the caller (to free()) and forgets it. */
 void *fw_ctx_take(fw_ctx *c, int slot);
