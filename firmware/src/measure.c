@@ -55,12 +55,17 @@ static int pixel_ray(const fw_scan *s, int i, int j, pde_real *xn, pde_real *yn)
     return pde_lens_undistort(&s->rig.camera, (pde_real)i, (pde_real)j, xn, yn);
 }
 
-static int inpaint_view(fw_ctx *c, pde_real *data, uint8_t *label, int w, int h, int stride,
-                        int op, pde_grid_report *rep)
+/* pde_grid_inpaint of a view with parameters p (NULL: the defaults for op), the
+ * workspace c's. */
+static int inpaint_view_p(fw_ctx *c, pde_real *data, uint8_t *label, int w, int h, int stride,
+                          int op, const pde_grid_inpaint_params *params, pde_grid_report *rep)
 {
     pde_grid g = {data, w, h, stride, 1, label, stride};
     pde_grid_inpaint_params p;
     pde_grid_inpaint_defaults(&p, op);
+    if (params != NULL) {
+        p = *params;
+    }
     size_t bytes = 0;
     int rc = pde_grid_inpaint_workspace_size(&g, &p, &bytes);
     if (rc || bytes == 0) {
@@ -72,6 +77,12 @@ static int inpaint_view(fw_ctx *c, pde_real *data, uint8_t *label, int w, int h,
     }
     rc = pde_grid_inpaint(&g, &p, ws, bytes, rep);
     return rc == PDE_ECONV ? 0 : rc; /* the last iterate is written; good enough to fill */
+}
+
+static int inpaint_view(fw_ctx *c, pde_real *data, uint8_t *label, int w, int h, int stride,
+                        int op, pde_grid_report *rep)
+{
+    return inpaint_view_p(c, data, label, w, h, stride, op, NULL, rep);
 }
 
 /* The lid's biharmonic interpolation (the UNKNOWN samples of Z, and its non-finite
@@ -125,7 +136,12 @@ static int lid_inpaint(fw_ctx *c, pde_real *Z, uint8_t *label, int w, int h, con
             cz[q] = label[k] == PDE_GRID_KNOWN ? Z[k] : NAN;
         }
     }
-    int rc = inpaint_view(c, cz, cl, cw, ch, cw, PDE_GRID_BIHARMONIC, rep);
+    /* to a relative residual of 1e-4, not 1e-6: 5 W-cycles instead of 8, and the
+     * figures move by under 1e-4 relative (bowl-plane, limb-ulcer: 0.0004 and 0.06 mm^3) */
+    pde_grid_inpaint_params lp;
+    pde_grid_inpaint_defaults(&lp, PDE_GRID_BIHARMONIC);
+    lp.tol = (pde_real)1e-4;
+    int rc = inpaint_view_p(c, cz, cl, cw, ch, cw, PDE_GRID_BIHARMONIC, &lp, rep);
     if (rc == 0) {
         /* two passes: check that every pixel to fill has coarse values round it, then
          * write (a fallback then starts from the caller's data) */
