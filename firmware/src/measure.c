@@ -412,19 +412,12 @@ static void smooth_ring(const fw_scan *s, const uint8_t *mask, const uint8_t *ga
  * them held fixed. The update reproduces cubic surfaces exactly, so the wound's shape
  * is kept while pixel noise (which would inflate the bed's area) is damped; the skin
  * ring, whose slope the lid is clamped to, is not touched. */
-static int smooth_bed(fw_ctx *c, fw_scan *s, const uint8_t *mask, int steps)
+static int smooth_bed(fw_ctx *c, fw_scan *s, const uint8_t *mask, const int ibox[4], int steps)
 {
     int w = s->width, h = s->height;
-    int x0 = w, y0 = h, x1 = -1, y1 = -1;
-    for (int j = 0; j < h; j++) {
-        for (int i = 0; i < w; i++) {
-            if (mask[(size_t)j * (size_t)w + (size_t)i] == PDE_WOUND_INSIDE) {
-                x0 = i < x0 ? i : x0;
-                x1 = i > x1 ? i : x1;
-                y0 = j < y0 ? j : y0;
-                y1 = j > y1 ? j : y1;
-            }
-        }
+    int x0 = ibox[0], y0 = ibox[1], x1 = ibox[2], y1 = ibox[3]; /* the inside's box */
+    if (x1 < x0) {
+        return 0;
     }
     x0 = x0 - 2 > 0 ? x0 - 2 : 0;
     y0 = y0 - 2 > 0 ? y0 - 2 : 0;
@@ -881,6 +874,15 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     } else if (rc == 0) {
         memset(gap, PDE_WOUND_OUTSIDE, n);
     }
+    int ibox[4] = {0, 0, -1, -1}; /* the inside's box: the bed's smoothing, the model */
+    if (rc == 0) {
+        size_t off = (size_t)box[1] * (size_t)w + (size_t)box[0];
+        label_box_in(m->mask + off, box[2] - box[0] + 1, box[3] - box[1] + 1, w, PDE_WOUND_INSIDE, ibox);
+        ibox[0] += box[0];
+        ibox[2] += box[0];
+        ibox[1] += box[1];
+        ibox[3] += box[1];
+    }
     if (rc == 0) {
         rc = check_coverage(raw, m->mask, gap, w, h, err, errlen);
         if (rc) {
@@ -895,7 +897,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         m->filled_px += more;
     }
     if (rc == 0 && o.smooth_steps > 0) {
-        rc = smooth_bed(c, s, m->mask, o.smooth_steps);
+        rc = smooth_bed(c, s, m->mask, ibox, o.smooth_steps);
     }
     size_t ring_valid = 0, ring_total = 0;
     double ring_sigma = 0;
@@ -1024,15 +1026,6 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     /* the PDE model: Bloor-Wilson bed and lid patches on the lifted margin */
     t0 = fw_now_ms();
     pde_model *model = calloc(1, sizeof *model);
-    int ibox[4]; /* the inside's box, for the model's clouds */
-    {
-        size_t off = (size_t)box[1] * (size_t)w + (size_t)box[0];
-        label_box_in(m->mask + off, box[2] - box[0] + 1, box[3] - box[1] + 1, w, PDE_WOUND_INSIDE, ibox);
-        ibox[0] += box[0];
-        ibox[2] += box[0];
-        ibox[1] += box[1];
-        ibox[3] += box[1];
-    }
     rc = model == NULL ? -12 : ibox[2] < ibox[0] ? PDE_EEMPTY : fit_model(c, s, m, xy, &o, ibox, model);
     free(xy);
     m->t_model = fw_now_ms() - t0;
