@@ -223,7 +223,14 @@ static int fill_holes(fw_ctx *ctx, fw_scan *s, int max_px, const uint8_t *within
      * interpolation, not a measurement) */
     sig = cnt ? 2.0 * sig / (double)cnt : 0.1;
     /* pass 1: label every invalid component, UNKNOWN when small and inside the image;
-     * the small ones' pixels stay listed in queue, one run each */
+     * the small ones' pixels stay listed in queue, one run each. The components are
+     * flood-filled a row run at a time (seeds: one per run met in the rows above and
+     * below, at most two per pixel), which visits the unlit background's large
+     * components at a fraction of a pixel-by-pixel search's cost. */
+    int32_t *seeds = fw_ctx_buf(ctx, FW_CTX_WINDOW, 2 * n * sizeof *seeds);
+    if (seeds == NULL) {
+        return -12;
+    }
     typedef struct { int x0, y0, x1, y1; size_t start, count; } comp_t;
     size_t ncomp = 0, capcomp = 64, tail = 0;
     comp_t *comps = malloc(capcomp * sizeof *comps);
@@ -231,27 +238,39 @@ static int fill_holes(fw_ctx *ctx, fw_scan *s, int max_px, const uint8_t *within
         if (label[k0] != 255) {
             continue;
         }
-        size_t start = tail, head = tail;
+        size_t start = tail, top = 0;
         int x0 = w, y0 = h, x1 = -1, y1 = -1;
-        queue[tail++] = (int32_t)k0;
-        label[k0] = PDE_GRID_UNKNOWN;
-        while (head < tail) {
-            int32_t k = queue[head++];
-            int x = k % w, y = k / w;
-            x0 = x < x0 ? x : x0;
-            x1 = x > x1 ? x : x1;
+        seeds[top++] = (int32_t)k0;
+        while (top > 0) {
+            int32_t k = seeds[--top];
+            if (label[k] != 255) {
+                continue;
+            }
+            int y = k / w, xl = k % w, xr = xl;
+            uint8_t *row = label + (size_t)y * (size_t)w;
+            while (xl > 0 && row[xl - 1] == 255) {
+                xl--;
+            }
+            while (xr < w - 1 && row[xr + 1] == 255) {
+                xr++;
+            }
+            for (int i = xl; i <= xr; i++) {
+                row[i] = PDE_GRID_UNKNOWN;
+                queue[tail++] = (int32_t)((size_t)y * (size_t)w + (size_t)i);
+            }
+            x0 = xl < x0 ? xl : x0;
+            x1 = xr > x1 ? xr : x1;
             y0 = y < y0 ? y : y0;
             y1 = y > y1 ? y : y1;
-            const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
-            for (int d = 0; d < 4; d++) {
-                int xx = x + nb[d][0], yy = y + nb[d][1];
-                if (xx < 0 || yy < 0 || xx >= w || yy >= h) {
+            for (int yy = y - 1; yy <= y + 1; yy += 2) {
+                if (yy < 0 || yy >= h) {
                     continue;
                 }
-                size_t kk = (size_t)yy * (size_t)w + (size_t)xx;
-                if (label[kk] == 255) {
-                    label[kk] = PDE_GRID_UNKNOWN;
-                    queue[tail++] = (int32_t)kk;
+                const uint8_t *nrow = label + (size_t)yy * (size_t)w;
+                for (int i = xl; i <= xr; i++) {
+                    if (nrow[i] == 255 && (i == xl || nrow[i - 1] != 255)) {
+                        seeds[top++] = (int32_t)((size_t)yy * (size_t)w + (size_t)i);
+                    }
                 }
             }
         }
