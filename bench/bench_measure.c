@@ -4,10 +4,10 @@
  * each run reads the manifest, replays the frames through the HAL into the streaming
  * decoder (fw_scan_run), measures (fw_measure) and writes the JSON report. Prints one
  * JSON line per capture with the median wall and CPU time and the median of each stage,
- * first for a device's steady state ("measure_capture_files_steady": the second and later
- * measurements in one persistent context, fw/ctx.h: nothing allocated, the triangulator
- * kept for the calibration), then cold ("measure_capture_files": the one-shot calls, as
- * `woundscan measure` runs once per process):
+ * cold ("measure_capture_files": the one-shot calls, as `woundscan measure` runs once
+ * per process) and for a device's steady state ("measure_capture_files_steady", the
+ * headline: the second and later measurements in one persistent context, fw/ctx.h:
+ * nothing allocated, the triangulator kept for the calibration):
  *   {"bench": "measure_capture_files", "scene": ..., "median_ms": ..., "cpu_ms": ...,
  *    "read_ms", "session_decode_ms", "triangulate_ms", "fill_ms", "margin_ms", "lid_ms",
  *    "metrics_ms", "model_ms", "record_ms", "report_ms", "sys_ms", "minor_faults", "runs"}
@@ -37,7 +37,7 @@
 #include <time.h>
 #include <unistd.h>
 
-enum { RUNS = 7, DECODE_RUNS = 9 };
+enum { RUNS = 11, DECODE_RUNS = 9 };
 
 static double ms_of(clockid_t id)
 {
@@ -309,14 +309,16 @@ int main(void)
         snprintf(sub[i], sizeof sub[i], "%s/%s", dir, scenes[i]);
         rc = render(scenes[i], sub[i]);
         if (rc == 0) {
-            rc = bench_measure("measure_capture_files_steady", scenes[i], sub[i], true);
-        }
-        if (rc == 0) {
             rc = bench_measure("measure_capture_files", scenes[i], sub[i], false);
         }
         if (rc == 0 && i == 0) {
             rc = bench_decode(sub[i]);
         }
+    }
+    /* the steady state after the cold runs, whose figures a heap grown by the steady
+     * state's buffers would flatter */
+    for (int i = 0; i < NSC && rc == 0; i++) {
+        rc = bench_measure("measure_capture_files_steady", scenes[i], sub[i], true);
     }
     /* The same with the heap kept between runs (no mmap, no trimming), as a device that
      * allocates its workspaces once at start-up would run: the difference is the cost

@@ -6,6 +6,34 @@
 
 #include <stdlib.h>
 #include <string.h>
+#ifdef __linux__
+#include <sys/mman.h>
+#endif
+
+/* 64-byte aligned memory for a slot. A large buffer (a full-image array, a solver's
+ * workspace) is asked for in transparent huge pages where Linux offers them: its first
+ * use then takes one page fault per 2 MiB instead of one per 4 KiB, which is most of a
+ * one-shot measurement's system time (docs/results.md "Speed"). */
+static void *slot_alloc(size_t bytes, size_t *got)
+{
+    const size_t huge = (size_t)2 << 20;
+    if (bytes >= 2 * huge) {
+        size_t n = (bytes + huge - 1) / huge * huge;
+        void *p = NULL;
+        if (posix_memalign(&p, huge, n) != 0) {
+            return NULL;
+        }
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+        (void)madvise(p, n, MADV_HUGEPAGE); /* advice: failure leaves small pages */
+#endif
+        *got = n;
+        return p;
+    }
+    size_t n = (bytes + 63) / 64 * 64;
+    void *p = aligned_alloc(64, n);
+    *got = p != NULL ? n : 0;
+    return p;
+}
 
 fw_ctx *fw_ctx_new(void)
 {
@@ -58,9 +86,9 @@ void *fw_ctx_buf_fresh(fw_ctx *c, int slot, size_t bytes, bool *fresh)
     }
     *fresh = true;
     free(c->buf[slot].p);
-    size_t n = (bytes + 63) / 64 * 64;
-    c->buf[slot].p = aligned_alloc(64, n);
-    c->buf[slot].bytes = c->buf[slot].p != NULL ? n : 0;
+    size_t got = 0;
+    c->buf[slot].p = slot_alloc(bytes, &got);
+    c->buf[slot].bytes = c->buf[slot].p != NULL ? got : 0;
     return c->buf[slot].p;
 }
 
@@ -93,9 +121,9 @@ int fw_ctx_tri(fw_ctx *c, const pde_rig *rig, const pde_tri **tri)
     }
     if (need > c->tri_bytes) {
         free(c->tri_work);
-        size_t n = (need + 63) / 64 * 64;
-        c->tri_work = aligned_alloc(64, n);
-        c->tri_bytes = c->tri_work != NULL ? n : 0;
+        size_t got = 0;
+        c->tri_work = slot_alloc(need, &got);
+        c->tri_bytes = c->tri_work != NULL ? got : 0;
         if (c->tri_work == NULL) {
             return -12;
         }
