@@ -179,6 +179,48 @@ static void test_broken_pgm_files_are_refused_with_the_reason(void **state)
                  HAL_EFORMAT, "not a regular file");
 }
 
+/* A sample over maxval anywhere in a large 16-bit raster (past the reader's first
+ * chunk, in a group of four or in the tail of a row count not divisible by four), for
+ * a sensor's maxval 2^k - 1 and for any other: refused, naming the first such sample. */
+static void test_pgm_16_bit_sample_over_maxval_is_found_anywhere(void **state)
+{
+    const int w = 301, h = 257; /* 77357 samples: two chunks, a tail of 1 */
+    const struct { int maxval, x, y; } cases[] = {
+        {1023, 0, 0}, {1023, 300, 256}, {1023, 123, 230}, {1000, 7, 250}, {1000, 300, 256},
+    };
+    uint8_t *raw = malloc((size_t)w * h * 2);
+    assert_non_null(raw);
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        int maxval = cases[c].maxval;
+        uint32_t s = 7u + (uint32_t)c;
+        for (int i = 0; i < w * h; i++) {
+            unsigned v = fx_next(&s) % (unsigned)(maxval + 1);
+            raw[2 * i] = (uint8_t)(v >> 8);
+            raw[2 * i + 1] = (uint8_t)(v & 0xffu);
+        }
+        int bad = cases[c].y * w + cases[c].x;
+        unsigned over = (unsigned)maxval + 1u + (unsigned)c;
+        raw[2 * bad] = (uint8_t)(over >> 8);
+        raw[2 * bad + 1] = (uint8_t)(over & 0xffu);
+        if (bad + 5 < w * h) { /* a later one is not the one reported */
+            raw[2 * (bad + 5)] = 0xff;
+            raw[2 * (bad + 5) + 1] = 0xff;
+        }
+        char header[64], want[96];
+        snprintf(header, sizeof header, "P5\n%d %d\n%d\n", w, h, maxval);
+        write_file("big.pgm", header, raw, (size_t)w * h * 2);
+        snprintf(want, sizeof want, "sample %u at (%d, %d) exceeds maxval %d", over, cases[c].x,
+                 cases[c].y, maxval);
+        int rw, rh, rm;
+        uint16_t *px = NULL;
+        char err[256] = "";
+        expect_error(hal_pgm_read(tpath("big.pgm"), &rw, &rh, &rm, &px, err, sizeof err), err,
+                     HAL_EFORMAT, want);
+        assert_null(px);
+    }
+    free(raw);
+}
+
 static void test_pgm_writer_refuses_bad_arguments(void **state)
 {
     uint16_t px[4] = {0, 1, 2, 300};
@@ -304,6 +346,7 @@ int main(void)
         cmocka_unit_test(test_pgm_16_bit_samples_are_most_significant_byte_first),
         cmocka_unit_test(test_pgm_headers_with_comments_and_odd_white_space_are_read),
         cmocka_unit_test(test_broken_pgm_files_are_refused_with_the_reason),
+        cmocka_unit_test(test_pgm_16_bit_sample_over_maxval_is_found_anywhere),
         cmocka_unit_test(test_pgm_writer_refuses_bad_arguments),
         cmocka_unit_test(test_ppm_round_trips_and_probe_reads_headers),
         cmocka_unit_test(test_pfm_writes_bottom_up_little_endian_and_round_trips),
