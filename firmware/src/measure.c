@@ -24,10 +24,13 @@ fw_measure_opts fw_measure_defaults(void)
 
 void fw_measurement_free(fw_measurement *m)
 {
-    free(m->lid_X);
-    free(m->lid_Y);
-    free(m->lid_Z);
-    free(m->mask);
+    if (!m->borrowed) {
+        free(m->lid_X);
+        free(m->lid_Y);
+        free(m->lid_Z);
+        free(m->mask);
+    }
+    m->borrowed = false;
     free(m->margin);
     m->lid_X = m->lid_Y = m->lid_Z = NULL;
     m->mask = NULL;
@@ -52,24 +55,138 @@ static int pixel_ray(const fw_scan *s, int i, int j, pde_real *xn, pde_real *yn)
     return pde_lens_undistort(&s->rig.camera, (pde_real)i, (pde_real)j, xn, yn);
 }
 
-static int inpaint_view(pde_real *data, uint8_t *label, int w, int h, int stride, int op,
-                        pde_grid_report *rep)
+/* pde_grid_inpaint of a view with parameters p (NULL: the defaults for op), the
+ * workspace c's. */
+static int inpaint_view_p(fw_ctx *c, pde_real *data, uint8_t *label, int w, int h, int stride,
+                          int op, const pde_grid_inpaint_params *params, pde_grid_report *rep)
 {
     pde_grid g = {data, w, h, stride, 1, label, stride};
     pde_grid_inpaint_params p;
     pde_grid_inpaint_defaults(&p, op);
+    if (params != NULL) {
+        p = *params;
+    }
     size_t bytes = 0;
     int rc = pde_grid_inpaint_workspace_size(&g, &p, &bytes);
     if (rc || bytes == 0) {
         return rc;
     }
-    void *ws = malloc(bytes);
+    void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, bytes);
     if (ws == NULL) {
         return -12;
     }
     rc = pde_grid_inpaint(&g, &p, ws, bytes, rep);
-    free(ws);
     return rc == PDE_ECONV ? 0 : rc; /* the last iterate is written; good enough to fill */
+}
+
+static int inpaint_view(fw_ctx *c, pde_real *data, uint8_t *label, int w, int h, int stride,
+                        int op, pde_grid_report *rep)
+{
+    return inpaint_view_p(c, data, label, w, h, stride, op, NULL, rep);
+}
+
+/* The lid's biharmonic interpolation (the UNKNOWN samples of Z, and its non-finite
+ * KNOWN ones, as inpaint_view fills them) solved on every step-th pixel of the labels'
+ * window (within win: OUTSIDE beyond it) and interpolated back bilinearly. The lid is smooth (a clamped plate across
+ * the wound), so the coarse solve loses nothing measurable (docs/results.md "Speed")
+ * while the multigrid's setup and cycles, which follow the unknowns, cost step^2 times
+ * less. The coarse grid keeps the clamping: a ring of `ring` pixels holds ring/step
+ * coarse samples, two of them at step 2. Falls back to the fine solve when the coarse
+ * one is refused (a coarse region without known neighbours) or leaves a pixel without
+ * coarse values round it. */
+static int lid_inpaint(fw_ctx *c, pde_real *Z, uint8_t *label, int w, int h, const int win[4],
+                       int step, pde_grid_report *rep)
+{
+    if (step <= 1) {
+        return inpaint_view(c, Z, label, w, h, w, PDE_GRID_BIHARMONIC, rep);
+    }
+    int x0 = w, y0 = h, x1 = -1, y1 = -1;
+    for (int j = win[1]; j <= win[3]; j++) {
+        const uint8_t *row = label + (size_t)j * (size_t)w;
+        for (int i = win[0]; i <= win[2]; i++) {
+            if (row[i] != PDE_GRID_OUTSIDE) {
+                x0 = i < x0 ? i : x0;
+                x1 = i > x1 ? i : x1;
+                y0 = j < y0 ? j : y0;
+                y1 = j > y1 ? j : y1;
+            }
+        }
+    }
+    if (x1 < 0) {
+        return 0;
+    }
+    int cw = (x1 - x0 + step - 1) / step + 1, ch = (y1 - y0 + step - 1) / step + 1;
+    size_t cn = (size_t)cw * (size_t)ch;
+    pde_real *cz = fw_ctx_buf(c, FW_CTX_WINDOW, cn * sizeof *cz);
+    uint8_t *cl = fw_ctx_buf(c, FW_CTX_WINDOW2, cn);
+    if (cz == NULL || cl == NULL) {
+        return -12;
+    }
+    for (int J = 0; J < ch; J++) {
+        for (int I = 0; I < cw; I++) {
+            int x = x0 + step * I, y = y0 + step * J;
+            size_t q = (size_t)J * (size_t)cw + (size_t)I;
+            if (x >= w || y >= h) {
+                cl[q] = PDE_GRID_OUTSIDE;
+                cz[q] = NAN;
+                continue;
+            }
+            size_t k = (size_t)y * (size_t)w + (size_t)x;
+            cl[q] = label[k];
+            cz[q] = label[k] == PDE_GRID_KNOWN ? Z[k] : NAN;
+        }
+    }
+    /* to a relative residual of 1e-4, not 1e-6: 5 W-cycles instead of 8, and the
+     * figures move by under 1e-4 relative (bowl-plane, limb-ulcer: 0.0004 and 0.06 mm^3) */
+    pde_grid_inpaint_params lp;
+    pde_grid_inpaint_defaults(&lp, PDE_GRID_BIHARMONIC);
+    lp.tol = (pde_real)1e-4;
+    int rc = inpaint_view_p(c, cz, cl, cw, ch, cw, PDE_GRID_BIHARMONIC, &lp, rep);
+    if (rc == 0) {
+        /* two passes: check that every pixel to fill has coarse values round it, then
+         * write (a fallback then starts from the caller's data) */
+        for (int pass = 0; pass < 2 && rc == 0; pass++) {
+            for (int y = y0; y <= y1 && rc == 0; y++) {
+                int J = (y - y0) / step;
+                pde_real fy = (pde_real)((y - y0) - step * J) / (pde_real)step;
+                int J1 = J + 1 < ch ? J + 1 : J;
+                for (int x = x0; x <= x1; x++) {
+                    size_t k = (size_t)y * (size_t)w + (size_t)x;
+                    if (label[k] == PDE_GRID_OUTSIDE ||
+                        (label[k] == PDE_GRID_KNOWN && isfinite(Z[k]))) {
+                        continue;
+                    }
+                    int I = (x - x0) / step;
+                    pde_real fx = (pde_real)((x - x0) - step * I) / (pde_real)step;
+                    int I1 = I + 1 < cw ? I + 1 : I;
+                    const size_t q[4] = {(size_t)J * (size_t)cw + (size_t)I,
+                                         (size_t)J * (size_t)cw + (size_t)I1,
+                                         (size_t)J1 * (size_t)cw + (size_t)I,
+                                         (size_t)J1 * (size_t)cw + (size_t)I1};
+                    const pde_real wt[4] = {(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy,
+                                            fx * fy};
+                    pde_real sum = 0, sw = 0;
+                    for (int t = 0; t < 4; t++) {
+                        if (wt[t] > 0 && isfinite(cz[q[t]])) {
+                            sum += wt[t] * cz[q[t]];
+                            sw += wt[t];
+                        }
+                    }
+                    if (!(sw > (pde_real)1e-6)) {
+                        rc = 1; /* a pixel without coarse values: the fine solve */
+                        break;
+                    }
+                    if (pass == 1) {
+                        Z[k] = sum / sw;
+                    }
+                }
+            }
+        }
+        if (rc == 0) {
+            return 0;
+        }
+    }
+    return inpaint_view(c, Z, label, w, h, w, PDE_GRID_BIHARMONIC, rep);
 }
 
 /* Fills invalid patches of the surface up to max_px pixels that do not touch the image
@@ -78,16 +195,14 @@ static int inpaint_view(pde_real *data, uint8_t *label, int w, int h, int stride
  * `within` (a margin mask), the invalid pixels inside the margin and its ring are
  * filled, whatever their size (a wall's shadow inside a deep wound, bounded by the bed
  * and the skin at the rim); invalid pixels beyond are left as they are. */
-static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled)
+static int fill_holes(fw_ctx *ctx, fw_scan *s, int max_px, const uint8_t *within, int *filled)
 {
     const int pad = 3; /* the 13-point stencil reaches 2 samples */
     int w = s->width, h = s->height;
     size_t n = (size_t)w * (size_t)h;
-    uint8_t *label = malloc(n);
-    int32_t *queue = malloc(n * sizeof *queue);
+    uint8_t *label = fw_ctx_buf(ctx, FW_CTX_FILL_LABEL, n);
+    int32_t *queue = fw_ctx_buf(ctx, FW_CTX_FILL_QUEUE, n * sizeof *queue);
     if (!label || !queue) {
-        free(label);
-        free(queue);
         return -12;
     }
     for (size_t k = 0; k < n; k++) {
@@ -108,7 +223,14 @@ static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled
      * interpolation, not a measurement) */
     sig = cnt ? 2.0 * sig / (double)cnt : 0.1;
     /* pass 1: label every invalid component, UNKNOWN when small and inside the image;
-     * the small ones' pixels stay listed in queue, one run each */
+     * the small ones' pixels stay listed in queue, one run each. The components are
+     * flood-filled a row run at a time (seeds: one per run met in the rows above and
+     * below, at most two per pixel), which visits the unlit background's large
+     * components at a fraction of a pixel-by-pixel search's cost. */
+    int32_t *seeds = fw_ctx_buf(ctx, FW_CTX_WINDOW, 2 * n * sizeof *seeds);
+    if (seeds == NULL) {
+        return -12;
+    }
     typedef struct { int x0, y0, x1, y1; size_t start, count; } comp_t;
     size_t ncomp = 0, capcomp = 64, tail = 0;
     comp_t *comps = malloc(capcomp * sizeof *comps);
@@ -116,27 +238,39 @@ static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled
         if (label[k0] != 255) {
             continue;
         }
-        size_t start = tail, head = tail;
+        size_t start = tail, top = 0;
         int x0 = w, y0 = h, x1 = -1, y1 = -1;
-        queue[tail++] = (int32_t)k0;
-        label[k0] = PDE_GRID_UNKNOWN;
-        while (head < tail) {
-            int32_t k = queue[head++];
-            int x = k % w, y = k / w;
-            x0 = x < x0 ? x : x0;
-            x1 = x > x1 ? x : x1;
+        seeds[top++] = (int32_t)k0;
+        while (top > 0) {
+            int32_t k = seeds[--top];
+            if (label[k] != 255) {
+                continue;
+            }
+            int y = k / w, xl = k % w, xr = xl;
+            uint8_t *row = label + (size_t)y * (size_t)w;
+            while (xl > 0 && row[xl - 1] == 255) {
+                xl--;
+            }
+            while (xr < w - 1 && row[xr + 1] == 255) {
+                xr++;
+            }
+            for (int i = xl; i <= xr; i++) {
+                row[i] = PDE_GRID_UNKNOWN;
+                queue[tail++] = (int32_t)((size_t)y * (size_t)w + (size_t)i);
+            }
+            x0 = xl < x0 ? xl : x0;
+            x1 = xr > x1 ? xr : x1;
             y0 = y < y0 ? y : y0;
             y1 = y > y1 ? y : y1;
-            const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
-            for (int d = 0; d < 4; d++) {
-                int xx = x + nb[d][0], yy = y + nb[d][1];
-                if (xx < 0 || yy < 0 || xx >= w || yy >= h) {
+            for (int yy = y - 1; yy <= y + 1; yy += 2) {
+                if (yy < 0 || yy >= h) {
                     continue;
                 }
-                size_t kk = (size_t)yy * (size_t)w + (size_t)xx;
-                if (label[kk] == 255) {
-                    label[kk] = PDE_GRID_UNKNOWN;
-                    queue[tail++] = (int32_t)kk;
+                const uint8_t *nrow = label + (size_t)yy * (size_t)w;
+                for (int i = xl; i <= xr; i++) {
+                    if (nrow[i] == 255 && (i == xl || nrow[i - 1] != 255)) {
+                        seeds[top++] = (int32_t)((size_t)yy * (size_t)w + (size_t)i);
+                    }
                 }
             }
         }
@@ -162,8 +296,6 @@ static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled
         comps[ncomp++] = c;
     }
     if (comps == NULL) {
-        free(label);
-        free(queue);
         return -12;
     }
     /* pass 2: each patch solved in its own window (a neighbour partly in the window is
@@ -175,7 +307,7 @@ static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled
         int wy1 = cp->y1 + pad < h - 1 ? cp->y1 + pad : h - 1;
         size_t off = (size_t)wy0 * (size_t)w + (size_t)wx0;
         pde_grid_report rep;
-        rc = inpaint_view(s->Z + off, label + off, wx1 - wx0 + 1, wy1 - wy0 + 1, w,
+        rc = inpaint_view(ctx, s->Z + off, label + off, wx1 - wx0 + 1, wy1 - wy0 + 1, w,
                           PDE_GRID_BIHARMONIC, &rep);
         for (size_t i = cp->start; i < cp->start + cp->count && rc == 0; i++) {
             size_t k = (size_t)queue[i];
@@ -195,8 +327,6 @@ static int fill_holes(fw_scan *s, int max_px, const uint8_t *within, int *filled
         *filled += (int)cp->count;
     }
     free(comps);
-    free(label);
-    free(queue);
     return rc;
 }
 
@@ -301,19 +431,12 @@ static void smooth_ring(const fw_scan *s, const uint8_t *mask, const uint8_t *ga
  * them held fixed. The update reproduces cubic surfaces exactly, so the wound's shape
  * is kept while pixel noise (which would inflate the bed's area) is damped; the skin
  * ring, whose slope the lid is clamped to, is not touched. */
-static int smooth_bed(fw_scan *s, const uint8_t *mask, int steps)
+static int smooth_bed(fw_ctx *c, fw_scan *s, const uint8_t *mask, const int ibox[4], int steps)
 {
     int w = s->width, h = s->height;
-    int x0 = w, y0 = h, x1 = -1, y1 = -1;
-    for (int j = 0; j < h; j++) {
-        for (int i = 0; i < w; i++) {
-            if (mask[(size_t)j * (size_t)w + (size_t)i] == PDE_WOUND_INSIDE) {
-                x0 = i < x0 ? i : x0;
-                x1 = i > x1 ? i : x1;
-                y0 = j < y0 ? j : y0;
-                y1 = j > y1 ? j : y1;
-            }
-        }
+    int x0 = ibox[0], y0 = ibox[1], x1 = ibox[2], y1 = ibox[3]; /* the inside's box */
+    if (x1 < x0) {
+        return 0;
     }
     x0 = x0 - 2 > 0 ? x0 - 2 : 0;
     y0 = y0 - 2 > 0 ? y0 - 2 : 0;
@@ -324,14 +447,11 @@ static int smooth_bed(fw_scan *s, const uint8_t *mask, int steps)
         return 0;
     }
     size_t n = (size_t)ww * (size_t)wh;
-    uint8_t *label = malloc(n);
-    pde_real *rx = malloc(2 * n * sizeof *rx);
+    uint8_t *label = fw_ctx_buf(c, FW_CTX_WINDOW, n);
+    pde_real *rx = fw_ctx_buf(c, FW_CTX_WINDOW2, 2 * n * sizeof *rx);
     size_t wsb = pde_grid_smooth_workspace_size(ww);
-    void *ws = malloc(wsb);
+    void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, wsb);
     if (!label || !rx || !ws) {
-        free(label);
-        free(rx);
-        free(ws);
         return -12;
     }
     for (int j = 0; j < wh; j++) {
@@ -356,9 +476,6 @@ static int smooth_bed(fw_scan *s, const uint8_t *mask, int steps)
             }
         }
     }
-    free(label);
-    free(rx);
-    free(ws);
     return rc;
 }
 
@@ -433,7 +550,7 @@ static int margin_error(int rc, int where, const char *what, char *err, size_t e
 }
 
 /* the margin: the given or recorded outline, or a proposal from the aim point */
-static int take_margin(fw_scan *s, const hal_capture *meta, const fw_measure_opts *o,
+static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measure_opts *o,
                        fw_measurement *m, char *err, size_t errlen)
 {
     if (meta != NULL && meta->has_aim) {
@@ -457,17 +574,15 @@ static int take_margin(fw_scan *s, const hal_capture *meta, const fw_measure_opt
             snprintf(err, errlen, "automatic margin: %s", pde_strerror(rc));
             return rc;
         }
-        void *ws = malloc(bytes);
+        void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, bytes);
         pde_real *white = NULL;
         size_t n = (size_t)s->width * (size_t)s->height;
         if (s->white != NULL) {
-            white = malloc(n * sizeof *white);
+            white = fw_ctx_buf(c, FW_CTX_WINDOW, n * sizeof *white);
         }
         const int cap = 8192;
         pde_real *xy = malloc(2 * (size_t)cap * sizeof *xy);
         if (ws == NULL || xy == NULL || (s->white != NULL && white == NULL)) {
-            free(ws);
-            free(white);
             free(xy);
             snprintf(err, errlen, "out of memory for the automatic margin");
             return -12;
@@ -486,8 +601,6 @@ static int take_margin(fw_scan *s, const hal_capture *meta, const fw_measure_opt
         pde_wound_auto_info info;
         int nv = 0;
         rc = pde_wound_auto_margin(&surf, &wv, &p, xy, cap, &nv, &info, ws, bytes);
-        free(ws);
-        free(white);
         if (rc) {
             free(xy);
             snprintf(err, errlen, "no wound found at the aim point: %s",
@@ -526,9 +639,42 @@ static int take_margin(fw_scan *s, const hal_capture *meta, const fw_measure_opt
     return 0;
 }
 
+/* The bounding box of the pixels labelled `what` in a w x h mask of rows `stride` apart:
+ * box = x0, y0, x1, y1 (x1 < x0 when there is none). */
+static void label_box_in(const uint8_t *mask, int w, int h, int stride, uint8_t what, int box[4])
+{
+    box[0] = w;
+    box[1] = h;
+    box[2] = box[3] = -1;
+    for (int j = 0; j < h; j++) {
+        const uint8_t *row = mask + (size_t)j * (size_t)stride;
+        for (int i = 0; i < w; i++) {
+            if (row[i] == what) {
+                box[0] = i < box[0] ? i : box[0];
+                box[2] = i > box[2] ? i : box[2];
+                box[1] = j < box[1] ? j : box[1];
+                box[3] = j > box[3] ? j : box[3];
+            }
+        }
+    }
+}
+
+/* A model cloud over the inside pixels' box of a w-wide grid (the model's sampling runs
+ * over the cloud's pixels: the box holds every inside pixel, in the same order). */
+static pde_model_cloud inside_cloud(const pde_real *X, const pde_real *Y, const pde_real *Z,
+                                    const pde_real *sigma, const uint8_t *mask, int w,
+                                    const int box[4])
+{
+    size_t off = (size_t)box[1] * (size_t)w + (size_t)box[0];
+    pde_model_cloud c = {X + off, Y + off, Z + off, box[2] - box[0] + 1, box[3] - box[1] + 1,
+                         w, 1, mask + off, w, PDE_WOUND_INSIDE,
+                         sigma != NULL ? sigma + off : NULL, sigma != NULL ? w : 0};
+    return c;
+}
+
 /* The lifted margin (3D, on the lid) and the model fit over the inside pixels. */
-static int fit_model(const fw_scan *s, const fw_measurement *m, const pde_real *xy,
-                     const fw_measure_opts *o, pde_model *model)
+static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const pde_real *xy,
+                     const fw_measure_opts *o, const int box[4], pde_model *model)
 {
     int w = s->width, h = s->height;
     pde_wound_surface lid = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1};
@@ -545,25 +691,23 @@ static int fit_model(const fw_scan *s, const fw_measurement *m, const pde_real *
     pde_model_params_default(&p);
     p.density_g_cm3 = (pde_real)o->density_g_cm3;
     size_t bytes = pde_model_workspace_size(&p);
-    void *work = rc == 0 ? malloc(bytes) : NULL;
+    void *work = rc == 0 ? fw_ctx_buf(c, FW_CTX_MODEL, bytes) : NULL;
     if (rc == 0 && work == NULL) {
         rc = -12;
     }
     if (rc == 0) {
-        pde_model_cloud bed = {s->X, s->Y, s->Z, w, h, w, 1, m->mask, w, PDE_WOUND_INSIDE,
-                               s->sigma, w};
-        pde_model_cloud lc = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1, m->mask, w,
-                              PDE_WOUND_INSIDE, NULL, 0};
+        pde_model_cloud bed = inside_cloud(s->X, s->Y, s->Z, s->sigma, m->mask, w, box);
+        pde_model_cloud lc = inside_cloud(m->lid_X, m->lid_Y, m->lid_Z, NULL, m->mask, w, box);
         rc = pde_model_fit(mxyz, count, &bed, &lc, &p, work, bytes, model);
     }
-    free(work);
     free(mxyz);
     return rc;
 }
 
 /* How closely the bed rebuilt from the encoded record matches the measured bed: RMS
  * along the model's axis, mm (NaN when the record cannot be read back). */
-static double record_rms(const fw_scan *s, const fw_measurement *m, const uint8_t *buf, size_t len)
+static double record_rms(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const uint8_t *buf,
+                         size_t len, const int box[4])
 {
     pde_record rec;
     size_t need = 0;
@@ -579,33 +723,87 @@ static double record_rms(const fw_scan *s, const fw_measurement *m, const uint8_
     double out = NAN;
     if (bed != NULL && pde_model_patch_import(bed, rec.patch[0].a, rec.patch[0].n_modes, rec.patch[0].coef) == 0) {
         size_t bytes = pde_model_rms_workspace_size(rec.patch[0].n_modes);
-        void *work = malloc(bytes);
-        pde_model_cloud cloud = {s->X, s->Y, s->Z, s->width, s->height, s->width, 1, m->mask,
-                                 s->width, PDE_WOUND_INSIDE, NULL, 0};
+        void *work = fw_ctx_buf(c, FW_CTX_MODEL, bytes);
+        pde_model_cloud cloud = inside_cloud(s->X, s->Y, s->Z, NULL, m->mask, s->width, box);
         pde_model_rms_info info;
         if (work != NULL && pde_model_rms(bed, &cloud, 4096, work, bytes, &info) == 0) {
             out = info.rms_mm;
         }
-        free(work);
     }
     free(bed);
     free(coef);
     return out;
 }
 
-int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
-               fw_measurement *m, char *err, size_t errlen)
+/* The window of the margin's masks: the margin's vertices' box widened by `pad` pixels,
+ * clipped to the image (x0, y0, x1, y1). Every pixel a mask of ring <= pad labels
+ * INSIDE or RING lies in it. */
+static void margin_window(const pde_real *xy, int n, int pad, int w, int h, int box[4])
+{
+    double x0 = xy[0], y0 = xy[1], x1 = xy[0], y1 = xy[1];
+    for (int i = 1; i < n; i++) {
+        x0 = fmin(x0, (double)xy[2 * i]);
+        x1 = fmax(x1, (double)xy[2 * i]);
+        y0 = fmin(y0, (double)xy[2 * i + 1]);
+        y1 = fmax(y1, (double)xy[2 * i + 1]);
+    }
+    box[0] = (int)fmax(0.0, floor(x0) - pad - 1);
+    box[1] = (int)fmax(0.0, floor(y0) - pad - 1);
+    box[2] = (int)fmin(w - 1.0, ceil(x1) + pad + 1);
+    box[3] = (int)fmin(h - 1.0, ceil(y1) + pad + 1);
+}
+
+/* pde_wound_margin_mask over the whole w x h image, computed in box only (OUTSIDE
+ * beyond it): the same labels, at the cost of the window. The margin is shifted into
+ * the window by whole pixels, which is exact. */
+static int margin_mask(fw_ctx *c, const pde_real *xy, int n, int ring, uint8_t *mask, int w,
+                       int h, const int box[4])
+{
+    memset(mask, PDE_WOUND_OUTSIDE, (size_t)w * (size_t)h);
+    int bw = box[2] - box[0] + 1, bh = box[3] - box[1] + 1;
+    size_t mws = pde_wound_mask_workspace_size(bw);
+    void *mwork = fw_ctx_buf(c, FW_CTX_SOLVER2, mws);
+    pde_real *sxy = malloc(2 * (size_t)n * sizeof *sxy);
+    if (mwork == NULL || sxy == NULL) {
+        free(sxy);
+        return -12;
+    }
+    for (int i = 0; i < n; i++) {
+        sxy[2 * i] = xy[2 * i] - (pde_real)box[0];
+        sxy[2 * i + 1] = xy[2 * i + 1] - (pde_real)box[1];
+    }
+    size_t off = (size_t)box[1] * (size_t)w + (size_t)box[0];
+    int rc = pde_wound_margin_mask(sxy, n, ring, mask + off, bw, bh, w, mwork, mws);
+    free(sxy);
+    return rc;
+}
+
+/* Fills the rows x0..x1 of rows y0..y1 of a w-wide array with NaN. */
+static void nan_box(pde_real *a, int w, const int box[4])
+{
+    for (int j = box[1]; j <= box[3]; j++) {
+        pde_real *row = a + (size_t)j * (size_t)w;
+        for (int i = box[0]; i <= box[2]; i++) {
+            row[i] = NAN;
+        }
+    }
+}
+
+int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
+                  fw_measurement *m, char *err, size_t errlen)
 {
     fw_measure_opts o = opts != NULL ? *opts : fw_measure_defaults();
     if (o.ring_px <= 0) o.ring_px = 4;
     if (o.gap_px < 0) o.gap_px = 0;
     else if (o.gap_px == 0) o.gap_px = 3;
     if (o.max_hole_px <= 0) o.max_hole_px = 2500;
+    if (o.lid_step <= 0) o.lid_step = 2;
     if (o.smooth_steps < 0) o.smooth_steps = 0;
     else if (o.smooth_steps == 0) o.smooth_steps = 8;
     if (o.margin_sd_mm < 0) o.margin_sd_mm = 0.2;
     if (o.density_g_cm3 <= 0) o.density_g_cm3 = 1.05;
     memset(m, 0, sizeof *m);
+    m->borrowed = true; /* the lid and mask arrays are c's */
     m->width = s->width;
     m->height = s->height;
     fw_report *r = &m->report;
@@ -624,7 +822,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     size_t n = (size_t)w * (size_t)h;
 
     /* what was decoded, before anything is filled: the gates below judge it */
-    uint8_t *raw = malloc(n);
+    uint8_t *raw = fw_ctx_buf(c, FW_CTX_RAW, n);
     if (raw == NULL) {
         snprintf(err, errlen, "out of memory");
         return -12;
@@ -633,25 +831,22 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         raw[k] = finite_px(s, k);
     }
     double t0 = fw_now_ms();
-    int rc = fill_holes(s, o.max_hole_px, NULL, &m->filled_px);
+    int rc = fill_holes(c, s, o.max_hole_px, NULL, &m->filled_px);
     m->t_fill = fw_now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "hole filling failed: %s", pde_strerror(rc));
-        free(raw);
         return rc;
     }
 
     t0 = fw_now_ms();
-    rc = take_margin(s, meta, &o, m, err, errlen);
+    rc = take_margin(c, s, meta, &o, m, err, errlen);
     m->t_margin = fw_now_ms() - t0;
     if (rc) {
-        free(raw);
         return rc;
     }
     pde_real *xy = malloc(2 * (size_t)m->margin_n * sizeof *xy);
     if (xy == NULL) {
         snprintf(err, errlen, "out of memory");
-        free(raw);
         return -12;
     }
     for (int i = 0; i < 2 * m->margin_n; i++) {
@@ -661,63 +856,78 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     rc = pde_wound_margin_check(xy, m->margin_n, w, h, &where);
     if (rc) {
         free(xy);
-        free(raw);
         return margin_error(rc, where, m->report.margin.automatic ? "proposed margin" : "outline",
                             err, errlen);
     }
 
     /* the lid: Z of the skin ring, biharmonic across the inside */
     t0 = fw_now_ms();
-    m->mask = malloc(n);
-    m->lid_X = malloc(n * sizeof *m->lid_X);
-    m->lid_Y = malloc(n * sizeof *m->lid_Y);
-    m->lid_Z = malloc(n * sizeof *m->lid_Z);
-    uint8_t *label = malloc(n);
-    size_t mws = pde_wound_mask_workspace_size(w);
-    void *mwork = malloc(mws);
-    if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !label || !mwork) {
+    bool fresh[3];
+    m->mask = fw_ctx_buf(c, FW_CTX_MASK, n);
+    m->lid_X = fw_ctx_buf_fresh(c, FW_CTX_LID_X, n * sizeof *m->lid_X, &fresh[0]);
+    m->lid_Y = fw_ctx_buf_fresh(c, FW_CTX_LID_Y, n * sizeof *m->lid_Y, &fresh[1]);
+    m->lid_Z = fw_ctx_buf_fresh(c, FW_CTX_LID_Z, n * sizeof *m->lid_Z, &fresh[2]);
+    uint8_t *label = fw_ctx_buf(c, FW_CTX_LABEL, n);
+    if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !label) {
         free(xy);
-        free(label);
-        free(mwork);
         snprintf(err, errlen, "out of memory for the lid");
-        free(raw);
         return -12;
+    }
+    /* everything below works in the masks' window: outside it the masks are OUTSIDE
+     * and the lid NaN (kept NaN from the context's last measurement, or filled now) */
+    int box[4];
+    margin_window(xy, m->margin_n, o.gap_px + o.ring_px, w, h, box);
+    {
+        int all[4] = {0, 0, w - 1, h - 1};
+        const int *dirty = c->lid_box_valid && !fresh[0] && !fresh[1] && !fresh[2] ? c->lid_box : all;
+        nan_box(m->lid_X, w, dirty);
+        nan_box(m->lid_Y, w, dirty);
+        nan_box(m->lid_Z, w, dirty);
+        memcpy(c->lid_box, box, sizeof box);
+        c->lid_box_valid = true;
     }
     /* the skin just outside the margin is skipped (gap_px): its decoding is disturbed
      * by the wound's wall (blur and shadow at the rim), and the lid, clamped to the
      * ring's slope, would carry that across the wound */
-    uint8_t *gap = malloc(n);
-    rc = gap == NULL ? -12 : pde_wound_margin_mask(xy, m->margin_n, o.gap_px + o.ring_px, m->mask, w, h, w, mwork, mws);
+    uint8_t *gap = fw_ctx_buf(c, FW_CTX_GAP, n);
+    rc = gap == NULL ? -12 : margin_mask(c, xy, m->margin_n, o.gap_px + o.ring_px, m->mask, w, h, box);
     if (rc == 0 && o.gap_px > 0) {
-        rc = pde_wound_margin_mask(xy, m->margin_n, o.gap_px, gap, w, h, w, mwork, mws);
+        rc = margin_mask(c, xy, m->margin_n, o.gap_px, gap, w, h, box);
     } else if (rc == 0) {
         memset(gap, PDE_WOUND_OUTSIDE, n);
     }
-    free(mwork);
+    int ibox[4] = {0, 0, -1, -1}; /* the inside's box: the bed's smoothing, the model */
+    if (rc == 0) {
+        size_t off = (size_t)box[1] * (size_t)w + (size_t)box[0];
+        label_box_in(m->mask + off, box[2] - box[0] + 1, box[3] - box[1] + 1, w, PDE_WOUND_INSIDE, ibox);
+        ibox[0] += box[0];
+        ibox[2] += box[0];
+        ibox[1] += box[1];
+        ibox[3] += box[1];
+    }
     if (rc == 0) {
         rc = check_coverage(raw, m->mask, gap, w, h, err, errlen);
         if (rc) {
             free(xy);
-            free(label);
-            free(gap);
-            free(raw);
             return rc;
         }
     }
-    free(raw);
     raw = NULL;
     if (rc == 0) {
         int more = 0;
-        rc = fill_holes(s, w * h, m->mask, &more);
+        rc = fill_holes(c, s, w * h, m->mask, &more);
         m->filled_px += more;
     }
     if (rc == 0 && o.smooth_steps > 0) {
-        rc = smooth_bed(s, m->mask, o.smooth_steps);
+        rc = smooth_bed(c, s, m->mask, ibox, o.smooth_steps);
     }
     size_t ring_valid = 0, ring_total = 0;
     double ring_sigma = 0;
-    for (size_t k = 0; rc == 0 && k < n; k++) {
-        m->lid_X[k] = m->lid_Y[k] = m->lid_Z[k] = NAN;
+    if (rc == 0) {
+        memset(label, PDE_GRID_OUTSIDE, n);
+    }
+    for (int j = box[1]; rc == 0 && j <= box[3]; j++) {
+    for (size_t k = (size_t)j * (size_t)w + (size_t)box[0]; k <= (size_t)j * (size_t)w + (size_t)box[2]; k++) {
         if (m->mask[k] == PDE_WOUND_INSIDE) {
             label[k] = PDE_GRID_UNKNOWN;
         } else if (m->mask[k] == PDE_WOUND_RING && gap[k] == PDE_WOUND_RING) {
@@ -735,10 +945,9 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
             label[k] = PDE_GRID_OUTSIDE;
         }
     }
+    }
     if (rc == 0 && ring_valid < ring_total / 2) {
         free(xy);
-        free(label);
-        free(gap);
         snprintf(err, errlen, "too little valid skin round the outline (%zu of %zu samples): scan again",
                  ring_valid, ring_total);
         return PDE_EEMPTY;
@@ -746,15 +955,13 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     if (rc == 0) {
         pde_grid_report rep;
         smooth_ring(s, m->mask, gap, o.ring_px, m->lid_Z);
-        rc = inpaint_view(m->lid_Z, label, w, h, w, PDE_GRID_BIHARMONIC, &rep);
+        rc = lid_inpaint(c, m->lid_Z, label, w, h, box, o.lid_step, &rep);
         if (rc) {
             snprintf(err, errlen, "the lid could not be built: %s", pde_strerror(rc));
         }
     }
-    free(label);
-    free(gap);
-    for (int j = 0; rc == 0 && j < h; j++) {
-        for (int i = 0; i < w; i++) {
+    for (int j = box[1]; rc == 0 && j <= box[3]; j++) {
+        for (int i = box[0]; i <= box[2]; i++) {
             size_t k = (size_t)j * (size_t)w + (size_t)i;
             if (m->mask[k] == PDE_WOUND_OUTSIDE || !isfinite(m->lid_Z[k])) {
                 continue;
@@ -792,7 +999,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     in.noise_corr_px = 1;
     size_t wbytes = 0;
     rc = pde_wound_workspace_size(&in, &wbytes);
-    void *work = rc == 0 ? malloc(wbytes) : NULL;
+    void *work = rc == 0 ? fw_ctx_buf(c, FW_CTX_MODEL, wbytes) : NULL;
     pde_wound_metrics wm;
     if (rc == 0 && work == NULL) {
         rc = -12;
@@ -800,7 +1007,6 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     if (rc == 0) {
         rc = pde_wound_measure(&in, work, wbytes, &wm);
     }
-    free(work);
     m->t_metrics = fw_now_ms() - t0;
     if (rc) {
         free(xy);
@@ -842,7 +1048,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     /* the PDE model: Bloor-Wilson bed and lid patches on the lifted margin */
     t0 = fw_now_ms();
     pde_model *model = calloc(1, sizeof *model);
-    rc = model != NULL ? fit_model(s, m, xy, &o, model) : -12;
+    rc = model == NULL ? -12 : ibox[2] < ibox[0] ? PDE_EEMPTY : fit_model(c, s, m, xy, &o, ibox, model);
     free(xy);
     m->t_model = fw_now_ms() - t0;
     bool have_model = rc == 0;
@@ -902,7 +1108,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     rc = pde_record_encode(&rec, m->record, sizeof m->record, &m->record_bytes);
     free(coef);
     if (rc == 0 && have_model) {
-        r->model.record_rms_mm = record_rms(s, m, m->record, m->record_bytes);
+        r->model.record_rms_mm = record_rms(c, s, m, m->record, m->record_bytes, ibox);
         if (!(r->model.record_rms_mm <= 0.2)) {
             fw_report_warn(r, "the stored model rebuilds the bed less closely than 0.2 mm RMS");
         }
@@ -921,4 +1127,20 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     }
     r->model.record_bytes = (int)m->record_bytes;
     return 0;
+}
+
+int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
+               fw_measurement *m, char *err, size_t errlen)
+{
+    fw_ctx c;
+    fw_ctx_init(&c);
+    int rc = fw_measure_in(&c, s, meta, opts, m, err, errlen);
+    /* the outputs become the measurement's own (also on failure: whatever was built) */
+    if (m->lid_X != NULL) m->lid_X = fw_ctx_take(&c, FW_CTX_LID_X);
+    if (m->lid_Y != NULL) m->lid_Y = fw_ctx_take(&c, FW_CTX_LID_Y);
+    if (m->lid_Z != NULL) m->lid_Z = fw_ctx_take(&c, FW_CTX_LID_Z);
+    if (m->mask != NULL) m->mask = fw_ctx_take(&c, FW_CTX_MASK);
+    m->borrowed = false;
+    fw_ctx_release(&c);
+    return rc;
 }

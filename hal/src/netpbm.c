@@ -246,31 +246,97 @@ static int read_exact(FILE *fp, void *dst, size_t n, const char *name, char *err
     return 0;
 }
 
-/* Reads `count` samples (1 or 2 bytes each, big-endian) into out, refusing > maxval. */
+static bool host_little_endian(void)
+{
+    const uint16_t one = 1;
+    uint8_t b;
+    memcpy(&b, &one, 1);
+    return b == 1;
+}
+
+/* The first sample of out[0, n) above maxval (its index), or n. */
+static size_t first_above(const uint16_t *out, size_t n, unsigned maxval)
+{
+    for (size_t i = 0; i < n; i++) {
+        if (out[i] > maxval) {
+            return i;
+        }
+    }
+    return n;
+}
+
+/* Reads `count` samples (1 or 2 bytes each, big-endian) into out, refusing > maxval.
+ * Two-byte samples are read straight into out and swapped there, a chunk at a time
+ * (no staging copy; the swap and the range check vectorise). */
 static int read_samples(FILE *fp, int maxval, size_t count, int width, int channels,
                         const char *name, uint16_t *out, char *err, size_t errlen)
 {
     size_t bps = maxval < 256 ? 1u : 2u;
     uint8_t chunk[8192];
+    const size_t two_chunk = (size_t)1 << 16;
     size_t done = 0;
     while (done < count) {
         size_t n = count - done;
-        if (n > sizeof chunk / bps) {
-            n = sizeof chunk / bps;
-        }
-        int e = read_exact(fp, chunk, n * bps, name, err, errlen);
-        if (e) {
-            return e;
-        }
-        for (size_t i = 0; i < n; i++) {
-            unsigned v = bps == 1 ? chunk[i] : (unsigned)(chunk[2 * i] << 8 | chunk[2 * i + 1]);
-            if (v > (unsigned)maxval) {
-                size_t p = (done + i) / (size_t)channels;
-                return hal_fail(err, errlen, HAL_EFORMAT,
-                                "%s: sample %u at (%zu, %zu) exceeds maxval %d", name, v,
-                                p % (size_t)width, p / (size_t)width, maxval);
+        size_t bad = n;
+        if (bps == 2) {
+            n = n > two_chunk ? two_chunk : n;
+            int e = read_exact(fp, out + done, 2 * n, name, err, errlen);
+            if (e) {
+                return e;
             }
-            out[done + i] = (uint16_t)v;
+            uint16_t *o = out + done;
+            unsigned top = 0;
+            size_t i = 0;
+            if (host_little_endian()) {
+                /* four samples at a time in a 64-bit word: the bytes of each swapped,
+                 * their bits or-ed (a maxval of 2^k - 1, a sensor's, is checked on the
+                 * or; any other by first_above below) */
+                const uint64_t lo = 0x00ff00ff00ff00ffull;
+                uint64_t any = 0;
+                for (; i + 4 <= n; i += 4) {
+                    uint64_t x;
+                    memcpy(&x, o + i, 8);
+                    x = (x & lo) << 8 | (x >> 8 & lo);
+                    memcpy(o + i, &x, 8);
+                    any |= x;
+                }
+                any |= any >> 32;
+                any |= any >> 16;
+                top = (unsigned)(any & 0xffffu);
+                for (; i < n; i++) {
+                    o[i] = (uint16_t)(o[i] << 8 | o[i] >> 8);
+                    top |= o[i];
+                }
+                if ((((unsigned)maxval + 1) & (unsigned)maxval) != 0) {
+                    top = 65535; /* not 2^k - 1: look sample by sample */
+                }
+            } else {
+                top = 65535;
+            }
+            if (top > (unsigned)maxval) {
+                bad = first_above(o, n, (unsigned)maxval);
+            }
+        } else {
+            n = n > sizeof chunk ? sizeof chunk : n;
+            int e = read_exact(fp, chunk, n, name, err, errlen);
+            if (e) {
+                return e;
+            }
+            unsigned top = 0;
+            for (size_t i = 0; i < n; i++) {
+                out[done + i] = chunk[i];
+                top = chunk[i] > top ? chunk[i] : top;
+            }
+            if (top > (unsigned)maxval) {
+                bad = first_above(out + done, n, (unsigned)maxval);
+            }
+        }
+        if (bad < n) {
+            size_t p = (done + bad) / (size_t)channels;
+            return hal_fail(err, errlen, HAL_EFORMAT,
+                            "%s: sample %u at (%zu, %zu) exceeds maxval %d", name,
+                            (unsigned)out[done + bad], p % (size_t)width, p / (size_t)width,
+                            maxval);
         }
         done += n;
     }
@@ -282,14 +348,6 @@ int hal_pnm_read_gray(FILE *fp, const hal_pnm_info *info, const char *name, uint
 {
     size_t count = (size_t)info->width * (size_t)info->height;
     return read_samples(fp, info->maxval, count, info->width, 1, name, out, err, errlen);
-}
-
-static bool host_little_endian(void)
-{
-    const uint16_t one = 1;
-    uint8_t b;
-    memcpy(&b, &one, 1);
-    return b == 1;
 }
 
 int hal_pnm_read_pfm(FILE *fp, const hal_pnm_info *info, const char *name, float *out,
