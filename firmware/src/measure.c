@@ -296,6 +296,297 @@ static void smooth_ring(const fw_scan *s, const uint8_t *mask, const uint8_t *ga
     free(dx); free(dy); free(z); free(use);
 }
 
+/* ---- the skin round the wound as one smooth surface ------------------------------------
+ * Hand motion during the frames and a projector gamma error leave the decoded skin with
+ * an error that is periodic across the projector's stripes (0.1-0.2 mm at level 3, a
+ * period of some 15 pixels). A narrow ring samples it at a few phases only, and the lid,
+ * clamped to the ring's values and slope, carries that across the wound as a bowl (level
+ * 3: the volume's CV over 20 captures was 5%). One surface fitted to a wide annulus of
+ * skin averages over many periods; evaluated on the ring it gives the lid values and
+ * slopes with that error averaged out, and undecoded ring pixels need no filling. */
+
+enum { SKIN_DEG = 4, SKIN_NT = (SKIN_DEG + 1) * (SKIN_DEG + 2) / 2, SKIN_SECTORS = 8,
+       SKIN_ITER = 4, SKIN_ROW_STEP = 2 };
+
+typedef struct skin_fit {
+    bool ok;
+    double ic, jc, scale;    /* u, v = (i - ic, j - jc) / scale, pixel coordinates */
+    double c[SKIN_NT];       /* camera Z = sum of c[q] u^a v^b over a + b <= SKIN_DEG, in
+                                the order of skin_term */
+    double sigma;            /* robust scale (MAD) of the decoded skin about it, mm */
+    size_t used;             /* samples of the last pass with a non-zero weight */
+} skin_fit;
+
+/* The exponents of term q: degree by degree, u's power first (1, u, v, u^2, uv, v^2...). */
+static void skin_term(int q, int *a, int *b)
+{
+    int d = 0;
+    while (q > d) {
+        q -= d + 1;
+        d++;
+    }
+    *a = d - q;
+    *b = q;
+}
+
+/* The fit along row j as a polynomial in u: pa[a] = sum over b of c(a, b) v^b. */
+static void skin_row(const skin_fit *f, int j, double pa[SKIN_DEG + 1])
+{
+    double v = ((double)j - f->jc) / f->scale, vp[SKIN_DEG + 1];
+    vp[0] = 1;
+    for (int b = 1; b <= SKIN_DEG; b++) vp[b] = vp[b - 1] * v;
+    for (int a = 0; a <= SKIN_DEG; a++) pa[a] = 0;
+    for (int q = 0; q < SKIN_NT; q++) {
+        int a, b;
+        skin_term(q, &a, &b);
+        pa[a] += f->c[q] * vp[b];
+    }
+}
+
+static double skin_row_eval(const skin_fit *f, const double pa[SKIN_DEG + 1], int i)
+{
+    double u = ((double)i - f->ic) / f->scale, z = pa[SKIN_DEG];
+    for (int a = SKIN_DEG - 1; a >= 0; a--) z = z * u + pa[a];
+    return z;
+}
+
+/* Solves the n x n system A x = b in place (Gaussian elimination, partial pivoting);
+ * false when it is singular. */
+static bool solve_dense(double *A, double *b, int n)
+{
+    double big = 0;
+    for (int k = 0; k < n * n; k++) big = fmax(big, fabs(A[k]));
+    for (int c = 0; c < n; c++) {
+        int piv = c;
+        for (int r = c + 1; r < n; r++) {
+            if (fabs(A[r * n + c]) > fabs(A[piv * n + c])) piv = r;
+        }
+        if (!(fabs(A[piv * n + c]) > 1e-13 * big)) return false;
+        if (piv != c) {
+            for (int k = 0; k < n; k++) {
+                double t = A[c * n + k];
+                A[c * n + k] = A[piv * n + k];
+                A[piv * n + k] = t;
+            }
+            double t = b[c];
+            b[c] = b[piv];
+            b[piv] = t;
+        }
+        for (int r = c + 1; r < n; r++) {
+            double g = A[r * n + c] / A[c * n + c];
+            for (int k = c; k < n; k++) A[r * n + k] -= g * A[c * n + k];
+            b[r] -= g * b[c];
+        }
+    }
+    for (int c = n - 1; c >= 0; c--) {
+        double t = b[c];
+        for (int k = c + 1; k < n; k++) t -= A[c * n + k] * b[k];
+        b[c] = t / A[c * n + c];
+    }
+    return true;
+}
+
+/* The skin annulus in out: PDE_WOUND_RING where a pixel is not inside the margin (the
+ * INSIDE of inmask) but within r pixels of it (Chebyshev, as pde_wound_margin_mask),
+ * INSIDE inside, OUTSIDE else; written only within box = x0, y0, x1, y1 (the margin's
+ * bounding box, from its nv vertices xy, grown by r), which is all the fit reads. False
+ * when that box is empty. */
+static bool skin_annulus(const uint8_t *inmask, int w, int h, int r, const pde_real *xy, int nv,
+                         uint8_t *out, int box[4])
+{
+    double bx0 = INFINITY, by0 = INFINITY, bx1 = -INFINITY, by1 = -INFINITY;
+    for (int v = 0; v < nv; v++) {
+        bx0 = fmin(bx0, (double)xy[2 * v]);
+        bx1 = fmax(bx1, (double)xy[2 * v]);
+        by0 = fmin(by0, (double)xy[2 * v + 1]);
+        by1 = fmax(by1, (double)xy[2 * v + 1]);
+    }
+    if (!(bx1 >= bx0 && by1 >= by0)) return false;
+    int x0 = (int)floor(bx0) - 1 - r, y0 = (int)floor(by0) - 1 - r;
+    int x1 = (int)ceil(bx1) + 1 + r, y1 = (int)ceil(by1) + 1 + r;
+    x0 = x0 > 0 ? x0 : 0;
+    y0 = y0 > 0 ? y0 : 0;
+    x1 = x1 < w - 1 ? x1 : w - 1;
+    y1 = y1 < h - 1 ? y1 : h - 1;
+    if (x1 < x0 || y1 < y0) return false;
+    enum { SRC = 3 }; /* inside, or within r along its row: a source for the columns */
+    for (int j = y0; j <= y1; j++) {
+        const uint8_t *in = inmask + (size_t)j * (size_t)w;
+        uint8_t *o = out + (size_t)j * (size_t)w;
+        int d = r + 1;
+        for (int i = x0; i <= x1; i++) {
+            d = in[i] == PDE_WOUND_INSIDE ? 0 : d + 1;
+            o[i] = in[i] == PDE_WOUND_INSIDE ? PDE_WOUND_INSIDE : d <= r ? SRC : PDE_WOUND_OUTSIDE;
+        }
+        d = r + 1;
+        for (int i = x1; i >= x0; i--) {
+            d = in[i] == PDE_WOUND_INSIDE ? 0 : d + 1;
+            if (d <= r && o[i] == PDE_WOUND_OUTSIDE) o[i] = SRC;
+        }
+    }
+    /* columns: down, then up (where the sources become ring pixels once read) */
+    for (int i = x0; i <= x1; i++) {
+        int d = r + 1;
+        for (int j = y0; j <= y1; j++) {
+            uint8_t *v = out + (size_t)j * (size_t)w + (size_t)i;
+            d = *v == PDE_WOUND_INSIDE || *v == SRC ? 0 : d + 1;
+            if (d <= r && *v == PDE_WOUND_OUTSIDE) *v = PDE_WOUND_RING;
+        }
+        d = r + 1;
+        for (int j = y1; j >= y0; j--) {
+            uint8_t *v = out + (size_t)j * (size_t)w + (size_t)i;
+            d = *v == PDE_WOUND_INSIDE || *v == SRC ? 0 : d + 1;
+            if (*v == SRC || (d <= r && *v == PDE_WOUND_OUTSIDE)) *v = PDE_WOUND_RING;
+        }
+    }
+    box[0] = x0;
+    box[1] = y0;
+    box[2] = x1;
+    box[3] = y1;
+    return true;
+}
+
+/* A skin sample of the fit: in the annulus, past the gap, decoded (not filled). */
+static bool skin_sample(const fw_scan *s, const uint8_t *raw, const uint8_t *annulus,
+                        const uint8_t *gap, size_t k)
+{
+    return annulus[k] == PDE_WOUND_RING && gap[k] == PDE_WOUND_OUTSIDE && raw[k] &&
+           isfinite(s->Z[k]);
+}
+
+/* Fits camera Z over the skin annulus (from skin_annulus, within box; gap: the band next
+ * to the margin that is left out) by a polynomial of degree SKIN_DEG in the pixel
+ * coordinates (a limb's cylinder or a heel's ellipsoid to a few micrometres over a
+ * wound's surroundings), by iteratively reweighted least squares with Tukey's biweight
+ * (c = 4.685 x the residuals' MAD scale, at least 0.02 mm), so that wall or floor pixels
+ * a trace leaves outside the margin, and decoding outliers, do not pull it. The normal
+ * equations are summed row by row (moments of u per row), a few operations a sample,
+ * over every second row (the stripes run down the columns: every column is kept).
+ * f->ok is false when the annulus is not decoded all round (one of SKIN_SECTORS sectors
+ * by angle under a quarter decoded: the surface would be extrapolated there) or the
+ * system is singular. */
+static void fit_skin(const fw_scan *s, const uint8_t *raw, const uint8_t *annulus,
+                     const int box[4], const uint8_t *gap, skin_fit *f)
+{
+    int w = s->width;
+    int x0 = box[0], y0 = box[1], x1 = box[2], y1 = box[3];
+    memset(f, 0, sizeof *f);
+    f->ic = 0.5 * (x0 + x1);
+    f->jc = 0.5 * (y0 + y1);
+    f->scale = 0.5 * (double)(x1 - x0 > y1 - y0 ? x1 - x0 : y1 - y0) + 1.0;
+    size_t sec_all[SKIN_SECTORS] = {0}, sec_ok[SKIN_SECTORS] = {0};
+    for (int j = y0; j <= y1; j++) {
+        for (int i = x0; i <= x1; i++) {
+            size_t k = (size_t)j * (size_t)w + (size_t)i;
+            if (annulus[k] != PDE_WOUND_RING || gap[k] != PDE_WOUND_OUTSIDE) continue;
+            double a = atan2((double)j - f->jc, (double)i - f->ic) + M_PI;
+            int sc = (int)(a * (SKIN_SECTORS / (2.0 * M_PI)));
+            sc = sc < 0 ? 0 : sc >= SKIN_SECTORS ? SKIN_SECTORS - 1 : sc;
+            sec_all[sc]++;
+            sec_ok[sc] += skin_sample(s, raw, annulus, gap, k);
+        }
+    }
+    for (int sc = 0; sc < SKIN_SECTORS; sc++) {
+        if (sec_all[sc] < 4 * SKIN_NT || 4 * sec_ok[sc] < sec_all[sc]) return;
+    }
+    enum { NBIN = 1024 };
+    const double bin = 0.005; /* mm: the |residual| histogram the MAD is read from */
+    double cut = 0;           /* Tukey's c; 0: plain least squares (the first pass) */
+    for (int it = 0; it < SKIN_ITER; it++) {
+        if (it > 0) {
+            uint32_t hist[NBIN] = {0};
+            size_t nres = 0;
+            for (int j = y0; j <= y1; j += SKIN_ROW_STEP) {
+                double pa[SKIN_DEG + 1];
+                skin_row(f, j, pa);
+                for (int i = x0; i <= x1; i++) {
+                    size_t k = (size_t)j * (size_t)w + (size_t)i;
+                    if (!skin_sample(s, raw, annulus, gap, k)) continue;
+                    double r = fabs(s->Z[k] - skin_row_eval(f, pa, i)) / bin;
+                    hist[r < NBIN - 1 ? (size_t)r : NBIN - 1]++;
+                    nres++;
+                }
+            }
+            size_t acc = 0, q = 0;
+            while (q < NBIN - 1 && 2 * (acc + hist[q]) < nres) acc += hist[q++];
+            f->sigma = 1.4826 * ((double)q + 0.5) * bin;
+            cut = 4.685 * fmax(f->sigma, 0.02);
+        }
+        double A[SKIN_NT * SKIN_NT] = {0}, b[SKIN_NT] = {0};
+        size_t used = 0;
+        for (int j = y0; j <= y1; j += SKIN_ROW_STEP) {
+            /* this row's moments: M[p] = sum w u^p (p <= 2 SKIN_DEG), N[p] = sum w z u^p */
+            double M[2 * SKIN_DEG + 1] = {0}, N[SKIN_DEG + 1] = {0}, pa[SKIN_DEG + 1];
+            if (cut > 0) skin_row(f, j, pa);
+            for (int i = x0; i <= x1; i++) {
+                size_t k = (size_t)j * (size_t)w + (size_t)i;
+                if (!skin_sample(s, raw, annulus, gap, k)) continue;
+                double wt = 1;
+                if (cut > 0) {
+                    double r = (s->Z[k] - skin_row_eval(f, pa, i)) / cut;
+                    if (!(fabs(r) < 1)) continue;
+                    wt = (1 - r * r) * (1 - r * r);
+                }
+                double u = ((double)i - f->ic) / f->scale, up = wt;
+                for (int p = 0; p <= 2 * SKIN_DEG; p++) {
+                    M[p] += up;
+                    if (p <= SKIN_DEG) N[p] += up * s->Z[k];
+                    up *= u;
+                }
+                used++;
+            }
+            if (M[0] == 0) continue;
+            double v = ((double)j - f->jc) / f->scale, vp[2 * SKIN_DEG + 1];
+            vp[0] = 1;
+            for (int p = 1; p <= 2 * SKIN_DEG; p++) vp[p] = vp[p - 1] * v;
+            for (int q = 0; q < SKIN_NT; q++) {
+                int a, bb;
+                skin_term(q, &a, &bb);
+                b[q] += vp[bb] * N[a];
+                for (int r = q; r < SKIN_NT; r++) {
+                    int a2, b2;
+                    skin_term(r, &a2, &b2);
+                    A[q * SKIN_NT + r] += vp[bb + b2] * M[a + a2];
+                }
+            }
+        }
+        if (used < 16 * SKIN_NT) {
+            f->ok = false;
+            return;
+        }
+        for (int q = 0; q < SKIN_NT; q++) {
+            for (int r = 0; r < q; r++) A[q * SKIN_NT + r] = A[r * SKIN_NT + q];
+        }
+        if (!solve_dense(A, b, SKIN_NT)) {
+            f->ok = false;
+            return;
+        }
+        memcpy(f->c, b, sizeof f->c);
+        f->used = used;
+        f->ok = true;
+    }
+}
+
+/* The lid's clamping values: the skin surface at every ring pixel, decoded or not. */
+static void clamp_on_skin(const skin_fit *f, const uint8_t *mask, const uint8_t *gap, int w, int h,
+                          pde_real *out)
+{
+    for (int j = 0; j < h; j++) {
+        double pa[SKIN_DEG + 1];
+        bool have = false;
+        for (int i = 0; i < w; i++) {
+            size_t k = (size_t)j * (size_t)w + (size_t)i;
+            if (mask[k] == PDE_WOUND_RING && gap[k] == PDE_WOUND_OUTSIDE) {
+                if (!have) {
+                    skin_row(f, j, pa);
+                    have = true;
+                }
+                out[k] = (pde_real)skin_row_eval(f, pa, i);
+            }
+        }
+    }
+}
+
 /* Smooths the bed inside the margin: `steps` damped biharmonic averaging steps
  * (pdecore/grid, the 3D data paper's mask) on the valid INSIDE samples, the skin round
  * them held fixed. The update reproduces cubic surfaces exactly, so the wound's shape
@@ -597,6 +888,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     if (o.ring_px <= 0) o.ring_px = 4;
     if (o.gap_px < 0) o.gap_px = 0;
     else if (o.gap_px == 0) o.gap_px = 3;
+    if (o.skin_px == 0) o.skin_px = 40;
     if (o.max_hole_px <= 0) o.max_hole_px = 2500;
     if (o.smooth_steps < 0) o.smooth_steps = 0;
     else if (o.smooth_steps == 0) o.smooth_steps = 8;
@@ -690,6 +982,16 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     } else if (rc == 0) {
         memset(gap, PDE_WOUND_OUTSIDE, n);
     }
+    /* the skin surface the ring's values come from, fitted on what was decoded (label
+     * holds the annulus' mask until the lid's labels are written) */
+    skin_fit skin;
+    memset(&skin, 0, sizeof skin);
+    if (rc == 0 && o.skin_px > 0) {
+        int box[4];
+        if (skin_annulus(m->mask, w, h, o.gap_px + o.skin_px, xy, m->margin_n, label, box)) {
+            fit_skin(s, raw, label, box, gap, &skin);
+        }
+    }
     free(mwork);
     if (rc == 0) {
         rc = check_coverage(raw, m->mask, gap, w, h, err, errlen);
@@ -721,7 +1023,8 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
             label[k] = PDE_GRID_UNKNOWN;
         } else if (m->mask[k] == PDE_WOUND_RING) {
             ring_total++;
-            /* an invalid ring sample is filled with the inside (grid's default) */
+            /* an invalid ring sample is filled with the inside (grid's default);
+             * with the skin fit every ring sample gets the fit's value below */
             label[k] = PDE_GRID_KNOWN;
             m->lid_Z[k] = s->Z[k];
             if (isfinite(s->Z[k])) {
@@ -742,7 +1045,11 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     }
     if (rc == 0) {
         pde_grid_report rep;
-        smooth_ring(s, m->mask, gap, o.ring_px, m->lid_Z);
+        if (skin.ok) {
+            clamp_on_skin(&skin, m->mask, gap, w, h, m->lid_Z);
+        } else {
+            smooth_ring(s, m->mask, gap, o.ring_px, m->lid_Z);
+        }
         rc = inpaint_view(m->lid_Z, label, w, h, w, PDE_GRID_BIHARMONIC, &rep);
         if (rc) {
             snprintf(err, errlen, "the lid could not be built: %s", pde_strerror(rc));

@@ -30,6 +30,10 @@ typedef struct fw_measure_opts {
     int ring_px;             /* width of the skin ring the lid is clamped on; 0: 4 */
     int gap_px;              /* pixels between the margin and that ring (the rim, left
                                 to the lid's interpolation); 0: 3, < 0: none */
+    int skin_px;             /* width of the skin annulus beyond the gap that the ring's
+                                clamping values are fitted on (one robust smooth surface);
+                                0: 40, < 0: no fit, each ring sample from a local
+                                plane through the skin round it */
     int max_hole_px;         /* invalid patches up to this size are filled; 0: 2500 */
     int smooth_steps;        /* damped biharmonic smoothing steps over the wound's window
                                 before measuring; 0: 8, < 0: none */
