@@ -132,7 +132,8 @@ static void make_meta(hal_capture *cap, double outline[NV][2])
 typedef struct lid_result {
     int rc;
     char err[256];
-    double volume, lid_mean, lid_rms; /* lid - (true skin + offset) over the inside, mm */
+    double volume, max_depth;
+    double lid_mean, lid_rms;         /* lid - (true skin + offset) over the inside, mm */
 } lid_result;
 
 static lid_result measure(const noise *nz, const fw_measure_opts *mo)
@@ -160,6 +161,7 @@ static lid_result measure(const noise *nz, const fw_measure_opts *mo)
             }
         }
         r.volume = m.report.m.volume_mm3;
+        r.max_depth = m.report.m.max_depth_mm;
         r.lid_mean = n ? sum / (double)n : NAN;
         r.lid_rms = n ? sqrt(ss / (double)n) : NAN;
     }
@@ -197,6 +199,26 @@ static void test_lid_on_striped_skin_with_missing_ring_follows_the_skin(void **s
         assert_near(r.lid_mean, ref.lid_mean, 0.02);
         assert_in_range((long)(1000 * r.lid_rms), 0, 60);
         assert_rel(r.volume, ref.volume, 0.02, 1.0);
+    }
+}
+
+/* The maximum depth under the same errors: within 0.12 mm of the noise-free scan's. The
+ * largest single-pixel depth is about 3.5 sigma of the noise deeper (+0.5 mm here); the
+ * bed's depth averaged over a few pixels is not. */
+static void test_max_depth_under_noise_is_not_the_largest_noise_sample(void **state)
+{
+    (void)state;
+    fw_measure_opts mo = fw_measure_defaults();
+    lid_result ref = measure(&g_clean, &mo);
+    assert_int_equal(ref.rc, 0);
+    print_message("noise-free: max depth %.3f mm (bowl %.1f mm along the axis)\n", ref.max_depth, DEPTH);
+    assert_near(ref.max_depth, DEPTH, 0.1);
+    for (uint64_t seed = 1; seed <= 3; seed++) {
+        noise nz = {0.15, 15, 0.15, 0.1 * (double)seed - 0.2, 0.35, seed};
+        lid_result r = measure(&nz, &mo);
+        assert_int_equal(r.rc, 0);
+        print_message("seed %d: max depth %.3f mm, noise-free %.3f\n", (int)seed, r.max_depth, ref.max_depth);
+        assert_near(r.max_depth, ref.max_depth, 0.12);
     }
 }
 
@@ -238,6 +260,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_lid_on_striped_skin_with_missing_ring_follows_the_skin),
         cmocka_unit_test(test_lid_without_skin_on_one_side_still_measures),
+        cmocka_unit_test(test_max_depth_under_noise_is_not_the_largest_noise_sample),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
