@@ -920,18 +920,18 @@ static void box_pass(float *v, float *c, int n, size_t step, int r, float *tmp)
 static bool robust_max_depth(const fw_scan *s, const fw_measurement *m, double *maxd, int px[2])
 {
     int w = s->width, h = s->height;
-    int x0 = w, y0 = h, x1 = -1, y1 = -1;
-    for (int j = 0; j < h; j++) {
-        for (int i = 0; i < w; i++) {
-            if (m->mask[(size_t)j * (size_t)w + (size_t)i] == PDE_WOUND_INSIDE) {
-                x0 = i < x0 ? i : x0;
-                x1 = i > x1 ? i : x1;
-                y0 = j < y0 ? j : y0;
-                y1 = j > y1 ? j : y1;
-            }
-        }
+    /* the inside lies within the margin's bounding box */
+    double bx0 = INFINITY, by0 = INFINITY, bx1 = -INFINITY, by1 = -INFINITY;
+    for (int v = 0; v < m->margin_n; v++) {
+        bx0 = fmin(bx0, m->margin[2 * v]);
+        bx1 = fmax(bx1, m->margin[2 * v]);
+        by0 = fmin(by0, m->margin[2 * v + 1]);
+        by1 = fmax(by1, m->margin[2 * v + 1]);
     }
-    if (x1 < 0) return false;
+    if (!(bx1 >= bx0 && by1 >= by0)) return false;
+    int x0 = (int)floor(bx0) > 0 ? (int)floor(bx0) : 0, y0 = (int)floor(by0) > 0 ? (int)floor(by0) : 0;
+    int x1 = (int)ceil(bx1) < w - 1 ? (int)ceil(bx1) : w - 1, y1 = (int)ceil(by1) < h - 1 ? (int)ceil(by1) : h - 1;
+    if (x1 < x0 || y1 < y0) return false;
     int bw = x1 - x0 + 1, bh = y1 - y0 + 1;
     size_t nb = (size_t)bw * (size_t)bh;
     float *d = malloc(nb * sizeof *d), *c = malloc(nb * sizeof *c);
@@ -1228,7 +1228,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         return rc;
     }
     double rmax;
-    int dpx[2];
+    int dpx[2] = {0, 0};
     if (robust_max_depth(s, m, &rmax, dpx)) {
         size_t kd = (size_t)dpx[1] * (size_t)w + (size_t)dpx[0];
         wm.max_depth_mm = (pde_real)rmax;
@@ -1238,6 +1238,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
         wm.deepest_xyz[1] = s->Y[kd];
         wm.deepest_xyz[2] = s->Z[kd];
     }
+    m->t_metrics = fw_now_ms() - t0; /* with the robust maximum depth */
     fw_metrics *fm = &r->m;
     fm->area_mm2 = wm.area_mm2;
     fm->projected_area_mm2 = wm.projected_area_mm2;
