@@ -516,6 +516,24 @@ static bool solve_dense(double *A, double *b, int n)
     return true;
 }
 
+/* The window of the margin's masks: the margin's vertices' box widened by `pad` pixels,
+ * clipped to the image (x0, y0, x1, y1). Every pixel a mask of ring <= pad labels
+ * INSIDE or RING lies in it. */
+static void margin_window(const pde_real *xy, int n, int pad, int w, int h, int box[4])
+{
+    double x0 = xy[0], y0 = xy[1], x1 = xy[0], y1 = xy[1];
+    for (int i = 1; i < n; i++) {
+        x0 = fmin(x0, (double)xy[2 * i]);
+        x1 = fmax(x1, (double)xy[2 * i]);
+        y0 = fmin(y0, (double)xy[2 * i + 1]);
+        y1 = fmax(y1, (double)xy[2 * i + 1]);
+    }
+    box[0] = (int)fmax(0.0, floor(x0) - pad - 1);
+    box[1] = (int)fmax(0.0, floor(y0) - pad - 1);
+    box[2] = (int)fmin(w - 1.0, ceil(x1) + pad + 1);
+    box[3] = (int)fmin(h - 1.0, ceil(y1) + pad + 1);
+}
+
 /* The skin annulus in out: PDE_WOUND_RING where a pixel is not inside the margin (the
  * INSIDE of inmask) but within r pixels of it (Chebyshev, as pde_wound_margin_mask),
  * INSIDE inside, OUTSIDE else; written only within box = x0, y0, x1, y1 (the margin's
@@ -524,20 +542,10 @@ static bool solve_dense(double *A, double *b, int n)
 static bool skin_annulus(const uint8_t *inmask, int w, int h, int r, const pde_real *xy, int nv,
                          uint8_t *out, int box[4])
 {
-    double bx0 = INFINITY, by0 = INFINITY, bx1 = -INFINITY, by1 = -INFINITY;
-    for (int v = 0; v < nv; v++) {
-        bx0 = fmin(bx0, (double)xy[2 * v]);
-        bx1 = fmax(bx1, (double)xy[2 * v]);
-        by0 = fmin(by0, (double)xy[2 * v + 1]);
-        by1 = fmax(by1, (double)xy[2 * v + 1]);
-    }
-    if (!(bx1 >= bx0 && by1 >= by0)) return false;
-    int x0 = (int)floor(bx0) - 1 - r, y0 = (int)floor(by0) - 1 - r;
-    int x1 = (int)ceil(bx1) + 1 + r, y1 = (int)ceil(by1) + 1 + r;
-    x0 = x0 > 0 ? x0 : 0;
-    y0 = y0 > 0 ? y0 : 0;
-    x1 = x1 < w - 1 ? x1 : w - 1;
-    y1 = y1 < h - 1 ? y1 : h - 1;
+    if (nv < 1) return false;
+    int wb[4];
+    margin_window(xy, nv, r, w, h, wb);
+    const int x0 = wb[0], y0 = wb[1], x1 = wb[2], y1 = wb[3];
     if (x1 < x0 || y1 < y0) return false;
     enum { SRC = 3 }; /* inside, or within r along its row: a source for the columns */
     for (int j = y0; j <= y1; j++) {
@@ -1024,24 +1032,6 @@ static double record_rms(fw_ctx *c, const fw_scan *s, const fw_measurement *m, c
     free(bed);
     free(coef);
     return out;
-}
-
-/* The window of the margin's masks: the margin's vertices' box widened by `pad` pixels,
- * clipped to the image (x0, y0, x1, y1). Every pixel a mask of ring <= pad labels
- * INSIDE or RING lies in it. */
-static void margin_window(const pde_real *xy, int n, int pad, int w, int h, int box[4])
-{
-    double x0 = xy[0], y0 = xy[1], x1 = xy[0], y1 = xy[1];
-    for (int i = 1; i < n; i++) {
-        x0 = fmin(x0, (double)xy[2 * i]);
-        x1 = fmax(x1, (double)xy[2 * i]);
-        y0 = fmin(y0, (double)xy[2 * i + 1]);
-        y1 = fmax(y1, (double)xy[2 * i + 1]);
-    }
-    box[0] = (int)fmax(0.0, floor(x0) - pad - 1);
-    box[1] = (int)fmax(0.0, floor(y0) - pad - 1);
-    box[2] = (int)fmin(w - 1.0, ceil(x1) + pad + 1);
-    box[3] = (int)fmin(h - 1.0, ceil(y1) + pad + 1);
 }
 
 /* pde_wound_margin_mask over the whole w x h image, computed in box only (OUTSIDE

@@ -1,9 +1,23 @@
 /*
  * The wound measurement after a scan: fill small holes, take the margin (the
- * clinician's outline or a proposal from the aim point), build the lid (biharmonic
- * interpolation of the skin across the wound, clamped on a ring outside the margin),
- * measure (pdecore/wound), fit the PDE model (pdecore/model) and encode the record
+ * clinician's outline or a proposal from the aim point; the proposal fits the skin with
+ * a quartic over its 720 px window, which a heel's dome needs), build the lid, measure
+ * (pdecore/wound), fit the PDE model (pdecore/model) and encode the record
  * (pdecore/record). The result fills a fw_report (fw/report.h).
+ *
+ * The lid: one robust surface (a quartic in the pixel coordinates, Tukey-weighted) is
+ * fitted to the decoded skin of an annulus skin_px wide beyond a gap of gap_px round
+ * the margin; its values clamp the biharmonic on the ring_px ring, so undecoded ring
+ * pixels and the stripe-periodic decoding error of a moving hand do not tilt the lid.
+ * When a sector of the annulus is under a quarter decoded, each ring sample comes from
+ * a local plane through the skin round it instead. The biharmonic is solved on every
+ * lid_step-th pixel of the wound's window and interpolated back.
+ *
+ * Max depth: the depth along the lid's normal, averaged over about 0.4 mm (two 9-px
+ * running means in rows and columns over the valid inside pixels), at its largest.
+ * The deepest single noisy pixel is the largest noise sample near the bottom as much as
+ * the bottom (+21% on a 2.2 mm wound at level 3); on a rounded bottom the average
+ * lowers the maximum by well under 0.05 mm.
  *
  * Refusals (the caller prints err and exits 1): under half the lit image, of the inside
  * or of the skin ring round it decoded, or under a quarter along the outline ("scan
