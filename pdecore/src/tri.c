@@ -295,16 +295,54 @@ typedef int64_t tri_m __attribute__((vector_size(16)));
 #define TRI_SIMD 0
 #endif
 
+/* The pinhole solve's constants, out of the rig (locals: the outputs cannot alias them) */
+typedef struct pin_consts {
+    pde_real ifx, ocx, R0, R1, R2, R6, R7, R8, t0, t2;
+} pin_consts;
+
+static inline pin_consts pin_consts_of(const pde_tri *t)
+{
+    pin_consts c;
+    c.ifx = PDE_R(1) / t->proj.fx;
+    c.ocx = -t->proj.cx / t->proj.fx;
+    c.R0 = t->R[0];
+    c.R1 = t->R[1];
+    c.R2 = t->R[2];
+    c.R6 = t->R[6];
+    c.R7 = t->R[7];
+    c.R8 = t->R[8];
+    c.t0 = t->t[0];
+    c.t2 = t->t[2];
+    return c;
+}
+
+#if TRI_SIMD
+/* Z (NaN where the ray misses) and dZ/du of TRI_VL pixels; returns the valid lanes */
+static inline __attribute__((always_inline)) tri_m pin_lanes(const pin_consts *c, tri_v xn, tri_v yn,
+                                                             tri_v uu, tri_v vnan, tri_v *zz,
+                                                             tri_v *g)
+{
+    tri_v a = uu * c->ifx + c->ocx;
+    tri_v a0 = c->R0 * xn + c->R1 * yn + c->R2, a2 = c->R6 * xn + c->R7 * yn + c->R8;
+    tri_v den = a0 - a * a2;
+    tri_v inv = PDE_R(1) / den;
+    tri_v z = (a * c->t2 - c->t0) * inv;
+    *g = (c->t2 * a0 - c->t0 * a2) * inv * inv * c->ifx;
+    tri_m ok = (z > PDE_R(0)) & (z * a2 + c->t2 > PDE_R(0)) & (den * den > PDE_R(1e-18));
+    *zz = (tri_v)(((tri_m)z & ok) | ((tri_m)vnan & ~ok));
+    return ok;
+}
+#endif
+
 static size_t pin_block(const pde_tri *t, size_t i0, int n, const pde_real *restrict u,
                         const pde_real *restrict su, pde_real *restrict Z, pde_real *restrict X,
                         pde_real *restrict Y, pde_real *restrict S)
 {
     const size_t np = (size_t)t->width * (size_t)t->height;
     const pde_real *restrict rx = t->rays + i0, *restrict ry = t->rays + np + i0;
-    const pde_real *R = t->R, *T = t->t;
-    const pde_real ifx = PDE_R(1) / t->proj.fx, ocx = -t->proj.cx / t->proj.fx;
-    const pde_real R0 = R[0], R1 = R[1], R2 = R[2], R6 = R[6], R7 = R[7], R8 = R[8];
-    const pde_real t0 = T[0], t2 = T[2];
+    const pin_consts c = pin_consts_of(t);
+    const pde_real ifx = c.ifx, ocx = c.ocx, R0 = c.R0, R1 = c.R1, R2 = c.R2, R6 = c.R6,
+                   R7 = c.R7, R8 = c.R8, t0 = c.t0, t2 = c.t2;
     const pde_real nan = pde_nan();
     int valid = 0, i = 0;
 #if TRI_SIMD
@@ -315,14 +353,8 @@ static size_t pin_block(const pde_tri *t, size_t i0, int n, const pde_real *rest
         __builtin_memcpy(&yn, ry + i, sizeof yn);
         __builtin_memcpy(&uu, u + i, sizeof uu);
         __builtin_memcpy(&s, su + i, sizeof s);
-        tri_v a = uu * ifx + ocx;
-        tri_v a0 = R0 * xn + R1 * yn + R2, a2 = R6 * xn + R7 * yn + R8;
-        tri_v den = a0 - a * a2;
-        tri_v inv = PDE_R(1) / den;
-        tri_v z = (a * t2 - t0) * inv;
-        tri_v g = (t2 * a0 - t0 * a2) * inv * inv * ifx;
-        tri_m ok = (z > PDE_R(0)) & (z * a2 + t2 > PDE_R(0)) & (den * den > PDE_R(1e-18));
-        tri_v zz = (tri_v)(((tri_m)z & ok) | ((tri_m)vnan & ~ok));
+        tri_v g, zz;
+        tri_m ok = pin_lanes(&c, xn, yn, uu, vnan, &zz, &g);
         tri_m gm = (tri_m)g & ~(tri_m)((tri_v){0} - (pde_real)-0.0); /* |g|: clear the sign */
         tri_v sg = (tri_v)gm * s;
         tri_v ss = (tri_v)(((tri_m)sg & ok) | ((tri_m)vnan & ~ok));
@@ -370,6 +402,89 @@ static void block_inputs(size_t i0, int n, const int32_t *xq, const pde_real *xr
         su[i] = (mq != NULL || mr != NULL) && k > PDE_R(0) ? floor_px + k / m : floor_px;
     }
 }
+
+#if TRI_SIMD
+typedef int32_t tri_iv __attribute__((vector_size(4 * TRI_VL)));
+typedef uint16_t tri_hv __attribute__((vector_size(2 * TRI_VL)));
+
+/* pin_block for the fx decoder's output, in one pass: the columns (Q16.16,
+ * PDE_SL_X_INVALID where invalid) and sigma_u read in place, the outputs written in
+ * place (X, Y, S may be NULL), no block buffers: the bytes the grid needs and no more. The same arithmetic as block_inputs +
+ * pin_block, bit for bit. Returns the count of valid points. */
+static size_t pin_fx(const pde_tri *t, size_t n, const int32_t *restrict xq,
+                     const uint16_t *restrict mq, pde_real k, pde_real floor_px, pde_real *restrict Z,
+                     pde_real *restrict X, pde_real *restrict Y, pde_real *restrict S)
+{
+    const size_t np = (size_t)t->width * (size_t)t->height;
+    const pde_real *restrict rx = t->rays, *restrict ry = t->rays + np;
+    const pin_consts c = pin_consts_of(t);
+    const pde_real q16 = PDE_R(1) / PDE_R(65536);
+    const bool use_m = mq != NULL && k > PDE_R(0);
+    const tri_v vnan = pde_nan() - (tri_v){0};
+    size_t i = 0;
+    tri_m nvalid = {0};
+    for (; i + TRI_VL <= n; i += TRI_VL) {
+        tri_iv xi;
+        tri_v xn, yn, s;
+        __builtin_memcpy(&xi, xq + i, sizeof xi);
+        __builtin_memcpy(&xn, rx + i, sizeof xn);
+        __builtin_memcpy(&yn, ry + i, sizeof yn);
+        if (use_m) {
+            tri_hv mh;
+            __builtin_memcpy(&mh, mq + i, sizeof mh);
+            s = floor_px + k / __builtin_convertvector(mh, tri_v);
+        } else {
+            s = floor_px - (tri_v){0};
+        }
+        /* NaN where invalid, as block_inputs: INT32_MIN * 2^-16 = -32768 px, where a
+         * valid x is >= -1/2 */
+        tri_v uu = __builtin_convertvector(xi, tri_v) * q16;
+        const tri_m have = uu != PDE_R(-32768);
+        uu = (tri_v)(((tri_m)uu & have) | ((tri_m)vnan & ~have));
+        tri_v g, zz;
+        tri_m ok = pin_lanes(&c, xn, yn, uu, vnan, &zz, &g);
+        __builtin_memcpy(Z + i, &zz, sizeof zz);
+        if (X != NULL) {
+            tri_v xx = zz * xn;
+            __builtin_memcpy(X + i, &xx, sizeof xx);
+        }
+        if (Y != NULL) {
+            tri_v yy = zz * yn;
+            __builtin_memcpy(Y + i, &yy, sizeof yy);
+        }
+        if (S != NULL) {
+            tri_m gm = (tri_m)g & ~(tri_m)((tri_v){0} - (pde_real)-0.0); /* |g| */
+            tri_v sg = (tri_v)gm * s;
+            tri_v ss = (tri_v)(((tri_m)sg & ok) | ((tri_m)vnan & ~ok));
+            __builtin_memcpy(S + i, &ss, sizeof ss);
+        }
+        nvalid -= ok;
+    }
+    size_t valid = 0;
+    for (int l = 0; l < TRI_VL; l++) {
+        valid += (size_t)nvalid[l];
+    }
+    if (i < n) {
+        pde_real ub[TRI_VL], sub[TRI_VL], zb[TRI_VL], xb[TRI_VL], yb[TRI_VL], sb[TRI_VL];
+        const int m = (int)(n - i);
+        block_inputs(i, m, xq, NULL, mq, NULL, k, floor_px, ub, sub);
+        valid += pin_block(t, i, m, ub, sub, zb, xb, yb, sb);
+        for (int l = 0; l < m; l++) {
+            Z[i + (size_t)l] = zb[l];
+            if (X != NULL) {
+                X[i + (size_t)l] = xb[l];
+            }
+            if (Y != NULL) {
+                Y[i + (size_t)l] = yb[l];
+            }
+            if (S != NULL) {
+                S[i + (size_t)l] = sb[l];
+            }
+        }
+    }
+    return valid;
+}
+#endif
 
 /* A distorting projector's pixels, TRI_LANES at a time in lockstep: solve() is one long
  * chain of dependent divisions, so independent pixels are interleaved stage by stage
@@ -476,6 +591,11 @@ static size_t points(const pde_tri *t, const int32_t *xq, const pde_real *xr, co
     const size_t n = (size_t)t->width * (size_t)t->height;
     pde_real zb[TRI_BLK], xb[TRI_BLK], yb[TRI_BLK], sb[TRI_BLK], ub[TRI_BLK], sub[TRI_BLK];
     size_t valid = 0;
+#if TRI_SIMD
+    if (t->pinhole && xq != NULL) {
+        return pin_fx(t, n, xq, mq, k, floor_px, Z, X, Y, S);
+    }
+#endif
     for (size_t i0 = 0; i0 < n; i0 += TRI_BLK) {
         int m = n - i0 < TRI_BLK ? (int)(n - i0) : TRI_BLK;
         if (!t->pinhole) {
