@@ -706,7 +706,29 @@ typedef uint16_t sl_h4 __attribute__((vector_size(8)));
 typedef int16_t sl_s4 __attribute__((vector_size(8)));
 typedef int32_t sl_i2 __attribute__((vector_size(8)));
 typedef double sl_d2 __attribute__((vector_size(16)));
-typedef uint8_t sl_b4 __attribute__((vector_size(4)));
+typedef uint8_t sl_b16 __attribute__((vector_size(16)));
+
+/* lanes of values in 0..32767 narrowed: a's then b's (SSE2: one pack instruction) */
+SL_INLINE sl_v8 narrow16(sl_v4 a, sl_v4 b)
+{
+#if defined(__SSE2__)
+    return (sl_v8)__builtin_ia32_packssdw128(a, b);
+#else
+    return (sl_v8){(int16_t)a[0], (int16_t)a[1], (int16_t)a[2], (int16_t)a[3],
+                   (int16_t)b[0], (int16_t)b[1], (int16_t)b[2], (int16_t)b[3]};
+#endif
+}
+
+/* lanes of values in 0..255 narrowed: a's then b's */
+SL_INLINE sl_b16 narrow8(sl_v8 a, sl_v8 b)
+{
+#if defined(__SSE2__)
+    return (sl_b16)__builtin_ia32_packuswb128(a, b);
+#else
+    return __builtin_shuffle((sl_b16)a, (sl_b16)b,
+                             (sl_b16){0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30});
+#endif
+}
 #define SL_PENDING 255
 
 /* The standard layout, where the finish vectorises: 4 steps in 16-bit sums, a 16-bit
@@ -740,8 +762,8 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     /* fx_atan2 in three steps, the same arithmetic: the octant reduction and the
      * division in vectors, the tables in scalar code, the octant's reconstruction in
      * vectors (in the main loop) */
-    uint32_t th[SL_BLK], tq[SL_BLK];
-    int32_t cs[SL_BLK], hi[SL_BLK], oct[SL_BLK], num[SL_BLK], den[SL_BLK];
+    uint32_t ap[2 * SL_BLK], tq[SL_BLK], mg[SL_BLK];
+    int32_t hi[SL_BLK], oct[SL_BLK], num[SL_BLK], den[SL_BLK];
     for (int i = 0; i < SL_BLK; i += 4) {
         sl_s4 cq, sq;
         __builtin_memcpy(&cq, f->c16 + i0 + (size_t)i, 8);
@@ -773,15 +795,14 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
                                                  __builtin_convertvector(d2, sl_d2), sl_i2);
         __builtin_memcpy(tq + i, &q2, 8);
     }
+    /* the tables' entries, the only scalar part: the atan's pair (idx, idx + 1) in one
+     * 8-byte load, where idx = min(t >> 8, 255) (t = 65536 interpolates to the last
+     * entry with a fraction of 256, the same value); the interpolation and the
+     * magnitude's product in vectors below */
     for (int i = 0; i < SL_BLK; i++) {
-        uint32_t tt = tq[i];
-        uint32_t idx = tt >> 8, fr = tt & 255u;
-        uint32_t a = sl_atan_tab[idx];
-        if (idx < 256u) {
-            a += ((sl_atan_tab[idx + 1u] - a) * fr + 128u) >> 8;
-        }
-        th[i] = a;
-        cs[i] = (int32_t)(((uint32_t)hi[i] * sl_mag_tab[(tt + 128u) >> 8] + 16384u) >> 15);
+        const uint32_t tt = tq[i];
+        __builtin_memcpy(ap + 2 * i, sl_atan_tab + ((tt >> 8) - (tt >> 16)), 8);
+        mg[i] = sl_mag_tab[(tt + 128u) >> 8];
     }
     const int32_t P = (int32_t)1 << (L + 17), half = P >> 1, gm = (int32_t)f->gmask;
     const int32_t minc = (int32_t)f->min_contrast, minm = (int32_t)f->min_modulation;
@@ -795,7 +816,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     xs[3] = *xp;
     ks[3] = (int32_t)*kp;
     ss[3] = *prev ? PDE_SL_VALID : PDE_SL_SHADOW;
-    sl_v4 pending = {0};
+    sl_v4 pending = {0}, m_lo = {0};
     for (int i = 0; i < SL_BLK; i += 4) {
         sl_h4 h;
         sl_s4 q;
@@ -805,10 +826,20 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         const sl_v4 w = __builtin_convertvector(h, sl_v4);
         __builtin_memcpy(&q, f->r16 + i0 + (size_t)i, 8);
         const sl_v4 r = __builtin_convertvector(q, sl_v4);
-        sl_v4 csv, a, o;
-        __builtin_memcpy(&csv, cs + i, 16);
-        __builtin_memcpy(&a, th + i, 16);
+        sl_u4 tv, p0, p1, mv;
+        sl_v4 hv, o;
+        __builtin_memcpy(&tv, tq + i, 16);
+        __builtin_memcpy(&p0, ap + 2 * i, 16);
+        __builtin_memcpy(&p1, ap + 2 * i + 4, 16);
+        __builtin_memcpy(&mv, mg + i, 16);
+        __builtin_memcpy(&hv, hi + i, 16);
         __builtin_memcpy(&o, oct + i, 16);
+        /* fx_atan2's interpolation and magnitude */
+        const sl_u4 a0 = __builtin_shuffle(p0, p1, (sl_u4){0, 2, 4, 6});
+        const sl_u4 a1 = __builtin_shuffle(p0, p1, (sl_u4){1, 3, 5, 7});
+        const sl_u4 fr = tv - (((tv >> 8) - (tv >> 16)) << 8);
+        sl_v4 a = (sl_v4)(a0 + (((a1 - a0) * fr + 128u) >> 8));
+        sl_v4 csv = (sl_v4)(((sl_u4)hv * mv + 16384u) >> 15);
         /* the angle out of its octant (binary angle, 2^32 = a turn) */
         /* (a ^ m) - m is -a where m = -1; the same for 2^30 - a and 2^31 - a mod 2^32 */
         const sl_v4 m1 = (o << 31) >> 31, m2 = (o << 30) >> 31, m4 = (o << 29) >> 31;
@@ -852,11 +883,15 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         st = sel(c1, splat(PDE_SL_SATURATED), st);
         pending |= st == SL_PENDING;
         const sl_v4 mod = sel(c1 | c2 | c3, sel(c1, (sl_v4){0}, ref >> 1), amp);
-        const sl_h4 m16 = __builtin_convertvector(mod, sl_h4);
         __builtin_memcpy(xs + 4 + i, &x, 16);
         __builtin_memcpy(ks + 4 + i, &k, 16);
         __builtin_memcpy(ss + 4 + i, &st, 16);
-        __builtin_memcpy(mo + i, &m16, 8);
+        if (i % 8 == 0) {
+            m_lo = mod;
+        } else {
+            const sl_v8 m16 = narrow16(m_lo, mod);
+            __builtin_memcpy(mo + i - 4, &m16, 16);
+        }
     }
     if ((pending[0] | pending[1] | pending[2] | pending[3]) != 0) {
         for (int i = 0; i < SL_BLK; i++) {
@@ -895,9 +930,17 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         n[5] -= s == 5;
         n[6] -= s == 6;
         const sl_v4 xv = sel(va, x, splat(PDE_SL_X_INVALID));
-        const sl_b4 s8 = __builtin_convertvector(s, sl_b4);
         __builtin_memcpy(xo + i, &xv, 16);
-        __builtin_memcpy(so + i, &s8, 4);
+    }
+    /* the status bytes 16 at a time */
+    for (int i = 0; i < SL_BLK; i += 16) {
+        sl_v4 s0, s1, s2, s3;
+        __builtin_memcpy(&s0, ss + 4 + i, 16);
+        __builtin_memcpy(&s1, ss + 8 + i, 16);
+        __builtin_memcpy(&s2, ss + 12 + i, 16);
+        __builtin_memcpy(&s3, ss + 16 + i, 16);
+        const sl_b16 s8 = narrow8(narrow16(s0, s1), narrow16(s2, s3));
+        __builtin_memcpy(so + i, &s8, 16);
     }
     for (int j = 0; j < PDE_SL_NSTATUS; j++) {
         t->counts[j] += (uint32_t)(n[j][0] + n[j][1] + n[j][2] + n[j][3]);
