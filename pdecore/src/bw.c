@@ -405,6 +405,39 @@ static void column_init(const pde_bw_patch *p, const angle *a, int kvmax, column
     }
 }
 
+/* The basis of modes 0, 1, ... of a patch at one u (the remainder's rate, mode N + 1,
+ * last when it has one), derivatives up to kumax: the exponentials of successive modes
+ * by products. */
+typedef struct basis_iter {
+    pde_real a, u, ea, eb, e1, e2;
+    int n, last, kumax;
+} basis_iter;
+
+static void basis_start(basis_iter *it, const pde_bw_patch *p, pde_real u, int kumax)
+{
+    it->a = p->a;
+    it->u = u;
+    it->ea = pde_exp(p->a * (u - PDE_R(1)));
+    it->eb = pde_exp(-p->a * u);
+    it->e1 = it->e2 = PDE_R(1);
+    it->n = 0;
+    it->last = (p->rem != NULL && p->rem_modes > 0) ? p->N + 1 : p->N;
+    it->kumax = kumax;
+}
+
+static void basis_next(basis_iter *it, pde_real phi[5][4])
+{
+    const pde_real al = it->a * (pde_real)it->n;
+    if (al < PDE_BW_SMALL_AN) {
+        basis_small(al, it->u, it->kumax, phi);
+    } else {
+        basis_exp(al, it->u, it->e1, it->e2, it->kumax, phi);
+    }
+    it->e1 *= it->ea;
+    it->e2 *= it->eb;
+    it->n++;
+}
+
 /* out[ku][kv][c] for ku <= kumax, kv <= col->kvmax. */
 static void eval_col(const pde_bw_patch *p, const column *col, pde_real u, int kumax,
                      pde_real out[5][5][3])
@@ -417,20 +450,11 @@ static void eval_col(const pde_bw_patch *p, const column *col, pde_real u, int k
             }
         }
     }
-    const pde_real a = p->a;
-    const pde_real ea = pde_exp(a * (u - PDE_R(1))), eb = pde_exp(-a * u);
-    pde_real e1 = PDE_R(1), e2 = PDE_R(1);
-    const int last = (p->rem != NULL && p->rem_modes > 0) ? p->N + 1 : p->N;
-    for (int n = 0; n <= last; n++) {
+    basis_iter it;
+    basis_start(&it, p, u, kumax);
+    for (int n = 0; n <= it.last; n++) {
         pde_real phi[5][4];
-        const pde_real al = a * (pde_real)n;
-        if (al < PDE_BW_SMALL_AN) {
-            basis_small(al, u, kumax, phi);
-        } else {
-            basis_exp(al, u, e1, e2, kumax, phi);
-        }
-        e1 *= ea;
-        e2 *= eb;
+        basis_next(&it, phi);
         for (int kv = 0; kv <= kvmax; kv++) {
             pde_real vec[4][3];
             if (n <= p->N) {
@@ -456,6 +480,83 @@ static void eval_col(const pde_bw_patch *p, const column *col, pde_real u, int k
                     out[ku][kv][c] += phi[ku][0] * vec[0][c] + phi[ku][1] * vec[1][c] +
                                       phi[ku][2] * vec[2][c] + phi[ku][3] * vec[3][c];
                 }
+            }
+        }
+    }
+}
+
+/* What depends on u alone, for evaluations at many v with the same u: for every main
+ * mode n, t[n][ku] = (A, B), the ku-th u-derivative (ku <= 1) of its cosine part
+ * sum_i phi_i coef[n][i] and of its sine part sum_i phi_i coef[n][4+i]; phr the basis of
+ * the remainder's rate (mode N + 1) and its u-derivative. */
+typedef struct uterms {
+    int kumax;
+    pde_real t[PDE_BW_MAX_N + 1][2][2][3];
+    pde_real phr[2][4];
+} uterms;
+
+static void uterms_at(const pde_bw_patch *p, pde_real u, int kumax, uterms *ut)
+{
+    ut->kumax = kumax;
+    basis_iter it;
+    basis_start(&it, p, u, kumax);
+    for (int n = 0; n <= it.last; n++) {
+        pde_real phi[5][4];
+        basis_next(&it, phi);
+        if (n > p->N) {
+            for (int ku = 0; ku <= kumax; ku++) {
+                for (int i = 0; i < 4; i++) {
+                    ut->phr[ku][i] = phi[ku][i];
+                }
+            }
+            continue;
+        }
+        for (int ku = 0; ku <= kumax; ku++) {
+            for (int h = 0; h < 2; h++) {
+                for (int c = 0; c < 3; c++) {
+                    ut->t[n][ku][h][c] = phi[ku][0] * p->coef[n][4 * h][c] +
+                                         phi[ku][1] * p->coef[n][4 * h + 1][c] +
+                                         phi[ku][2] * p->coef[n][4 * h + 2][c] +
+                                         phi[ku][3] * p->coef[n][4 * h + 3][c];
+                }
+            }
+        }
+    }
+}
+
+/* X at the column's v from the u terms; with ut->kumax = 1 (and col->kvmax >= 1) also
+ * X_u and X_v (Xu, Xv may be NULL otherwise). */
+static void uterms_eval(const pde_bw_patch *p, const uterms *ut, const column *col,
+                        pde_real X[3], pde_real Xu[3], pde_real Xv[3])
+{
+    const bool d1 = ut->kumax >= 1;
+    for (int c = 0; c < 3; c++) {
+        X[c] = ut->t[0][0][0][c];
+        if (d1) {
+            Xu[c] = ut->t[0][1][0][c];
+            Xv[c] = PDE_R(0);
+        }
+    }
+    for (int n = 1; n <= p->N; n++) {
+        const pde_real cn = col->c[n], sn = col->s[n], nn = (pde_real)n;
+        for (int c = 0; c < 3; c++) {
+            const pde_real A = ut->t[n][0][0][c], B = ut->t[n][0][1][c];
+            X[c] += A * cn + B * sn;
+            if (d1) {
+                Xu[c] += ut->t[n][1][0][c] * cn + ut->t[n][1][1][c] * sn;
+                Xv[c] += nn * (B * cn - A * sn);
+            }
+        }
+    }
+    if (p->rem == NULL || p->rem_modes <= 0) {
+        return;
+    }
+    for (int c = 0; c < 3; c++) {
+        for (int i = 0; i < 4; i++) {
+            X[c] += ut->phr[0][i] * col->r[0][i][c];
+            if (d1) {
+                Xu[c] += ut->phr[1][i] * col->r[0][i][c];
+                Xv[c] += ut->phr[0][i] * col->r[1][i][c];
             }
         }
     }
@@ -557,6 +658,29 @@ int pde_bw_eval_grid(const pde_bw_patch *patch, pde_real u, int j, int nv,
     return eval_angle(patch, u, &a, out);
 }
 
+int pde_bw_eval_ring(const pde_bw_patch *patch, pde_real u, int nv, pde_real *xyz,
+                     int stride)
+{
+    if (!patch_ok(patch) || xyz == NULL || nv < 1 || stride < 3) {
+        return PDE_EINVAL;
+    }
+    if (!pde_isfinite(u)) {
+        return PDE_EDOM;
+    }
+    if (!(u >= PDE_R(0) && u <= PDE_R(1))) {
+        return PDE_EINVAL;
+    }
+    uterms ut;
+    uterms_at(patch, u, 0, &ut);
+    for (int j = 0; j < nv; j++) {
+        const angle a = {PDE_R(0), j, nv};
+        column col;
+        column_init(patch, &a, 0, &col);
+        uterms_eval(patch, &ut, &col, xyz + (size_t)j * (size_t)stride, NULL, NULL);
+    }
+    return 0;
+}
+
 int pde_bw_eval_deriv(const pde_bw_patch *patch, pde_real u, pde_real v, int ku, int kv,
                       pde_real out[3])
 {
@@ -591,40 +715,44 @@ static int highest_mode(const pde_bw_patch *p)
     return p->N + ((p->rem != NULL) ? p->rem_modes : 0);
 }
 
-/* Adds one patch's integrals (orientation sign, reference point ref) to acc. */
+/* Adds one patch's integrals (orientation sign, reference point ref) to acc. The
+ * u-dependent terms are evaluated once per Gauss point (the basis is the costly part),
+ * then every column of the trapezoid rule in v combines them. */
 static void integrate_patch(const pde_bw_patch *p, pde_real sign, const pde_real ref[3],
                             int nq, const pde_real *gx, const pde_real *gw, int nvq,
                             quad_acc *acc)
 {
     const pde_real hv = PDE_TWO_PI / (pde_real)nvq;
-    for (int j = 0; j < nvq; j++) {
-        const angle a = {PDE_R(0), j, nvq};
-        column col;
-        column_init(p, &a, 1, &col);
-        quad_acc colacc = {PDE_R(0), PDE_R(0), {0}, {0}, {0}};
-        for (int q = 0; q < nq; q++) {
-            pde_real d[5][5][3], n[3], x[3];
-            eval_col(p, &col, gx[q], 1, d);
-            cross3(d[1][0], d[0][1], n);
-            const pde_real w = gw[q];
-            const pde_real dA = norm3(n) * w;
-            colacc.area += dA;
+    for (int q = 0; q < nq; q++) {
+        uterms ut;
+        uterms_at(p, gx[q], 1, &ut);
+        quad_acc rowacc = {PDE_R(0), PDE_R(0), {0}, {0}, {0}};
+        for (int j = 0; j < nvq; j++) {
+            const angle a = {PDE_R(0), j, nvq};
+            column col;
+            column_init(p, &a, 1, &col);
+            pde_real X[3], Xu[3], Xv[3], n[3], x[3];
+            uterms_eval(p, &ut, &col, X, Xu, Xv);
+            cross3(Xu, Xv, n);
+            const pde_real dA = norm3(n);
+            rowacc.area += dA;
             pde_real dot = PDE_R(0);
             for (int c = 0; c < 3; c++) {
-                x[c] = d[0][0][c] - ref[c];
+                x[c] = X[c] - ref[c];
                 dot += x[c] * n[c];
-                colacc.varea[c] += sign * n[c] * w;
-                colacc.cvol[c] += sign * PDE_R(0.5) * x[c] * x[c] * n[c] * w;
-                colacc.carea[c] += x[c] * dA;
+                rowacc.varea[c] += n[c];
+                rowacc.cvol[c] += PDE_R(0.5) * x[c] * x[c] * n[c];
+                rowacc.carea[c] += x[c] * dA;
             }
-            colacc.vol += sign * dot * w;
+            rowacc.vol += dot;
         }
-        acc->area += colacc.area * hv;
-        acc->vol += colacc.vol * hv / PDE_R(3);
+        const pde_real w = gw[q] * hv;
+        acc->area += rowacc.area * w;
+        acc->vol += sign * rowacc.vol * w / PDE_R(3);
         for (int c = 0; c < 3; c++) {
-            acc->varea[c] += colacc.varea[c] * hv;
-            acc->cvol[c] += colacc.cvol[c] * hv;
-            acc->carea[c] += colacc.carea[c] * hv;
+            acc->varea[c] += sign * rowacc.varea[c] * w;
+            acc->cvol[c] += sign * rowacc.cvol[c] * w;
+            acc->carea[c] += rowacc.carea[c] * w;
         }
     }
 }
@@ -1008,15 +1136,17 @@ int pde_bw_patch_from_coef(pde_bw_patch *patch, pde_real a, int N, const pde_rea
     /* size: bounding box of a coarse grid of points */
     pde_real lo[3], hi[3];
     for (int i = 0; i <= 8; i++) {
+        uterms ut;
+        uterms_at(&p, (pde_real)i / PDE_R(8), 0, &ut);
         for (int j = 0; j < 16; j++) {
             const angle ang = {PDE_R(0), j, 16};
             column col;
-            pde_real d[5][5][3];
+            pde_real X[3];
             column_init(&p, &ang, 0, &col);
-            eval_col(&p, &col, (pde_real)i / PDE_R(8), 0, d);
+            uterms_eval(&p, &ut, &col, X, NULL, NULL);
             for (int c = 0; c < 3; c++) {
-                lo[c] = (i | j) == 0 ? d[0][0][c] : pde_fmin(lo[c], d[0][0][c]);
-                hi[c] = (i | j) == 0 ? d[0][0][c] : pde_fmax(hi[c], d[0][0][c]);
+                lo[c] = (i | j) == 0 ? X[c] : pde_fmin(lo[c], X[c]);
+                hi[c] = (i | j) == 0 ? X[c] : pde_fmax(hi[c], X[c]);
             }
         }
     }

@@ -417,22 +417,16 @@ int pde_bw_solid_solve(int nu, int nv, int nw, pde_real *x, const pde_real *lap,
 }
 
 /* Evaluates a chain at global u (patch p covers [p/count, (p+1)/count]). */
-static int chain_eval(const pde_bw_chain *ch, pde_real u, int j, int nv, pde_real X[3])
+/* Row i (u = i/nu) of a face: the chain's patch at that u evaluated on the nv angles,
+ * written with stride (reals) from xyz. */
+static int chain_ring(const pde_bw_chain *ch, pde_real u, int nv, pde_real *xyz, int stride)
 {
     const pde_real su = u * (pde_real)ch->count;
     int p = (int)pde_floor(su);
     p = pde_imax(0, pde_imin(p, ch->count - 1));
     pde_real ul = su - (pde_real)p;
     ul = pde_fmin(PDE_R(1), pde_fmax(PDE_R(0), ul));
-    pde_bw_point pt;
-    int err = pde_bw_eval_grid(ch->patches[p], ul, j, nv, &pt);
-    if (err && err != PDE_EDEGEN) {
-        return err;
-    }
-    for (int c = 0; c < 3; c++) {
-        X[c] = pt.X[c];
-    }
-    return 0;
+    return pde_bw_eval_ring(ch->patches[p], ul, nv, xyz, stride);
 }
 
 static bool chain_ok(const pde_bw_chain *ch)
@@ -460,18 +454,19 @@ int pde_bw_solid_map(const pde_bw_chain *lid, const pde_bw_chain *bed, int nu, i
     }
     grid g;
     grid_setup(&g, nu, nv, nw);
-    /* faces w = 0 (lid) and w = 1 (bed) */
-    for (int j = 0; j < nv; j++) {
-        for (int i = 0; i <= nu; i++) {
-            const pde_real u = (pde_real)i / (pde_real)nu;
-            int err = chain_eval(lid, u, j, nv, &xyz[3 * IDX(&g, i, j, 0)]);
-            if (!err) {
-                err = chain_eval(bed, u, j, nv, &xyz[3 * IDX(&g, i, j, nw)]);
-            }
-            if (err) {
-                return err;
-            }
+    /* faces w = 0 (lid) and w = 1 (bed), a ring of nv nodes at each u */
+    const int vstride = 3 * (nu + 1);
+    for (int i = 0; i <= nu; i++) {
+        const pde_real u = (pde_real)i / (pde_real)nu;
+        int err = chain_ring(lid, u, nv, &xyz[3 * IDX(&g, i, 0, 0)], vstride);
+        if (!err) {
+            err = chain_ring(bed, u, nv, &xyz[3 * IDX(&g, i, 0, nw)], vstride);
         }
+        if (err) {
+            return err;
+        }
+    }
+    for (int j = 0; j < nv; j++) {
         /* faces u = 0 and u = 1: lid to bed, linear in w */
         for (int k = 1; k < nw; k++) {
             const pde_real w = (pde_real)k / (pde_real)nw;

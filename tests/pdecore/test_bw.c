@@ -3,6 +3,7 @@
  * Test data are generated here (seeded random smooth curves, analytic shapes). */
 #include "testkit.h"
 #include "pdecore/bw.h"
+#include "pdecore/linalg.h"
 #include "pdecore/pdmath.h"
 
 #if defined(PDE_REAL_FLOAT)
@@ -344,6 +345,84 @@ static void test_remainder_breaks_the_pde_but_only_above_mode_n(void **state)
     for (int n = 0; n <= N; n++) {
         assert_memory_equal(with.coef[n], without.coef[n], sizeof with.coef[n]);
     }
+}
+
+static void test_ring_and_quadrature_match_pointwise_evaluation(void **state)
+{
+    /* pde_bw_eval_ring and the area / volume quadrature evaluate the u-dependent part
+     * once per u: they must give what pde_bw_eval_grid gives point by point, with and
+     * without a remainder, in both bases (a n below and above 2) */
+    uint32_t seed = 77;
+    const int N = 4, M = 32;
+    const double rates[2] = {0.3, 0.8};
+    for (int r = 0; r < 2; r++) {
+        pde_bw_plan plan;
+        assert_ok(pde_bw_plan_init(&plan, (pde_real)rates[r], N, PDE_BW_POSITIONAL,
+                                   PDE_R(0.3), PDE_R(0.7)));
+        int counts[4] = {M, M, M, M};
+        for (int k = 0; k < 4; k++) {
+            random_curve(&seed, g_curves[k], M, false, 1.0);
+        }
+        for (int rem = 0; rem < 2; rem++) {
+            pde_bw_patch p;
+            assert_ok(solve4(&plan, counts, rem ? 0 : PDE_BW_NO_REMAINDER, &p));
+            assert_int_equal(p.rem_modes, rem ? M / 2 - N : 0);
+            const double tol = 64 * EPS * (double)p.scale;
+            const int nv = 20;
+            pde_real ring[4 * 20];
+            for (int i = 0; i <= 10; i++) {
+                const pde_real u = (pde_real)(i / 10.0);
+                assert_ok(pde_bw_eval_ring(&p, u, nv, ring, 4));
+                for (int j = 0; j < nv; j++) {
+                    pde_bw_point pt;
+                    int err = pde_bw_eval_grid(&p, u, j, nv, &pt);
+                    assert_true(err == 0 || err == PDE_EDEGEN);
+                    for (int c = 0; c < 3; c++) {
+                        assert_near(ring[4 * j + c], pt.X[c], tol);
+                    }
+                }
+            }
+            /* the quadrature of pde_bw_area from pointwise evaluations */
+            const int nq = 12, nvq = 40;
+            pde_real gx[12], gw[12];
+            assert_ok(pde_linalg_gauss_legendre(nq, 0, 1, gx, gw));
+            double area = 0, vol = 0;
+            const pde_real *ref = p.coef[0][0];
+            for (int q = 0; q < nq; q++) {
+                for (int j = 0; j < nvq; j++) {
+                    pde_bw_point pt;
+                    int err = pde_bw_eval_grid(&p, gx[q], j, nvq, &pt);
+                    assert_true(err == 0 || err == PDE_EDEGEN);
+                    const double n[3] = {
+                        (double)pt.Xu[1] * pt.Xv[2] - (double)pt.Xu[2] * pt.Xv[1],
+                        (double)pt.Xu[2] * pt.Xv[0] - (double)pt.Xu[0] * pt.Xv[2],
+                        (double)pt.Xu[0] * pt.Xv[1] - (double)pt.Xu[1] * pt.Xv[0]};
+                    const double w = (double)gw[q] * 2 * M_PI / nvq;
+                    area += sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) * w;
+                    for (int c = 0; c < 3; c++) {
+                        vol += ((double)pt.X[c] - (double)ref[c]) * n[c] * w / 3;
+                    }
+                }
+            }
+            pde_real a_got;
+            assert_ok(pde_bw_area(&p, nq, nvq, &a_got));
+            const pde_bw_patch *set[1] = {&p};
+            pde_bw_props pr;
+            assert_ok(pde_bw_properties(set, NULL, 1, nq, nvq, &pr));
+            const double scale2 = (double)p.scale * (double)p.scale;
+            if (fabs((double)a_got - area) > 1e3 * EPS * scale2 ||
+                fabs((double)pr.area - area) > 1e3 * EPS * scale2 ||
+                fabs((double)pr.volume - vol) > 1e3 * EPS * scale2 * (double)p.scale) {
+                fail_msg("a = %g, remainder %d: area %.9g / %.9g, volume %.9g, expected "
+                         "area %.9g, volume %.9g", rates[r], rem, (double)a_got,
+                         (double)pr.area, (double)pr.volume, area, vol);
+            }
+        }
+    }
+    pde_real xyz[3 * 4];
+    pde_bw_patch bad;
+    pde_memset(&bad, 0, sizeof bad);
+    assert_int_equal(pde_bw_eval_ring(&bad, PDE_R(0.5), 4, xyz, 3), PDE_EINVAL);
 }
 
 /* ---- accuracy against a known solution ------------------------------------------------ */
@@ -1058,6 +1137,7 @@ int main(void)
         cmocka_unit_test(test_tangent_conditions_reproduced_at_every_sample),
         cmocka_unit_test(test_surface_without_remainder_satisfies_the_pde),
         cmocka_unit_test(test_remainder_breaks_the_pde_but_only_above_mode_n),
+        cmocka_unit_test(test_ring_and_quadrature_match_pointwise_evaluation),
         cmocka_unit_test(test_known_solution_is_recovered_at_a_n_10),
         cmocka_unit_test(test_basis_switch_at_a_n_2_is_continuous),
         cmocka_unit_test(test_revolution_area_volume_centroid_match_1d_integrals),

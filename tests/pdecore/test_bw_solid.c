@@ -210,11 +210,13 @@ static void test_solid_mass_equals_rho_times_enclosed_volume(void **state)
         assert_true(need > 0 && need <= sizeof g_work);
         pde_bw_solid_info info;
         assert_ok(pde_bw_solid_map(&lc, &bc, nu, nv, nw, g_xyz, g_work, need, &info));
-        /* the map meets its faces: the bed at w = 1 */
+        /* the map meets its faces: the bed at w = 1 (to rounding: the faces are
+         * evaluated a ring at a time, pde_bw_eval_ring) */
         pde_bw_point pt;
         assert_ok(pde_bw_eval_grid(&bed, PDE_R(0.5), 3, nv, &pt));
         for (int c = 0; c < 3; c++) {
-            assert_near(g_xyz[3 * idx(nu, nv, nu / 2, 3, nw) + (size_t)c], pt.X[c], 0);
+            assert_near(g_xyz[3 * idx(nu, nv, nu / 2, 3, nw) + (size_t)c], pt.X[c],
+                        64 * (double)PDE_REAL_EPS * (double)bed.scale);
         }
         pde_real mass, sv, fold;
         assert_ok(pde_bw_solid_mass(g_xyz, nu, nv, nw, rho, &mass, &sv, &fold));

@@ -234,6 +234,14 @@ int pde_bw_eval(const pde_bw_patch *patch, pde_real u, pde_real v, pde_bw_point 
 int pde_bw_eval_grid(const pde_bw_patch *patch, pde_real u, int j, int nv,
                      pde_bw_point *out);
 
+/* The positions X(u, v_j) of a ring of nv points at v_j = 2*pi*j/nv (j = 0..nv-1, the
+ * angles of pde_bw_eval_grid) into xyz[j * stride + 0..2] (stride >= 3 reals): the
+ * u-dependent part is evaluated once, so a ring costs about one point's basis and nv
+ * trigonometric sums (what the solid map's faces use). Returns 0, PDE_EINVAL (NULL, bad
+ * patch, nv < 1, stride < 3, u out of range) or PDE_EDOM (u not finite). */
+int pde_bw_eval_ring(const pde_bw_patch *patch, pde_real u, int nv, pde_real *xyz,
+                     int stride);
+
 /* Any derivative d^ku/du^ku d^kv/dv^kv X (0 <= ku, kv <= 4) at (u, v): for checks of
  * the PDE (X_uuuu + 2 a^2 X_uuvv + a^4 X_vvvv = 0 without remainder). Returns 0,
  * PDE_EINVAL or PDE_EDOM. */
