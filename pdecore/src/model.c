@@ -127,6 +127,7 @@ static int cloud_check(const pde_model_cloud *c)
 typedef struct cursor {
     const pde_model_cloud *c;
     int i, j;
+    uint8_t mmin;
 } cursor;
 
 static void cursor_init(cursor *cu, const pde_model_cloud *c)
@@ -134,6 +135,7 @@ static void cursor_init(cursor *cu, const pde_model_cloud *c)
     cu->c = c;
     cu->i = 0;
     cu->j = 0;
+    cu->mmin = c->mask_min > 0 ? c->mask_min : (uint8_t)1;
 }
 
 /* The next valid sample: 1 with its point and weight, 0 at the end, PDE_EDOM or
@@ -141,44 +143,68 @@ static void cursor_init(cursor *cu, const pde_model_cloud *c)
 static int cursor_next(cursor *cu, pde_real p[3], pde_real *w)
 {
     const pde_model_cloud *c = cu->c;
-    const uint8_t mmin = c->mask_min > 0 ? c->mask_min : (uint8_t)1;
-    while (cu->j < c->height) {
-        const int i = cu->i, j = cu->j;
-        if (++cu->i >= c->width) {
-            cu->i = 0;
-            cu->j++;
-        }
-        if (c->mask != NULL && c->mask[(size_t)j * (size_t)c->mask_stride + (size_t)i] < mmin) {
-            continue;
-        }
-        const size_t o = (size_t)j * (size_t)c->row_stride + (size_t)i * (size_t)c->pixel_stride;
-        p[0] = c->x[o];
-        p[1] = c->y[o];
-        p[2] = c->z[o];
-        if (!pde_isfinite(p[0]) || !pde_isfinite(p[1]) || !pde_isfinite(p[2])) {
-            continue;
-        }
-        *w = PDE_R(1);
-        if (c->sigma != NULL) {
-            const pde_real s = c->sigma[(size_t)j * (size_t)c->sigma_stride + (size_t)i];
-            if (!pde_isfinite(s)) {
-                return PDE_EDOM;
+    const size_t ps = (size_t)c->pixel_stride;
+    for (; cu->j < c->height; cu->j++, cu->i = 0) {
+        const size_t j = (size_t)cu->j;
+        const uint8_t *mrow = c->mask != NULL ? c->mask + j * (size_t)c->mask_stride : NULL;
+        const pde_real *xr = c->x + j * (size_t)c->row_stride;
+        const pde_real *yr = c->y + j * (size_t)c->row_stride;
+        const pde_real *zr = c->z + j * (size_t)c->row_stride;
+        for (int i = cu->i; i < c->width; i++) {
+            if (mrow != NULL && mrow[i] < cu->mmin) {
+                continue;
             }
-            if (!(s > PDE_R(0))) {
-                return PDE_EINVAL;
+            const size_t o = (size_t)i * ps;
+            p[0] = xr[o];
+            p[1] = yr[o];
+            p[2] = zr[o];
+            if (!pde_isfinite(p[0]) || !pde_isfinite(p[1]) || !pde_isfinite(p[2])) {
+                continue;
             }
-            *w = PDE_R(1) / (s * s);
+            cu->i = i + 1;
+            *w = PDE_R(1);
+            if (c->sigma != NULL) {
+                const pde_real s = c->sigma[j * (size_t)c->sigma_stride + (size_t)i];
+                if (!pde_isfinite(s)) {
+                    return PDE_EDOM;
+                }
+                if (!(s > PDE_R(0))) {
+                    return PDE_EINVAL;
+                }
+                *w = PDE_R(1) / (s * s);
+            }
+            return 1;
         }
-        return 1;
     }
     return 0;
 }
 
-/* The k-th of n valid samples is among P evenly spread ones; phase (0..n-1) shifts the
- * pick within each stride (the RMS check takes n / 2: other samples than the fit's). */
-static bool picked(long long k, long long n, long long P, long long phase)
+/* Picks P of n valid samples evenly spread in storage order: the k-th is picked when
+ * floor(((k + 1) P + phase) / n) > floor((k P + phase) / n); phase (0..n-1) shifts the
+ * pick within each stride (the RMS check takes n / 2: other samples than the fit's).
+ * Kept as the remainder of k P + phase modulo n, so a step costs no division. */
+typedef struct picker {
+    long long n, P, r;
+} picker;
+
+static void picker_init(picker *pk, long long n, long long P, long long phase)
 {
-    return P >= n || ((k + 1) * P + phase) / n > (k * P + phase) / n;
+    pk->n = n;
+    pk->P = P;
+    pk->r = n > 0 ? phase % n : 0;
+}
+
+static bool picker_next(picker *pk)
+{
+    if (pk->P >= pk->n) {
+        return true;
+    }
+    pk->r += pk->P;
+    if (pk->r >= pk->n) {
+        pk->r -= pk->n;
+        return true;
+    }
+    return false;
 }
 
 /* ---- Hermite tables in u --------------------------------------------------------------- */
@@ -551,10 +577,12 @@ static int gather(const fitctx *cx, const pde_model_cloud *cl, long long nvalid,
     cursor cu;
     cursor_init(&cu, cl);
     pde_real pt[3], w;
-    long long k = 0, n = 0, out = 0;
+    long long n = 0, out = 0;
+    picker pk;
+    picker_init(&pk, nvalid, P, 0);
     int got;
     while ((got = cursor_next(&cu, pt, &w)) == 1) {
-        if (!picked(k++, nvalid, P, 0) || n >= cap) {
+        if (!picker_next(&pk) || n >= cap) {
             continue;
         }
         pde_real *sp = S + n * SW;
@@ -1564,10 +1592,12 @@ static int rms_core(const pde_bw_patch *patch, const pde_model_cloud *cloud, lon
     }
     const long long P = max_points > 0 ? max_points : nvalid;
     pde_real ss = PDE_R(0), sm = PDE_R(0), mx = PDE_R(0);
-    long long k = 0, used = 0, outside = 0, unconv = 0;
+    long long used = 0, outside = 0, unconv = 0;
+    picker pk;
+    picker_init(&pk, nvalid, P, nvalid / 2);
     cursor_init(&cu, cloud);
     while ((got = cursor_next(&cu, pt, &w)) == 1) {
-        if (!picked(k++, nvalid, P, nvalid / 2)) {
+        if (!picker_next(&pk)) {
             continue;
         }
         pde_real q[3];
