@@ -1784,7 +1784,8 @@ int pde_model_fit(const pde_real *margin, int K, const pde_model_cloud *bed,
     /* valid samples and the centre */
     centre_acc ca = {PDE_R(0), PDE_R(0), PDE_R(0), PDE_R(0), PDE_R(0), PDE_R(0), 0};
     long long nbed, nlid;
-    err = count_samples(bed, &cx.fr, &ca, &nbed);
+    /* the depth sums are for the volume and deepest centres only */
+    err = count_samples(bed, &cx.fr, p->centre != PDE_MODEL_CENTRE_AREA ? &ca : NULL, &nbed);
     if (!err) {
         err = count_samples(lid, &cx.fr, NULL, &nlid);
     }
