@@ -409,6 +409,12 @@ static void GK(resid_level)(const pde_grid_mg *mg, int level, GT *out, const GT 
     }
 }
 
+/* transfer taps in sixteenths: cubic (-1 9 16 9 -1 at -3 -1 0 1 3), linear (8 16 8) */
+static const int GK(tap_cubic_d)[5] = { -3, -1, 0, 1, 3 };
+static const int GK(tap_cubic_w)[5] = { -1, 9, 16, 9, -1 };
+static const int GK(tap_lin_d)[3] = { -1, 0, 1 };
+static const int GK(tap_lin_w)[3] = { 8, 16, 8 };
+
 /* ---- building the coarse operators ---------------------------------------------------------
  * Harmonic: Galerkin, A_c = P^T A P, every coarse row stored.
  * Biharmonic: the energy partition. A_l = B_l + 4^-l sum over interior sites K of
@@ -548,10 +554,122 @@ static void GK(classify)(pde_grid_mg *mg, int l)
     }
 }
 
+/* w = 4 B v on the (2 wr + 1)^2 patch wp around fine window sample (fi, fj) of level l
+ * (biharmonic; v = P e_J, in F->e, is nonzero only within rp of it). B is symmetric, so
+ * w is summed by columns, w = 4 sum_k v_k B e_k with each column read as its row: about
+ * (2 rp + 1)^2 rows instead of the (2 wr + 1)^2 a product row by row would read. The
+ * columns of A: the level's stored rows, the 13-point (x 4^-l above level 0), or at a
+ * level-0 unknown next to OUTSIDE, L^T (L e_k) with the missing neighbours dropped; the
+ * interior sites' share is taken off through (L v)_K. wp is exact only where B has a row
+ * (GL_BNZ unknowns inside the window): the caller keeps those cells alone. */
+static void GK(bpatch)(const pde_grid_mg *mg, int l, const GT *v, const GT *alpha, int fi,
+                       int fj, int rp, int wr, GA *wp)
+{
+    const grid_level *F = &mg->lev[l];
+    ptrdiff_t fs = F->w, wn = 2 * wr + 1;
+    for (ptrdiff_t t = 0; t < wn * wn; t++) {
+        wp[t] = 0;
+    }
+    GA *c0 = wp + wr * wn + wr;
+    ptrdiff_t pd[GK_NSMAX];   /* the level's stencil offsets d[] in patch elements */
+    int nd = 0;
+    for (int dy = -F->rad; dy <= F->rad; dy++) {
+        for (int dx = -F->rad; dx <= F->rad; dx++) {
+            pd[nd++] = (ptrdiff_t)dy * wn + dx;
+        }
+    }
+    GA kl = (GA)4 * GK(pow2)(F->units - 2 * l);   /* 4 x the 13-point's scale */
+    const ptrdiff_t nb[4] = { -1, 1, -fs, fs }, pn[4] = { -1, 1, -wn, wn };
+    for (int b = -rp; b <= rp; b++) {
+        for (int a = -rp; a <= rp; a++) {
+            ptrdiff_t o = grid_off(F, fi + a, fj + b);
+            uint8_t lo = F->lab[o];
+            if (!GL_UNKNOWN(lo) || v[o] == (GT)0) {
+                continue;
+            }
+            GA *w0 = c0 + (ptrdiff_t)b * wn + a;
+            if (l > 0 && (lo & GL_GENERIC)) {
+                const GT *row = GK(row_at)(F, o);
+                GA vk = (GA)4 * (GA)v[o];
+                int m = (int)row[0];
+                const GT *val = row + GK_ROW_HEAD;
+                const uint8_t *ti = (const uint8_t *)(row + GK_ROW_HEAD + m);
+                w0[0] += (GA)row[1] * vk;
+                w0[-1] += (GA)row[3] * vk;
+                w0[1] += (GA)row[4] * vk;
+                for (int k = 0; k < m; k++) {
+                    w0[pd[ti[k]]] += (GA)val[k] * vk;
+                }
+            } else if (l > 0 || !(lo & GL_GENERIC)) {
+                GA sk = kl * (GA)v[o];
+                GA s8 = (GA)8 * sk, s2 = (GA)2 * sk;
+                w0[0] += (GA)20 * sk;
+                w0[-1] -= s8;
+                w0[1] -= s8;
+                w0[-wn] -= s8;
+                w0[wn] -= s8;
+                w0[-wn - 1] += s2;
+                w0[-wn + 1] += s2;
+                w0[wn - 1] += s2;
+                w0[wn + 1] += s2;
+                w0[-2] += sk;
+                w0[2] += sk;
+                w0[-2 * wn] += sk;
+                w0[2 * wn] += sk;
+            } else {
+                /* L e_k: deg_k at k, -1 at its active neighbours m; then L^T of that */
+                GA vk = (GA)4 * (GA)v[o];
+                int dk = 0;
+                for (int q = 0; q < 4; q++) {
+                    dk += GL_ACTIVE(F->lab[o + nb[q]]) ? 1 : 0;
+                }
+                for (int q = -1; q < 4; q++) {
+                    ptrdiff_t mo = q < 0 ? o : o + nb[q];
+                    if (q >= 0 && !GL_ACTIVE(F->lab[mo])) {
+                        continue;
+                    }
+                    GA cm = q < 0 ? (GA)dk * vk : -vk;
+                    GA *wm = q < 0 ? w0 : w0 + pn[q];
+                    int dm = 0;
+                    for (int r = 0; r < 4; r++) {
+                        if (GL_ACTIVE(F->lab[mo + nb[r]])) {
+                            dm++;
+                            wm[pn[r]] -= cm;
+                        }
+                    }
+                    wm[0] += (GA)dm * cm;
+                }
+            }
+        }
+    }
+    /* the interior sites' share: 4^-l alpha_K L_K^T (L v)_K, where L v can be nonzero */
+    GA kint = GK(pow2)(F->units - 2 * l);
+    for (int b = -rp - 1; b <= rp + 1; b++) {
+        for (int a = -rp - 1; a <= rp + 1; a++) {
+            ptrdiff_t K = grid_off(F, fi + a, fj + b);
+            if (!(F->lab[K] & GL_INT) || alpha[K] == (GT)0) {
+                continue;
+            }
+            GA lk = GK(harm_full)(v + K, grid_rows_uniform(fs));
+            if (lk == 0) {
+                continue;
+            }
+            GA sk = kint * (GA)alpha[K] * lk;
+            GA *wk = c0 + (ptrdiff_t)b * wn + a;
+            wk[0] -= (GA)4 * sk;
+            wk[-1] += sk;
+            wk[1] += sk;
+            wk[-wn] += sk;
+            wk[wn] += sk;
+        }
+    }
+}
+
 /* The stored rows of level l + 1 (classify first). For each stored row J: v = P e_J in
  * sixteenths squared (integers), w = B_l v (4x, in units 2^-(U_l + 10)) on a patch around
  * 2J, row = P^T w (units 2^-(U_l + 18)) plus J's interior sites, then stored in units
- * 2^-U_{l+1}. v lives in F->e (zero outside), w on the stack. */
+ * 2^-U_{l+1}. v lives in F->e (zero outside), w on the stack. Biharmonic: w by columns
+ * (bpatch), P^T w through the transfer's nonzero taps; harmonic: w row by row. */
 static size_t GK(galerkin)(pde_grid_mg *mg, int l)
 {
     size_t used = 0;
@@ -561,15 +679,18 @@ static size_t GK(galerkin)(pde_grid_mg *mg, int l)
     GT *v = (GT *)F->e;
     const GT *alpha = (const GT *)F->f;
     GT *stc = (GT *)C->stc;
-    ptrdiff_t fs = F->w;
     (void)nsc;
     GA wp[(2 * (3 + GRID_RMAX) + 1) * (2 * (3 + GRID_RMAX) + 1)];
     /* one-sided (GL_FREET) nodes of the patch: P^T through grid_pweights instead */
     ptrdiff_t fro[(2 * (3 + GRID_RMAX) + 1) * (2 * (3 + GRID_RMAX) + 1)];
     GA frw[(2 * (3 + GRID_RMAX) + 1) * (2 * (3 + GRID_RMAX) + 1)];
-    GA kint = mg->ep ? GK(pow2)(F->units - 2 * l) : (GA)0;            /* alpha terms */
     GA kc = mg->ep ? GK(pow2)(F->units + 16 - 2 * l) : (GA)0;         /* interior sites */
-    const ptrdiff_t n5[5] = { 0, -1, 1, -fs, fs };
+#if !GFX
+    GA s18 = GK(pow2)(-18);
+#endif
+    int cubic = mg->prolong == PDE_GRID_CUBIC, nt = cubic ? 5 : 3;
+    const int *td = cubic ? GK(tap_cubic_d) : GK(tap_lin_d);
+    const int *tw = cubic ? GK(tap_cubic_w) : GK(tap_lin_w);
     for (int ri = 0; ri < C->nruns; ri++) {
         if (!(GRUN_FLAGS(C->runs[ri]) & GL_GENERIC)) {
             continue;
@@ -587,22 +708,19 @@ static size_t GK(galerkin)(pde_grid_mg *mg, int l)
                 }
             }
             int nfr = 0;
+            if (mg->ep) {
+                GK(bpatch)(mg, l, v, alpha, fi, fj, rp, wr, wp);
+            }
             for (int b = -wr; b <= wr; b++) {
                 for (int a = -wr; a <= wr; a++) {
                     GA wv = 0;
                     int ii = fi + a, jj = fj + b;
                     if (ii >= 0 && ii < F->w && jj >= 0 && jj < F->h) {
-                        ptrdiff_t o = grid_off(F, ii, jj);
-                        uint8_t lo = F->lab[o];
-                        if (GL_UNKNOWN(lo) && (!mg->ep || (lo & GL_BNZ))) {
-                            wv = (GA)4 * GK(apply_u)(mg, l, v, o);
-                            for (int t = 0; mg->ep && t < 5; t++) {
-                                ptrdiff_t K = o + n5[t];
-                                if ((F->lab[K] & GL_INT) && alpha[K] != 0) {
-                                    GA lk = GK(harm_full)(v + K, grid_rows_uniform(fs));
-                                    wv -= kint * (GA)alpha[K] * (GA)(t == 0 ? 4 : -1) * lk;
-                                }
-                            }
+                        uint8_t lo = F->lab[grid_off(F, ii, jj)];
+                        if (mg->ep) {
+                            wv = GL_UNKNOWN(lo) && (lo & GL_BNZ) ? wp[(b + wr) * wn + (a + wr)] : (GA)0;
+                        } else if (GL_UNKNOWN(lo)) {
+                            wv = (GA)4 * GK(apply_u)(mg, l, v, grid_off(F, ii, jj));
                         }
                     }
                     if (wv != 0 && (F->lab[grid_off(F, ii, jj)] & GL_FREET)) {
@@ -617,12 +735,13 @@ static size_t GK(galerkin)(pde_grid_mg *mg, int l)
             /* P^T w, separably: xs[row][di] = sum_a W(a) w[row][2 di + a] */
             GA xs[2 * (3 + GRID_RMAX) + 1][2 * GRID_RMAX + 1];
             for (int pb = -wr; pb <= wr; pb++) {
+                const GA *wrow = wp + (pb + wr) * wn + wr;
                 for (int di = -rc; di <= rc; di++) {
                     GA sx = 0;
-                    for (int a = -rp; a <= rp; a++) {
-                        int pa = 2 * di + a, wa = grid_pw(mg->prolong, a);
-                        if (wa != 0 && pa >= -wr && pa <= wr) {
-                            sx += (GA)wa * wp[(pb + wr) * wn + (pa + wr)];
+                    for (int k = 0; k < nt; k++) {
+                        int pa = 2 * di + td[k];
+                        if (pa >= -wr && pa <= wr) {
+                            sx += (GA)tw[k] * wrow[pa];
                         }
                     }
                     xs[pb + wr][di + rc] = sx;
@@ -634,29 +753,26 @@ static size_t GK(galerkin)(pde_grid_mg *mg, int l)
                 for (int di = -rc; di <= rc; di++, t++) {
                     GA sum = 0;
                     if (GL_UNKNOWN(C->lab[oc + (ptrdiff_t)dj * C->w + di])) {
-                        for (int b = -rp; b <= rp; b++) {
-                            int pb = 2 * dj + b, wb = grid_pw(mg->prolong, b);
-                            if (wb != 0 && pb >= -wr && pb <= wr) {
-                                sum += (GA)wb * xs[pb + wr][di + rc];
-                            }
-                        }
-                    }
-                    /* interior sites M in N5(J): 4^-(l+1) L_M(J) L_M(I) */
-                    if (mg->ep) {
-                        const int mx[5] = { 0, -1, 1, 0, 0 }, my[5] = { 0, 0, 0, -1, 1 };
-                        for (int m = 0; m < 5; m++) {
-                            ptrdiff_t M = oc + mx[m] + (ptrdiff_t)my[m] * C->w;
-                            if (!(C->lab[M] & GL_INT)) {
-                                continue;
-                            }
-                            int ex = di - mx[m], ey = dj - my[m];
-                            int lmi = (ex == 0 && ey == 0) ? 4 : ((ex < 0 ? -ex : ex) + (ey < 0 ? -ey : ey) == 1 ? -1 : 0);
-                            if (lmi != 0) {
-                                sum += kc * (GA)((m == 0 ? 4 : -1) * lmi);
+                        for (int k = 0; k < nt; k++) {
+                            int pb = 2 * dj + td[k];
+                            if (pb >= -wr && pb <= wr) {
+                                sum += (GA)tw[k] * xs[pb + wr][di + rc];
                             }
                         }
                     }
                     rowacc[t] = sum;
+                }
+            }
+            /* interior sites M in N5(J): 4^-(l+1) L_M(J) L_M(I), at the I of N5(M) */
+            for (int m = 0; mg->ep && m < 5; m++) {
+                const int mx[5] = { 0, -1, 1, 0, 0 }, my[5] = { 0, 0, 0, -1, 1 };
+                if (!(C->lab[oc + mx[m] + (ptrdiff_t)my[m] * C->w] & GL_INT)) {
+                    continue;
+                }
+                for (int k = 0; k < 5; k++) {
+                    int ex = mx[m] + mx[k], ey = my[m] + my[k];
+                    rowacc[(ey + rc) * (2 * rc + 1) + ex + rc] +=
+                        kc * (GA)((m == 0 ? 4 : -1) * (k == 0 ? 4 : -1));
                 }
             }
             for (int q2 = 0; q2 < nfr; q2++) {
@@ -676,7 +792,7 @@ static size_t GK(galerkin)(pde_grid_mg *mg, int l)
 #if GFX
                 dense[t] = grid_sat32(grid_div_round(rowacc[t], (GA)1 << (F->units + 18 - C->units)));
 #else
-                dense[t] = rowacc[t] * GK(pow2)(-18);
+                dense[t] = rowacc[t] * s18;
 #endif
             }
             /* compress: the diagonal, the left and right neighbours, the other nonzeros */
@@ -793,13 +909,11 @@ static int GK(build)(pde_grid_mg *mg)
 
 /* ---- transfers ---------------------------------------------------------------------------- */
 
-/* transfer taps in sixteenths: cubic (-1 9 16 9 -1 at -3 -1 0 1 3), linear (8 16 8) */
-static const int GK(tap_cubic_d)[5] = { -3, -1, 0, 1, 3 };
-static const int GK(tap_cubic_w)[5] = { -1, 9, 16, 9, -1 };
-static const int GK(tap_lin_d)[3] = { -1, 0, 1 };
-static const int GK(tap_lin_w)[3] = { 8, 16, 8 };
-
-/* (P^T res)(I) in 1/256, for a coarse unknown near a free edge */
+/* (P^T res)(I) in 1/256, for a coarse unknown near a free edge. Fixed point: all of it,
+ * each one-sided weight looked up (exact sums, one rounding after). pde_real: only the
+ * fine unknowns with standard weights; restrict_level adds the one-sided ones (GL_FREET)
+ * afterwards by scattering each once, instead of looking each up for every coarse
+ * unknown whose support holds it. */
 static GA GK(restrict_careful)(const grid_level *F, const grid_level *C, int cubic,
                                ptrdiff_t oc, int fi, int fj)
 {
@@ -813,9 +927,19 @@ static GA GK(restrict_careful)(const grid_level *F, const grid_level *C, int cub
             if (!GL_UNKNOWN(F->lab[o]) || res[o] == (GT)0) {
                 continue;
             }
+#if GFX
             acc += (GA)GK(pw_at)(F, C, prolong, fi + a, fj + b, oc, a, b) * (GA)res[o];
+#else
+            if (!(F->lab[o] & GL_FREET)) {
+                acc += (GA)(grid_pw(prolong, a) * grid_pw(prolong, b)) * (GA)res[o];
+            }
+#endif
         }
     }
+#if !GFX
+    (void)C;
+    (void)oc;
+#endif
     return acc;
 }
 
@@ -828,6 +952,7 @@ static void GK(restrict_level)(const grid_level *F, const grid_level *C, int cub
     int nt = cubic ? 5 : 3;
     const int *td = cubic ? GK(tap_cubic_d) : GK(tap_lin_d);
     const int *tw = cubic ? GK(tap_cubic_w) : GK(tap_lin_w);
+    bool careful = false;
     for (int ri = 0; ri < C->nruns; ri++) {
         ptrdiff_t off = C->runs[ri].off;
         int len = GRUN_LEN(C->runs[ri]);
@@ -841,6 +966,7 @@ static void GK(restrict_level)(const grid_level *F, const grid_level *C, int cub
                 acc = GK(restrict_careful)(F, C, cubic, off + k, fi, fj);
                 fc[off + k] = GSTORE(GDIV(acc, 256));
                 ec[off + k] = 0;
+                careful = true;
                 continue;
             }
             for (int b = 0; b < nt; b++) {
@@ -855,6 +981,31 @@ static void GK(restrict_level)(const grid_level *F, const grid_level *C, int cub
             ec[off + k] = 0;
         }
     }
+#if !GFX
+    /* the one-sided weights' share of the careful coarse unknowns */
+    for (int ri = 0; careful && ri < F->nruns; ri++) {
+        ptrdiff_t off = F->runs[ri].off;
+        int len = GRUN_LEN(F->runs[ri]);
+        for (int k = 0; k < len; k++) {
+            ptrdiff_t o = off + k;
+            if (!(F->lab[o] & GL_FREET) || res[o] == (GT)0) {
+                continue;
+            }
+            int32_t co[16];
+            int cw[16];
+            int nw = grid_pweights(F, C, cubic ? PDE_GRID_CUBIC : PDE_GRID_LINEAR,
+                                   F->ox + (int)(o % F->w), F->oy + (int)(o / F->w), co, cw);
+            GA r = (GA)res[o] * PDE_R(0.00390625);   /* 1/256 */
+            for (int t = 0; t < nw; t++) {
+                if (GL_UNKNOWN(C->lab[co[t]])) {
+                    fc[co[t]] += (GA)cw[t] * r;
+                }
+            }
+        }
+    }
+#else
+    (void)careful;
+#endif
 }
 /* e_f += P e_c at the fine unknowns. */
 static void GK(prolong_level)(const grid_level *F, const grid_level *C, int cubic)

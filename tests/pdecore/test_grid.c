@@ -237,11 +237,14 @@ static void test_biharmonic_inpaint_reproduces_every_cubic(void **state)
  * so the error must fall by about 4 when the spacing halves. */
 static void test_biharmonic_inpaint_converges_to_r2logr_at_second_order(void **state)
 {
-    /* in float the algebraic error of a tolerance float can reach is above the
-     * discretisation error at 48^2: one octave coarser there */
+    /* in float the algebraic error left at the residual float can reach (about 1e-6)
+     * is 0.9e-4 to 3.6e-4 at 24^2, as large as the discretisation error there
+     * (1.4e-4), and moves with the rounding (a constant added to the data moved the
+     * ratio 12 -> 24 between 2.5 and 9.3): two octaves coarser there, where the
+     * discretisation error dominates (ratio 8.7-9.3 under the same shifts) */
     double err[2];
     for (int m = 0; m < 2; m++) {
-        int n = (m == 0 ? 24 : 48) / (PDE_REAL_IS_FLOAT ? 2 : 1);
+        int n = (m == 0 ? 24 : 48) / (PDE_REAL_IS_FLOAT ? 4 : 1);
         problem p;
         problem_make(&p, n + 6, n + 6, 2.0 / n, s_square, n, f_r2logr, 0);
         pde_grid_inpaint_params prm;
