@@ -705,14 +705,15 @@ static void fit_skin(const fw_scan *s, const uint8_t *raw, const uint8_t *annulu
     }
 }
 
-/* The lid's clamping values: the skin surface at every ring pixel, decoded or not. */
-static void clamp_on_skin(const skin_fit *f, const uint8_t *mask, const uint8_t *gap, int w, int h,
-                          pde_real *out)
+/* The lid's clamping values: the skin surface at every ring pixel, decoded or not (all of
+ * them lie in box, the masks' window). */
+static void clamp_on_skin(const skin_fit *f, const uint8_t *mask, const uint8_t *gap, int w,
+                          const int box[4], pde_real *out)
 {
-    for (int j = 0; j < h; j++) {
+    for (int j = box[1]; j <= box[3]; j++) {
         double pa[SKIN_DEG + 1];
         bool have = false;
-        for (int i = 0; i < w; i++) {
+        for (int i = box[0]; i <= box[2]; i++) {
             size_t k = (size_t)j * (size_t)w + (size_t)i;
             if (mask[k] == PDE_WOUND_RING && gap[k] == PDE_WOUND_OUTSIDE) {
                 if (!have) {
@@ -1107,29 +1108,20 @@ static void box_pass(float *v, float *c, int n, size_t step, int r, float *tmp)
  * a Gaussian of 3.7 px, 0.4 mm at 150 mm: on a wound's rounded bottom it lowers the
  * maximum by well under 0.05 mm), and its largest value is the wound's maximum depth, at
  * *px. Returns false (nothing changed) when out of memory or no inside pixel has a depth. */
-static bool robust_max_depth(const fw_scan *s, const fw_measurement *m, double *maxd, int px[2])
+static bool robust_max_depth(fw_ctx *ctx, const fw_scan *s, const fw_measurement *m,
+                             const int ibox[4], double *maxd, int px[2])
 {
     int w = s->width, h = s->height;
-    /* the inside lies within the margin's bounding box */
-    double bx0 = INFINITY, by0 = INFINITY, bx1 = -INFINITY, by1 = -INFINITY;
-    for (int v = 0; v < m->margin_n; v++) {
-        bx0 = fmin(bx0, m->margin[2 * v]);
-        bx1 = fmax(bx1, m->margin[2 * v]);
-        by0 = fmin(by0, m->margin[2 * v + 1]);
-        by1 = fmax(by1, m->margin[2 * v + 1]);
-    }
-    if (!(bx1 >= bx0 && by1 >= by0)) return false;
-    int x0 = (int)floor(bx0) > 0 ? (int)floor(bx0) : 0, y0 = (int)floor(by0) > 0 ? (int)floor(by0) : 0;
-    int x1 = (int)ceil(bx1) < w - 1 ? (int)ceil(bx1) : w - 1, y1 = (int)ceil(by1) < h - 1 ? (int)ceil(by1) : h - 1;
+    /* every inside pixel lies in the inside's box; outside it the sums would add zeros */
+    int x0 = ibox[0], y0 = ibox[1], x1 = ibox[2], y1 = ibox[3];
     if (x1 < x0 || y1 < y0) return false;
     int bw = x1 - x0 + 1, bh = y1 - y0 + 1;
     size_t nb = (size_t)bw * (size_t)bh;
-    float *d = malloc(nb * sizeof *d), *c = malloc(nb * sizeof *c);
-    float *tmp = malloc(2 * (size_t)(bw > bh ? bw : bh) * sizeof *tmp);
+    /* the smoothing's and the lid's scratch slots, free once the lid is built */
+    float *d = fw_ctx_buf(ctx, FW_CTX_WINDOW, nb * sizeof *d);
+    float *c = fw_ctx_buf(ctx, FW_CTX_WINDOW2, nb * sizeof *c);
+    float *tmp = fw_ctx_buf(ctx, FW_CTX_SOLVER, 2 * (size_t)(bw > bh ? bw : bh) * sizeof *tmp);
     if (!d || !c || !tmp) {
-        free(d);
-        free(c);
-        free(tmp);
         return false;
     }
     const pde_real *LX = m->lid_X, *LY = m->lid_Y, *LZ = m->lid_Z;
@@ -1176,9 +1168,6 @@ static bool robust_max_depth(const fw_scan *s, const fw_measurement *m, double *
             }
         }
     }
-    free(d);
-    free(c);
-    free(tmp);
     if (any) *maxd = best > 0 ? best : 0;
     return any;
 }
@@ -1361,7 +1350,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (rc == 0) {
         pde_grid_report rep;
         if (skin.ok) {
-            clamp_on_skin(&skin, m->mask, gap, w, h, m->lid_Z);
+            clamp_on_skin(&skin, m->mask, gap, w, box, m->lid_Z);
         } else {
             smooth_ring(s, m->mask, gap, o.ring_px, m->lid_Z);
         }
@@ -1429,7 +1418,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     }
     double rmax;
     int dpx[2] = {0, 0};
-    if (robust_max_depth(s, m, &rmax, dpx)) {
+    if (robust_max_depth(c, s, m, ibox, &rmax, dpx)) {
         size_t kd = (size_t)dpx[1] * (size_t)w + (size_t)dpx[0];
         wm.max_depth_mm = (pde_real)rmax;
         wm.deepest_px[0] = (pde_real)dpx[0];
