@@ -10,6 +10,7 @@
 #   tests/pdecore/test_*.c   pdecore unit tests: host double+float, Cortex-M4F, aarch64
 #   tests/pdecore/test_*_fx.c  also built for Cortex-M0+
 #   tests/{hal,sim,firmware}/test_*.c  host tests of the hosted modules
+#   tests/fixtures/*.h       test scenes and captures made by code, shared by tests and benches (-I)
 #   bench/bench_*.c          benchmarks (make bench)
 
 SHELL := /bin/bash
@@ -28,7 +29,7 @@ PDE_INC := -Ipdecore/include
 HOSTED_WARN := -std=c11 -Wall -Wextra -Wshadow -Werror -Wno-format-truncation -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64
 HOSTED_INC := -Ipdecore/include -Ihal/include -Ihost-sim/include -Ifirmware/include
 HOSTED_LIBS := -lcjson -lpng -lm
-TEST_CFLAGS := -std=c11 -Wall -Wextra -Werror -Wno-unused-parameter -Itests -D_DEFAULT_SOURCE
+TEST_CFLAGS := -std=c11 -Wall -Wextra -Werror -Wno-unused-parameter -Itests -Itests/fixtures -D_DEFAULT_SOURCE
 
 PDE_SRC := $(sort $(wildcard pdecore/src/*.c))
 PDE_FX_SRC := $(filter %_fx.c,$(PDE_SRC))
@@ -187,14 +188,14 @@ test-aarch64: $(A64_BINS) | deps
 BENCH_BINS := $(patsubst bench/%.c,$(B)/bench/%,$(BENCH_SRC))
 $(B)/bench/%: bench/%.c $(HOSTED_OBJS) $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a
 	@mkdir -p $(@D)
-	$(call say,BENCH $@)$(HOSTCC) -O2 -g -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE $(HOSTED_INC) -Ibench $< -o $@ \
+	$(call say,BENCH $@)$(HOSTCC) -O2 -g -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE $(HOSTED_INC) -Ibench -Itests/fixtures $< -o $@ \
 	  $(HOSTED_OBJS) $(B)/host-double/libpdecore.a $(HOSTED_LIBS)
 
 # bench_decode again in the device's precision (pdecore float; it links no hosted module)
 BENCH_BINS += $(B)/bench/bench_decode_float
 $(B)/bench/bench_decode_float: bench/bench_decode.c $(B)/host-float/libpdecore.a
 	@mkdir -p $(@D)
-	$(call say,BENCH $@)$(HOSTCC) -O2 -g -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE -DPDE_REAL_FLOAT $(HOSTED_INC) -Ibench $< -o $@ \
+	$(call say,BENCH $@)$(HOSTCC) -O2 -g -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE -DPDE_REAL_FLOAT $(HOSTED_INC) -Ibench -Itests/fixtures $< -o $@ \
 	  $(B)/host-float/libpdecore.a -lm
 
 bench: $(BENCH_BINS) $(PROGRAMS)

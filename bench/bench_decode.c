@@ -26,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "../tests/pdecore/slscene.h"
+#include "slscene.h"
 #include "pdecore/tri.h"
 
 #define W 1280

@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <time.h>
 #include "pdecore/model.h"
-#include "../tests/pdecore/woundgen.h"
+#include "woundgen.h"
 
 static double now(void)
 {

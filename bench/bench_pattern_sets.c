@@ -8,7 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "../tests/pdecore/slscene.h"
+#include "slscene.h"
 
 int main(void)
 {

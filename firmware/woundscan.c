@@ -14,6 +14,7 @@
 #include "fw/output.h"
 #include "fw/report.h"
 #include "fw/scan.h"
+#include "fw/status.h"
 #include "hal/backend.h"
 #include "hal/capture.h"
 
@@ -85,8 +86,7 @@ static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errl
         free(frames);
         free(views);
         free(pats);
-        snprintf(err, errlen, "out of memory for %d frames", n);
-        return -1;
+        return fw_fail(err, errlen, FW_ENOMEM, "%d frames", n);
     }
     int rc = 0;
     for (int k = 0; k < n && rc == 0; k++) {
@@ -137,7 +137,7 @@ static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errl
                "%.2f ns per pixel per frame for the decode)\n",
                td[runs / 2], tt[runs / 2], runs, n, 1e6 * td[runs / 2] / ((double)px * n));
     } else if (err[0] == '\0') {
-        snprintf(err, errlen, "timing run failed: %s", pde_strerror(rc));
+        fw_fail(err, errlen, rc, "timing run failed");
     }
     free(dec);
     free(work);
@@ -200,11 +200,11 @@ static int cmd_depth(int argc, char **argv)
     int rc = fw_scan_run(&dev, &so, &s, err, sizeof err);
     if (rc == 0) {
         print_counts(&s);
-        if (ply != NULL && fw_write_scan_ply(ply, &s, err, sizeof err) != 0) {
-            rc = -1;
+        if (ply != NULL) {
+            rc = fw_write_scan_ply(ply, &s, err, sizeof err);
         }
-        if (rc == 0 && pfm != NULL && fw_write_scan_pfm(pfm, &s, err, sizeof err) != 0) {
-            rc = -1;
+        if (rc == 0 && pfm != NULL) {
+            rc = fw_write_scan_pfm(pfm, &s, err, sizeof err);
         }
         if (rc == 0 && timing) {
             if (strncmp(spec, "replay:", 7) == 0) {
@@ -226,7 +226,7 @@ static int read_outline(const char *path, double **xy, int *n, char *err, size_t
     FILE *f = fopen(path, "rb");
     if (f == NULL) {
         snprintf(err, errlen, "%s", strerror(errno));
-        return -1;
+        return FW_EIO;
     }
     char *text = NULL;
     size_t len = 0, cap = 0;
@@ -250,8 +250,7 @@ static int read_outline(const char *path, double **xy, int *n, char *err, size_t
     }
     fclose(f);
     if (text == NULL) {
-        snprintf(err, errlen, "cannot read");
-        return -1;
+        return fw_fail(err, errlen, FW_ENOMEM, "cannot read");
     }
     text[len] = '\0';
     cJSON *j = cJSON_Parse(text);
@@ -260,7 +259,7 @@ static int read_outline(const char *path, double **xy, int *n, char *err, size_t
     if (count < 3) {
         cJSON_Delete(j);
         snprintf(err, errlen, "expected a JSON array of at least 3 [x, y] points");
-        return -1;
+        return FW_EUSAGE;
     }
     *xy = malloc(2 * (size_t)count * sizeof **xy);
     int i = 0;
@@ -271,14 +270,14 @@ static int read_outline(const char *path, double **xy, int *n, char *err, size_t
             free(*xy);
             *xy = NULL;
             cJSON_Delete(j);
-            return -1;
+            return FW_EUSAGE;
         }
         (*xy)[2 * i] = x->valuedouble;
         (*xy)[2 * i + 1] = y->valuedouble;
     }
     cJSON_Delete(j);
     *n = count;
-    return *xy != NULL ? 0 : -1;
+    return *xy != NULL ? 0 : fw_fail(err, errlen, FW_ENOMEM, "the outline");
 }
 
 static int write_text_file(const char *dir, const char *name, const fw_report *r, bool json,
@@ -289,12 +288,11 @@ static int write_text_file(const char *dir, const char *name, const fw_report *r
     FILE *f = fopen(path, "w");
     if (f == NULL) {
         snprintf(err, errlen, "%s: %s", path, strerror(errno));
-        return -1;
+        return FW_EIO;
     }
     int rc = json ? fw_report_write_json(r, f) : fw_report_write_text(r, f);
     if (fclose(f) != 0 || rc != 0) {
-        snprintf(err, errlen, "%s: could not be written", path);
-        return -1;
+        return fw_fail(err, errlen, rc != 0 ? rc : FW_EIO, "%s", path);
     }
     return 0;
 }
@@ -377,7 +375,7 @@ static int cmd_measure(int argc, char **argv)
     backend->close(&dev);
     free(xy);
     if (rc != 0 && err[0] == '\0') {
-        snprintf(err, sizeof err, "could not write the report");
+        fw_fail(err, sizeof err, rc, "the report");
     }
     return rc ? fail(capture, err) : 0;
 }

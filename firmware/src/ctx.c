@@ -3,6 +3,7 @@
  * calibration.
  */
 #include "fw/ctx.h"
+#include "fw/status.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -125,7 +126,7 @@ int fw_ctx_tri(fw_ctx *c, const pde_rig *rig, const pde_tri **tri)
         c->tri_work = slot_alloc(need, &got);
         c->tri_bytes = c->tri_work != NULL ? got : 0;
         if (c->tri_work == NULL) {
-            return -12;
+            return FW_ENOMEM;
         }
     }
     rc = pde_tri_init(&c->tri, rig, c->tri_work, c->tri_bytes);

@@ -2,6 +2,7 @@
  * Session sink -> pde_sl streaming decoder.
  */
 #include "fw/decode_sink.h"
+#include "fw/status.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -35,14 +36,14 @@ static int sink_begin(void *ctx, const pde_pattern *patterns, int n)
         s->work = fw_ctx_buf(s->ctx, FW_CTX_DECODER, need);
         s->work_size = s->work != NULL ? need : 0;
         if (s->work == NULL) {
-            return -12;
+            return FW_ENOMEM;
         }
     } else if (need > s->work_size) {
         free(s->work);
         s->work = malloc(need);
         s->work_size = s->work != NULL ? need : 0;
         if (s->work == NULL) {
-            return -12;
+            return FW_ENOMEM;
         }
     }
     s->white_index = -1;

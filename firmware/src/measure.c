@@ -3,6 +3,7 @@
  */
 #include "fw/clock.h"
 #include "fw/measure.h"
+#include "fw/status.h"
 #include "pdecore/grid.h"
 #include "pdecore/model.h"
 #include "pdecore/record.h"
@@ -73,7 +74,7 @@ static int inpaint_view_p(fw_ctx *c, pde_real *data, uint8_t *label, int w, int 
     }
     void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, bytes);
     if (ws == NULL) {
-        return -12;
+        return FW_ENOMEM;
     }
     rc = pde_grid_inpaint(&g, &p, ws, bytes, rep);
     return rc == PDE_ECONV ? 0 : rc; /* the last iterate is written; good enough to fill */
@@ -120,7 +121,7 @@ static int lid_inpaint(fw_ctx *c, pde_real *Z, uint8_t *label, int w, int h, con
     pde_real *cz = fw_ctx_buf(c, FW_CTX_WINDOW, cn * sizeof *cz);
     uint8_t *cl = fw_ctx_buf(c, FW_CTX_WINDOW2, cn);
     if (cz == NULL || cl == NULL) {
-        return -12;
+        return FW_ENOMEM;
     }
     for (int J = 0; J < ch; J++) {
         for (int I = 0; I < cw; I++) {
@@ -203,7 +204,7 @@ static int fill_holes(fw_ctx *ctx, fw_scan *s, int max_px, const uint8_t *within
     uint8_t *label = fw_ctx_buf(ctx, FW_CTX_FILL_LABEL, n);
     int32_t *queue = fw_ctx_buf(ctx, FW_CTX_FILL_QUEUE, n * sizeof *queue);
     if (!label || !queue) {
-        return -12;
+        return FW_ENOMEM;
     }
     for (size_t k = 0; k < n; k++) {
         label[k] = finite_px(s, k) ? PDE_GRID_KNOWN
@@ -229,7 +230,7 @@ static int fill_holes(fw_ctx *ctx, fw_scan *s, int max_px, const uint8_t *within
      * components at a fraction of a pixel-by-pixel search's cost. */
     int32_t *seeds = fw_ctx_buf(ctx, FW_CTX_WINDOW, 2 * n * sizeof *seeds);
     if (seeds == NULL) {
-        return -12;
+        return FW_ENOMEM;
     }
     typedef struct { int x0, y0, x1, y1; size_t start, count; } comp_t;
     size_t ncomp = 0, capcomp = 64, tail = 0;
@@ -296,7 +297,7 @@ static int fill_holes(fw_ctx *ctx, fw_scan *s, int max_px, const uint8_t *within
         comps[ncomp++] = c;
     }
     if (comps == NULL) {
-        return -12;
+        return FW_ENOMEM;
     }
     /* pass 2: each patch solved in its own window (a neighbour partly in the window is
      * solved again, properly, in its own) and then held as known */
@@ -752,7 +753,7 @@ static int smooth_bed(fw_ctx *c, fw_scan *s, const uint8_t *mask, const int ibox
     size_t wsb = pde_grid_smooth_workspace_size(ww);
     void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, wsb);
     if (!label || !rx || !ws) {
-        return -12;
+        return FW_ENOMEM;
     }
     for (int j = 0; j < wh; j++) {
         for (int i = 0; i < ww; i++) {
@@ -813,19 +814,19 @@ static int check_coverage(const uint8_t *raw, const uint8_t *mask, const uint8_t
     if (2 * in_ok < in) {
         snprintf(err, errlen, "too little of the wound decoded (%.0f%%, at least 50%% needed): scan again",
                  in ? 100.0 * (double)in_ok / (double)in : 0.0);
-        return PDE_EEMPTY;
+        return FW_ECOVERAGE;
     }
     if (2 * ring_ok < ring) {
         snprintf(err, errlen, "too little skin round the outline decoded (%.0f%%, at least 50%% needed): scan again",
                  ring ? 100.0 * (double)ring_ok / (double)ring : 0.0);
-        return PDE_EEMPTY;
+        return FW_ECOVERAGE;
     }
     /* the rim is where hand motion and the wall's blur cost most pixels, so a quarter
      * decoded along it is enough when the inside and the skin ring hold up */
     if (4 * edge_ok < edge) {
         snprintf(err, errlen, "no valid data along the outline (%.0f%% of it decoded, at least 25%% needed): scan again",
                  edge ? 100.0 * (double)edge_ok / (double)edge : 0.0);
-        return PDE_EEMPTY;
+        return FW_ECOVERAGE;
     }
     return 0;
 }
@@ -871,8 +872,7 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
         size_t bytes = 0;
         int rc = pde_wound_auto_workspace_size(&p, &bytes);
         if (rc) {
-            snprintf(err, errlen, "automatic margin: %s", pde_strerror(rc));
-            return rc;
+            return fw_fail(err, errlen, rc, "automatic margin");
         }
         void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, bytes);
         pde_real *white = NULL;
@@ -884,8 +884,7 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
         pde_real *xy = malloc(2 * (size_t)cap * sizeof *xy);
         if (ws == NULL || xy == NULL || (s->white != NULL && white == NULL)) {
             free(xy);
-            snprintf(err, errlen, "out of memory for the automatic margin");
-            return -12;
+            return fw_fail(err, errlen, FW_ENOMEM, "the automatic margin");
         }
         pde_cview wv = {NULL, 0, 0, 0};
         if (white != NULL) {
@@ -922,8 +921,7 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
             nv = meta->outline_n;
         }
         if (src == NULL || nv == 0) {
-            snprintf(err, errlen, "the capture has no outline: trace the wound (--outline FILE) or use --auto-margin");
-            return PDE_EINVAL;
+            return fw_fail(err, errlen, FW_ENOOUTLINE, "the capture has no outline");
         }
         m->margin = malloc(2 * (size_t)nv * sizeof *m->margin);
         if (m->margin != NULL) {
@@ -932,8 +930,7 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
         m->margin_n = nv;
     }
     if (m->margin == NULL) {
-        snprintf(err, errlen, "out of memory for the margin");
-        return -12;
+        return fw_fail(err, errlen, FW_ENOMEM, "the margin");
     }
     m->report.margin.vertices = m->margin_n;
     return 0;
@@ -982,7 +979,7 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
     int rc = pde_wound_margin_lift_count(xy, m->margin_n, &count);
     pde_real *mxyz = rc == 0 ? malloc(3 * (size_t)count * sizeof *mxyz) : NULL;
     if (rc == 0 && mxyz == NULL) {
-        return -12;
+        return FW_ENOMEM;
     }
     if (rc == 0) {
         rc = pde_wound_margin_lift(&lid, xy, m->margin_n, mxyz, NULL, count, &count);
@@ -993,7 +990,7 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
     size_t bytes = pde_model_workspace_size(&p);
     void *work = rc == 0 ? fw_ctx_buf(c, FW_CTX_MODEL, bytes) : NULL;
     if (rc == 0 && work == NULL) {
-        rc = -12;
+        rc = FW_ENOMEM;
     }
     if (rc == 0) {
         pde_model_cloud bed = inside_cloud(s->X, s->Y, s->Z, s->sigma, m->mask, w, box);
@@ -1048,7 +1045,7 @@ static int margin_mask(fw_ctx *c, const pde_real *xy, int n, int ring, uint8_t *
     pde_real *sxy = malloc(2 * (size_t)n * sizeof *sxy);
     if (mwork == NULL || sxy == NULL) {
         free(sxy);
-        return -12;
+        return FW_ENOMEM;
     }
     for (int i = 0; i < n; i++) {
         sxy[2 * i] = xy[2 * i] - (pde_real)box[0];
@@ -1200,7 +1197,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (s->valid_fraction < 0.5) {
         snprintf(err, errlen, "only %.0f%% of the lit image could be decoded (at least 50%% needed): scan again",
                  100.0 * s->valid_fraction);
-        return PDE_EEMPTY;
+        return FW_ECOVERAGE;
     }
     int w = s->width, h = s->height;
     size_t n = (size_t)w * (size_t)h;
@@ -1208,8 +1205,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     /* what was decoded, before anything is filled: the gates below judge it */
     uint8_t *raw = fw_ctx_buf(c, FW_CTX_RAW, n);
     if (raw == NULL) {
-        snprintf(err, errlen, "out of memory");
-        return -12;
+        return fw_fail(err, errlen, FW_ENOMEM, "the measurement");
     }
     for (size_t k = 0; k < n; k++) {
         raw[k] = finite_px(s, k);
@@ -1218,8 +1214,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     int rc = fill_holes(c, s, o.max_hole_px, NULL, &m->filled_px);
     m->t_fill = fw_now_ms() - t0;
     if (rc) {
-        snprintf(err, errlen, "hole filling failed: %s", pde_strerror(rc));
-        return rc;
+        return fw_fail(err, errlen, rc, "hole filling failed");
     }
 
     t0 = fw_now_ms();
@@ -1230,8 +1225,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     }
     pde_real *xy = malloc(2 * (size_t)m->margin_n * sizeof *xy);
     if (xy == NULL) {
-        snprintf(err, errlen, "out of memory");
-        return -12;
+        return fw_fail(err, errlen, FW_ENOMEM, "the margin");
     }
     for (int i = 0; i < 2 * m->margin_n; i++) {
         xy[i] = (pde_real)m->margin[i];
@@ -1254,8 +1248,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     uint8_t *label = fw_ctx_buf(c, FW_CTX_LABEL, n);
     if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !label) {
         free(xy);
-        snprintf(err, errlen, "out of memory for the lid");
-        return -12;
+        return fw_fail(err, errlen, FW_ENOMEM, "the lid");
     }
     /* everything below works in the masks' window: outside it the masks are OUTSIDE
      * and the lid NaN (kept NaN from the context's last measurement, or filled now) */
@@ -1274,7 +1267,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
      * by the wound's wall (blur and shadow at the rim), and the lid, clamped to the
      * ring's slope, would carry that across the wound */
     uint8_t *gap = fw_ctx_buf(c, FW_CTX_GAP, n);
-    rc = gap == NULL ? -12 : margin_mask(c, xy, m->margin_n, o.gap_px + o.ring_px, m->mask, w, h, box);
+    rc = gap == NULL ? FW_ENOMEM : margin_mask(c, xy, m->margin_n, o.gap_px + o.ring_px, m->mask, w, h, box);
     if (rc == 0 && o.gap_px > 0) {
         rc = margin_mask(c, xy, m->margin_n, o.gap_px, gap, w, h, box);
     } else if (rc == 0) {
@@ -1345,7 +1338,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         free(xy);
         snprintf(err, errlen, "too little valid skin round the outline (%zu of %zu samples): scan again",
                  ring_valid, ring_total);
-        return PDE_EEMPTY;
+        return FW_ECOVERAGE;
     }
     if (rc == 0) {
         pde_grid_report rep;
@@ -1356,7 +1349,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         }
         rc = lid_inpaint(c, m->lid_Z, label, w, h, box, o.lid_step, &rep);
         if (rc) {
-            snprintf(err, errlen, "the lid could not be built: %s", pde_strerror(rc));
+            fw_fail(err, errlen, rc, "the lid could not be built");
         }
     }
     for (int j = box[1]; rc == 0 && j <= box[3]; j++) {
@@ -1401,7 +1394,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     void *work = rc == 0 ? fw_ctx_buf(c, FW_CTX_MODEL, wbytes) : NULL;
     pde_wound_metrics wm;
     if (rc == 0 && work == NULL) {
-        rc = -12;
+        rc = FW_ENOMEM;
     }
     if (rc == 0) {
         rc = pde_wound_measure(&in, work, wbytes, &wm);
@@ -1412,7 +1405,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         if (rc == PDE_EEMPTY) {
             snprintf(err, errlen, "too few valid points inside or along the outline to measure: scan again");
         } else {
-            snprintf(err, errlen, "the measurement failed: %s", pde_strerror(rc));
+            fw_fail(err, errlen, rc, "the measurement failed");
         }
         return rc;
     }
@@ -1459,7 +1452,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     /* the PDE model: Bloor-Wilson bed and lid patches on the lifted margin */
     t0 = fw_now_ms();
     pde_model *model = calloc(1, sizeof *model);
-    rc = model == NULL ? -12 : ibox[2] < ibox[0] ? PDE_EEMPTY : fit_model(c, s, m, xy, &o, ibox, model);
+    rc = model == NULL ? FW_ENOMEM : ibox[2] < ibox[0] ? PDE_EEMPTY : fit_model(c, s, m, xy, &o, ibox, model);
     free(xy);
     m->t_model = fw_now_ms() - t0;
     bool have_model = rc == 0;
@@ -1533,8 +1526,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     free(model);
     m->t_record = fw_now_ms() - t0;
     if (rc) {
-        snprintf(err, errlen, "the record could not be encoded: %s", pde_strerror(rc));
-        return rc;
+        return fw_fail(err, errlen, rc, "the record could not be encoded");
     }
     r->model.record_bytes = (int)m->record_bytes;
     return 0;

@@ -2,6 +2,7 @@
  * PLY, PFM and PNG outputs of scans and measurements.
  */
 #include "fw/output.h"
+#include "fw/status.h"
 #include "hal/capture.h"
 #include "pdecore/wound.h"
 
@@ -55,8 +56,7 @@ static int write_ply(const char *path, int w, int h, const mesh_part *parts, int
     size_t n = (size_t)w * (size_t)h;
     int32_t *index = malloc(n * sizeof *index * (size_t)nparts);
     if (index == NULL) {
-        snprintf(err, errlen, "%s: out of memory", path);
-        return -1;
+        return fw_fail(err, errlen, FW_ENOMEM, "%s", path);
     }
     size_t nv = 0, nf = 0;
     for (int p = 0; p < nparts; p++) {
@@ -76,7 +76,7 @@ static int write_ply(const char *path, int w, int h, const mesh_part *parts, int
     if (f == NULL) {
         snprintf(err, errlen, "%s: %s", path, strerror(errno));
         free(index);
-        return -1;
+        return FW_EIO;
     }
     fprintf(f, "ply\nformat binary_little_endian 1.0\ncomment WoundScan surface, camera frame, mm\n"
                "element vertex %zu\nproperty float x\nproperty float y\nproperty float z\n"
@@ -117,7 +117,7 @@ static int write_ply(const char *path, int w, int h, const mesh_part *parts, int
     free(index);
     if (fclose(f) != 0) {
         snprintf(err, errlen, "%s: %s", path, strerror(errno));
-        return -1;
+        return FW_EIO;
     }
     return 0;
 }
@@ -143,8 +143,7 @@ int fw_write_scan_pfm(const char *path, const fw_scan *s, char *err, size_t errl
     size_t n = (size_t)s->width * (size_t)s->height;
     float *z = malloc(n * sizeof *z);
     if (z == NULL) {
-        snprintf(err, errlen, "%s: out of memory", path);
-        return -1;
+        return fw_fail(err, errlen, FW_ENOMEM, "%s", path);
     }
     for (size_t k = 0; k < n; k++) {
         z[k] = isfinite(s->Z[k]) ? (float)s->Z[k] : NAN;
@@ -153,7 +152,7 @@ int fw_write_scan_pfm(const char *path, const fw_scan *s, char *err, size_t errl
     free(z);
     if (rc) {
         snprintf(err, errlen, "%s: could not be written", path);
-        return -1;
+        return FW_EIO;
     }
     return 0;
 }
@@ -199,8 +198,7 @@ int fw_write_overlay_png(const char *path, const fw_scan *s, const fw_measuremen
     size_t n = (size_t)w * (size_t)h;
     uint8_t *img = malloc(3 * n);
     if (img == NULL) {
-        snprintf(err, errlen, "%s: out of memory", path);
-        return -1;
+        return fw_fail(err, errlen, FW_ENOMEM, "%s", path);
     }
     uint16_t maxv = 1;
     for (size_t k = 0; s->white != NULL && k < n; k++) {
@@ -234,7 +232,7 @@ int fw_write_overlay_png(const char *path, const fw_scan *s, const fw_measuremen
     if (f == NULL) {
         snprintf(err, errlen, "%s: %s", path, strerror(errno));
         free(img);
-        return -1;
+        return FW_EIO;
     }
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
     png_infop info = png ? png_create_info_struct(png) : NULL;
@@ -243,7 +241,7 @@ int fw_write_overlay_png(const char *path, const fw_scan *s, const fw_measuremen
         fclose(f);
         free(img);
         snprintf(err, errlen, "%s: PNG encoding failed", path);
-        return -1;
+        return FW_EIO;
     }
     png_init_io(png, f);
     png_set_IHDR(png, info, (png_uint_32)w, (png_uint_32)h, 8, PNG_COLOR_TYPE_RGB,
@@ -257,7 +255,7 @@ int fw_write_overlay_png(const char *path, const fw_scan *s, const fw_measuremen
     free(img);
     if (fclose(f) != 0) {
         snprintf(err, errlen, "%s: %s", path, strerror(errno));
-        return -1;
+        return FW_EIO;
     }
     return 0;
 }

@@ -2,6 +2,7 @@
  * Report output: JSON through cJSON, and the bedside text.
  */
 #include "fw/report.h"
+#include "fw/status.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -48,7 +49,7 @@ int fw_report_write_json(const fw_report *r, FILE *out)
 {
     cJSON *root = cJSON_CreateObject();
     if (root == NULL) {
-        return -1;
+        return FW_ENOMEM;
     }
     cJSON_AddStringToObject(root, "format", "woundscan-report");
     cJSON_AddNumberToObject(root, "version", 1);
@@ -106,9 +107,9 @@ int fw_report_write_json(const fw_report *r, FILE *out)
     char *text = cJSON_Print(root);
     cJSON_Delete(root);
     if (text == NULL) {
-        return -1;
+        return FW_ENOMEM;
     }
-    int rc = fputs(text, out) < 0 || fputc('\n', out) == EOF ? -1 : 0;
+    int rc = fputs(text, out) < 0 || fputc('\n', out) == EOF ? FW_EIO : 0;
     free(text);
     return rc;
 }
@@ -147,5 +148,5 @@ int fw_report_write_text(const fw_report *r, FILE *out)
         fprintf(out, "  warning: %s\n", r->quality.warnings[i]);
     }
     fprintf(out, "  not measured  undermining, tunnelling (enter by hand)\n");
-    return ferror(out) ? -1 : 0;
+    return ferror(out) ? FW_EIO : 0;
 }

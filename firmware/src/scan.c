@@ -3,6 +3,7 @@
  */
 #include "fw/clock.h"
 #include "fw/scan.h"
+#include "fw/status.h"
 #include "fw/decode_sink.h"
 #include "hal/capture.h"
 #include "pdecore/tri.h"
@@ -39,7 +40,7 @@ int fw_scan_alloc(fw_scan *s, int width, int height, bool keep_white)
     if (!s->X || !s->Y || !s->Z || !s->sigma || !s->x_q16 || !s->modulation || !s->status ||
         (keep_white && !s->white)) {
         fw_scan_free(s);
-        return -12;
+        return FW_ENOMEM;
     }
     return 0;
 }
@@ -83,8 +84,7 @@ static int triangulate_with(fw_scan *s, const pde_tri *t, const pde_sl_decoder *
                                s->sigma, &s->valid);
     s->triangulate_ms = fw_now_ms() - t0;
     if (rc) {
-        snprintf(err, errlen, "triangulation failed: %s", pde_strerror(rc));
-        return rc;
+        return fw_fail(err, errlen, rc, "triangulation failed");
     }
     size_t total = (size_t)s->width * (size_t)s->height;
     s->lit = total > s->counts[PDE_SL_SHADOW] ? total - s->counts[PDE_SL_SHADOW] : 0;
@@ -100,10 +100,8 @@ int fw_scan_triangulate_in(fw_ctx *c, fw_scan *s, const pde_sl_decoder *dec, dou
     int rc = fw_ctx_tri(c, &s->rig, &t);
     if (rc) {
         s->triangulate_ms = fw_now_ms() - t0;
-        snprintf(err, errlen, rc == -12 ? "out of memory for triangulation"
-                                        : "calibration refused by triangulation: %s",
-                 pde_strerror(rc));
-        return rc;
+        return fw_fail(err, errlen, rc, rc == FW_ENOMEM ? "triangulation"
+                                                        : "the calibration was refused by triangulation");
     }
     return triangulate_with(s, t, dec, noise_dn, t0, err, errlen);
 }
@@ -118,7 +116,7 @@ int fw_scan_triangulate(fw_scan *s, const pde_sl_decoder *dec, double noise_dn, 
     return rc;
 }
 
-/* The per-pixel arrays of a width x height scan in c's slots. Returns 0 or -12. */
+/* The per-pixel arrays of a width x height scan in c's slots. Returns 0 or FW_ENOMEM. */
 static int scan_arrays_in(fw_ctx *c, fw_scan *s, int width, int height, bool keep_white)
 {
     size_t n = (size_t)width * (size_t)height;
@@ -136,7 +134,7 @@ static int scan_arrays_in(fw_ctx *c, fw_scan *s, int width, int height, bool kee
     if (!s->X || !s->Y || !s->Z || !s->sigma || !s->x_q16 || !s->modulation || !s->status ||
         (keep_white && !s->white)) {
         fw_scan_free(s);
-        return -12;
+        return FW_ENOMEM;
     }
     if (keep_white) {
         memset(s->white, 0, n * sizeof *s->white); /* a capture without a white frame */
@@ -151,8 +149,7 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
     memset(s, 0, sizeof *s);
     const hal_capture *meta = dev->capture;
     if (meta == NULL) {
-        snprintf(err, errlen, "the device gives no sensor size or calibration");
-        return HAL_EINVAL;
+        return fw_fail(err, errlen, FW_EDEVICE, "the device gives no sensor size or calibration");
     }
     s->rig = dev->rig != NULL ? *dev->rig : meta->rig;
     s->bit_depth = meta->bit_depth;
@@ -162,9 +159,8 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
     if (n == 0) {
         int rc = pde_pattern_standard_set(s->rig.projector.width, std, 64, &n);
         if (rc) {
-            snprintf(err, errlen, "no standard pattern set for a projector %d px wide",
-                     s->rig.projector.width);
-            return rc;
+            return fw_fail(err, errlen, rc, "no standard pattern set for a projector %d px wide",
+                           s->rig.projector.width);
         }
         patterns = std;
     }
@@ -172,17 +168,14 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
                               meta->bit_depth <= 8 ? HAL_PIX_Y8 : HAL_PIX_Y16, meta->bit_depth};
     int rc = dev->camera.ops->open(dev->camera.ctx, &want);
     if (rc) {
-        snprintf(err, errlen, "the camera did not open: %s", hal_strerror(rc));
-        return rc;
+        return fw_fail(err, errlen, rc, "the camera did not open");
     }
     if (want.width != meta->width || want.height != meta->height) {
-        snprintf(err, errlen, "the camera gives %dx%d frames, the calibration is for %dx%d",
-                 want.width, want.height, meta->width, meta->height);
-        return HAL_EINVAL;
+        return fw_fail(err, errlen, FW_EDEVICE, "the camera gives %dx%d frames, the calibration is for %dx%d",
+                       want.width, want.height, meta->width, meta->height);
     }
     if (scan_arrays_in(c, s, meta->width, meta->height, o.keep_white) != 0) {
-        snprintf(err, errlen, "out of memory for a %dx%d scan", meta->width, meta->height);
-        return -12;
+        return fw_fail(err, errlen, FW_ENOMEM, "a %dx%d scan", meta->width, meta->height);
     }
     s->bit_depth = want.bit_depth;
     fw_decode_sink ds;
@@ -197,9 +190,9 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
         if (rc == 0) {
             rc = pde_sl_fx_finish(&ds.dec, s->x_q16, s->modulation, s->status);
             if (rc == PDE_ECORRUPT) {
-                snprintf(err, errlen, "the frames do not fit the patterns (moved, or out of sync): scan again");
+                rc = fw_fail(err, errlen, FW_ESYNC, "decoding failed");
             } else if (rc) {
-                snprintf(err, errlen, "decoding failed: %s", pde_strerror(rc));
+                fw_fail(err, errlen, rc, "decoding failed");
             }
         }
         s->decode_ms = fw_now_ms() - t0;

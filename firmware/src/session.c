@@ -2,6 +2,7 @@
  * The capture session's state machine (policy in fw/session.h).
  */
 #include "fw/session.h"
+#include "fw/status.h"
 
 #include <stdbool.h>
 #include <stdio.h>
@@ -84,8 +85,7 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
     *restart = false;
     int rc = sink->begin(sink->ctx, patterns, n);
     if (rc) {
-        snprintf(err, errlen, "the decoder refused the pattern sequence (%d)", rc);
-        return rc;
+        return fw_fail(err, errlen, rc, "the decoder refused the pattern sequence");
     }
     uint32_t last_seq = 0;
     bool have_seq = false;
@@ -94,8 +94,7 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
         for (;;) {
             rc = proj->ops->show(proj->ctx, k);
             if (rc) {
-                snprintf(err, errlen, "the projector failed to show pattern %d: %s", k, hal_strerror(rc));
-                return rc;
+                return fw_fail(err, errlen, rc, "the projector failed to show pattern %d", k);
             }
             hal_frame f;
             enum outcome out = take_frame(cam, k, o, &last_seq, &have_seq, &f, st, &rc);
@@ -103,8 +102,7 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
                 int frc = sink->feed(sink->ctx, &f, k);
                 cam->ops->requeue(cam->ctx, &f);
                 if (frc) {
-                    snprintf(err, errlen, "frame %d was refused by the decoder (%d)", k, frc);
-                    return frc;
+                    return fw_fail(err, errlen, frc, "frame %d was refused by the decoder", k);
                 }
                 st->frames_fed++;
                 break;
@@ -112,16 +110,15 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
             if (out == RESTART) {
                 *restart = true;
                 snprintf(err, errlen, "frames were lost at pattern %d (%s)", k,
-                         rc ? hal_strerror(rc) : "dropped frame");
+                         rc ? fw_status_message(rc) : "a frame was dropped");
                 return rc ? rc : HAL_EIO;
             }
             if (out == FAIL) {
-                snprintf(err, errlen, "camera error at pattern %d: %s", k, hal_strerror(rc));
-                return rc;
+                return fw_fail(err, errlen, rc, "camera error at pattern %d", k);
             }
             if (++tries > o->max_retries) {
                 snprintf(err, errlen, "the camera stopped delivering frames at pattern %d (%s): scan again",
-                         k, hal_strerror(rc ? rc : HAL_EIO));
+                         k, fw_status_message(rc ? rc : HAL_EIO));
                 return rc ? rc : HAL_EIO;
             }
         }
@@ -138,26 +135,22 @@ int fw_session_run(const hal_camera *cam, const hal_projector *proj, const pde_p
     fw_session_stats *st = stats != NULL ? stats : &local;
     memset(st, 0, sizeof *st);
     if (n < 1) {
-        snprintf(err, errlen, "no patterns to capture");
-        return HAL_EINVAL;
+        return fw_fail(err, errlen, HAL_EINVAL, "no patterns to capture");
     }
     int rc = proj->ops->load(proj->ctx, patterns, n);
     if (rc) {
-        snprintf(err, errlen, "the projector refused the pattern set: %s", hal_strerror(rc));
-        return rc;
+        return fw_fail(err, errlen, rc, "the projector refused the pattern set");
     }
     if (o.exposure_us > 0) {
         rc = cam->ops->set_exposure(cam->ctx, o.exposure_us, o.gain > 0 ? o.gain : 1.0f);
         if (rc) {
-            snprintf(err, errlen, "the camera refused the exposure: %s", hal_strerror(rc));
-            return rc;
+            return fw_fail(err, errlen, rc, "the camera refused the exposure");
         }
     }
     for (int attempt = 0;; attempt++) {
         rc = cam->ops->start(cam->ctx, o.nbuffers);
         if (rc) {
-            snprintf(err, errlen, "the camera did not start: %s", hal_strerror(rc));
-            return rc;
+            return fw_fail(err, errlen, rc, "the camera did not start");
         }
         bool restart = false;
         rc = run_once(cam, proj, patterns, n, &o, sink, st, &restart, err, errlen);

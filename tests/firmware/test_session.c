@@ -5,7 +5,7 @@
  * camera wrapper in this file that misbehaves at chosen frames.
  */
 #include "testkit.h"
-#include "../hal/capfix.h"
+#include "capfix.h"
 #include "fw/session.h"
 #include "hal/backend.h"
 

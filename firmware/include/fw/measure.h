@@ -76,8 +76,11 @@ typedef struct fw_measurement {
 fw_measure_opts fw_measure_defaults(void);
 
 /* Measures a scan. meta gives the annotations (outline_px, aim_px) and the capture
- * name; scan is modified (holes filled). Returns 0, or a negative code with a one-line
- * reason in err. */
+ * name; scan is modified (holes filled). Returns 0, or a negative code of fw/status.h
+ * with a one-line reason in err: FW_ECOVERAGE (too little decoded: scan again),
+ * FW_ENOOUTLINE (no outline and no auto_margin), FW_ENOMEM, or the PDE_E* code of the
+ * pdecore stage that refused (an outline that crosses itself or leaves the image: the
+ * codes of pde_wound_margin_check; no wound at the aim point: pde_wound_auto_margin's). */
 int fw_measure(fw_scan *scan, const hal_capture *meta, const fw_measure_opts *opts,
                fw_measurement *out, char *err, size_t errlen);
 

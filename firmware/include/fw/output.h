@@ -14,7 +14,8 @@
 #include "fw/measure.h"
 #include "fw/scan.h"
 
-/* Each returns 0, or -1 with a one-line reason in err. */
+/* Each returns 0, or FW_EIO (the file could not be written) or FW_ENOMEM (fw/status.h),
+ * with a one-line reason in err that names the path. */
 int fw_write_scan_ply(const char *path, const fw_scan *s, char *err, size_t errlen);
 int fw_write_scan_pfm(const char *path, const fw_scan *s, char *err, size_t errlen);
 int fw_write_measure_ply(const char *path, const fw_scan *s, const fw_measurement *m, char *err,

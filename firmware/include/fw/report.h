@@ -41,10 +41,11 @@ void fw_report_warn(fw_report *r, const char *warning);
 /* Fills the ruler figures (L×W, ellipse, Kundin) and mean depth from the others. */
 void fw_report_derive(fw_report *r);
 
-/* Writes the JSON object (one line per key group, UTF-8) to out. Returns 0 or -1. */
+/* Writes the JSON object (one line per key group, UTF-8) to out. Returns 0, FW_ENOMEM
+ * or FW_EIO (fw/status.h; the caller words the message). */
 int fw_report_write_json(const fw_report *r, FILE *out);
 
-/* Writes the clinician's text report to out. Returns 0 or -1. */
+/* Writes the clinician's text report to out. Returns 0 or FW_EIO (a write failed). */
 int fw_report_write_text(const fw_report *r, FILE *out);
 
 #endif

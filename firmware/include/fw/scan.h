@@ -50,7 +50,10 @@ typedef struct fw_scan {
 fw_scan_opts fw_scan_defaults(void);
 
 /* Runs the session on dev (opening its camera at the sensor's size), decodes and
- * triangulates. Returns 0, or a negative code with a one-line reason in err. */
+ * triangulates. Returns 0, or a negative code of fw/status.h with a one-line reason in err:
+ * HAL_E* (the camera or projector failed), PDE_E* (decoding or triangulation refused),
+ * FW_EDEVICE (the device does not say what it is, or its frames do not match its
+ * calibration), FW_ESYNC (the frames do not fit the patterns: scan again), FW_ENOMEM. */
 int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *scan, char *err, size_t errlen);
 
 /* fw_scan_run in a persistent context (fw/ctx.h): the per-pixel arrays, the decoder's
@@ -68,7 +71,7 @@ int fw_scan_triangulate(fw_scan *scan, const pde_sl_decoder *dec, double noise_d
 int fw_scan_triangulate_in(fw_ctx *c, fw_scan *scan, const pde_sl_decoder *dec,
                            double noise_dn, char *err, size_t errlen);
 
-/* Allocates the per-pixel arrays of a width x height scan. Returns 0 or -12. */
+/* Allocates the per-pixel arrays of a width x height scan. Returns 0 or FW_ENOMEM. */
 int fw_scan_alloc(fw_scan *scan, int width, int height, bool keep_white);
 
 /* Frees the arrays the scan owns (none when they are a context's). */

@@ -55,7 +55,8 @@ fw_session_opts fw_session_defaults(void);
 
 /* Runs one capture sequence. cam and proj must be opened (cam->ops->open done); the
  * session starts and stops streaming. Returns 0, or a negative HAL_E* code (or the
- * sink's code) with a one-line reason in err. */
+ * sink's code: PDE_E* or FW_ENOMEM for the decode sink) with a one-line reason in err,
+ * worded by fw_fail (fw/status.h). */
 int fw_session_run(const hal_camera *cam, const hal_projector *proj, const pde_pattern *patterns,
                    int n, const fw_session_opts *opts, const fw_sink *sink,
                    fw_session_stats *stats, char *err, size_t errlen);

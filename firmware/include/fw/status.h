@@ -1,0 +1,73 @@
+/*
+ * The firmware's status codes and the one place where any code becomes words.
+ *
+ * Three families of negative codes reach the firmware, in ranges that do not overlap:
+ *   pdecore   PDE_E*  (pdecore/pde.h)   -22, -28, -33, -34, -60 .. -66
+ *   HAL       HAL_E*  (hal/hal.h)       -4, -5, -11, -12, -16, -19, -22, -110, -200 .. -202
+ *   firmware  FW_E*   (this file)       -300 .. -399
+ * The one shared value, -22, means "an invalid argument" in both pdecore and the HAL,
+ * and is worded once. 0 is success in every family.
+ *
+ * Who returns what (every int-returning fw_* function returns 0 or one of these):
+ *  - fw_session_run (fw/session.h): HAL_E*, or its sink's code (the decode sink gives
+ *    PDE_E* and FW_ENOMEM).
+ *  - fw_scan_run, fw_scan_run_in (fw/scan.h): all three families; FW_EDEVICE when the
+ *    device does not describe itself or its frames do not match its calibration,
+ *    FW_ESYNC when the frames do not fit the patterns, FW_ENOMEM.
+ *  - fw_scan_alloc, fw_ctx_tri: FW_ENOMEM, and fw_ctx_tri pdecore/tri's PDE_E*.
+ *  - fw_measure, fw_measure_in (fw/measure.h): PDE_E* from the pdecore stages,
+ *    FW_ECOVERAGE ("scan again"), FW_ENOOUTLINE, FW_ENOMEM.
+ *  - fw_report_write_json / _text (fw/report.h), fw_write_* (fw/output.h): FW_EIO,
+ *    FW_ENOMEM.
+ * Functions that take `char *err, size_t errlen` also write one line there saying what
+ * failed and why; that line is what a user sees. Other helpers (report, output) leave
+ * the wording to their caller.
+ *
+ * Writing a refusal: build the line with fw_fail, which appends the code's message, so
+ * no raw number ever reaches a user:
+ *     int rc = pde_grid_inpaint(...);
+ *     if (rc) {
+ *         return fw_fail(err, errlen, rc, "hole filling failed");
+ *     }
+ *   -> err = "hole filling failed: the iteration did not converge", returns rc.
+ * A firmware-level refusal with its own cause (and the code a program may test):
+ *     return fw_fail(err, errlen, FW_ECOVERAGE, "only %.0f%% of the image decoded", pct);
+ *   -> "only 31% of the image decoded: too little of the scan could be decoded, scan again"
+ */
+#ifndef WOUNDSCAN_FW_STATUS_H
+#define WOUNDSCAN_FW_STATUS_H
+
+#include <stddef.h>
+
+/* The firmware's own codes. New codes go at the end, below the last one, and get a
+ * message in firmware/src/status.c (tests/firmware/test_status.c checks there is one). */
+typedef enum fw_status {
+    FW_OK = 0,
+    FW_ENOMEM = -300,      /* memory for a buffer could not be had (malloc failed) */
+    FW_EIO = -301,         /* a file could not be read or written (disk full, no access) */
+    FW_ECOVERAGE = -302,   /* too little of the scan decoded where it matters: scan again */
+    FW_ENOOUTLINE = -303,  /* the capture has no outline and none was asked to be proposed */
+    FW_EDEVICE = -304,     /* the device does not say what it is (sensor size,
+                              calibration), or its frames do not match what it says */
+    FW_ESYNC = -305,       /* the frames do not fit the patterns (the hand moved, or the
+                              camera and projector were out of step) */
+    FW_EUSAGE = -306       /* a command line or input file the program cannot use */
+} fw_status;
+
+/* The first and last firmware code (FW_STATUS_FIRST >= code >= FW_STATUS_LAST). */
+#define FW_STATUS_FIRST FW_ENOMEM
+#define FW_STATUS_LAST FW_EUSAGE
+
+/* The user's words for any code: 0, a PDE_E*, HAL_E* or FW_E* code. A constant
+ * sentence fragment in lower case without a final full stop and without any number,
+ * suitable after "what failed: "; never NULL. An unknown code gets a general sentence
+ * (still without its number: report the code in a log, not to the user). */
+const char *fw_status_message(int code);
+
+/* Writes "WHAT: MESSAGE" into err (errlen bytes, truncated, always terminated; err may
+ * be NULL when errlen is 0), where WHAT is printf(fmt, ...) and MESSAGE is
+ * fw_status_message(code). Returns code, so a refusal is one statement. */
+int fw_fail(char *err, size_t errlen, int code, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+#endif
