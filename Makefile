@@ -27,7 +27,7 @@ HOSTCXX ?= g++
 PDE_WARN := -std=c11 -Wall -Wextra -Wshadow -Wconversion -Wdouble-promotion -Werror
 PDE_INC := -Ipdecore/include
 HOSTED_WARN := -std=c11 -Wall -Wextra -Wshadow -Werror -Wno-format-truncation -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64
-HOSTED_INC := -Ipdecore/include -Ihal/include -Ihost-sim/include -Ifirmware/include
+HOSTED_INC := -Ipdecore/include -Ihal/include -Ihost-sim/include -Ifirmware/include -Ibench
 HOSTED_LIBS := -lcjson -lpng -lm
 TEST_CFLAGS := -std=c11 -Wall -Wextra -Werror -Wno-unused-parameter -Itests -Itests/fixtures -D_DEFAULT_SOURCE
 

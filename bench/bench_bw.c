@@ -1,17 +1,12 @@
 /* Timing of the Bloor-Wilson module on the host (double build): plan, solve, evaluation,
  * tessellation, quadrature, solid map and mass. One JSON line per measurement. */
+#include "bench.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
 #include "pdecore/bw.h"
 
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static void report(const char *what, const char *params, double seconds, int reps)
 {
@@ -41,49 +36,49 @@ int main(void)
         snprintf(params, sizeof params, "\"N\": %d, \"M\": %d", N, M);
         pde_bw_plan plan;
         int reps = 200;
-        double t0 = now();
+        double t0 = bench_now_s();
         for (int r = 0; r < reps; r++) {
             if (pde_bw_plan_init(&plan, 0.6, N, PDE_BW_POSITIONAL, 1.0 / 3, 2.0 / 3)) {
                 return 1;
             }
         }
-        report("plan", params, now() - t0, reps);
+        report("plan", params, bench_now_s() - t0, reps);
         rings(c[0], M, 20, 0);
         rings(c[1], M, 14, -3);
         rings(c[2], M, 7, -5);
         pde_bw_curve cv[4] = {{c[0], M}, {c[1], M}, {c[2], M}, {deep, 1}};
         reps = M > 100 ? 20 : 200;
-        t0 = now();
+        t0 = bench_now_s();
         for (int r = 0; r < reps; r++) {
             if (pde_bw_solve(&plan, cv, 0, rem[0], sizeof rem[0], work, sizeof work, &bed)) {
                 return 1;
             }
         }
-        report("solve", params, now() - t0, reps);
+        report("solve", params, bench_now_s() - t0, reps);
         pde_bw_point pt;
         reps = 20000;
-        t0 = now();
+        t0 = bench_now_s();
         double sink = 0;
         for (int r = 0; r < reps; r++) {
             pde_bw_eval(&bed, (r % 97) / 96.0, 0.001 * r, &pt);
             sink += pt.X[0];
         }
-        report("eval", params, now() - t0, reps);
+        report("eval", params, bench_now_s() - t0, reps);
         static pde_real xyz[3 * 64 * 256];
         static int32_t tri[3 * 2 * 64 * 256];
         int nv, nt;
         reps = 5;
-        t0 = now();
+        t0 = bench_now_s();
         for (int r = 0; r < reps; r++) {
             pde_bw_tessellate(&bed, 64, 256, xyz, NULL, 64 * 256, tri, 2 * 64 * 256, &nv, &nt);
         }
-        report("tessellate_64x256", params, now() - t0, reps);
+        report("tessellate_64x256", params, bench_now_s() - t0, reps);
         pde_real area;
-        t0 = now();
+        t0 = bench_now_s();
         for (int r = 0; r < reps; r++) {
             pde_bw_area(&bed, 0, 0, &area);
         }
-        report("area_default_quadrature", params, now() - t0, reps);
+        report("area_default_quadrature", params, bench_now_s() - t0, reps);
         if (sink == 12345.678) {
             printf("%g\n", sink);
         }
@@ -115,12 +110,12 @@ int main(void)
         void *w = malloc(need);
         pde_real *xyz = malloc(3 * nodes * sizeof(pde_real));
         pde_bw_solid_info info;
-        double t0 = now();
+        double t0 = bench_now_s();
         int err = pde_bw_solid_map(&lch, &bch, nu, nvv, nw, xyz, w, need, &info);
-        double t1 = now();
+        double t1 = bench_now_s();
         pde_real mass, fold;
         err |= pde_bw_solid_mass(xyz, nu, nvv, nw, 1, &mass, NULL, &fold);
-        double t2 = now();
+        double t2 = bench_now_s();
         printf("{\"bench\": \"bw_solid\", \"grid\": \"%dx%dx%d\", \"nodes\": %zu, \"map_ms\": %.2f, "
                "\"mass_ms\": %.2f, \"cycles\": %d, \"rate\": %.3f, \"mass_vs_volume\": %.3g, "
                "\"err\": %d}\n", nu, nvv, nw, nodes, 1e3 * (t1 - t0), 1e3 * (t2 - t1), info.cycles,

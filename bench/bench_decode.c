@@ -21,6 +21,7 @@
  * lines again with the suffix _float: the decoder is integer and the same, the
  * triangulation writes float X, Y, Z, sigma (half the bytes of the double build's).
  */
+#include "bench.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -33,33 +34,11 @@
 #define H 800
 #define RUNS 11
 
-static double now_ms(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec * 1e3 + (double)t.tv_nsec * 1e-6;
-}
 
 /* the thread's own CPU time: on a shared machine, the wall clock also counts the time
  * other processes had the core */
-static double cpu_ms(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-    return (double)t.tv_sec * 1e3 + (double)t.tv_nsec * 1e-6;
-}
 
-static int cmp(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
 
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof *v, cmp);
-    return v[n / 2];
-}
 
 typedef struct capture {
     scene s;
@@ -170,8 +149,8 @@ enum { MODE_BANDED, MODE_STREAMING, MODE_DECODE_ONLY, MODE_REAL };
 static double run(pipeline *p, capture *c, int mode, double *dec_ms, double *feed_ms,
                   size_t *valid, double *cpu)
 {
-    double c0 = cpu_ms();
-    double t0 = now_ms();
+    double c0 = fw_cpu_ms();
+    double t0 = fw_now_ms();
     pde_sl_reset(&p->dec);
     int err;
     if (mode == MODE_BANDED || mode == MODE_DECODE_ONLY) {
@@ -181,13 +160,13 @@ static double run(pipeline *p, capture *c, int mode, double *dec_ms, double *fee
         for (int k = 0; k < c->n && !err; k++) {
             err = pde_sl_feed(&p->dec, &c->frames[k], &c->pats[k]);
         }
-        *feed_ms = now_ms() - t0;
+        *feed_ms = fw_now_ms() - t0;
         if (!err) {
             err = mode == MODE_REAL ? pde_sl_finish(&p->dec, p->xr, NULL, p->st)
                                     : pde_sl_fx_finish(&p->dec, p->x, p->mod, p->st);
         }
     }
-    double t1 = now_ms();
+    double t1 = fw_now_ms();
     if (err) {
         fprintf(stderr, "bench_decode: decode returned %d\n", err);
         exit(1);
@@ -196,8 +175,8 @@ static double run(pipeline *p, capture *c, int mode, double *dec_ms, double *fee
     if (mode == MODE_BANDED || mode == MODE_STREAMING) {
         pde_tri_points_fx(&p->tri, p->x, p->mod, p->k, p->floor_px, p->X, p->Y, p->Z, p->S, valid);
     }
-    double t2 = now_ms();
-    *cpu = cpu_ms() - c0;
+    double t2 = fw_now_ms();
+    *cpu = fw_cpu_ms() - c0;
     *dec_ms = t1 - t0;
     return t2 - t0;
 }
@@ -208,7 +187,7 @@ static double plain_read(const capture *c)
     volatile uint64_t sink = 0;
     const size_t words = pde_sl_row_bytes(c->frames[0].format, W) * H / 2;
     for (int r = 0; r < RUNS; r++) {
-        double t0 = now_ms();
+        double t0 = fw_now_ms();
         uint64_t acc = 0;
         for (int k = 0; k < c->n; k++) {
             const uint16_t *q = (const uint16_t *)(const void *)c->frames[k].data;
@@ -217,10 +196,10 @@ static double plain_read(const capture *c)
             }
         }
         sink += acc;
-        t[r] = now_ms() - t0;
+        t[r] = fw_now_ms() - t0;
     }
     (void)sink;
-    return median(t, RUNS);
+    return bench_median(t, RUNS);
 }
 
 static void report(const char *name, pipeline *p, capture *c, int mode, double read_ms)
@@ -231,8 +210,8 @@ static void report(const char *name, pipeline *p, capture *c, int mode, double r
     for (int r = 0; r < RUNS; r++) {
         tot[r] = run(p, c, mode, &dec[r], &feed[r], &valid, &cpu[r]);
     }
-    double mt = median(tot, RUNS), md = median(dec, RUNS), mc = median(cpu, RUNS);
-    double mf = median(feed, RUNS);
+    double mt = bench_median(tot, RUNS), md = bench_median(dec, RUNS), mc = bench_median(cpu, RUNS);
+    double mf = bench_median(feed, RUNS);
     double npf = mt * 1e6 / ((double)W * H * c->n);
     printf("{\"bench\": \"%s\", \"median_ms\": %.3f, \"ns_per_pixel_frame\": %.4f, "
            "\"ratio_to_plain_read\": %.2f, \"decode_ms\": %.3f, \"feed_ms\": %.3f, \"triangulate_ms\": %.3f, "

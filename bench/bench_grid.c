@@ -4,6 +4,7 @@
  * JSON lines with medians of several runs, host double pdecore, one core. The workspace
  * is allocated once and reused, as the firmware does. */
 #define _POSIX_C_SOURCE 200809L
+#include "bench.h"
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -14,24 +15,8 @@
 
 enum { W = 1280, H = 800, RUNS = 7 };
 
-static double now_ms(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec * 1e3 + (double)t.tv_nsec * 1e-6;
-}
 
-static int cmp_d(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : (x > y ? 1 : 0);
-}
 
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof(double), cmp_d);
-    return v[n / 2];
-}
 
 /* skin: a limb of radius 45 mm seen from 150 mm, 0.1 mm per pixel; z in mm */
 static double skin_z(int x, int y)
@@ -101,16 +86,16 @@ static void bench_inpaint(const char *name, int op, uint8_t *lab, pde_real *z, p
     ps.tol = (pde_real)1e30;
     for (int k = 0; k < RUNS; k++) {
         memcpy(z, z0, sizeof(pde_real) * W * H);
-        double a = now_ms();
+        double a = fw_now_ms();
         pde_grid_report r0;
         pde_grid_inpaint(&g, &ps, ws, bytes, &r0);
-        ts[k] = now_ms() - a;
+        ts[k] = fw_now_ms() - a;
     }
     for (int k = 0; k < RUNS; k++) {
         memcpy(z, z0, sizeof(pde_real) * W * H);
-        double a = now_ms();
+        double a = fw_now_ms();
         err = pde_grid_inpaint(&g, &p, ws, bytes, &rep);
-        t[k] = now_ms() - a;
+        t[k] = fw_now_ms() - a;
     }
     /* the lid's error against the skin it replaces */
     double worst = 0;
@@ -124,7 +109,7 @@ static void bench_inpaint(const char *name, int op, uint8_t *lab, pde_real *z, p
             }
         }
     }
-    double m = median(t, RUNS), msu = median(ts, RUNS);
+    double m = bench_median(t, RUNS), msu = bench_median(ts, RUNS);
     printf("{\"bench\": \"%s\", \"op\": \"%s\", \"grid\": \"%dx%d\", \"unknowns\": %d, "
            "\"levels\": %d, \"cycles\": %d, \"rate_per_cycle\": %.3f, \"rel_residual\": %.2e, "
            "\"status\": %d, \"median_ms\": %.2f, \"setup_ms\": %.2f, \"ns_per_unknown\": %.1f, "
@@ -152,11 +137,11 @@ static void bench_smooth(pde_real *z, uint8_t *lab)
     }
     double t[RUNS];
     for (int k = 0; k < RUNS; k++) {
-        double a = now_ms();
+        double a = fw_now_ms();
         pde_grid_smooth(&g, PDE_GRID_BIHARMONIC, (pde_real)0.5, 10, ws, b);
-        t[k] = now_ms() - a;
+        t[k] = fw_now_ms() - a;
     }
-    double m = median(t, RUNS);
+    double m = bench_median(t, RUNS);
     printf("{\"bench\": \"grid_smooth_biharmonic\", \"type\": \"double\", \"samples\": %d, "
            "\"steps\": 10, \"median_ms\": %.2f, \"ns_per_sample_step\": %.2f, \"runs\": %d}\n",
            n, m, m * 1e6 / n / 10, RUNS);
@@ -169,11 +154,11 @@ static void bench_smooth(pde_real *z, uint8_t *lab)
     b = pde_grid_smooth_fx_workspace_size(W);
     ws = malloc(b);
     for (int k = 0; k < RUNS; k++) {
-        double a = now_ms();
+        double a = fw_now_ms();
         pde_grid_smooth_fx(&gq, PDE_GRID_BIHARMONIC, 32768, 10, ws, b);
-        t[k] = now_ms() - a;
+        t[k] = fw_now_ms() - a;
     }
-    m = median(t, RUNS);
+    m = bench_median(t, RUNS);
     printf("{\"bench\": \"grid_smooth_biharmonic\", \"type\": \"q16.16\", \"samples\": %d, "
            "\"steps\": 10, \"median_ms\": %.2f, \"ns_per_sample_step\": %.2f, \"runs\": %d}\n",
            n, m, m * 1e6 / n / 10, RUNS);

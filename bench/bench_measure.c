@@ -19,6 +19,7 @@
  * with ns per pixel per frame and the ratio to a plain read of the frames).
  */
 #define _GNU_SOURCE
+#include "bench.h"
 #include "fw/measure.h"
 #include "fw/report.h"
 #include "fw/scan.h"
@@ -39,13 +40,6 @@
 
 enum { RUNS = 11, DECODE_RUNS = 9 };
 
-static double ms_of(clockid_t id)
-{
-    struct timespec t;
-    clock_gettime(id, &t);
-    return 1e3 * (double)t.tv_sec + 1e-6 * (double)t.tv_nsec;
-}
-static double wall_ms(void) { return ms_of(CLOCK_MONOTONIC); }
 
 /* system CPU (ms) and minor page faults of this thread so far */
 static void sys_usage(double *sys_ms, double *faults)
@@ -55,19 +49,8 @@ static void sys_usage(double *sys_ms, double *faults)
     *sys_ms = 1e3 * (double)ru.ru_stime.tv_sec + 1e-3 * (double)ru.ru_stime.tv_usec;
     *faults = (double)ru.ru_minflt;
 }
-static double cpu_ms(void) { return ms_of(CLOCK_THREAD_CPUTIME_ID); }
 
-static int cmp(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof *v, cmp);
-    return v[n / 2];
-}
 
 static int render(const char *scene, const char *dir)
 {
@@ -104,14 +87,14 @@ static int measure_once(const char *dir, fw_ctx *ctx, double *stage, double *tot
     snprintf(spec, sizeof spec, "replay:%s", dir);
     double s0, f0;
     sys_usage(&s0, &f0);
-    double c0 = cpu_ms(), t0 = wall_ms();
+    double c0 = fw_cpu_ms(), t0 = fw_now_ms();
     hal_device dev;
     const hal_backend *be = NULL;
     if (hal_device_open(spec, &dev, &be, err, sizeof err) != 0) {
         fprintf(stderr, "bench_measure: %s\n", err);
         return -1;
     }
-    stage[S_READ] = wall_ms() - t0;
+    stage[S_READ] = fw_now_ms() - t0;
     fw_scan s;
     int rc = ctx != NULL ? fw_scan_run_in(ctx, &dev, NULL, &s, err, sizeof err)
                          : fw_scan_run(&dev, NULL, &s, err, sizeof err);
@@ -121,7 +104,7 @@ static int measure_once(const char *dir, fw_ctx *ctx, double *stage, double *tot
         rc = ctx != NULL ? fw_measure_in(ctx, &s, dev.capture, NULL, &m, err, sizeof err)
                          : fw_measure(&s, dev.capture, NULL, &m, err, sizeof err);
         if (rc == 0) {
-            double r0 = wall_ms();
+            double r0 = fw_now_ms();
             char *buf = NULL;
             size_t len = 0;
             FILE *f = open_memstream(&buf, &len);
@@ -130,7 +113,7 @@ static int measure_once(const char *dir, fw_ctx *ctx, double *stage, double *tot
                 fclose(f);
             }
             free(buf);
-            stage[S_REPORT] = wall_ms() - r0;
+            stage[S_REPORT] = fw_now_ms() - r0;
         }
         stage[S_SESSION] = s.decode_ms;
         stage[S_TRI] = s.triangulate_ms;
@@ -144,8 +127,8 @@ static int measure_once(const char *dir, fw_ctx *ctx, double *stage, double *tot
         fw_scan_free(&s);
     }
     be->close(&dev);
-    *total = wall_ms() - t0;
-    *cpu = cpu_ms() - c0;
+    *total = fw_now_ms() - t0;
+    *cpu = fw_cpu_ms() - c0;
     sys_usage(sys, faults);
     *sys -= s0;
     *faults -= f0;
@@ -183,12 +166,12 @@ static int bench_measure(const char *name, const char *scene, const char *dir, b
     }
     fw_ctx_delete(ctx);
     printf("{\"bench\": \"%s\", \"scene\": \"%s\", \"median_ms\": %.1f, \"cpu_ms\": %.1f", name,
-           scene, median(tot, RUNS), median(cpu, RUNS));
+           scene, bench_median(tot, RUNS), bench_median(cpu, RUNS));
     for (int k = 0; k < NS; k++) {
-        printf(", \"%s\": %.2f", stage_key[k], median(st[k], RUNS));
+        printf(", \"%s\": %.2f", stage_key[k], bench_median(st[k], RUNS));
     }
     printf(", \"sys_ms\": %.1f, \"minor_faults\": %.0f, \"runs\": %d, \"target_ms\": 50}\n",
-           median(sys, RUNS), median(flt, RUNS), RUNS);
+           bench_median(sys, RUNS), bench_median(flt, RUNS), RUNS);
     fflush(stdout);
     return 0;
 }
@@ -248,36 +231,36 @@ static int bench_decode(const char *dir)
     volatile uint64_t sink = 0;
     for (int r = 0; rc == 0 && r < DECODE_RUNS; r++) {
         /* the plain read: every sample of every frame once */
-        double t0 = cpu_ms();
+        double t0 = fw_cpu_ms();
         uint64_t sum = 0;
         for (size_t i = 0; i < px * (size_t)n; i++) {
             sum += frames[i];
         }
         sink += sum;
-        rd[r] = cpu_ms() - t0;
-        t0 = cpu_ms();
+        rd[r] = fw_cpu_ms() - t0;
+        t0 = fw_cpu_ms();
         rc = pde_sl_init(dec, &cfg, work, need);
         if (rc == 0) {
             rc = pde_sl_fx_decode(dec, views, pats, n, s.x_q16, s.modulation, s.status);
         }
-        double t1 = cpu_ms();
+        double t1 = fw_cpu_ms();
         if (rc == 0) {
             rc = fw_scan_triangulate(&s, dec, 0, err, sizeof err);
         }
-        double t2 = cpu_ms();
+        double t2 = fw_cpu_ms();
         dms[r] = t1 - t0;
         tms[r] = t2 - t1;
         tot[r] = t2 - t0;
         valid = s.valid;
     }
     if (rc == 0) {
-        double med = median(tot, DECODE_RUNS), dmed = median(dms, DECODE_RUNS);
-        double rmed = median(rd, DECODE_RUNS);
+        double med = bench_median(tot, DECODE_RUNS), dmed = bench_median(dms, DECODE_RUNS);
+        double rmed = bench_median(rd, DECODE_RUNS);
         printf("{\"bench\": \"decode_triangulate_1280x800_sim_capture\", \"median_ms\": %.2f, "
                "\"decode_ms\": %.2f, \"triangulate_ms\": %.2f, \"ns_per_pixel_frame\": %.3f, "
                "\"decode_ns_per_pixel_frame\": %.3f, \"plain_read_ms\": %.2f, \"ratio_to_plain_read\": %.1f, "
                "\"frames\": %d, \"valid_fraction\": %.4f, \"runs\": %d, \"target_ms\": 10, \"clock\": \"thread_cpu\"}\n",
-               med, dmed, median(tms, DECODE_RUNS), 1e6 * med / ((double)px * n),
+               med, dmed, bench_median(tms, DECODE_RUNS), 1e6 * med / ((double)px * n),
                1e6 * dmed / ((double)px * n), rmed, med / rmed, n, (double)valid / (double)px, DECODE_RUNS);
     } else {
         fprintf(stderr, "bench_measure: decode: %s\n", err[0] ? err : pde_strerror(rc));

@@ -1,6 +1,7 @@
 /* pdecore/mesh benchmarks (host, double pdecore): Delaunay time per point, mesh hole
  * filling time per unknown, the terrain example. One JSON line per measurement, the
  * median of several runs; a report, not a test. */
+#include "bench.h"
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -9,32 +10,10 @@
 #include <time.h>
 #include "pdecore/mesh.h"
 
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
-}
 
 /* CPU time of this process: on a shared machine it moves less than wall time */
-static double cpu_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
-}
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof *v, cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 /* medians of wall and CPU time over `runs` calls of fn(ctx); fn returns a pdecore status */
 typedef struct timing {
@@ -47,15 +26,15 @@ static timing time_runs(int (*fn)(void *), void *ctx, int runs, const char *what
 {
     double t[16], c[16];
     for (int r = 0; r < runs; r++) {
-        double t0 = now_ms(), c0 = cpu_ms();
+        double t0 = fw_now_ms(), c0 = fw_cpu_ms();
         int rc = fn(ctx);
-        t[r] = now_ms() - t0;
-        c[r] = cpu_ms() - c0;
+        t[r] = fw_now_ms() - t0;
+        c[r] = fw_cpu_ms() - c0;
         if (rc) {
             die(what, rc);
         }
     }
-    timing tm = { median(t, runs), median(c, runs) };
+    timing tm = { bench_median(t, runs), bench_median(c, runs) };
     return tm;
 }
 

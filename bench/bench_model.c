@@ -3,6 +3,7 @@
  * pixel), about 30k bed pixels inside the margin. One JSON line per case: the fit's
  * median and best time over the runs, with the defaults and with the RMS over every bed
  * sample, the RMS check alone, and the model's figures. */
+#include "bench.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -10,18 +11,7 @@
 #include "pdecore/model.h"
 #include "woundgen.h"
 
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
-static int cmp(const void *a, const void *b)
-{
-    const double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
 
 #define RUNS 15
 #define K 512
@@ -68,11 +58,11 @@ int main(void)
             double t[RUNS];
             int err = 0;
             for (int r = 0; r < RUNS; r++) {
-                const double t0 = now();
+                const double t0 = bench_now_s();
                 err |= pde_model_fit(margin, K, &cb, &cl, &p, work, need, &m);
-                t[r] = now() - t0;
+                t[r] = bench_now_s() - t0;
             }
-            qsort(t, RUNS, sizeof t[0], cmp);
+            qsort(t, RUNS, sizeof t[0], bench_cmp_double);
             printf("{\"bench\": \"model_fit\", \"case\": \"%s\", \"rms_points\": %d, "
                    "\"bed_samples\": %d, \"fit_samples\": %d, \"rms_samples\": %d, \"N\": %d, "
                    "\"radial\": %.1f, \"median_ms\": %.2f, \"min_ms\": %.2f, \"workspace\": %zu, "
@@ -87,11 +77,11 @@ int main(void)
                 /* the check a record decoder runs: every bed sample against the patch */
                 pde_model_rms_info ri;
                 for (int r = 0; r < RUNS; r++) {
-                    const double t0 = now();
+                    const double t0 = bench_now_s();
                     err |= pde_model_rms(&m.bed, &cb, 0, work, need, &ri);
-                    t[r] = now() - t0;
+                    t[r] = bench_now_s() - t0;
                 }
-                qsort(t, RUNS, sizeof t[0], cmp);
+                qsort(t, RUNS, sizeof t[0], bench_cmp_double);
                 printf("{\"bench\": \"model_rms\", \"case\": \"%s\", \"samples\": %d, "
                        "\"median_ms\": %.2f, \"rms_mm\": %.4f, \"err\": %d}\n",
                        cases[c].name, ri.samples, 1e3 * t[RUNS / 2], (double)ri.rms_mm, err);

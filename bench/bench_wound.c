@@ -2,6 +2,7 @@
  * camera (f = 1400 px) 150 mm from skin, a 30 x 20 mm bowl-shaped wound 4 mm deep.
  * Prints one JSON line per stage: the median of repeated runs, one core. */
 #define _POSIX_C_SOURCE 200809L
+#include "bench.h"
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -15,22 +16,11 @@ enum { W = 1280, H = 800, REPS = 15 };
 static const double F = 1400, CX = 639.5, CY = 399.5, Z0 = 150;
 static const double RA = 15, RB = 10, DEPTH = 4; /* the bowl: an elliptic paraboloid */
 
-static double now_ms(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return 1e3 * (double)t.tv_sec + 1e-6 * (double)t.tv_nsec;
-}
 
-static int cmp(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 static void report(const char *name, double *ms, int n, const char *extra)
 {
-    qsort(ms, (size_t)n, sizeof(double), cmp);
+    qsort(ms, (size_t)n, sizeof(double), bench_cmp_double);
     printf("{\"bench\": \"%s\", \"median_ms\": %.3f, \"min_ms\": %.3f, \"runs\": %d%s}\n", name,
            ms[n / 2], ms[0], n, extra);
 }
@@ -93,12 +83,12 @@ int main(void)
     pde_wound_metrics m;
     char extra[256];
     for (int r = 0; r < REPS; r++) {
-        double t0 = now_ms();
+        double t0 = fw_now_ms();
         if (pde_wound_measure(&in, work, sz, &m) != 0) {
             fprintf(stderr, "bench_wound: measure failed\n");
             return 1;
         }
-        ms[r] = now_ms() - t0;
+        ms[r] = fw_now_ms() - t0;
     }
     double vtrue = M_PI * RA * RB * DEPTH / 2;
     snprintf(extra, sizeof(extra), ", \"pixels_in_margin\": %.0f, \"workspace_bytes\": %zu, "
@@ -107,9 +97,9 @@ int main(void)
     report("wound_measure", ms, REPS, extra);
 
     for (int r = 0; r < REPS; r++) {
-        double t0 = now_ms();
+        double t0 = fw_now_ms();
         (void)pde_wound_margin_check(poly, N, W, H, NULL);
-        ms[r] = now_ms() - t0;
+        ms[r] = fw_now_ms() - t0;
     }
     report("wound_margin_check_800", ms, REPS, "");
 
@@ -125,12 +115,12 @@ int main(void)
     int an = 0;
     pde_cview wv = {white, W, H, W};
     for (int r = 0; r < REPS; r++) {
-        double t0 = now_ms();
+        double t0 = fw_now_ms();
         if (pde_wound_auto_margin(&in.bed, &wv, &ap, axy, 8192, &an, NULL, awork, asz) != 0) {
             fprintf(stderr, "bench_wound: auto margin failed\n");
             return 1;
         }
-        ms[r] = now_ms() - t0;
+        ms[r] = fw_now_ms() - t0;
     }
     snprintf(extra, sizeof(extra), ", \"window_px\": 401, \"vertices\": %d, \"workspace_bytes\": %zu", an, asz);
     report("wound_auto_margin", ms, REPS, extra);
@@ -155,13 +145,13 @@ int main(void)
     size_t len = 0;
     double ms2[REPS];
     for (int r = 0; r < REPS; r++) {
-        double t0 = now_ms();
+        double t0 = fw_now_ms();
         (void)pde_record_encode(&rec, buf, sizeof(buf), &len);
-        double t1 = now_ms();
+        double t1 = fw_now_ms();
         pde_record d;
         (void)pde_record_decode(buf, len, &d, back, sizeof(back) / sizeof(back[0]), NULL);
         ms[r] = t1 - t0;
-        ms2[r] = now_ms() - t1;
+        ms2[r] = fw_now_ms() - t1;
     }
     snprintf(extra, sizeof(extra), ", \"bytes\": %zu", len);
     report("record_encode_2x10", ms, REPS, extra);

@@ -22,6 +22,7 @@
  *            [--repeat-scene NAME] [--jitter MM] [--seed S]
  * Exit status: 0 the report was made (whatever it says), 1 failure, 2 usage error.
  */
+#include "bench.h"
 #include "fw/measure.h"
 #include "fw/report.h"
 #include "fw/scan.h"
@@ -64,27 +65,8 @@ static const char *const usage_text =
 
 /* ---- small helpers ------------------------------------------------------------------------ */
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
-static double median_of(double *v, int n)
-{
-    if (n == 0) {
-        return NAN;
-    }
-    qsort(v, (size_t)n, sizeof *v, cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 /* ---- tables, printed as plain text and as markdown ------------------------------------------ */
 
@@ -714,7 +696,7 @@ static void measure_one(fw_scan *s, const scan_copy *saved, const capture *c,
     scan_restore(s, saved);
     double vf = s->valid_fraction;
     fw_measurement m;
-    double t0 = now_s();
+    double t0 = bench_now_s();
     int rc = fw_measure(s, meta, mo, &m, r->err, sizeof r->err);
     if (rc != 0 && vf < 0.5 && isfinite(lit_valid) && lit_valid >= 0.5) {
         /* the gate counts the whole image; a limb or heel fills only part of it. Measure
@@ -723,11 +705,11 @@ static void measure_one(fw_scan *s, const scan_copy *saved, const capture *c,
         scan_restore(s, saved);
         s->valid_fraction = lit_valid;
         r->gate_bypassed = true;
-        t0 = now_s();
+        t0 = bench_now_s();
         rc = fw_measure(s, meta, mo, &m, r->err, sizeof r->err);
         s->valid_fraction = vf;
     }
-    r->ms = 1e3 * (now_s() - t0);
+    r->ms = 1e3 * (bench_now_s() - t0);
     if (rc == 0) {
         r->ok = true;
         r->rep = m.report;
@@ -812,10 +794,10 @@ static void run_item(const item *it, bool extras, double jitter_mm, item_result 
 {
     memset(ir, 0, sizeof *ir);
     ir->it = *it;
-    double t0 = now_s();
+    double t0 = bench_now_s();
     capture c;
     if (capture_open(&c, it, ir->err, sizeof ir->err) != 0) {
-        ir->total_s = now_s() - t0;
+        ir->total_s = bench_now_s() - t0;
         return;
     }
     ir->opened = true;
@@ -831,10 +813,10 @@ static void run_item(const item *it, bool extras, double jitter_mm, item_result 
             snprintf(ir->r[k].err, sizeof ir->r[k].err, "scan: %s", ir->err);
         }
         capture_close(&c);
-        ir->total_s = now_s() - t0;
+        ir->total_s = bench_now_s() - t0;
         return;
     }
-    ir->scan_s = now_s() - t0;
+    ir->scan_s = bench_now_s() - t0;
     ir->valid_fraction = s.valid_fraction;
     depth_of(&s, &c, &ir->depth);
     ir->lit_valid_fraction = ir->depth.lit ? (double)ir->depth.valid_lit / (double)ir->depth.lit : NAN;
@@ -875,7 +857,7 @@ static void run_item(const item *it, bool extras, double jitter_mm, item_result 
     }
     fw_scan_free(&s);
     capture_close(&c);
-    ir->total_s = now_s() - t0;
+    ir->total_s = bench_now_s() - t0;
 }
 
 /* ---- the report ---------------------------------------------------------------------------------- */
@@ -1005,7 +987,7 @@ static void summary_table(const item_result *irs, int n, int run, int level, con
         char(*row)[CELL] = tab_row(&t);
         cellf(row[0], "%s", metric_name[k]);
         cellf(row[1], "%d", m);
-        double med = median_of(v, m);
+        double med = bench_median(v, m);
         cell_num(row[2], med, metric_prec[k], false);
         cell_num(row[3], m ? worst : NAN, metric_prec[k], false);
         cellf(row[4], "%s", worst_at);
@@ -1070,7 +1052,7 @@ static void ruler_table(const item_result *irs, int n, FILE *md)
         for (int i = 0; i < m; i++) {
             a[i] = fabs(src[i]);
         }
-        cell_num(row[k == 2 ? 6 : 3 + k], median_of(a, m), 1, false);
+        cell_num(row[k == 2 ? 6 : 3 + k], bench_median(a, m), 1, false);
     }
     row = tab_row(&t);
     cellf(row[0], "worst |err|");
@@ -1460,7 +1442,7 @@ int main(int argc, char **argv)
             return 1;
         }
     }
-    double t0 = now_s();
+    double t0 = bench_now_s();
     int nrep = repeat > 0 ? repeat_items(repeat_scene, repeat, seed, all + n) : 0;
     item_result *irs = calloc((size_t)(n + nrep) + 1, sizeof *irs);
     if (irs == NULL || run_all(all, n + nrep, jobs, jitter, irs) != 0) {
@@ -1470,7 +1452,7 @@ int main(int argc, char **argv)
     }
     repeat_stats rs;
     repeat_collect(irs + n, nrep, 0, &rs);
-    double total = now_s() - t0;
+    double total = bench_now_s() - t0;
 
     printf("WoundScan accuracy over host-sim's suite (%s, %d captures%s)\n",
            suite != NULL ? suite : quick ? "rendered on the fly, --quick" : "rendered on the fly",
