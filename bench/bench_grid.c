@@ -71,9 +71,9 @@ static void bench_inpaint(const char *name, int op, uint8_t *lab, pde_real *z, p
 {
     pde_grid g = { z, W, H, W, 1, lab, W };
     pde_grid_inpaint_params p;
-    pde_grid_inpaint_defaults(&p, op);
-    size_t bytes;
-    if (pde_grid_inpaint_workspace_size(&g, &p, &bytes)) {
+    p = (pde_grid_inpaint_params){.op = op};
+    size_t bytes = pde_grid_inpaint_workspace_size(&g, &p);
+    if (bytes == 0) {
         printf("{\"bench\": \"%s\", \"error\": \"workspace query\"}\n", name);
         return;
     }
@@ -117,7 +117,7 @@ static void bench_inpaint(const char *name, int op, uint8_t *lab, pde_real *z, p
            name, op == PDE_GRID_HARMONIC ? "harmonic" : "biharmonic", W, H, rep.n_unknown,
            rep.levels, rep.cycles, (double)rep.rate, (double)rep.rel_residual, err, m, msu,
            m * 1e6 / rep.n_unknown, (m - msu) * 1e6 / rep.n_unknown / (rep.cycles > 0 ? rep.cycles : 1),
-           bytes, rep.ws_used);
+           bytes, rep.work_used);
     if (extra_a > 0) {
         printf(", \"lid_max_error_mm\": %.4f", worst);
     }

@@ -62,21 +62,17 @@ static int inpaint_view_p(fw_ctx *c, pde_real *data, uint8_t *label, int w, int 
                           int op, const pde_grid_inpaint_params *params, pde_grid_report *rep)
 {
     pde_grid g = {data, w, h, stride, 1, label, stride};
-    pde_grid_inpaint_params p;
-    pde_grid_inpaint_defaults(&p, op);
+    pde_grid_inpaint_params p = {.op = op};
     if (params != NULL) {
         p = *params;
     }
-    size_t bytes = 0;
-    int rc = pde_grid_inpaint_workspace_size(&g, &p, &bytes);
-    if (rc || bytes == 0) {
-        return rc;
-    }
-    void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, bytes);
-    if (ws == NULL) {
+    /* 0 bytes: nothing to solve, or refused (pde_grid_inpaint then says why) */
+    size_t bytes = pde_grid_inpaint_workspace_size(&g, &p);
+    void *work = bytes > 0 ? fw_ctx_buf(c, FW_CTX_SOLVER, bytes) : NULL;
+    if (bytes > 0 && work == NULL) {
         return FW_ENOMEM;
     }
-    rc = pde_grid_inpaint(&g, &p, ws, bytes, rep);
+    int rc = pde_grid_inpaint(&g, &p, work, bytes, rep);
     return rc == PDE_ECONV ? 0 : rc; /* the last iterate is written; good enough to fill */
 }
 
@@ -139,9 +135,7 @@ static int lid_inpaint(fw_ctx *c, pde_real *Z, uint8_t *label, int w, int h, con
     }
     /* to a relative residual of 1e-4, not 1e-6: 5 W-cycles instead of 8, and the
      * figures move by under 1e-4 relative (bowl-plane, limb-ulcer: 0.0004 and 0.06 mm^3) */
-    pde_grid_inpaint_params lp;
-    pde_grid_inpaint_defaults(&lp, PDE_GRID_BIHARMONIC);
-    lp.tol = (pde_real)1e-4;
+    pde_grid_inpaint_params lp = {.op = PDE_GRID_BIHARMONIC, .tol = (pde_real)1e-4};
     int rc = inpaint_view_p(c, cz, cl, cw, ch, cw, PDE_GRID_BIHARMONIC, &lp, rep);
     if (rc == 0) {
         /* two passes: check that every pixel to fill has coarse values round it, then

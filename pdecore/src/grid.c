@@ -56,8 +56,8 @@ size_t pde_grid_smooth_workspace_size(int width)
     return pde_align_up(5u * rw * sizeof(pde_real)) + pde_align_up(5u * rw);
 }
 
-int pde_grid_smooth(const pde_grid *g, int op, pde_real omega, int steps, void *ws,
-                    size_t ws_bytes)
+int pde_grid_smooth(const pde_grid *g, int op, pde_real omega, int steps, void *work,
+                    size_t work_bytes)
 {
     if (!grid_ok(g) || steps < 0 || !(omega > PDE_R(0)) ||
         (op != PDE_GRID_HARMONIC && op != PDE_GRID_BIHARMONIC) ||
@@ -66,7 +66,7 @@ int pde_grid_smooth(const pde_grid *g, int op, pde_real omega, int steps, void *
         return PDE_EINVAL;
     }
     size_t need = pde_grid_smooth_workspace_size(g->width);
-    if (ws == NULL || ws_bytes < need) {
+    if (work == NULL || work_bytes < need) {
         return PDE_ENOSPC;
     }
     int y0, y1;
@@ -79,8 +79,8 @@ int pde_grid_smooth(const pde_grid *g, int op, pde_real omega, int steps, void *
         return 0;
     }
     size_t rw = (size_t)g->width + 4u;
-    pde_real *rv = (pde_real *)ws;
-    uint8_t *rl = (uint8_t *)ws + pde_align_up(5u * rw * sizeof(pde_real));
+    pde_real *rv = (pde_real *)work;
+    uint8_t *rl = (uint8_t *)work + pde_align_up(5u * rw * sizeof(pde_real));
     smooth_grid_real(g->data, g->stride, g->step, g->label, g->label_stride, g->width,
                      g->height, op, omega, steps, y0, y1, rv, rl);
     return 0;
@@ -89,10 +89,10 @@ int pde_grid_smooth(const pde_grid *g, int op, pde_real omega, int steps, void *
 /* ---- the pde_real hierarchy ------------------------------------------------------------------ */
 
 int pde_grid_mg_init(const uint8_t *label, int width, int height, int label_stride, int op,
-                     int transfer, void *ws, size_t ws_bytes, pde_grid_mg **mg)
+                     int transfer, void *work, size_t work_bytes, pde_grid_mg **mg)
 {
-    int err = grid_mg_begin(label, width, height, label_stride, op, PDE_GRID_REAL, transfer,
-                            ws, ws_bytes, mg);
+    int err = mg_begin_real(label, width, height, label_stride, op, PDE_GRID_REAL, transfer,
+                            work, work_bytes, mg);
     if (err) {
         return err;
     }
@@ -156,11 +156,11 @@ static int coarse_factor(pde_grid_mg *mg)
     int c = mg->nlev - 1;
     grid_level *C = &mg->lev[c];
     size_t cells = (size_t)C->w * (size_t)C->h;
-    mg->cidx = (int32_t *)grid_pool(mg, cells * sizeof(int32_t));
+    mg->cidx = (int32_t *)pde_grid__pool(mg, cells * sizeof(int32_t));
     if (mg->cidx == NULL) {
         return PDE_ENOSPC;
     }
-    int n = grid_index(C, mg->cidx, 0u);
+    int n = pde_grid__index(C, mg->cidx, 0u);
     mg->nc = n;
     const ptrdiff_t *d = C->d;
     int nd = grid_ns(C->rad);
@@ -177,7 +177,7 @@ static int coarse_factor(pde_grid_mg *mg)
         }
     }
     mg->bw = bw;
-    pde_real *chol = (pde_real *)grid_pool(mg, (size_t)n * (size_t)(bw + 1) * sizeof(pde_real));
+    pde_real *chol = (pde_real *)pde_grid__pool(mg, (size_t)n * (size_t)(bw + 1) * sizeof(pde_real));
     if (chol == NULL) {
         return PDE_ENOSPC;
     }
@@ -409,17 +409,30 @@ static int solve(pde_grid_mg *mg, const pde_grid_inpaint_params *p, pde_real bno
 
 /* ---- inpainting ------------------------------------------------------------------------------ */
 
-void pde_grid_inpaint_defaults(pde_grid_inpaint_params *p, int op)
+/* The parameters in force: p's fields, each zero one (and all of them when p is NULL)
+ * replaced by its default. */
+static void params_resolve(const pde_grid_inpaint_params *p, pde_grid_inpaint_params *out)
 {
-    pde_memset(p, 0, sizeof(*p));
-    p->op = op;
-    p->tol = PDE_REAL_IS_FLOAT ? PDE_R(1e-5) : PDE_R(1e-6);
-    p->max_cycles = 40;
-    p->sweeps = op == PDE_GRID_BIHARMONIC ? 2 : 1;
-    p->cycle = op == PDE_GRID_BIHARMONIC ? 2 : 1;
-    p->accel = PDE_GRID_PCG;
-    p->transfer = PDE_GRID_TRANSFER_AUTO;
-    p->flags = 0;
+    if (p != NULL) {
+        *out = *p;
+    } else {
+        pde_memset(out, 0, sizeof(*out));
+    }
+    if (out->op == 0) {
+        out->op = PDE_GRID_BIHARMONIC;
+    }
+    if (out->tol == PDE_R(0)) {
+        out->tol = PDE_REAL_IS_FLOAT ? PDE_R(1e-5) : PDE_R(1e-6);
+    }
+    if (out->max_cycles == 0) {
+        out->max_cycles = 40;
+    }
+    if (out->sweeps == 0) {
+        out->sweeps = out->op == PDE_GRID_BIHARMONIC ? 2 : 1;
+    }
+    if (out->cycle == 0) {
+        out->cycle = out->op == PDE_GRID_BIHARMONIC ? 2 : 1;
+    }
 }
 
 static bool params_ok(const pde_grid_inpaint_params *p)
@@ -460,30 +473,26 @@ static int inpaint_plan(const pde_grid *g, const pde_grid_inpaint_params *p, gri
     if (s->n_unknown == 0) {
         return 0;
     }
-    err = grid_plan_make(s, p->op, PDE_GRID_REAL, grid_transfer(p->op, p->transfer), 1, pl);
+    err = pde_grid__plan_make(s, p->op, PDE_GRID_REAL, grid_transfer(p->op, p->transfer), 1, pl);
     if (err) {
         rep->why = PDE_GRID_WHY_TOO_LARGE;
     }
     return err;
 }
 
-int pde_grid_inpaint_workspace_size(const pde_grid *g, const pde_grid_inpaint_params *p,
-                                    size_t *bytes)
+size_t pde_grid_inpaint_workspace_size(const pde_grid *g, const pde_grid_inpaint_params *params)
 {
     grid_scan s;
     grid_plan pl;
     pde_grid_report rep;
+    pde_grid_inpaint_params p;
     report_init(&rep);
-    if (bytes == NULL) {
-        return PDE_EINVAL;
+    params_resolve(params, &p);
+    int err = inpaint_plan(g, &p, &s, &pl, &rep);
+    if (err || s.n_unknown == 0) {
+        return 0;
     }
-    *bytes = 0;
-    int err = inpaint_plan(g, p, &s, &pl, &rep);
-    if (err) {
-        return err;
-    }
-    *bytes = s.n_unknown > 0 ? pl.bytes : 0;
-    return 0;
+    return pl.bytes;
 }
 
 static pde_real *sample(const pde_grid *g, const grid_level *L, ptrdiff_t o)
@@ -492,9 +501,12 @@ static pde_real *sample(const pde_grid *g, const grid_level *L, ptrdiff_t o)
     return g->data + (ptrdiff_t)y * g->stride + (ptrdiff_t)x * g->step;
 }
 
-int pde_grid_inpaint(const pde_grid *g, const pde_grid_inpaint_params *p, void *ws,
-                     size_t ws_bytes, pde_grid_report *rep)
+int pde_grid_inpaint(const pde_grid *g, const pde_grid_inpaint_params *params, void *work,
+                     size_t work_bytes, pde_grid_report *rep)
 {
+    pde_grid_inpaint_params pr;
+    params_resolve(params, &pr);
+    const pde_grid_inpaint_params *p = &pr;
     pde_grid_report local;
     if (rep == NULL) {
         rep = &local;
@@ -506,17 +518,17 @@ int pde_grid_inpaint(const pde_grid *g, const pde_grid_inpaint_params *p, void *
     if (err || s.n_unknown == 0) {
         return err;
     }
-    if (ws == NULL || ws_bytes < pl.fixed) {
+    if (work == NULL || work_bytes < pl.fixed) {
         rep->why = PDE_GRID_WHY_WORKSPACE;
         return PDE_ENOSPC;
     }
-    pde_grid_mg *mg = (pde_grid_mg *)ws;
-    grid_layout(mg, &pl, &s, p->op, PDE_GRID_REAL, grid_transfer(p->op, p->transfer), 1, ws,
-                ws_bytes);
+    pde_grid_mg *mg = (pde_grid_mg *)work;
+    pde_grid__layout(mg, &pl, &s, p->op, PDE_GRID_REAL, grid_transfer(p->op, p->transfer), 1, work,
+                work_bytes);
     grid_level *L = &mg->lev[0];
     fill_lab0_real(L, g->data, g->stride, g->step, g->label, g->label_stride, g->width,
                    g->height);
-    err = grid_build0(mg, &rep->x, &rep->y);
+    err = pde_grid__build0(mg, &rep->x, &rep->y);
     if (err) {
         rep->why = PDE_GRID_WHY_NO_KNOWN;
         return err;
@@ -538,7 +550,7 @@ int pde_grid_inpaint(const pde_grid *g, const pde_grid_inpaint_params *p, void *
     if (!err && mg->coarse_chol) {
         err = coarse_factor(mg);
     }
-    rep->ws_used = mg->bytes_used;
+    rep->work_used = mg->bytes_used;
     if (err) {
         rep->why = err == PDE_ENOSPC ? PDE_GRID_WHY_WORKSPACE : PDE_GRID_WHY_NO_KNOWN;
         return err;

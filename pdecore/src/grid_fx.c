@@ -43,8 +43,8 @@ size_t pde_grid_smooth_fx_workspace_size(int width)
     return pde_align_up(5u * rw * sizeof(int32_t)) + pde_align_up(5u * rw);
 }
 
-int pde_grid_smooth_fx(const pde_grid_fx *g, int op, int32_t omega_q16, int steps, void *ws,
-                       size_t ws_bytes)
+int pde_grid_smooth_fx(const pde_grid_fx *g, int op, int32_t omega_q16, int steps, void *work,
+                       size_t work_bytes)
 {
     if (!grid_fx_ok(g) || steps < 0 || omega_q16 < 1 ||
         (op != PDE_GRID_HARMONIC && op != PDE_GRID_BIHARMONIC) ||
@@ -53,7 +53,7 @@ int pde_grid_smooth_fx(const pde_grid_fx *g, int op, int32_t omega_q16, int step
         return PDE_EINVAL;
     }
     size_t need = pde_grid_smooth_fx_workspace_size(g->width);
-    if (ws == NULL || ws_bytes < need) {
+    if (work == NULL || work_bytes < need) {
         return PDE_ENOSPC;
     }
     int y0, y1;
@@ -66,8 +66,8 @@ int pde_grid_smooth_fx(const pde_grid_fx *g, int op, int32_t omega_q16, int step
         return 0;
     }
     size_t rw = (size_t)g->width + 4u;
-    int32_t *rv = (int32_t *)ws;
-    uint8_t *rl = (uint8_t *)ws + pde_align_up(5u * rw * sizeof(int32_t));
+    int32_t *rv = (int32_t *)work;
+    uint8_t *rl = (uint8_t *)work + pde_align_up(5u * rw * sizeof(int32_t));
     smooth_grid_fx(g->data, g->stride, g->step, g->label, g->label_stride, g->width,
                    g->height, op, omega_q16, steps, y0, y1, rv, rl);
     return 0;
@@ -75,77 +75,31 @@ int pde_grid_smooth_fx(const pde_grid_fx *g, int op, int32_t omega_q16, int step
 
 /* ---- the hierarchy (either type) ----------------------------------------------------------- */
 
-static bool mg_args_ok(const uint8_t *label, int width, int height, int label_stride, int op,
-                       int type, int transfer)
-{
-    return label != NULL && width >= 1 && height >= 1 && label_stride >= width &&
-           (op == PDE_GRID_HARMONIC || op == PDE_GRID_BIHARMONIC) &&
-           (type == PDE_GRID_REAL || type == PDE_GRID_FX) &&
-           (transfer == PDE_GRID_TRANSFER_AUTO || transfer == PDE_GRID_LINEAR ||
-            transfer == PDE_GRID_CUBIC);
-}
 
-int pde_grid_mg_workspace_size(const uint8_t *label, int width, int height, int label_stride,
-                               int op, int type, int transfer, size_t *bytes)
+size_t pde_grid_mg_workspace_size(const uint8_t *label, int width, int height, int label_stride,
+                                  int op, int type, int transfer)
 {
-    if (bytes == NULL || !mg_args_ok(label, width, height, label_stride, op, type, transfer)) {
-        return PDE_EINVAL;
+    if (!grid_mg_args_ok(label, width, height, label_stride, op, type, transfer)) {
+        return 0;
     }
-    *bytes = 0;
     grid_scan s;
     grid_plan pl;
     int err = scan_fx(NULL, 0, 1, label, label_stride, width, height, false, &s);
     if (err || s.n_unknown == 0) {
-        return err;
+        return 0;
     }
-    err = grid_plan_make(&s, op, type, grid_transfer(op, transfer), 0, &pl);
+    err = pde_grid__plan_make(&s, op, type, grid_transfer(op, transfer), 0, &pl);
     if (err) {
-        return err;
+        return 0;
     }
-    *bytes = pl.bytes;
-    return 0;
-}
-
-int grid_mg_begin(const uint8_t *label, int width, int height, int label_stride, int op,
-                  int type, int transfer, void *ws, size_t ws_bytes, pde_grid_mg **mg)
-{
-    if (mg == NULL || !mg_args_ok(label, width, height, label_stride, op, type, transfer)) {
-        return PDE_EINVAL;
-    }
-    *mg = NULL;
-    grid_scan s;
-    grid_plan pl;
-    int err = scan_fx(NULL, 0, 1, label, label_stride, width, height, false, &s);
-    if (err) {
-        return err;
-    }
-    if (s.n_unknown == 0) {
-        return PDE_EEMPTY;
-    }
-    err = grid_plan_make(&s, op, type, grid_transfer(op, transfer), 0, &pl);
-    if (err) {
-        return err;
-    }
-    if (ws == NULL || ws_bytes < pl.fixed) {
-        return PDE_ENOSPC;
-    }
-    pde_grid_mg *m = (pde_grid_mg *)ws;
-    grid_layout(m, &pl, &s, op, type, grid_transfer(op, transfer), 0, ws, ws_bytes);
-    fill_lab0_fx(&m->lev[0], NULL, 0, 1, label, label_stride, width, height);
-    int wx, wy;
-    err = grid_build0(m, &wx, &wy);
-    if (err) {
-        return err;
-    }
-    *mg = m;
-    return 0;
+    return pl.bytes;
 }
 
 int pde_grid_mg_init_fx(const uint8_t *label, int width, int height, int label_stride, int op,
-                        int transfer, void *ws, size_t ws_bytes, pde_grid_mg **mg)
+                        int transfer, void *work, size_t work_bytes, pde_grid_mg **mg)
 {
-    int err = grid_mg_begin(label, width, height, label_stride, op, PDE_GRID_FX, transfer, ws,
-                            ws_bytes, mg);
+    int err = mg_begin_fx(label, width, height, label_stride, op, PDE_GRID_FX, transfer, work,
+                          work_bytes, mg);
     if (err) {
         return err;
     }

@@ -32,7 +32,7 @@
                         * harmonic: a regular row (the level's constant stencil) */
 #define GL_BNZ 16u     /* the remainder B of the energy partition has a row here */
 #define GL_FREET 32u   /* the prolongation stencil of this unknown meets an OUTSIDE
-                        * coarse node: one-sided weights (grid_pweights) */
+                        * coarse node: one-sided weights (pde_grid__pweights) */
 #define GL_CAREFUL 64u /* coarse: the restriction support holds a GL_FREET unknown */
 #define GL_MARK 128u   /* scratch mark for the component search */
 #define GL_ACTIVE(l) (((l) & GL_MASK) != PDE_GRID_OUTSIDE)
@@ -71,7 +71,7 @@ typedef struct grid_scan {
     int bad_x, bad_y;            /* where a bad label or refused sample was */
 } grid_scan;
 
-void grid_scan_init(grid_scan *s, int width, int height);
+void pde_grid__scan_init(grid_scan *s, int width, int height);
 
 /* Records one effective unknown at (x, y). */
 static inline void grid_scan_add(grid_scan *s, int x, int y)
@@ -129,7 +129,7 @@ struct pde_grid_mg {
     int32_t *cidx;          /* coarsest: window map to compact index (factored case) */
     void *chol;             /* nc * (bw + 1) pde_real, row i holds L[i][i-bw..i] */
     void *x, *p;            /* solver only: level-0 iterate and search direction */
-    uint8_t *pool;          /* the workspace's tail, handed out by grid_pool */
+    uint8_t *pool;          /* the workspace's tail, handed out by pde_grid__pool */
     size_t pool_left;
     size_t bytes_used;      /* of the workspace, so far */
     grid_scan scan;
@@ -143,43 +143,48 @@ typedef struct grid_plan {
     int bw_max;                    /* band bound of the coarsest level */
     int rad[PDE_GRID_MAXLEV];      /* stencil radius per level */
     int ox[PDE_GRID_MAXLEV], oy[PDE_GRID_MAXLEV], w[PDE_GRID_MAXLEV], h[PDE_GRID_MAXLEV];
-    size_t fixed;                  /* bytes of the arrays laid out by grid_layout */
+    size_t fixed;                  /* bytes of the arrays laid out by pde_grid__layout */
     size_t bytes;                  /* fixed + the largest pool the build can need */
 } grid_plan;
 
 /* Chooses the levels for a scan (n_unknown > 0). solver: also room for x, p and the
  * coarsest factor. Returns 0 or PDE_ERANGE (a window too large for 32-bit offsets). */
-int grid_plan_make(const grid_scan *s, int op, int type, int prolong, int solver,
+int pde_grid__plan_make(const grid_scan *s, int op, int type, int prolong, int solver,
                    grid_plan *pl);
 
-/* Carves the fixed arrays out of ws (PDE_ALIGN-aligned, ws_bytes >= pl->fixed), zeroes
- * them, and makes the rest the pool. Labels are left for grid_build0. */
-void grid_layout(pde_grid_mg *mg, const grid_plan *pl, const grid_scan *s, int op, int type,
-                 int prolong, int solver, void *ws, size_t ws_bytes);
+/* Carves the fixed arrays out of work (PDE_ALIGN-aligned, work_bytes >= pl->fixed), zeroes
+ * them, and makes the rest the pool. Labels are left for pde_grid__build0. */
+void pde_grid__layout(pde_grid_mg *mg, const grid_plan *pl, const grid_scan *s, int op, int type,
+                 int prolong, int solver, void *work, size_t work_bytes);
 
 /* Takes n bytes (PDE_ALIGN-aligned) from the pool, or NULL when it is too small. */
-void *grid_pool(pde_grid_mg *mg, size_t n);
-/* Gives back the unused end of the last grid_pool(mg, bytes) block, of which `used`
+void *pde_grid__pool(pde_grid_mg *mg, size_t n);
+/* Gives back the unused end of the last pde_grid__pool(mg, bytes) block, of which `used`
  * bytes are kept. */
-void grid_pool_shrink(pde_grid_mg *mg, size_t bytes, size_t used);
+void pde_grid__pool_shrink(pde_grid_mg *mg, size_t bytes, size_t used);
 
 /* After level 0's labels are filled (bits 0-1 only, OUTSIDE off the grid): the coarse
  * labels, level 0's flags (GL_GENERIC, GL_INT) and runs. Returns 0, or PDE_ESINGULAR with
  * *where_x, *where_y at a level-0 unknown of a 4-connected set with no known neighbour. */
-int grid_build0(pde_grid_mg *mg, int *where_x, int *where_y);
+int pde_grid__build0(pde_grid_mg *mg, int *where_x, int *where_y);
 
 /* The runs of a level from its labels (split where GL_GENERIC changes). */
-void grid_make_runs(grid_level *L);
+void pde_grid__make_runs(grid_level *L);
 
 /* idx over L's window: running index (run order) of the unknowns whose label has any bit
  * of mask (mask 0: every unknown), else -1. Returns the count. */
-int grid_index(const grid_level *L, int32_t *idx, unsigned mask);
+int pde_grid__index(const grid_level *L, int32_t *idx, unsigned mask);
 
-/* The common start of pde_grid_mg_init and pde_grid_mg_init_fx (grid_fx.c): scan, plan,
- * layout, level-0 labels, grid_build0. PDE_EEMPTY when there is no unknown. */
-int grid_mg_begin(const uint8_t *label, int width, int height, int label_stride, int op,
-                  int type, int transfer, void *ws, size_t ws_bytes, pde_grid_mg **mg);
-
+/* The arguments of a hierarchy query or init are in range. */
+static inline bool grid_mg_args_ok(const uint8_t *label, int width, int height, int label_stride,
+                                   int op, int type, int transfer)
+{
+    return label != NULL && width >= 1 && height >= 1 && label_stride >= width &&
+           (op == PDE_GRID_HARMONIC || op == PDE_GRID_BIHARMONIC) &&
+           (type == PDE_GRID_REAL || type == PDE_GRID_FX) &&
+           (transfer == PDE_GRID_TRANSFER_AUTO || transfer == PDE_GRID_LINEAR ||
+            transfer == PDE_GRID_CUBIC);
+}
 /* Stored-row units of level l (Q16.16 hierarchies). */
 static inline int grid_units_fx(int op, int l)
 {
@@ -224,7 +229,7 @@ static inline int grid_pw(int prolong, int d)
  * quadratic (6 12 -2) or (-2 12 6) -> linear (8 8) -> constant (16); every weight stays
  * dyadic, so fixed point is exact. Interpolation first along coarse rows, then across
  * the rows that gave a value. Returns the count (0: no active coarse node). */
-int grid_pweights(const grid_level *F, const grid_level *C, int prolong, int X, int Y,
+int pde_grid__pweights(const grid_level *F, const grid_level *C, int prolong, int X, int Y,
                   int32_t *off, int *w);
 
 /* Element pointer arithmetic on a level's arrays. */

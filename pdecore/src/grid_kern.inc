@@ -437,7 +437,7 @@ static int GK(pw_at)(const grid_level *F, const grid_level *C, int prolong, int 
     }
     int32_t co[16];
     int cw[16];
-    int nw = grid_pweights(F, C, prolong, F->ox + fi, F->oy + fj, co, cw);
+    int nw = pde_grid__pweights(F, C, prolong, F->ox + fi, F->oy + fj, co, cw);
     for (int t = 0; t < nw; t++) {
         if (co[t] == oc) {
             return cw[t];
@@ -681,7 +681,7 @@ static size_t GK(galerkin)(pde_grid_mg *mg, int l)
     GT *stc = (GT *)C->stc;
     (void)nsc;
     GA wp[(2 * (3 + GRID_RMAX) + 1) * (2 * (3 + GRID_RMAX) + 1)];
-    /* one-sided (GL_FREET) nodes of the patch: P^T through grid_pweights instead */
+    /* one-sided (GL_FREET) nodes of the patch: P^T through pde_grid__pweights instead */
     ptrdiff_t fro[(2 * (3 + GRID_RMAX) + 1) * (2 * (3 + GRID_RMAX) + 1)];
     GA frw[(2 * (3 + GRID_RMAX) + 1) * (2 * (3 + GRID_RMAX) + 1)];
     GA kc = mg->ep ? GK(pow2)(F->units + 16 - 2 * l) : (GA)0;         /* interior sites */
@@ -779,7 +779,7 @@ static size_t GK(galerkin)(pde_grid_mg *mg, int l)
                 int32_t co[16];
                 int cw[16];
                 int X = F->ox + (int)(fro[q2] % F->w), Y = F->oy + (int)(fro[q2] / F->w);
-                int nw = grid_pweights(F, C, mg->prolong, X, Y, co, cw);
+                int nw = pde_grid__pweights(F, C, mg->prolong, X, Y, co, cw);
                 for (int t2 = 0; t2 < nw; t2++) {
                     int di = (int)(co[t2] % C->w) - ci, dj = (int)(co[t2] / C->w) - cj;
                     if (di < -rc || di > rc || dj < -rc || dj > rc || !GL_UNKNOWN(C->lab[co[t2]])) {
@@ -879,29 +879,29 @@ static void GK(pure_harm)(pde_grid_mg *mg, int l)
     }
 }
 
-/* Builds the coarse levels after grid_build0. Returns 0 or PDE_ENOSPC. */
+/* Builds the coarse levels after pde_grid__build0. Returns 0 or PDE_ENOSPC. */
 static int GK(build)(pde_grid_mg *mg)
 {
     for (int l = 0; l + 1 < mg->nlev; l++) {
         grid_level *F = &mg->lev[l], *C = &mg->lev[l + 1];
         if (!mg->ep) {
-            C->pure = grid_pool(mg, 9u * sizeof(GT));
+            C->pure = pde_grid__pool(mg, 9u * sizeof(GT));
             if (C->pure == NULL) {
                 return PDE_ENOSPC;
             }
             GK(pure_harm)(mg, l);
         }
         GK(classify)(mg, l);
-        grid_make_runs(C);
-        int nexp = grid_index(C, C->idx, GL_GENERIC);
+        pde_grid__make_runs(C);
+        int nexp = pde_grid__index(C, C->idx, GL_GENERIC);
         C->nexp = nexp;
         size_t bound = (size_t)nexp * GK(row_elems)(grid_ns(C->rad) - 1) * sizeof(GT);
-        C->stc = grid_pool(mg, bound);
+        C->stc = pde_grid__pool(mg, bound);
         if (C->stc == NULL && nexp > 0) {
             return PDE_ENOSPC;
         }
         size_t used = GK(galerkin)(mg, l);
-        grid_pool_shrink(mg, bound, used * sizeof(GT));
+        pde_grid__pool_shrink(mg, bound, used * sizeof(GT));
         pde_memset(F->f, 0, (size_t)F->w * (size_t)F->h * sizeof(GT));
     }
     return 0;
@@ -993,7 +993,7 @@ static void GK(restrict_level)(const grid_level *F, const grid_level *C, int cub
             }
             int32_t co[16];
             int cw[16];
-            int nw = grid_pweights(F, C, cubic ? PDE_GRID_CUBIC : PDE_GRID_LINEAR,
+            int nw = pde_grid__pweights(F, C, cubic ? PDE_GRID_CUBIC : PDE_GRID_LINEAR,
                                    F->ox + (int)(o % F->w), F->oy + (int)(o / F->w), co, cw);
             GA r = (GA)res[o] * PDE_R(0.00390625);   /* 1/256 */
             for (int t = 0; t < nw; t++) {
@@ -1044,7 +1044,7 @@ static void GK(prolong_level)(const grid_level *F, const grid_level *C, int cubi
             if (F->lab[off + k] & GL_FREET) {
                 int32_t co[16];
                 int cw[16];
-                int nw = grid_pweights(F, C, cubic ? PDE_GRID_CUBIC : PDE_GRID_LINEAR, X, Y, co, cw);
+                int nw = pde_grid__pweights(F, C, cubic ? PDE_GRID_CUBIC : PDE_GRID_LINEAR, X, Y, co, cw);
                 for (int t = 0; t < nw; t++) {
                     acc += (GA)cw[t] * (GA)ec[co[t]];
                 }
@@ -1081,7 +1081,7 @@ static void GK(prolong_level)(const grid_level *F, const grid_level *C, int cubi
 static int GK(scan)(const GT *data, int stride, int step, const uint8_t *lab, int lstride,
                     int width, int height, bool refuse_invalid, grid_scan *s)
 {
-    grid_scan_init(s, width, height);
+    pde_grid__scan_init(s, width, height);
     for (int y = 0; y < height; y++) {
         const uint8_t *lr = lab + (ptrdiff_t)y * lstride;
         const GT *dr = data != NULL ? data + (ptrdiff_t)y * stride : NULL;
@@ -1128,6 +1128,44 @@ static void GK(fill_lab0)(grid_level *L, const GT *data, int stride, int step,
             out[i] = v;
         }
     }
+}
+
+/* The common start of pde_grid_mg_init and pde_grid_mg_init_fx, in each file for its own
+ * type: scan, plan, layout, level-0 labels, pde_grid__build0. PDE_EEMPTY when there is no
+ * unknown. */
+static int GK(mg_begin)(const uint8_t *label, int width, int height, int label_stride, int op,
+                        int type, int transfer, void *work, size_t work_bytes, pde_grid_mg **mg)
+{
+    if (mg == NULL || !grid_mg_args_ok(label, width, height, label_stride, op, type, transfer)) {
+        return PDE_EINVAL;
+    }
+    *mg = NULL;
+    grid_scan s;
+    grid_plan pl;
+    int err = GK(scan)(NULL, 0, 1, label, label_stride, width, height, false, &s);
+    if (err) {
+        return err;
+    }
+    if (s.n_unknown == 0) {
+        return PDE_EEMPTY;
+    }
+    err = pde_grid__plan_make(&s, op, type, grid_transfer(op, transfer), 0, &pl);
+    if (err) {
+        return err;
+    }
+    if (work == NULL || work_bytes < pl.fixed) {
+        return PDE_ENOSPC;
+    }
+    pde_grid_mg *m = (pde_grid_mg *)work;
+    pde_grid__layout(m, &pl, &s, op, type, grid_transfer(op, transfer), 0, work, work_bytes);
+    GK(fill_lab0)(&m->lev[0], NULL, 0, 1, label, label_stride, width, height);
+    int wx, wy;
+    err = pde_grid__build0(m, &wx, &wy);
+    if (err) {
+        return err;
+    }
+    *mg = m;
+    return 0;
 }
 
 /* ---- smoothing over a ring of 5 rows ------------------------------------------------------- */

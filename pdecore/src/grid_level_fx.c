@@ -6,7 +6,7 @@
  */
 #include "grid_impl.h"
 
-void grid_scan_init(grid_scan *s, int width, int height)
+void pde_grid__scan_init(grid_scan *s, int width, int height)
 {
     pde_memset(s, 0, sizeof(*s));
     s->width = width;
@@ -21,7 +21,7 @@ static void halve(int *a, int *b)
     *b = (*b + 1) / 2;
 }
 
-int grid_plan_make(const grid_scan *s, int op, int type, int prolong, int solver,
+int pde_grid__plan_make(const grid_scan *s, int op, int type, int prolong, int solver,
                    grid_plan *pl)
 {
     pde_memset(pl, 0, sizeof(*pl));
@@ -90,10 +90,10 @@ static void *take(uint8_t **p, size_t n)
     return r;
 }
 
-void grid_layout(pde_grid_mg *mg, const grid_plan *pl, const grid_scan *s, int op, int type,
-                 int prolong, int solver, void *ws, size_t ws_bytes)
+void pde_grid__layout(pde_grid_mg *mg, const grid_plan *pl, const grid_scan *s, int op, int type,
+                 int prolong, int solver, void *work, size_t work_bytes)
 {
-    uint8_t *p = (uint8_t *)ws;
+    uint8_t *p = (uint8_t *)work;
     pde_memset(mg, 0, sizeof(*mg));
     p += pde_align_up(sizeof(pde_grid_mg));
     mg->op = op;
@@ -140,11 +140,11 @@ void grid_layout(pde_grid_mg *mg, const grid_plan *pl, const grid_scan *s, int o
     mg->coarse_chol = pl->coarse_chol;
     mg->bw = pl->bw_max;
     mg->pool = p;
-    mg->bytes_used = (size_t)(p - (uint8_t *)ws);
-    mg->pool_left = ws_bytes > mg->bytes_used ? ws_bytes - mg->bytes_used : 0;
+    mg->bytes_used = (size_t)(p - (uint8_t *)work);
+    mg->pool_left = work_bytes > mg->bytes_used ? work_bytes - mg->bytes_used : 0;
 }
 
-void *grid_pool(pde_grid_mg *mg, size_t n)
+void *pde_grid__pool(pde_grid_mg *mg, size_t n)
 {
     size_t a = pde_align_up(n);
     if (a > mg->pool_left) {
@@ -157,7 +157,7 @@ void *grid_pool(pde_grid_mg *mg, size_t n)
     return r;
 }
 
-void grid_pool_shrink(pde_grid_mg *mg, size_t bytes, size_t used)
+void pde_grid__pool_shrink(pde_grid_mg *mg, size_t bytes, size_t used)
 {
     size_t give = pde_align_up(bytes) - pde_align_up(used);
     mg->pool -= give;
@@ -308,7 +308,7 @@ static void clear_marks(grid_level *L)
     }
 }
 
-void grid_make_runs(grid_level *L)
+void pde_grid__make_runs(grid_level *L)
 {
     L->nruns = 0;
     for (int j = GRID_PAD; j < L->h - GRID_PAD; j++) {
@@ -332,7 +332,7 @@ void grid_make_runs(grid_level *L)
     }
 }
 
-int grid_index(const grid_level *L, int32_t *idx, unsigned mask)
+int pde_grid__index(const grid_level *L, int32_t *idx, unsigned mask)
 {
     size_t cells = (size_t)L->w * (size_t)L->h;
     for (size_t k = 0; k < cells; k++) {
@@ -403,7 +403,7 @@ static void mark_transfer(grid_level *F, grid_level *C, int prolong)
     }
 }
 
-int grid_build0(pde_grid_mg *mg, int *where_x, int *where_y)
+int pde_grid__build0(pde_grid_mg *mg, int *where_x, int *where_y)
 {
     for (int l = 1; l < mg->nlev; l++) {
         coarse_labels(&mg->lev[l - 1], &mg->lev[l], grid_prolong_radius(mg->prolong),
@@ -425,7 +425,7 @@ int grid_build0(pde_grid_mg *mg, int *where_x, int *where_y)
         *where_y = L->oy + (int)(where / L->w);
         return err;
     }
-    grid_make_runs(L);
+    pde_grid__make_runs(L);
     mg->nc = mg->lev[mg->nlev - 1].n;
     return 0;
 }
@@ -487,7 +487,7 @@ static bool c_active(const grid_level *C, int I, int J)
     return GL_TACTIVE(C->lab[grid_off(C, i, j)]);
 }
 
-int grid_pweights(const grid_level *F, const grid_level *C, int prolong, int X, int Y,
+int pde_grid__pweights(const grid_level *F, const grid_level *C, int prolong, int X, int Y,
                   int32_t *off, int *w)
 {
     (void)F;

@@ -85,13 +85,9 @@ static double problem_err(const problem *p)
 static int solve(problem *p, pde_grid_inpaint_params *prm, pde_grid_report *rep)
 {
     pde_grid g = problem_grid(p);
-    size_t bytes = 0;
-    int err = pde_grid_inpaint_workspace_size(&g, prm, &bytes);
-    if (err) {
-        return err;
-    }
+    size_t bytes = pde_grid_inpaint_workspace_size(&g, prm);
     void *ws = bytes > 0 ? malloc(bytes) : NULL;
-    err = pde_grid_inpaint(&g, prm, ws, bytes, rep);
+    int err = pde_grid_inpaint(&g, prm, ws, bytes, rep);
     free(ws);
     return err;
 }
@@ -197,7 +193,7 @@ static void test_harmonic_inpaint_reproduces_saddle_on_l_shape_with_island(void 
     problem p;
     problem_make(&p, 64, 56, 1.0 / 32, s_l_island, 0, f_saddle, 0);
     pde_grid_inpaint_params prm;
-    pde_grid_inpaint_defaults(&prm, PDE_GRID_HARMONIC);
+    prm = (pde_grid_inpaint_params){.op = PDE_GRID_HARMONIC};
     prm.tol = PDE_REAL_IS_FLOAT ? (pde_real)1e-6 : (pde_real)1e-12;
     pde_grid_report rep;
     assert_ok(solve(&p, &prm, &rep));
@@ -215,7 +211,7 @@ static void test_biharmonic_inpaint_reproduces_every_cubic(void **state)
         problem p;
         problem_make(&p, 48, 44, 1.0 / 20, s_disc, 0, f_monomial, k);
         pde_grid_inpaint_params prm;
-        pde_grid_inpaint_defaults(&prm, PDE_GRID_BIHARMONIC);
+        prm = (pde_grid_inpaint_params){.op = PDE_GRID_BIHARMONIC};
         prm.tol = PDE_REAL_IS_FLOAT ? (pde_real)1e-6 : (pde_real)1e-13;
         pde_grid_report rep;
         assert_ok(solve(&p, &prm, &rep));
@@ -248,7 +244,7 @@ static void test_biharmonic_inpaint_converges_to_r2logr_at_second_order(void **s
         problem p;
         problem_make(&p, n + 6, n + 6, 2.0 / n, s_square, n, f_r2logr, 0);
         pde_grid_inpaint_params prm;
-        pde_grid_inpaint_defaults(&prm, PDE_GRID_BIHARMONIC);
+        prm = (pde_grid_inpaint_params){.op = PDE_GRID_BIHARMONIC};
         if (!PDE_REAL_IS_FLOAT) {
             prm.tol = (pde_real)1e-12;
         }
@@ -277,7 +273,7 @@ static int cycles_for(int op, int n, int accel, double *rate, int shape, double 
         problem_make(&p, w, h, 2.0 / n, s_square, n, f_monomial, 10);
     }
     pde_grid_inpaint_params prm;
-    pde_grid_inpaint_defaults(&prm, op);
+    prm = (pde_grid_inpaint_params){.op = op};
     prm.accel = accel;
     if (tol > 0) {
         prm.tol = (pde_real)tol;
@@ -358,7 +354,7 @@ static void test_lid_with_outside_beyond_its_ring_reproduces_cubic(void **state)
     problem p;
     problem_make(&p, 90, 70, 1.0 / 30, s_lid, 3, f_monomial, 10);
     pde_grid_inpaint_params prm;
-    pde_grid_inpaint_defaults(&prm, PDE_GRID_BIHARMONIC);
+    prm = (pde_grid_inpaint_params){.op = PDE_GRID_BIHARMONIC};
     prm.flags = PDE_GRID_INPAINT_REFUSE_FREE;   /* three known rings: clamped everywhere */
     pde_grid_report rep;
     assert_ok(solve(&p, &prm, &rep));
@@ -375,19 +371,71 @@ static void test_region_covering_most_of_the_grid_is_solved(void **state)
     problem p;
     problem_make(&p, 97, 81, 1.0 / 40, s_sparse, 8, f_saddle, 0);
     pde_grid_inpaint_params prm;
-    pde_grid_inpaint_defaults(&prm, PDE_GRID_HARMONIC);
+    prm = (pde_grid_inpaint_params){.op = PDE_GRID_HARMONIC};
     pde_grid_report rep;
     assert_ok(solve(&p, &prm, &rep));
     print_message("  sparse knowns (%s): %d unknowns, %d cycles, %.3f per cycle\n",
                   TEST_REAL_NAME, rep.n_unknown, rep.cycles, (double)rep.rate);
     assert_true(rep.n_unknown > 97 * 81 * 9 / 10);
     assert_true(rep.cycles <= 12);
-    pde_grid_inpaint_defaults(&prm, PDE_GRID_BIHARMONIC);
+    prm = (pde_grid_inpaint_params){.op = PDE_GRID_BIHARMONIC};
     assert_ok(solve(&p, &prm, &rep));
     print_message("  sparse knowns, biharmonic (%s): %d cycles, %.3f per cycle\n",
                   TEST_REAL_NAME, rep.cycles, (double)rep.rate);
     assert_true(rep.cycles <= 20);
     problem_free(&p);
+}
+
+/* Zero fields are the defaults and NULL parameters are all of them: the same iterates,
+ * bit for bit, as the documented defaults written out (biharmonic: tol 1e-6 / 1e-5, 40
+ * cycles, 2 sweeps, W-cycles, PCG, cubic transfers). */
+static void test_zero_and_null_parameters_are_the_documented_defaults(void **state)
+{
+    pde_grid_inpaint_params spelled = {
+        .op = PDE_GRID_BIHARMONIC, .tol = PDE_REAL_IS_FLOAT ? PDE_R(1e-5) : PDE_R(1e-6),
+        .max_cycles = 40, .sweeps = 2, .cycle = 2, .accel = PDE_GRID_PCG,
+        .transfer = PDE_GRID_CUBIC, .flags = 0};
+    pde_grid_inpaint_params zero = {0};
+    const pde_grid_inpaint_params *ps[3] = {&spelled, &zero, NULL};
+    pde_real *out[3];
+    int cycles[3];
+    size_t bytes[3];
+    for (int t = 0; t < 3; t++) {
+        problem p;
+        problem_make(&p, 40, 36, 1.0 / 16, s_disc, 0, f_monomial, 10);
+        pde_grid g = problem_grid(&p);
+        bytes[t] = pde_grid_inpaint_workspace_size(&g, ps[t]);
+        assert_true(bytes[t] > 0);
+        pde_grid_report rep;
+        assert_ok(solve(&p, (pde_grid_inpaint_params *)ps[t], &rep));
+        cycles[t] = rep.cycles;
+        out[t] = malloc(sizeof(pde_real) * 40 * 36);
+        assert_non_null(out[t]);
+        memcpy(out[t], p.data, sizeof(pde_real) * 40 * 36);
+        problem_free(&p);
+    }
+    for (int t = 1; t < 3; t++) {
+        assert_int_equal(bytes[t], bytes[0]);
+        assert_int_equal(cycles[t], cycles[0]);
+        assert_memory_equal(out[t], out[0], sizeof(pde_real) * 40 * 36);
+    }
+    /* and the harmonic's own defaults (1 sweep, V-cycles) differ from the biharmonic's */
+    pde_grid_inpaint_params h0 = {.op = PDE_GRID_HARMONIC};
+    pde_grid_inpaint_params h1 = {.op = PDE_GRID_HARMONIC, .sweeps = 1, .cycle = 1};
+    problem a, b;
+    problem_make(&a, 40, 36, 1.0 / 16, s_disc, 0, f_saddle, 0);
+    problem_make(&b, 40, 36, 1.0 / 16, s_disc, 0, f_saddle, 0);
+    pde_grid_report ra, rb;
+    assert_ok(solve(&a, &h0, &ra));
+    assert_ok(solve(&b, &h1, &rb));
+    assert_int_equal(ra.cycles, rb.cycles);
+    assert_memory_equal(a.data, b.data, sizeof(pde_real) * 40 * 36);
+    problem_free(&a);
+    problem_free(&b);
+    for (int t = 0; t < 3; t++) {
+        free(out[t]);
+    }
+    (void)state;
 }
 
 static void test_refusals_say_why_and_where_and_write_nothing(void **state)
@@ -401,7 +449,7 @@ static void test_refusals_say_why_and_where_and_write_nothing(void **state)
     }
     pde_grid g = { d, W, H, W, 1, lab, W };
     pde_grid_inpaint_params prm;
-    pde_grid_inpaint_defaults(&prm, PDE_GRID_BIHARMONIC);
+    prm = (pde_grid_inpaint_params){.op = PDE_GRID_BIHARMONIC};
     static uint8_t ws[1 << 20];
     pde_grid_report rep;
 
@@ -461,7 +509,8 @@ static void test_refusals_say_why_and_where_and_write_nothing(void **state)
 
     /* a workspace too small */
     size_t need;
-    assert_ok(pde_grid_inpaint_workspace_size(&g, &prm, &need));
+    need = pde_grid_inpaint_workspace_size(&g, &prm);
+    assert_true(need > 64);
     assert_int_equal(pde_grid_inpaint(&g, &prm, ws, 64, &rep), PDE_ENOSPC);
     assert_int_equal(rep.why, PDE_GRID_WHY_WORKSPACE);
 
@@ -469,15 +518,23 @@ static void test_refusals_say_why_and_where_and_write_nothing(void **state)
     pde_grid bad = g;
     bad.step = 0;
     assert_int_equal(pde_grid_inpaint(&bad, &prm, ws, sizeof(ws), &rep), PDE_EINVAL);
+    assert_int_equal(pde_grid_inpaint_workspace_size(&bad, &prm), 0);
     pde_grid_inpaint_params bp = prm;
-    bp.sweeps = 0;
+    bp.sweeps = 9;
     assert_int_equal(pde_grid_inpaint(&g, &bp, ws, sizeof(ws), &rep), PDE_EINVAL);
     assert_int_equal(rep.why, PDE_GRID_WHY_ARGUMENT);
+    assert_int_equal(pde_grid_inpaint_workspace_size(&g, &bp), 0);
+    bp = prm;
+    bp.tol = PDE_R(-1);
+    assert_int_equal(pde_grid_inpaint(&g, &bp, ws, sizeof(ws), &rep), PDE_EINVAL);
+    bp = prm;
+    bp.op = 7;
+    assert_int_equal(pde_grid_inpaint(&g, &bp, ws, sizeof(ws), &rep), PDE_EINVAL);
     assert_memory_equal(d, d0, sizeof(d));
 
     /* nothing to solve: success, nothing written */
     memset(lab, PDE_GRID_KNOWN, sizeof(lab));
-    assert_ok(pde_grid_inpaint_workspace_size(&g, &prm, &need));
+    need = pde_grid_inpaint_workspace_size(&g, &prm);
     assert_int_equal((long long)need, 0);
     assert_ok(pde_grid_inpaint(&g, &prm, NULL, 0, &rep));
     assert_int_equal(rep.n_unknown, 0);
@@ -507,7 +564,7 @@ static void test_nonfinite_samples_in_the_clamping_ring_are_filled(void **state)
             }
         }
         pde_grid_inpaint_params prm;
-        pde_grid_inpaint_defaults(&prm, PDE_GRID_BIHARMONIC);
+        prm = (pde_grid_inpaint_params){.op = PDE_GRID_BIHARMONIC};
         pde_grid_report rep;
         assert_ok(solve(&p, &prm, &rep));
         assert_int_equal(rep.n_promoted, nan_count);
@@ -562,9 +619,9 @@ static void test_inpaint_writes_only_the_unknowns_of_its_channel(void **state)
     memcpy(lcopy, lab, (size_t)(W + 3) * H + 2 * GUARD);
     pde_grid g = { xyz + 2, W, H, stride, 3, lb, W + 3 };
     pde_grid_inpaint_params prm;
-    pde_grid_inpaint_defaults(&prm, PDE_GRID_BIHARMONIC);
+    prm = (pde_grid_inpaint_params){.op = PDE_GRID_BIHARMONIC};
     size_t bytes;
-    assert_ok(pde_grid_inpaint_workspace_size(&g, &prm, &bytes));
+    bytes = pde_grid_inpaint_workspace_size(&g, &prm);
     uint8_t *ws = malloc(bytes + GUARD);
     memset(ws + bytes, 0x5A, GUARD);
     pde_grid_report rep;
@@ -723,6 +780,7 @@ int main(void)
         cmocka_unit_test(test_region_touching_three_edges_converges_in_bounded_cycles),
         cmocka_unit_test(test_lid_with_outside_beyond_its_ring_reproduces_cubic),
         cmocka_unit_test(test_region_covering_most_of_the_grid_is_solved),
+        cmocka_unit_test(test_zero_and_null_parameters_are_the_documented_defaults),
         cmocka_unit_test(test_refusals_say_why_and_where_and_write_nothing),
         cmocka_unit_test(test_nonfinite_samples_in_the_clamping_ring_are_filled),
         cmocka_unit_test(test_inpaint_writes_only_the_unknowns_of_its_channel),

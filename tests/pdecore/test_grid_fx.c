@@ -153,8 +153,10 @@ typedef struct pair {
 static void pair_make(pair *p, int op, const uint8_t *lab)
 {
     size_t br, bq;
-    assert_ok(pde_grid_mg_workspace_size(lab, W, H, W, op, PDE_GRID_REAL, 0, &br));
-    assert_ok(pde_grid_mg_workspace_size(lab, W, H, W, op, PDE_GRID_FX, 0, &bq));
+    br = pde_grid_mg_workspace_size(lab, W, H, W, op, PDE_GRID_REAL, 0);
+    assert_true(br > 0);
+    bq = pde_grid_mg_workspace_size(lab, W, H, W, op, PDE_GRID_FX, 0);
+    assert_true(bq > 0);
     p->wr = malloc(br);
     p->wq = malloc(bq + GUARD);
     assert_non_null(p->wr);

@@ -52,8 +52,12 @@
  * objects reference no __aeabi_f* or __aeabi_d* routine; `make test` checks it).
  * PDE_GRID_FX_INVALID (INT32_MIN) marks an invalid sample, as NaN does in pde_real.
  *
- * Memory: nothing is allocated. Functions that need scratch memory have a workspace
- * query; the caller provides at least that many bytes, aligned to PDE_ALIGN.
+ * Memory: nothing is allocated. Functions that need scratch memory take
+ * `void *work, size_t work_bytes` and have a query, pde_grid_<what>_workspace_size, that
+ * returns the bytes needed (0 when its arguments are invalid or there is nothing to do);
+ * the caller provides at least that many bytes, aligned to PDE_ALIGN, owns them, and may
+ * reuse them as soon as the call returns (no function keeps a pointer into them, except
+ * the multigrid hierarchy, which lives in its workspace until the caller reuses it).
  */
 #ifndef PDECORE_GRID_H
 #define PDECORE_GRID_H
@@ -139,7 +143,7 @@ size_t pde_grid_smooth_workspace_size(int width);
  * PDE_ENOSPC (workspace too small); PDE_EDOM (a sample the update reads is not finite:
  * checked before anything is written). steps = 0 or no UNKNOWN sample: nothing changes. */
 int pde_grid_smooth(const pde_grid *g, int op, pde_real omega, int steps,
-                    void *ws, size_t ws_bytes);
+                    void *work, size_t work_bytes);
 
 /* Workspace bytes for pde_grid_smooth_fx. */
 size_t pde_grid_smooth_fx_workspace_size(int width);
@@ -158,7 +162,7 @@ size_t pde_grid_smooth_fx_workspace_size(int width);
  * M * 2^-24 per step (0.4 LSB at M = 100): add that. PDE_GRID_FX_INVALID among the samples read:
  * PDE_EDOM. Returns as pde_grid_smooth. */
 int pde_grid_smooth_fx(const pde_grid_fx *g, int op, int32_t omega_q16, int steps,
-                       void *ws, size_t ws_bytes);
+                       void *work, size_t work_bytes);
 
 /* ---- inpainting ---------------------------------------------------------------------------
  *
@@ -224,24 +228,24 @@ enum pde_grid_flags {
     PDE_GRID_INPAINT_USE_GUESS = 4
 };
 
+/* The solver's parameters. A zero field means its default; a NULL pointer means every
+ * default (the biharmonic). Start from `pde_grid_inpaint_params p = {0};` and set what
+ * differs. */
 typedef struct pde_grid_inpaint_params {
-    int op;             /* enum pde_grid_op */
-    pde_real tol;       /* relative residual to reach, > 0; default 1e-6 (double), 1e-5
+    int op;             /* enum pde_grid_op; 0: PDE_GRID_BIHARMONIC */
+    pde_real tol;       /* relative residual to reach, > 0; 0: 1e-6 (double), 1e-5
                          * (float: about 64 FLT_EPSILON |u| / |b| is the rounding floor) */
-    int max_cycles;     /* V-cycles allowed, >= 1; default 40 */
+    int max_cycles;     /* V-cycles allowed, >= 1; 0: 40 */
     int sweeps;         /* Gauss-Seidel sweeps before and after each coarse correction,
-                         * 1..8; default 1 (harmonic), 2 (biharmonic) */
-    int cycle;          /* coarse cycles per level: 1 = V-cycle, 2 = W-cycle; default
+                         * 1..8; 0: 1 (harmonic), 2 (biharmonic) */
+    int cycle;          /* coarse cycles per level: 1 = V-cycle, 2 = W-cycle; 0:
                          * 1 (harmonic), 2 (biharmonic: the V-cycle's rate degrades with
                          * depth next to boundaries off the coarse grid, the W-cycle's
                          * does not; docs/pdecore-grid.md) */
-    int accel;          /* enum pde_grid_accel */
-    int transfer;       /* enum pde_grid_transfer */
-    unsigned flags;     /* enum pde_grid_flags, or-ed */
+    int accel;          /* enum pde_grid_accel; 0: PDE_GRID_PCG */
+    int transfer;       /* enum pde_grid_transfer; 0: PDE_GRID_TRANSFER_AUTO */
+    unsigned flags;     /* enum pde_grid_flags, or-ed; 0: none */
 } pde_grid_inpaint_params;
-
-/* Fills p with the defaults for op. */
-void pde_grid_inpaint_defaults(pde_grid_inpaint_params *p, int op);
 
 /* Why a call was refused (pde_grid_report.why). */
 enum pde_grid_why {
@@ -269,34 +273,34 @@ typedef struct pde_grid_report {
     int cycles;             /* V-cycles done */
     pde_real rel_residual;  /* at the end */
     pde_real rate;          /* geometric mean of the residual reduction per cycle */
-    size_t ws_used;         /* workspace bytes the hierarchy took (<= the query's bound) */
+    size_t work_used;         /* workspace bytes the hierarchy took (<= the query's bound) */
 } pde_grid_report;
 
-/* Workspace bytes for pde_grid_inpaint on this grid and these parameters (it scans the
- * labels, and the data for non-finite known samples, in O(width * height)). *bytes = 0
- * when there is nothing to solve. The size is a worst-case bound: about
+/* Workspace bytes for pde_grid_inpaint on this grid and these parameters (p NULL: the
+ * defaults; it scans the labels, and the data for non-finite known samples, in
+ * O(width * height)). 0 when there is nothing to solve, and when pde_grid_inpaint would
+ * refuse the arguments (it then returns why: PDE_EINVAL, PDE_EDOM for REFUSE_NONFINITE,
+ * PDE_ERANGE). The size is a worst-case bound: about
  * (6 + 1/3) sizeof(pde_real) + 2 bytes per sample of the unknowns' bounding box padded
  * by 6, 8 bytes per unknown, and room for every coarse row to be stored in full (about
  * 130 sizeof(pde_real) per unknown / 4 at level 1 for the biharmonic). The hierarchy
- * usually stores far fewer rows: rep->ws_used says how much was taken (a 193k-unknown
- * lid: 19 MB of a 72 MB bound in double). Returns 0, PDE_EINVAL, PDE_EDOM
- * (REFUSE_NONFINITE), PDE_ERANGE. */
-int pde_grid_inpaint_workspace_size(const pde_grid *g, const pde_grid_inpaint_params *p,
-                                    size_t *bytes);
+ * usually stores far fewer rows: rep->work_used says how much was taken (a 193k-unknown
+ * lid: 19 MB of a 72 MB bound in double). */
+size_t pde_grid_inpaint_workspace_size(const pde_grid *g, const pde_grid_inpaint_params *p);
 
 /* Fills the UNKNOWN samples of g (and the non-finite KNOWN ones, unless refused) with the
- * solution. rep may be NULL. The labels and the solution are shared by nothing: to fill
+ * solution. p NULL: the defaults. rep may be NULL. The labels and the solution are shared by nothing: to fill
  * X, Y and Z, call it once per channel (data = xyz + c, step = 3). Returns:
  *   0              solved to p->tol (also when there is no unknown: nothing written)
  *   PDE_ECONV      not within tol after max_cycles: the last iterate IS written, and
  *                  rep->rel_residual says how far it got
  *   PDE_EINVAL, PDE_ESINGULAR, PDE_EUNSUP, PDE_EDOM, PDE_ERANGE, PDE_ENOSPC: refused,
  *                  nothing written; rep->why and rep->x, y say why and where.
- * ws: PDE_ALIGN-aligned; pde_grid_inpaint_workspace_size bytes always suffice (the same
- * grid and parameters as the query); fewer may, down to rep->ws_used of an earlier call
+ * work: PDE_ALIGN-aligned; pde_grid_inpaint_workspace_size bytes always suffice (the same
+ * grid and parameters as the query); fewer may, down to rep->work_used of an earlier call
  * on the same labels, else PDE_ENOSPC. */
 int pde_grid_inpaint(const pde_grid *g, const pde_grid_inpaint_params *p,
-                     void *ws, size_t ws_bytes, pde_grid_report *rep);
+                     void *work, size_t work_bytes, pde_grid_report *rep);
 
 /* ---- multigrid building blocks ------------------------------------------------------------
  *
@@ -333,22 +337,22 @@ typedef struct pde_grid_level {
 
 /* Workspace bytes for a hierarchy of `type` on these labels (data is not read: there is
  * no promotion). transfer as in pde_grid_inpaint_params. An upper bound: the stored rows
- * are sized for the worst case. Returns 0 (bytes = 0: no unknown), PDE_EINVAL,
- * PDE_ERANGE. */
-int pde_grid_mg_workspace_size(const uint8_t *label, int width, int height, int label_stride,
-                               int op, int type, int transfer, size_t *bytes);
+ * are sized for the worst case. 0 when there is no unknown or the arguments are refused
+ * (pde_grid_mg_init then says why: PDE_EEMPTY, PDE_EINVAL, PDE_ERANGE). */
+size_t pde_grid_mg_workspace_size(const uint8_t *label, int width, int height, int label_stride,
+                                  int op, int type, int transfer);
 
-/* Builds a pde_real hierarchy in ws (coarse operators included); *mg points into ws.
+/* Builds a pde_real hierarchy in work (coarse operators included); *mg points into work.
  * Returns 0, PDE_EINVAL, PDE_EEMPTY (no unknown), PDE_ENOSPC, PDE_ERANGE, PDE_ESINGULAR
  * (a set of unknowns with no known neighbour). */
 int pde_grid_mg_init(const uint8_t *label, int width, int height, int label_stride, int op,
-                     int transfer, void *ws, size_t ws_bytes, pde_grid_mg **mg);
+                     int transfer, void *work, size_t work_bytes, pde_grid_mg **mg);
 
 /* The same as a Q16.16 hierarchy, built in integer arithmetic: coarse rows are stored in
  * units of 2^-U (U = 18 at level 1, then 2 more per level up to 30, biharmonic; 18,
  * harmonic), each rounded once from its exact int64 value. */
 int pde_grid_mg_init_fx(const uint8_t *label, int width, int height, int label_stride, int op,
-                        int transfer, void *ws, size_t ws_bytes, pde_grid_mg **mg);
+                        int transfer, void *work, size_t work_bytes, pde_grid_mg **mg);
 
 int pde_grid_mg_levels(const pde_grid_mg *mg);
 /* Fills *out for 0 <= level < pde_grid_mg_levels. Returns 0 or PDE_EINVAL. */
@@ -359,8 +363,10 @@ int pde_grid_mg_level(const pde_grid_mg *mg, int level, pde_grid_level *out);
  * smooth:   `sweeps` Gauss-Seidel sweeps of A e = f over the level's unknowns, in
  *           row-major order, or its reverse if backward;
  * residual: res = f - A e at the unknowns;
- * restrict: f(level + 1) = s R res(level), e(level + 1) = 0, R = P^T, s = 4 (biharmonic:
- *           the coarse operator is re-discretised, R A P ~ A_coarse / 4) or 1 (harmonic);
+ * restrict: f(level + 1) = R res(level), e(level + 1) = 0, with R = P^T and no scaling
+ *           (the coarse operators are the ones described under inpainting: Galerkin
+ *           products near boundaries, the energy partition's 4^-l-scaled 13-point deep
+ *           inside, both consistent with R = P^T);
  * prolong:  e(level) += P e(level + 1), P the cubic or bilinear interpolation, at the
  *           level's unknowns. */
 int pde_grid_mg_smooth(pde_grid_mg *mg, int level, int sweeps, bool backward);
