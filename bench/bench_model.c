@@ -50,7 +50,7 @@ int main(void)
             pde_model_params p;
             pde_model_params_default(&p);
             if (all) {
-                p.rms_points = 0;
+                p.rms_points = -1; /* all */
             }
             const size_t need = pde_model_workspace_size(&p);
             void *work = malloc(need);

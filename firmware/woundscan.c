@@ -355,11 +355,17 @@ static int cmd_measure(int argc, char **argv)
         if (rc == 0) {
             snprintf(m.report.capture, sizeof m.report.capture, "%s", capture);
             rc = json ? fw_report_write_json(&m.report, stdout) : fw_report_write_text(&m.report, stdout);
-            if (rc == 0 && ply != NULL) rc = fw_write_measure_ply(ply, &s, &m, err, sizeof err);
-            if (rc == 0 && png != NULL) rc = fw_write_overlay_png(png, &s, &m, err, sizeof err);
+            if (rc == 0 && ply != NULL) {
+                rc = fw_write_measure_ply(ply, &s, &m, err, sizeof err);
+            }
+            if (rc == 0 && png != NULL) {
+                rc = fw_write_overlay_png(png, &s, &m, err, sizeof err);
+            }
             if (rc == 0 && rdir != NULL) {
                 rc = write_text_file(rdir, "report.txt", &m.report, false, err, sizeof err);
-                if (rc == 0) rc = write_text_file(rdir, "report.json", &m.report, true, err, sizeof err);
+                if (rc == 0) {
+                    rc = write_text_file(rdir, "report.json", &m.report, true, err, sizeof err);
+                }
             }
             if (rc == 0 && timing) {
                 fprintf(json ? stderr : stdout,

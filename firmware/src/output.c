@@ -67,8 +67,12 @@ static int write_ply(const char *path, int w, int h, const mesh_part *parts, int
         for (int j = 0; j + 1 < h; j++) {
             for (int i = 0; i + 1 < w; i++) {
                 size_t a = (size_t)j * (size_t)w + (size_t)i, b = a + 1, c = a + (size_t)w, d = c + 1;
-                if (ix[a] >= 0 && ix[b] >= 0 && ix[c] >= 0 && face_ok(&parts[p], a, b, c)) nf++;
-                if (ix[b] >= 0 && ix[d] >= 0 && ix[c] >= 0 && face_ok(&parts[p], b, d, c)) nf++;
+                if (ix[a] >= 0 && ix[b] >= 0 && ix[c] >= 0 && face_ok(&parts[p], a, b, c)) {
+                    nf++;
+                }
+                if (ix[b] >= 0 && ix[d] >= 0 && ix[c] >= 0 && face_ok(&parts[p], b, d, c)) {
+                    nf++;
+                }
             }
         }
     }
@@ -202,7 +206,9 @@ int fw_write_overlay_png(const char *path, const fw_scan *s, const fw_measuremen
     }
     uint16_t maxv = 1;
     for (size_t k = 0; s->white != NULL && k < n; k++) {
-        if (s->white[k] > maxv) maxv = s->white[k];
+        if (s->white[k] > maxv) {
+            maxv = s->white[k];
+        }
     }
     double maxdepth = m->report.m.max_depth_mm > 0.1 ? m->report.m.max_depth_mm : 1.0;
     for (size_t k = 0; k < n; k++) {

@@ -189,14 +189,13 @@ int pde_bw_condition(pde_real alpha, int conditions, pde_real s, pde_real t, pde
     if (err) {
         return err;
     }
-    pde_real m[16], rowscale[4], work[32];
-    int iwork[4];
+    pde_real m[16], rowscale[4], work[40]; /* >= pde_linalg_cond1_workspace_size(4) */
     *cond = pde_inf();
     err = mode_system(alpha, conditions, s, t, m, rowscale);
     if (err) {
         return err;
     }
-    return pde_linalg_cond1(4, m, 4, work, iwork, cond);
+    return pde_linalg_cond1(4, m, 4, work, sizeof work, cond);
 }
 
 int pde_bw_plan_init(pde_bw_plan *plan, pde_real a, int N, int conditions, pde_real s,
@@ -224,21 +223,20 @@ int pde_bw_plan_init(pde_bw_plan *plan, pde_real a, int N, int conditions, pde_r
     p.cond_max = PDE_R(0);
     const pde_real cond_limit = PDE_R(0.01) / PDE_REAL_EPS;
     for (int n = 0; n <= N + 1; n++) {
-        pde_real m[16], rowscale[4], inv[16], work[32];
-        int iwork[4];
+        pde_real m[16], rowscale[4], inv[16], work[40];
         err = mode_system(a * (pde_real)n, conditions, s, t, m, rowscale);
         if (err) {
             return err;
         }
         pde_real cond;
-        err = pde_linalg_cond1(4, m, 4, work, iwork, &cond);
+        err = pde_linalg_cond1(4, m, 4, work, sizeof work, &cond);
         if (err == PDE_ESINGULAR || (err == 0 && !(cond <= cond_limit))) {
             return PDE_ESINGULAR;
         }
         if (err) {
             return err;
         }
-        err = pde_linalg_inverse(4, m, 4, inv, 4, work, iwork);
+        err = pde_linalg_inverse(4, m, 4, inv, 4, work, sizeof work);
         if (err) {
             return err;
         }

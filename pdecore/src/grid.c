@@ -409,6 +409,14 @@ static int solve(pde_grid_mg *mg, const pde_grid_inpaint_params *p, pde_real bno
 
 /* ---- inpainting ------------------------------------------------------------------------------ */
 
+void pde_grid_inpaint_defaults(pde_grid_inpaint_params *p, int op)
+{
+    if (p != NULL) {
+        pde_memset(p, 0, sizeof(*p));
+        p->op = op;
+    }
+}
+
 /* The parameters in force: p's fields, each zero one (and all of them when p is NULL)
  * replaced by its default. */
 static void params_resolve(const pde_grid_inpaint_params *p, pde_grid_inpaint_params *out)

@@ -121,13 +121,27 @@ int pde_linalg_lu_solve(int n, const pde_real *lu, int lda, const int *piv,
     return 0;
 }
 
-int pde_linalg_inverse(int n, const pde_real *a, int lda, pde_real *inv, int ldi,
-                       pde_real *work, int *iwork)
+size_t pde_linalg_inverse_workspace_size(int n)
 {
-    if (a == NULL || inv == NULL || work == NULL || iwork == NULL || !sizes_ok(n, lda) ||
-        ldi < n) {
+    if (n < 1 || n > 46340) {
+        return 0;
+    }
+    return pde_align_up((size_t)n * (size_t)n * sizeof(pde_real)) +
+           pde_align_up((size_t)n * sizeof(int));
+}
+
+int pde_linalg_inverse(int n, const pde_real *a, int lda, pde_real *inv, int ldi,
+                       void *work_, size_t work_bytes)
+{
+    if (a == NULL || inv == NULL || !sizes_ok(n, lda) || ldi < n) {
         return PDE_EINVAL;
     }
+    if (work_ == NULL || work_bytes < pde_linalg_inverse_workspace_size(n)) {
+        return PDE_ENOSPC;
+    }
+    pde_real *work = (pde_real *)work_;
+    int *iwork = (int *)((unsigned char *)work_ +
+                         pde_align_up((size_t)n * (size_t)n * sizeof(pde_real)));
     for (int i = 0; i < n; i++) {
         for (int j = 0; j < n; j++) {
             work[i * n + j] = a[i * lda + j];
@@ -161,18 +175,29 @@ pde_real pde_linalg_norm1(int m, int n, const pde_real *a, int lda)
     return best;
 }
 
-int pde_linalg_cond1(int n, const pde_real *a, int lda, pde_real *work, int *iwork,
+size_t pde_linalg_cond1_workspace_size(int n)
+{
+    size_t w = pde_linalg_inverse_workspace_size(n);
+    return w == 0 ? 0 : pde_align_up((size_t)n * (size_t)n * sizeof(pde_real)) + w;
+}
+
+int pde_linalg_cond1(int n, const pde_real *a, int lda, void *work, size_t work_bytes,
                      pde_real *cond)
 {
     if (cond == NULL) {
         return PDE_EINVAL;
     }
     *cond = pde_inf();
-    if (work == NULL) {
+    if (a == NULL || !sizes_ok(n, lda)) {
         return PDE_EINVAL;
     }
-    pde_real *inv = work + (size_t)n * (size_t)(n > 0 ? n : 0);
-    int err = pde_linalg_inverse(n, a, lda, inv, n, work, iwork);
+    if (work == NULL || work_bytes < pde_linalg_cond1_workspace_size(n)) {
+        return PDE_ENOSPC;
+    }
+    const size_t inv_bytes = pde_align_up((size_t)n * (size_t)n * sizeof(pde_real));
+    pde_real *inv = (pde_real *)work;
+    int err = pde_linalg_inverse(n, a, lda, inv, n, (unsigned char *)work + inv_bytes,
+                                 work_bytes - inv_bytes);
     if (err) {
         return err;
     }

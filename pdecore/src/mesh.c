@@ -236,9 +236,9 @@ size_t pde_mesh_smooth_workspace_size(int nverts)
 }
 
 int pde_mesh_smooth(const pde_mesh_graph *g, const uint8_t *label, pde_real *u,
-                    int order, int steps, pde_real weight, void *ws, size_t ws_size)
+                    int order, int steps, pde_real weight, void *work, size_t work_bytes)
 {
-    if (!graph_ok(g) || u == NULL || ws == NULL || steps < 0 || (order != 1 && order != 2)) {
+    if (!graph_ok(g) || u == NULL || work == NULL || steps < 0 || (order != 1 && order != 2)) {
         return PDE_EINVAL;
     }
     pde_real wmax = order == 1 ? PDE_R(1) : PDE_R(0.5);
@@ -246,7 +246,7 @@ int pde_mesh_smooth(const pde_mesh_graph *g, const uint8_t *label, pde_real *u,
         return PDE_EINVAL;
     }
     int n = g->nverts;
-    if (ws_size < pde_mesh_smooth_workspace_size(n)) {
+    if (work_bytes < pde_mesh_smooth_workspace_size(n)) {
         return PDE_ENOSPC;
     }
     for (int i = 0; i < n; i++) {
@@ -256,7 +256,7 @@ int pde_mesh_smooth(const pde_mesh_graph *g, const uint8_t *label, pde_real *u,
     }
     size_t vb = pde_align_up((size_t)n * sizeof(pde_real));
     size_t ib = pde_align_up((size_t)n * sizeof(int32_t));
-    uint8_t *base = (uint8_t *)ws;
+    uint8_t *base = (uint8_t *)work;
     pde_real *lu = (pde_real *)(void *)base;
     pde_real *wc = (pde_real *)(void *)(base + vb);     /* per entry of f */
     int32_t *f = (int32_t *)(void *)(base + 2u * vb);
@@ -359,20 +359,20 @@ static pde_real acc_sqrt(acc_t x)
 }
 
 int pde_mesh_fill(const pde_mesh_graph *g, const uint8_t *label, pde_real *u, int order,
-                  pde_real tol, int max_iter, void *ws, size_t ws_size,
+                  pde_real tol, int max_iter, void *work, size_t work_bytes,
                   pde_mesh_fill_info *info)
 {
-    if (!graph_ok(g) || label == NULL || u == NULL || ws == NULL ||
+    if (!graph_ok(g) || label == NULL || u == NULL || work == NULL ||
         (order != 1 && order != 2) || !(tol > PDE_R(0)) || max_iter < 1) {
         return PDE_EINVAL;
     }
     int n = g->nverts;
-    if (ws_size < pde_mesh_fill_workspace_size(n)) {
+    if (work_bytes < pde_mesh_fill_workspace_size(n)) {
         return PDE_ENOSPC;
     }
     size_t vb = pde_align_up((size_t)n * sizeof(pde_real));
     size_t ib = pde_align_up((size_t)n * sizeof(int32_t));
-    uint8_t *base = (uint8_t *)ws;
+    uint8_t *base = (uint8_t *)work;
     fill_ws w;
     w.r = (pde_real *)(void *)base;
     w.p = (pde_real *)(void *)(base + vb);
@@ -562,11 +562,24 @@ size_t pde_mesh_terrain_workspace_size(int n)
 int pde_mesh_terrain(const pde_real *x, const pde_real *y, const pde_real *z, int stride,
                      int n, const pde_mesh_terrain_params *params, pde_real *z_out,
                      int32_t *tri, int32_t *adj, int cap, pde_mesh_delaunay_info *info,
-                     void *ws, size_t ws_size)
+                     void *work, size_t work_bytes)
 {
-    if (x == NULL || y == NULL || z == NULL || params == NULL || z_out == NULL ||
-        tri == NULL || adj == NULL || ws == NULL || stride < 1 || n < 1 ||
-        n > PDE_MESH_MAX_POINTS || params->steps < 0 ||
+    pde_mesh_terrain_params pr = {0};
+    if (params != NULL) {
+        pr = *params;
+    }
+    if (pr.steps == 0) {
+        pr.steps = 12;
+    } else if (pr.steps < 0) {
+        pr.steps = 0;
+    }
+    if (pr.weight == PDE_R(0)) {
+        pr.weight = PDE_R(0.5);
+    }
+    params = &pr;
+    if (x == NULL || y == NULL || z == NULL || z_out == NULL ||
+        tri == NULL || adj == NULL || work == NULL || stride < 1 || n < 1 ||
+        n > PDE_MESH_MAX_POINTS ||
         !(params->weight > PDE_R(0) && params->weight <= PDE_R(0.5))) {
         return PDE_EINVAL;
     }
@@ -574,7 +587,7 @@ int pde_mesh_terrain(const pde_real *x, const pde_real *y, const pde_real *z, in
     if (!terrain_make_layout(n, &l)) {
         return PDE_EINVAL;
     }
-    if (ws_size < l.total || cap < pde_mesh_delaunay_capacity(n)) {
+    if (work_bytes < l.total || cap < pde_mesh_delaunay_capacity(n)) {
         return PDE_ENOSPC;
     }
     for (int i = 0; i < n; i++) {
@@ -582,14 +595,14 @@ int pde_mesh_terrain(const pde_real *x, const pde_real *y, const pde_real *z, in
             return PDE_EDOM;
         }
     }
-    uint8_t *base = (uint8_t *)ws;
+    uint8_t *base = (uint8_t *)work;
     int32_t *vmap = (int32_t *)(void *)(base + l.vmap);
     uint8_t *label = base + l.label;
     pde_real *zv = (pde_real *)(void *)(base + l.zv);
     int32_t *cnt = (int32_t *)(void *)(base + l.cnt);
     pde_mesh_delaunay_info di;
     int err = pde_mesh_delaunay(x, y, stride, n, tri, adj, cap, vmap, base + l.stage,
-                                ws_size - l.stage, &di);
+                                work_bytes - l.stage, &di);
     if (info != NULL && (err == 0 || err == PDE_EDEGEN)) {
         *info = di;
     }

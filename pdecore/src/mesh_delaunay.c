@@ -587,9 +587,9 @@ static void start_triangle(dt *d, int p0, int p1, int p2)
 
 int pde_mesh_delaunay(const pde_real *x, const pde_real *y, int stride, int n,
                       int32_t *tri, int32_t *adj, int cap, int32_t *vmap,
-                      void *ws, size_t ws_size, pde_mesh_delaunay_info *info)
+                      void *work, size_t work_bytes, pde_mesh_delaunay_info *info)
 {
-    if (x == NULL || y == NULL || tri == NULL || adj == NULL || ws == NULL || stride < 1 ||
+    if (x == NULL || y == NULL || tri == NULL || adj == NULL || work == NULL || stride < 1 ||
         n < 1 || n > PDE_MESH_MAX_POINTS) {
         return PDE_EINVAL;
     }
@@ -597,10 +597,10 @@ int pde_mesh_delaunay(const pde_real *x, const pde_real *y, int stride, int n,
     if (!make_layout(n, &l)) {
         return PDE_EINVAL;
     }
-    if (cap < tri_capacity(n) || ws_size < l.total) {
+    if (cap < tri_capacity(n) || work_bytes < l.total) {
         return PDE_ENOSPC;
     }
-    uint8_t *base = (uint8_t *)ws;
+    uint8_t *base = (uint8_t *)work;
     int32_t *xy = (int32_t *)(void *)(base + l.xy);
     int32_t *order = (int32_t *)(void *)(base + l.order);
     snap s;

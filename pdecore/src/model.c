@@ -460,7 +460,9 @@ typedef struct fitctx {
     pde_real *G, *Am, *Ap;  /* normal equations */
     int ldg, ldm;           /* their leading dimensions (the last accumulate's N) */
     pde_real *X;            /* solutions, (nmax+1) x MAXCOL x 3 */
-    pde_real *B, *rhs, *cw; /* LU matrix, right-hand sides, cond work */
+    pde_real *B, *rhs;      /* LU matrix, right-hand sides */
+    void *cw;               /* pde_linalg_cond1's workspace, cw_bytes */
+    size_t cw_bytes;
     int *piv;
     pde_real *prof_t;       /* profile table storage */
     pde_real *S;            /* gathered samples, fit_points x SW */
@@ -736,7 +738,7 @@ static int solve_block(fitctx *cx, int N, bool full, int c0, int c1, pde_real *c
         }
     }
     if (cond != NULL) {
-        int err = pde_linalg_cond1(nc, cx->B, nc, cx->cw, cx->piv, cond);
+        int err = pde_linalg_cond1(nc, cx->B, nc, cx->cw, cx->cw_bytes, cond);
         if (err) {
             return err;
         }
@@ -1227,29 +1229,86 @@ static int margin_rays(const pde_real *m, int K, const frame *f, const pde_real 
 
 void pde_model_params_default(pde_model_params *p)
 {
-    if (p == NULL) {
-        return;
+    if (p != NULL) {
+        pde_memset(p, 0, sizeof *p);
     }
-    pde_memset(p, 0, sizeof *p);
-    p->n_min = 2;
-    p->n_max = 10;
-    p->a = PDE_R(0.25);
-    p->s = PDE_R(1.0 / 3.0);
-    p->t = PDE_R(2.0 / 3.0);
-    p->radial = PDE_R(-1);
-    p->rms_rel = PDE_R(0.05);
-    p->rms_abs_mm = PDE_R(0.01);
-    p->margin_tol_mm = PDE_R(0.05);
-    p->fit_points = 2048;
-    p->rms_points = 4096;
-    p->centre = PDE_MODEL_CENTRE_AREA;
-    p->margin_samples = 256;
-    p->density_g_cm3 = PDE_R(1.05);
-    p->solid_nu = 8;
-    p->solid_nv = 32;
-    p->solid_nw = 4;
-    p->quad_nq = 16;
-    p->quad_nv = 0;
+}
+
+/* The parameters in force, in the internal form: each zero field of in (every field when
+ * in is NULL) replaced by its default, and the "off" / "all" / "chosen" encodings of the
+ * header turned into radial = -1 (chosen), rms_abs_mm = 0 (off), rms_points = 0 (all),
+ * solid_nu = 0 (skipped). Returns 0 or PDE_EINVAL (a fixed radial k below 0). */
+static int params_resolve(const pde_model_params *in, pde_model_params *p)
+{
+    if (in != NULL) {
+        *p = *in;
+    } else {
+        pde_memset(p, 0, sizeof *p);
+    }
+    if (p->n_min == 0) {
+        p->n_min = 2;
+    }
+    if (p->n_max == 0) {
+        p->n_max = p->n_min > 10 ? p->n_min : 10;
+    }
+    if (p->a == PDE_R(0)) {
+        p->a = PDE_R(0.25);
+    }
+    if (p->s == PDE_R(0)) {
+        p->s = PDE_R(1.0 / 3.0);
+    }
+    if (p->t == PDE_R(0)) {
+        p->t = PDE_R(2.0 / 3.0);
+    }
+    if (p->radial_fixed) {
+        if (p->radial < PDE_R(0)) {
+            return PDE_EINVAL;
+        }
+    } else {
+        p->radial = PDE_R(-1);
+    }
+    if (p->rms_rel == PDE_R(0)) {
+        p->rms_rel = PDE_R(0.05);
+    }
+    if (p->rms_abs_mm == PDE_R(0)) {
+        p->rms_abs_mm = PDE_R(0.01);
+    } else if (p->rms_abs_mm < PDE_R(0)) {
+        p->rms_abs_mm = PDE_R(0);
+    }
+    if (p->margin_tol_mm == PDE_R(0)) {
+        p->margin_tol_mm = PDE_R(0.05);
+    }
+    if (p->fit_points == 0) {
+        p->fit_points = 2048;
+    }
+    if (p->rms_points == 0) {
+        p->rms_points = 4096;
+    } else if (p->rms_points < 0) {
+        p->rms_points = 0;
+    }
+    if (p->margin_samples == 0) {
+        p->margin_samples = 256;
+    }
+    if (p->density_g_cm3 == PDE_R(0)) {
+        p->density_g_cm3 = PDE_R(1.05);
+    }
+    if (p->solid_nu < 0) {
+        p->solid_nu = 0;
+    } else {
+        if (p->solid_nu == 0) {
+            p->solid_nu = 8;
+        }
+        if (p->solid_nv == 0) {
+            p->solid_nv = 32;
+        }
+        if (p->solid_nw == 0) {
+            p->solid_nw = 4;
+        }
+    }
+    if (p->quad_nq == 0) {
+        p->quad_nq = 16;
+    }
+    return 0;
 }
 
 static int params_check(const pde_model_params *p)
@@ -1325,7 +1384,8 @@ static size_t fit_layout(const pde_model_params *p, void *base, fitctx *cx)
     cx->X = take_r(&c, (size_t)(nmax + 1) * MAXCOL * 3u);
     cx->B = take_r(&c, (size_t)nc * (size_t)nc);
     cx->rhs = take_r(&c, (size_t)nc * 3u);
-    cx->cw = take_r(&c, 2u * (size_t)nc * (size_t)nc);
+    cx->cw_bytes = pde_linalg_cond1_workspace_size(nc);
+    cx->cw = take(&c, cx->cw_bytes);
     cx->piv = (int *)take(&c, (size_t)nc * sizeof(int));
     /* the profile table of the fit and the RMS check's workspace are used in turn, and
      * the gathered samples are dead when the solid map runs: each pair shares memory */
@@ -1347,14 +1407,11 @@ static size_t fit_layout(const pde_model_params *p, void *base, fitctx *cx)
     return c.off;
 }
 
-size_t pde_model_workspace_size(const pde_model_params *p)
+size_t pde_model_workspace_size(const pde_model_params *params)
 {
     pde_model_params d;
-    if (p == NULL) {
-        pde_model_params_default(&d);
-        p = &d;
-    }
-    if (params_check(p)) {
+    const pde_model_params *p = &d;
+    if (params_resolve(params, &d) || params_check(p)) {
         return 0;
     }
     fitctx cx;
@@ -1735,18 +1792,18 @@ static int deepest_centre(const pde_model_cloud *cl, const frame *f, centre_acc 
 }
 
 int pde_model_fit(const pde_real *margin, int K, const pde_model_cloud *bed,
-                  const pde_model_cloud *lid, const pde_model_params *p, void *work,
+                  const pde_model_cloud *lid, const pde_model_params *params, void *work,
                   size_t work_bytes, pde_model *model)
 {
-    pde_model_params defaults;
-    if (p == NULL) {
-        pde_model_params_default(&defaults);
-        p = &defaults;
-    }
+    pde_model_params resolved;
+    const pde_model_params *p = &resolved;
     if (margin == NULL || model == NULL || K < 3) {
         return PDE_EINVAL;
     }
-    int err = params_check(p);
+    int err = params_resolve(params, &resolved);
+    if (!err) {
+        err = params_check(p);
+    }
     if (err) {
         return err;
     }

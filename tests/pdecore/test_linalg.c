@@ -63,11 +63,15 @@ static void test_singular_matrix_is_reported(void **state)
     pde_real a[9] = {1, 2, 3, 2, 4, 6, 1, 0, 1};   /* row 2 = 2 * row 1 */
     int piv[3];
     assert_int_equal(pde_linalg_lu(3, a, 3, piv), PDE_ESINGULAR);
-    pde_real z[4] = {0, 0, 0, 0}, inv[4], w[8];
-    int iw[2];
-    assert_int_equal(pde_linalg_inverse(2, z, 2, inv, 2, w, iw), PDE_ESINGULAR);
+    pde_real z[4] = {0, 0, 0, 0}, inv[4], w[12];
+    assert_true(pde_linalg_inverse_workspace_size(2) <= sizeof w);
+    assert_true(pde_linalg_cond1_workspace_size(2) <= sizeof w);
+    assert_int_equal(pde_linalg_inverse_workspace_size(0), 0);
+    assert_int_equal(pde_linalg_cond1_workspace_size(-1), 0);
+    assert_int_equal(pde_linalg_inverse(2, z, 2, inv, 2, w, sizeof w), PDE_ESINGULAR);
+    assert_int_equal(pde_linalg_inverse(2, z, 2, inv, 2, w, 8), PDE_ENOSPC);
     pde_real c = 0;
-    assert_int_equal(pde_linalg_cond1(2, z, 2, w, iw, &c), PDE_ESINGULAR);
+    assert_int_equal(pde_linalg_cond1(2, z, 2, w, sizeof w, &c), PDE_ESINGULAR);
     assert_true(c > 1e30);
     pde_real nanm[4] = {1, 0, 0, 0};
     nanm[3] = (pde_real)NAN;
@@ -80,12 +84,12 @@ static void test_inverse_times_matrix_is_identity(void **state)
 {
     uint32_t seed = 5;
     enum { n = 6 };
-    pde_real a[n * n], inv[n * n], w[n * n];
-    int iw[n];
+    pde_real a[n * n], inv[n * n], w[n * n + n];
     for (int i = 0; i < n * n; i++) {
         a[i] = (pde_real)(2.0 * lcg(&seed) - 1.0 + (i % (n + 1) == 0 ? 3.0 : 0.0));
     }
-    assert_ok(pde_linalg_inverse(n, a, n, inv, n, w, iw));
+    assert_true(pde_linalg_inverse_workspace_size(n) <= sizeof w);
+    assert_ok(pde_linalg_inverse(n, a, n, inv, n, w, sizeof w));
     for (int i = 0; i < n; i++) {
         for (int j = 0; j < n; j++) {
             double s = 0;
@@ -100,15 +104,14 @@ static void test_inverse_times_matrix_is_identity(void **state)
 static void test_cond1_of_scaled_permutation_is_ratio_of_scales(void **state)
 {
     /* A = P D: ||A||_1 = max d, ||A^-1||_1 = 1 / min d */
-    pde_real a[16] = {0}, w[32];
-    int iw[4];
+    pde_real a[16] = {0}, w[40];
     const double d[4] = {2.0, 0.5, 1e-3, 7.0};
     const int perm[4] = {2, 0, 3, 1};
     for (int i = 0; i < 4; i++) {
         a[perm[i] * 4 + i] = (pde_real)d[i];
     }
     pde_real c;
-    assert_ok(pde_linalg_cond1(4, a, 4, w, iw, &c));
+    assert_ok(pde_linalg_cond1(4, a, 4, w, sizeof w, &c));
     assert_rel(c, 7.0 / 1e-3, 1e3 * EPS, 0);
     assert_near(pde_linalg_norm1(4, 4, a, 4), 7.0, 0);
 }

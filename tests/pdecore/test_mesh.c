@@ -1134,10 +1134,18 @@ static void test_umbrella_on_the_grid_graph_is_the_papers_masks(void **state)
     for (int i = 0; i < W * W; i++) {
         int xx = i % W, yy = i / W;
         start[i] = e;
-        if (yy > 0) nbr[e++] = i - W;
-        if (xx > 0) nbr[e++] = i - 1;
-        if (xx < W - 1) nbr[e++] = i + 1;
-        if (yy < W - 1) nbr[e++] = i + W;
+        if (yy > 0) {
+            nbr[e++] = i - W;
+        }
+        if (xx > 0) {
+            nbr[e++] = i - 1;
+        }
+        if (xx < W - 1) {
+            nbr[e++] = i + 1;
+        }
+        if (yy < W - 1) {
+            nbr[e++] = i + W;
+        }
     }
     start[W * W] = e;
     pde_mesh_graph g = { W * W, start, nbr };
@@ -1732,6 +1740,15 @@ static void test_terrain_example_smooths_noise_and_keeps_the_shape(void **state)
     pde_mesh_terrain_params p = { 12, PDE_R(0.5), true };
     pde_mesh_delaunay_info info;
     assert_ok(pde_mesh_terrain(xyz, xyz + 1, xyz + 2, 3, n, &p, zo, tri, adj, cap, &info, ws, wsz));
+    {
+        /* zero fields are the defaults (12 steps of weight 0.5) */
+        pde_mesh_terrain_params p0 = {.fix_hull = true};
+        pde_real *z0 = malloc((size_t)n * sizeof(pde_real));
+        assert_non_null(z0);
+        assert_ok(pde_mesh_terrain(xyz, xyz + 1, xyz + 2, 3, n, &p0, z0, tri, adj, cap, &info, ws, wsz));
+        assert_memory_equal(z0, zo, (size_t)n * sizeof(pde_real));
+        free(z0);
+    }
     gcheck(&gz, "z_out");
     gcheck(&gt, "tri");
     gcheck(&ga, "adj");

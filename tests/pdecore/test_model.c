@@ -333,8 +333,11 @@ static void test_mode_choice_takes_the_smallest_n_meeting_the_rule(void **state)
 {
     (void)state;
     scene *sc = render(&WAVY, 0);
-    pde_model_params p;
-    pde_model_params_default(&p);
+    /* the documented defaults, spelled out (the rule below reads them) */
+    const pde_model_params spelled = {.n_min = 2, .n_max = 10, .rms_rel = (pde_real)0.05,
+                                      .rms_abs_mm = (pde_real)0.01,
+                                      .margin_tol_mm = (pde_real)0.05};
+    pde_model_params p = spelled;
     assert_ok(fit(sc, &p, &g_model));
     report("wavy bowl", sc, &g_model);
     check_figures(sc, &g_model, 0.01, 0.02, 0.03);
@@ -357,11 +360,11 @@ static void test_mode_choice_takes_the_smallest_n_meeting_the_rule(void **state)
     /* a three-lobed margin needs more than an ellipse's one mode: 2 and 4 at least */
     assert_true(N >= 4);
     /* without the absolute floor, the rule chases the last 5% */
-    p.rms_abs_mm = 0;
+    p.rms_abs_mm = -1;
     assert_ok(fit(sc, &p, &g_model2));
     assert_true(g_model2.N >= N);
     assert_true(g_model2.fit_rms_mm[g_model2.N] <= 1.05 * best + 1e-9);
-    pde_model_params_default(&p);
+    p = spelled;
     /* loose tolerances: the smallest N there is */
     p.rms_abs_mm = 1;
     p.margin_tol_mm = 10;
@@ -632,8 +635,22 @@ static void test_bad_inputs_get_their_codes(void **state)
     }
     assert_int_equal(pde_model_fit(mg, MARGIN_K, &b2, &lid, NULL, g_work, need, m), PDE_EDOM);
     /* parameters */
+    /* zero fields and NULL are the documented defaults */
+    const pde_model_params spelled = {
+        .n_min = 2, .n_max = 10, .a = (pde_real)0.25, .s = (pde_real)(1.0 / 3.0),
+        .t = (pde_real)(2.0 / 3.0), .rms_rel = (pde_real)0.05, .rms_abs_mm = (pde_real)0.01,
+        .margin_tol_mm = (pde_real)0.05, .fit_points = 2048, .rms_points = 4096,
+        .centre = PDE_MODEL_CENTRE_AREA, .margin_samples = 256, .density_g_cm3 = (pde_real)1.05,
+        .solid_nu = 8, .solid_nv = 32, .solid_nw = 4, .quad_nq = 16};
+    const pde_model_params zero = {0};
+    assert_true(pde_model_workspace_size(&spelled) > 0);
+    assert_int_equal(pde_model_workspace_size(NULL), pde_model_workspace_size(&spelled));
+    assert_int_equal(pde_model_workspace_size(&zero), pde_model_workspace_size(&spelled));
+    pde_model_params more = {.fit_points = 4096};
+    assert_true(pde_model_workspace_size(&more) > pde_model_workspace_size(&zero));
     pde_model_params p;
     pde_model_params_default(&p);
+    assert_memory_equal(&p, &zero, sizeof p);
     p.n_max = 17;
     assert_int_equal(pde_model_workspace_size(&p), 0);
     assert_int_equal(pde_model_fit(mg, MARGIN_K, &bed, &lid, &p, g_work, need, m), PDE_EINVAL);
@@ -641,10 +658,12 @@ static void test_bad_inputs_get_their_codes(void **state)
     p.a = 2; /* a N = 20 > 10 */
     assert_int_equal(pde_model_fit(mg, MARGIN_K, &bed, &lid, &p, g_work, need, m), PDE_EINVAL);
     pde_model_params_default(&p);
-    p.s = p.t;
+    p.s = (pde_real)0.5;
+    p.t = (pde_real)0.5;
     assert_int_equal(pde_model_fit(mg, MARGIN_K, &bed, &lid, &p, g_work, need, m), PDE_EINVAL);
     pde_model_params_default(&p);
     p.radial = (pde_real)0.5 * (pde_real)-1;
+    p.radial_fixed = true;
     assert_int_equal(pde_model_fit(mg, MARGIN_K, &bed, &lid, &p, g_work, need, m), PDE_EINVAL);
     pde_model_params_default(&p);
     p.density_g_cm3 = (pde_real)NAN;

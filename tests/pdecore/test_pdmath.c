@@ -40,9 +40,13 @@ static void test_sqrt_is_within_ulps_of_libm(void **state)
         double x = pow(10.0, -30.0 + 60.0 * lcg(&s));
         pde_real xr = (pde_real)x;
         double e = err_ulp((double)pde_sqrt(xr), sqrt((double)xr), 0);
-        if (e > worst) worst = e;
+        if (e > worst) {
+            worst = e;
+        }
         e = err_ulp((double)pde_sqrt_soft(xr), sqrt((double)xr), 0);
-        if (e > worst_soft) worst_soft = e;
+        if (e > worst_soft) {
+            worst_soft = e;
+        }
     }
     check("sqrt", worst, 1.0);
     check("sqrt_soft", worst_soft, 1.0);
@@ -61,10 +65,14 @@ static void test_exp_and_log_are_within_ulps_of_libm(void **state)
     for (int i = 0; i < 20000; i++) {
         pde_real x = (pde_real)(-lim + 2.0 * lim * lcg(&s));
         double e = err_ulp((double)pde_exp(x), exp((double)x), 0);
-        if (e > we) we = e;
+        if (e > we) {
+            we = e;
+        }
         pde_real y = (pde_real)pow(10.0, -30.0 + 60.0 * lcg(&s));
         double l = err_ulp((double)pde_log(y), log((double)y), 1.0);
-        if (l > wl) wl = l;
+        if (l > wl) {
+            wl = l;
+        }
     }
     check("exp", we, ULP_TOL);
     check("log", wl, ULP_TOL);
@@ -83,8 +91,12 @@ static void test_sin_cos_are_within_ulps_of_libm(void **state)
         pde_sincos(x, &sr, &cr);
         double e1 = err_ulp((double)sr, sin((double)x), 1.0);
         double e2 = err_ulp((double)cr, cos((double)x), 1.0);
-        if (e1 > w) w = e1;
-        if (e2 > w) w = e2;
+        if (e1 > w) {
+            w = e1;
+        }
+        if (e2 > w) {
+            w = e2;
+        }
     }
     check("sin/cos", w, ULP_TOL);
 }
@@ -97,7 +109,9 @@ static void test_atan2_is_within_ulps_of_libm_in_every_quadrant(void **state)
         pde_real y = (pde_real)(-10.0 + 20.0 * lcg(&s));
         pde_real x = (pde_real)(-10.0 + 20.0 * lcg(&s));
         double e = err_ulp((double)pde_atan2(y, x), atan2((double)y, (double)x), 1.0);
-        if (e > w) w = e;
+        if (e > w) {
+            w = e;
+        }
     }
     check("atan2", w, ULP_TOL);
     assert_near(pde_atan2(PDE_R(0), PDE_R(-1)), M_PI, 4 * EPS);

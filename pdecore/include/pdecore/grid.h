@@ -247,6 +247,9 @@ typedef struct pde_grid_inpaint_params {
     unsigned flags;     /* enum pde_grid_flags, or-ed; 0: none */
 } pde_grid_inpaint_params;
 
+/* Sets *p to {.op = op}: every other field its default (kept for callers that spell it). */
+void pde_grid_inpaint_defaults(pde_grid_inpaint_params *p, int op);
+
 /* Why a call was refused (pde_grid_report.why). */
 enum pde_grid_why {
     PDE_GRID_WHY_NONE = 0,

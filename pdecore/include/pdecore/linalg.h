@@ -39,20 +39,29 @@ int pde_linalg_lu(int n, pde_real *a, int lda, int *piv);
 int pde_linalg_lu_solve(int n, const pde_real *lu, int lda, const int *piv,
                         pde_real *b, int nrhs, int ldb);
 
-/* inv = A^-1 (n x n, leading dimension ldi; may not alias a). work: n*n pde_real,
- * iwork: n ints (both caller scratch). Returns 0, PDE_EINVAL, PDE_EDOM or
- * PDE_ESINGULAR (inv untouched then). */
+/* Bytes of workspace pde_linalg_inverse needs for n x n (n*n pde_real and n ints);
+ * 0 for n out of range. */
+size_t pde_linalg_inverse_workspace_size(int n);
+
+/* inv = A^-1 (n x n, leading dimension ldi; may not alias a). work: caller scratch of
+ * work_bytes >= pde_linalg_inverse_workspace_size(n), PDE_ALIGN-aligned. Returns 0,
+ * PDE_EINVAL, PDE_ENOSPC, PDE_EDOM or PDE_ESINGULAR (inv untouched then). */
 int pde_linalg_inverse(int n, const pde_real *a, int lda, pde_real *inv, int ldi,
-                       pde_real *work, int *iwork);
+                       void *work, size_t work_bytes);
 
 /* The 1-norm (largest column sum of |a_ij|) of an m x n matrix. Returns 0 for bad
  * sizes or NULL. */
 pde_real pde_linalg_norm1(int m, int n, const pde_real *a, int lda);
 
+/* Bytes of workspace pde_linalg_cond1 needs for n x n (2*n*n pde_real and n ints);
+ * 0 for n out of range. */
+size_t pde_linalg_cond1_workspace_size(int n);
+
 /* The 1-norm condition number ||A||_1 ||A^-1||_1, computed exactly through the
- * inverse (fine for small n). work: 2*n*n pde_real, iwork: n ints. *cond is set to
- * +inf and PDE_ESINGULAR returned when A is singular; PDE_EINVAL, PDE_EDOM as above. */
-int pde_linalg_cond1(int n, const pde_real *a, int lda, pde_real *work, int *iwork,
+ * inverse (fine for small n). work: work_bytes >= pde_linalg_cond1_workspace_size(n),
+ * PDE_ALIGN-aligned. *cond is set to +inf and PDE_ESINGULAR returned when A is
+ * singular; PDE_EINVAL, PDE_ENOSPC, PDE_EDOM as above. */
+int pde_linalg_cond1(int n, const pde_real *a, int lda, void *work, size_t work_bytes,
                      pde_real *cond);
 
 /* Gauss-Legendre rule with n points (1 <= n <= PDE_LINALG_GL_MAX) on [lo, hi]:

@@ -108,7 +108,7 @@ int pde_mesh_delaunay_capacity(int n);
  *           vertex of the triangulation, otherwise the index of the point it coincides
  *           with after snapping that was kept as the vertex there (vmap[vmap[i]] ==
  *           vmap[i]; which of the coinciding points is kept follows the insertion order).
- *  ws       workspace of ws_size >= pde_mesh_delaunay_workspace_size(n) bytes,
+ *  work       workspace of work_bytes >= pde_mesh_delaunay_workspace_size(n) bytes,
  *           aligned to PDE_ALIGN; its contents afterwards are unspecified.
  *  info     optional out (NULL to skip).
  *
@@ -123,7 +123,7 @@ int pde_mesh_delaunay_capacity(int n);
  * about 84 bytes per point.
  *
  * Returns 0; PDE_EINVAL for a NULL pointer (other than vmap/info), stride < 1, n
- * outside [1, PDE_MESH_MAX_POINTS]; PDE_ENOSPC when cap or ws_size is too small;
+ * outside [1, PDE_MESH_MAX_POINTS]; PDE_ENOSPC when cap or work_bytes is too small;
  * PDE_EDOM when a coordinate is NaN or infinite; PDE_ERANGE when the bounding box is
  * wider than the largest finite pde_real; PDE_EDEGEN when fewer than 3 distinct points
  * remain or all are collinear (info->dim says which). On these errors tri, adj and
@@ -133,7 +133,7 @@ int pde_mesh_delaunay_capacity(int n);
  * work. */
 int pde_mesh_delaunay(const pde_real *x, const pde_real *y, int stride, int n,
                       int32_t *tri, int32_t *adj, int cap, int32_t *vmap,
-                      void *ws, size_t ws_size, pde_mesh_delaunay_info *info);
+                      void *work, size_t work_bytes, pde_mesh_delaunay_info *info);
 
 /* ---- vertex adjacency of a triangle mesh --------------------------------------------- */
 
@@ -208,12 +208,12 @@ size_t pde_mesh_smooth_workspace_size(int nverts);
  * in [-1, 1]; the order-2 energy sum c_i deg_i u_i^2 never grows (tested). The
  * grid's limit 0.625 is the same bound on a graph with c_i = 1.25 everywhere.
  * Vertices without neighbours do not move. u has nverts
- * entries, updated in place; ws has ws_size >= pde_mesh_smooth_workspace_size(nverts)
+ * entries, updated in place; work has work_bytes >= pde_mesh_smooth_workspace_size(nverts)
  * bytes. Returns 0; PDE_EINVAL for NULL, order not 1 or 2, steps < 0 or a weight out
- * of its range; PDE_ENOSPC for a small ws; PDE_EDOM (u unchanged) when a value is not
+ * of its range; PDE_ENOSPC for a small work; PDE_EDOM (u unchanged) when a value is not
  * finite. */
 int pde_mesh_smooth(const pde_mesh_graph *g, const uint8_t *label, pde_real *u,
-                    int order, int steps, pde_real weight, void *ws, size_t ws_size);
+                    int order, int steps, pde_real weight, void *work, size_t work_bytes);
 
 /* What pde_mesh_fill reports. */
 typedef struct pde_mesh_fill_info {
@@ -246,27 +246,28 @@ size_t pde_mesh_fill_workspace_size(int nverts);
  *            sensible: the float build's residual evaluation has a rounding floor
  *            near 1e-7)
  *  max_iter  iteration limit, >= 1
- *  ws        ws_size >= pde_mesh_fill_workspace_size(g->nverts) bytes
+ *  work        work_bytes >= pde_mesh_fill_workspace_size(g->nverts) bytes
  *  info      optional out
  *
  * Returns 0; PDE_EINVAL for NULL, order not 1 or 2, tol <= 0, max_iter < 1;
- * PDE_ENOSPC for a small ws; PDE_EDOM when a fixed value is not finite; PDE_ESINGULAR
+ * PDE_ENOSPC for a small work; PDE_EDOM when a fixed value is not finite; PDE_ESINGULAR
  * when some free vertex is not connected to any fixed vertex (its value would be
  * undetermined; u unchanged). PDE_ECONV when tol was not reached in max_iter
  * iterations, or earlier when a restart from the true residual failed to halve it (the
  * rounding floor): u then holds the last iterate and info its residual. With no free
  * vertex the call succeeds at once. */
 int pde_mesh_fill(const pde_mesh_graph *g, const uint8_t *label, pde_real *u, int order,
-                  pde_real tol, int max_iter, void *ws, size_t ws_size,
+                  pde_real tol, int max_iter, void *work, size_t work_bytes,
                   pde_mesh_fill_info *info);
 
 /* ---- the paper's terrain example ----------------------------------------------------------- */
 
-/* Parameters of pde_mesh_terrain. */
+/* Parameters of pde_mesh_terrain. A zero field means its default; NULL means every
+ * default. */
 typedef struct pde_mesh_terrain_params {
-    /* biharmonic smoothing steps (pde_mesh_smooth, order 2), >= 0 */
+    /* biharmonic smoothing steps (pde_mesh_smooth, order 2); 0: 12, < 0: none */
     int steps;
-    /* their damping weight, in (0, 0.5] */
+    /* their damping weight, in (0, 0.5]; 0: 0.5 */
     pde_real weight;
     /* true: convex-hull vertices keep their height (the one-sided umbrella at the hull
      * otherwise pulls the rim of the terrain in) */
@@ -283,12 +284,13 @@ size_t pde_mesh_terrain_workspace_size(int n);
  * takes the mean z of the points that snapped onto it, z is smoothed with `steps`
  * biharmonic steps, and z_out[i] (n entries) receives the smoothed height of point i's
  * vertex. tri, adj, cap and info are as for pde_mesh_delaunay (the mesh is returned
- * too). Returns what pde_mesh_delaunay returns, or PDE_EINVAL for bad params, or
+ * too). params NULL: the defaults. Returns what pde_mesh_delaunay returns, or
+ * PDE_EINVAL for bad params, or
  * PDE_EDOM for a non-finite z; on error z_out is untouched. */
 int pde_mesh_terrain(const pde_real *x, const pde_real *y, const pde_real *z, int stride,
                      int n, const pde_mesh_terrain_params *params, pde_real *z_out,
                      int32_t *tri, int32_t *adj, int cap, pde_mesh_delaunay_info *info,
-                     void *ws, size_t ws_size);
+                     void *work, size_t work_bytes);
 
 #ifdef __cplusplus
 }

@@ -56,7 +56,7 @@
  * depth falls linearly to the margin is then a quadratic in u); k = 1 is rho = 1 - u^2,
  * which turns the square-root profile of walls steep at the margin (a half-ellipsoid)
  * into an analytic one. The ring at u = s is 1 - rho(s) of the way in. With
- * params.radial = -1 (the default) k is chosen by a trial fit at N = 6 on every 4th fit
+ * params.radial_fixed false (the default) k is chosen by a trial fit at N = 6 on every 4th fit
  * sample: the k of the smallest axial RMS.
  *
  * Fit. Mode n of the patch is linear in the four curves' mode-n Fourier coefficients
@@ -146,9 +146,9 @@ extern "C" {
 #define PDE_MODEL_TABLE_NODES 129
 
 enum pde_model_centre {
-    PDE_MODEL_CENTRE_VOLUME = 0,
-    PDE_MODEL_CENTRE_DEEPEST = 1,
-    PDE_MODEL_CENTRE_AREA = 2
+    PDE_MODEL_CENTRE_AREA = 0,     /* the default */
+    PDE_MODEL_CENTRE_VOLUME = 1,
+    PDE_MODEL_CENTRE_DEEPEST = 2
 };
 
 /* A set of 3D samples (mm): a list of points, or an organised grid (the camera's pixel
@@ -190,35 +190,36 @@ static inline pde_model_cloud pde_model_cloud_grid(const pde_real *xyz, int widt
     return c;
 }
 
-/* Parameters; pde_model_params_default() gives the defaults quoted. */
+/* Parameters. A zero field means its default (in brackets); a NULL pointer means every
+ * default. Start from `pde_model_params p = {0};` and set what differs. */
 typedef struct pde_model_params {
-    int n_min, n_max;        /* modes tried, 1 <= n_min <= n_max <= 16 (2, 10) */
-    pde_real a;              /* smoothing parameter, > 0, a * n_max <= 10 (0.25: where
+    int n_min, n_max;        /* modes tried, 1 <= n_min <= n_max <= 16 [2, 10] */
+    pde_real a;              /* smoothing parameter, > 0, a * n_max <= 10 [0.25: where
                               * rho'(0) = 0 the fitted map bulges out of the margin by
-                              * under 0.05 um at N = 2, 0.4 um at a = 0.5) */
-    pde_real s, t;           /* interior rings' u, 0 < s < t < 1 (1/3, 2/3) */
-    pde_real radial;         /* k of the radial profile rho(u), 0..1, or -1: chosen
-                              * among 0, 1/2, 1 (-1) */
-    pde_real rms_rel;        /* mode choice: within (1 + rms_rel) of the best (0.05) */
-    pde_real rms_abs_mm;     /* ... or at most this RMS, mm (0.01: a tenth of the
-                              * scanner's noise; 0: off) */
+                              * under 0.05 um at N = 2, 0.4 um at a = 0.5] */
+    pde_real s, t;           /* interior rings' u, 0 < s < t < 1 [1/3, 2/3] */
+    pde_real radial;         /* k of the radial profile rho(u), 0..1, when radial_fixed */
+    bool radial_fixed;       /* [false: k chosen among 0, 1/2, 1 by a trial fit] */
+    pde_real rms_rel;        /* mode choice: within (1 + rms_rel) of the best [0.05] */
+    pde_real rms_abs_mm;     /* ... or at most this RMS, mm [0.01: a tenth of the
+                              * scanner's noise]; < 0: off */
     pde_real margin_tol_mm;  /* ... and the margin's N-mode series within this RMS of
-                              * its samples, mm (0.05) */
+                              * its samples, mm, > 0 [0.05] */
     int fit_points;          /* most bed samples in the fit, evenly spread over the
-                              * valid ones in storage order, 64..2^20 (2048); the
+                              * valid ones in storage order, 64..2^20 [2048]; the
                               * workspace holds them. The lid takes max(1024, 1/4 of it) */
     int rms_points;          /* most bed samples in the reported RMS, evenly spread and
-                              * offset from the fit's by half a stride; 0: all (4096) */
-    int centre;              /* enum pde_model_centre (AREA) */
+                              * offset from the fit's by half a stride [4096]; < 0: all */
+    int centre;              /* enum pde_model_centre [AREA] */
     int margin_samples;      /* rays resampling the margin, 32..1024, >= 4 n_max + 4
-                              * (256) */
-    pde_real axis_hint[3];   /* the side e3 points to; zero: towards the origin */
-    pde_real density_g_cm3;  /* > 0 (1.05, soft tissue) */
-    /* the solid map's grid (pde_bw_solid_map: even, nv >= 4; 8, 32, 4: within 2e-4 of
-     * density x volume on the test wounds, 1.4e-5 at 16, 64, 8); nu = 0 skips it */
+                              * [256] */
+    pde_real axis_hint[3];   /* the side e3 points to [zero: towards the origin] */
+    pde_real density_g_cm3;  /* > 0 [1.05, soft tissue] */
+    /* the solid map's grid (pde_bw_solid_map: even, nv >= 4) [8, 32, 4: within 2e-4 of
+     * density x volume on the test wounds, 1.4e-5 at 16, 64, 8]; solid_nu < 0 skips it */
     int solid_nu, solid_nv, solid_nw;
     int quad_nq, quad_nv;    /* area / volume quadrature: Gauss-Legendre points in u
-                              * (pde_bw_area; 16) and trapezoid points in v (0: 4N + 8) */
+                              * (pde_bw_area) [16] and trapezoid points in v [4N + 8] */
 } pde_model_params;
 
 /* The fitted model. Caller memory, filled by pde_model_fit. */
@@ -268,7 +269,7 @@ typedef struct pde_model {
     pde_real solid_fold;     /* pde_bw_solid_mass's fold figure (0: no fold) */
 } pde_model;
 
-/* Fills the defaults. */
+/* Sets *p to the zero struct, i.e. every default (kept for callers that spell it). */
 void pde_model_params_default(pde_model_params *p);
 
 /* Bytes of workspace pde_model_fit needs with these parameters (NULL: defaults);
