@@ -12,7 +12,7 @@
  * decode_ms is the decoder's part of median_ms (each a median on its own), feed_ms the
  * 18 pde_sl_feed of the streaming line (0 elsewhere), triangulate_ms the rest.
  * ratio_to_plain_read is the time over the plain read of the same frames; ns_per_pixel_frame
- * is the time over width x height x frames; vs_opencv is DESIGN.md's 13.9 ns per pixel per
+ * is the time over width x height x frames; vs_opencv is docs/design.md's 13.9 ns per pixel per
  * image for OpenCV's Gray-code getProjPixel over ns_per_pixel_frame. cpu_median_ms is the
  * median of the thread's CPU time, which a machine shared with other jobs inflates less.
  *

@@ -43,7 +43,7 @@ static const char *const g_render_help =
     "  --seed S            seed of noise, tremor and trace jitter (default 1), and of the\n"
     "                      scene's shape unless --scene-seed is given\n"
     "  --scene-seed S      seed of the irregular margin, granulation and albedo texture\n"
-    "  --noise L           realism level of DESIGN.md: 0 ideal, 1 bench, 2 skin (default),\n"
+    "  --noise L           realism level (docs/design.md): 0 ideal, 1 bench, 2 skin (default),\n"
     "                      3 hand-held\n"
     "  --trace-jitter MM   jitter the clinician's outline by MM (RMS); default 0 = true margin\n"
     "  --patterns SET      standard (default) or gray-full (white, black, Gray bits 9..0 with\n"

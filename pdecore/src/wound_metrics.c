@@ -1,5 +1,5 @@
 /*
- * The wound's measurements (spec/measurements.md) from the bed and lid grids and the
+ * The wound's measurements (docs/measurements.md) from the bed and lid grids and the
  * margin: one pass over the cell rows of the margin's bounding box with exact
  * coverage, cone-difference volumes along camera rays, then the lifted margin's
  * perimeter, plane, length and width. The model is stated in wound.h.

@@ -169,7 +169,7 @@ static void test_condition_numbers_stay_small_across_a_n(void **state)
             print_message("  a*n=%g: %.3g (plain e^anu %.3g)", an[i], (double)c,
                           plain_cond(an[i], st[q][0], st[q][1]));
             if (q == 0 && an[i] >= 5) {
-                assert_true(c < 25);          /* DESIGN.md: near 12 */
+                assert_true(c < 25);          /* docs/design.md: near 12 */
             }
             assert_true(c < 1e4);
             /* the small-a*n basis: far better than the degenerating exponentials */

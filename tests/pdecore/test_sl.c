@@ -677,7 +677,7 @@ static void test_blurred_noisy_frames_decode_to_the_right_period(void **state)
         scene s;
         scene_rig(&s, cw, ch, 3.0); /* 0.27 projector px per camera pixel */
         s.blur = blurs[b];                  /* skin: sigma 0.3 mm = 2.4 projector px */
-        s.noise = 2;                        /* DESIGN.md level 1: read noise 2 DN */
+        s.noise = 2;                        /* realism level 1 (docs/design.md): read noise 2 DN */
         s.continuous = 1;
         s.gamma = 1.1;                      /* a 10% gamma error */
         scene_truth(&s);

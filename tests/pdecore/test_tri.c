@@ -332,7 +332,7 @@ static void test_tilted_planes_fit_within_the_depth_target(void **state)
 #ifndef TESTKIT_MINI
         s.blur = 2.4;  /* skin (the blurred Gray code is slow to render in soft double) */
 #endif
-        s.noise = 2;   /* read noise, DESIGN.md level 1 */
+        s.noise = 2;   /* read noise, realism level 1 (docs/design.md) */
         scene_truth(&s);
         double sig, vf;
         fit f = decode_and_fit(&s, 100 + (uint64_t)t, 2.0, &sig, &vf);
@@ -340,7 +340,7 @@ static void test_tilted_planes_fit_within_the_depth_target(void **state)
                       "residual %.4f mm rms, predicted %.4f, normal off %.3f deg, offset %.4f mm\n",
                       tilts[t][0] * 180 / M_PI, tilts[t][1] * 180 / M_PI, f.n, 100 * vf, f.rms,
                       sig, f.angle, f.offset);
-        /* DESIGN.md: depth rms <= 0.1 mm at 150 mm */
+        /* this test's bound: depth rms <= 0.1 mm at 150 mm */
         if (!(f.rms <= 0.1)) {
             fail_msg("tilt %d: plane residual %.4f mm rms, target 0.1", t, f.rms);
         }

@@ -2,7 +2,7 @@
  * Start-up code for the test programs on QEMU's MPS2 boards (AN386 Cortex-M4F, AN385
  * Cortex-M3 running ARMv6-M code): a vector table at address 0, a reset handler that
  * enables the FPU when there is one, clears .bss, opens semihosting and exits with
- * main's status (QEMU passes it on). Facts from ../shared/notes/cortex-m-qemu.md.
+ * main's status (QEMU passes it on). docs/pdecore.md, "Targets", says what QEMU needs.
  */
 #include <stdint.h>
 #include <stdlib.h>

@@ -30,7 +30,7 @@
 #include "sim/raycast.h"
 #include "sim/scene.h"
 
-/* Optical and sensor model. sim_optics_level fills the levels of DESIGN.md; any field
+/* Optical and sensor model. sim_optics_level fills the levels of docs/design.md; any field
  * may then be changed. */
 typedef struct sim_optics {
     int level;              /* the level these values started from, 0..3 */
@@ -54,7 +54,7 @@ typedef struct sim_optics {
     double tremor_deg;      /* RMS hand rotation */
 } sim_optics;
 
-/* Levels of DESIGN.md ("What realistic means"):
+/* Levels of docs/design.md ("The simulator's realism levels"):
  *   0 ideal      no noise, blur, gamma error or motion; point-sampled pixels
  *   1 bench      read noise 2 DN at 10 bits, shot noise at 8 e-/DN, ambient 3%,
  *                projector defocus sigma 0.7 projector pixels

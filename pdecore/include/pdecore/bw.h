@@ -1,7 +1,7 @@
 /*
  * Bloor-Wilson PDE surfaces: patches X(u, v) in R^3, u in [0, 1], v in [0, 2*pi)
  * periodic, solving (d^2/du^2 + a^2 d^2/dv^2)^2 X = 0 (the wound paper, sections 3-4,
- * with the corrections of DESIGN.md "Notes on the mathematics"); their evaluation,
+ * with the corrections in docs/design.md, "Notes on the mathematics"); their evaluation,
  * tessellation, area, enclosed volume and centroid; and the solid mapping of a wound
  * (a 3D biharmonic map of the parameter solid) with its mass.
  *
@@ -53,7 +53,7 @@
  * Curves: M samples, sample j at v_j = 2*pi*j/M, 2N+1 <= M <= PDE_BW_MAX_M, the same M
  * for every curve of a patch; a curve may be a single point (count 1: a collapsed
  * curve such as the deepest point of a wound). Every curve of a patch must be
- * parameterised the same way round (DESIGN.md). A curve's mode-m coefficients are its
+ * parameterised the same way round (docs/design.md). A curve's mode-m coefficients are its
  * direct DFT, P(v_j) = c_0 + sum_m (c_m cos m v_j + d_m sin m v_j) with
  * c_m = (2/M) sum_j P_j cos m v_j, d_m = (2/M) sum_j P_j sin m v_j (1/M and no sine for
  * m = 0 and the Nyquist mode m = M/2); mode m of the surface is plan->inv[m] times the

@@ -178,7 +178,7 @@ int pde_grid_smooth_fx(const pde_grid_fx *g, int op, int32_t omega_q16, int step
  * before, backward after the coarse correction, so the cycle is symmetric).
  *  - Harmonic: bilinear transfers, Galerkin coarse operators P^T A P (3 x 3), V-cycles.
  *  - Biharmonic: cubic transfers (-1 9 9 -1)/16 (bilinear ones lose their rate on a
- *    fourth-order operator, DESIGN.md) and coarse operators by an energy partition: the
+ *    fourth-order operator, docs/pdecore-grid.md) and coarse operators by an energy partition: the
  *    energy sum (L e)^2 is split between coarse sites with bilinear hat weights; deep
  *    inside the region a site's share is 4^-l (L_H e)^2, i.e. the plain 13-point scaled
  *    by 4^-l, which Gauss-Seidel smooths well; near the boundary it stays the exact

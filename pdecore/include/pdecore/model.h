@@ -36,7 +36,7 @@
  * not about that either, PDE_EUNSUP.
  * o is c at the margin's mean height.
  *
- * Boundary curves, parameterised consistently (DESIGN.md): v is the polar angle about
+ * Boundary curves, parameterised consistently (docs/design.md): v is the polar angle about
  * the centre in the normalised coordinates (from e1 towards e2: the eccentric anomaly of
  * the margin's inertia ellipse), the same on every curve. The margin (u = 0) is
  * resampled on the rays at v_j = 2 pi j / margin_samples: the radius R_j keeps the area

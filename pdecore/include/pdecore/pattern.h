@@ -12,7 +12,7 @@
  * The standard set (pde_pattern_standard_set) is chosen for skin (docs/pdecore-sl.md,
  * "The standard set", has the measurements):
  *  - Skin scatters light under its surface: a point-spread sigma of 0.2-0.5 mm
- *    (DESIGN.md), 1.6-4 projector pixels at 150 mm where one pixel is 0.125 mm. A
+ *    (docs/design.md), 1.6-4 projector pixels at 150 mm where one pixel is 0.125 mm. A
  *    Gaussian keeps exp(-2 pi^2 sigma^2 / L^2) of a sinusoid of period L: 0.95-0.73 at
  *    32 px (4 mm), but 0.82-0.29 at 16 px and 0.45-0.007 at 8 px. So the sub-pixel
  *    position comes from a phase of period 32, and the Gray code stops at bit 4 (bit b

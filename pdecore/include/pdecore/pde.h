@@ -9,10 +9,17 @@
  *  - A function that can fail returns int: 0 on success, a negative PDE_E* code
  *    otherwise. On failure nothing is written to the outputs unless the function's
  *    comment says so.
- *  - pdecore never allocates. A stage that needs scratch memory has a
- *    pde_<module>_workspace_size(...) query; the caller provides that many bytes
- *    (any alignment of at least PDE_ALIGN) and owns them.
+ *  - pdecore never allocates. A stage that needs scratch memory takes
+ *    `void *work, size_t work_bytes` and has a query
+ *    `size_t pde_<module>_<what>_workspace_size(...)` returning the bytes needed (0 for
+ *    invalid arguments: the stage then says why); the caller provides that many bytes
+ *    (aligned to at least PDE_ALIGN), owns them, and may reuse them once the call
+ *    returns unless the header says an object lives in them.
+ *  - In a params struct a zero field means its default; a NULL params pointer means
+ *    every default.
+ *  - Internal symbols shared between a module's files are pde_<module>__<what>.
  *  - No I/O and no global state: every function is re-entrant.
+ * docs/pdecore.md states these rules in full.
  */
 #ifndef PDECORE_PDE_H
 #define PDECORE_PDE_H

@@ -4,7 +4,7 @@
  *
  * The model is generic: K patches, each with N Fourier modes, a smoothing parameter a,
  * the interior-curve parameters s, t and a condition-set id; its coefficients are
- * 3-vectors laid out per mode (DESIGN.md, "Bloor-Wilson patch"):
+ * 3-vectors laid out per mode (docs/pdecore-bw.md, "coefficients"):
  *   mode 0:      c_0, c_1, c_2, c_3            (the cubic)
  *   mode n >= 1: a_n1, a_n2, a_n3, a_n4, b_n1, b_n2, b_n3, b_n4
  * each as x, y, z, so a patch holds PDE_RECORD_PATCH_COEFS(N) = 12 + 24 N reals. What
@@ -78,7 +78,7 @@ typedef struct pde_record_patch {
     const pde_real *coef;
 } pde_record_patch;
 
-/* The measurements a record can hold (spec/measurements.md keys). Keys are only ever
+/* The measurements a record can hold (docs/measurements.md keys). Keys are only ever
  * appended; a decoder of this version knows them all. */
 enum pde_record_key {
     PDE_REC_AREA = 0,          /* area_mm2 */

@@ -1,5 +1,5 @@
 /*
- * pdecore/wound: the wound's margin and its measurements (spec/measurements.md), from
+ * pdecore/wound: the wound's margin and its measurements (docs/measurements.md), from
  * surfaces sampled on the camera's pixel grid.
  *
  * Inputs are organised grids: for every camera pixel (column i, row j, centre at image
@@ -158,7 +158,7 @@ typedef struct pde_wound_input {
     pde_real min_valid_fraction;
 } pde_wound_input;
 
-/* The quantities of spec/measurements.md, mm, mm^2, mm^3, plus what they came from.
+/* The quantities of docs/measurements.md, mm, mm^2, mm^3, plus what they came from.
  * An *_sd is one standard deviation; the model is stated at each field. */
 typedef struct pde_wound_metrics {
     pde_real area_mm2;            /* lid area inside the margin */
