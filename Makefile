@@ -131,7 +131,7 @@ $(B)/hosted/san-tests/%: tests/%.c $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore
 
 # ---- targets ----------------------------------------------------------------------------
 .PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols bench \
-        demo accuracy clean help
+        demo accuracy clean help install install-check
 
 all: $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a $(PROGRAMS)
 
@@ -143,6 +143,7 @@ SAN_PDE_TEST_BINS := $(foreach c,$(SAN_CFGS),$(addprefix $(B)/$(c)/tests/,$(PDE_
 
 test: all $(HOST_PDE_TEST_BINS) $(HOSTED_TEST_BINS) check-symbols
 	@scripts/run-tests.sh "host" $(HOST_PDE_TEST_BINS) $(HOSTED_TEST_BINS)
+	@scripts/test-install.sh "$(MAKE)"
 
 sanitize: $(SAN_PDE_TEST_BINS) $(HOSTED_SAN_TEST_BINS)
 	@ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
@@ -184,6 +185,32 @@ test-cortex-m: $(CM4F_ELFS) $(CM0_ELFS) | deps
 test-aarch64: $(A64_BINS) | deps
 	@scripts/run-tests.sh --wrap "qemu-aarch64" "aarch64" $(A64_BINS)
 
+# ---- install ------------------------------------------------------------------------------
+# make install [PREFIX=/usr/local] [DESTDIR=]: libpdecore.a (host, double) with its headers
+# and pdecore.pc, one lib/<target>/ with its own pdecore.pc per other build present
+# (host-float, and the cross targets after `make cross`), the programs and their man
+# pages (made from their own --help by scripts/manpage.sh).
+PREFIX ?= /usr/local
+DESTDIR ?=
+INSTALL_PROGRAMS := $(filter %/woundscan %/woundsim,$(PROGRAMS))
+MAN_PAGES := $(patsubst $(B)/bin/%,$(B)/man/%.1,$(INSTALL_PROGRAMS))
+MAN_DESC_woundscan := measure a wound from a structured-light capture
+MAN_DESC_woundsim := render and inspect simulated wound captures
+MAN_CMDS_woundsim := render scenes suite sheet
+# the flags a program built against a target's library must share with it
+pc_flags = $(filter -m% -DPDE_REAL_FLOAT,$(CFG_$(1)_FLAGS))
+$(B)/man/%.1: $(B)/bin/% scripts/manpage.sh
+	@mkdir -p $(@D)
+	$(call say,MAN $@)scripts/manpage.sh $< "$(MAN_DESC_$*)" $(MAN_CMDS_$*) > $@
+
+install: all $(MAN_PAGES)
+	@PREFIX="$(PREFIX)" DESTDIR="$(DESTDIR)" scripts/install.sh $(B) $(INSTALL_PROGRAMS) -- \
+	  $(foreach t,host-float $(CROSS_TARGETS),"$(t):$(call pc_flags,$(t))")
+
+# the installed tree in use: a program built with pkg-config alone (run by make test)
+install-check: all cross $(MAN_PAGES)
+	@scripts/test-install.sh "$(MAKE)"
+
 # ---- benchmarks, demo, accuracy ----------------------------------------------------------
 BENCH_BINS := $(patsubst bench/%.c,$(B)/bench/%,$(BENCH_SRC))
 $(B)/bench/%: bench/%.c $(HOSTED_OBJS) $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a
@@ -222,3 +249,5 @@ help:
 	@echo "make test-aarch64   pdecore tests (float) under qemu-aarch64"
 	@echo "make bench      benchmarks (JSON lines; a report, not a test)"
 	@echo "make accuracy   the accuracy tables over host-sim's suite (also build/accuracy.md)"
+	@echo "make install    PREFIX=/usr/local DESTDIR=: libpdecore.a, headers, pdecore.pc (one per"
+	@echo "                built target under lib/TARGET/), woundscan, woundsim and their man pages"
