@@ -6,6 +6,7 @@
  *   decode_triangulate_1280x800            pde_sl_fx_decode (banded) + pde_tri_points_fx
  *   decode_triangulate_1280x800_streaming  18 x pde_sl_feed, pde_sl_fx_finish, tri
  *   decode_triangulate_1280x800_distorted  the same rig with lens distortion on both
+ *   tri_init_1280x800_distorted            pde_tri_init for that rig: first call, median
  *   decode_1280x800_<format>               decode only, per pixel format
  *   decode_1280x800_real_reference         the pde_real finish (pde_atan2 per pixel)
  *   plain_read_1280x800x18                 summing the frames' 16-bit words
@@ -246,6 +247,36 @@ static void report(const char *name, pipeline *p, capture *c, int mode, double r
     fflush(stdout);
 }
 
+/* pde_tri_init for the capture's rig: the first call into fresh memory (its page
+ * faults included, as a one-shot process pays them), then the median of RUNS calls */
+static void report_tri_init(const char *name, const capture *c)
+{
+    pde_rig rig;
+    scene_to_rig(&c->s, &rig);
+    size_t ws;
+    pde_tri_workspace_size(&rig, &ws);
+    void *work = aligned_alloc(64, (ws + 63) / 64 * 64);
+    pde_tri tri;
+    double t[RUNS];
+    double t0 = now_ms();
+    int err = pde_tri_init(&tri, &rig, work, ws);
+    double first = now_ms() - t0;
+    for (int r = 0; r < RUNS && !err; r++) {
+        t0 = now_ms();
+        err = pde_tri_init(&tri, &rig, work, ws);
+        t[r] = now_ms() - t0;
+    }
+    if (err) {
+        fprintf(stderr, "bench_decode: tri init failed (%d)\n", err);
+        exit(1);
+    }
+    printf("{\"bench\": \"%s\", \"median_ms\": %.3f, \"first_ms\": %.3f, \"workspace_bytes\": %zu, "
+           "\"rays_solved_one_by_one\": %zu, \"runs\": %d}\n",
+           name, median(t, RUNS), first, ws, tri.ray_fallback_px, RUNS);
+    fflush(stdout);
+    free(work);
+}
+
 #ifdef PDE_REAL_FLOAT
 #define SUFFIX "_float"
 #else
@@ -273,6 +304,7 @@ int main(void)
     synthesise(&c, 1, PDE_SL_Y16, 10);
     setup(&p, &c);
     report("decode_triangulate_1280x800_distorted" SUFFIX, &p, &c, MODE_BANDED, read_ms);
+    report_tri_init("tri_init_1280x800_distorted" SUFFIX, &c);
     teardown(&p);
     release(&c);
 #ifdef PDE_REAL_FLOAT

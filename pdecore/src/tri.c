@@ -21,6 +21,219 @@ static size_t col_bytes(const pde_rig *rig)
                : pde_align_up(TRI_CHEB * (size_t)rig->projector.width * sizeof(pde_real));
 }
 
+/* The camera's ray table is built from exact rays on a coarse grid of nodes every
+ * node_step px (and one node beyond each border), interpolated by tensor-product cubic
+ * Lagrange polynomials through the 4 x 4 nodes round each cell of that size. The
+ * interpolation error of a smooth distortion peaks at a cell's centre (the cubic's
+ * node polynomial (t+1)t(t-1)(t-2) is largest there), so each cell is checked there
+ * against the exact ray: a cell off by more than TRI_CELL_TOL_PX, or with a node that
+ * cannot be undistorted, is filled pixel by pixel with pde_lens_undistort instead.
+ * In double each interpolated ray then takes one Newton step (polish_rays). The bounds
+ * (pdecore/tri.h: 1e-9 px in double, 1e-3 px in float, where the lens compresses the image by at most 5x) are checked on every pixel of
+ * strongly distorting rigs by tests/pdecore/test_tri.c. */
+#define TRI_NODE 16 /* at most; a camera of fx px is sampled every fx / 87.5 px (16 at
+                       fx = 1400), so a cell spans the same angle whatever the sensor */
+#define TRI_CELL_TOL_PX (PDE_REAL_IS_FLOAT ? PDE_R(2.5e-4) : PDE_R(1e-4))
+
+static int node_step(const pde_lens *cam)
+{
+    const pde_real f = cam->fx < cam->fy ? cam->fx : cam->fy;
+    const int g = (int)(f * PDE_R(16) / PDE_R(1400));
+    return g < 2 ? 2 : g > TRI_NODE ? TRI_NODE : g;
+}
+
+static int node_cells(int n, int g)
+{
+    return (n + g - 1) / g;
+}
+
+static size_t node_bytes(const pde_rig *rig)
+{
+    if (pde_lens_is_pinhole(&rig->camera)) {
+        return 0u;
+    }
+    const int g = node_step(&rig->camera);
+    const size_t nx = (size_t)node_cells(rig->camera.width, g) + 3u;
+    const size_t ny = (size_t)node_cells(rig->camera.height, g) + 3u;
+    const size_t cells = (nx - 3u) * (ny - 3u);
+    /* nodes (x, y), one interpolated node row (x, y), a flag per cell */
+    return pde_align_up(2u * nx * ny * sizeof(pde_real)) + pde_align_up(2u * nx * sizeof(pde_real)) +
+           pde_align_up(cells);
+}
+
+/* pde_lens_undistort, then in float one more Newton step: its tolerance (5e-7 in
+ * normalised units, 7e-4 px at fx = 1400) would otherwise be most of the bound */
+static int undistort_exact(const pde_lens *cam, pde_real u, pde_real v, pde_real *x, pde_real *y)
+{
+    int err = pde_lens_undistort(cam, u, v, x, y);
+    if (err || !PDE_REAL_IS_FLOAT) {
+        return err;
+    }
+    pde_real dx, dy, J[4];
+    pde_lens_distort_jac(cam, *x, *y, &dx, &dy, J);
+    const pde_real ex = dx - (u - cam->cx) / cam->fx, ey = dy - (v - cam->cy) / cam->fy;
+    const pde_real det = J[0] * J[3] - J[1] * J[2];
+    *x -= (J[3] * ex - J[1] * ey) / det;
+    *y -= (-J[2] * ex + J[0] * ey) / det;
+    return 0;
+}
+
+/* cubic Lagrange weights of the nodes at -1, 0, 1, 2 for 0 <= s < 1 */
+static void cubic_weights(pde_real s, pde_real w[4])
+{
+    const pde_real sm1 = s - PDE_R(1), sm2 = s - PDE_R(2), sp1 = s + PDE_R(1);
+    w[0] = -s * sm1 * sm2 / PDE_R(6);
+    w[1] = sp1 * sm1 * sm2 / PDE_R(2);
+    w[2] = -sp1 * s * sm2 / PDE_R(2);
+    w[3] = sp1 * s * sm1 / PDE_R(6);
+}
+
+/* One Newton step on the interpolated rays of pixels i0..i1-1 of row j: from within
+ * TRI_CELL_TOL_PX it lands within (1e-4 px)^2 |D''/2D'| of the root, far below the
+ * double build's 1e-13 of pde_lens_undistort (the float build's interpolation is
+ * already below its own rounding) */
+static void polish_rays(const pde_lens *cam, int j, int i0, int i1, pde_real *ox, pde_real *oy)
+{
+    const pde_real ty = ((pde_real)j - cam->cy) / cam->fy, ifx = PDE_R(1) / cam->fx;
+    for (int i = i0; i < i1; i++) {
+        pde_real dx, dy, J[4];
+        pde_lens_distort_jac(cam, ox[i], oy[i], &dx, &dy, J);
+        const pde_real ex = dx - ((pde_real)i - cam->cx) * ifx, ey = dy - ty;
+        const pde_real idet = PDE_R(1) / (J[0] * J[3] - J[1] * J[2]);
+        ox[i] -= (J[3] * ex - J[1] * ey) * idet;
+        oy[i] -= (J[0] * ey - J[2] * ex) * idet;
+    }
+}
+
+/* the ray of every camera pixel into rx, ry (NaN: none); mem: node_bytes(rig) */
+static void build_rays(const pde_lens *cam, pde_real *rx, pde_real *ry, void *mem, size_t *fallback)
+{
+    const int W = cam->width, H = cam->height;
+    const pde_real nan = pde_nan();
+    if (pde_lens_is_pinhole(cam)) {
+        /* exactly what pde_lens_undistort returns for a pinhole */
+        for (int j = 0; j < H; j++) {
+            const pde_real y = ((pde_real)j - cam->cy) / cam->fy;
+            for (int i = 0; i < W; i++) {
+                size_t k = (size_t)j * (size_t)W + (size_t)i;
+                rx[k] = ((pde_real)i - cam->cx) / cam->fx;
+                ry[k] = y;
+            }
+        }
+        return;
+    }
+    const int G = node_step(cam);
+    const int cx = node_cells(W, G), cy = node_cells(H, G);
+    const int nx = cx + 3, ny = cy + 3;
+    pde_real *node_x = (pde_real *)mem;
+    pde_real *node_y = node_x + (size_t)nx * (size_t)ny;
+    uint8_t *m8 = (uint8_t *)mem;
+    pde_real *row_x = (pde_real *)(void *)(m8 + pde_align_up(2u * (size_t)nx * (size_t)ny * sizeof(pde_real)));
+    pde_real *row_y = row_x + nx;
+    uint8_t *cell_ok = (uint8_t *)row_x + pde_align_up(2u * (size_t)nx * sizeof(pde_real));
+    /* node (k, l) sits at pixel ((k - 1) G, (l - 1) G) */
+    for (int l = 0; l < ny; l++) {
+        for (int k = 0; k < nx; k++) {
+            pde_real x, y;
+            size_t q = (size_t)l * (size_t)nx + (size_t)k;
+            if (undistort_exact(cam, (pde_real)((k - 1) * G), (pde_real)((l - 1) * G), &x,
+                                   &y) == 0) {
+                node_x[q] = x;
+                node_y[q] = y;
+            } else {
+                node_x[q] = node_y[q] = nan;
+            }
+        }
+    }
+    pde_real wc[4];
+    cubic_weights((pde_real)(G / 2) / (pde_real)G, wc); /* the cell centre checked below */
+    const pde_real tol_x = TRI_CELL_TOL_PX / cam->fx, tol_y = TRI_CELL_TOL_PX / cam->fy;
+    for (int r = 0; r < cy; r++) {
+        for (int c = 0; c < cx; c++) {
+            pde_real x = PDE_R(0), y = PDE_R(0);
+            for (int b = 0; b < 4; b++) {
+                for (int a = 0; a < 4; a++) {
+                    size_t q = (size_t)(r + b) * (size_t)nx + (size_t)(c + a);
+                    x += wc[b] * wc[a] * node_x[q];
+                    y += wc[b] * wc[a] * node_y[q];
+                }
+            }
+            pde_real ex, ey;
+            bool ok = pde_isfinite(x) && pde_isfinite(y) &&
+                      undistort_exact(cam, (pde_real)(c * G + (G / 2)),
+                                         (pde_real)(r * G + (G / 2)), &ex, &ey) == 0 &&
+                      pde_fabs(ex - x) <= tol_x && pde_fabs(ey - y) <= tol_y;
+            cell_ok[(size_t)r * (size_t)cx + (size_t)c] = ok ? 1u : 0u;
+        }
+    }
+    /* next to a failed cell the error may grow fast (towards a fold of the lens): its
+     * neighbours are solved one by one too (2 marks a failed cell while dilating) */
+    for (size_t q = 0; q < (size_t)cx * (size_t)cy; q++) {
+        cell_ok[q] = cell_ok[q] ? 1u : 2u;
+    }
+    for (int r = 0; r < cy; r++) {
+        for (int c = 0; c < cx; c++) {
+            if (cell_ok[(size_t)r * (size_t)cx + (size_t)c] != 2u) {
+                continue;
+            }
+            for (int b = r > 0 ? r - 1 : 0; b <= r + 1 && b < cy; b++) {
+                for (int a = c > 0 ? c - 1 : 0; a <= c + 1 && a < cx; a++) {
+                    uint8_t *o = &cell_ok[(size_t)b * (size_t)cx + (size_t)a];
+                    *o = *o == 1u ? 0u : *o;
+                }
+            }
+        }
+    }
+    for (size_t q = 0; q < (size_t)cx * (size_t)cy; q++) {
+        cell_ok[q] = cell_ok[q] == 1u ? 1u : 0u;
+    }
+    pde_real wh[TRI_NODE][4];
+    for (int s = 0; s < G; s++) {
+        cubic_weights((pde_real)s / (pde_real)G, wh[s]);
+    }
+    for (int j = 0; j < H; j++) {
+        const int r = j / G;
+        const pde_real *wv = wh[j - r * G];
+        for (int k = 0; k < nx; k++) {
+            pde_real x = PDE_R(0), y = PDE_R(0);
+            for (int b = 0; b < 4; b++) {
+                size_t q = (size_t)(r + b) * (size_t)nx + (size_t)k;
+                x += wv[b] * node_x[q];
+                y += wv[b] * node_y[q];
+            }
+            row_x[k] = x;
+            row_y[k] = y;
+        }
+        const uint8_t *ok = cell_ok + (size_t)r * (size_t)cx;
+        pde_real *ox = rx + (size_t)j * (size_t)W, *oy = ry + (size_t)j * (size_t)W;
+        for (int c = 0; c < cx; c++) {
+            const int i0 = c * G, i1 = i0 + G < W ? i0 + G : W;
+            if (ok[c]) {
+                const pde_real *px = row_x + c, *py = row_y + c;
+                for (int i = i0; i < i1; i++) {
+                    const pde_real *w = wh[i - i0];
+                    ox[i] = w[0] * px[0] + w[1] * px[1] + w[2] * px[2] + w[3] * px[3];
+                    oy[i] = w[0] * py[0] + w[1] * py[1] + w[2] * py[2] + w[3] * py[3];
+                }
+                if (!PDE_REAL_IS_FLOAT) {
+                    polish_rays(cam, j, i0, i1, ox, oy);
+                }
+                continue;
+            }
+            *fallback += (size_t)(i1 - i0);
+            for (int i = i0; i < i1; i++) {
+                pde_real x, y;
+                if (undistort_exact(cam, (pde_real)i, (pde_real)j, &x, &y) == 0) {
+                    ox[i] = x;
+                    oy[i] = y;
+                } else {
+                    ox[i] = oy[i] = nan;
+                }
+            }
+        }
+    }
+}
+
 int pde_tri_workspace_size(const pde_rig *rig, size_t *bytes)
 {
     if (bytes == NULL) {
@@ -30,7 +243,7 @@ int pde_tri_workspace_size(const pde_rig *rig, size_t *bytes)
     if (err) {
         return err;
     }
-    *bytes = ray_bytes(rig) + col_bytes(rig);
+    *bytes = ray_bytes(rig) + node_bytes(rig) + col_bytes(rig);
     return 0;
 }
 
@@ -92,20 +305,7 @@ int pde_tri_init(pde_tri *t, const pde_rig *rig, void *work, size_t work_size)
     t->max_iter = 8;
     t->rays = (pde_real *)work;
     const size_t n = (size_t)t->width * (size_t)t->height;
-    pde_real *rx = t->rays, *ry = t->rays + n;
-    const pde_real nan = pde_nan();
-    for (int j = 0; j < t->height; j++) {
-        for (int i = 0; i < t->width; i++) {
-            size_t k = (size_t)j * (size_t)t->width + (size_t)i;
-            pde_real x, y;
-            if (pde_lens_undistort(&rig->camera, (pde_real)i, (pde_real)j, &x, &y) == 0) {
-                rx[k] = x;
-                ry[k] = y;
-            } else {
-                rx[k] = ry[k] = nan;
-            }
-        }
-    }
+    build_rays(&rig->camera, t->rays, t->rays + n, (uint8_t *)work + ray_bytes(rig), &t->ray_fallback_px);
     if (t->pinhole) {
         return 0;
     }
@@ -131,7 +331,7 @@ int pde_tri_init(pde_tri *t, const pde_rig *rig, void *work, size_t work_size)
     t->bm = PDE_R(0.5) * (bmin + bmax);
     t->bh = pde_fmax(PDE_R(0.5) * (bmax - bmin), PDE_R(1e-3));
     t->ibh = PDE_R(1) / t->bh;
-    t->cols = (pde_real *)(void *)((uint8_t *)work + ray_bytes(rig));
+    t->cols = (pde_real *)(void *)((uint8_t *)work + ray_bytes(rig) + node_bytes(rig));
     /* a(b) of each column interpolated at the Chebyshev nodes of [bm - bh, bm + bh] */
     pde_real cosk[TRI_CHEB][TRI_CHEB];
     for (int j = 0; j < TRI_CHEB; j++) {
@@ -334,6 +534,91 @@ static inline __attribute__((always_inline)) tri_m pin_lanes(const pin_consts *c
 }
 #endif
 
+/* A distorting projector's TRI_VL pixels, without the column table. Along a pixel's
+ * ray the undistorted projector point moves on a straight line (the ray's image),
+ * pb = m pa + q, so the decoded column u fixes pa through one equation,
+ * F(pa) = fx Dx(pa, m pa + q) + cx - u = 0. The guess is one fixed-point step of the
+ * radial inverse, pa = xd (1 - e + e^2) with e = k1 r^2 + k2 r^4 + k3 r^6 at xd's
+ * radius (within about 0.1 px of the root for the lenses of a pico projector); then
+ * TRI_EPI_STEPS chord steps with F' at the guess (from so close a guess they converge
+ * as fast as Newton's: the error shrinks by |F''/F'| times the guess's error per step),
+ * the last one taken only from a residual below quad_px, which leaves far below tol_px. Z = (pa t2 - t0) /
+ * (A0 - pa A2), A = R d. *redo: the lanes with a column and a ray that did not get
+ * there (strong distortion, a line nearly along the columns); solve() takes them. */
+#define TRI_EPI_STEPS 2
+
+typedef struct dist_consts {
+    pde_real R[9], T[3], fx, cx, ifx, d[5], e0, e1, quad;
+    bool epipole; /* T2 != 0: every line passes through the epipole (e0, e1) */
+} dist_consts;
+
+static dist_consts dist_consts_of(const pde_tri *t)
+{
+    dist_consts c;
+    for (int i = 0; i < 9; i++) {
+        c.R[i] = t->R[i];
+    }
+    for (int i = 0; i < 3; i++) {
+        c.T[i] = t->t[i];
+    }
+    for (int i = 0; i < 5; i++) {
+        c.d[i] = t->proj.dist[i];
+    }
+    c.fx = t->proj.fx;
+    c.cx = t->proj.cx;
+    c.ifx = PDE_R(1) / t->proj.fx;
+    c.quad = t->quad_px;
+    const pde_real tn = pde_fabs(c.T[0]) + pde_fabs(c.T[1]) + pde_fabs(c.T[2]);
+    c.epipole = pde_fabs(c.T[2]) > PDE_R(1e-3) * tn;
+    c.e0 = c.epipole ? c.T[0] / c.T[2] : PDE_R(0);
+    c.e1 = c.epipole ? c.T[1] / c.T[2] : PDE_R(0);
+    return c;
+}
+
+#if TRI_SIMD
+static inline __attribute__((always_inline)) tri_m dist_lanes(const dist_consts *c, tri_v xn, tri_v yn,
+                                                              tri_v uu, tri_v vnan, tri_v *zz,
+                                                              tri_v *g, tri_m *redo)
+{
+    const pde_real *R = c->R, *T = c->T, *d = c->d;
+    const tri_v a0 = R[0] * xn + R[1] * yn + R[2];
+    const tri_v a1 = R[3] * xn + R[4] * yn + R[5];
+    const tri_v a2 = R[6] * xn + R[7] * yn + R[8];
+    const tri_v m = (a1 * T[2] - T[1] * a2) / (a0 * T[2] - T[0] * a2);
+    const tri_v q = c->epipole ? c->e1 - m * c->e0 : (a1 - m * a0) / a2;
+    const tri_v xd = (uu - c->cx) * c->ifx, yd = m * xd + q;
+    const tri_v rd2 = xd * xd + yd * yd;
+    const tri_v e = rd2 * (d[0] + rd2 * (d[1] + rd2 * d[4]));
+    tri_v pa = xd * (PDE_R(1) - e + e * e), f = uu, ifp = uu;
+    for (int s = 0; s < TRI_EPI_STEPS; s++) {
+        const tri_v x = pa, y = m * x + q;
+        const tri_v r2 = x * x + y * y;
+        const tri_v radial = PDE_R(1) + r2 * (d[0] + r2 * (d[1] + r2 * d[4]));
+        const tri_v dx = x * radial + PDE_R(2) * d[2] * x * y + d[3] * (r2 + PDE_R(2) * x * x);
+        if (s == 0) {
+            /* d Dx / d pa along the line, dDx/dx + m dDx/dy, at the guess only (chord steps) */
+            const tri_v dradial = d[0] + r2 * (PDE_R(2) * d[1] + PDE_R(3) * r2 * d[4]);
+            const tri_v jx = radial + PDE_R(2) * x * x * dradial + PDE_R(2) * d[2] * y + PDE_R(6) * d[3] * x;
+            const tri_v jy = PDE_R(2) * x * y * dradial + PDE_R(2) * d[2] * x + PDE_R(2) * d[3] * y;
+            ifp = PDE_R(1) / (c->fx * (jx + m * jy));
+        }
+        f = c->fx * dx + c->cx - uu;
+        pa -= f * ifp;
+    }
+    const tri_v den = a0 - pa * a2;
+    const tri_v inv = PDE_R(1) / den;
+    const tri_v z = (pa * T[2] - T[0]) * inv;
+    *g = (T[2] * a0 - T[0] * a2) * inv * inv * ifp;
+    const tri_v af = (tri_v)((tri_m)f & ~(tri_m)((tri_v){0} - (pde_real)-0.0));
+    const tri_m have = (uu == uu) & (xn == xn);
+    const tri_m ok = (af <= c->quad) & (z > PDE_R(0)) & (z * a2 + T[2] > PDE_R(0)) &
+                     (den * den > PDE_R(1e-18)) & (ifp == ifp);
+    *redo = have & ~ok;
+    *zz = (tri_v)(((tri_m)z & ok) | ((tri_m)vnan & ~ok));
+    return ok;
+}
+#endif
+
 static size_t pin_block(const pde_tri *t, size_t i0, int n, const pde_real *restrict u,
                         const pde_real *restrict su, pde_real *restrict Z, pde_real *restrict X,
                         pde_real *restrict Y, pde_real *restrict S)
@@ -411,6 +696,10 @@ typedef uint16_t tri_hv __attribute__((vector_size(2 * TRI_VL)));
  * PDE_SL_X_INVALID where invalid) and sigma_u read in place, the outputs written in
  * place (X, Y, S may be NULL), no block buffers: the bytes the grid needs and no more. The same arithmetic as block_inputs +
  * pin_block, bit for bit. Returns the count of valid points. */
+static size_t general_block(const pde_tri *t, size_t i0, int n, const int32_t *xq, const pde_real *xr,
+                            const uint16_t *mq, const pde_real *mr, pde_real k, pde_real floor_px,
+                            pde_real *Z, pde_real *X, pde_real *Y, pde_real *S);
+
 static size_t pin_fx(const pde_tri *t, size_t n, const int32_t *restrict xq,
                      const uint16_t *restrict mq, pde_real k, pde_real floor_px, pde_real *restrict Z,
                      pde_real *restrict X, pde_real *restrict Y, pde_real *restrict S)
@@ -418,6 +707,7 @@ static size_t pin_fx(const pde_tri *t, size_t n, const int32_t *restrict xq,
     const size_t np = (size_t)t->width * (size_t)t->height;
     const pde_real *restrict rx = t->rays, *restrict ry = t->rays + np;
     const pin_consts c = pin_consts_of(t);
+    const dist_consts dc = dist_consts_of(t);
     const pde_real q16 = PDE_R(1) / PDE_R(65536);
     const bool use_m = mq != NULL && k > PDE_R(0);
     const tri_v vnan = pde_nan() - (tri_v){0};
@@ -442,7 +732,21 @@ static size_t pin_fx(const pde_tri *t, size_t n, const int32_t *restrict xq,
         const tri_m have = uu != PDE_R(-32768);
         uu = (tri_v)(((tri_m)uu & have) | ((tri_m)vnan & ~have));
         tri_v g, zz;
-        tri_m ok = pin_lanes(&c, xn, yn, uu, vnan, &zz, &g);
+        tri_m ok;
+        if (t->pinhole) {
+            ok = pin_lanes(&c, xn, yn, uu, vnan, &zz, &g);
+        } else {
+            tri_m redo;
+            ok = dist_lanes(&dc, xn, yn, uu, vnan, &zz, &g, &redo);
+            for (int l = 0; l < TRI_VL; l++) {
+                pde_real zl, gl;
+                if (redo[l] && solve(t, xn[l], yn[l], uu[l], &zl, &gl)) {
+                    zz[l] = zl;
+                    g[l] = gl;
+                    ok[l] = -1;
+                }
+            }
+        }
         __builtin_memcpy(Z + i, &zz, sizeof zz);
         if (X != NULL) {
             tri_v xx = zz * xn;
@@ -467,8 +771,12 @@ static size_t pin_fx(const pde_tri *t, size_t n, const int32_t *restrict xq,
     if (i < n) {
         pde_real ub[TRI_VL], sub[TRI_VL], zb[TRI_VL], xb[TRI_VL], yb[TRI_VL], sb[TRI_VL];
         const int m = (int)(n - i);
-        block_inputs(i, m, xq, NULL, mq, NULL, k, floor_px, ub, sub);
-        valid += pin_block(t, i, m, ub, sub, zb, xb, yb, sb);
+        if (t->pinhole) {
+            block_inputs(i, m, xq, NULL, mq, NULL, k, floor_px, ub, sub);
+            valid += pin_block(t, i, m, ub, sub, zb, xb, yb, sb);
+        } else {
+            valid += general_block(t, i, m, xq, NULL, mq, NULL, k, floor_px, zb, xb, yb, sb);
+        }
         for (int l = 0; l < m; l++) {
             Z[i + (size_t)l] = zb[l];
             if (X != NULL) {
@@ -492,46 +800,46 @@ static size_t pin_fx(const pde_tri *t, size_t n, const int32_t *restrict xq,
  * enough for that one step, or that failed a check, goes through solve() itself. */
 #define TRI_LANES 8
 
-static int solve_lanes(const pde_tri *t, int n, const pde_real *xn, const pde_real *yn,
-                       const pde_real *u, pde_real *z, pde_real *g, bool *ok)
+/* The pde_real decoder's path (and a target without vectors): dist_lanes' arithmetic,
+ * operation for operation, TRI_LANES gathered pixels at a time. */
+static int solve_lanes(const pde_tri *t, const dist_consts *c, int n, const pde_real *xn,
+                       const pde_real *yn, const pde_real *u, pde_real *z, pde_real *g, bool *ok)
 {
-    const pde_real *R = t->R, *T = t->t;
-    const pde_real fx = t->proj.fx, cx = t->proj.cx;
-    pde_real a0[TRI_LANES], a1[TRI_LANES], a2[TRI_LANES], zz[TRI_LANES];
-    bool good[TRI_LANES];
-    for (int l = 0; l < n; l++) {
-        a0[l] = R[0] * xn[l] + R[1] * yn[l] + R[2];
-        a1[l] = R[3] * xn[l] + R[4] * yn[l] + R[5];
-        a2[l] = R[6] * xn[l] + R[7] * yn[l] + R[8];
-        pde_real a = (u[l] - cx) * t->ifx;
-        zz[l] = (a * T[2] - T[0]) / (a0[l] - a * a2[l]);
-    }
-    for (int s = 0; s < 2; s++) {
-        for (int l = 0; l < n; l++) {
-            pde_real w = zz[l] * a2[l] + T[2];
-            pde_real a = column_a(t, u[l], (zz[l] * a1[l] + T[1]) / w);
-            zz[l] = (a * T[2] - T[0]) / (a0[l] - a * a2[l]);
-        }
-    }
+    const pde_real *R = c->R, *T = c->T, *d = c->d;
     int redo = 0;
     for (int l = 0; l < n; l++) {
-        pde_real w = zz[l] * a2[l] + T[2];
-        pde_real iw = PDE_R(1) / w;
-        pde_real pa = (zz[l] * a0[l] + T[0]) * iw, pb = (zz[l] * a1[l] + T[1]) * iw;
-        pde_real xd, yd, J[4];
-        pde_lens_distort_jac(&t->proj, pa, pb, &xd, &yd, J);
-        pde_real f = fx * xd + cx - u[l];
-        pde_real fp = fx * (J[0] * (a0[l] * T[2] - a2[l] * T[0]) + J[1] * (a1[l] * T[2] - a2[l] * T[1])) *
-                      iw * iw;
-        pde_real zn = zz[l] - f / fp;
-        good[l] = pde_fabs(f) <= t->quad_px && w > PDE_R(0) && zn > PDE_R(0) &&
-                  zn * a2[l] + T[2] > PDE_R(0) && pde_fabs(fp) > PDE_R(0);
-        z[l] = zn;
-        g[l] = PDE_R(1) / fp;
-    }
-    for (int l = 0; l < n; l++) {
-        ok[l] = good[l] || solve(t, xn[l], yn[l], u[l], &z[l], &g[l]);
-        redo += !good[l];
+        const pde_real a0 = R[0] * xn[l] + R[1] * yn[l] + R[2];
+        const pde_real a1 = R[3] * xn[l] + R[4] * yn[l] + R[5];
+        const pde_real a2 = R[6] * xn[l] + R[7] * yn[l] + R[8];
+        const pde_real m = (a1 * T[2] - T[1] * a2) / (a0 * T[2] - T[0] * a2);
+        const pde_real q = c->epipole ? c->e1 - m * c->e0 : (a1 - m * a0) / a2;
+        const pde_real xd = (u[l] - c->cx) * c->ifx, yd = m * xd + q;
+        const pde_real rd2 = xd * xd + yd * yd;
+        const pde_real e = rd2 * (d[0] + rd2 * (d[1] + rd2 * d[4]));
+        pde_real pa = xd * (PDE_R(1) - e + e * e), f = u[l], ifp = u[l];
+        for (int s = 0; s < TRI_EPI_STEPS; s++) {
+            const pde_real x = pa, y = m * x + q;
+            const pde_real r2 = x * x + y * y;
+            const pde_real radial = PDE_R(1) + r2 * (d[0] + r2 * (d[1] + r2 * d[4]));
+            const pde_real dx = x * radial + PDE_R(2) * d[2] * x * y + d[3] * (r2 + PDE_R(2) * x * x);
+            if (s == 0) {
+                const pde_real dradial = d[0] + r2 * (PDE_R(2) * d[1] + PDE_R(3) * r2 * d[4]);
+                const pde_real jx = radial + PDE_R(2) * x * x * dradial + PDE_R(2) * d[2] * y + PDE_R(6) * d[3] * x;
+                const pde_real jy = PDE_R(2) * x * y * dradial + PDE_R(2) * d[2] * x + PDE_R(2) * d[3] * y;
+                ifp = PDE_R(1) / (c->fx * (jx + m * jy));
+            }
+            f = c->fx * dx + c->cx - u[l];
+            pa -= f * ifp;
+        }
+        const pde_real den = a0 - pa * a2;
+        const pde_real inv = PDE_R(1) / den;
+        const pde_real zz = (pa * T[2] - T[0]) * inv;
+        const bool good = pde_fabs(f) <= c->quad && zz > PDE_R(0) && zz * a2 + T[2] > PDE_R(0) &&
+                          den * den > PDE_R(1e-18) && ifp == ifp;
+        z[l] = zz;
+        g[l] = (T[2] * a0 - T[0] * a2) * inv * inv * ifp;
+        ok[l] = good || solve(t, xn[l], yn[l], u[l], &z[l], &g[l]);
+        redo += !good;
     }
     return redo;
 }
@@ -543,6 +851,7 @@ static size_t general_block(const pde_tri *t, size_t i0, int n, const int32_t *x
     const size_t np = (size_t)t->width * (size_t)t->height;
     const pde_real *rx = t->rays, *ry = t->rays + np;
     pde_real u[TRI_BLK], su[TRI_BLK];
+    const dist_consts dc = dist_consts_of(t);
     block_inputs(i0, n, xq, xr, mq, mr, k, floor_px, u, su);
     const pde_real nan = pde_nan();
     size_t valid = 0;
@@ -567,7 +876,7 @@ static size_t general_block(const pde_tri *t, size_t i0, int n, const int32_t *x
             yn[l] = ry[i];
             uu[l] = u[idx[l0 + l]];
         }
-        solve_lanes(t, nl, xn, yn, uu, z, g, ok);
+        solve_lanes(t, &dc, nl, xn, yn, uu, z, g, ok);
         for (int l = 0; l < nl; l++) {
             if (ok[l]) {
                 int j = idx[l0 + l];
@@ -592,7 +901,7 @@ static size_t points(const pde_tri *t, const int32_t *xq, const pde_real *xr, co
     pde_real zb[TRI_BLK], xb[TRI_BLK], yb[TRI_BLK], sb[TRI_BLK], ub[TRI_BLK], sub[TRI_BLK];
     size_t valid = 0;
 #if TRI_SIMD
-    if (t->pinhole && xq != NULL) {
+    if (xq != NULL) {
         return pin_fx(t, n, xq, mq, k, floor_px, Z, X, Y, S);
     }
 #endif

@@ -183,6 +183,88 @@ static void test_grid_recovers_the_points_of_every_pixel(void **state)
     }
 }
 
+/* The ray table's bound (pdecore/tri.h): every pixel's ray within RAY_BOUND_PX of the
+ * exact undistortion (slscene.h's own double Newton), on the example rig with the
+ * distortion of a real camera, on slscene's strong distortion, and on a fisheye-like
+ * one whose corners leave the lens's invertible range (cells solved one by one there). */
+#if defined(PDE_REAL_FLOAT)
+#define RAY_BOUND_PX 1e-3
+#else
+#define RAY_BOUND_PX 1e-9
+#endif
+
+static double check_rays(const scene *s, const char *what, size_t *fallback)
+{
+    trictx c;
+    tri_setup(&c, s);
+    const size_t n = (size_t)s->cw * (size_t)s->ch;
+    double worst = 0;
+    size_t none = 0, folded = 0;
+    for (int j = 0; j < s->ch; j++) {
+        for (int i = 0; i < s->cw; i++) {
+            size_t k = (size_t)j * (size_t)s->cw + (size_t)i;
+            pde_real ex, ey;
+            int exact = pde_lens_undistort(&c.rig.camera, (pde_real)i, (pde_real)j, &ex, &ey);
+            const pde_real gx = c.tri.rays[k], gy = c.tri.rays[n + k];
+            if (exact != 0) {
+                /* no ray where the lens cannot be inverted */
+                if (!isnan((double)gx)) {
+                    fail_msg("%s: pixel (%d, %d) has a ray, but the lens is not invertible there", what, i, j);
+                }
+                none++;
+                continue;
+            }
+            if (isnan((double)gx)) {
+                fail_msg("%s: pixel (%d, %d) has no ray", what, i, j);
+            }
+            double x, y;
+            lens_undistort_d(s->cdist, (i - s->ccx) / s->cfx, (j - s->ccy) / s->cfy, &x, &y);
+            /* next to a fold the ray is ill-conditioned for any solver: the bound holds
+             * where the lens compresses the image by at most 5x (det J >= 0.2) */
+            double ax, ay, bx, by, cx2, cy2, h = 1e-6;
+            lens_distort_d(s->cdist, x, y, &ax, &ay);
+            lens_distort_d(s->cdist, x + h, y, &bx, &by);
+            lens_distort_d(s->cdist, x, y + h, &cx2, &cy2);
+            if (((bx - ax) * (cy2 - ay) - (cx2 - ax) * (by - ay)) / (h * h) < 0.2) {
+                folded++;
+                continue;
+            }
+            double e = fmax(fabs((double)gx - x) * s->cfx, fabs((double)gy - y) * s->cfy);
+            worst = fmax(worst, e);
+            if (!(e <= RAY_BOUND_PX)) {
+                fail_msg("%s: pixel (%d, %d): ray off by %.3g px, bound %.1g", what, i, j, e, RAY_BOUND_PX);
+            }
+        }
+    }
+    print_message("  rays, %s (%s): worst %.2e px, %zu of %zu pixels solved one by one, %zu without a ray, "
+                  "%zu next to the fold\n", what, TEST_REAL_NAME, worst, c.tri.ray_fallback_px, n, none, folded);
+    *fallback = c.tri.ray_fallback_px;
+    free(c.work);
+    return worst;
+}
+
+static void test_ray_table_is_within_its_bound(void **state)
+{
+    scene s;
+    size_t fb;
+    /* a real camera's lens (the distortion of an OpenCV calibration of a 1280 x 800
+     * machine-vision camera): interpolated everywhere */
+    scene_rig(&s, PW, PH, 1.0);
+    const double real[5] = {-0.08, 0.05, 0.0005, -0.0003, 0};
+    memcpy(s.cdist, real, sizeof real);
+    check_rays(&s, "moderate distortion", &fb);
+    assert_int_equal(fb, 0);
+    scene_rig(&s, PW, PH, 1.0);
+    scene_distort(&s);
+    check_rays(&s, "strong distortion", &fb);
+    /* barrel distortion that folds over before the corners: some cells must fall back */
+    scene_rig(&s, PW, PH, 1.0);
+    const double fold[5] = {-0.8, 0, 0, 0, 0};
+    memcpy(s.cdist, fold, sizeof fold);
+    check_rays(&s, "folding distortion", &fb);
+    assert_true(fb > 0);
+}
+
 static void test_depth_derivative_matches_finite_differences(void **state)
 {
     scene s;
@@ -406,6 +488,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_projected_points_are_recovered_with_distortion),
         cmocka_unit_test(test_grid_recovers_the_points_of_every_pixel),
+        cmocka_unit_test(test_ray_table_is_within_its_bound),
         cmocka_unit_test(test_depth_derivative_matches_finite_differences),
         cmocka_unit_test(test_tilted_planes_fit_within_the_depth_target),
         cmocka_unit_test(test_invalid_inputs_and_rigs_are_refused),

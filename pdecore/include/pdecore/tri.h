@@ -5,18 +5,33 @@
  * the pattern's modulation and the geometry.
  *
  * Per calibration, pde_tri_init precomputes into the caller's workspace:
- *  - the undistorted ray of every camera pixel centre, (xn, yn, 1) (pde_lens_undistort,
- *    to 1e-13 in normalised units in double);
+ *  - the undistorted ray of every camera pixel centre, (xn, yn, 1). Exact rays
+ *    (pde_lens_undistort) on a grid of nodes every 16 px are interpolated by cubics
+ *    through the 4 x 4 nodes round each 16-px cell; each cell is checked at its centre
+ *    (where a cubic's error peaks) against the exact ray; a cell off by more than
+ *    1e-4 px (2.5e-4 in float), or next to a node that cannot be undistorted, and the
+ *    8 cells round it, are solved pixel by pixel instead (ray_fallback_px counts those
+ *    pixels). In double every
+ *    interpolated ray then takes one Newton step, which leaves it within 1e-9 px of the
+ *    exact ray (1e-12 px measured); in float the interpolation is within 1e-3 px (2e-4
+ *    px measured on the rigs of tests/pdecore/test_tri.c), less than float's own
+ *    undistortion tolerance. For 1280 x 800 this takes about 3 ms in float and 10 ms in
+ *    double, against 34 and 51 ms for an exact solve per pixel (make bench);
  *  - when the projector lens distorts, a column is not a plane but a ruled surface: the
  *    projector rays (a, b, 1) whose distorted image lies on column u. For every integer
  *    column the surface is tabulated as a(b), a degree-8 Chebyshev interpolant over the
- *    projector's rows (9 exact points); a sub-pixel column interpolates its neighbours'
- *    coefficients. Per pixel, the camera ray's epipolar line meets this surface (two
- *    fixed-point steps from the pinhole column plane, within about 1e-5 px), then one
- *    Newton step on the depth with the exact projector model (its residual squared:
- *    ~1e-12 px); pixels whose guess was off by more than quad_px iterate Newton until the
- *    reprojected column is within tol_px (1e-9 px in double, 1e-3 in float). Triangulating a point projected through both lenses recovers it to
- *    better than 1e-6 mm in double (tests/pdecore/test_tri.c).
+ *    projector's rows (9 exact points), for pde_tri_point and for the pixels the grid
+ *    path below hands back.
+ * The grid (pde_tri_points, pde_tri_points_fx) solves a distorting projector without
+ * the table: along a camera ray the undistorted projector point moves on the ray's
+ * image, a straight line pb = m pa + q, so the column fixes pa by one equation in one
+ * unknown, fx Dx(pa, m pa + q) + cx = u. From a guess by the radial inverse two chord
+ * steps (the derivative at the guess) take it, in vectors, to within (1e-4 px)^2 x
+ * |F''/F'| of the root; a pixel whose residual before the last step is above quad_px
+ * (1e-4 px in double, 1e-3 in float) goes through the table and Newton until the
+ * reprojected column is within tol_px (1e-9 px in double, 1e-3 in float).
+ * Triangulating a point projected through both lenses recovers it to better than
+ * 1e-6 mm in double (tests/pdecore/test_tri.c).
  *  - Without projector distortion a column is a plane whose coefficients are linear in
  *    the column, so the depth is one division: Z = (a t2 - t0) / (R0.d - a R2.d),
  *    a = (u - cx) / fx, d the pixel's ray, R_i the rows of projector_from_camera.
@@ -52,12 +67,16 @@ typedef struct pde_tri {
     pde_real ifx;                 /* 1 / projector fx */
     pde_real tol_px, quad_px;     /* Newton: converged; one last step suffices */
     int max_iter;
+    /* read-only diagnostic: camera pixels whose ray pde_tri_init solved one by one
+     * because their cell of the node grid could not be interpolated (0 for a camera
+     * whose distortion is smooth over the image, as every real lens is) */
+    size_t ray_fallback_px;
 } pde_tri;
 
 /* Workspace bytes for a rig. Returns 0, or the codes of pde_rig_check. */
 int pde_tri_workspace_size(const pde_rig *rig, size_t *bytes);
 
-/* Precomputes rays and column surfaces for a rig (a few ms for 1280 x 800). work:
+/* Precomputes rays and column surfaces for a rig (3-10 ms for 1280 x 800). work:
  * work_size bytes aligned to PDE_ALIGN, owned by the caller while t is used.
  * Returns 0; the codes of pde_rig_check; PDE_ENOSPC when work_size is too small;
  * PDE_ECONV when the projector's distortion cannot be inverted over its image. Camera
