@@ -237,13 +237,13 @@ static void report_tri_init(const char *name, const capture *c)
     void *work = aligned_alloc(64, (ws + 63) / 64 * 64);
     pde_tri tri;
     double t[RUNS];
-    double t0 = now_ms();
+    double t0 = fw_now_ms();
     int err = pde_tri_init(&tri, &rig, work, ws);
-    double first = now_ms() - t0;
+    double first = fw_now_ms() - t0;
     for (int r = 0; r < RUNS && !err; r++) {
-        t0 = now_ms();
+        t0 = fw_now_ms();
         err = pde_tri_init(&tri, &rig, work, ws);
-        t[r] = now_ms() - t0;
+        t[r] = fw_now_ms() - t0;
     }
     if (err) {
         fprintf(stderr, "bench_decode: tri init failed (%d)\n", err);
@@ -251,7 +251,7 @@ static void report_tri_init(const char *name, const capture *c)
     }
     printf("{\"bench\": \"%s\", \"median_ms\": %.3f, \"first_ms\": %.3f, \"workspace_bytes\": %zu, "
            "\"rays_solved_one_by_one\": %zu, \"runs\": %d}\n",
-           name, median(t, RUNS), first, ws, tri.ray_fallback_px, RUNS);
+           name, bench_median(t, RUNS), first, ws, tri.ray_fallback_px, RUNS);
     fflush(stdout);
     free(work);
 }
