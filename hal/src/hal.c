@@ -35,6 +35,7 @@ size_t hal_row_bytes(hal_pixfmt format, int width)
      * byte at the group's end, where hal_frame_pixel reads it) */
     case HAL_PIX_Y10P: return (w + 3u) / 4u * 5u;
     case HAL_PIX_Y12P: return (w + 1u) / 2u * 3u;
+    case HAL_PIX_YUYV: return 2u * ((w + 1u) / 2u);
     default: return 0;
     }
 }
@@ -57,6 +58,8 @@ uint16_t hal_frame_pixel(const hal_frame *f, int x, int y)
         int k = x % 2;
         return (uint16_t)((g[k] << 4) | ((g[2] >> (4 * k)) & 0xf));
     }
+    case HAL_PIX_YUYV:
+        return row[2 * x];
     default:
         return 0;
     }

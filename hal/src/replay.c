@@ -16,7 +16,7 @@ int hal_pack_row(hal_pixfmt format, const uint16_t *s, int width, uint8_t *out)
     if (s == NULL || out == NULL || width < 1) {
         return HAL_EINVAL;
     }
-    unsigned limit = format == HAL_PIX_Y8 ? 256u : format == HAL_PIX_Y10P ? 1024u
+    unsigned limit = format == HAL_PIX_Y8 || format == HAL_PIX_YUYV ? 256u : format == HAL_PIX_Y10P ? 1024u
                    : format == HAL_PIX_Y12P ? 4096u : 65536u;
     for (int i = 0; i < width; i++) {
         if (s[i] >= limit) {
@@ -27,6 +27,14 @@ int hal_pack_row(hal_pixfmt format, const uint16_t *s, int width, uint8_t *out)
     switch (format) {
     case HAL_PIX_Y8:
         for (size_t i = 0; i < w; i++) out[i] = (uint8_t)s[i];
+        return 0;
+    case HAL_PIX_YUYV:
+        /* luma in every second byte; neutral chroma (128) between; an odd width's last
+         * pair is padded with a black pixel */
+        for (size_t i = 0; i < (w + 1) / 2 * 2; i++) {
+            out[2 * i] = i < w ? (uint8_t)s[i] : 0u;
+            out[2 * i + 1] = 128u;
+        }
         return 0;
     case HAL_PIX_Y16:
         for (size_t i = 0; i < w; i++) {

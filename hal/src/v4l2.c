@@ -4,6 +4,7 @@
  * ENUM_FMT, QUERYCTRL, S_CTRL, REQBUFS, QUERYBUF, QBUF, DQBUF, STREAMON/OFF).
  */
 #include "hal/v4l2.h"
+#include "hal/sys.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -13,7 +14,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/ioctl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <time.h>
@@ -38,14 +38,9 @@ static int vfail(hal_v4l2 *v, int code, const char *fmt, ...)
     return code;
 }
 
-static int xioctl(int fd, unsigned long req, void *arg)
-{
-    int r;
-    do {
-        r = ioctl(fd, req, arg);
-    } while (r < 0 && errno == EINTR);
-    return r;
-}
+/* every system call goes through the seam (hal/sys.h) */
+#define xioctl(fd, req, arg) hal_sys_xioctl(v->sys, (fd), (req), (arg))
+#define SYS(call, ...) v->sys.ops->call(v->sys.ctx, __VA_ARGS__)
 
 /* ---- formats ---------------------------------------------------------------------------- */
 
@@ -57,6 +52,7 @@ static const struct {
     {V4L2_PIX_FMT_GREY, HAL_PIX_Y8, 8},     {V4L2_PIX_FMT_Y10, HAL_PIX_Y16, 10},
     {V4L2_PIX_FMT_Y12, HAL_PIX_Y16, 12},    {V4L2_PIX_FMT_Y16, HAL_PIX_Y16, 16},
     {V4L2_PIX_FMT_Y10P, HAL_PIX_Y10P, 10},  {V4L2_PIX_FMT_Y12P, HAL_PIX_Y12P, 12},
+    {V4L2_PIX_FMT_YUYV, HAL_PIX_YUYV, 8},
 };
 #define NFORMATS (sizeof formats / sizeof formats[0])
 
@@ -81,6 +77,7 @@ uint32_t hal_v4l2_fourcc(hal_pixfmt format, int bit_depth)
                                                                     : V4L2_PIX_FMT_Y16;
     case HAL_PIX_Y10P: return V4L2_PIX_FMT_Y10P;
     case HAL_PIX_Y12P: return V4L2_PIX_FMT_Y12P;
+    case HAL_PIX_YUYV: return V4L2_PIX_FMT_YUYV;
     default: return 0;
     }
 }
@@ -99,6 +96,7 @@ void hal_v4l2_init(hal_v4l2 *v, const char *device)
     memset(v, 0, sizeof *v);
     snprintf(v->device, sizeof v->device, "%s", device != NULL ? device : "");
     v->fd = -1;
+    v->sys = hal_sys_kernel();
 }
 
 /* ---- open ----------------------------------------------------------------------------------- */
@@ -172,7 +170,7 @@ static void query_controls(hal_v4l2 *v)
 static void close_fd(hal_v4l2 *v)
 {
     if (v->fd >= 0) {
-        close(v->fd);
+        SYS(close, v->fd);
     }
     v->fd = -1;
 }
@@ -186,7 +184,7 @@ static int v4_open(void *ctx, hal_camera_format *want)
     if (v->fd >= 0) {
         return vfail(v, HAL_EBUSY, "%s: already open", v->device);
     }
-    int fd = open(v->device, O_RDWR | O_NONBLOCK | O_CLOEXEC);
+    int fd = SYS(open, v->device, O_RDWR | O_NONBLOCK | O_CLOEXEC);
     if (fd < 0) {
         int e = errno;
         int code = (e == ENOENT || e == ENXIO || e == ENODEV || e == ENOTDIR) ? HAL_ENODEV
@@ -195,7 +193,7 @@ static int v4_open(void *ctx, hal_camera_format *want)
     }
     v->fd = fd;
     struct stat st;
-    if (fstat(fd, &st) != 0 || !S_ISCHR(st.st_mode)) {
+    if (SYS(fstat, fd, &st) != 0 || !S_ISCHR(st.st_mode)) {
         close_fd(v);
         return vfail(v, HAL_ENODEV, "%s: not a device node", v->device);
     }
@@ -236,7 +234,7 @@ static int v4_open(void *ctx, hal_camera_format *want)
     if (e) {
         close_fd(v);
         return vfail(v, e == HAL_EBUSY ? HAL_EBUSY : HAL_EINVAL,
-                     "%s: offers none of GREY, Y10, Y12, Y16, Y10P, Y12P", v->device);
+                     "%s: offers none of GREY, Y10, Y12, Y16, Y10P, Y12P, YUYV", v->device);
     }
     hal_v4l2_format_from_fourcc(f.fmt.pix.pixelformat, &v->format, &v->bit_depth);
     v->fourcc = f.fmt.pix.pixelformat;
@@ -321,7 +319,7 @@ static void release_buffers(hal_v4l2 *v)
 {
     for (int i = 0; i < HAL_V4L2_MAX_BUFFERS; i++) {
         if (v->buf[i].start != NULL) {
-            munmap(v->buf[i].start, v->buf[i].length);
+            SYS(munmap, v->buf[i].start, v->buf[i].length);
         }
         v->buf[i].start = NULL;
         v->buf[i].length = 0;
@@ -389,7 +387,7 @@ static int v4_start(void *ctx, int nbuffers)
             release_buffers(v);
             return vfail(v, HAL_EIO, "%s: VIDIOC_QUERYBUF: %s", v->device, strerror(e));
         }
-        void *p = mmap(NULL, b.length, PROT_READ, MAP_SHARED, v->fd, (off_t)b.m.offset);
+        void *p = SYS(mmap, NULL, b.length, PROT_READ, MAP_SHARED, v->fd, (off_t)b.m.offset);
         if (p == MAP_FAILED) {
             int e = errno;
             release_buffers(v);
@@ -443,7 +441,7 @@ static int v4_dequeue(void *ctx, hal_frame *frame, int timeout_ms)
         return vfail(v, HAL_ESTATE, "%s: all %d buffers are lent; requeue one", v->device, v->lent);
     }
     struct pollfd pfd = {v->fd, POLLIN, 0};
-    int r = poll(&pfd, 1, timeout_ms < 0 ? 0 : timeout_ms);
+    int r = SYS(poll, &pfd, 1, timeout_ms < 0 ? 0 : timeout_ms);
     if (r < 0) {
         return errno == EINTR ? HAL_EINTR : vfail(v, HAL_EIO, "%s: poll: %s", v->device, strerror(errno));
     }
@@ -451,17 +449,23 @@ static int v4_dequeue(void *ctx, hal_frame *frame, int timeout_ms)
         return timeout_ms > 0 ? HAL_ETIMEDOUT : HAL_EAGAIN;
     }
     if ((pfd.revents & (POLLERR | POLLHUP | POLLNVAL)) && !(pfd.revents & POLLIN)) {
-        return vfail(v, HAL_EIO, "%s: the device reports an error (poll)", v->device);
+        return vfail(v, (pfd.revents & POLLHUP) ? HAL_ENODEV : HAL_EIO,
+                     "%s: the device reports %s (poll)", v->device,
+                     (pfd.revents & POLLHUP) ? "it is gone" : "an error");
     }
     struct v4l2_buffer b;
     memset(&b, 0, sizeof b);
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b.memory = V4L2_MEMORY_MMAP;
-    if (ioctl(v->fd, VIDIOC_DQBUF, &b) < 0) {
+    if (SYS(ioctl, v->fd, VIDIOC_DQBUF, &b) < 0) {
         int e = errno;
-        if (e == EAGAIN) return HAL_EAGAIN;
-        if (e == EINTR) return HAL_EINTR;
-        return vfail(v, HAL_EIO, "%s: VIDIOC_DQBUF: %s", v->device, strerror(e));
+        if (e == EAGAIN) {
+            return HAL_EAGAIN;
+        }
+        if (e == EINTR) {
+            return HAL_EINTR;
+        }
+        return vfail(v, e == ENODEV ? HAL_ENODEV : HAL_EIO, "%s: VIDIOC_DQBUF: %s", v->device, strerror(e));
     }
     if (b.index >= (uint32_t)v->nbuffers || v->buf[b.index].lent) {
         return vfail(v, HAL_EIO, "%s: VIDIOC_DQBUF gave buffer %u, not one of ours", v->device,
@@ -514,7 +518,7 @@ static int v4_requeue(void *ctx, const hal_frame *frame)
     }
     int e = queue_buffer(v, frame->buffer_index);
     if (e) {
-        return vfail(v, HAL_EIO, "%s: VIDIOC_QBUF: %s", v->device, strerror(-e));
+        return vfail(v, e == -ENODEV ? HAL_ENODEV : HAL_EIO, "%s: VIDIOC_QBUF: %s", v->device, strerror(-e));
     }
     v->buf[frame->buffer_index].lent = false;
     v->lent--;

@@ -1,12 +1,13 @@
 /* The V4L2 backend without hardware: format mapping and exposure units, the errors of
  * missing and non-V4L2 devices, and streaming against an emulated driver. The emulation
- * replaces ioctl, mmap, munmap and poll in this test program (link-time interposition)
- * for file descriptors on /dev/null, and behaves as the V4L2 API documents a
+ * stands behind the backend's system-call seam (hal/sys.h) for one device path and
+ * descriptor, and behaves as the V4L2 API documents a
  * single-planar mmap capture device: its own format list and default, REQBUFS granting a
  * minimum count, a FIFO of queued buffers, sequence numbers, V4L2_BUF_FLAG_ERROR,
  * end-of-frame timestamps. Every other descriptor goes to the kernel. */
 #include "testkit.h"
 #include "hal/v4l2.h"
+#include "hal/sys.h"
 #include "hal/capture.h"
 
 #include <errno.h>
@@ -16,7 +17,7 @@
 #include <string.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
-#include <sys/syscall.h>
+#include <sys/sysmacros.h>
 #include <unistd.h>
 
 #include <linux/videodev2.h>
@@ -34,7 +35,7 @@
 
 static struct fake {
     bool on;
-    dev_t rdev;
+    bool opened;
     uint32_t list[4];
     int nlist;                 /* formats offered; list[0] is the driver's default */
     uint32_t fourcc, bpl, sizeimage;
@@ -50,19 +51,18 @@ static struct fake {
     int mmaps, munmaps;
 } fk;
 
+#define FK_FD 1000          /* the descriptor the emulated driver hands out */
+#define FK_PATH "/dev/video-emulated"
+
 static bool is_fake(int fd)
 {
-    struct stat st;
-    return fk.on && fstat(fd, &st) == 0 && S_ISCHR(st.st_mode) && st.st_rdev == fk.rdev;
+    return fk.on && fd == FK_FD;
 }
 
 static void fake_reset(void)
 {
     for (int i = 0; i < FK_MAXBUF; i++) free(fk.mem[i]);
     memset(&fk, 0, sizeof fk);
-    struct stat st;
-    stat("/dev/null", &st);
-    fk.rdev = st.st_rdev;
     fk.on = true;
     fk.list[0] = V4L2_PIX_FMT_GREY;
     fk.list[1] = V4L2_PIX_FMT_Y10P;
@@ -224,14 +224,44 @@ static int fake_ioctl(unsigned long req, void *arg)
     }
 }
 
-int ioctl(int fd, unsigned long req, ...)
+/* The seam (hal/sys.h): the emulated driver answers for FK_FD, the kernel for the rest. */
+static int sys_open(void *ctx, const char *path, int flags)
 {
-    va_list ap;
-    va_start(ap, req);
-    void *arg = va_arg(ap, void *);
-    va_end(ap);
+    if (fk.on && strcmp(path, FK_PATH) == 0) {
+        if (fk.opened) {
+            errno = EBUSY;
+            return -1;
+        }
+        fk.opened = true;
+        return FK_FD;
+    }
+    return hal_sys_kernel_ops.open(NULL, path, flags);
+}
+
+static int sys_close(void *ctx, int fd)
+{
+    if (is_fake(fd)) {
+        fk.opened = false;
+        return 0;
+    }
+    return hal_sys_kernel_ops.close(NULL, fd);
+}
+
+static int sys_fstat(void *ctx, int fd, struct stat *st)
+{
+    if (is_fake(fd)) {
+        memset(st, 0, sizeof *st);
+        st->st_mode = S_IFCHR | 0660;
+        st->st_rdev = makedev(81, 0);
+        return 0;
+    }
+    return hal_sys_kernel_ops.fstat(NULL, fd, st);
+}
+
+static int sys_ioctl(void *ctx, int fd, unsigned long req, void *arg)
+{
     if (!is_fake(fd)) {
-        return (int)syscall(SYS_ioctl, fd, req, arg);
+        return hal_sys_kernel_ops.ioctl(NULL, fd, req, arg);
     }
     int r = fake_ioctl(req, arg);
     if (r < 0) {
@@ -241,10 +271,10 @@ int ioctl(int fd, unsigned long req, ...)
     return 0;
 }
 
-void *mmap(void *addr, size_t len, int prot, int flags, int fd, off_t off)
+static void *sys_mmap(void *ctx, void *addr, size_t len, int prot, int flags, int fd, off_t off)
 {
-    if (fd < 0 || !is_fake(fd)) {
-        return (void *)syscall(SYS_mmap, addr, len, prot, flags, fd, off);
+    if (!is_fake(fd)) {
+        return hal_sys_kernel_ops.mmap(NULL, addr, len, prot, flags, fd, off);
     }
     size_t idx = (size_t)off / FK_OFFSET_STEP;
     if (idx >= (size_t)fk.nbuf || len != fk.len || (prot & PROT_WRITE)) {
@@ -255,13 +285,7 @@ void *mmap(void *addr, size_t len, int prot, int flags, int fd, off_t off)
     return fk.mem[idx];
 }
 
-/* hal/ is built with _FILE_OFFSET_BITS=64, where glibc names it mmap64 */
-void *mmap64(void *addr, size_t len, int prot, int flags, int fd, off_t off)
-{
-    return mmap(addr, len, prot, flags, fd, off);
-}
-
-int munmap(void *addr, size_t len)
+static int sys_munmap(void *ctx, void *addr, size_t len)
 {
     for (int i = 0; i < fk.nbuf; i++) {
         if (fk.on && addr == fk.mem[i]) {
@@ -269,21 +293,28 @@ int munmap(void *addr, size_t len)
             return 0;
         }
     }
-    return (int)syscall(SYS_munmap, addr, len);
+    return hal_sys_kernel_ops.munmap(NULL, addr, len);
 }
 
-/* glibc declares poll's array write-only, which it is not */
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-int poll(struct pollfd *fds, nfds_t n, int timeout)
+static int sys_poll(void *ctx, struct pollfd *fds, nfds_t n, int timeout)
 {
     if (n == 1 && is_fake(fds[0].fd)) {
-        fds[0].revents = (fk.streaming && fk.nq > 0 && !fk.stall) ? POLLIN : 0;
+        fds[0].revents = (short)((fk.streaming && fk.nq > 0 && !fk.stall) ? POLLIN : 0);
         return fds[0].revents ? 1 : 0;
     }
-    return (int)syscall(SYS_poll, fds, n, timeout);
+    return hal_sys_kernel_ops.poll(NULL, fds, n, timeout);
 }
-#pragma GCC diagnostic pop
+
+static const hal_sys_ops fake_sys_ops = {sys_open, sys_close, sys_fstat, sys_ioctl,
+                                         sys_mmap, sys_munmap, sys_poll};
+
+/* hal_v4l2_init with the emulated driver on the seam */
+static void init_on_seam(hal_v4l2 *v, const char *device)
+{
+    hal_v4l2_init(v, device);
+    v->sys.ops = &fake_sys_ops;
+    v->sys.ctx = NULL;
+}
 
 /* ---- tests ------------------------------------------------------------------------------------- */
 
@@ -300,6 +331,7 @@ static void test_v4l2_fourccs_map_to_hal_formats_and_back(void **state)
         {V4L2_PIX_FMT_GREY, HAL_PIX_Y8, 8},    {V4L2_PIX_FMT_Y10, HAL_PIX_Y16, 10},
         {V4L2_PIX_FMT_Y12, HAL_PIX_Y16, 12},   {V4L2_PIX_FMT_Y16, HAL_PIX_Y16, 16},
         {V4L2_PIX_FMT_Y10P, HAL_PIX_Y10P, 10}, {v4l2_fourcc('Y', '1', '2', 'P'), HAL_PIX_Y12P, 12},
+        {V4L2_PIX_FMT_YUYV, HAL_PIX_YUYV, 8},
     };
     for (size_t i = 0; i < sizeof m / sizeof m[0]; i++) {
         hal_pixfmt f = 0;
@@ -309,7 +341,7 @@ static void test_v4l2_fourccs_map_to_hal_formats_and_back(void **state)
         assert_int_equal(bits, m[i].bits);
         assert_int_equal(hal_v4l2_fourcc(m[i].f, m[i].bits), m[i].fourcc);
     }
-    assert_int_equal(hal_v4l2_format_from_fourcc(V4L2_PIX_FMT_YUYV, NULL, NULL), HAL_EINVAL);
+    assert_int_equal(hal_v4l2_format_from_fourcc(V4L2_PIX_FMT_RGB24, NULL, NULL), HAL_EINVAL);
     assert_int_equal(hal_v4l2_format_from_fourcc(V4L2_PIX_FMT_SRGGB10P, NULL, NULL), HAL_EINVAL);
     assert_int_equal(hal_v4l2_fourcc(HAL_PIX_Y16, 14), V4L2_PIX_FMT_Y16);
     assert_int_equal(hal_v4l2_fourcc((hal_pixfmt)0, 8), 0u);
@@ -330,17 +362,17 @@ static void test_v4l2_missing_or_non_v4l2_devices_give_enodev(void **state)
     fk.on = false;
     hal_v4l2 v;
     hal_camera_format want = {1280, 800, HAL_PIX_Y10P, 10};
-    hal_v4l2_init(&v, "/nonexistent/video7");
+    init_on_seam(&v, "/nonexistent/video7");
     assert_int_equal(hal_v4l2_ops.open(&v, &want), HAL_ENODEV);
     assert_non_null(strstr(v.err, "/nonexistent/video7"));
-    hal_v4l2_init(&v, "/dev/null"); /* a device, but it knows no VIDIOC_QUERYCAP */
+    init_on_seam(&v, "/dev/null"); /* a device, but it knows no VIDIOC_QUERYCAP */
     assert_int_equal(hal_v4l2_ops.open(&v, &want), HAL_ENODEV);
     assert_non_null(strstr(v.err, "not a V4L2 device"));
     char path[] = "/tmp/wsv4l2-XXXXXX";
     int fd = mkstemp(path);
     assert_true(fd >= 0);
     close(fd);
-    hal_v4l2_init(&v, path); /* a regular file */
+    init_on_seam(&v, path); /* a regular file */
     assert_int_equal(hal_v4l2_ops.open(&v, &want), HAL_ENODEV);
     unlink(path);
     assert_int_equal(v.fd, -1);
@@ -356,7 +388,7 @@ static void test_v4l2_missing_or_non_v4l2_devices_give_enodev(void **state)
 static hal_v4l2 *open_fake(hal_camera_format *want)
 {
     static hal_v4l2 v;
-    hal_v4l2_init(&v, "/dev/null");
+    init_on_seam(&v, FK_PATH);
     int rc = hal_v4l2_ops.open(&v, want);
     if (rc) fail_msg("open of the emulated device: %d %s", rc, v.err);
     return &v;
@@ -475,9 +507,9 @@ static void test_v4l2_negotiates_the_listed_format_nearest_in_depth(void **state
     assert_int_equal(want.format, HAL_PIX_Y12P);
     assert_int_equal(want.bit_depth, 12);
     hal_v4l2_ops.close(v);
-    fk.list[0] = V4L2_PIX_FMT_YUYV; /* nothing we read */
+    fk.list[0] = V4L2_PIX_FMT_RGB24; /* nothing we read */
     fk.nlist = 1;
-    hal_v4l2_init(v, "/dev/null");
+    init_on_seam(v, FK_PATH);
     assert_int_equal(hal_v4l2_ops.open(v, &want), HAL_EINVAL);
     assert_int_equal(v->fd, -1);
 }

@@ -236,7 +236,8 @@ extern const hal_camera_ops hal_replay_ops;
 void hal_replay_init(hal_replay *r, const hal_capture *cap);
 
 /* Packs one row of samples (each < 2^bit_depth) into a frame format: Y8 (samples
- * < 256), Y16 little-endian, Y10P (samples < 1024) or Y12P (< 4096), as hal_frame_pixel
+ * < 256), Y16 little-endian, Y10P (samples < 1024), Y12P (< 4096) or YUYV (luma < 256,
+ * chroma 128; an odd width's last pair padded), as hal_frame_pixel
  * reads them; a final partial group is padded with zeros. Writes hal_row_bytes(format,
  * width) bytes. Returns 0 or HAL_EINVAL. */
 int hal_pack_row(hal_pixfmt format, const uint16_t *samples, int width, uint8_t *out);

@@ -50,7 +50,9 @@ typedef enum hal_pixfmt {
     HAL_PIX_Y8 = 1,      /* one byte per pixel */
     HAL_PIX_Y16 = 2,     /* 16-bit little-endian per pixel, value in the low bit_depth bits */
     HAL_PIX_Y10P = 3,    /* MIPI RAW10 packed: 4 pixels in 5 bytes (4 high bytes, then low 2-bit pairs) */
-    HAL_PIX_Y12P = 4     /* MIPI RAW12 packed: 2 pixels in 3 bytes (2 high bytes, then low nibbles) */
+    HAL_PIX_Y12P = 4,    /* MIPI RAW12 packed: 2 pixels in 3 bytes (2 high bytes, then low nibbles) */
+    HAL_PIX_YUYV = 5     /* YUV 4:2:2 interleaved Y0 U Y1 V: the luma is every second byte
+                            (8 bits); chroma is ignored */
 } hal_pixfmt;
 
 /* error flags of a frame */

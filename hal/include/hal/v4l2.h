@@ -6,7 +6,12 @@
  *
  *   formats   V4L2 GREY -> HAL_PIX_Y8 (8 bits); Y10, Y12 -> HAL_PIX_Y16 at 10, 12 bits
  *             (16-bit little-endian words, value in the low bits); Y16 -> HAL_PIX_Y16 at
- *             16 bits; Y10P -> HAL_PIX_Y10P; Y12P -> HAL_PIX_Y12P (MIPI packed).
+ *             16 bits; Y10P -> HAL_PIX_Y10P; Y12P -> HAL_PIX_Y12P (MIPI packed);
+ *             YUYV -> HAL_PIX_YUYV (a colour webcam: the decoder reads its luma, every
+ *             second byte, in place).
+ *   syscalls  open, close, fstat, ioctl, mmap, munmap and poll go through v->sys
+ *             (hal/sys.h): the kernel unless a test or an emulated driver
+ *             (host-sim's v4l2emu) is put there between hal_v4l2_init and open.
  *   open      opens the device node (O_NONBLOCK), checks VIDIOC_QUERYCAP for video
  *             capture and streaming, and sets the format nearest to *want: the fourcc of
  *             want's format and bit depth, else the device's listed format
@@ -22,7 +27,9 @@
  *             and mmap each, VIDIOC_QBUF all, VIDIOC_STREAMON. The driver may grant a
  *             different count; at most min(n, granted) frames are lent at once.
  *   dequeue   poll() up to timeout_ms (HAL_EAGAIN for timeout 0 with nothing ready,
- *             HAL_ETIMEDOUT after a timeout, HAL_EINTR on a signal), then VIDIOC_DQBUF.
+ *             HAL_ETIMEDOUT after a timeout, HAL_EINTR on a signal; POLLERR: HAL_EIO,
+ *             POLLHUP: HAL_ENODEV), then VIDIOC_DQBUF (ENODEV, an unplugged device:
+ *             HAL_ENODEV; EAGAIN, EINTR: HAL_EAGAIN, HAL_EINTR; else HAL_EIO).
  *             V4L2_BUF_FLAG_ERROR or fewer bytes than the image needs ->
  *             HAL_FRAME_ERR_CORRUPT; a gap in the driver's sequence numbers ->
  *             HAL_FRAME_ERR_DROPPED. timestamp_us is the buffer's CLOCK_MONOTONIC time
@@ -41,6 +48,7 @@
 #include <stdbool.h>
 
 #include "hal/hal.h"
+#include "hal/sys.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -60,6 +68,7 @@ typedef struct hal_v4l2 {
     int black_level;       /* copied into every frame (V4L2 does not report it); 0 */
     double gain_unity;     /* driver gain units for gain 1; <= 0 (the default): the
                               gain control's default value */
+    hal_sys sys;           /* the system calls (hal_sys_kernel() by default) */
 
     /* private: the backend's state */
     int fd;                /* -1 when closed */
