@@ -29,6 +29,7 @@ size_t pde_sl_row_bytes(pde_sl_pixfmt format, int width)
     case PDE_SL_Y16: return 2u * w;
     case PDE_SL_Y10P: return (w * 5u + 3u) / 4u;
     case PDE_SL_Y12P: return (w * 3u + 1u) / 2u;
+    case PDE_SL_YUYV: return 2u * w;
     default: return 0;
     }
 }

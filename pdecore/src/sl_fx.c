@@ -127,6 +127,11 @@ static void unpack(const uint8_t *row, pde_sl_pixfmt format, int x0, int n, uint
             v[i + 2] = (uint16_t)(p[2] << 2 | ((lo >> 4) & 3u));
             v[i + 3] = (uint16_t)(p[3] << 2 | (lo >> 6));
         }
+    } else if (format == PDE_SL_YUYV) {
+        const uint8_t *p = row + 2 * x0;
+        for (int i = 0; i < n; i++) {
+            v[i] = p[2 * i];
+        }
     } else {
         const uint8_t *p = row + (x0 / 2) * 3;
         for (int i = 0; i < n; i += 2, p += 3) {
@@ -501,6 +506,11 @@ static int check_frame(const pde_sl_decoder *d, const pde_sl_frame *f)
         break;
     case PDE_SL_Y12P:
         if (d->bits != 12 || d->width % 2 != 0) {
+            return PDE_EINVAL;
+        }
+        break;
+    case PDE_SL_YUYV:
+        if (d->bits != 8 || d->width % 2 != 0) {
             return PDE_EINVAL;
         }
         break;

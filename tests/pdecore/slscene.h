@@ -326,6 +326,11 @@ static inline void scene_pack(const scene *s, const uint16_t *val, pde_sl_pixfmt
                 g[2] |= (uint8_t)((x & 15) << (4 * (i % 2)));
                 break;
             }
+            case PDE_SL_YUYV:
+                /* luma, then a chroma byte that changes from pixel to pixel (ignored) */
+                row[2 * i] = (uint8_t)x;
+                row[2 * i + 1] = (uint8_t)(i * 37 + j * 11);
+                break;
             }
         }
     }

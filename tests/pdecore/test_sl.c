@@ -1011,6 +1011,54 @@ static void test_sigma_model_follows_phase_noise_theory(void **state)
     free(work);
 }
 
+/* YUYV (a colour-only webcam): the luma, every second byte, decodes exactly as the same
+ * values in Y8 do, whatever the chroma bytes hold; an odd width or a bit depth other
+ * than 8 is refused. */
+static void test_yuyv_luma_decodes_like_y8(void **state)
+{
+    pde_pattern pats[32];
+    int n;
+    assert_ok(pde_pattern_standard_set(1024, pats, 32, &n));
+    scene s = make_scene(1.0, 8);
+    check_exact(&s, pats, n, PDE_SL_YUYV, 4, 0, 0.05, 2e-3, "YUYV");
+    decoded a = decode(&s, pats, n, NULL, PDE_SL_Y8, 1);
+    decoded b = decode(&s, pats, n, NULL, PDE_SL_YUYV, 1);
+    assert_ok(a.err);
+    assert_ok(b.err);
+    for (size_t i = 0; i < a.n; i++) {
+        if (a.xq[i] != b.xq[i] || a.mq[i] != b.mq[i] || a.sq[i] != b.sq[i]) {
+            fail_msg("pixel %zu: YUYV gives x %d mod %u status %u, Y8 x %d mod %u status %u", i,
+                     (int)b.xq[i], b.mq[i], b.sq[i], (int)a.xq[i], a.mq[i], a.sq[i]);
+        }
+    }
+    decoded_free(&a);
+    decoded_free(&b);
+    assert_int_equal((int)pde_sl_row_bytes(PDE_SL_YUYV, 640), 1280);
+    pde_sl_config cfg = scene_config(&s, pats, n);
+    size_t ws = 0;
+    assert_ok(pde_sl_workspace_size(&cfg, &ws));
+    void *work = malloc(ws);
+    pde_sl_decoder *dec = malloc(sizeof *dec);
+    assert_ok(pde_sl_init(dec, &cfg, work, ws));
+    size_t stride = pde_sl_row_bytes(PDE_SL_YUYV, s.cw);
+    uint8_t *buf = malloc(stride * (size_t)s.ch);
+    uint16_t *val = calloc((size_t)s.cw * (size_t)s.ch, sizeof *val);
+    pde_sl_frame f;
+    scene_pack(&s, val, PDE_SL_YUYV, (int)stride, buf, &f);
+    f.bit_depth = 10;
+    assert_int_equal(pde_sl_feed(dec, &f, &pats[0]), PDE_EINVAL);
+    f.bit_depth = 8;
+    f.size = stride * (size_t)s.ch - 1; /* one byte short of the last row */
+    assert_int_equal(pde_sl_feed(dec, &f, &pats[0]), PDE_EINVAL);
+    f.size = stride * (size_t)s.ch;
+    assert_ok(pde_sl_feed(dec, &f, &pats[0]));
+    free(val);
+    free(buf);
+    free(dec);
+    free(work);
+    scene_free(&s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1034,6 +1082,7 @@ int main(void)
         cmocka_unit_test(test_codes_past_the_projector_are_outside),
         cmocka_unit_test(test_status_names_are_distinct),
         cmocka_unit_test(test_sigma_model_follows_phase_noise_theory),
+        cmocka_unit_test(test_yuyv_luma_decodes_like_y8),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -98,9 +98,11 @@ typedef enum pde_sl_pixfmt {
     PDE_SL_Y10P = 3, /* MIPI RAW10: groups of 4 pixels in 5 bytes, the 4 high bytes
                         (bits 9..2) then one byte of the low bit pairs, pixel 0 in bits
                         1..0; bit_depth 10, width a multiple of 4 */
-    PDE_SL_Y12P = 4  /* MIPI RAW12: groups of 2 pixels in 3 bytes, the 2 high bytes
+    PDE_SL_Y12P = 4, /* MIPI RAW12: groups of 2 pixels in 3 bytes, the 2 high bytes
                         (bits 11..4) then one byte of the low nibbles, pixel 0 in bits
                         3..0; bit_depth 12, width a multiple of 2 */
+    PDE_SL_YUYV = 5  /* YUV 4:2:2 Y0 U Y1 V (a colour webcam): the luma, every second
+                        byte, is read in place, chroma ignored; bit_depth 8, width even */
 } pde_sl_pixfmt;
 
 /* A camera frame the decoder reads in place; the caller owns the memory, which the
