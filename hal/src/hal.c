@@ -35,7 +35,7 @@ size_t hal_row_bytes(hal_pixfmt format, int width)
      * byte at the group's end, where hal_frame_pixel reads it) */
     case HAL_PIX_Y10P: return (w + 3u) / 4u * 5u;
     case HAL_PIX_Y12P: return (w + 1u) / 2u * 3u;
-    case HAL_PIX_YUYV: return 2u * ((w + 1u) / 2u);
+    case HAL_PIX_YUYV: return (w + 1u) / 2u * 4u; /* whole Y0 U Y1 V groups */
     default: return 0;
     }
 }
