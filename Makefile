@@ -28,6 +28,14 @@ PDE_INC := -Ipdecore/include
 HOSTED_WARN := -std=c11 -Wall -Wextra -Wshadow -Werror -Wno-format-truncation -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64
 HOSTED_INC := -Ipdecore/include -Ihal/include -Ihost-sim/include -Ifirmware/include
 HOSTED_LIBS := -lcjson -lpng -lm
+# optional Linux libraries, found by pkg-config: libdrm (the DRM projector), libcamera
+# (the C++ shim in hal/src/libcamera/; the rest of the build needs no C++ compiler)
+DRM_CFLAGS := $(shell pkg-config --cflags libdrm 2>/dev/null)
+DRM_LIBS := $(shell pkg-config --libs libdrm 2>/dev/null)
+ifneq ($(DRM_LIBS),)
+HOSTED_INC += -DHAVE_LIBDRM $(DRM_CFLAGS)
+HOSTED_LIBS += $(DRM_LIBS)
+endif
 TEST_CFLAGS := -std=c11 -Wall -Wextra -Werror -Wno-unused-parameter -Itests -D_DEFAULT_SOURCE
 
 PDE_SRC := $(sort $(wildcard pdecore/src/*.c))

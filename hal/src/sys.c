@@ -51,7 +51,14 @@ static int k_poll(void *ctx, struct pollfd *fds, nfds_t nfds, int timeout_ms)
     return poll(fds, nfds, timeout_ms);
 }
 
-const hal_sys_ops hal_sys_kernel_ops = {k_open, k_close, k_fstat, k_ioctl, k_mmap, k_munmap, k_poll};
+static ssize_t k_read(void *ctx, int fd, void *buf, size_t count)
+{
+    (void)ctx;
+    return read(fd, buf, count);
+}
+
+const hal_sys_ops hal_sys_kernel_ops = {k_open, k_close, k_fstat, k_ioctl, k_mmap, k_munmap, k_poll,
+                                        k_read};
 
 hal_sys hal_sys_kernel(void)
 {

@@ -697,7 +697,18 @@ static int s_poll(void *ctx, struct pollfd *fds, nfds_t nfds, int timeout_ms)
     return ready;
 }
 
-const hal_sys_ops sim_v4l2emu_sys_ops = {s_open, s_close, s_fstat, s_ioctl, s_mmap, s_munmap, s_poll};
+static ssize_t s_read(void *ctx, int fd, void *buf, size_t count)
+{
+    (void)ctx;
+    (void)fd;
+    (void)buf;
+    (void)count;
+    errno = EINVAL; /* a V4L2 streaming device is not read */
+    return -1;
+}
+
+const hal_sys_ops sim_v4l2emu_sys_ops = {s_open, s_close, s_fstat, s_ioctl, s_mmap, s_munmap, s_poll,
+                                         s_read};
 
 hal_sys sim_v4l2emu_sys(sim_v4l2emu *e)
 {

@@ -306,7 +306,7 @@ static int sys_poll(void *ctx, struct pollfd *fds, nfds_t n, int timeout)
 }
 
 static const hal_sys_ops fake_sys_ops = {sys_open, sys_close, sys_fstat, sys_ioctl,
-                                         sys_mmap, sys_munmap, sys_poll};
+                                         sys_mmap, sys_munmap, sys_poll, NULL};
 
 /* hal_v4l2_init with the emulated driver on the seam */
 static void init_on_seam(hal_v4l2 *v, const char *device)

@@ -28,6 +28,7 @@ typedef struct hal_sys_ops {
     void *(*mmap)(void *ctx, void *addr, size_t length, int prot, int flags, int fd, off_t offset);
     int (*munmap)(void *ctx, void *addr, size_t length);
     int (*poll)(void *ctx, struct pollfd *fds, nfds_t nfds, int timeout_ms);
+    ssize_t (*read)(void *ctx, int fd, void *buf, size_t count);  /* DRM events */
 } hal_sys_ops;
 
 typedef struct hal_sys {
