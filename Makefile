@@ -112,7 +112,23 @@ $(B)/hosted/san/%.o: %.c | deps
 	$(call say,CC [hosted-san] $<)$(HOSTCC) $(filter-out -O2,$(HOSTED_CFLAGS)) $(SAN) -MMD -MP -c $< -o $@
 -include $(shell find $(B) -name '*.d' 2>/dev/null)
 
-hosted_objs = $(patsubst %.c,$(B)/hosted/$(1)/%.o,$(FW_SRC) $(SIM_SRC) $(HAL_SRC))
+# the libcamera shim (C++17), when pkg-config finds libcamera
+LIBCAMERA_LIBS := $(shell pkg-config --libs libcamera 2>/dev/null)
+ifneq ($(LIBCAMERA_LIBS),)
+LIBCAMERA_CFLAGS := $(shell pkg-config --cflags libcamera)
+HOSTED_CFLAGS += -DHAVE_LIBCAMERA
+HOSTED_LIBS += $(LIBCAMERA_LIBS) -lstdc++ -lpthread
+LIBCAMERA_SRC := hal/src/libcamera/shim.cpp
+CXX_FLAGS := -std=c++17 -Wall -Wextra -Werror $(HOSTED_INC) $(LIBCAMERA_CFLAGS) -MMD -MP
+$(B)/hosted/obj/%.o: %.cpp | deps
+	@mkdir -p $(@D)
+	$(call say,CXX [hosted] $<)$(HOSTCXX) -O2 -g $(CXX_FLAGS) -c $< -o $@
+$(B)/hosted/san/%.o: %.cpp | deps
+	@mkdir -p $(@D)
+	$(call say,CXX [hosted-san] $<)$(HOSTCXX) $(SAN) $(CXX_FLAGS) -c $< -o $@
+endif
+hosted_objs = $(patsubst %.c,$(B)/hosted/$(1)/%.o,$(FW_SRC) $(SIM_SRC) $(HAL_SRC)) \
+              $(patsubst %.cpp,$(B)/hosted/$(1)/%.o,$(LIBCAMERA_SRC))
 HOSTED_OBJS := $(call hosted_objs,obj)
 HOSTED_SAN_OBJS := $(call hosted_objs,san)
 

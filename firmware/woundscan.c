@@ -10,6 +10,8 @@
  * success; 1 failure, with one line saying why; 2 usage error.
  */
 #include "fw/clock.h"
+#include "fw/cmd_hw.h"
+#include "fw/hw.h"
 #include "fw/measure.h"
 #include "fw/output.h"
 #include "fw/report.h"
@@ -29,11 +31,12 @@ static const char *const usage_text =
     "usage: woundscan depth CAPTURE --ply OUT.ply [--pfm OUT.pfm] [--time]\n"
     "       woundscan measure CAPTURE [--json] [--outline FILE] [--auto-margin]\n"
     "                 [--ply MESH.ply] [--png OVERLAY.png] [--report-dir DIR] [--time]\n"
-    "CAPTURE: a capture directory, or a device NAME:ARG, one of:\n";
+    "CAPTURE: a capture directory, or a device NAME:ARG, one of (the usages below first):\n";
 
 static void usage(FILE *f)
 {
     fputs(usage_text, f);
+    fputs(fw_cmd_hw_usage, f);
     for (int i = 0; hal_backend_at(i) != NULL; i++) {
         fprintf(f, "  %s\n", hal_backend_at(i)->usage);
     }
@@ -304,8 +307,16 @@ static int cmd_measure(int argc, char **argv)
     const char *capture = NULL, *outline = NULL, *ply = NULL, *png = NULL, *rdir = NULL;
     bool json = false, timing = false;
     fw_measure_opts mo = fw_measure_defaults();
+    fw_hw hw;
+    fw_hw_init(&hw);
+    char hwerr[512];
     for (int i = 2; i < argc; i++) {
-        if (strcmp(argv[i], "--json") == 0) {
+        int hr = fw_hw_arg(&hw, argc, argv, &i, hwerr, sizeof hwerr);
+        if (hr != 0) {
+            if (hr < 0) {
+                return usage_error("measure: %s", hwerr);
+            }
+        } else if (strcmp(argv[i], "--json") == 0) {
             json = true;
         } else if (strcmp(argv[i], "--auto-margin") == 0) {
             mo.auto_margin = true;
@@ -340,15 +351,18 @@ static int cmd_measure(int argc, char **argv)
         mo.outline = xy;
     }
     device_spec(capture, spec, sizeof spec);
-    hal_device dev;
-    const hal_backend *backend = NULL;
-    if (hal_device_open(spec, &dev, &backend, err, sizeof err) != 0) {
+    if (fw_hw_open(&hw, spec, err, sizeof err) != 0) {
         free(xy);
         return fail(capture, err);
     }
+    hal_device dev = hw.dev;
     double t0 = fw_now_ms();
     fw_scan s;
-    int rc = fw_scan_run(&dev, NULL, &s, err, sizeof err);
+    fw_scan_opts so = fw_hw_scan_opts(&hw);
+    int rc = fw_scan_run(&dev, &so, &s, err, sizeof err);
+    if (rc == 0) {
+        rc = fw_hw_finish(&hw, err, sizeof err);
+    }
     fw_measurement m;
     memset(&m, 0, sizeof m);
     if (rc == 0) {
@@ -374,7 +388,7 @@ static int cmd_measure(int argc, char **argv)
         fw_measurement_free(&m);
         fw_scan_free(&s);
     }
-    backend->close(&dev);
+    fw_hw_close(&hw);
     free(xy);
     if (rc != 0 && err[0] == '\0') {
         snprintf(err, sizeof err, "could not write the report");
@@ -397,6 +411,12 @@ int main(int argc, char **argv)
     }
     if (strcmp(argv[1], "measure") == 0) {
         return cmd_measure(argc, argv);
+    }
+    if (strcmp(argv[1], "devices") == 0) {
+        return fw_cmd_devices(argc, argv);
+    }
+    if (strcmp(argv[1], "calibrate-latency") == 0) {
+        return fw_cmd_calibrate_latency(argc, argv);
     }
     return usage_error("unknown command '%s'", argv[1]);
 }

@@ -3,6 +3,7 @@
  */
 #include "fw/clock.h"
 #include "fw/scan.h"
+#include "fw/capture_sink.h"
 #include "fw/decode_sink.h"
 #include "hal/capture.h"
 #include "pdecore/tri.h"
@@ -191,6 +192,10 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
     ds.ctx = c;
     {
         fw_sink sink = fw_decode_sink_ops(&ds);
+        fw_tee tee;
+        if (o.tee != NULL) {
+            sink = fw_sink_tee(&tee, sink, *o.tee);
+        }
         double t0 = fw_now_ms();
         rc = fw_session_run(&dev->camera, &dev->projector, patterns, n, &o.session, &sink,
                             &s->session, err, errlen);

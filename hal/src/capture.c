@@ -562,37 +562,11 @@ static int parse_truth(const cJSON *root, hal_capture *cap, char *err, size_t er
     return 0;
 }
 
-static int parse_root(const cJSON *root, hal_capture *cap, char *err, size_t errlen)
+/* The sensor and calibration blocks (a capture's, or a calibration file's). */
+static int parse_rig_blocks(const cJSON *root, hal_capture *cap, char *err, size_t errlen)
 {
-    char format[64] = "";
-    int version = 0;
+    const cJSON *sensor, *calib, *pfc;
     int e;
-    if ((e = get_string(root, "", "format", true, format, sizeof format, err, errlen))) return e;
-    if (strcmp(format, "woundscan-capture") != 0) {
-        char buf[40];
-        return kfail(err, errlen, NULL, "format", "\"%s\" is not \"woundscan-capture\"",
-                     printable(format, buf, sizeof buf));
-    }
-    if ((e = get_int(root, "", "version", true, &version, err, errlen))) return e;
-    if (version != 1) {
-        return kfail(err, errlen, NULL, "version", "%d is not supported (this reader reads version 1)",
-                     version);
-    }
-    const cJSON *dev, *sensor, *calib, *pfc;
-    if ((e = get_string(root, "", "captured_at", false, cap->captured_at,
-                        sizeof cap->captured_at, err, errlen)) ||
-        (e = get_object(root, "", "device", false, &dev, err, errlen))) {
-        return e;
-    }
-    if (dev != NULL &&
-        ((e = get_string(dev, "device", "model", false, cap->device_model,
-                         sizeof cap->device_model, err, errlen)) ||
-         (e = get_string(dev, "device", "serial", false, cap->device_serial,
-                         sizeof cap->device_serial, err, errlen)) ||
-         (e = get_string(dev, "device", "firmware", false, cap->device_firmware,
-                         sizeof cap->device_firmware, err, errlen)))) {
-        return e;
-    }
     if ((e = get_object(root, "", "sensor", true, &sensor, err, errlen)) ||
         (e = get_int(sensor, "sensor", "width", true, &cap->width, err, errlen)) ||
         (e = get_int(sensor, "sensor", "height", true, &cap->height, err, errlen)) ||
@@ -616,6 +590,41 @@ static int parse_root(const cJSON *root, hal_capture *cap, char *err, size_t err
     }
     cap->rig.camera.width = cap->width;
     cap->rig.camera.height = cap->height;
+    return 0;
+}
+
+static int parse_root(const cJSON *root, hal_capture *cap, char *err, size_t errlen)
+{
+    char format[64] = "";
+    int version = 0;
+    int e;
+    if ((e = get_string(root, "", "format", true, format, sizeof format, err, errlen))) return e;
+    if (strcmp(format, "woundscan-capture") != 0) {
+        char buf[40];
+        return kfail(err, errlen, NULL, "format", "\"%s\" is not \"woundscan-capture\"",
+                     printable(format, buf, sizeof buf));
+    }
+    if ((e = get_int(root, "", "version", true, &version, err, errlen))) return e;
+    if (version != 1) {
+        return kfail(err, errlen, NULL, "version", "%d is not supported (this reader reads version 1)",
+                     version);
+    }
+    const cJSON *dev;
+    if ((e = get_string(root, "", "captured_at", false, cap->captured_at,
+                        sizeof cap->captured_at, err, errlen)) ||
+        (e = get_object(root, "", "device", false, &dev, err, errlen))) {
+        return e;
+    }
+    if (dev != NULL &&
+        ((e = get_string(dev, "device", "model", false, cap->device_model,
+                         sizeof cap->device_model, err, errlen)) ||
+         (e = get_string(dev, "device", "serial", false, cap->device_serial,
+                         sizeof cap->device_serial, err, errlen)) ||
+         (e = get_string(dev, "device", "firmware", false, cap->device_firmware,
+                         sizeof cap->device_firmware, err, errlen)))) {
+        return e;
+    }
+    if ((e = parse_rig_blocks(root, cap, err, errlen))) return e;
     if ((e = parse_frames(root, cap, err, errlen))) return e;
 
     double v2[2];
@@ -855,11 +864,9 @@ static int check_polygon(const char *key, int n, const double (*pts)[2], char *e
     return 0;
 }
 
-int hal_capture_validate(const hal_capture *cap, char *err, size_t errlen)
+/* The sensor block and the rig. */
+static int validate_sensor_rig(const hal_capture *cap, char *err, size_t errlen)
 {
-    if (cap == NULL) {
-        return hal_fail(err, errlen, HAL_EINVAL, "hal_capture_validate: NULL capture");
-    }
     int e;
     if ((e = check_int_range("sensor", "width", cap->width, 1, SIDE_MAX, err, errlen)) ||
         (e = check_int_range("sensor", "height", cap->height, 1, SIDE_MAX, err, errlen)) ||
@@ -875,6 +882,19 @@ int hal_capture_validate(const hal_capture *cap, char *err, size_t errlen)
     rig.camera.width = cap->width;
     rig.camera.height = cap->height;
     if ((e = check_rig(&rig, err, errlen))) return e;
+    if (pde_rig_check(&rig)) {
+        return kfail(err, errlen, "calibration", NULL, "refused by pde_rig_check");
+    }
+    return 0;
+}
+
+int hal_capture_validate(const hal_capture *cap, char *err, size_t errlen)
+{
+    if (cap == NULL) {
+        return hal_fail(err, errlen, HAL_EINVAL, "hal_capture_validate: NULL capture");
+    }
+    int e;
+    if ((e = validate_sensor_rig(cap, err, errlen))) return e;
 
     if (cap->nframes < 1 || cap->nframes > HAL_CAPTURE_MAX_FRAMES) {
         return kfail(err, errlen, NULL, "frames", "%d entries; needs 1 to %d", cap->nframes,
@@ -946,9 +966,6 @@ int hal_capture_validate(const hal_capture *cap, char *err, size_t errlen)
         if (!isnan(m) && !isfinite(m)) {
             return kfail(err, errlen, "truth.metrics", metric_keys[i], "%g must be finite", m);
         }
-    }
-    if (pde_rig_check(&rig)) {
-        return kfail(err, errlen, "calibration", NULL, "refused by pde_rig_check");
     }
     return 0;
 }
@@ -1136,34 +1153,47 @@ static int check_files(const hal_capture *cap, char *err, size_t errlen)
 
 /* ---- the reader ----------------------------------------------------------------------------- */
 
+static int read_json_text(const char *path, const char *name, char **text, size_t *len,
+                          char *err, size_t errlen);
+
 static int read_manifest_text(const char *dir, char **text, size_t *len, char *err, size_t errlen)
 {
     char path[4096 + 32];
     if ((size_t)snprintf(path, sizeof path, "%s/" HAL_CAPTURE_MANIFEST, dir) >= sizeof path) {
         return hal_fail(err, errlen, HAL_EINVAL, "%s: directory name too long", dir);
     }
-    int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
-    if (fd < 0) {
+    if (access(path, F_OK) != 0) {
         int en = errno;
         return hal_fail(err, errlen, HAL_EIO, HAL_CAPTURE_MANIFEST ": cannot open in %s: %s", dir,
                         strerror(en));
     }
+    return read_json_text(path, HAL_CAPTURE_MANIFEST, text, len, err, errlen);
+}
+
+/* A JSON file's text, at most MANIFEST_MAX_BYTES; messages start with name. */
+static int read_json_text(const char *path, const char *name, char **text, size_t *len,
+                          char *err, size_t errlen)
+{
+    int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+    if (fd < 0) {
+        int en = errno;
+        return hal_fail(err, errlen, HAL_EIO, "%s: cannot open: %s", name, strerror(en));
+    }
     struct stat st;
     if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
         close(fd);
-        return hal_fail(err, errlen, HAL_EFORMAT, HAL_CAPTURE_MANIFEST ": not a regular file");
+        return hal_fail(err, errlen, HAL_EFORMAT, "%s: not a regular file", name);
     }
     if ((uint64_t)st.st_size > MANIFEST_MAX_BYTES) {
         close(fd);
-        return hal_fail(err, errlen, HAL_EFORMAT, HAL_CAPTURE_MANIFEST
-                        ": %lld bytes; this reader takes at most %u", (long long)st.st_size,
+        return hal_fail(err, errlen, HAL_EFORMAT, "%s: %lld bytes; this reader takes at most %u", name, (long long)st.st_size,
                         MANIFEST_MAX_BYTES);
     }
     size_t n = (size_t)st.st_size;
     char *buf = malloc(n + 1);
     if (buf == NULL) {
         close(fd);
-        return hal_fail(err, errlen, HAL_ENOMEM, HAL_CAPTURE_MANIFEST ": out of memory");
+        return hal_fail(err, errlen, HAL_ENOMEM, "%s: out of memory", name);
     }
     size_t got = 0;
     while (got < n) {
@@ -1175,7 +1205,7 @@ static int read_manifest_text(const char *dir, char **text, size_t *len, char *e
     close(fd);
     if (got != n) {
         free(buf);
-        return hal_fail(err, errlen, HAL_EIO, HAL_CAPTURE_MANIFEST ": read error");
+        return hal_fail(err, errlen, HAL_EIO, "%s: read error", name);
     }
     buf[n] = '\0';
     *text = buf;
@@ -1512,6 +1542,33 @@ static cJSON *build_manifest(const hal_capture *cap, jw *w)
     return root;
 }
 
+/* Writes text and a newline to path through tmp (a mkstemp template beside it), renamed
+ * over path once it is on disk. Returns 0, or HAL_EIO with strerror's reason in err. */
+static int write_atomic(const char *path, char *tmp, const char *text, char *err, size_t errlen)
+{
+    int fd = mkstemp(tmp);
+    if (fd < 0) {
+        return hal_fail(err, errlen, HAL_EIO, "%s", strerror(errno));
+    }
+    size_t n = strlen(text), done = 0;
+    bool ok = true;
+    while (ok && done < n) {
+        ssize_t r = write(fd, text + done, n - done);
+        if (r < 0 && errno == EINTR) continue;
+        ok = r > 0;
+        if (ok) done += (size_t)r;
+    }
+    ok = ok && write(fd, "\n", 1) == 1;
+    ok = ok && fchmod(fd, 0644) == 0 && fsync(fd) == 0;
+    ok = close(fd) == 0 && ok;
+    if (!ok || rename(tmp, path) != 0) {
+        int en = errno;
+        unlink(tmp);
+        return hal_fail(err, errlen, HAL_EIO, "%s", strerror(en));
+    }
+    return 0;
+}
+
 int hal_capture_write_manifest(const char *dir, const hal_capture *cap, char *err, size_t errlen)
 {
     if (dir == NULL || cap == NULL) {
@@ -1532,30 +1589,101 @@ int hal_capture_write_manifest(const char *dir, const hal_capture *cap, char *er
         free(text);
         return hal_fail(err, errlen, HAL_EINVAL, "%s: directory name too long", dir);
     }
-    int fd = mkstemp(tmp);
-    if (fd < 0) {
-        int en = errno;
-        free(text);
-        return hal_fail(err, errlen, HAL_EIO, "%s: cannot write " HAL_CAPTURE_MANIFEST ": %s",
-                        dir, strerror(en));
-    }
-    size_t n = strlen(text), done = 0;
-    bool ok = true;
-    while (ok && done < n) {
-        ssize_t r = write(fd, text + done, n - done);
-        if (r < 0 && errno == EINTR) continue;
-        ok = r > 0;
-        if (ok) done += (size_t)r;
-    }
-    ok = ok && write(fd, "\n", 1) == 1;
-    ok = ok && fchmod(fd, 0644) == 0 && fsync(fd) == 0;
-    ok = close(fd) == 0 && ok;
+    e = write_atomic(path, tmp, text, err, errlen);
     free(text);
-    if (!ok || rename(tmp, path) != 0) {
-        int en = errno;
-        unlink(tmp);
-        return hal_fail(err, errlen, HAL_EIO, "%s: cannot write " HAL_CAPTURE_MANIFEST ": %s",
-                        dir, strerror(en));
+    if (e) {
+        return hal_fail(err, errlen, HAL_EIO, "%s: cannot write " HAL_CAPTURE_MANIFEST ": %s", dir, err);
+    }
+    return 0;
+}
+
+/* ---- calibration files ------------------------------------------------------------------- */
+
+/* A message of the capture parser, re-addressed to the calibration file. */
+static int cal_fail(const char *path, int code, char *err, size_t errlen)
+{
+    if (err != NULL && errlen > 0 && strncmp(err, HAL_CAPTURE_MANIFEST ": ", 14) == 0) {
+        char msg[512];
+        snprintf(msg, sizeof msg, "%s: %s", path, err + 14);
+        snprintf(err, errlen, "%s", msg);
+    }
+    return code;
+}
+
+int hal_calibration_read(const char *path, hal_capture *cap, double *latency_us, char *err,
+                         size_t errlen)
+{
+    if (path == NULL || cap == NULL) {
+        return hal_fail(err, errlen, HAL_EINVAL, "hal_calibration_read: NULL argument");
+    }
+    hal_capture_init(cap);
+    if (latency_us != NULL) {
+        *latency_us = NAN;
+    }
+    char *text = NULL;
+    size_t n = 0;
+    int e = read_json_text(path, path, &text, &n, err, errlen);
+    if (e) return e;
+    cJSON *root = NULL;
+    e = parse_json(text, n, &root, err, errlen);
+    free(text);
+    if (e) return cal_fail(path, e, err, errlen);
+    e = parse_rig_blocks(root, cap, err, errlen);
+    if (e == 0) e = validate_sensor_rig(cap, err, errlen);
+    if (e == 0 && cap->calibration_id[0] == '\0') {
+        e = kfail(err, errlen, "calibration", "id", "missing: a calibration file names itself (the "
+                  "visit records store the id)");
+    }
+    double lat = NAN;
+    if (e == 0) {
+        e = get_nonneg(root, "", "projector_latency_us", &lat, err, errlen);
+        if (e == 0 && lat >= 0 && latency_us != NULL) {
+            *latency_us = lat;
+        }
+    }
+    cJSON_Delete(root);
+    return e ? cal_fail(path, e, err, errlen) : 0;
+}
+
+int hal_calibration_set_latency(const char *path, double latency_us, char *err, size_t errlen)
+{
+    hal_capture cap;
+    int e = hal_calibration_read(path, &cap, NULL, err, errlen);
+    if (e) return e;
+    if (!(latency_us >= 0 && latency_us < 1e7)) {
+        return hal_fail(err, errlen, HAL_EINVAL, "%s: latency %g us is not in 0..1e7", path, latency_us);
+    }
+    char *text = NULL;
+    size_t n = 0;
+    cJSON *root = NULL;
+    if ((e = read_json_text(path, path, &text, &n, err, errlen)) ||
+        (e = parse_json(text, n, &root, err, errlen))) {
+        free(text);
+        return cal_fail(path, e, err, errlen);
+    }
+    free(text);
+    char num[40];
+    format_number(latency_us, num, sizeof num);
+    cJSON *v = cJSON_CreateRaw(num);
+    if (v == NULL || (cJSON_HasObjectItem(root, "projector_latency_us")
+                          ? !cJSON_ReplaceItemInObject(root, "projector_latency_us", v)
+                          : !cJSON_AddItemToObject(root, "projector_latency_us", v))) {
+        cJSON_Delete(root);
+        return hal_fail(err, errlen, HAL_ENOMEM, "%s: out of memory", path);
+    }
+    char *out = cJSON_Print(root);
+    cJSON_Delete(root);
+    char tmp[4096 + 32];
+    if (out == NULL || (size_t)snprintf(tmp, sizeof tmp, "%s.XXXXXX", path) >= sizeof tmp) {
+        free(out);
+        return hal_fail(err, errlen, HAL_ENOMEM, "%s: cannot write", path);
+    }
+    e = write_atomic(path, tmp, out, err, errlen);
+    free(out);
+    if (e) {
+        char why[256];
+        snprintf(why, sizeof why, "%s", err != NULL ? err : "");
+        return hal_fail(err, errlen, HAL_EIO, "%s: cannot write: %s", path, why);
     }
     return 0;
 }

@@ -26,6 +26,8 @@ typedef struct fw_scan_opts {
     bool keep_white;        /* keep the white reference frame (for reports, auto margin) */
     double noise_dn;        /* sensor noise per frame in DN for the depth sigma; 0: 3 DN at
                                10 bits, scaled with bit depth */
+    const fw_sink *tee;     /* also gets every frame the decoder takes (--save-capture);
+                               NULL: none */
 } fw_scan_opts;
 
 typedef struct fw_scan {

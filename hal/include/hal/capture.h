@@ -140,6 +140,18 @@ int hal_capture_load_truth_mask(const hal_capture *cap, uint8_t *mask, char *err
  * Absent fields (per hal_capture_init) are omitted. */
 int hal_capture_write_manifest(const char *dir, const hal_capture *cap, char *err, size_t errlen);
 
+/* Reads a calibration file: one JSON object holding a capture manifest's `sensor` and
+ * `calibration` blocks (docs/capture-format.md), calibration.id required, and optionally
+ * "projector_latency_us" (what `woundscan calibrate-latency` measured; *latency_us NaN
+ * when absent; latency_us may be NULL). Fills cap's sensor, rig and calibration id and
+ * date (no frames). Messages name the file and key. Returns 0, HAL_EIO, HAL_EFORMAT. */
+int hal_calibration_read(const char *path, hal_capture *cap, double *latency_us, char *err,
+                         size_t errlen);
+
+/* Sets "projector_latency_us" in a calibration file that hal_calibration_read accepts,
+ * keeping every other key, by writing a new file renamed over the old one. */
+int hal_calibration_set_latency(const char *path, double latency_us, char *err, size_t errlen);
+
 /* Releases the arrays that hal_capture_read allocated (outline, truth_margin) and sets
  * their counts to 0; the struct may be read again. */
 void hal_capture_free(hal_capture *cap);
