@@ -121,7 +121,7 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
             }
             if (++tries > o->max_retries) {
                 snprintf(err, errlen, "the camera stopped delivering frames at pattern %d (%s): scan again",
-                         k, hal_strerror(rc ? rc : HAL_EIO));
+                         k, rc ? hal_strerror(rc) : "its frames came flagged corrupt or late");
                 return rc ? rc : HAL_EIO;
             }
         }

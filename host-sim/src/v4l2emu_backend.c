@@ -138,6 +138,14 @@ static void emu_close(hal_device *dev)
     dev->backend_state = NULL;
 }
 
+static const hal_backend g_emu_backend;
+
+const sim_v4l2emu *sim_v4l2emu_of(const struct hal_backend *backend, const struct hal_device *dev)
+{
+    const emu_state *st = backend == &g_emu_backend && dev != NULL ? dev->backend_state : NULL;
+    return st != NULL ? &st->emu : NULL;
+}
+
 static const hal_backend g_emu_backend = {
     "v4l2emu",
     "v4l2emu:SCENE[,sim options][,fmt=GREY|Y10|Y12|Y16|Y10P|Y12P|YUYV[+...]][,grant=N]"

@@ -114,6 +114,12 @@ void sim_v4l2emu_free(sim_v4l2emu *e);
 extern const hal_sys_ops sim_v4l2emu_sys_ops;
 hal_sys sim_v4l2emu_sys(sim_v4l2emu *e);
 
+/* The emulated driver of a device opened as "v4l2emu:..." (NULL for any other device):
+ * for tests that count the faults that fired and check buffer addresses. */
+struct hal_device;
+struct hal_backend;
+const sim_v4l2emu *sim_v4l2emu_of(const struct hal_backend *backend, const struct hal_device *dev);
+
 /* Buffer i's memory (what mmap gives), NULL when not allocated: for zero-copy checks. */
 const uint8_t *sim_v4l2emu_buffer(const sim_v4l2emu *e, int i);
 
