@@ -5,6 +5,7 @@ set -euo pipefail
 pkgs=(
   build-essential pkg-config
   libcmocka-dev libcjson-dev libpng-dev libsqlite3-dev
+  libcamera-dev libdrm-dev
   gcc-arm-none-eabi libnewlib-arm-none-eabi gcc-riscv64-unknown-elf
   gcc-aarch64-linux-gnu libc6-dev-arm64-cross
   qemu-system-arm qemu-user
