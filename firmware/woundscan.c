@@ -30,13 +30,13 @@
 static const char *const usage_text =
     "usage: woundscan depth CAPTURE --ply OUT.ply [--pfm OUT.pfm] [--time]\n"
     "       woundscan measure CAPTURE [--json] [--outline FILE] [--auto-margin]\n"
-    "                 [--ply MESH.ply] [--png OVERLAY.png] [--report-dir DIR] [--time]\n"
-    "CAPTURE: a capture directory, or a device NAME:ARG, one of (the usages below first):\n";
+    "                 [--ply MESH.ply] [--png OVERLAY.png] [--report-dir DIR] [--time]\n";
 
 static void usage(FILE *f)
 {
     fputs(usage_text, f);
     fputs(fw_cmd_hw_usage, f);
+    fputs("CAPTURE: a capture directory, or a device NAME:ARG, one of:\n", f);
     for (int i = 0; hal_backend_at(i) != NULL; i++) {
         fprintf(f, "  %s\n", hal_backend_at(i)->usage);
     }
