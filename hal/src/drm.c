@@ -6,6 +6,7 @@
  * calls on the real descriptor, so it needs hardware.
  */
 #include "hal/projector.h"
+#include "hal_priv.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -25,14 +26,7 @@
 #include <xf86drmMode.h>
 #endif
 
-static int dfail(hal_drm *p, int code, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(p->err, sizeof p->err, fmt, ap);
-    va_end(ap);
-    return code;
-}
+#define dfail(p, code, ...) hal_fail((p)->err, sizeof (p)->err, (code), __VA_ARGS__)
 
 void hal_drm_init(hal_drm *p, const char *device)
 {
@@ -375,14 +369,7 @@ static int d_shown_at(void *ctx, int k, int64_t *t_us)
         return HAL_EINVAL;
     }
     int rc = read_events(p, 0);
-    if (rc) {
-        return rc;
-    }
-    if (p->shown[k] < 0) {
-        return HAL_ESTATE;
-    }
-    *t_us = p->shown[k];
-    return 0;
+    return rc ? rc : hal_shown_at(p->shown, p->count, k, t_us);
 }
 
 static void d_close(void *ctx)

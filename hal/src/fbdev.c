@@ -3,6 +3,7 @@
  * FBIOGET_VSCREENINFO, FBIOGET_FSCREENINFO, FBIOPAN_DISPLAY, FBIO_WAITFORVSYNC).
  */
 #include "hal/projector.h"
+#include "hal_priv.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -19,14 +20,7 @@
 
 #define MAX_CACHE_BYTES ((size_t)256 << 20)
 
-static int ffail(hal_fbdev *p, int code, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(p->err, sizeof p->err, fmt, ap);
-    va_end(ap);
-    return code;
-}
+#define ffail(p, code, ...) hal_fail((p)->err, sizeof (p)->err, (code), __VA_ARGS__)
 
 #define SYS(call, ...) p->sys.ops->call(p->sys.ctx, __VA_ARGS__)
 
@@ -252,17 +246,22 @@ static int fb_blank(void *ctx)
     return present(p, NULL);
 }
 
+int hal_shown_at(const int64_t *shown, int count, int k, int64_t *t_us)
+{
+    if (k < 0 || k >= count || t_us == NULL) {
+        return HAL_EINVAL;
+    }
+    if (shown[k] < 0) {
+        return HAL_ESTATE;
+    }
+    *t_us = shown[k];
+    return 0;
+}
+
 static int fb_shown_at(void *ctx, int k, int64_t *t_us)
 {
     hal_fbdev *p = ctx;
-    if (k < 0 || k >= p->count || t_us == NULL) {
-        return HAL_EINVAL;
-    }
-    if (p->shown[k] < 0) {
-        return HAL_ESTATE;
-    }
-    *t_us = p->shown[k];
-    return 0;
+    return hal_shown_at(p->shown, p->count, k, t_us);
 }
 
 static void fb_close(void *ctx)

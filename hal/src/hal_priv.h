@@ -1,6 +1,7 @@
 /*
- * hal/'s private helpers, shared by netpbm.c, capture.c and replay.c: error messages
- * and netpbm files opened for reading with a display name for messages.
+ * hal/'s private helpers, shared by netpbm.c, capture.c, replay.c and the projectors:
+ * error messages, netpbm files opened for reading with a display name for messages, and
+ * the projectors' shown_at.
  */
 #ifndef WOUNDSCAN_HAL_PRIV_H
 #define WOUNDSCAN_HAL_PRIV_H
@@ -17,6 +18,10 @@
 
 /* Writes a formatted message to err (when err != NULL and errlen > 0) and returns code. */
 int hal_fail(char *err, size_t errlen, int code, const char *fmt, ...) HAL_PRINTF(4, 5);
+
+/* A projector's shown_at from its table of times (-1: not shown): HAL_EINVAL for k
+ * outside 0..count-1 or a NULL t_us, HAL_ESTATE when not shown. */
+int hal_shown_at(const int64_t *shown, int count, int k, int64_t *t_us);
 
 /* Opens a netpbm file for reading without blocking (a FIFO or device is refused),
  * reads its header into *info and checks that the raster is complete. On success *fp
