@@ -57,10 +57,10 @@ static void test_row_bytes_count_whole_packed_groups(void **state)
  * rows with padding between them (stride > row bytes, padding filled with 0xff). */
 static void test_pixel_access_reads_every_value_of_every_format(void **state)
 {
-    const hal_pixfmt fmts[4] = {HAL_PIX_Y8, HAL_PIX_Y16, HAL_PIX_Y10P, HAL_PIX_Y12P};
-    const int bits[4] = {8, 16, 10, 12};
+    const hal_pixfmt fmts[5] = {HAL_PIX_Y8, HAL_PIX_Y16, HAL_PIX_Y10P, HAL_PIX_Y12P, HAL_PIX_YUYV};
+    const int bits[5] = {8, 16, 10, 12, 8};
     const int widths[3] = {1, 7, 1027};
-    for (int f = 0; f < 4; f++) {
+    for (int f = 0; f < 5; f++) {
         for (int wi = 0; wi < 3; wi++) {
             int w = widths[wi], h = 64;
             size_t rb = hal_row_bytes(fmts[f], w);
@@ -87,6 +87,14 @@ static void test_pixel_access_reads_every_value_of_every_format(void **state)
                     break;
                 case HAL_PIX_Y10P: mipi_raw10(vr, w, row); break;
                 case HAL_PIX_Y12P: mipi_raw12(vr, w, row); break;
+                case HAL_PIX_YUYV:
+                    /* Y0 U Y1 V: luma in every second byte, chroma between */
+                    for (int i = 0; i < w; i++) {
+                        row[2 * i] = (uint8_t)vr[i];
+                        row[2 * i + 1] = (uint8_t)(0x5a + i);
+                    }
+                    assert_int_equal(rb, (size_t)(w + 1) / 2 * 4); /* whole pairs */
+                    break;
                 }
             }
             hal_frame fr;
@@ -115,10 +123,10 @@ static void test_pixel_access_reads_every_value_of_every_format(void **state)
 
 static void test_pack_row_is_what_pixel_access_reads(void **state)
 {
-    const hal_pixfmt fmts[4] = {HAL_PIX_Y8, HAL_PIX_Y16, HAL_PIX_Y10P, HAL_PIX_Y12P};
-    const int bits[4] = {8, 16, 10, 12};
+    const hal_pixfmt fmts[5] = {HAL_PIX_Y8, HAL_PIX_Y16, HAL_PIX_Y10P, HAL_PIX_Y12P, HAL_PIX_YUYV};
+    const int bits[5] = {8, 16, 10, 12, 8};
     uint32_t s = 3;
-    for (int f = 0; f < 4; f++) {
+    for (int f = 0; f < 5; f++) {
         for (int w = 1; w <= 9; w++) {
             uint16_t v[9];
             for (int i = 0; i < w; i++) v[i] = (uint16_t)(rng(&s) & ((1u << bits[f]) - 1u));
