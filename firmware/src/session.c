@@ -118,7 +118,7 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
             }
             if (++tries > o->max_retries) {
                 snprintf(err, errlen, "the camera stopped delivering frames at pattern %d (%s): scan again",
-                         k, fw_status_message(rc ? rc : HAL_EIO));
+                         k, rc ? fw_status_message(rc) : "its frames came flagged corrupt or late");
                 return rc ? rc : HAL_EIO;
             }
         }
