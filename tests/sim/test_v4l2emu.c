@@ -355,9 +355,9 @@ static void test_v4l2emu_fault_table(void **state)
         {"buferr=%4", SIM_V4L2EMU_BUFERR, WITHIN, NULL},
         {"buferr=%1", SIM_V4L2EMU_BUFERR, REFUSED, "flagged corrupt"},
         {"short=%1", SIM_V4L2EMU_SHORT, REFUSED, "flagged corrupt"},
-        {"drop=%6", SIM_V4L2EMU_DROP, REFUSED, "dropped frame"},
-        {"eio=%5", SIM_V4L2EMU_EIO, REFUSED, "device I/O error"},
-        {"pollerr=%4", SIM_V4L2EMU_POLLERR, REFUSED, "device I/O error"},
+        {"drop=%6", SIM_V4L2EMU_DROP, REFUSED, "frame was dropped"},
+        {"eio=%5", SIM_V4L2EMU_EIO, REFUSED, "input/output error"},
+        {"pollerr=%4", SIM_V4L2EMU_POLLERR, REFUSED, "input/output error"},
         {"unplug=@9", SIM_V4L2EMU_UNPLUG, REFUSED, "no such device"},
         {"unplug=@0", SIM_V4L2EMU_UNPLUG, REFUSED, "no such device"},
     };
