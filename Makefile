@@ -26,8 +26,9 @@ HOSTCXX ?= g++
 PDE_WARN := -std=c11 -Wall -Wextra -Wshadow -Wconversion -Wdouble-promotion -Werror
 PDE_INC := -Ipdecore/include
 HOSTED_WARN := -std=c11 -Wall -Wextra -Wshadow -Werror -Wno-format-truncation -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64
-HOSTED_INC := -Ipdecore/include -Ihal/include -Ihost-sim/include -Ifirmware/include
-HOSTED_LIBS := -lcjson -lpng -lm
+HOSTED_INC := -Ipdecore/include -Ihal/include -Ihost-sim/include -Ifirmware/include \
+              $(shell pkg-config --cflags freetype2 2>/dev/null || echo -I/usr/include/freetype2)
+HOSTED_LIBS := -lcjson -lpng -lsqlite3 -lfreetype -lm
 TEST_CFLAGS := -std=c11 -Wall -Wextra -Werror -Wno-unused-parameter -Itests -D_DEFAULT_SOURCE
 
 PDE_SRC := $(sort $(wildcard pdecore/src/*.c))
@@ -130,7 +131,7 @@ $(B)/hosted/san-tests/%: tests/%.c $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore
 
 # ---- targets ----------------------------------------------------------------------------
 .PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols bench \
-        demo accuracy clean help
+        demo accuracy reliability clean help
 
 all: $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a $(PROGRAMS)
 
@@ -207,6 +208,10 @@ demo: all
 accuracy: $(B)/bin/accuracy
 	@$(B)/bin/accuracy --jobs 2 --markdown $(B)/accuracy.md $(ACCURACY_FLAGS)
 
+# the record store's crash test at full length (make test runs a short form of it)
+reliability: $(B)/hosted/tests/firmware/test_store
+	@STORE_KILLS=$${STORE_KILLS:-250} scripts/run-tests.sh "reliability" $<
+
 clean:
 	rm -rf $(B)
 
@@ -221,3 +226,4 @@ help:
 	@echo "make test-aarch64   pdecore tests (float) under qemu-aarch64"
 	@echo "make bench      benchmarks (JSON lines; a report, not a test)"
 	@echo "make accuracy   the accuracy tables over host-sim's suite (also build/accuracy.md)"
+	@echo "make reliability  the record store's crash test: 250 SIGKILLs of a writer (STORE_KILLS=N)"

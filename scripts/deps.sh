@@ -4,7 +4,8 @@
 set -euo pipefail
 pkgs=(
   build-essential pkg-config
-  libcmocka-dev libcjson-dev libpng-dev libsqlite3-dev
+  libcmocka-dev libcjson-dev libpng-dev libsqlite3-dev libfreetype-dev fonts-dejavu-core
+  python3-jsonschema
   gcc-arm-none-eabi libnewlib-arm-none-eabi gcc-riscv64-unknown-elf
   gcc-aarch64-linux-gnu libc6-dev-arm64-cross
   qemu-system-arm qemu-user
