@@ -295,6 +295,29 @@ static int migrate(fw_store *s, char *err, size_t errlen)
     return r;
 }
 
+/* Before anything is written: a file that is not a database, another program's SQLite
+ * file or a newer WoundScan's store is refused untouched. */
+static int check_identity(fw_store *s, char *err, size_t errlen)
+{
+    int rc;
+    int64_t app = query_int(s->db, "PRAGMA application_id", &rc);
+    int64_t ver = rc == SQLITE_OK ? query_int(s->db, "PRAGMA user_version", &rc) : -1;
+    int64_t tables = rc == SQLITE_OK ? query_int(s->db, "SELECT count(*) FROM sqlite_master", &rc) : -1;
+    if (rc != SQLITE_OK) {
+        return sql_err(s->db, rc, s->path, err, errlen);
+    }
+    if (app != FW_STORE_APPLICATION_ID && !(app == 0 && ver == 0 && tables == 0)) {
+        return set_err(err, errlen, FW_STORE_ECORRUPT,
+                       "%s: an SQLite file, but not a WoundScan record store", s->path);
+    }
+    if (ver > FW_STORE_SCHEMA_VERSION) {
+        return set_err(err, errlen, FW_STORE_EVERSION,
+                       "%s: written by a newer WoundScan (schema %lld; this one reads up to %d)",
+                       s->path, (long long)ver, FW_STORE_SCHEMA_VERSION);
+    }
+    return 0;
+}
+
 int fw_store_open(const char *path, const fw_store_opts *opts, fw_store **out, char *err,
                   size_t errlen)
 {
@@ -330,8 +353,11 @@ int fw_store_open(const char *path, const fw_store_opts *opts, fw_store **out, c
     if (r == 0) {
         sqlite3_extended_result_codes(s->db, 1);
         sqlite3_busy_timeout(s->db, o.busy_timeout_ms == 0 ? 250 : o.busy_timeout_ms < 0 ? 0 : o.busy_timeout_ms);
-        /* the journal mode first: it reads the header, so a file that is not a database
-         * fails here */
+        r = check_identity(s, err, errlen);
+    }
+    if (r == 0) {
+        /* the journal mode changes the file's header: only once it is known to be ours
+         * (or new and empty) */
         sqlite3_stmt *st = NULL;
         rc = sqlite3_prepare_v2(s->db, "PRAGMA journal_mode = WAL", -1, &st, NULL);
         if (rc == SQLITE_OK) {
