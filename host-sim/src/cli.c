@@ -5,6 +5,7 @@
 #include "sim/export.h"
 #include "sim/render.h"
 #include "sim/scene.h"
+#include "sim/series.h"
 #include "sim/sheet.h"
 #include "sim/truth.h"
 #include "sim/util.h"
@@ -31,6 +32,8 @@ static const char *const g_usage =
     "                      write the validation suite (scenes x noise levels x poses) and index.json\n"
     "  sheet CAPTURE --png OUT.png [--cols N] [--shrink N]\n"
     "                      draw a contact sheet of a capture's frames and truth\n"
+    "  series --scene NAME --visits N --interval-days D --k K --seed S --out DIR\n"
+    "                      write a healing series: one capture per visit and series.json\n"
     "Every command takes --help. Exit status: 0 success, 1 failure, 2 usage error.\n";
 
 static const char *const g_render_help =
@@ -903,6 +906,9 @@ int woundsim_main(int argc, char **argv, FILE *out, FILE *errs)
     }
     if (strcmp(cmd, "sheet") == 0) {
         return cmd_sheet(argc - 1, argv + 1, out, errs);
+    }
+    if (strcmp(cmd, "series") == 0) {
+        return sim_series_main(argc - 1, argv + 1, out, errs);
     }
     fprintf(errs, "woundsim: unknown command '%s' (woundsim --help)\n", cmd);
     return EXIT_USAGE;

@@ -524,10 +524,13 @@ static void margin_radius_cs(const sim_scene *sc, double c1, double s1, double *
         *dr = dre;
         return;
     }
-    /* exp of a Fourier series; the harmonics by angle addition */
+    /* exp of a Fourier series; the harmonics by angle addition (k = 0 and 1 are zero
+     * but for an explicit shape) */
     double ck = c1, sk = s1; /* cos kphi, sin kphi at k = 1 */
-    double L = 0, dL = 0;
-    for (int k = 2; k <= sc->margin.harmonics; k++) {
+    double L = sc->d.fa[0] + sc->d.fa[1] * c1 + sc->d.fb[1] * s1;
+    double dL = -sc->d.fa[1] * s1 + sc->d.fb[1] * c1;
+    int kmax = sc->margin.shape_n > 0 ? sc->margin.shape_n : sc->margin.harmonics;
+    for (int k = 2; k <= kmax; k++) {
         double cn = ck * c1 - sk * s1, sn = sk * c1 + ck * s1;
         ck = cn;
         sk = sn;
@@ -726,7 +729,15 @@ int sim_scene_prepare(sim_scene *sc, char *err, size_t errlen)
         CHECK(in_range(m->a_mm, 1, 60), "margin.a_mm: must be in [1, 60]");
         CHECK(in_range(m->b_mm, 1, 60), "margin.b_mm: must be in [1, 60]");
         CHECK(in_range(m->angle_deg, -360, 360), "margin.angle_deg: must be in [-360, 360]");
-        if (m->kind == SIM_MARGIN_IRREGULAR) {
+        CHECK(m->shape_n >= 0 && m->shape_n <= SIM_MAX_HARMONICS,
+              "margin.shape: 0 to %d harmonics", SIM_MAX_HARMONICS);
+        CHECK(m->shape_n == 0 || m->kind == SIM_MARGIN_IRREGULAR,
+              "margin.shape_cos/shape_sin: only for an irregular margin");
+        for (int k = 0; k <= m->shape_n && m->shape_n > 0; k++) {
+            CHECK(in_range(m->shape_cos[k], -2, 2) && in_range(m->shape_sin[k], -2, 2),
+                  "margin.shape_cos/shape_sin: each coefficient in [-2, 2]");
+        }
+        if (m->kind == SIM_MARGIN_IRREGULAR && m->shape_n == 0) {
             CHECK(m->harmonics >= 2 && m->harmonics <= SIM_MAX_HARMONICS,
                   "margin.harmonics: must be an integer 2 to %d", SIM_MAX_HARMONICS);
             CHECK(in_range(m->irregularity, 0, 0.4), "margin.irregularity: must be in [0, 0.4]");
@@ -769,7 +780,12 @@ int sim_scene_prepare(sim_scene *sc, char *err, size_t errlen)
     sc->d.tex_seed = sim_rng_derive(sc->seed, 102);
     memset(sc->d.fa, 0, sizeof sc->d.fa);
     memset(sc->d.fb, 0, sizeof sc->d.fb);
-    if (m->kind == SIM_MARGIN_IRREGULAR) {
+    if (m->kind == SIM_MARGIN_IRREGULAR && m->shape_n > 0) {
+        for (int k = 0; k <= m->shape_n; k++) {
+            sc->d.fa[k] = m->shape_cos[k];
+            sc->d.fb[k] = m->shape_sin[k];
+        }
+    } else if (m->kind == SIM_MARGIN_IRREGULAR) {
         sim_rng rng;
         sim_rng_seed(&rng, sim_rng_derive(sc->seed, 100));
         double ss = 0;

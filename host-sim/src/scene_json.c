@@ -48,6 +48,32 @@ static int get_num(const cJSON *obj, const char *key, const char *path, double *
     return 0;
 }
 
+/* margin.shape_cos and shape_sin: two arrays of the same length, 2..SIM_MAX_HARMONICS + 1 */
+static int get_shape(const cJSON *obj, sim_margin *m, char *err, size_t errlen)
+{
+    const cJSON *c = cJSON_GetObjectItemCaseSensitive(obj, "shape_cos");
+    const cJSON *s = cJSON_GetObjectItemCaseSensitive(obj, "shape_sin");
+    if (c == NULL && s == NULL) {
+        return 0;
+    }
+    int n = cJSON_IsArray(c) ? cJSON_GetArraySize(c) : -1;
+    if (n < 2 || n > SIM_MAX_HARMONICS + 1 || !cJSON_IsArray(s) || cJSON_GetArraySize(s) != n) {
+        return fail(err, errlen, "margin.shape_cos, shape_sin: two arrays of 2 to %d numbers",
+                    SIM_MAX_HARMONICS + 1);
+    }
+    for (int k = 0; k < n; k++) {
+        const cJSON *a = cJSON_GetArrayItem(c, k), *b = cJSON_GetArrayItem(s, k);
+        if (!cJSON_IsNumber(a) || !cJSON_IsNumber(b) || !isfinite(a->valuedouble) ||
+            !isfinite(b->valuedouble)) {
+            return fail(err, errlen, "margin.shape_cos, shape_sin: item %d must be a finite number", k);
+        }
+        m->shape_cos[k] = a->valuedouble;
+        m->shape_sin[k] = b->valuedouble;
+    }
+    m->shape_n = n - 1;
+    return 0;
+}
+
 static int get_int(const cJSON *obj, const char *key, const char *path, int *out, char *err,
                    size_t errlen)
 {
@@ -202,7 +228,8 @@ int sim_scene_from_json(sim_scene *sc, const char *text, char *err, size_t errle
         goto out;
     }
     if ((o = get_obj(root, "margin", err, errlen, &rc)) != NULL) {
-        static const char *const k[] = {"kind", "a_mm", "b_mm", "angle_deg", "harmonics", "irregularity", NULL};
+        static const char *const k[] = {"kind", "a_mm", "b_mm", "angle_deg", "harmonics", "irregularity",
+                                        "shape_cos", "shape_sin", NULL};
         int kind = sc->margin.kind;
         if ((e = only_keys(o, "margin", k, err, errlen)) ||
             (e = get_kind(o, "margin", sim_margin_parse, &kind, "none, ellipse, irregular", err, errlen)) ||
@@ -214,6 +241,9 @@ int sim_scene_from_json(sim_scene *sc, const char *text, char *err, size_t errle
             goto out;
         }
         sc->margin.kind = (sim_margin_kind)kind;
+        if ((e = get_shape(o, &sc->margin, err, errlen))) {
+            goto out;
+        }
     } else if ((e = rc)) {
         goto out;
     }
@@ -395,6 +425,10 @@ char *sim_scene_to_json(const sim_scene *sc)
     cJSON_AddNumberToObject(o, "angle_deg", sc->margin.angle_deg);
     cJSON_AddNumberToObject(o, "harmonics", sc->margin.harmonics);
     cJSON_AddNumberToObject(o, "irregularity", sc->margin.irregularity);
+    if (sc->margin.shape_n > 0) {
+        cJSON_AddItemToObject(o, "shape_cos", cJSON_CreateDoubleArray(sc->margin.shape_cos, sc->margin.shape_n + 1));
+        cJSON_AddItemToObject(o, "shape_sin", cJSON_CreateDoubleArray(sc->margin.shape_sin, sc->margin.shape_n + 1));
+    }
     o = cJSON_AddObjectToObject(r, "profile");
     cJSON_AddStringToObject(o, "kind", sim_profile_name(sc->profile.kind));
     cJSON_AddNumberToObject(o, "depth_mm", sc->profile.depth_mm);

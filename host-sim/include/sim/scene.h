@@ -14,7 +14,7 @@
  *
  * The margin is a star-shaped closed curve in the (s, t) plane about the centre,
  * r = r_m(phi) in polar coordinates (ellipse, or an ellipse times exp of a seeded
- * random Fourier series), and rho = r / r_m(phi) is 1 on it. The bed is the lid
+ * random Fourier series or of a given one), and rho = r / r_m(phi) is 1 on it. The bed is the lid
  * offset by the depth D(s, t) along the lid normal, D = 0 outside the margin:
  *
  *   bowl    D = C sqrt(1 - rho^2)      (half-ellipsoid for an elliptic margin)
@@ -72,6 +72,12 @@ typedef struct sim_margin {
     double angle_deg;        /* direction of a, from e1 towards e2 */
     int harmonics;           /* irregular: Fourier harmonics 2..harmonics, 2..16 */
     double irregularity;     /* irregular: RMS of the log-radius perturbation, 0..0.4 */
+    /* irregular, explicit shape: when shape_n > 0 (1..SIM_MAX_HARMONICS) the log-radius
+     * series is sum over k = 0..shape_n of shape_cos[k] cos k phi + shape_sin[k] sin k phi
+     * (|coefficient| <= 2; k = 0 and 1 included) instead of the seeded one, and
+     * harmonics/irregularity are not used. woundsim series draws healed margins so. */
+    int shape_n;
+    double shape_cos[SIM_MAX_HARMONICS + 1], shape_sin[SIM_MAX_HARMONICS + 1];
 } sim_margin;
 
 typedef struct sim_profile {
