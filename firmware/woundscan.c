@@ -4,12 +4,14 @@
  *   woundscan depth CAPTURE --ply OUT.ply [--pfm OUT.pfm] [--time]
  *   woundscan measure CAPTURE [--json] [--outline FILE] [--auto-margin] [--ply MESH.ply]
  *                     [--png OVERLAY.png] [--report-dir DIR] [--time]
+ *   woundscan visit | history | export ...   (firmware/src/cmd_*.c, fw/cmd.h)
  *
  * CAPTURE is a capture directory (replayed through the HAL) or a device, NAME:ARG
  * ("sim:limb-ulcer,seed=3" renders a simulated wound on the fly). Exit status: 0
  * success; 1 failure, with one line saying why; 2 usage error.
  */
 #include "fw/clock.h"
+#include "fw/cmd.h"
 #include "fw/measure.h"
 #include "fw/output.h"
 #include "fw/report.h"
@@ -28,12 +30,13 @@
 static const char *const usage_text =
     "usage: woundscan depth CAPTURE --ply OUT.ply [--pfm OUT.pfm] [--time]\n"
     "       woundscan measure CAPTURE [--json] [--outline FILE] [--auto-margin]\n"
-    "                 [--ply MESH.ply] [--png OVERLAY.png] [--report-dir DIR] [--time]\n"
-    "CAPTURE: a capture directory, or a device NAME:ARG, one of:\n";
+    "                 [--ply MESH.ply] [--png OVERLAY.png] [--report-dir DIR] [--time]\n";
 
 static void usage(FILE *f)
 {
     fputs(usage_text, f);
+    fputs(fw_cmd_usage, f);
+    fputs("CAPTURE: a capture directory, or a device NAME:ARG, one of:\n", f);
     for (int i = 0; hal_backend_at(i) != NULL; i++) {
         fprintf(f, "  %s\n", hal_backend_at(i)->usage);
     }
@@ -397,6 +400,15 @@ int main(int argc, char **argv)
     }
     if (strcmp(argv[1], "measure") == 0) {
         return cmd_measure(argc, argv);
+    }
+    if (strcmp(argv[1], "visit") == 0) {
+        return fw_cmd_visit(argc, argv);
+    }
+    if (strcmp(argv[1], "history") == 0) {
+        return fw_cmd_history(argc, argv);
+    }
+    if (strcmp(argv[1], "export") == 0) {
+        return fw_cmd_export(argc, argv);
     }
     return usage_error("unknown command '%s'", argv[1]);
 }

@@ -2,12 +2,12 @@
  * PLY, PFM and PNG outputs of scans and measurements.
  */
 #include "fw/output.h"
+#include "fw/chart.h"
 #include "hal/capture.h"
 #include "pdecore/wound.h"
 
 #include <errno.h>
 #include <math.h>
-#include <png.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -158,106 +158,28 @@ int fw_write_scan_pfm(const char *path, const fw_scan *s, char *err, size_t errl
     return 0;
 }
 
-/* a blue-green-yellow-red ramp for t in [0, 1] */
-static void ramp(double t, uint8_t rgb[3])
-{
-    t = t < 0 ? 0 : t > 1 ? 1 : t;
-    double r = t < 0.5 ? 0 : (t - 0.5) * 2;
-    double g = t < 0.5 ? t * 2 : 1 - (t - 0.5) * 1.2;
-    double b = t < 0.5 ? 1 - t * 2 : 0;
-    rgb[0] = (uint8_t)(255 * r);
-    rgb[1] = (uint8_t)(255 * g);
-    rgb[2] = (uint8_t)(255 * b);
-}
-
-static void plot(uint8_t *img, int w, int h, int x, int y, const uint8_t c[3])
-{
-    if (x >= 0 && y >= 0 && x < w && y < h) {
-        memcpy(img + 3 * ((size_t)y * (size_t)w + (size_t)x), c, 3);
-    }
-}
-
-static void line(uint8_t *img, int w, int h, double x0, double y0, double x1, double y1,
-                 const uint8_t c[3])
-{
-    double len = fmax(fabs(x1 - x0), fabs(y1 - y0));
-    int steps = (int)ceil(len) + 1;
-    for (int i = 0; i <= steps; i++) {
-        double t = (double)i / steps;
-        int x = (int)lround(x0 + t * (x1 - x0)), y = (int)lround(y0 + t * (y1 - y0));
-        for (int d = -1; d <= 1; d++) {
-            plot(img, w, h, x + d, y, c);
-            plot(img, w, h, x, y + d, c);
-        }
-    }
-}
-
+/* the overlay (fw/chart.h) with its depth legend and 10 mm scale bar */
 int fw_write_overlay_png(const char *path, const fw_scan *s, const fw_measurement *m, char *err,
                          size_t errlen)
 {
-    int w = s->width, h = s->height;
-    size_t n = (size_t)w * (size_t)h;
-    uint8_t *img = malloc(3 * n);
-    if (img == NULL) {
+    fw_font *f = NULL;
+    if (fw_font_open(&f, err, errlen) != 0) {
+        return -1;
+    }
+    fw_image im;
+    if (fw_chart_overlay(&im, s, m) != 0) {
+        fw_font_close(f);
         snprintf(err, errlen, "%s: out of memory", path);
         return -1;
     }
-    uint16_t maxv = 1;
-    for (size_t k = 0; s->white != NULL && k < n; k++) {
-        if (s->white[k] > maxv) maxv = s->white[k];
+    int px = im.w > 640 ? 16 : 8;
+    fw_chart_legend(&im, f, im.w - 110, 50, im.h / 3, m->report.m.max_depth_mm);
+    double mmpx = fw_chart_mm_per_px(s, m);
+    if (mmpx > 0) {
+        fw_chart_scale_bar(&im, f, px + 10, im.h - px - 10, 1.0 / mmpx);
     }
-    double maxdepth = m->report.m.max_depth_mm > 0.1 ? m->report.m.max_depth_mm : 1.0;
-    for (size_t k = 0; k < n; k++) {
-        uint8_t g = s->white != NULL ? (uint8_t)(255.0 * s->white[k] / maxv) : 128;
-        uint8_t *px = img + 3 * k;
-        px[0] = px[1] = px[2] = g;
-        if (m->mask != NULL && m->mask[k] == PDE_WOUND_INSIDE && isfinite(s->Z[k]) &&
-            isfinite(m->lid_Z[k])) {
-            uint8_t c[3];
-            ramp((s->Z[k] - m->lid_Z[k]) / maxdepth, c);
-            for (int i = 0; i < 3; i++) {
-                px[i] = (uint8_t)((px[i] + 2 * c[i]) / 3);
-            }
-        }
-    }
-    const uint8_t yellow[3] = {255, 230, 0}, cyan[3] = {0, 230, 255};
-    for (int i = 0; i < m->margin_n; i++) {
-        int j = (i + 1) % m->margin_n;
-        line(img, w, h, m->margin[2 * i], m->margin[2 * i + 1], m->margin[2 * j],
-             m->margin[2 * j + 1], yellow);
-    }
-    if (m->has_aim) {
-        line(img, w, h, m->aim[0] - 12, m->aim[1], m->aim[0] + 12, m->aim[1], cyan);
-        line(img, w, h, m->aim[0], m->aim[1] - 12, m->aim[0], m->aim[1] + 12, cyan);
-    }
-    FILE *f = fopen(path, "wb");
-    if (f == NULL) {
-        snprintf(err, errlen, "%s: %s", path, strerror(errno));
-        free(img);
-        return -1;
-    }
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
-    png_infop info = png ? png_create_info_struct(png) : NULL;
-    if (png == NULL || info == NULL || setjmp(png_jmpbuf(png))) {
-        png_destroy_write_struct(&png, &info);
-        fclose(f);
-        free(img);
-        snprintf(err, errlen, "%s: PNG encoding failed", path);
-        return -1;
-    }
-    png_init_io(png, f);
-    png_set_IHDR(png, info, (png_uint_32)w, (png_uint_32)h, 8, PNG_COLOR_TYPE_RGB,
-                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_write_info(png, info);
-    for (int y = 0; y < h; y++) {
-        png_write_row(png, img + 3 * (size_t)y * (size_t)w);
-    }
-    png_write_end(png, NULL);
-    png_destroy_write_struct(&png, &info);
-    free(img);
-    if (fclose(f) != 0) {
-        snprintf(err, errlen, "%s: %s", path, strerror(errno));
-        return -1;
-    }
-    return 0;
+    fw_font_close(f);
+    int rc = fw_image_write_png(&im, path, err, errlen);
+    fw_image_free(&im);
+    return rc;
 }

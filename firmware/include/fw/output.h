@@ -6,7 +6,8 @@
  *    CloudCompare; for a measurement, the bed and the lid, coloured apart;
  *  - PFM: camera Z in mm per pixel, NaN where invalid, as the capture format's truth
  *    depth map;
- *  - PNG: the white frame with the margin, the aim point and a depth colour map.
+ *  - PNG: the white frame with the margin, the aim point, a depth colour map, its
+ *    legend in mm and a 10 mm scale bar (fw/chart.h).
  */
 #ifndef WOUNDSCAN_FW_OUTPUT_H
 #define WOUNDSCAN_FW_OUTPUT_H

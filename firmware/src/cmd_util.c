@@ -1,0 +1,169 @@
+/*
+ * What the woundscan commands of fw/cmd.h share.
+ */
+#include "fw/cmd.h"
+
+#include <cjson/cJSON.h>
+#include <errno.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "fw/clock.h"
+
+const char *const fw_cmd_usage =
+    "       woundscan visit CAPTURE --db FILE --patient ID --wound ID [--date YYYY-MM-DD]\n"
+    "                 [--site TEXT] [--snomed CODE] [--aetiology venous|diabetic-foot|pressure|\n"
+    "                 arterial|surgical|other] [--outline FILE] [--auto-margin] [--note TEXT] [--json]\n"
+    "       woundscan history --db FILE --patient ID [--wound ID] [--json] [--png OUT.png]\n"
+    "       woundscan export --db FILE --patient ID --fhir OUT.json\n";
+
+int fw_cmd_fail(const char *what, const char *why)
+{
+    fprintf(stderr, "woundscan: %s: %s\n", what, why);
+    return 1;
+}
+
+int fw_cmd_usage_error(const char *cmd, const char *msg, const char *arg)
+{
+    fprintf(stderr, "woundscan %s: %s%s%s (woundscan --help)\n", cmd, msg, arg != NULL ? " " : "",
+            arg != NULL ? arg : "");
+    return 2;
+}
+
+int fw_cmd_measure(const char *capture, const fw_measure_opts *mo, fw_cmd_shot *shot, char *err,
+                   size_t errlen)
+{
+    memset(shot, 0, sizeof *shot);
+    char spec[4200];
+    struct stat st;
+    /* a directory is replayed; NAME:ARG names a device */
+    if (stat(capture, &st) == 0 || strchr(capture, ':') == NULL) {
+        snprintf(spec, sizeof spec, "replay:%s", capture);
+    } else {
+        snprintf(spec, sizeof spec, "%s", capture);
+    }
+    if (hal_device_open(spec, &shot->dev, &shot->backend, err, errlen) != 0) {
+        return -1;
+    }
+    shot->open = true;
+    double t0 = fw_now_ms();
+    if (fw_scan_run(&shot->dev, NULL, &shot->scan, err, errlen) != 0) {
+        return -1;
+    }
+    shot->scanned = true;
+    if (fw_measure(&shot->scan, shot->dev.capture, mo, &shot->m, err, errlen) != 0) {
+        return -1;
+    }
+    shot->measured = true;
+    shot->total_ms = fw_now_ms() - t0;
+    snprintf(shot->m.report.capture, sizeof shot->m.report.capture, "%s", capture);
+    return 0;
+}
+
+void fw_cmd_shot_free(fw_cmd_shot *shot)
+{
+    if (shot->measured) {
+        fw_measurement_free(&shot->m);
+    }
+    if (shot->scanned) {
+        fw_scan_free(&shot->scan);
+    }
+    if (shot->open) {
+        shot->backend->close(&shot->dev);
+    }
+    memset(shot, 0, sizeof *shot);
+}
+
+int fw_cmd_read_outline(const char *path, double **xy, int *n, char *err, size_t errlen)
+{
+    *xy = NULL;
+    *n = 0;
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        snprintf(err, errlen, "%s", strerror(errno));
+        return -1;
+    }
+    char *text = NULL;
+    size_t len = 0;
+    bool ok = fseek(f, 0, SEEK_END) == 0;
+    long size = ok ? ftell(f) : -1;
+    if (size >= 0 && size <= (16L << 20) && fseek(f, 0, SEEK_SET) == 0 &&
+        (text = malloc((size_t)size + 1)) != NULL) {
+        len = fread(text, 1, (size_t)size, f);
+        text[len] = '\0';
+    }
+    fclose(f);
+    if (text == NULL) {
+        snprintf(err, errlen, "cannot read (not a file, or over 16 MiB)");
+        return -1;
+    }
+    cJSON *j = cJSON_Parse(text);
+    free(text);
+    int count = cJSON_IsArray(j) ? cJSON_GetArraySize(j) : 0;
+    if (count < 3) {
+        cJSON_Delete(j);
+        snprintf(err, errlen, "expected a JSON array of at least 3 [x, y] points");
+        return -1;
+    }
+    double *p = malloc(2 * (size_t)count * sizeof *p);
+    int i = 0;
+    for (const cJSON *e = j->child; e != NULL && p != NULL; e = e->next, i++) {
+        const cJSON *x = cJSON_GetArrayItem(e, 0), *y = cJSON_GetArrayItem(e, 1);
+        if (cJSON_GetArraySize(e) != 2 || !cJSON_IsNumber(x) || !cJSON_IsNumber(y)) {
+            snprintf(err, errlen, "point %d: expected [x, y] with two numbers", i);
+            free(p);
+            cJSON_Delete(j);
+            return -1;
+        }
+        p[2 * i] = x->valuedouble;
+        p[2 * i + 1] = y->valuedouble;
+    }
+    cJSON_Delete(j);
+    if (p == NULL) {
+        snprintf(err, errlen, "out of memory");
+        return -1;
+    }
+    *xy = p;
+    *n = count;
+    return 0;
+}
+
+/* FNV-1a over the numbers' decimal forms (independent of struct padding and of the
+ * build's pde_real) */
+static uint64_t fnv(uint64_t h, const char *s)
+{
+    for (; *s; s++) {
+        h ^= (unsigned char)*s;
+        h *= 1099511628211ull;
+    }
+    return h;
+}
+
+static uint64_t lens_hash(uint64_t h, const pde_lens *l)
+{
+    char b[512];
+    snprintf(b, sizeof b, "%d %d %.9g %.9g %.9g %.9g %.9g %.9g %.9g %.9g %.9g;", l->width, l->height,
+             (double)l->fx, (double)l->fy, (double)l->cx, (double)l->cy, (double)l->dist[0],
+             (double)l->dist[1], (double)l->dist[2], (double)l->dist[3], (double)l->dist[4]);
+    return fnv(h, b);
+}
+
+void fw_cmd_calibration_id(const pde_rig *rig, char *buf, size_t len)
+{
+    uint64_t h = 14695981039346656037ull;
+    h = lens_hash(h, &rig->camera);
+    h = lens_hash(h, &rig->projector);
+    char b[512];
+    int o = 0;
+    for (int i = 0; i < 9; i++) {
+        o += snprintf(b + o, sizeof b - (size_t)o, "%.9g ", (double)rig->R[i]);
+    }
+    for (int i = 0; i < 3; i++) {
+        o += snprintf(b + o, sizeof b - (size_t)o, "%.9g ", (double)rig->t[i]);
+    }
+    h = fnv(h, b);
+    snprintf(buf, len, "rig-%016llx", (unsigned long long)h);
+}

@@ -1,0 +1,274 @@
+/*
+ * woundscan visit: measure a capture, store it as a visit of a patient's wound (the
+ * patient and the wound are created on first use) and print the report with the trend
+ * since the last visit.
+ */
+#include "fw/clock.h"
+#include "fw/cmd.h"
+#include "fw/history.h"
+#include "fw/report.h"
+#include "fw/store.h"
+
+#include <cjson/cJSON.h>
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+
+typedef struct visit_args {
+    const char *capture, *db, *patient, *wound, *date, *site, *snomed, *outline, *note;
+    int aetiology;
+    bool auto_margin, json, timing;
+} visit_args;
+
+static int parse(int argc, char **argv, visit_args *a)
+{
+    memset(a, 0, sizeof *a);
+    a->aetiology = -1;
+    for (int i = 2; i < argc; i++) {
+        const char *o = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        const char **slot = NULL;
+        if (strcmp(o, "--json") == 0) {
+            a->json = true;
+            continue;
+        }
+        if (strcmp(o, "--auto-margin") == 0) {
+            a->auto_margin = true;
+            continue;
+        }
+        if (strcmp(o, "--time") == 0) {
+            a->timing = true;
+            continue;
+        }
+        if (strcmp(o, "--db") == 0) {
+            slot = &a->db;
+        } else if (strcmp(o, "--patient") == 0) {
+            slot = &a->patient;
+        } else if (strcmp(o, "--wound") == 0) {
+            slot = &a->wound;
+        } else if (strcmp(o, "--date") == 0) {
+            slot = &a->date;
+        } else if (strcmp(o, "--site") == 0) {
+            slot = &a->site;
+        } else if (strcmp(o, "--snomed") == 0) {
+            slot = &a->snomed;
+        } else if (strcmp(o, "--outline") == 0) {
+            slot = &a->outline;
+        } else if (strcmp(o, "--note") == 0) {
+            slot = &a->note;
+        } else if (strcmp(o, "--aetiology") == 0 && v != NULL) {
+            a->aetiology = fw_aetiology_parse(v);
+            if (a->aetiology < 0) {
+                return fw_cmd_usage_error("visit", "--aetiology: one of venous, diabetic-foot, pressure, "
+                                          "arterial, surgical, other, not", v);
+            }
+            i++;
+            continue;
+        } else if (o[0] == '-' || a->capture != NULL) {
+            return fw_cmd_usage_error("visit", "unexpected argument", o);
+        } else {
+            a->capture = o;
+            continue;
+        }
+        if (v == NULL) {
+            return fw_cmd_usage_error("visit", "missing value of", o);
+        }
+        *slot = v;
+        i++;
+    }
+    if (a->capture == NULL || a->db == NULL || a->patient == NULL || a->wound == NULL) {
+        return fw_cmd_usage_error("visit", "name a capture, --db, --patient and --wound", NULL);
+    }
+    int64_t d;
+    if (a->date != NULL && (strlen(a->date) != 10 || fw_date_parse(a->date, &d) != 0)) {
+        return fw_cmd_usage_error("visit", "--date: expected a real date YYYY-MM-DD, not", a->date);
+    }
+    if ((a->site != NULL && strlen(a->site) >= FW_STORE_TEXT_MAX) ||
+        (a->snomed != NULL && strlen(a->snomed) >= FW_STORE_TEXT_MAX) ||
+        (a->note != NULL && strlen(a->note) >= FW_STORE_NOTE_MAX)) {
+        return fw_cmd_usage_error("visit", "--site, --snomed or --note: too long", NULL);
+    }
+    return 0;
+}
+
+/* the visit's time: --date, else the capture's own time, else now */
+static void taken_at(const visit_args *a, const fw_report *r, char *buf, size_t len)
+{
+    int64_t d;
+    if (a->date != NULL) {
+        snprintf(buf, len, "%s", a->date);
+    } else if (fw_date_parse(r->captured_at, &d) == 0 && strlen(r->captured_at) < len) {
+        snprintf(buf, len, "%s", r->captured_at);
+    } else {
+        time_t now = time(NULL);
+        struct tm tm;
+        gmtime_r(&now, &tm);
+        strftime(buf, len, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    }
+}
+
+static void fill_visit(const visit_args *a, const fw_cmd_shot *shot, fw_visit *v)
+{
+    const fw_report *r = &shot->m.report;
+    memset(v, 0, sizeof *v);
+    snprintf(v->patient, sizeof v->patient, "%s", a->patient);
+    snprintf(v->wound, sizeof v->wound, "%s", a->wound);
+    taken_at(a, r, v->taken_at, sizeof v->taken_at);
+    v->area_mm2 = r->m.area_mm2;
+    v->volume_mm3 = r->m.volume_mm3;
+    v->max_depth_mm = r->m.max_depth_mm;
+    v->mean_depth_mm = r->m.mean_depth_mm;
+    v->perimeter_mm = r->m.perimeter_mm;
+    v->length_mm = r->m.length_mm;
+    v->width_mm = r->m.width_mm;
+    v->area_sd = r->sd.area_mm2;
+    v->volume_sd = r->sd.volume_mm3;
+    v->max_depth_sd = r->sd.max_depth_mm;
+    v->perimeter_sd = r->sd.perimeter_mm;
+    v->length_sd = r->sd.length_mm;
+    v->width_sd = r->sd.width_mm;
+    v->auto_margin = r->margin.automatic;
+    v->valid_fraction = r->quality.valid_fraction;
+    v->valid_fraction_in_margin = r->quality.valid_fraction_in_margin;
+    v->nwarnings = r->quality.nwarnings;
+    if (shot->m.record_bytes <= sizeof v->record) {
+        memcpy(v->record, shot->m.record, shot->m.record_bytes);
+        v->record_bytes = shot->m.record_bytes;
+    }
+    /* a capture directory is kept where it is: its absolute path */
+    struct stat st;
+    char real[PATH_MAX];
+    if (stat(a->capture, &st) == 0 && S_ISDIR(st.st_mode) && realpath(a->capture, real) != NULL &&
+        strlen(real) < sizeof v->capture_path) {
+        snprintf(v->capture_path, sizeof v->capture_path, "%s", real);
+    }
+    snprintf(v->note, sizeof v->note, "%s", a->note != NULL ? a->note : "");
+    fw_cmd_calibration_id(&shot->dev.capture->rig, v->calibration_id, sizeof v->calibration_id);
+}
+
+/* the report's JSON object, as fw_report_write_json writes it */
+static cJSON *report_json(const fw_report *r)
+{
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&buf, &len);
+    if (f == NULL) {
+        return NULL;
+    }
+    int rc = fw_report_write_json(r, f);
+    fclose(f);
+    cJSON *j = rc == 0 ? cJSON_Parse(buf) : NULL;
+    free(buf);
+    return j;
+}
+
+int fw_cmd_visit(int argc, char **argv)
+{
+    for (int i = 2; i < argc; i++) {
+        if (strcmp(argv[i], "--help") == 0) {
+            fputs("usage:\n", stdout);
+            fputs(fw_cmd_usage, stdout);
+            return 0;
+        }
+    }
+    visit_args a;
+    int u = parse(argc, argv, &a);
+    if (u != 0) {
+        return u;
+    }
+    char err[512] = "";
+    /* the store first: a locked or damaged store refuses before the scan */
+    fw_store *s = NULL;
+    if (fw_store_open(a.db, NULL, &s, err, sizeof err) != 0) {
+        return fw_cmd_fail(a.db, err);
+    }
+    fw_wound w;
+    int r = fw_store_wound(s, a.patient, a.wound, &w, err, sizeof err);
+    bool is_new = r == FW_STORE_ENOENT;
+    if (r != 0 && !is_new) {
+        fw_store_close(s);
+        return fw_cmd_fail(a.db, err);
+    }
+    if (is_new && a.aetiology < 0) {
+        fw_store_close(s);
+        snprintf(err, sizeof err, "wound '%s' of patient '%s' is new: give its --aetiology (and --site)",
+                 a.wound, a.patient);
+        return fw_cmd_fail(a.db, err);
+    }
+    if (is_new) {
+        memset(&w, 0, sizeof w);
+        snprintf(w.patient, sizeof w.patient, "%s", a.patient);
+        snprintf(w.wound, sizeof w.wound, "%s", a.wound);
+        snprintf(w.site, sizeof w.site, "%s", a.site != NULL ? a.site : "");
+        snprintf(w.site_snomed, sizeof w.site_snomed, "%s", a.snomed != NULL ? a.snomed : "");
+        w.aetiology = a.aetiology;
+    } else if (a.aetiology >= 0) {
+        w.aetiology = a.aetiology; /* the store refuses a change */
+    }
+    fw_measure_opts mo = fw_measure_defaults();
+    mo.auto_margin = a.auto_margin;
+    double *xy = NULL;
+    if (a.outline != NULL) {
+        if (fw_cmd_read_outline(a.outline, &xy, &mo.outline_n, err, sizeof err) != 0) {
+            fw_store_close(s);
+            return fw_cmd_fail(a.outline, err);
+        }
+        mo.outline = xy;
+    }
+    fw_cmd_shot shot;
+    if (fw_cmd_measure(a.capture, &mo, &shot, err, sizeof err) != 0) {
+        fw_cmd_shot_free(&shot);
+        fw_store_close(s);
+        free(xy);
+        return fw_cmd_fail(a.capture, err[0] ? err : "could not be measured");
+    }
+    double t0 = fw_now_ms();
+    fw_visit v;
+    fill_visit(&a, &shot, &v);
+    int64_t id = 0;
+    r = fw_store_add_visit(s, &v, &w, &id, err, sizeof err);
+    fw_history h;
+    if (r == 0) {
+        r = fw_history_load(s, &w, &h, err, sizeof err);
+    }
+    double t_store = fw_now_ms() - t0;
+    int rc = 0;
+    if (r != 0) {
+        rc = fw_cmd_fail(a.db, err);
+    } else if (a.json) {
+        cJSON *root = cJSON_CreateObject();
+        cJSON_AddStringToObject(root, "format", "woundscan-visit");
+        cJSON_AddNumberToObject(root, "version", 1);
+        cJSON *jv = cJSON_AddObjectToObject(root, "visit");
+        cJSON_AddNumberToObject(jv, "id", (double)id);
+        cJSON_AddStringToObject(jv, "patient", v.patient);
+        cJSON_AddStringToObject(jv, "wound", v.wound);
+        cJSON_AddStringToObject(jv, "taken_at", v.taken_at);
+        cJSON_AddStringToObject(jv, "calibration_id", v.calibration_id);
+        cJSON *rep = report_json(&shot.m.report);
+        if (rep != NULL) {
+            cJSON_AddItemToObject(root, "report", rep);
+        }
+        cJSON_AddItemToObject(root, "trend", fw_history_wound_json(&h));
+        char *text = cJSON_Print(root);
+        cJSON_Delete(root);
+        rc = text != NULL && rep != NULL && puts(text) >= 0 ? 0 : fw_cmd_fail(a.capture, "could not write the JSON");
+        free(text);
+        fw_history_free(&h);
+    } else {
+        fw_report_write_text(&shot.m.report, stdout);
+        printf("  stored        visit %lld of patient %s, wound %s (%s), %.10s\n", (long long)id,
+               v.patient, v.wound, fw_aetiology_name(w.aetiology), v.taken_at);
+        fw_history_write_trend(&h, stdout);
+        fw_history_free(&h);
+    }
+    if (rc == 0 && a.timing) {
+        fprintf(stderr, "time: measurement %.1f ms, store and trend %.2f ms\n", shot.total_ms, t_store);
+    }
+    fw_cmd_shot_free(&shot);
+    fw_store_close(s);
+    free(xy);
+    return rc;
+}
