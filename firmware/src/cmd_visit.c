@@ -179,6 +179,18 @@ int fw_cmd_visit(int argc, char **argv)
         return u;
     }
     char err[512] = "";
+    if (a.date != NULL) {
+        /* a future date is refused before the scan (the store refuses it too) */
+        time_t now = time(NULL);
+        struct tm lt;
+        localtime_r(&now, &lt);
+        char today[16];
+        strftime(today, sizeof today, "%Y-%m-%d", &lt);
+        if (strcmp(a.date, today) > 0) {
+            snprintf(err, sizeof err, "visit date %s is in the future (today is %s)", a.date, today);
+            return fw_cmd_fail(a.db, err);
+        }
+    }
     /* the store first: a locked or damaged store refuses before the scan */
     fw_store *s = NULL;
     if (fw_store_open(a.db, NULL, &s, err, sizeof err) != 0) {
