@@ -193,11 +193,13 @@ int fw_cmd_visit(int argc, char **argv)
     }
     /* the store first: a locked or damaged store refuses before the scan */
     fw_store *s = NULL;
+    double t_open0 = fw_now_ms();
     if (fw_store_open(a.db, NULL, &s, err, sizeof err) != 0) {
         return fw_cmd_fail(a.db, err);
     }
     fw_wound w;
     int r = fw_store_wound(s, a.patient, a.wound, &w, err, sizeof err);
+    double t_open = fw_now_ms() - t_open0;
     bool is_new = r == FW_STORE_ENOENT;
     if (r != 0 && !is_new) {
         fw_store_close(s);
@@ -277,7 +279,8 @@ int fw_cmd_visit(int argc, char **argv)
         fw_history_free(&h);
     }
     if (rc == 0 && a.timing) {
-        fprintf(stderr, "time: measurement %.1f ms, store and trend %.2f ms\n", shot.total_ms, t_store);
+        fprintf(stderr, "time: measurement %.1f ms; the visit's own: store open %.2f ms, visit stored "
+                "and trend %.2f ms\n", shot.total_ms, t_open, t_store);
     }
     fw_cmd_shot_free(&shot);
     fw_store_close(s);

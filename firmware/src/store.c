@@ -376,6 +376,13 @@ int fw_store_open(const char *path, const fw_store_opts *opts, fw_store **out, c
         r = exec(s->db, "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON", path, err, errlen);
     }
     if (r == 0) {
+        /* a visit costs one fsync (its commit): the log is not checkpointed and removed
+         * at every close (two more), but as it grows past 1000 pages */
+        int one = 1;
+        sqlite3_db_config(s->db, SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, NULL);
+        sqlite3_file_control(s->db, "main", SQLITE_FCNTL_PERSIST_WAL, &one);
+    }
+    if (r == 0) {
         r = migrate(s, err, errlen);
     }
     if (r == 0) {

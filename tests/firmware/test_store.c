@@ -535,9 +535,14 @@ static void test_corrupt(void **state)
     assert_memory_equal(b0, b1, n0);
     free(b0);
     free(b1);
-    /* a real store with its visits' table pages overwritten */
+    /* a real store with its visits' table pages overwritten (once checkpointed: the store
+     * leaves its latest pages in the log) */
     path_in(path, sizeof path, "damaged.db");
     fill_store(path, 40);
+    sqlite3 *cdb;
+    assert_int_equal(sqlite3_open(path, &cdb), SQLITE_OK);
+    assert_int_equal(sqlite3_exec(cdb, "PRAGMA wal_checkpoint(TRUNCATE)", NULL, NULL, NULL), SQLITE_OK);
+    sqlite3_close(cdb);
     int fd = open(path, O_RDWR);
     assert_true(fd >= 0);
     struct stat st;
