@@ -218,7 +218,7 @@ clean:
 help:
 	@echo "make            host build (build/bin/)"
 	@echo "make test       every host test (pdecore in double and float) and the symbol checks"
-	@echo "make demo       render a sample capture and measure it through the simulated HAL"
+	@echo "make demo       render a sample capture and measure it through the simulated HAL; a healing series"
 	@echo "make sanitize   host tests under AddressSanitizer and UBSan"
 	@echo "make cross      pdecore for $(CROSS_TARGETS)"
 	@echo "make size       pdecore's code and data size per cross target"

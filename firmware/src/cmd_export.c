@@ -58,25 +58,11 @@ int fw_cmd_load_histories(fw_store *s, const char *patient, const char *only, fw
 int fw_cmd_export(int argc, char **argv)
 {
     const char *db = NULL, *patient = NULL, *fhir = NULL;
-    for (int i = 2; i < argc; i++) {
-        const char *o = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (strcmp(o, "--help") == 0) {
-            fputs("usage:\n", stdout);
-            fputs(fw_cmd_usage, stdout);
-            return 0;
-        }
-        const char **slot = strcmp(o, "--db") == 0        ? &db
-                            : strcmp(o, "--patient") == 0 ? &patient
-                            : strcmp(o, "--fhir") == 0    ? &fhir
-                                                          : NULL;
-        if (slot == NULL) {
-            return fw_cmd_usage_error("export", "unexpected argument", o);
-        }
-        if (v == NULL) {
-            return fw_cmd_usage_error("export", "missing value of", o);
-        }
-        *slot = v;
-        i++;
+    static const char *const names[] = {"--db", "--patient", "--fhir"};
+    const char **slots[] = {&db, &patient, &fhir};
+    int u = fw_cmd_options(argc, argv, names, slots, NULL, 3);
+    if (u != 0) {
+        return u < 0 ? 0 : u;
     }
     if (db == NULL || patient == NULL || fhir == NULL) {
         return fw_cmd_usage_error("export", "give --db, --patient and --fhir OUT.json", NULL);

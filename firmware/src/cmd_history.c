@@ -37,32 +37,14 @@ static fw_cmd_shot *latest_shot(const fw_history *h, fw_cmd_shot *shot, char *no
 int fw_cmd_history(int argc, char **argv)
 {
     const char *db = NULL, *patient = NULL, *wound = NULL, *png = NULL;
-    bool json = false;
-    for (int i = 2; i < argc; i++) {
-        const char *o = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (strcmp(o, "--help") == 0) {
-            fputs("usage:\n", stdout);
-            fputs(fw_cmd_usage, stdout);
-            return 0;
-        }
-        if (strcmp(o, "--json") == 0) {
-            json = true;
-            continue;
-        }
-        const char **slot = strcmp(o, "--db") == 0        ? &db
-                            : strcmp(o, "--patient") == 0 ? &patient
-                            : strcmp(o, "--wound") == 0   ? &wound
-                            : strcmp(o, "--png") == 0     ? &png
-                                                          : NULL;
-        if (slot == NULL) {
-            return fw_cmd_usage_error("history", "unexpected argument", o);
-        }
-        if (v == NULL) {
-            return fw_cmd_usage_error("history", "missing value of", o);
-        }
-        *slot = v;
-        i++;
+    static const char *const names[] = {"--db", "--patient", "--wound", "--png", "--json"};
+    const char **slots[] = {&db, &patient, &wound, &png, NULL};
+    bool flags[5] = {false, false, false, false, false};
+    int u = fw_cmd_options(argc, argv, names, slots, flags, 5);
+    if (u != 0) {
+        return u < 0 ? 0 : u;
     }
+    bool json = flags[4];
     if (db == NULL || patient == NULL) {
         return fw_cmd_usage_error("history", "give --db and --patient", NULL);
     }

@@ -33,6 +33,33 @@ int fw_cmd_usage_error(const char *cmd, const char *msg, const char *arg)
     return 2;
 }
 
+int fw_cmd_options(int argc, char **argv, const char *const *names, const char **slots[],
+                   bool *flags, int count)
+{
+    for (int i = 2; i < argc; i++) {
+        if (strcmp(argv[i], "--help") == 0) {
+            fputs("usage:\n", stdout);
+            fputs(fw_cmd_usage, stdout);
+            return -1;
+        }
+        int k = 0;
+        while (k < count && strcmp(argv[i], names[k]) != 0) {
+            k++;
+        }
+        if (k == count) {
+            return fw_cmd_usage_error(argv[1], "unexpected argument", argv[i]);
+        }
+        if (slots[k] == NULL) {
+            flags[k] = true;
+        } else if (i + 1 >= argc) {
+            return fw_cmd_usage_error(argv[1], "missing value of", argv[i]);
+        } else {
+            *slots[k] = argv[++i];
+        }
+    }
+    return 0;
+}
+
 int fw_cmd_measure(const char *capture, const fw_measure_opts *mo, fw_cmd_shot *shot, char *err,
                    size_t errlen)
 {

@@ -809,6 +809,23 @@ static void *grow(void **list, int *cap, int n, size_t sz)
     return (char *)*list + (size_t)n * sz;
 }
 
+/* The end of a list query: the last step's rc or an earlier failure r; on failure the
+ * list is freed and emptied. */
+static int end_list(fw_store *s, sqlite3_stmt *st, int rc, int r, void **list, int *n, char *err,
+                    size_t errlen)
+{
+    if (r == 0 && rc != SQLITE_DONE) {
+        r = sql_err(s->db, rc, s->path, err, errlen);
+    }
+    sqlite3_finalize(st);
+    if (r != 0) {
+        free(*list);
+        *list = NULL;
+        *n = 0;
+    }
+    return r;
+}
+
 int fw_store_wounds(fw_store *s, const char *patient, fw_wound **list, int *n, char *err,
                     size_t errlen)
 {
@@ -839,16 +856,7 @@ int fw_store_wounds(fw_store *s, const char *patient, fw_wound **list, int *n, c
         read_wound(st, w);
         (*n)++;
     }
-    if (r == 0 && rc != SQLITE_DONE) {
-        r = sql_err(s->db, rc, s->path, err, errlen);
-    }
-    sqlite3_finalize(st);
-    if (r != 0) {
-        free(*list);
-        *list = NULL;
-        *n = 0;
-    }
-    return r;
+    return end_list(s, st, rc, r, (void **)list, n, err, errlen);
 }
 
 int fw_store_visits(fw_store *s, const char *patient, const char *wound, fw_visit **list, int *n,
@@ -904,14 +912,5 @@ int fw_store_visits(fw_store *s, const char *patient, const char *wound, fw_visi
         col_text(st, 24, v->calibration_id, sizeof v->calibration_id);
         (*n)++;
     }
-    if (r == 0 && rc != SQLITE_DONE) {
-        r = sql_err(s->db, rc, s->path, err, errlen);
-    }
-    sqlite3_finalize(st);
-    if (r != 0) {
-        free(*list);
-        *list = NULL;
-        *n = 0;
-    }
-    return r;
+    return end_list(s, st, rc, r, (void **)list, n, err, errlen);
 }

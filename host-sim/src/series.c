@@ -230,6 +230,20 @@ static bool date_plus(const char *start, double day, char out[16])
     return strftime(out, 16, "%Y-%m-%d", &back) == 10;
 }
 
+/* writes and deletes the object; 0 or -1 */
+static int write_json(const char *path, cJSON *obj)
+{
+    char *text = cJSON_Print(obj);
+    cJSON_Delete(obj);
+    FILE *f = text != NULL ? fopen(path, "w") : NULL;
+    int bad = f == NULL || fprintf(f, "%s\n", text) < 0;
+    if (f != NULL) {
+        bad |= fclose(f) != 0;
+    }
+    free(text);
+    return bad ? -1 : 0;
+}
+
 int sim_series_main(int argc, char **argv, FILE *out, FILE *errs)
 {
     const char *scene = NULL, *dir = NULL, *start = "2026-01-05";
@@ -374,17 +388,9 @@ int sim_series_main(int argc, char **argv, FILE *out, FILE *errs)
     double kfit = (nv * sxy - sx * sy) / (nv * sxx - sx * sx);
     cJSON_AddNumberToObject(root, "k_fit_per_day", kfit);
     cJSON_AddItemToObject(root, "visits", jv);
-    char *text = cJSON_Print(root);
-    cJSON_Delete(root);
     char path[4200];
     snprintf(path, sizeof path, "%s/series.json", dir);
-    FILE *f = fopen(path, "w");
-    bool ok = f != NULL && text != NULL && fputs(text, f) >= 0 && fputc('\n', f) != EOF;
-    if (f != NULL) {
-        ok = fclose(f) == 0 && ok;
-    }
-    free(text);
-    if (!ok) {
+    if (write_json(path, root) != 0) {
         fprintf(errs, "woundsim series: %s: cannot write\n", path);
         return 1;
     }

@@ -59,6 +59,12 @@ struct fw_store;
 int fw_cmd_load_histories(struct fw_store *s, const char *patient, const char *only,
                           struct fw_history **out, int *n, char *err, size_t errlen);
 
+/* Parses a command's options: names[i] ("--db") takes a value into *slots[i]; a name
+ * with no slot (slots[i] NULL) is a flag set in flags[i]. Returns 0, 2 after a usage
+ * line, or -1 after --help was printed (the caller exits 0). */
+int fw_cmd_options(int argc, char **argv, const char *const *names, const char **slots[],
+                   bool *flags, int count);
+
 /* Prints "woundscan: WHAT: WHY" and returns 1; usage: "woundscan: MSG (woundscan
  * --help)" and returns 2. */
 int fw_cmd_fail(const char *what, const char *why);
