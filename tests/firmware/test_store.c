@@ -656,6 +656,10 @@ static void writer(const char *path, int first, int fd)
     if (fw_store_open(path, NULL, &s, err, sizeof err) != 0) {
         _exit(3);
     }
+    int32_t ready = -1;
+    if (write(fd, &ready, sizeof ready) != (ssize_t)sizeof ready) {
+        _exit(5);
+    }
     for (int i = first;; i++) {
         char pat[32], wnd[32];
         snprintf(pat, sizeof pat, "P-%d", i / 6);
@@ -683,7 +687,7 @@ static void test_kill_writer(void **state)
     path_in(path, sizeof path, "kill.db");
     remove_db(path);
     unsigned seed = 12345;
-    int stored = 0, reported = 0, early = 0;
+    int stored = 0, reported = 0, early = 0, inside = 0;
     uint8_t *have = calloc(1u << 20, 1);
     for (int k = 0; k < kills; k++) {
         int p[2];
@@ -696,10 +700,15 @@ static void test_kill_writer(void **state)
         }
         close(p[1]);
         seed = seed * 1103515245u + 12345u;
-        /* 0..60 ms (an open takes 2-30 ms, a commit 3-5 ms on ext4): kills land in the
-         * open, the migration,
-         * a commit or between */
-        struct timespec ts = {0, (long)((seed >> 8) % 60000u) * 1000L};
+        /* even kills: 0..30 ms after the fork (in the open, the first start's migration
+         * or the first commits); odd kills: 0..40 ms after the writer said it is open (in
+         * a commit or between) */
+        int32_t i;
+        if (k % 2) {
+            assert_int_equal(read(p[0], &i, sizeof i), (ssize_t)sizeof i);
+            assert_int_equal(i, -1);
+        }
+        struct timespec ts = {0, (long)((seed >> 8) % (k % 2 ? 40000u : 30000u)) * 1000L};
         nanosleep(&ts, NULL);
         kill(pid, SIGKILL);
         int status;
@@ -707,9 +716,11 @@ static void test_kill_writer(void **state)
         if (!WIFSIGNALED(status)) {
             fail_msg("writer exited with %d before the kill", WEXITSTATUS(status));
         }
-        int32_t i;
         int got = 0;
         while (read(p[0], &i, sizeof i) == (ssize_t)sizeof i) {
+            if (i == -1) {
+                continue; /* open */
+            }
             assert_true(i >= stored && i < (1 << 20));
             have[i] = 1;
             got++;
@@ -766,11 +777,13 @@ static void test_kill_writer(void **state)
             }
         }
         fw_store_close(s);
+        inside += nvis == stored + got + 1;
         stored = nvis;
     }
     free(have);
-    print_message("crash test: %d kills, %d visits committed and reported, %d stored, %d kills "
-                  "before the first commit\n", kills, reported, stored, early);
+    print_message("crash test: %d kills, %d visits committed and reported, %d stored; %d kills with "
+                  "no visit reported, %d inside a commit (stored, not yet reported)\n", kills, reported,
+                  stored, early, inside);
     assert_true(reported > 0);
 }
 
