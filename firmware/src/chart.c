@@ -289,7 +289,10 @@ int fw_chart_history_png(const char *path, const fw_history *h, const fw_scan *s
     if (g->flag != NULL) {
         fw_text(&im, f, 24, 132, 17, 1, k_red, g->flag);
     } else if (g->on_track == 1) {
-        fw_text(&im, f, 24, 132, 17, 1, k_green, "On track by the 4-week rule.");
+        fw_text(&im, f, 24, 132, 17, 1, k_green,
+                h->wound.aetiology == FW_AET_VENOUS
+                    ? "On track: over 40% smaller by week 3 (venous; Phillips 2000)."
+                    : "On track: over 50% smaller at 4 weeks (diabetic foot; Sheehan 2003).");
     }
     /* the overlay, cropped round the margin */
     int px0 = 24, py0 = 160, side = 560;

@@ -129,6 +129,9 @@ static void fill_visit(const visit_args *a, const fw_cmd_shot *shot, fw_visit *v
     v->perimeter_sd = r->sd.perimeter_mm;
     v->length_sd = r->sd.length_mm;
     v->width_sd = r->sd.width_mm;
+    v->projected_area_mm2 = r->m.projected_area_mm2;
+    v->bed_area_mm2 = r->m.bed_area_mm2;
+    v->raised_volume_mm3 = r->m.raised_volume_mm3;
     v->auto_margin = r->margin.automatic;
     v->valid_fraction = r->quality.valid_fraction;
     v->valid_fraction_in_margin = r->quality.valid_fraction_in_margin;

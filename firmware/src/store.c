@@ -226,6 +226,7 @@ static const char *const g_migrations[FW_STORE_SCHEMA_VERSION] = {
     "  width_mm REAL NOT NULL,"
     "  area_sd REAL, volume_sd REAL, max_depth_sd REAL, perimeter_sd REAL,"
     "  length_sd REAL, width_sd REAL,"
+    "  projected_area_mm2 REAL, bed_area_mm2 REAL, raised_volume_mm3 REAL,"
     "  margin_source TEXT NOT NULL CHECK (margin_source IN ('outline', 'auto')),"
     "  valid_fraction REAL,"
     "  valid_fraction_in_margin REAL,"
@@ -373,11 +374,13 @@ int fw_store_open(const char *path, const fw_store_opts *opts, fw_store **out, c
         }
     }
     if (r == 0) {
-        r = exec(s->db, "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON", path, err, errlen);
+        r = exec(s->db, "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;"
+                 " PRAGMA wal_autocheckpoint = 200", path, err, errlen);
     }
     if (r == 0) {
         /* a visit costs one fsync (its commit): the log is not checkpointed and removed
-         * at every close (two more), but as it grows past 1000 pages */
+         * at every close (two more), but as it grows past 200 pages (800 KiB, which an
+         * open reads back in about a millisecond) */
         int one = 1;
         sqlite3_db_config(s->db, SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, NULL);
         sqlite3_file_control(s->db, "main", SQLITE_FCNTL_PERSIST_WAL, &one);
@@ -643,9 +646,10 @@ static int insert_visit(fw_store *s, const fw_visit *v, int64_t *id, char *err, 
         "INSERT INTO visits (patient, wound, taken_at, area_mm2, volume_mm3, max_depth_mm,"
         " mean_depth_mm, perimeter_mm, length_mm, width_mm, area_sd, volume_sd, max_depth_sd,"
         " perimeter_sd, length_sd, width_sd, margin_source, valid_fraction,"
-        " valid_fraction_in_margin, warnings, record, capture_path, note, calibration_id)"
+        " valid_fraction_in_margin, warnings, record, capture_path, note, calibration_id,"
+        " projected_area_mm2, bed_area_mm2, raised_volume_mm3)"
         " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17,"
-        " ?18, ?19, ?20, ?21, ?22, ?23, ?24)",
+        " ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27)",
         -1, &st, NULL);
     if (rc == SQLITE_OK) {
         sqlite3_bind_text(st, 1, v->patient, -1, SQLITE_TRANSIENT);
@@ -669,6 +673,9 @@ static int insert_visit(fw_store *s, const fw_visit *v, int64_t *id, char *err, 
         bind_text(st, 22, v->capture_path);
         bind_text(st, 23, v->note);
         bind_text(st, 24, v->calibration_id);
+        bind_num(st, 25, v->projected_area_mm2);
+        bind_num(st, 26, v->bed_area_mm2);
+        bind_num(st, 27, v->raised_volume_mm3);
         rc = sqlite3_step(st);
     }
     sqlite3_finalize(st);
@@ -870,7 +877,8 @@ int fw_store_visits(fw_store *s, const char *patient, const char *wound, fw_visi
         "SELECT id, patient, wound, taken_at, area_mm2, volume_mm3, max_depth_mm, mean_depth_mm,"
         " perimeter_mm, length_mm, width_mm, area_sd, volume_sd, max_depth_sd, perimeter_sd,"
         " length_sd, width_sd, margin_source, valid_fraction, valid_fraction_in_margin, warnings,"
-        " record, capture_path, note, calibration_id FROM visits WHERE patient = ?1 AND wound = ?2"
+        " record, capture_path, note, calibration_id, projected_area_mm2, bed_area_mm2,"
+        " raised_volume_mm3 FROM visits WHERE patient = ?1 AND wound = ?2"
         " ORDER BY taken_at, id",
         -1, &st, NULL);
     if (rc != SQLITE_OK) {
@@ -910,6 +918,9 @@ int fw_store_visits(fw_store *s, const char *patient, const char *wound, fw_visi
         col_text(st, 22, v->capture_path, sizeof v->capture_path);
         col_text(st, 23, v->note, sizeof v->note);
         col_text(st, 24, v->calibration_id, sizeof v->calibration_id);
+        v->projected_area_mm2 = col_num(st, 25);
+        v->bed_area_mm2 = col_num(st, 26);
+        v->raised_volume_mm3 = col_num(st, 27);
         (*n)++;
     }
     return end_list(s, st, rc, r, (void **)list, n, err, errlen);

@@ -66,6 +66,9 @@ static void make_visit(int i, const char *patient, const char *wound, fw_visit *
     v->perimeter_sd = 0.3;
     v->length_sd = 0.1;
     v->width_sd = 0.1;
+    v->projected_area_mm2 = 98.0 + i;
+    v->bed_area_mm2 = 120.0 + i;
+    v->raised_volume_mm3 = i % 5 ? 0.25 * i : NAN;
     v->auto_margin = i % 2;
     v->valid_fraction = 0.9;
     v->valid_fraction_in_margin = 0.8;
@@ -101,6 +104,11 @@ static bool same_visit(const fw_visit *a, const fw_visit *b)
         if (x[i] != y[i]) {
             return false;
         }
+    }
+    if (a->projected_area_mm2 != b->projected_area_mm2 || a->bed_area_mm2 != b->bed_area_mm2 ||
+        isnan(a->raised_volume_mm3) != isnan(b->raised_volume_mm3) ||
+        (!isnan(a->raised_volume_mm3) && a->raised_volume_mm3 != b->raised_volume_mm3)) {
+        return false;
     }
     return isnan(a->volume_sd) == isnan(b->volume_sd) && a->auto_margin == b->auto_margin &&
            a->nwarnings == b->nwarnings && a->record_bytes == b->record_bytes &&

@@ -96,6 +96,7 @@ typedef struct fw_visit {
     double area_mm2, volume_mm3, max_depth_mm, mean_depth_mm, perimeter_mm, length_mm,
         width_mm;
     double area_sd, volume_sd, max_depth_sd, perimeter_sd, length_sd, width_sd;
+    double projected_area_mm2, bed_area_mm2, raised_volume_mm3; /* NaN: not measured */
     bool auto_margin;                   /* margin proposed automatically, else outlined */
     double valid_fraction, valid_fraction_in_margin;
     int nwarnings;                      /* quality warnings when measured */
