@@ -125,7 +125,7 @@ static void test_cli(void **state)
     double a[2];
     for (int i = 0; i < 2; i++) {
         cJSON *v = cJSON_GetArrayItem(vis, i);
-        char want[16];
+        char want[32];
         snprintf(want, sizeof want, "visit_%02d", i + 1);
         assert_string_equal(cJSON_GetObjectItem(v, "dir")->valuestring, want);
         assert_near(cJSON_GetObjectItem(v, "day")->valuedouble, 14.0 * i, 0);
