@@ -129,8 +129,8 @@ int fw_store_has_patient(fw_store *s, const char *id, char *err, size_t errlen);
  * visit's; an existing wound's aetiology must match: FW_STORE_EEXIST). When wound is
  * NULL, an unknown patient or wound is refused (FW_STORE_ENOENT). Refused too: a bad
  * id, a taken_at that is not a real date or lies after today (opts.now), a negative or
- * non-finite metric, a record over FW_STORE_RECORD_MAX. On success v->id... is written
- * to *id_out (may be NULL). */
+ * non-finite metric, a record over FW_STORE_RECORD_MAX. On success the new visit's id
+ * is written to *id_out (id_out may be NULL); v is not changed. */
 int fw_store_add_visit(fw_store *s, const fw_visit *v, const fw_wound *wound, int64_t *id_out,
                        char *err, size_t errlen);
 
