@@ -27,8 +27,9 @@ HOSTCXX ?= g++
 PDE_WARN := -std=c11 -Wall -Wextra -Wshadow -Wconversion -Wdouble-promotion -Werror
 PDE_INC := -Ipdecore/include
 HOSTED_WARN := -std=c11 -Wall -Wextra -Wshadow -Werror -Wno-format-truncation -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64
-HOSTED_INC := -Ipdecore/include -Ihal/include -Ihost-sim/include -Ifirmware/include -Ibench
-HOSTED_LIBS := -lcjson -lpng -lm
+HOSTED_INC := -Ipdecore/include -Ihal/include -Ihost-sim/include -Ifirmware/include -Ibench \
+              $(shell pkg-config --cflags freetype2 2>/dev/null || echo -I/usr/include/freetype2)
+HOSTED_LIBS := -lcjson -lpng -lsqlite3 -lfreetype -lm
 # optional Linux libraries, found by pkg-config: libdrm (the DRM projector), libcamera
 # (the C++ shim in hal/src/libcamera/; the rest of the build needs no C++ compiler)
 DRM_CFLAGS := $(shell pkg-config --cflags libdrm 2>/dev/null)
@@ -155,7 +156,7 @@ $(B)/hosted/san-tests/%: tests/%.c $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore
 
 # ---- targets ----------------------------------------------------------------------------
 .PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols bench \
-        demo accuracy clean help install install-check
+        demo accuracy reliability clean help install install-check
 
 all: $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a $(PROGRAMS)
 
@@ -259,13 +260,17 @@ demo: all
 accuracy: $(B)/bin/accuracy
 	@$(B)/bin/accuracy --jobs 2 --markdown $(B)/accuracy.md $(ACCURACY_FLAGS)
 
+# the record store's crash test at full length (make test runs a short form of it)
+reliability: $(B)/hosted/tests/firmware/test_store
+	@STORE_KILLS=$${STORE_KILLS:-250} scripts/run-tests.sh "reliability" $<
+
 clean:
 	rm -rf $(B)
 
 help:
 	@echo "make            host build (build/bin/)"
 	@echo "make test       every host test (pdecore in double and float) and the symbol checks"
-	@echo "make demo       render a sample capture and measure it through the simulated HAL"
+	@echo "make demo       render a sample capture and measure it through the simulated HAL; a healing series"
 	@echo "make sanitize   host tests under AddressSanitizer and UBSan"
 	@echo "make cross      pdecore for $(CROSS_TARGETS)"
 	@echo "make size       pdecore's code and data size per cross target"
@@ -275,3 +280,4 @@ help:
 	@echo "make accuracy   the accuracy tables over host-sim's suite (also build/accuracy.md)"
 	@echo "make install    PREFIX=/usr/local DESTDIR=: libpdecore.a, headers, pdecore.pc (one per"
 	@echo "                built target under lib/TARGET/), woundscan, woundsim and their man pages"
+	@echo "make reliability  the record store's crash test: 250 SIGKILLs of a writer (STORE_KILLS=N)"

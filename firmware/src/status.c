@@ -45,6 +45,13 @@ const char *fw_status_message(int code)
     case FW_EDEVICE: return "the device's description does not match what it delivers";
     case FW_ESYNC: return "the frames do not fit the patterns (moved, or out of step), scan again";
     case FW_EUSAGE: return "the program cannot use this input";
+    case FW_EINVAL: return "the record store cannot take this value";
+    case FW_ENOENT: return "no such patient or wound in the record store";
+    case FW_EBUSY: return "the record store is in use by another program, try again";
+    case FW_EFULL: return "the disk is full, nothing was stored";
+    case FW_ECORRUPT: return "the file is not a WoundScan record store, or it is damaged";
+    case FW_EVERSION: return "the record store was written by a newer WoundScan";
+    case FW_EEXIST: return "the wound is already recorded with another patient or aetiology";
     default: return "an unexpected internal error occurred";
     }
 }

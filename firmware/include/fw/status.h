@@ -19,6 +19,8 @@
  *    FW_ECOVERAGE ("scan again"), FW_ENOOUTLINE, FW_ENOMEM.
  *  - fw_report_write_json / _text (fw/report.h), fw_write_* (fw/output.h): FW_EIO,
  *    FW_ENOMEM.
+ *  - fw_store_* (fw/store.h): FW_EINVAL, FW_ENOENT, FW_EBUSY, FW_EFULL, FW_ECORRUPT,
+ *    FW_EVERSION, FW_EEXIST, FW_EIO, FW_ENOMEM (its FW_STORE_E* names are these).
  * Functions that take `char *err, size_t errlen` also write one line there saying what
  * failed and why; that line is what a user sees. Other helpers (report, output) leave
  * the wording to their caller.
@@ -51,12 +53,20 @@ typedef enum fw_status {
                               calibration), or its frames do not match what it says */
     FW_ESYNC = -305,       /* the frames do not fit the patterns (the hand moved, or the
                               camera and projector were out of step) */
-    FW_EUSAGE = -306       /* a command line or input file the program cannot use */
+    FW_EUSAGE = -306,      /* a command line or input file the program cannot use */
+    /* the record store (fw/store.h) */
+    FW_EINVAL = -307,      /* a value the store cannot take: an id, a date, a metric */
+    FW_ENOENT = -308,      /* an unknown patient or wound */
+    FW_EBUSY = -309,       /* the store is locked by another program */
+    FW_EFULL = -310,       /* the disk is full */
+    FW_ECORRUPT = -311,    /* not a WoundScan store, or a damaged one */
+    FW_EVERSION = -312,    /* a store written by a newer WoundScan */
+    FW_EEXIST = -313       /* the wound exists with another patient or aetiology */
 } fw_status;
 
 /* The first and last firmware code (FW_STATUS_FIRST >= code >= FW_STATUS_LAST). */
 #define FW_STATUS_FIRST FW_ENOMEM
-#define FW_STATUS_LAST FW_EUSAGE
+#define FW_STATUS_LAST FW_EEXIST
 
 /* The user's words for any code: 0, a PDE_E*, HAL_E* or FW_E* code. A constant
  * sentence fragment in lower case without a final full stop and without any number,
