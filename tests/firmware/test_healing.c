@@ -176,12 +176,12 @@ static void test_refused(void **state)
     expo(v, 3, 100, 0.03, 7, 0.01);
     fw_healing h;
     v[2].day = 3; /* out of order */
-    assert_int_equal(fw_healing_compute(v, 3, FW_AET_OTHER, &h), -1);
+    assert_int_equal(fw_healing_compute(v, 3, FW_AET_OTHER, &h), FW_EINVAL);
     expo(v, 3, 100, 0.03, 7, 0.01);
     v[1].area_mm2 = NAN;
-    assert_int_equal(fw_healing_compute(v, 3, FW_AET_OTHER, &h), -1);
+    assert_int_equal(fw_healing_compute(v, 3, FW_AET_OTHER, &h), FW_EINVAL);
     assert_true(isnan(h.par_percent));
-    assert_int_equal(fw_healing_compute(NULL, 2, FW_AET_OTHER, &h), -1);
+    assert_int_equal(fw_healing_compute(NULL, 2, FW_AET_OTHER, &h), FW_EINVAL);
     /* one visit: nothing to compare, no error */
     assert_int_equal(fw_healing_compute(v, 1, FW_AET_OTHER, &h), 0);
     assert_true(isnan(h.par_percent));
