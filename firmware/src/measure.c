@@ -3,7 +3,7 @@
  */
 #include "fw/clock.h"
 #include "fw/measure.h"
-#include "pdecore/grid.h"
+#include "pdecore/lid.h"
 #include "pdecore/model.h"
 #include "pdecore/record.h"
 #include "pdecore/wound.h"
@@ -37,797 +37,23 @@ void fw_measurement_free(fw_measurement *m)
     m->margin = NULL;
 }
 
-static bool finite_px(const fw_scan *s, size_t i)
+/* pde_lid_fill_holes in the context's solver slot, grown once to what the scan needs
+ * (the call says how much when it is short). */
+static int fill_holes(fw_ctx *c, pde_lid_scan *ls, int max_px, const uint8_t *within, int *filled)
 {
-    return isfinite(s->Z[i]);
-}
-
-/* The normalised ray (x/z, y/z) of pixel (i, j): from the scan where it has a point,
- * else by undistorting the pixel centre. */
-static int pixel_ray(const fw_scan *s, int i, int j, pde_real *xn, pde_real *yn)
-{
-    size_t k = (size_t)j * (size_t)s->width + (size_t)i;
-    if (finite_px(s, k) && s->Z[k] > 0) {
-        *xn = s->X[k] / s->Z[k];
-        *yn = s->Y[k] / s->Z[k];
-        return 0;
-    }
-    return pde_lens_undistort(&s->rig.camera, (pde_real)i, (pde_real)j, xn, yn);
-}
-
-/* pde_grid_inpaint of a view with parameters p (NULL: the defaults for op), the
- * workspace c's. */
-static int inpaint_view_p(fw_ctx *c, pde_real *data, uint8_t *label, int w, int h, int stride,
-                          int op, const pde_grid_inpaint_params *params, pde_grid_report *rep)
-{
-    pde_grid g = {data, w, h, stride, 1, label, stride};
-    pde_grid_inpaint_params p;
-    pde_grid_inpaint_defaults(&p, op);
-    if (params != NULL) {
-        p = *params;
-    }
-    size_t bytes = 0;
-    int rc = pde_grid_inpaint_workspace_size(&g, &p, &bytes);
-    if (rc || bytes == 0) {
-        return rc;
-    }
-    void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, bytes);
-    if (ws == NULL) {
-        return -12;
-    }
-    rc = pde_grid_inpaint(&g, &p, ws, bytes, rep);
-    return rc == PDE_ECONV ? 0 : rc; /* the last iterate is written; good enough to fill */
-}
-
-static int inpaint_view(fw_ctx *c, pde_real *data, uint8_t *label, int w, int h, int stride,
-                        int op, pde_grid_report *rep)
-{
-    return inpaint_view_p(c, data, label, w, h, stride, op, NULL, rep);
-}
-
-/* The lid's biharmonic interpolation (the UNKNOWN samples of Z, and its non-finite
- * KNOWN ones, as inpaint_view fills them) solved on every step-th pixel of the labels'
- * window (within win: OUTSIDE beyond it) and interpolated back bilinearly. The lid is smooth (a clamped plate across
- * the wound), so the coarse solve loses nothing measurable (docs/results.md "Speed")
- * while the multigrid's setup and cycles, which follow the unknowns, cost step^2 times
- * less. The coarse grid keeps the clamping: a ring of `ring` pixels holds ring/step
- * coarse samples, two of them at step 2. Falls back to the fine solve when the coarse
- * one is refused (a coarse region without known neighbours) or leaves a pixel without
- * coarse values round it. */
-static int lid_inpaint(fw_ctx *c, pde_real *Z, uint8_t *label, int w, int h, const int win[4],
-                       int step, pde_grid_report *rep)
-{
-    if (step <= 1) {
-        return inpaint_view(c, Z, label, w, h, w, PDE_GRID_BIHARMONIC, rep);
-    }
-    int x0 = w, y0 = h, x1 = -1, y1 = -1;
-    for (int j = win[1]; j <= win[3]; j++) {
-        const uint8_t *row = label + (size_t)j * (size_t)w;
-        for (int i = win[0]; i <= win[2]; i++) {
-            if (row[i] != PDE_GRID_OUTSIDE) {
-                x0 = i < x0 ? i : x0;
-                x1 = i > x1 ? i : x1;
-                y0 = j < y0 ? j : y0;
-                y1 = j > y1 ? j : y1;
-            }
+    size_t need = pde_lid_fill_workspace_size(ls->width, ls->height);
+    pde_lid_fill_info info;
+    int rc = PDE_ENOSPC;
+    for (int tries = 0; tries < 2 && rc == PDE_ENOSPC; tries++) {
+        if (fw_ctx_buf(c, FW_CTX_SOLVER, need) == NULL) {
+            return -12;
         }
+        rc = pde_lid_fill_holes(ls, max_px, within, c->buf[FW_CTX_SOLVER].p,
+                                c->buf[FW_CTX_SOLVER].bytes, &info);
+        need = info.work_needed;
     }
-    if (x1 < 0) {
-        return 0;
-    }
-    int cw = (x1 - x0 + step - 1) / step + 1, ch = (y1 - y0 + step - 1) / step + 1;
-    size_t cn = (size_t)cw * (size_t)ch;
-    pde_real *cz = fw_ctx_buf(c, FW_CTX_WINDOW, cn * sizeof *cz);
-    uint8_t *cl = fw_ctx_buf(c, FW_CTX_WINDOW2, cn);
-    if (cz == NULL || cl == NULL) {
-        return -12;
-    }
-    for (int J = 0; J < ch; J++) {
-        for (int I = 0; I < cw; I++) {
-            int x = x0 + step * I, y = y0 + step * J;
-            size_t q = (size_t)J * (size_t)cw + (size_t)I;
-            if (x >= w || y >= h) {
-                cl[q] = PDE_GRID_OUTSIDE;
-                cz[q] = NAN;
-                continue;
-            }
-            size_t k = (size_t)y * (size_t)w + (size_t)x;
-            cl[q] = label[k];
-            cz[q] = label[k] == PDE_GRID_KNOWN ? Z[k] : NAN;
-        }
-    }
-    /* to a relative residual of 1e-4, not 1e-6: 5 W-cycles instead of 8, and the
-     * figures move by under 1e-4 relative (bowl-plane, limb-ulcer: 0.0004 and 0.06 mm^3) */
-    pde_grid_inpaint_params lp;
-    pde_grid_inpaint_defaults(&lp, PDE_GRID_BIHARMONIC);
-    lp.tol = (pde_real)1e-4;
-    int rc = inpaint_view_p(c, cz, cl, cw, ch, cw, PDE_GRID_BIHARMONIC, &lp, rep);
-    if (rc == 0) {
-        /* two passes: check that every pixel to fill has coarse values round it, then
-         * write (a fallback then starts from the caller's data) */
-        for (int pass = 0; pass < 2 && rc == 0; pass++) {
-            for (int y = y0; y <= y1 && rc == 0; y++) {
-                int J = (y - y0) / step;
-                pde_real fy = (pde_real)((y - y0) - step * J) / (pde_real)step;
-                int J1 = J + 1 < ch ? J + 1 : J;
-                for (int x = x0; x <= x1; x++) {
-                    size_t k = (size_t)y * (size_t)w + (size_t)x;
-                    if (label[k] == PDE_GRID_OUTSIDE ||
-                        (label[k] == PDE_GRID_KNOWN && isfinite(Z[k]))) {
-                        continue;
-                    }
-                    int I = (x - x0) / step;
-                    pde_real fx = (pde_real)((x - x0) - step * I) / (pde_real)step;
-                    int I1 = I + 1 < cw ? I + 1 : I;
-                    const size_t q[4] = {(size_t)J * (size_t)cw + (size_t)I,
-                                         (size_t)J * (size_t)cw + (size_t)I1,
-                                         (size_t)J1 * (size_t)cw + (size_t)I,
-                                         (size_t)J1 * (size_t)cw + (size_t)I1};
-                    const pde_real wt[4] = {(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy,
-                                            fx * fy};
-                    pde_real sum = 0, sw = 0;
-                    for (int t = 0; t < 4; t++) {
-                        if (wt[t] > 0 && isfinite(cz[q[t]])) {
-                            sum += wt[t] * cz[q[t]];
-                            sw += wt[t];
-                        }
-                    }
-                    if (!(sw > (pde_real)1e-6)) {
-                        rc = 1; /* a pixel without coarse values: the fine solve */
-                        break;
-                    }
-                    if (pass == 1) {
-                        Z[k] = sum / sw;
-                    }
-                }
-            }
-        }
-        if (rc == 0) {
-            return 0;
-        }
-    }
-    return inpaint_view(c, Z, label, w, h, w, PDE_GRID_BIHARMONIC, rep);
-}
-
-/* Fills invalid patches of the surface up to max_px pixels that do not touch the image
- * border (specular highlights, small shadows) by biharmonic inpainting of Z, each patch
- * in a window of its own (the solver's cost follows the unknowns' bounding box). With
- * `within` (a margin mask), the invalid pixels inside the margin and its ring are
- * filled, whatever their size (a wall's shadow inside a deep wound, bounded by the bed
- * and the skin at the rim); invalid pixels beyond are left as they are. */
-static int fill_holes(fw_ctx *ctx, fw_scan *s, int max_px, const uint8_t *within, int *filled)
-{
-    const int pad = 3; /* the 13-point stencil reaches 2 samples */
-    int w = s->width, h = s->height;
-    size_t n = (size_t)w * (size_t)h;
-    uint8_t *label = fw_ctx_buf(ctx, FW_CTX_FILL_LABEL, n);
-    int32_t *queue = fw_ctx_buf(ctx, FW_CTX_FILL_QUEUE, n * sizeof *queue);
-    if (!label || !queue) {
-        return -12;
-    }
-    for (size_t k = 0; k < n; k++) {
-        label[k] = finite_px(s, k) ? PDE_GRID_KNOWN
-                   : within != NULL && within[k] == PDE_WOUND_OUTSIDE ? PDE_GRID_OUTSIDE : 255;
-    }
-    *filled = 0;
-    int rc = 0;
-    double sig = 0;
-    size_t cnt = 0;
-    for (size_t k = 0; k < n; k += 97) {
-        if (label[k] == PDE_GRID_KNOWN && isfinite(s->sigma[k])) {
-            sig += s->sigma[k];
-            cnt++;
-        }
-    }
-    /* sigma of a filled pixel: twice the mean of the valid ones (a fill is an
-     * interpolation, not a measurement) */
-    sig = cnt ? 2.0 * sig / (double)cnt : 0.1;
-    /* pass 1: label every invalid component, UNKNOWN when small and inside the image;
-     * the small ones' pixels stay listed in queue, one run each. The components are
-     * flood-filled a row run at a time (seeds: one per run met in the rows above and
-     * below, at most two per pixel), which visits the unlit background's large
-     * components at a fraction of a pixel-by-pixel search's cost. */
-    int32_t *seeds = fw_ctx_buf(ctx, FW_CTX_WINDOW, 2 * n * sizeof *seeds);
-    if (seeds == NULL) {
-        return -12;
-    }
-    typedef struct { int x0, y0, x1, y1; size_t start, count; } comp_t;
-    size_t ncomp = 0, capcomp = 64, tail = 0;
-    comp_t *comps = malloc(capcomp * sizeof *comps);
-    for (size_t k0 = 0; k0 < n && comps != NULL; k0++) {
-        if (label[k0] != 255) {
-            continue;
-        }
-        size_t start = tail, top = 0;
-        int x0 = w, y0 = h, x1 = -1, y1 = -1;
-        seeds[top++] = (int32_t)k0;
-        while (top > 0) {
-            int32_t k = seeds[--top];
-            if (label[k] != 255) {
-                continue;
-            }
-            int y = k / w, xl = k % w, xr = xl;
-            uint8_t *row = label + (size_t)y * (size_t)w;
-            while (xl > 0 && row[xl - 1] == 255) {
-                xl--;
-            }
-            while (xr < w - 1 && row[xr + 1] == 255) {
-                xr++;
-            }
-            for (int i = xl; i <= xr; i++) {
-                row[i] = PDE_GRID_UNKNOWN;
-                queue[tail++] = (int32_t)((size_t)y * (size_t)w + (size_t)i);
-            }
-            x0 = xl < x0 ? xl : x0;
-            x1 = xr > x1 ? xr : x1;
-            y0 = y < y0 ? y : y0;
-            y1 = y > y1 ? y : y1;
-            for (int yy = y - 1; yy <= y + 1; yy += 2) {
-                if (yy < 0 || yy >= h) {
-                    continue;
-                }
-                const uint8_t *nrow = label + (size_t)yy * (size_t)w;
-                for (int i = xl; i <= xr; i++) {
-                    if (nrow[i] == 255 && (i == xl || nrow[i - 1] != 255)) {
-                        seeds[top++] = (int32_t)((size_t)yy * (size_t)w + (size_t)i);
-                    }
-                }
-            }
-        }
-        bool border = within == NULL && (x0 == 0 || y0 == 0 || x1 == w - 1 || y1 == h - 1);
-        if (border || tail - start > (size_t)max_px) {
-            for (size_t i = start; i < tail; i++) {
-                label[queue[i]] = PDE_GRID_OUTSIDE;
-            }
-            tail = start; /* forget its pixels */
-            continue;
-        }
-        if (ncomp == capcomp) {
-            capcomp *= 2;
-            comp_t *t = realloc(comps, capcomp * sizeof *comps);
-            if (t == NULL) {
-                free(comps);
-                comps = NULL;
-                break;
-            }
-            comps = t;
-        }
-        comp_t c = {x0, y0, x1, y1, start, tail - start};
-        comps[ncomp++] = c;
-    }
-    if (comps == NULL) {
-        return -12;
-    }
-    /* pass 2: each patch solved in its own window (a neighbour partly in the window is
-     * solved again, properly, in its own) and then held as known */
-    for (size_t c = 0; c < ncomp && rc == 0; c++) {
-        const comp_t *cp = &comps[c];
-        int wx0 = cp->x0 - pad > 0 ? cp->x0 - pad : 0, wy0 = cp->y0 - pad > 0 ? cp->y0 - pad : 0;
-        int wx1 = cp->x1 + pad < w - 1 ? cp->x1 + pad : w - 1;
-        int wy1 = cp->y1 + pad < h - 1 ? cp->y1 + pad : h - 1;
-        size_t off = (size_t)wy0 * (size_t)w + (size_t)wx0;
-        pde_grid_report rep;
-        rc = inpaint_view(ctx, s->Z + off, label + off, wx1 - wx0 + 1, wy1 - wy0 + 1, w,
-                          PDE_GRID_BIHARMONIC, &rep);
-        for (size_t i = cp->start; i < cp->start + cp->count && rc == 0; i++) {
-            size_t k = (size_t)queue[i];
-            pde_real xn, yn;
-            label[k] = PDE_GRID_KNOWN;
-            if (!isfinite(s->Z[k]) ||
-                pde_lens_undistort(&s->rig.camera, (pde_real)(k % (size_t)w),
-                                   (pde_real)(k / (size_t)w), &xn, &yn) != 0) {
-                s->Z[k] = NAN;
-                label[k] = PDE_GRID_OUTSIDE;
-                continue;
-            }
-            s->X[k] = xn * s->Z[k];
-            s->Y[k] = yn * s->Z[k];
-            s->sigma[k] = (pde_real)sig;
-        }
-        *filled += (int)cp->count;
-    }
-    free(comps);
+    *filled = info.filled;
     return rc;
-}
-
-/* z = a + b dx + c dy through the samples of one window, by the 3x3 normal equations;
- * false when they are singular (too few or collinear samples). */
-static bool plane_fit(const double *dx, const double *dy, const double *z, const bool *use, int n,
-                      double abc[3])
-{
-    double A[3][4] = {{0}};
-    int used = 0;
-    for (int q = 0; q < n; q++) {
-        if (!use[q]) continue;
-        double r[3] = {1, dx[q], dy[q]};
-        for (int i = 0; i < 3; i++) {
-            for (int j = 0; j < 3; j++) A[i][j] += r[i] * r[j];
-            A[i][3] += r[i] * z[q];
-        }
-        used++;
-    }
-    if (used < 6) return false;
-    for (int c = 0; c < 3; c++) {
-        int piv = c;
-        for (int rr = c + 1; rr < 3; rr++) if (fabs(A[rr][c]) > fabs(A[piv][c])) piv = rr;
-        if (fabs(A[piv][c]) < 1e-9) return false;
-        for (int cc = 0; cc < 4; cc++) { double t = A[c][cc]; A[c][cc] = A[piv][cc]; A[piv][cc] = t; }
-        for (int rr = 0; rr < 3; rr++) {
-            if (rr == c) continue;
-            double f = A[rr][c] / A[c][c];
-            for (int cc = c; cc < 4; cc++) A[rr][cc] -= f * A[c][cc];
-        }
-    }
-    for (int i = 0; i < 3; i++) abc[i] = A[i][3] / A[i][i];
-    return true;
-}
-
-/* The skin round the margin, denoised and cleaned: at every clamping-ring pixel, the
- * value at the pixel of a least-squares plane through the valid skin samples within
- * radius r, refitted once without the samples off it by more than max(0.25 mm, 3 x its
- * RMS). A plane keeps a tilted or gently curved skin unbiased where a mean would not
- * (the window is one-sided next to the wound); the rejection drops wall or floor pixels
- * that a trace or an oblique view puts in the ring, which would tilt the lid. */
-static void smooth_ring(const fw_scan *s, const uint8_t *mask, const uint8_t *gap, int r,
-                        pde_real *out)
-{
-    int w = s->width, h = s->height;
-    int cap = (2 * r + 1) * (2 * r + 1);
-    double *dx = malloc((size_t)cap * sizeof *dx), *dy = malloc((size_t)cap * sizeof *dy);
-    double *z = malloc((size_t)cap * sizeof *z);
-    bool *use = malloc((size_t)cap * sizeof *use);
-    if (!dx || !dy || !z || !use) {
-        free(dx); free(dy); free(z); free(use);
-        return; /* the raw ring stays */
-    }
-    for (int j = 0; j < h; j++) {
-        for (int i = 0; i < w; i++) {
-            size_t k = (size_t)j * (size_t)w + (size_t)i;
-            if (mask[k] != PDE_WOUND_RING || gap[k] != PDE_WOUND_OUTSIDE) {
-                continue;
-            }
-            int n = 0;
-            for (int ddy = -r; ddy <= r; ddy++) {
-                int y = j + ddy;
-                if (y < 0 || y >= h) continue;
-                for (int ddx = -r; ddx <= r; ddx++) {
-                    int x = i + ddx;
-                    if (x < 0 || x >= w) continue;
-                    size_t q = (size_t)y * (size_t)w + (size_t)x;
-                    if (mask[q] == PDE_WOUND_INSIDE || gap[q] != PDE_WOUND_OUTSIDE || !isfinite(s->Z[q])) continue;
-                    dx[n] = ddx;
-                    dy[n] = ddy;
-                    z[n] = s->Z[q];
-                    use[n] = true;
-                    n++;
-                }
-            }
-            double abc[3];
-            if (!plane_fit(dx, dy, z, use, n, abc)) {
-                continue; /* out[k] keeps the raw sample */
-            }
-            double ss = 0;
-            for (int q = 0; q < n; q++) {
-                double e = z[q] - (abc[0] + abc[1] * dx[q] + abc[2] * dy[q]);
-                ss += e * e;
-            }
-            double lim = fmax(0.25, 3.0 * sqrt(ss / n));
-            int kept = 0;
-            for (int q = 0; q < n; q++) {
-                use[q] = fabs(z[q] - (abc[0] + abc[1] * dx[q] + abc[2] * dy[q])) <= lim;
-                kept += use[q];
-            }
-            if (kept < n) {
-                plane_fit(dx, dy, z, use, n, abc);
-            }
-            out[k] = (pde_real)abc[0];
-        }
-    }
-    free(dx); free(dy); free(z); free(use);
-}
-
-/* ---- the skin round the wound as one smooth surface ------------------------------------
- * Hand motion during the frames and a projector gamma error leave the decoded skin with
- * an error that is periodic across the projector's stripes (0.1-0.2 mm at level 3, a
- * period of some 15 pixels). A narrow ring samples it at a few phases only, and the lid,
- * clamped to the ring's values and slope, carries that across the wound as a bowl (level
- * 3: the volume's CV over 20 captures was 5%). One surface fitted to a wide annulus of
- * skin averages over many periods; evaluated on the ring it gives the lid values and
- * slopes with that error averaged out, and undecoded ring pixels need no filling. */
-
-enum { SKIN_DEG = 4, SKIN_NT = (SKIN_DEG + 1) * (SKIN_DEG + 2) / 2, SKIN_SECTORS = 8,
-       SKIN_ITER = 4, SKIN_ROW_STEP = 2 };
-
-typedef struct skin_fit {
-    bool ok;
-    double ic, jc, scale;    /* u, v = (i - ic, j - jc) / scale, pixel coordinates */
-    double c[SKIN_NT];       /* camera Z = sum of c[q] u^a v^b over a + b <= SKIN_DEG, in
-                                the order of skin_term */
-    double sigma;            /* robust scale (MAD) of the decoded skin about it, mm */
-    size_t used;             /* samples of the last pass with a non-zero weight */
-} skin_fit;
-
-/* The exponents of term q: degree by degree, u's power first (1, u, v, u^2, uv, v^2...). */
-static void skin_term(int q, int *a, int *b)
-{
-    int d = 0;
-    while (q > d) {
-        q -= d + 1;
-        d++;
-    }
-    *a = d - q;
-    *b = q;
-}
-
-/* The fit along row j as a polynomial in u: pa[a] = sum over b of c(a, b) v^b. */
-static void skin_row(const skin_fit *f, int j, double pa[SKIN_DEG + 1])
-{
-    double v = ((double)j - f->jc) / f->scale, vp[SKIN_DEG + 1];
-    vp[0] = 1;
-    for (int b = 1; b <= SKIN_DEG; b++) vp[b] = vp[b - 1] * v;
-    for (int a = 0; a <= SKIN_DEG; a++) pa[a] = 0;
-    for (int q = 0; q < SKIN_NT; q++) {
-        int a, b;
-        skin_term(q, &a, &b);
-        pa[a] += f->c[q] * vp[b];
-    }
-}
-
-static double skin_row_eval(const skin_fit *f, const double pa[SKIN_DEG + 1], int i)
-{
-    double u = ((double)i - f->ic) / f->scale, z = pa[SKIN_DEG];
-    for (int a = SKIN_DEG - 1; a >= 0; a--) z = z * u + pa[a];
-    return z;
-}
-
-/* Solves the n x n system A x = b in place (Gaussian elimination, partial pivoting);
- * false when it is singular. */
-static bool solve_dense(double *A, double *b, int n)
-{
-    double big = 0;
-    for (int k = 0; k < n * n; k++) big = fmax(big, fabs(A[k]));
-    for (int c = 0; c < n; c++) {
-        int piv = c;
-        for (int r = c + 1; r < n; r++) {
-            if (fabs(A[r * n + c]) > fabs(A[piv * n + c])) piv = r;
-        }
-        if (!(fabs(A[piv * n + c]) > 1e-13 * big)) return false;
-        if (piv != c) {
-            for (int k = 0; k < n; k++) {
-                double t = A[c * n + k];
-                A[c * n + k] = A[piv * n + k];
-                A[piv * n + k] = t;
-            }
-            double t = b[c];
-            b[c] = b[piv];
-            b[piv] = t;
-        }
-        for (int r = c + 1; r < n; r++) {
-            double g = A[r * n + c] / A[c * n + c];
-            for (int k = c; k < n; k++) A[r * n + k] -= g * A[c * n + k];
-            b[r] -= g * b[c];
-        }
-    }
-    for (int c = n - 1; c >= 0; c--) {
-        double t = b[c];
-        for (int k = c + 1; k < n; k++) t -= A[c * n + k] * b[k];
-        b[c] = t / A[c * n + c];
-    }
-    return true;
-}
-
-/* The window of the margin's masks: the margin's vertices' box widened by `pad` pixels,
- * clipped to the image (x0, y0, x1, y1). Every pixel a mask of ring <= pad labels
- * INSIDE or RING lies in it. */
-static void margin_window(const pde_real *xy, int n, int pad, int w, int h, int box[4])
-{
-    double x0 = xy[0], y0 = xy[1], x1 = xy[0], y1 = xy[1];
-    for (int i = 1; i < n; i++) {
-        x0 = fmin(x0, (double)xy[2 * i]);
-        x1 = fmax(x1, (double)xy[2 * i]);
-        y0 = fmin(y0, (double)xy[2 * i + 1]);
-        y1 = fmax(y1, (double)xy[2 * i + 1]);
-    }
-    box[0] = (int)fmax(0.0, floor(x0) - pad - 1);
-    box[1] = (int)fmax(0.0, floor(y0) - pad - 1);
-    box[2] = (int)fmin(w - 1.0, ceil(x1) + pad + 1);
-    box[3] = (int)fmin(h - 1.0, ceil(y1) + pad + 1);
-}
-
-/* The skin annulus in out: PDE_WOUND_RING where a pixel is not inside the margin (the
- * INSIDE of inmask) but within r pixels of it (Chebyshev, as pde_wound_margin_mask),
- * INSIDE inside, OUTSIDE else; written only within box = x0, y0, x1, y1 (the margin's
- * bounding box, from its nv vertices xy, grown by r), which is all the fit reads. False
- * when that box is empty. */
-static bool skin_annulus(const uint8_t *inmask, int w, int h, int r, const pde_real *xy, int nv,
-                         uint8_t *out, int box[4])
-{
-    if (nv < 1) return false;
-    int wb[4];
-    margin_window(xy, nv, r, w, h, wb);
-    const int x0 = wb[0], y0 = wb[1], x1 = wb[2], y1 = wb[3];
-    if (x1 < x0 || y1 < y0) return false;
-    enum { SRC = 3 }; /* inside, or within r along its row: a source for the columns */
-    for (int j = y0; j <= y1; j++) {
-        const uint8_t *in = inmask + (size_t)j * (size_t)w;
-        uint8_t *o = out + (size_t)j * (size_t)w;
-        int d = r + 1;
-        for (int i = x0; i <= x1; i++) {
-            d = in[i] == PDE_WOUND_INSIDE ? 0 : d + 1;
-            o[i] = in[i] == PDE_WOUND_INSIDE ? PDE_WOUND_INSIDE : d <= r ? SRC : PDE_WOUND_OUTSIDE;
-        }
-        d = r + 1;
-        for (int i = x1; i >= x0; i--) {
-            d = in[i] == PDE_WOUND_INSIDE ? 0 : d + 1;
-            if (d <= r && o[i] == PDE_WOUND_OUTSIDE) o[i] = SRC;
-        }
-    }
-    /* columns: down, then up (where the sources become ring pixels once read) */
-    for (int i = x0; i <= x1; i++) {
-        int d = r + 1;
-        for (int j = y0; j <= y1; j++) {
-            uint8_t *v = out + (size_t)j * (size_t)w + (size_t)i;
-            d = *v == PDE_WOUND_INSIDE || *v == SRC ? 0 : d + 1;
-            if (d <= r && *v == PDE_WOUND_OUTSIDE) *v = PDE_WOUND_RING;
-        }
-        d = r + 1;
-        for (int j = y1; j >= y0; j--) {
-            uint8_t *v = out + (size_t)j * (size_t)w + (size_t)i;
-            d = *v == PDE_WOUND_INSIDE || *v == SRC ? 0 : d + 1;
-            if (*v == SRC || (d <= r && *v == PDE_WOUND_OUTSIDE)) *v = PDE_WOUND_RING;
-        }
-    }
-    box[0] = x0;
-    box[1] = y0;
-    box[2] = x1;
-    box[3] = y1;
-    return true;
-}
-
-/* A skin sample of the fit: in the annulus, past the gap, decoded (not filled). */
-static bool skin_sample(const fw_scan *s, const uint8_t *raw, const uint8_t *annulus,
-                        const uint8_t *gap, size_t k)
-{
-    return annulus[k] == PDE_WOUND_RING && gap[k] == PDE_WOUND_OUTSIDE && raw[k] &&
-           isfinite(s->Z[k]);
-}
-
-/* Fits camera Z over the skin annulus (from skin_annulus, within box; gap: the band next
- * to the margin that is left out) by a polynomial of degree SKIN_DEG in the pixel
- * coordinates (a limb's cylinder or a heel's ellipsoid to a few micrometres over a
- * wound's surroundings), by iteratively reweighted least squares with Tukey's biweight
- * (c = 4.685 x the residuals' MAD scale, at least 0.02 mm), so that wall or floor pixels
- * a trace leaves outside the margin, and decoding outliers, do not pull it. The normal
- * equations are summed row by row (moments of u per row), a few operations a sample,
- * over every second row (the stripes run down the columns: every column is kept).
- * f->ok is false when the annulus is not decoded all round (one of SKIN_SECTORS sectors
- * by angle under a quarter decoded: the surface would be extrapolated there) or the
- * system is singular. */
-static void fit_skin(const fw_scan *s, const uint8_t *raw, const uint8_t *annulus,
-                     const int box[4], const uint8_t *gap, skin_fit *f)
-{
-    int w = s->width;
-    int x0 = box[0], y0 = box[1], x1 = box[2], y1 = box[3];
-    memset(f, 0, sizeof *f);
-    f->ic = 0.5 * (x0 + x1);
-    f->jc = 0.5 * (y0 + y1);
-    f->scale = 0.5 * (double)(x1 - x0 > y1 - y0 ? x1 - x0 : y1 - y0) + 1.0;
-    size_t sec_all[SKIN_SECTORS] = {0}, sec_ok[SKIN_SECTORS] = {0};
-    for (int j = y0; j <= y1; j++) {
-        for (int i = x0; i <= x1; i++) {
-            size_t k = (size_t)j * (size_t)w + (size_t)i;
-            if (annulus[k] != PDE_WOUND_RING || gap[k] != PDE_WOUND_OUTSIDE) continue;
-            double a = atan2((double)j - f->jc, (double)i - f->ic) + M_PI;
-            int sc = (int)(a * (SKIN_SECTORS / (2.0 * M_PI)));
-            sc = sc < 0 ? 0 : sc >= SKIN_SECTORS ? SKIN_SECTORS - 1 : sc;
-            sec_all[sc]++;
-            sec_ok[sc] += skin_sample(s, raw, annulus, gap, k);
-        }
-    }
-    for (int sc = 0; sc < SKIN_SECTORS; sc++) {
-        if (sec_all[sc] < 4 * SKIN_NT || 4 * sec_ok[sc] < sec_all[sc]) return;
-    }
-    enum { NBIN = 1024 };
-    const double bin = 0.005; /* mm: the |residual| histogram the MAD is read from */
-    double cut = 0;           /* Tukey's c; 0: plain least squares (the first pass) */
-    for (int it = 0; it < SKIN_ITER; it++) {
-        if (it > 0) {
-            uint32_t hist[NBIN] = {0};
-            size_t nres = 0;
-            for (int j = y0; j <= y1; j += SKIN_ROW_STEP) {
-                double pa[SKIN_DEG + 1];
-                skin_row(f, j, pa);
-                for (int i = x0; i <= x1; i++) {
-                    size_t k = (size_t)j * (size_t)w + (size_t)i;
-                    if (!skin_sample(s, raw, annulus, gap, k)) continue;
-                    double r = fabs(s->Z[k] - skin_row_eval(f, pa, i)) / bin;
-                    hist[r < NBIN - 1 ? (size_t)r : NBIN - 1]++;
-                    nres++;
-                }
-            }
-            size_t acc = 0, q = 0;
-            while (q < NBIN - 1 && 2 * (acc + hist[q]) < nres) acc += hist[q++];
-            f->sigma = 1.4826 * ((double)q + 0.5) * bin;
-            cut = 4.685 * fmax(f->sigma, 0.02);
-        }
-        double A[SKIN_NT * SKIN_NT] = {0}, b[SKIN_NT] = {0};
-        size_t used = 0;
-        for (int j = y0; j <= y1; j += SKIN_ROW_STEP) {
-            /* this row's moments: M[p] = sum w u^p (p <= 2 SKIN_DEG), N[p] = sum w z u^p */
-            double M[2 * SKIN_DEG + 1] = {0}, N[SKIN_DEG + 1] = {0}, pa[SKIN_DEG + 1];
-            if (cut > 0) skin_row(f, j, pa);
-            for (int i = x0; i <= x1; i++) {
-                size_t k = (size_t)j * (size_t)w + (size_t)i;
-                if (!skin_sample(s, raw, annulus, gap, k)) continue;
-                double wt = 1;
-                if (cut > 0) {
-                    double r = (s->Z[k] - skin_row_eval(f, pa, i)) / cut;
-                    if (!(fabs(r) < 1)) continue;
-                    wt = (1 - r * r) * (1 - r * r);
-                }
-                double u = ((double)i - f->ic) / f->scale, up = wt;
-                for (int p = 0; p <= 2 * SKIN_DEG; p++) {
-                    M[p] += up;
-                    if (p <= SKIN_DEG) N[p] += up * s->Z[k];
-                    up *= u;
-                }
-                used++;
-            }
-            if (M[0] == 0) continue;
-            double v = ((double)j - f->jc) / f->scale, vp[2 * SKIN_DEG + 1];
-            vp[0] = 1;
-            for (int p = 1; p <= 2 * SKIN_DEG; p++) vp[p] = vp[p - 1] * v;
-            for (int q = 0; q < SKIN_NT; q++) {
-                int a, bb;
-                skin_term(q, &a, &bb);
-                b[q] += vp[bb] * N[a];
-                for (int r = q; r < SKIN_NT; r++) {
-                    int a2, b2;
-                    skin_term(r, &a2, &b2);
-                    A[q * SKIN_NT + r] += vp[bb + b2] * M[a + a2];
-                }
-            }
-        }
-        if (used < 16 * SKIN_NT) {
-            f->ok = false;
-            return;
-        }
-        for (int q = 0; q < SKIN_NT; q++) {
-            for (int r = 0; r < q; r++) A[q * SKIN_NT + r] = A[r * SKIN_NT + q];
-        }
-        if (!solve_dense(A, b, SKIN_NT)) {
-            f->ok = false;
-            return;
-        }
-        memcpy(f->c, b, sizeof f->c);
-        f->used = used;
-        f->ok = true;
-    }
-}
-
-/* The lid's clamping values: the skin surface at every ring pixel, decoded or not (all of
- * them lie in box, the masks' window). */
-static void clamp_on_skin(const skin_fit *f, const uint8_t *mask, const uint8_t *gap, int w,
-                          const int box[4], pde_real *out)
-{
-    for (int j = box[1]; j <= box[3]; j++) {
-        double pa[SKIN_DEG + 1];
-        bool have = false;
-        for (int i = box[0]; i <= box[2]; i++) {
-            size_t k = (size_t)j * (size_t)w + (size_t)i;
-            if (mask[k] == PDE_WOUND_RING && gap[k] == PDE_WOUND_OUTSIDE) {
-                if (!have) {
-                    skin_row(f, j, pa);
-                    have = true;
-                }
-                out[k] = (pde_real)skin_row_eval(f, pa, i);
-            }
-        }
-    }
-}
-
-/* Smooths the bed inside the margin: `steps` damped biharmonic averaging steps
- * (pdecore/grid, the 3D data paper's mask) on the valid INSIDE samples, the skin round
- * them held fixed. The update reproduces cubic surfaces exactly, so the wound's shape
- * is kept while pixel noise (which would inflate the bed's area) is damped; the skin
- * ring, whose slope the lid is clamped to, is not touched. */
-static int smooth_bed(fw_ctx *c, fw_scan *s, const uint8_t *mask, const int ibox[4], int steps)
-{
-    int w = s->width, h = s->height;
-    int x0 = ibox[0], y0 = ibox[1], x1 = ibox[2], y1 = ibox[3]; /* the inside's box */
-    if (x1 < x0) {
-        return 0;
-    }
-    x0 = x0 - 2 > 0 ? x0 - 2 : 0;
-    y0 = y0 - 2 > 0 ? y0 - 2 : 0;
-    x1 = x1 + 2 < w - 1 ? x1 + 2 : w - 1;
-    y1 = y1 + 2 < h - 1 ? y1 + 2 : h - 1;
-    int ww = x1 - x0 + 1, wh = y1 - y0 + 1;
-    if (ww < 5 || wh < 5) {
-        return 0;
-    }
-    size_t n = (size_t)ww * (size_t)wh;
-    uint8_t *label = fw_ctx_buf(c, FW_CTX_WINDOW, n);
-    pde_real *rx = fw_ctx_buf(c, FW_CTX_WINDOW2, 2 * n * sizeof *rx);
-    size_t wsb = pde_grid_smooth_workspace_size(ww);
-    void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, wsb);
-    if (!label || !rx || !ws) {
-        return -12;
-    }
-    for (int j = 0; j < wh; j++) {
-        for (int i = 0; i < ww; i++) {
-            size_t k = (size_t)(y0 + j) * (size_t)w + (size_t)(x0 + i), q = (size_t)j * (size_t)ww + (size_t)i;
-            bool ok = isfinite(s->Z[k]) && s->Z[k] > 0;
-            label[q] = !ok ? PDE_GRID_OUTSIDE
-                           : mask[k] == PDE_WOUND_INSIDE ? PDE_GRID_UNKNOWN : PDE_GRID_KNOWN;
-            rx[2 * q] = ok ? s->X[k] / s->Z[k] : 0;
-            rx[2 * q + 1] = ok ? s->Y[k] / s->Z[k] : 0;
-        }
-    }
-    size_t off = (size_t)y0 * (size_t)w + (size_t)x0;
-    pde_grid g = {s->Z + off, ww, wh, w, 1, label, ww};
-    int rc = pde_grid_smooth(&g, PDE_GRID_BIHARMONIC, (pde_real)0.5, steps, ws, wsb);
-    for (int j = 0; rc == 0 && j < wh; j++) {
-        for (int i = 0; i < ww; i++) {
-            size_t k = off + (size_t)j * (size_t)w + (size_t)i, q = (size_t)j * (size_t)ww + (size_t)i;
-            if (label[q] == PDE_GRID_UNKNOWN) {
-                s->X[k] = rx[2 * q] * s->Z[k];
-                s->Y[k] = rx[2 * q + 1] * s->Z[k];
-            }
-        }
-    }
-    return rc;
-}
-
-/* Refuses a scan whose decoded data (before any filling) do not support a measurement:
- * under half of the inside or of the skin ring valid, or under a quarter of the pixels
- * along the outline.
- * A device would ask the nurse to scan again; filling would give plausible numbers. */
-static int check_coverage(const uint8_t *raw, const uint8_t *mask, const uint8_t *gap, int w,
-                          int h, char *err, size_t errlen)
-{
-    size_t in = 0, in_ok = 0, ring = 0, ring_ok = 0, edge = 0, edge_ok = 0;
-    for (int j = 0; j < h; j++) {
-        for (int i = 0; i < w; i++) {
-            size_t k = (size_t)j * (size_t)w + (size_t)i;
-            if (mask[k] == PDE_WOUND_INSIDE) {
-                in++;
-                in_ok += raw[k];
-                bool border = i == 0 || j == 0 || i == w - 1 || j == h - 1 ||
-                              mask[k - 1] != PDE_WOUND_INSIDE || mask[k + 1] != PDE_WOUND_INSIDE ||
-                              mask[k - (size_t)w] != PDE_WOUND_INSIDE || mask[k + (size_t)w] != PDE_WOUND_INSIDE;
-                if (border) {
-                    edge++;
-                    edge_ok += raw[k];
-                }
-            } else if (mask[k] == PDE_WOUND_RING) {
-                ring++;
-                ring_ok += raw[k];
-                if (gap[k] == PDE_WOUND_RING) {
-                    edge++;
-                    edge_ok += raw[k];
-                }
-            }
-        }
-    }
-    if (2 * in_ok < in) {
-        snprintf(err, errlen, "too little of the wound decoded (%.0f%%, at least 50%% needed): scan again",
-                 in ? 100.0 * (double)in_ok / (double)in : 0.0);
-        return PDE_EEMPTY;
-    }
-    if (2 * ring_ok < ring) {
-        snprintf(err, errlen, "too little skin round the outline decoded (%.0f%%, at least 50%% needed): scan again",
-                 ring ? 100.0 * (double)ring_ok / (double)ring : 0.0);
-        return PDE_EEMPTY;
-    }
-    /* the rim is where hand motion and the wall's blur cost most pixels, so a quarter
-     * decoded along it is enough when the inside and the skin ring hold up */
-    if (4 * edge_ok < edge) {
-        snprintf(err, errlen, "no valid data along the outline (%.0f%% of it decoded, at least 25%% needed): scan again",
-                 edge ? 100.0 * (double)edge_ok / (double)edge : 0.0);
-        return PDE_EEMPTY;
-    }
-    return 0;
 }
 
 static int margin_error(int rc, int where, const char *what, char *err, size_t errlen)
@@ -939,26 +165,6 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
     return 0;
 }
 
-/* The bounding box of the pixels labelled `what` in a w x h mask of rows `stride` apart:
- * box = x0, y0, x1, y1 (x1 < x0 when there is none). */
-static void label_box_in(const uint8_t *mask, int w, int h, int stride, uint8_t what, int box[4])
-{
-    box[0] = w;
-    box[1] = h;
-    box[2] = box[3] = -1;
-    for (int j = 0; j < h; j++) {
-        const uint8_t *row = mask + (size_t)j * (size_t)stride;
-        for (int i = 0; i < w; i++) {
-            if (row[i] == what) {
-                box[0] = i < box[0] ? i : box[0];
-                box[2] = i > box[2] ? i : box[2];
-                box[1] = j < box[1] ? j : box[1];
-                box[3] = j > box[3] ? j : box[3];
-            }
-        }
-    }
-}
-
 /* A model cloud over the inside pixels' box of a w-wide grid (the model's sampling runs
  * over the cloud's pixels: the box holds every inside pixel, in the same order). */
 static pde_model_cloud inside_cloud(const pde_real *X, const pde_real *Y, const pde_real *Z,
@@ -1033,31 +239,6 @@ static double record_rms(fw_ctx *c, const fw_scan *s, const fw_measurement *m, c
     free(bed);
     free(coef);
     return out;
-}
-
-/* pde_wound_margin_mask over the whole w x h image, computed in box only (OUTSIDE
- * beyond it): the same labels, at the cost of the window. The margin is shifted into
- * the window by whole pixels, which is exact. */
-static int margin_mask(fw_ctx *c, const pde_real *xy, int n, int ring, uint8_t *mask, int w,
-                       int h, const int box[4])
-{
-    memset(mask, PDE_WOUND_OUTSIDE, (size_t)w * (size_t)h);
-    int bw = box[2] - box[0] + 1, bh = box[3] - box[1] + 1;
-    size_t mws = pde_wound_mask_workspace_size(bw);
-    void *mwork = fw_ctx_buf(c, FW_CTX_SOLVER2, mws);
-    pde_real *sxy = malloc(2 * (size_t)n * sizeof *sxy);
-    if (mwork == NULL || sxy == NULL) {
-        free(sxy);
-        return -12;
-    }
-    for (int i = 0; i < n; i++) {
-        sxy[2 * i] = xy[2 * i] - (pde_real)box[0];
-        sxy[2 * i + 1] = xy[2 * i + 1] - (pde_real)box[1];
-    }
-    size_t off = (size_t)box[1] * (size_t)w + (size_t)box[0];
-    int rc = pde_wound_margin_mask(sxy, n, ring, mask + off, bw, bh, w, mwork, mws);
-    free(sxy);
-    return rc;
 }
 
 /* Fills the rows x0..x1 of rows y0..y1 of a w-wide array with NaN. */
@@ -1206,16 +387,15 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     size_t n = (size_t)w * (size_t)h;
 
     /* what was decoded, before anything is filled: the gates below judge it */
+    pde_lid_scan ls = {s->X, s->Y, s->Z, s->sigma, w, h, &s->rig.camera};
     uint8_t *raw = fw_ctx_buf(c, FW_CTX_RAW, n);
     if (raw == NULL) {
         snprintf(err, errlen, "out of memory");
         return -12;
     }
-    for (size_t k = 0; k < n; k++) {
-        raw[k] = finite_px(s, k);
-    }
+    pde_lid_decoded(&ls, raw);
     double t0 = fw_now_ms();
-    int rc = fill_holes(c, s, o.max_hole_px, NULL, &m->filled_px);
+    int rc = fill_holes(c, &ls, o.max_hole_px, NULL, &m->filled_px);
     m->t_fill = fw_now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "hole filling failed: %s", pde_strerror(rc));
@@ -1246,21 +426,33 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
 
     /* the lid: Z of the skin ring, biharmonic across the inside */
     t0 = fw_now_ms();
+    pde_lid_params lp = {o.ring_px, o.gap_px, o.skin_px, o.lid_step, 0};
     bool fresh[3];
     m->mask = fw_ctx_buf(c, FW_CTX_MASK, n);
     m->lid_X = fw_ctx_buf_fresh(c, FW_CTX_LID_X, n * sizeof *m->lid_X, &fresh[0]);
     m->lid_Y = fw_ctx_buf_fresh(c, FW_CTX_LID_Y, n * sizeof *m->lid_Y, &fresh[1]);
     m->lid_Z = fw_ctx_buf_fresh(c, FW_CTX_LID_Z, n * sizeof *m->lid_Z, &fresh[2]);
-    uint8_t *label = fw_ctx_buf(c, FW_CTX_LABEL, n);
-    if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !label) {
+    uint8_t *gap = fw_ctx_buf(c, FW_CTX_GAP, n);
+    pde_lid_masks lm = {m->mask, gap, w, h, {0, 0, -1, -1}, {0, 0, -1, -1}, {0, 0, -1, -1}, 0, 0};
+    size_t mbytes = pde_lid_masks_workspace_size(xy, m->margin_n, w, h, &lp);
+    void *mwork = fw_ctx_buf(c, FW_CTX_SOLVER2, mbytes);
+    if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !gap || !mwork) {
         free(xy);
         snprintf(err, errlen, "out of memory for the lid");
         return -12;
     }
+    /* the skin just outside the margin is skipped (gap_px): its decoding is disturbed
+     * by the wound's wall (blur and shadow at the rim), and the lid, clamped to the
+     * ring's slope, would carry that across the wound */
+    rc = pde_lid_masks_make(xy, m->margin_n, &lp, &lm, mwork, mbytes);
+    if (rc) {
+        free(xy);
+        snprintf(err, errlen, "the margin's masks could not be made: %s", pde_strerror(rc));
+        return rc;
+    }
     /* everything below works in the masks' window: outside it the masks are OUTSIDE
      * and the lid NaN (kept NaN from the context's last measurement, or filled now) */
-    int box[4];
-    margin_window(xy, m->margin_n, o.gap_px + o.ring_px, w, h, box);
+    const int box[4] = {lm.box.x0, lm.box.y0, lm.box.x1, lm.box.y1};
     {
         int all[4] = {0, 0, w - 1, h - 1};
         const int *dirty = c->lid_box_valid && !fresh[0] && !fresh[1] && !fresh[2] ? c->lid_box : all;
@@ -1270,110 +462,57 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         memcpy(c->lid_box, box, sizeof box);
         c->lid_box_valid = true;
     }
-    /* the skin just outside the margin is skipped (gap_px): its decoding is disturbed
-     * by the wound's wall (blur and shadow at the rim), and the lid, clamped to the
-     * ring's slope, would carry that across the wound */
-    uint8_t *gap = fw_ctx_buf(c, FW_CTX_GAP, n);
-    rc = gap == NULL ? -12 : margin_mask(c, xy, m->margin_n, o.gap_px + o.ring_px, m->mask, w, h, box);
-    if (rc == 0 && o.gap_px > 0) {
-        rc = margin_mask(c, xy, m->margin_n, o.gap_px, gap, w, h, box);
-    } else if (rc == 0) {
-        memset(gap, PDE_WOUND_OUTSIDE, n);
-    }
-    int ibox[4] = {0, 0, -1, -1}; /* the inside's box: the bed's smoothing, the model */
-    if (rc == 0) {
-        size_t off = (size_t)box[1] * (size_t)w + (size_t)box[0];
-        label_box_in(m->mask + off, box[2] - box[0] + 1, box[3] - box[1] + 1, w, PDE_WOUND_INSIDE, ibox);
-        ibox[0] += box[0];
-        ibox[2] += box[0];
-        ibox[1] += box[1];
-        ibox[3] += box[1];
-    }
-    /* the skin surface the ring's values come from, fitted on what was decoded (label
-     * holds the annulus' mask until the lid's labels are written) */
-    skin_fit skin;
-    memset(&skin, 0, sizeof skin);
-    if (rc == 0 && o.skin_px > 0) {
-        int sbox[4];
-        if (skin_annulus(m->mask, w, h, o.gap_px + o.skin_px, xy, m->margin_n, label, sbox)) {
-            fit_skin(s, raw, label, sbox, gap, &skin);
+    /* the inside's box: the bed's smoothing, the model */
+    const int ibox[4] = {lm.inside.x0, lm.inside.y0, lm.inside.x1, lm.inside.y1};
+    pde_lid_coverage_info cov;
+    rc = pde_lid_coverage(raw, &lm, &cov);
+    if (rc) {
+        free(xy);
+        if (cov.shortfall == PDE_LID_SHORT_INSIDE) {
+            snprintf(err, errlen, "too little of the wound decoded (%.0f%%, at least 50%% needed): scan again",
+                     cov.inside ? 100.0 * (double)cov.inside_decoded / (double)cov.inside : 0.0);
+        } else if (cov.shortfall == PDE_LID_SHORT_RING) {
+            snprintf(err, errlen, "too little skin round the outline decoded (%.0f%%, at least 50%% needed): scan again",
+                     cov.ring ? 100.0 * (double)cov.ring_decoded / (double)cov.ring : 0.0);
+        } else {
+            snprintf(err, errlen, "no valid data along the outline (%.0f%% of it decoded, at least 25%% needed): scan again",
+                     cov.edge ? 100.0 * (double)cov.edge_decoded / (double)cov.edge : 0.0);
         }
+        return rc;
     }
-    if (rc == 0) {
-        rc = check_coverage(raw, m->mask, gap, w, h, err, errlen);
-        if (rc) {
-            free(xy);
-            return rc;
-        }
-    }
-    raw = NULL;
-    if (rc == 0) {
-        int more = 0;
-        rc = fill_holes(c, s, w * h, m->mask, &more);
-        m->filled_px += more;
+    int more = 0;
+    rc = fill_holes(c, &ls, w * h, m->mask, &more);
+    m->filled_px += more;
+    if (rc) {
+        snprintf(err, errlen, "hole filling failed: %s", pde_strerror(rc));
     }
     if (rc == 0 && o.smooth_steps > 0) {
-        rc = smooth_bed(c, s, m->mask, ibox, o.smooth_steps);
-    }
-    size_t ring_valid = 0, ring_total = 0;
-    double ring_sigma = 0;
-    if (rc == 0) {
-        memset(label, PDE_GRID_OUTSIDE, n);
-    }
-    for (int j = box[1]; rc == 0 && j <= box[3]; j++) {
-    for (size_t k = (size_t)j * (size_t)w + (size_t)box[0]; k <= (size_t)j * (size_t)w + (size_t)box[2]; k++) {
-        if (m->mask[k] == PDE_WOUND_INSIDE) {
-            label[k] = PDE_GRID_UNKNOWN;
-        } else if (m->mask[k] == PDE_WOUND_RING && gap[k] == PDE_WOUND_RING) {
-            label[k] = PDE_GRID_UNKNOWN;
-        } else if (m->mask[k] == PDE_WOUND_RING) {
-            ring_total++;
-            /* an invalid ring sample is filled with the inside (grid's default);
-             * with the skin fit every ring sample gets the fit's value below */
-            label[k] = PDE_GRID_KNOWN;
-            m->lid_Z[k] = s->Z[k];
-            if (isfinite(s->Z[k])) {
-                ring_valid++;
-                ring_sigma += isfinite(s->sigma[k]) ? s->sigma[k] : 0;
-            }
-        } else {
-            label[k] = PDE_GRID_OUTSIDE;
+        size_t sbytes = pde_lid_smooth_workspace_size(&lm);
+        void *swork = fw_ctx_buf(c, FW_CTX_SOLVER, sbytes);
+        rc = swork == NULL ? -12 : pde_lid_smooth_bed(&ls, &lm, o.smooth_steps, swork, sbytes);
+        if (rc) {
+            snprintf(err, errlen, "the bed could not be smoothed: %s", pde_strerror(rc));
         }
     }
-    }
-    if (rc == 0 && ring_valid < ring_total / 2) {
-        free(xy);
-        snprintf(err, errlen, "too little valid skin round the outline (%zu of %zu samples): scan again",
-                 ring_valid, ring_total);
-        return PDE_EEMPTY;
-    }
+    pde_lid_info li;
+    memset(&li, 0, sizeof li);
     if (rc == 0) {
-        pde_grid_report rep;
-        if (skin.ok) {
-            clamp_on_skin(&skin, m->mask, gap, w, box, m->lid_Z);
-        } else {
-            smooth_ring(s, m->mask, gap, o.ring_px, m->lid_Z);
+        size_t lbytes = pde_lid_workspace_size(&lm, &lp);
+        void *lwork = fw_ctx_buf(c, FW_CTX_SOLVER, lbytes);
+        rc = lwork == NULL ? -12
+                           : pde_lid_build(&ls, raw, &lm, &lp, m->lid_X, m->lid_Y, m->lid_Z, &li,
+                                           lwork, lbytes);
+        if (rc == PDE_EEMPTY) {
+            free(xy);
+            snprintf(err, errlen, "too little valid skin round the outline (%d of %d samples): scan again",
+                     li.ring_valid, li.ring_total);
+            return rc;
         }
-        rc = lid_inpaint(c, m->lid_Z, label, w, h, box, o.lid_step, &rep);
         if (rc) {
             snprintf(err, errlen, "the lid could not be built: %s", pde_strerror(rc));
         }
     }
-    for (int j = box[1]; rc == 0 && j <= box[3]; j++) {
-        for (int i = box[0]; i <= box[2]; i++) {
-            size_t k = (size_t)j * (size_t)w + (size_t)i;
-            if (m->mask[k] == PDE_WOUND_OUTSIDE || !isfinite(m->lid_Z[k])) {
-                continue;
-            }
-            pde_real xn, yn;
-            if (pixel_ray(s, i, j, &xn, &yn) != 0) {
-                m->lid_Z[k] = NAN;
-                continue;
-            }
-            m->lid_X[k] = xn * m->lid_Z[k];
-            m->lid_Y[k] = yn * m->lid_Z[k];
-        }
-    }
+    raw = NULL;
     m->t_lid = fw_now_ms() - t0;
     if (rc) {
         free(xy);
@@ -1394,7 +533,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     in.margin_n = m->margin_n;
     in.margin_sd_mm = (pde_real)o.margin_sd_mm;
     /* the lid's offset error: the ring's noise averaged over its samples */
-    in.lid_sd_mm = ring_valid ? (pde_real)(ring_sigma / (double)ring_valid / sqrt((double)ring_valid / 9.0)) : 0;
+    in.lid_sd_mm = li.lid_sd_mm;
     in.noise_corr_px = 1;
     size_t wbytes = 0;
     rc = pde_wound_workspace_size(&in, &wbytes);

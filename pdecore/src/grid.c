@@ -486,6 +486,34 @@ int pde_grid_inpaint_workspace_size(const pde_grid *g, const pde_grid_inpaint_pa
     return 0;
 }
 
+size_t pde_grid_inpaint_workspace_bound(int width, int height, const pde_grid_inpaint_params *p)
+{
+    if (width < 1 || height < 1 || !params_ok(p) || (int64_t)width * height > ((int64_t)1 << 30)) {
+        return 0;
+    }
+    /* every sample unknown: the most unknowns at every level and the largest windows;
+     * the coarsest level's banded factor is counted at its cap */
+    grid_scan s;
+    grid_scan_init(&s, width, height);
+    s.n_unknown = width * height;
+    s.bx0 = s.by0 = 0;
+    s.bx1 = width - 1;
+    s.by1 = height - 1;
+    for (int l = 0; l < PDE_GRID_MAXLEV; l++) {
+        int64_t cw = ((int64_t)width + ((int64_t)1 << l) - 1) >> l;
+        int64_t ch = ((int64_t)height + ((int64_t)1 << l) - 1) >> l;
+        s.count[l] = (int)(cw * ch);
+    }
+    grid_plan pl;
+    if (grid_plan_make(&s, p->op, PDE_GRID_REAL, grid_transfer(p->op, p->transfer), 1, &pl) != 0) {
+        return 0;
+    }
+    size_t chol = pde_align_up((size_t)GRID_CHOL_MAX * sizeof(pde_real)) +
+                  pde_align_up((size_t)(width + 2 * GRID_PAD) * (size_t)(height + 2 * GRID_PAD) *
+                               sizeof(int32_t));
+    return pl.bytes + chol;
+}
+
 static pde_real *sample(const pde_grid *g, const grid_level *L, ptrdiff_t o)
 {
     int x = L->ox + (int)(o % L->w), y = L->oy + (int)(o / L->w);

@@ -7,9 +7,9 @@
  * margin traced at full resolution near it.
  */
 #include "wound_internal.h"
+#include "pdecore/fit.h"
 
 #define MAX_SAMPLES 4096
-#define MAX_TERMS 15
 
 const char *pde_wound_auto_reason_str(int reason)
 {
@@ -49,7 +49,8 @@ static int params_of(const pde_wound_auto_params *p, aparams *a)
 typedef struct aspace {
     pde_real *ind, *wgt, *sm, *tmp1, *tmp2, *lw;
     int *sidx;
-    pde_real *sres, *sabs, *sw, *sval, *sa, *sb;
+    pde_real *sval, *sa, *sb;
+    void *fitw; /* pde_fit_robust's workspace for MAX_SAMPLES */
     int *wind;
 } aspace;
 
@@ -63,12 +64,10 @@ static void carve(pde_wound__arena *a, int nw, int ww, aspace *s)
     s->tmp2 = pde_wound__take(a, sizeof(pde_real) * n);
     s->lw = pde_wound__take(a, sizeof(pde_real) * n);
     s->sidx = pde_wound__take(a, sizeof(int) * MAX_SAMPLES);
-    s->sres = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
-    s->sabs = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
-    s->sw = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
     s->sval = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
     s->sa = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
     s->sb = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
+    s->fitw = pde_wound__take(a, pde_fit_workspace_size(MAX_SAMPLES));
     s->wind = pde_wound__take(a, sizeof(int) * (size_t)(ww + 1));
 }
 
@@ -89,117 +88,14 @@ int pde_wound_auto_workspace_size(const pde_wound_auto_params *p, size_t *size)
 
 /* ---- robust statistics --------------------------------------------------------------- */
 
-/* k-th smallest of v[0..n-1] (reorders v) */
-static pde_real select_kth(pde_real *v, int n, int k)
+/* The skin's robust fit of val ~ poly(sa, sb) over ns samples (pdecore/fit: at most 10
+ * solves, fewer once the scale settles within 1%), into *f. Returns 0 or PDE_EEMPTY. */
+static int robust_poly(const pde_real *sa, const pde_real *sb, const pde_real *val, int ns,
+                       int degree, pde_real floor_scale, void *work, pde_fit_poly *f)
 {
-    int lo = 0, hi = n - 1;
-    while (lo < hi) {
-        pde_real piv = v[(lo + hi) / 2];
-        int i = lo, j = hi;
-        while (i <= j) {
-            while (v[i] < piv) i++;
-            while (v[j] > piv) j--;
-            if (i <= j) {
-                pde_real t = v[i];
-                v[i] = v[j];
-                v[j] = t;
-                i++;
-                j--;
-            }
-        }
-        if (k <= j) {
-            hi = j;
-        } else if (k >= i) {
-            lo = i;
-        } else {
-            break;
-        }
-    }
-    return v[k];
-}
-
-static int n_terms(int degree)
-{
-    return (degree + 1) * (degree + 2) / 2;
-}
-
-/* 1, a, b, a^2, ab, b^2, a^3, ... */
-static void basis(int degree, pde_real a, pde_real b, pde_real *phi)
-{
-    pde_real pa[5], pb[5];
-    pa[0] = pb[0] = PDE_R(1);
-    for (int d = 1; d <= degree; d++) {
-        pa[d] = pa[d - 1] * a;
-        pb[d] = pb[d - 1] * b;
-    }
-    int k = 0;
-    for (int d = 0; d <= degree; d++) {
-        for (int e = 0; e <= d; e++) {
-            phi[k++] = pa[d - e] * pb[e];
-        }
-    }
-}
-
-/* Tukey-weighted IRLS of val ~ poly(sa, sb) over ns samples (at most 10 passes,
- * fewer once the scale settles within 1%). Returns the robust scale (1.4826 MAD, at
- * least floor_scale) or a negative status; res, wk and absr are ns-long scratch. */
-static pde_real robust_poly(const pde_real *sa, const pde_real *sb, const pde_real *val, int ns,
-                            int degree, pde_real floor_scale, pde_real *beta, pde_real *res,
-                            pde_real *wk, pde_real *absr)
-{
-    int nt = n_terms(degree);
-    for (int k = 0; k < ns; k++) {
-        wk[k] = PDE_R(1);
-    }
-    pde_real scale = PDE_R(0);
-    for (int it = 0; it < 10; it++) {
-        pde_real A[MAX_TERMS * MAX_TERMS], rhs[MAX_TERMS], phi[MAX_TERMS];
-        for (int r = 0; r < nt * nt; r++) A[r] = PDE_R(0);
-        for (int r = 0; r < nt; r++) rhs[r] = PDE_R(0);
-        for (int k = 0; k < ns; k++) {
-            if (wk[k] <= PDE_R(0)) {
-                continue;
-            }
-            basis(degree, sa[k], sb[k], phi);
-            for (int r = 0; r < nt; r++) {
-                pde_real wr = wk[k] * phi[r];
-                rhs[r] += wr * val[k];
-                for (int c = 0; c <= r; c++) {
-                    A[r * nt + c] += wr * phi[c];
-                }
-            }
-        }
-        pde_real tr = PDE_R(0);
-        for (int r = 0; r < nt; r++) {
-            for (int c = r + 1; c < nt; c++) A[r * nt + c] = A[c * nt + r];
-            tr += A[r * nt + r];
-        }
-        for (int r = 0; r < nt; r++) {
-            A[r * nt + r] += PDE_R(1e-6) * tr / (pde_real)nt;
-        }
-        if (pde_wound__cholesky_solve(A, rhs, nt) != 0) {
-            return (pde_real)PDE_ESINGULAR;
-        }
-        for (int r = 0; r < nt; r++) beta[r] = rhs[r];
-        for (int k = 0; k < ns; k++) {
-            basis(degree, sa[k], sb[k], phi);
-            pde_real p = PDE_R(0);
-            for (int r = 0; r < nt; r++) p += beta[r] * phi[r];
-            res[k] = val[k] - p;
-            absr[k] = pde_fabs(res[k]);
-        }
-        pde_real prev = scale;
-        scale = pde_fmax(PDE_R(1.4826) * select_kth(absr, ns, ns / 2), floor_scale);
-        if (it >= 2 && pde_fabs(scale - prev) <= PDE_R(0.01) * scale) {
-            break;
-        }
-        pde_real c = PDE_R(4.685) * scale;
-        for (int k = 0; k < ns; k++) {
-            pde_real u = res[k] / c;
-            wk[k] = pde_fabs(u) < PDE_R(1) ? (PDE_R(1) - u * u) * (PDE_R(1) - u * u) : PDE_R(0);
-        }
-    }
-    return scale;
+    pde_fit_params fp = {degree, 10, floor_scale, PDE_R(0.01)};
+    int err = pde_fit_robust(sa, sb, val, ns, &fp, f, work, pde_fit_workspace_size(MAX_SAMPLES));
+    return err ? PDE_EEMPTY : 0;
 }
 
 /* ---- the skin model --------------------------------------------------------------------- */
@@ -211,7 +107,7 @@ typedef struct skin {
     pde_real ax, ay, h;       /* aim point, window half-size */
     pde_real c[3], e1[3], e2[3], n[3], rho; /* the skin's plane and in-plane axes */
     int degree;
-    pde_real beta[MAX_TERMS], gbeta[MAX_TERMS];
+    pde_fit_poly fit, gfit;   /* the height over the plane; ln(white) over the window */
     pde_real scale, gscale, trefl;
     bool have_white;
 } skin;
@@ -303,12 +199,10 @@ static int fit_skin(skin *k, const int *idx, int ns, aspace *w)
         w->sa[q] = pde_wound__dot3(d, k->e1) / k->rho;
         w->sb[q] = pde_wound__dot3(d, k->e2) / k->rho;
     }
-    pde_real sc = robust_poly(w->sa, w->sb, w->sval, ns, k->degree, PDE_R(0.005), k->beta,
-                              w->sres, w->sw, w->sabs);
-    if (sc < PDE_R(0)) {
+    if (robust_poly(w->sa, w->sb, w->sval, ns, k->degree, PDE_R(0.005), w->fitw, &k->fit) != 0) {
         return PDE_EEMPTY;
     }
-    k->scale = sc;
+    k->scale = k->fit.scale;
     k->have_white = false;
     if (k->lw != NULL) {
         int nv = 0;
@@ -323,23 +217,14 @@ static int fit_skin(skin *k, const int *idx, int ns, aspace *w)
             }
         }
         if (nv >= 30) {
-            pde_real gs = robust_poly(w->sa, w->sb, w->sval, nv, 2, PDE_R(0.002), k->gbeta,
-                                      w->sres, w->sw, w->sabs);
-            if (gs > PDE_R(0)) {
-                k->gscale = gs;
+            if (robust_poly(w->sa, w->sb, w->sval, nv, 2, PDE_R(0.002), w->fitw, &k->gfit) == 0 &&
+                k->gfit.scale > PDE_R(0)) {
+                k->gscale = k->gfit.scale;
                 k->have_white = true;
             }
         }
     }
     return 0;
-}
-
-static pde_real poly_eval(const pde_real *beta, int degree, pde_real a, pde_real b)
-{
-    pde_real phi[MAX_TERMS], v = PDE_R(0);
-    basis(degree, a, b, phi);
-    for (int r = 0; r < n_terms(degree); r++) v += beta[r] * phi[r];
-    return v;
 }
 
 /* The raw indicator at pixel (x, y): max(below / ttrace - 1, |ln r| / trefl - 1), the
@@ -356,14 +241,14 @@ static bool raw_indicator(const skin *k, int x, int y, pde_real ttrace, pde_real
     if (pde_wound__get(k->s, x, y, p)) {
         pde_real d[3] = {p[0] - k->c[0], p[1] - k->c[1], p[2] - k->c[2]};
         pde_real a = pde_wound__dot3(d, k->e1) / k->rho, b = pde_wound__dot3(d, k->e2) / k->rho;
-        pde_real below = poly_eval(k->beta, k->degree, a, b) - pde_wound__dot3(d, k->n);
+        pde_real below = pde_fit_eval(&k->fit, a, b) - pde_wound__dot3(d, k->n);
         *v = pde_fmax(-PDE_R(1), pde_fmin(below / ttrace - PDE_R(1), dmax));
         have = true;
     }
     pde_real l;
     if (k->have_white && white_at(k, x, y, &l)) {
         pde_real a = ((pde_real)x - k->ax) / k->h, b = ((pde_real)y - k->ay) / k->h;
-        pde_real r = pde_fabs(l - poly_eval(k->gbeta, 2, a, b)) / k->trefl - PDE_R(1);
+        pde_real r = pde_fabs(l - pde_fit_eval(&k->gfit, a, b)) / k->trefl - PDE_R(1);
         *refl = r > PDE_R(0);
         r = pde_fmax(-PDE_R(1), pde_fmin(r, PDE_R(1)));
         *v = have ? pde_fmax(*v, r) : r;

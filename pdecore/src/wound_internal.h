@@ -88,10 +88,6 @@ static inline pde_real pde_wound__norm3(const pde_real a[3])
  * eigenvalues ascending in w[3], unit eigenvectors in the columns of v[9]. */
 void pde_wound__sym3_eig(const pde_real a[9], pde_real w[3], pde_real v[9]);
 
-/* Solves the symmetric positive definite n x n system a x = b in place by Cholesky
- * (a overwritten, x in b). Returns 0 or PDE_ESINGULAR. n <= 16. */
-int pde_wound__cholesky_solve(pde_real *a, pde_real *b, int n);
-
 /* Workspace carving: takes `bytes` from *p (aligned to PDE_ALIGN), NULL when exhausted.
  * With base NULL only counts (the size query). */
 typedef struct pde_wound__arena {

@@ -284,6 +284,11 @@ typedef struct pde_grid_report {
 int pde_grid_inpaint_workspace_size(const pde_grid *g, const pde_grid_inpaint_params *p,
                                     size_t *bytes);
 
+/* A workspace bound for pde_grid_inpaint on any labels of a width x height grid (every
+ * sample unknown: the most a problem of that window can need), for a caller that must
+ * size its workspace before its labels exist. 0 for bad arguments. */
+size_t pde_grid_inpaint_workspace_bound(int width, int height, const pde_grid_inpaint_params *p);
+
 /* Fills the UNKNOWN samples of g (and the non-finite KNOWN ones, unless refused) with the
  * solution. rep may be NULL. The labels and the solution are shared by nothing: to fill
  * X, Y and Z, call it once per channel (data = xyz + c, step = 3). Returns:

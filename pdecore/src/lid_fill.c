@@ -1,0 +1,224 @@
+/*
+ * pdecore/lid: hole filling (pde_lid_fill_holes). Pass 1 labels every invalid component
+ * by a flood fill a row run at a time; pass 2 solves each patch to fill in a window of
+ * its own. The patches' pixels stay listed in the queue, one component after another,
+ * the first pixel of each stored as -(index + 1).
+ */
+#include "pdecore/lid.h"
+#include "pdecore/grid.h"
+#include "pdecore/pdmath.h"
+
+enum { FILL_PAD = 3 };       /* the 13-point stencil reaches 2 samples */
+enum { FILL_PENDING = 255 }; /* an invalid pixel not yet labelled */
+
+size_t pde_lid_fill_workspace_size(int width, int height)
+{
+    if (width < 2 || height < 2 || width > 16384 || height > 16384) {
+        return 0;
+    }
+    size_t n = (size_t)width * (size_t)height;
+    return pde_align_up(n) + pde_align_up(n * sizeof(int32_t)) +
+           pde_align_up(2u * n * sizeof(int32_t));
+}
+
+/* the window of patch c (its pixels' box padded by FILL_PAD, clipped) */
+static void patch_window(const int32_t *queue, size_t start, size_t count, int w, int h,
+                         pde_lid_box *b)
+{
+    int x0 = w, y0 = h, x1 = -1, y1 = -1;
+    for (size_t i = start; i < start + count; i++) {
+        int32_t q = queue[i] < 0 ? -queue[i] - 1 : queue[i];
+        int x = q % w, y = q / w;
+        x0 = x < x0 ? x : x0;
+        x1 = x > x1 ? x : x1;
+        y0 = y < y0 ? y : y0;
+        y1 = y > y1 ? y : y1;
+    }
+    b->x0 = pde_imax(0, x0 - FILL_PAD);
+    b->y0 = pde_imax(0, y0 - FILL_PAD);
+    b->x1 = pde_imin(w - 1, x1 + FILL_PAD);
+    b->y1 = pde_imin(h - 1, y1 + FILL_PAD);
+}
+
+/* the patch starting at queue[start]: its pixel count */
+static size_t patch_count(const int32_t *queue, size_t start, size_t tail)
+{
+    size_t e = start + 1;
+    while (e < tail && queue[e] >= 0) {
+        e++;
+    }
+    return e - start;
+}
+
+static pde_grid patch_grid(const pde_lid_scan *s, const uint8_t *label, const pde_lid_box *b)
+{
+    size_t off = (size_t)b->y0 * (size_t)s->width + (size_t)b->x0;
+    pde_grid g = {s->z + off, b->x1 - b->x0 + 1, b->y1 - b->y0 + 1, s->width, 1, label + off,
+                  s->width};
+    return g;
+}
+
+int pde_lid_fill_holes(pde_lid_scan *s, int max_px, const uint8_t *within, void *work,
+                       size_t work_bytes, pde_lid_fill_info *info)
+{
+    pde_lid_fill_info local;
+    if (info == NULL) {
+        info = &local;
+    }
+    pde_memset(info, 0, sizeof(*info));
+    if (s == NULL || s->x == NULL || s->y == NULL || s->z == NULL || s->camera == NULL ||
+        (within == NULL && max_px < 1)) {
+        return PDE_EINVAL;
+    }
+    const int w = s->width, h = s->height;
+    size_t base = pde_lid_fill_workspace_size(w, h);
+    if (base == 0) {
+        return PDE_EINVAL;
+    }
+    info->work_needed = base;
+    if (work == NULL || work_bytes < base) {
+        return PDE_ENOSPC;
+    }
+    const size_t n = (size_t)w * (size_t)h;
+    const size_t limit = within != NULL ? n : (size_t)max_px;
+    uint8_t *label = (uint8_t *)work;
+    int32_t *queue = (int32_t *)(label + pde_align_up(n));
+    uint8_t *after = (uint8_t *)queue + pde_align_up(n * sizeof(int32_t));
+    int32_t *seeds = (int32_t *)after; /* pass 1 only; the solves' workspace after it */
+    for (size_t k = 0; k < n; k++) {
+        label[k] = pde_isfinite(s->z[k]) ? (uint8_t)PDE_GRID_KNOWN
+                   : within != NULL && within[k] == PDE_WOUND_OUTSIDE ? (uint8_t)PDE_GRID_OUTSIDE
+                                                                      : (uint8_t)FILL_PENDING;
+    }
+    /* sigma of a filled pixel: twice the mean of the valid ones, sampled every 97th */
+    pde_real sig = PDE_R(0.1);
+    if (s->sigma != NULL) {
+        pde_real acc = PDE_R(0);
+        size_t cnt = 0;
+        for (size_t k = 0; k < n; k += 97) {
+            if (label[k] == PDE_GRID_KNOWN && pde_isfinite(s->sigma[k])) {
+                acc += s->sigma[k];
+                cnt++;
+            }
+        }
+        sig = cnt ? PDE_R(2) * acc / (pde_real)cnt : PDE_R(0.1);
+    }
+    /* pass 1: label every invalid component, UNKNOWN when small (and inside the image
+     * without a mask); the small ones' pixels stay listed in queue. Seeds: one per run
+     * met in the rows above and below, at most two per pixel. */
+    size_t tail = 0;
+    int patches = 0;
+    for (size_t k0 = 0; k0 < n; k0++) {
+        if (label[k0] != FILL_PENDING) {
+            continue;
+        }
+        size_t start = tail, top = 0;
+        int x0 = w, y0 = h, x1 = -1, y1 = -1;
+        seeds[top++] = (int32_t)k0;
+        while (top > 0) {
+            int32_t k = seeds[--top];
+            if (label[k] != FILL_PENDING) {
+                continue;
+            }
+            int y = k / w, xl = k % w, xr = xl;
+            uint8_t *row = label + (size_t)y * (size_t)w;
+            while (xl > 0 && row[xl - 1] == FILL_PENDING) {
+                xl--;
+            }
+            while (xr < w - 1 && row[xr + 1] == FILL_PENDING) {
+                xr++;
+            }
+            for (int i = xl; i <= xr; i++) {
+                row[i] = PDE_GRID_UNKNOWN;
+                queue[tail++] = (int32_t)((size_t)y * (size_t)w + (size_t)i);
+            }
+            x0 = xl < x0 ? xl : x0;
+            x1 = xr > x1 ? xr : x1;
+            y0 = y < y0 ? y : y0;
+            y1 = y > y1 ? y : y1;
+            for (int yy = y - 1; yy <= y + 1; yy += 2) {
+                if (yy < 0 || yy >= h) {
+                    continue;
+                }
+                const uint8_t *nrow = label + (size_t)yy * (size_t)w;
+                for (int i = xl; i <= xr; i++) {
+                    if (nrow[i] == FILL_PENDING && (i == xl || nrow[i - 1] != FILL_PENDING)) {
+                        seeds[top++] = (int32_t)((size_t)yy * (size_t)w + (size_t)i);
+                    }
+                }
+            }
+        }
+        bool border = within == NULL && (x0 == 0 || y0 == 0 || x1 == w - 1 || y1 == h - 1);
+        if (border || tail - start > limit) {
+            for (size_t i = start; i < tail; i++) {
+                label[queue[i]] = PDE_GRID_OUTSIDE;
+            }
+            tail = start; /* forget its pixels */
+            continue;
+        }
+        queue[start] = -queue[start] - 1;
+        patches++;
+    }
+    /* the solves' need: each patch's own, on the labels as they are now (a patch solved
+     * earlier only turns unknowns known, which needs less) */
+    pde_grid_inpaint_params gp;
+    pde_grid_inpaint_defaults(&gp, PDE_GRID_BIHARMONIC);
+    size_t solve = 0;
+    for (size_t st = 0; st < tail;) {
+        size_t cnt = patch_count(queue, st, tail);
+        pde_lid_box b;
+        patch_window(queue, st, cnt, w, h, &b);
+        pde_grid g = patch_grid(s, label, &b);
+        size_t bytes = 0;
+        int rc = pde_grid_inpaint_workspace_size(&g, &gp, &bytes);
+        if (rc) {
+            return rc;
+        }
+        solve = bytes > solve ? bytes : solve;
+        st += cnt;
+    }
+    size_t seeds_bytes = pde_align_up(2u * n * sizeof(int32_t));
+    size_t need = base - seeds_bytes + (solve > seeds_bytes ? pde_align_up(solve) : seeds_bytes);
+    info->work_needed = need;
+    if (work_bytes < need) {
+        return PDE_ENOSPC;
+    }
+    void *ws = after;
+    size_t ws_bytes = work_bytes - (size_t)(after - (uint8_t *)work);
+    /* pass 2: each patch solved in its own window (a neighbour partly in the window is
+     * solved again, properly, in its own) and then held as known */
+    int rc = 0;
+    for (size_t st = 0; st < tail && rc == 0;) {
+        size_t cnt = patch_count(queue, st, tail);
+        pde_lid_box b;
+        patch_window(queue, st, cnt, w, h, &b);
+        pde_grid g = patch_grid(s, label, &b);
+        pde_grid_report rep;
+        rc = pde_grid_inpaint(&g, &gp, ws, ws_bytes, &rep);
+        rc = rc == PDE_ECONV ? 0 : rc; /* the last iterate is written; good enough to fill */
+        for (size_t i = st; i < st + cnt && rc == 0; i++) {
+            size_t k = (size_t)(queue[i] < 0 ? -queue[i] - 1 : queue[i]);
+            pde_real xn, yn;
+            label[k] = PDE_GRID_KNOWN;
+            if (!pde_isfinite(s->z[k]) ||
+                pde_lens_undistort(s->camera, (pde_real)(k % (size_t)w), (pde_real)(k / (size_t)w),
+                                   &xn, &yn) != 0) {
+                s->z[k] = pde_nan();
+                label[k] = PDE_GRID_OUTSIDE;
+                continue;
+            }
+            s->x[k] = xn * s->z[k];
+            s->y[k] = yn * s->z[k];
+            if (s->sigma != NULL) {
+                s->sigma[k] = sig;
+            }
+        }
+        if (rc == 0) {
+            info->filled += (int)cnt;
+            info->patches++;
+        }
+        st += cnt;
+    }
+    (void)patches;
+    return rc;
+}
