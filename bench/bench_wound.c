@@ -103,7 +103,7 @@ int main(void)
     double vtrue = M_PI * RA * RB * DEPTH / 2;
     snprintf(extra, sizeof(extra), ", \"pixels_in_margin\": %.0f, \"workspace_bytes\": %zu, "
              "\"area_mm2\": %.3f, \"area_true\": %.3f, \"volume_mm3\": %.3f, \"volume_true\": %.3f",
-             (double)m.coverage_px, sz, (double)m.area_mm2, M_PI * RA * RB, (double)m.volume_mm3, vtrue);
+             (double)m.coverage_px, sz, (double)m.value.area_mm2, M_PI * RA * RB, (double)m.value.volume_mm3, vtrue);
     report("wound_measure", ms, REPS, extra);
 
     for (int r = 0; r < REPS; r++) {

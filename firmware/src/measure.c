@@ -253,106 +253,6 @@ static void nan_box(pde_real *a, int w, const int box[4])
 }
 
 
-/* Running mean over 2 r + 1 samples of v (weights c: 1 where valid, else 0), n samples
- * `step` apart, in place: v becomes sum(c v) and c sum(c) over the window. tmp holds 2 n. */
-static void box_pass(float *v, float *c, int n, size_t step, int r, float *tmp)
-{
-    float *tv = tmp, *tc = tmp + n;
-    for (int q = 0; q < n; q++) {
-        tv[q] = v[(size_t)q * step] * c[(size_t)q * step];
-        tc[q] = c[(size_t)q * step];
-    }
-    double sv = 0, sc = 0;
-    for (int q = 0; q < r && q < n; q++) {
-        sv += tv[q];
-        sc += tc[q];
-    }
-    for (int q = 0; q < n; q++) {
-        if (q + r < n) {
-            sv += tv[q + r];
-            sc += tc[q + r];
-        }
-        if (q - r - 1 >= 0) {
-            sv -= tv[q - r - 1];
-            sc -= tc[q - r - 1];
-        }
-        v[(size_t)q * step] = sc > 0.5 ? (float)(sv / sc) : 0.0f;
-        c[(size_t)q * step] = sc > 0.5 ? 1.0f : 0.0f;
-    }
-}
-
-/* The maximum depth, robustly. The largest single-pixel distance from bed to lid is the
- * largest noise sample near the bottom as much as the bottom itself (level 3: +0.45 mm
- * on a 2.2 mm wound, over 20 captures). Here the depth along the lid's normal, n . (B - L)
- * per inside pixel (n from the lid's central differences), is averaged over its valid
- * inside neighbours by two passes of a 9-pixel running mean in rows and in columns (about
- * a Gaussian of 3.7 px, 0.4 mm at 150 mm: on a wound's rounded bottom it lowers the
- * maximum by well under 0.05 mm), and its largest value is the wound's maximum depth, at
- * *px. Returns false (nothing changed) when out of memory or no inside pixel has a depth. */
-static bool robust_max_depth(fw_ctx *ctx, const fw_scan *s, const fw_measurement *m,
-                             const int ibox[4], double *maxd, int px[2])
-{
-    int w = s->width, h = s->height;
-    /* every inside pixel lies in the inside's box; outside it the sums would add zeros */
-    int x0 = ibox[0], y0 = ibox[1], x1 = ibox[2], y1 = ibox[3];
-    if (x1 < x0 || y1 < y0) return false;
-    int bw = x1 - x0 + 1, bh = y1 - y0 + 1;
-    size_t nb = (size_t)bw * (size_t)bh;
-    /* the smoothing's and the lid's scratch slots, free once the lid is built */
-    float *d = fw_ctx_buf(ctx, FW_CTX_WINDOW, nb * sizeof *d);
-    float *c = fw_ctx_buf(ctx, FW_CTX_WINDOW2, nb * sizeof *c);
-    float *tmp = fw_ctx_buf(ctx, FW_CTX_SOLVER, 2 * (size_t)(bw > bh ? bw : bh) * sizeof *tmp);
-    if (!d || !c || !tmp) {
-        return false;
-    }
-    const pde_real *LX = m->lid_X, *LY = m->lid_Y, *LZ = m->lid_Z;
-    for (int j = y0; j <= y1; j++) {
-        for (int i = x0; i <= x1; i++) {
-            size_t k = (size_t)j * (size_t)w + (size_t)i, q = (size_t)(j - y0) * (size_t)bw + (size_t)(i - x0);
-            d[q] = 0;
-            c[q] = 0;
-            if (m->mask[k] != PDE_WOUND_INSIDE || i < 1 || j < 1 || i > w - 2 || j > h - 2) continue;
-            size_t kl = k - 1, kr = k + 1, ku = k - (size_t)w, kd = k + (size_t)w;
-            double pu[3] = {LX[kr] - LX[kl], LY[kr] - LY[kl], LZ[kr] - LZ[kl]};
-            double pv[3] = {LX[kd] - LX[ku], LY[kd] - LY[ku], LZ[kd] - LZ[ku]};
-            double n[3] = {pu[1] * pv[2] - pu[2] * pv[1], pu[2] * pv[0] - pu[0] * pv[2],
-                           pu[0] * pv[1] - pu[1] * pv[0]};
-            double b[3] = {s->X[k] - LX[k], s->Y[k] - LY[k], s->Z[k] - LZ[k]};
-            double nn = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-            double dd = (n[0] * b[0] + n[1] * b[1] + n[2] * b[2]) / nn;
-            if (!isfinite(dd)) continue;
-            /* n away from the camera, as the bed lies below the lid */
-            d[q] = (float)(n[0] * LX[k] + n[1] * LY[k] + n[2] * LZ[k] < 0 ? -dd : dd);
-            c[q] = 1;
-        }
-    }
-    for (int pass = 0; pass < 2; pass++) {
-        for (int j = 0; j < bh; j++) {
-            box_pass(d + (size_t)j * (size_t)bw, c + (size_t)j * (size_t)bw, bw, 1, 4, tmp);
-        }
-        for (int i = 0; i < bw; i++) {
-            box_pass(d + i, c + i, bh, (size_t)bw, 4, tmp);
-        }
-    }
-    /* the maximum over the inside pixels that had a depth of their own */
-    bool any = false;
-    double best = 0;
-    for (int j = y0; j <= y1; j++) {
-        for (int i = x0; i <= x1; i++) {
-            size_t k = (size_t)j * (size_t)w + (size_t)i, q = (size_t)(j - y0) * (size_t)bw + (size_t)(i - x0);
-            if (m->mask[k] != PDE_WOUND_INSIDE || !isfinite(s->Z[k]) || !(c[q] > 0)) continue;
-            if (!any || d[q] > best) {
-                best = d[q];
-                px[0] = i;
-                px[1] = j;
-                any = true;
-            }
-        }
-    }
-    if (any) *maxd = best > 0 ? best : 0;
-    return any;
-}
-
 int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
                   fw_measurement *m, char *err, size_t errlen)
 {
@@ -535,6 +435,8 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     /* the lid's offset error: the ring's noise averaged over its samples */
     in.lid_sd_mm = li.lid_sd_mm;
     in.noise_corr_px = 1;
+    /* the max depth averaged over about 0.4 mm (fw/measure.h) */
+    in.max_depth_smooth_px = 4;
     size_t wbytes = 0;
     rc = pde_wound_workspace_size(&in, &wbytes);
     void *work = rc == 0 ? fw_ctx_buf(c, FW_CTX_MODEL, wbytes) : NULL;
@@ -555,34 +457,11 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         }
         return rc;
     }
-    double rmax;
-    int dpx[2] = {0, 0};
-    if (robust_max_depth(c, s, m, ibox, &rmax, dpx)) {
-        size_t kd = (size_t)dpx[1] * (size_t)w + (size_t)dpx[0];
-        wm.max_depth_mm = (pde_real)rmax;
-        wm.deepest_px[0] = (pde_real)dpx[0];
-        wm.deepest_px[1] = (pde_real)dpx[1];
-        wm.deepest_xyz[0] = s->X[kd];
-        wm.deepest_xyz[1] = s->Y[kd];
-        wm.deepest_xyz[2] = s->Z[kd];
+    r->m = wm.value;
+    r->sd = wm.sd;
+    for (int i = PDE_METRIC_GEOMETRIC; i < PDE_METRIC_COUNT; i++) {
+        *pde_metric_at(&r->sd, i) = NAN; /* the ruler figures: no sd */
     }
-    m->t_metrics = fw_now_ms() - t0; /* with the robust maximum depth */
-    fw_metrics *fm = &r->m;
-    fm->area_mm2 = wm.area_mm2;
-    fm->projected_area_mm2 = wm.projected_area_mm2;
-    fm->bed_area_mm2 = wm.bed_area_mm2;
-    fm->volume_mm3 = wm.volume_mm3;
-    fm->raised_volume_mm3 = wm.raised_volume_mm3;
-    fm->max_depth_mm = wm.max_depth_mm;
-    fm->perimeter_mm = wm.perimeter_mm;
-    fm->length_mm = wm.length_mm;
-    fm->width_mm = wm.width_mm;
-    r->sd.area_mm2 = wm.area_sd;
-    r->sd.volume_mm3 = wm.volume_sd;
-    r->sd.max_depth_mm = wm.max_depth_sd;
-    r->sd.perimeter_mm = wm.perimeter_sd;
-    r->sd.length_mm = wm.length_sd;
-    r->sd.width_mm = wm.width_sd;
     r->quality.valid_fraction_in_margin = wm.valid_fraction;
     fw_report_derive(r);
     if (m->filled_px > 0) {
@@ -591,7 +470,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (wm.valid_fraction < 0.9) {
         fw_report_warn(r, "part of the wound bed was not seen; its depth was estimated");
     }
-    if (wm.raised_volume_mm3 > 0.05 * (wm.volume_mm3 + 1.0)) {
+    if (wm.value.raised_volume_mm3 > 0.05 * (wm.value.volume_mm3 + 1.0)) {
         fw_report_warn(r, "tissue raised above the skin line (hypergranulation?)");
     }
 
@@ -637,7 +516,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
             {PDE_REC_MODEL_RMS, model->rms_mm}, {PDE_REC_MODEL_AREA, model->area_mm2},
             {PDE_REC_MODEL_VOLUME, model->volume_mm3},
             {PDE_REC_DENSITY, (pde_real)o.density_g_cm3},
-            {PDE_REC_MASS, (pde_real)(o.density_g_cm3 * wm.volume_mm3 / 1000.0)},
+            {PDE_REC_MASS, (pde_real)(o.density_g_cm3 * wm.value.volume_mm3 / 1000.0)},
             {PDE_REC_SOLID_MASS, model->solid_mass_g},
         };
         for (size_t i = 0; i < sizeof vals / sizeof vals[0]; i++) {

@@ -22,16 +22,11 @@ void fw_report_warn(fw_report *r, const char *warning)
 
 void fw_report_derive(fw_report *r)
 {
-    fw_metrics *m = &r->m;
-    m->lxw_mm2 = m->length_mm * m->width_mm;
-    m->ellipse_area_mm2 = M_PI / 4.0 * m->length_mm * m->width_mm;
-    m->kundin_volume_mm3 = 0.327 * m->length_mm * m->width_mm * m->max_depth_mm;
-    m->mean_depth_mm = m->area_mm2 > 0 ? m->volume_mm3 / m->area_mm2 : 0.0;
+    pde_metrics_derive(&r->m);
     if (r->mass.density_g_cm3 <= 0) {
         r->mass.density_g_cm3 = 1.05;
     }
-    r->mass.mass_g = r->mass.density_g_cm3 * m->volume_mm3 / 1000.0;
-    m->mass_g = r->mass.mass_g;
+    r->mass.mass_g = r->mass.density_g_cm3 * r->m.volume_mm3 / 1000.0;
 }
 
 /* JSON has no NaN: an unmeasured number is written as null */
@@ -56,29 +51,18 @@ int fw_report_write_json(const fw_report *r, FILE *out)
     if (r->captured_at[0]) {
         cJSON_AddStringToObject(root, "captured_at", r->captured_at);
     }
-    const fw_metrics *m = &r->m;
     cJSON *jm = cJSON_AddObjectToObject(root, "metrics");
-    add_num(jm, "area_mm2", m->area_mm2);
-    add_num(jm, "projected_area_mm2", m->projected_area_mm2);
-    add_num(jm, "bed_area_mm2", m->bed_area_mm2);
-    add_num(jm, "volume_mm3", m->volume_mm3);
-    add_num(jm, "raised_volume_mm3", m->raised_volume_mm3);
-    add_num(jm, "max_depth_mm", m->max_depth_mm);
-    add_num(jm, "mean_depth_mm", m->mean_depth_mm);
-    add_num(jm, "perimeter_mm", m->perimeter_mm);
-    add_num(jm, "length_mm", m->length_mm);
-    add_num(jm, "width_mm", m->width_mm);
-    add_num(jm, "lxw_mm2", m->lxw_mm2);
-    add_num(jm, "ellipse_area_mm2", m->ellipse_area_mm2);
-    add_num(jm, "kundin_volume_mm3", m->kundin_volume_mm3);
-    add_num(jm, "mass_g", m->mass_g);
+    for (int i = 0; i < PDE_METRIC_COUNT; i++) {
+        add_num(jm, pde_metric_keys[i], pde_metric_get(&r->m, i));
+    }
+    add_num(jm, "mass_g", r->mass.mass_g);
+    /* an sd for each figure that has one (the ruler figures have none) */
     cJSON *js = cJSON_AddObjectToObject(root, "sd");
-    add_num(js, "area_mm2", r->sd.area_mm2);
-    add_num(js, "volume_mm3", r->sd.volume_mm3);
-    add_num(js, "max_depth_mm", r->sd.max_depth_mm);
-    add_num(js, "perimeter_mm", r->sd.perimeter_mm);
-    add_num(js, "length_mm", r->sd.length_mm);
-    add_num(js, "width_mm", r->sd.width_mm);
+    for (int i = 0; i < PDE_METRIC_GEOMETRIC; i++) {
+        if (isfinite(pde_metric_get(&r->sd, i))) {
+            add_num(js, pde_metric_keys[i], pde_metric_get(&r->sd, i));
+        }
+    }
     cJSON *jg = cJSON_AddObjectToObject(root, "margin");
     cJSON_AddStringToObject(jg, "source", r->margin.automatic ? "auto" : "outline");
     cJSON_AddNumberToObject(jg, "vertices", r->margin.vertices);

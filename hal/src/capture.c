@@ -25,17 +25,13 @@
 #define ROT_TOL 1e-4
 #define UNIT_TOL 1e-3
 
-static const char *const metric_keys[10] = {
-    "area_mm2", "projected_area_mm2", "bed_area_mm2", "volume_mm3", "raised_volume_mm3",
-    "max_depth_mm", "mean_depth_mm", "perimeter_mm", "length_mm", "width_mm"};
+/* the truth's keys and figures: pdecore's key table (the first 10, what a surface
+ * defines) */
+#define metric_keys pde_metric_keys
 
 static double *metric_slot(hal_truth_metrics *m, int i)
 {
-    double *slots[10] = {&m->area_mm2,      &m->projected_area_mm2, &m->bed_area_mm2,
-                         &m->volume_mm3,    &m->raised_volume_mm3,  &m->max_depth_mm,
-                         &m->mean_depth_mm, &m->perimeter_mm,       &m->length_mm,
-                         &m->width_mm};
-    return slots[i];
+    return pde_metric_at(m, i);
 }
 
 /* ---- init, free, names --------------------------------------------------------------- */
@@ -48,9 +44,7 @@ void hal_capture_init(hal_capture *cap)
         cap->frames[i].gain = -1.0;
         cap->frames[i].t_us = -1.0;
     }
-    for (int i = 0; i < 10; i++) {
-        *metric_slot(&cap->truth, i) = NAN;
-    }
+    pde_metrics_clear(&cap->truth);
 }
 
 void hal_capture_free(hal_capture *cap)
@@ -552,7 +546,7 @@ static int parse_truth(const cJSON *root, hal_capture *cap, char *err, size_t er
     }
     if (m != NULL) {
         cap->has_truth_metrics = true;
-        for (int i = 0; i < 10; i++) {
+        for (int i = 0; i < PDE_METRIC_GEOMETRIC; i++) {
             double d = NAN;
             e = get_number(m, "truth.metrics", metric_keys[i], false, &d, NULL, err, errlen);
             if (e) return e;
@@ -941,7 +935,7 @@ int hal_capture_validate(const hal_capture *cap, char *err, size_t errlen)
                            (const double(*)[2])cap->truth_margin, err, errlen))) {
         return e;
     }
-    for (int i = 0; i < 10; i++) {
+    for (int i = 0; i < PDE_METRIC_GEOMETRIC; i++) {
         double m = *metric_slot((hal_truth_metrics *)&cap->truth, i);
         if (!isnan(m) && !isfinite(m)) {
             return kfail(err, errlen, "truth.metrics", metric_keys[i], "%g must be finite", m);
@@ -1489,7 +1483,7 @@ static cJSON *build_manifest(const hal_capture *cap, jw *w)
         jadd(w, root, "outline_px", jpolygon(w, cap->outline_n, (const double(*)[2])cap->outline));
     }
     bool any_metric = false;
-    for (int i = 0; i < 10; i++) {
+    for (int i = 0; i < PDE_METRIC_GEOMETRIC; i++) {
         any_metric = any_metric || !isnan(*metric_slot((hal_truth_metrics *)&cap->truth, i));
     }
     if (cap->truth_depth[0] || cap->truth_mask[0] || cap->truth_margin_n > 0 ||
@@ -1503,7 +1497,7 @@ static cJSON *build_manifest(const hal_capture *cap, jw *w)
         }
         if (cap->has_truth_metrics || any_metric) {
             cJSON *m = jobj(w, t2, "metrics");
-            for (int i = 0; i < 10; i++) {
+            for (int i = 0; i < PDE_METRIC_GEOMETRIC; i++) {
                 double v = *metric_slot((hal_truth_metrics *)&cap->truth, i);
                 if (!isnan(v)) jadd_num(w, m, metric_keys[i], v);
             }

@@ -12,16 +12,9 @@
 
 #include "pdecore/camera.h"
 
-static const char *const g_keys[SIM_NMETRICS] = {
-    "area_mm2", "projected_area_mm2", "bed_area_mm2", "volume_mm3", "raised_volume_mm3",
-    "max_depth_mm", "mean_depth_mm", "perimeter_mm", "length_mm", "width_mm"};
-
 double *sim_metric_ptr(sim_metrics *m, int i)
 {
-    double *p[SIM_NMETRICS] = {&m->area_mm2, &m->projected_area_mm2, &m->bed_area_mm2,
-                               &m->volume_mm3, &m->raised_volume_mm3, &m->max_depth_mm,
-                               &m->mean_depth_mm, &m->perimeter_mm, &m->length_mm, &m->width_mm};
-    return i >= 0 && i < SIM_NMETRICS ? p[i] : NULL;
+    return i >= 0 && i < SIM_NMETRICS ? pde_metric_at(m, i) : NULL;
 }
 
 double sim_metric_get(const sim_metrics *m, int i)
@@ -31,7 +24,7 @@ double sim_metric_get(const sim_metrics *m, int i)
 
 const char *sim_metric_key(int i)
 {
-    return i >= 0 && i < SIM_NMETRICS ? g_keys[i] : NULL;
+    return i >= 0 && i < SIM_NMETRICS ? pde_metric_keys[i] : NULL;
 }
 
 /* ---- Carlson's symmetric elliptic integrals ------------------------------------------ */

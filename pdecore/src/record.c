@@ -565,22 +565,22 @@ static void set_key(pde_record *rec, int key, pde_real v)
 
 void pde_record_set_metrics(pde_record *rec, const pde_wound_metrics *m)
 {
-    set_key(rec, PDE_REC_AREA, m->area_mm2);
-    set_key(rec, PDE_REC_AREA_SD, m->area_sd);
-    set_key(rec, PDE_REC_PROJECTED_AREA, m->projected_area_mm2);
-    set_key(rec, PDE_REC_BED_AREA, m->bed_area_mm2);
-    set_key(rec, PDE_REC_VOLUME, m->volume_mm3);
-    set_key(rec, PDE_REC_VOLUME_SD, m->volume_sd);
-    set_key(rec, PDE_REC_RAISED_VOLUME, m->raised_volume_mm3);
-    set_key(rec, PDE_REC_RAISED_VOLUME_SD, m->raised_volume_sd);
-    set_key(rec, PDE_REC_MAX_DEPTH, m->max_depth_mm);
-    set_key(rec, PDE_REC_MAX_DEPTH_SD, m->max_depth_sd);
-    set_key(rec, PDE_REC_MEAN_DEPTH, m->mean_depth_mm);
-    set_key(rec, PDE_REC_PERIMETER, m->perimeter_mm);
-    set_key(rec, PDE_REC_PERIMETER_SD, m->perimeter_sd);
-    set_key(rec, PDE_REC_LENGTH, m->length_mm);
-    set_key(rec, PDE_REC_LENGTH_SD, m->length_sd);
-    set_key(rec, PDE_REC_WIDTH, m->width_mm);
-    set_key(rec, PDE_REC_WIDTH_SD, m->width_sd);
+    set_key(rec, PDE_REC_AREA, m->value.area_mm2);
+    set_key(rec, PDE_REC_AREA_SD, m->sd.area_mm2);
+    set_key(rec, PDE_REC_PROJECTED_AREA, m->value.projected_area_mm2);
+    set_key(rec, PDE_REC_BED_AREA, m->value.bed_area_mm2);
+    set_key(rec, PDE_REC_VOLUME, m->value.volume_mm3);
+    set_key(rec, PDE_REC_VOLUME_SD, m->sd.volume_mm3);
+    set_key(rec, PDE_REC_RAISED_VOLUME, m->value.raised_volume_mm3);
+    set_key(rec, PDE_REC_RAISED_VOLUME_SD, m->sd.raised_volume_mm3);
+    set_key(rec, PDE_REC_MAX_DEPTH, m->value.max_depth_mm);
+    set_key(rec, PDE_REC_MAX_DEPTH_SD, m->sd.max_depth_mm);
+    set_key(rec, PDE_REC_MEAN_DEPTH, m->value.mean_depth_mm);
+    set_key(rec, PDE_REC_PERIMETER, m->value.perimeter_mm);
+    set_key(rec, PDE_REC_PERIMETER_SD, m->sd.perimeter_mm);
+    set_key(rec, PDE_REC_LENGTH, m->value.length_mm);
+    set_key(rec, PDE_REC_LENGTH_SD, m->sd.length_mm);
+    set_key(rec, PDE_REC_WIDTH, m->value.width_mm);
+    set_key(rec, PDE_REC_WIDTH_SD, m->sd.width_mm);
     set_key(rec, PDE_REC_VALID_FRACTION, m->valid_fraction);
 }

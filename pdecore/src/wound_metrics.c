@@ -29,6 +29,7 @@ typedef struct wsum {
 
 typedef struct wlayout {
     int m_cap, ncells, nrows, cx0, ry0, npts, nblk;
+    int depth_r; /* max_depth_smooth_px */
 } wlayout;
 
 static int input_check(const pde_wound_input *in)
@@ -49,6 +50,9 @@ static int input_check(const pde_wound_input *in)
     if (in->bed_sigma.data != NULL &&
         (in->bed_sigma.width != in->bed.width || in->bed_sigma.height != in->bed.height ||
          in->bed_sigma.stride < in->bed_sigma.width)) {
+        return PDE_EINVAL;
+    }
+    if (in->max_depth_smooth_px < 0 || in->max_depth_smooth_px > 16) {
         return PDE_EINVAL;
     }
     return pde_wound_margin_check(in->margin_xy, in->margin_n, in->bed.width, in->bed.height,
@@ -80,6 +84,7 @@ static void layout_of(const pde_wound_input *in, wlayout *L)
     L->npts = 0;
     (void)pde_wound__walk(xy, in->margin_n, NULL, NULL, &L->npts);
     L->nblk = (L->npts + 15) / 16;
+    L->depth_r = in->max_depth_smooth_px;
 }
 
 /* Carves (or, with a->base NULL, counts) the workspace. */
@@ -88,6 +93,7 @@ typedef struct wspace {
     int *wind;
     wnode *rows;
     pde_real *pts, *gap, *blk;
+    pde_real *dd, *dc, *dtmp; /* the averaged depth over the nodes' box, its weights */
 } wspace;
 
 static void carve(pde_wound__arena *a, const wlayout *L, wspace *w)
@@ -102,6 +108,13 @@ static void carve(pde_wound__arena *a, const wlayout *L, wspace *w)
     w->pts = pde_wound__take(a, sizeof(pde_real) * 3u * np);
     w->gap = pde_wound__take(a, sizeof(pde_real) * np);
     w->blk = pde_wound__take(a, sizeof(pde_real) * 4u * (size_t)L->nblk);
+    w->dd = w->dc = w->dtmp = NULL;
+    if (L->depth_r > 0) {
+        size_t bw = nc + 1u, bh = (size_t)L->nrows + 1u;
+        w->dd = pde_wound__take(a, sizeof(pde_real) * bw * bh);
+        w->dc = pde_wound__take(a, sizeof(pde_real) * bw * bh);
+        w->dtmp = pde_wound__take(a, sizeof(pde_real) * 2u * (bw > bh ? bw : bh));
+    }
 }
 
 /* checks the input and sizes its workspace */
@@ -123,6 +136,56 @@ int pde_wound_workspace_size(const pde_wound_input *in, size_t *size)
 {
     wlayout L;
     return size == NULL ? PDE_EINVAL : size_of(in, &L, size);
+}
+
+/* ---- the figures and their keys ----------------------------------------------------------- */
+
+const char *const pde_metric_keys[PDE_METRIC_COUNT] = {
+    "area_mm2", "projected_area_mm2", "bed_area_mm2", "volume_mm3", "raised_volume_mm3",
+    "max_depth_mm", "mean_depth_mm", "perimeter_mm", "length_mm", "width_mm",
+    "lxw_mm2", "ellipse_area_mm2", "kundin_volume_mm3"};
+
+const char *const pde_metric_units[PDE_METRIC_COUNT] = {
+    "mm2", "mm2", "mm2", "mm3", "mm3", "mm", "mm", "mm", "mm", "mm", "mm2", "mm2", "mm3"};
+
+static const size_t metric_offset[PDE_METRIC_COUNT] = {
+    offsetof(pde_metrics, area_mm2),          offsetof(pde_metrics, projected_area_mm2),
+    offsetof(pde_metrics, bed_area_mm2),      offsetof(pde_metrics, volume_mm3),
+    offsetof(pde_metrics, raised_volume_mm3), offsetof(pde_metrics, max_depth_mm),
+    offsetof(pde_metrics, mean_depth_mm),     offsetof(pde_metrics, perimeter_mm),
+    offsetof(pde_metrics, length_mm),         offsetof(pde_metrics, width_mm),
+    offsetof(pde_metrics, lxw_mm2),           offsetof(pde_metrics, ellipse_area_mm2),
+    offsetof(pde_metrics, kundin_volume_mm3)};
+
+pde_real *pde_metric_at(pde_metrics *m, int i)
+{
+    if (m == NULL || i < 0 || i >= PDE_METRIC_COUNT) {
+        return NULL;
+    }
+    return (pde_real *)(void *)((unsigned char *)m + metric_offset[i]);
+}
+
+pde_real pde_metric_get(const pde_metrics *m, int i)
+{
+    pde_real *p = pde_metric_at((pde_metrics *)(uintptr_t)m, i);
+    return p != NULL ? *p : pde_nan();
+}
+
+void pde_metrics_clear(pde_metrics *m)
+{
+    for (int i = 0; i < PDE_METRIC_COUNT; i++) {
+        *pde_metric_at(m, i) = pde_nan();
+    }
+}
+
+void pde_metrics_derive(pde_metrics *m)
+{
+    m->mean_depth_mm = m->area_mm2 > PDE_R(0) ? m->volume_mm3 / m->area_mm2 : PDE_R(0);
+    pde_real ruler[3];
+    pde_wound_ruler(m->length_mm, m->width_mm, m->max_depth_mm, ruler);
+    m->lxw_mm2 = ruler[0];
+    m->ellipse_area_mm2 = ruler[1];
+    m->kundin_volume_mm3 = ruler[2];
 }
 
 void pde_wound_ruler(pde_real length_mm, pde_real width_mm, pde_real max_depth_mm,
@@ -643,10 +706,10 @@ static int margin_figures(const pde_real *pts, const pde_real *gap, int np, pde_
         }
         width = hi - lo;
     }
-    m->perimeter_mm = per;
-    m->projected_area_mm2 = pde_fabs(pde_wound__dot3(av, nrm));
-    m->length_mm = len;
-    m->width_mm = width;
+    m->value.perimeter_mm = per;
+    m->value.projected_area_mm2 = pde_fabs(pde_wound__dot3(av, nrm));
+    m->value.length_mm = len;
+    m->value.width_mm = width;
     for (int c = 0; c < 3; c++) {
         m->plane_point[c] = cw[c];
         m->plane_normal[c] = nrm[c];
@@ -659,6 +722,150 @@ static int margin_figures(const pde_real *pts, const pde_real *gap, int np, pde_
     *gap_neg = gn;
     *proj_perim = pp;
     return 0;
+}
+
+/* ---- the averaged max depth ---------------------------------------------------------------- */
+
+/* Running mean over 2 r + 1 samples of v (weights c: 1 where valid, else 0), n samples
+ * `step` apart, in place: v becomes sum(c v) / sum(c) over the window and c 1 where that
+ * sum is positive. tmp holds 2 n. */
+static void box_pass(pde_real *v, pde_real *c, int n, size_t step, int r, pde_real *tmp)
+{
+    pde_real *tv = tmp, *tc = tmp + n;
+    for (int q = 0; q < n; q++) {
+        tv[q] = v[(size_t)q * step] * c[(size_t)q * step];
+        tc[q] = c[(size_t)q * step];
+    }
+    pde_real sv = PDE_R(0), sc = PDE_R(0);
+    for (int q = 0; q < r && q < n; q++) {
+        sv += tv[q];
+        sc += tc[q];
+    }
+    for (int q = 0; q < n; q++) {
+        if (q + r < n) {
+            sv += tv[q + r];
+            sc += tc[q + r];
+        }
+        if (q - r - 1 >= 0) {
+            sv -= tv[q - r - 1];
+            sc -= tc[q - r - 1];
+        }
+        v[(size_t)q * step] = sc > PDE_R(0.5) ? sv / sc : PDE_R(0);
+        c[(size_t)q * step] = sc > PDE_R(0.5) ? PDE_R(1) : PDE_R(0);
+    }
+}
+
+/* The max depth averaged as pde_wound_input.max_depth_smooth_px says, over the nodes'
+ * box of L (it holds every inside pixel; beyond it the sums would add zeros). false (and
+ * nothing set) when no inside pixel has a depth. */
+static bool averaged_depth(const pde_wound_input *in, const wlayout *L, const pde_real *poly,
+                           int m, wspace *w, pde_real *maxd, pde_real *sd, int px[2])
+{
+    const pde_wound_surface *B = &in->bed, *Ls = &in->lid;
+    const int W = B->width, H = B->height, r = L->depth_r;
+    const int x0 = L->cx0, y0 = L->ry0, bw = L->ncells + 1, bh = L->nrows + 1;
+    pde_real *d = w->dd, *c = w->dc;
+    /* the depth along the lid's normal (central differences) at each inside pixel */
+    for (int j = 0; j < bh; j++) {
+        int y = y0 + j;
+        pde_wound__wind_row(poly, m, (pde_real)x0, (pde_real)y, bw, w->wind);
+        for (int i = 0; i < bw; i++) {
+            int x = x0 + i;
+            size_t q = (size_t)j * (size_t)bw + (size_t)i;
+            d[q] = c[q] = PDE_R(0);
+            if (w->wind[i] == 0 || x < 1 || y < 1 || x > W - 2 || y > H - 2) {
+                continue;
+            }
+            size_t kl = pde_wound__off(Ls, x - 1, y), kr = pde_wound__off(Ls, x + 1, y);
+            size_t ku = pde_wound__off(Ls, x, y - 1), kd = pde_wound__off(Ls, x, y + 1);
+            size_t kc = pde_wound__off(Ls, x, y), kb = pde_wound__off(B, x, y);
+            pde_real pu[3] = {Ls->x[kr] - Ls->x[kl], Ls->y[kr] - Ls->y[kl], Ls->z[kr] - Ls->z[kl]};
+            pde_real pv[3] = {Ls->x[kd] - Ls->x[ku], Ls->y[kd] - Ls->y[ku], Ls->z[kd] - Ls->z[ku]};
+            pde_real n[3];
+            pde_wound__cross3(pu, pv, n);
+            pde_real lc[3] = {Ls->x[kc], Ls->y[kc], Ls->z[kc]};
+            pde_real b[3] = {B->x[kb] - lc[0], B->y[kb] - lc[1], B->z[kb] - lc[2]};
+            pde_real dd = pde_wound__dot3(n, b) / pde_wound__norm3(n);
+            if (!pde_isfinite(dd)) {
+                continue;
+            }
+            /* n away from the camera, as the bed lies below the lid */
+            d[q] = pde_wound__dot3(n, lc) < PDE_R(0) ? -dd : dd;
+            c[q] = PDE_R(1);
+        }
+    }
+    for (int pass = 0; pass < 2; pass++) {
+        for (int j = 0; j < bh; j++) {
+            box_pass(d + (size_t)j * (size_t)bw, c + (size_t)j * (size_t)bw, bw, 1, r, w->dtmp);
+        }
+        for (int i = 0; i < bw; i++) {
+            box_pass(d + i, c + i, bh, (size_t)bw, r, w->dtmp);
+        }
+    }
+    /* the maximum over the inside pixels with a valid bed */
+    bool any = false;
+    pde_real best = PDE_R(0);
+    for (int j = 0; j < bh; j++) {
+        int y = y0 + j;
+        pde_wound__wind_row(poly, m, (pde_real)x0, (pde_real)y, bw, w->wind);
+        for (int i = 0; i < bw; i++) {
+            size_t q = (size_t)j * (size_t)bw + (size_t)i;
+            if (w->wind[i] == 0 || !pde_isfinite(B->z[pde_wound__off(B, x0 + i, y)]) ||
+                !(c[q] > PDE_R(0))) {
+                continue;
+            }
+            if (!any || d[q] > best) {
+                best = d[q];
+                px[0] = x0 + i;
+                px[1] = y;
+                any = true;
+            }
+        }
+    }
+    if (!any) {
+        return false;
+    }
+    *maxd = best > PDE_R(0) ? best : PDE_R(0);
+    /* its noise: the window's weights (a triangle of 4 r + 1 taps each way, renormalised
+     * over the pixels with a depth) on the pixels' sigma along the lid's normal */
+    pde_real var = PDE_R(0);
+    if (in->bed_sigma.data != NULL) {
+        pde_real qn = PDE_R(1), p3[3], pu[3], pv[3], nl[3], Bp[3];
+        if (lid_bilinear(Ls, (pde_real)px[0], (pde_real)px[1], p3, pu, pv) &&
+            pde_wound__get(B, px[0], px[1], Bp)) {
+            pde_wound__cross3(pu, pv, nl);
+            pde_real ln = pde_wound__norm3(nl);
+            pde_real ray[3] = {Bp[0] / Bp[2], Bp[1] / Bp[2], PDE_R(1)};
+            qn = ln > PDE_R(0) ? pde_fabs(pde_wound__dot3(ray, nl)) / ln : PDE_R(1);
+        }
+        pde_real sw = PDE_R(0), sw2 = PDE_R(0);
+        for (int dy = -2 * r; dy <= 2 * r; dy++) {
+            int y = px[1] + dy;
+            if (y < 0 || y >= H) {
+                continue;
+            }
+            pde_wound__wind_row(poly, m, (pde_real)(px[0] - 2 * r), (pde_real)y, 4 * r + 1, w->wind);
+            for (int dx = -2 * r; dx <= 2 * r; dx++) {
+                int x = px[0] + dx;
+                pde_real bp[3];
+                if (x < 1 || x >= W - 1 || y < 1 || y >= H - 1 || w->wind[dx + 2 * r] == 0 ||
+                    !pde_wound__get(B, x, y, bp) || !pde_wound__get(Ls, x, y, bp)) {
+                    continue;
+                }
+                pde_real t = (pde_real)((2 * r + 1 - (dx < 0 ? -dx : dx)) *
+                                        (2 * r + 1 - (dy < 0 ? -dy : dy)));
+                pde_real s = in->bed_sigma.data[(size_t)y * (size_t)in->bed_sigma.stride + (size_t)x];
+                s = pde_isfinite(s) && s > PDE_R(0) ? s : PDE_R(0);
+                sw += t;
+                sw2 += t * t * s * s;
+            }
+        }
+        pde_real corr = in->noise_corr_px > PDE_R(1) ? in->noise_corr_px : PDE_R(1);
+        var = sw > PDE_R(0) ? corr * qn * qn * sw2 / (sw * sw) : PDE_R(0);
+    }
+    pde_real lsd = in->lid_sd_mm > PDE_R(0) ? in->lid_sd_mm : PDE_R(0);
+    *sd = pde_sqrt(var + lsd * lsd);
+    return true;
 }
 
 /* ---- the measurement -------------------------------------------------------------------- */
@@ -819,6 +1026,22 @@ int pde_wound_measure(const pde_wound_input *in, void *work, size_t work_size,
         }
     }
     maxd = pde_fmax(maxd, PDE_R(0));
+    int apx[2];
+    pde_real amax, asd;
+    if (L.depth_r > 0 && averaged_depth(in, &L, w.poly, m, &w, &amax, &asd, apx)) {
+        pde_real Bp[3];
+        maxd = amax;
+        maxd_sd = asd;
+        M.deepest_px[0] = (pde_real)apx[0];
+        M.deepest_px[1] = (pde_real)apx[1];
+        size_t kb = pde_wound__off(&in->bed, apx[0], apx[1]);
+        Bp[0] = in->bed.x[kb];
+        Bp[1] = in->bed.y[kb];
+        Bp[2] = in->bed.z[kb];
+        for (int c = 0; c < 3; c++) {
+            M.deepest_xyz[c] = Bp[c];
+        }
+    }
 
     /* missing bed: mean-depth fill, counted in full in the volume's sd */
     pde_real scale = S.area / S.valid_area;
@@ -828,29 +1051,25 @@ int pde_wound_measure(const pde_wound_input *in, void *work, size_t work_size,
     pde_real msd = in->margin_sd_mm > PDE_R(0) ? in->margin_sd_mm : PDE_R(0);
     pde_real lsd = in->lid_sd_mm > PDE_R(0) ? in->lid_sd_mm : PDE_R(0);
 
-    M.area_mm2 = S.area;
-    M.bed_area_mm2 = S.bed_area * scale;
-    M.volume_mm3 = vd;
-    M.raised_volume_mm3 = vr;
-    M.max_depth_mm = maxd;
-    M.mean_depth_mm = vd / S.area;
-    pde_real ruler[3];
-    pde_wound_ruler(M.length_mm, M.width_mm, maxd, ruler);
-    M.lxw_mm2 = ruler[0];
-    M.ellipse_area_mm2 = ruler[1];
-    M.kundin_volume_mm3 = ruler[2];
+    M.value.area_mm2 = S.area;
+    M.value.bed_area_mm2 = S.bed_area * scale;
+    M.value.volume_mm3 = vd;
+    M.value.raised_volume_mm3 = vr;
+    M.value.max_depth_mm = maxd;
+    pde_metrics_derive(&M.value);
 
-    M.area_sd = msd * M.perimeter_mm;
-    M.projected_area_sd = msd * pperim;
-    M.bed_area_sd = msd * M.perimeter_mm;
-    M.volume_sd = hyp(pde_sqrt(corr * S.var_d), lsd * S.adeep, msd * gpos, fill_d);
-    M.raised_volume_sd = hyp(pde_sqrt(corr * S.var_r), lsd * S.araised, msd * gneg, fill_r);
-    M.max_depth_sd = maxd_sd;
-    M.mean_depth_sd = hyp(M.volume_sd / S.area, M.volume_mm3 * M.area_sd / (S.area * S.area),
-                          PDE_R(0), PDE_R(0));
-    M.perimeter_sd = PDE_TWO_PI * msd;
-    M.length_sd = PDE_R(2) * msd;
-    M.width_sd = PDE_R(2) * msd;
+    M.sd.area_mm2 = msd * M.value.perimeter_mm;
+    M.sd.projected_area_mm2 = msd * pperim;
+    M.sd.bed_area_mm2 = msd * M.value.perimeter_mm;
+    M.sd.volume_mm3 = hyp(pde_sqrt(corr * S.var_d), lsd * S.adeep, msd * gpos, fill_d);
+    M.sd.raised_volume_mm3 = hyp(pde_sqrt(corr * S.var_r), lsd * S.araised, msd * gneg, fill_r);
+    M.sd.max_depth_mm = maxd_sd;
+    M.sd.mean_depth_mm = hyp(M.sd.volume_mm3 / S.area,
+                             M.value.volume_mm3 * M.sd.area_mm2 / (S.area * S.area), PDE_R(0),
+                             PDE_R(0));
+    M.sd.perimeter_mm = PDE_TWO_PI * msd;
+    M.sd.length_mm = PDE_R(2) * msd;
+    M.sd.width_mm = PDE_R(2) * msd;
     M.valid_fraction = vf;
     M.coverage_px = S.cover;
     *out = M;

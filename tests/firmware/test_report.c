@@ -42,7 +42,7 @@ static void test_derived_figures_follow_their_definitions(void **state)
     assert_near(r.m.kundin_volume_mm3, 0.327 * 50 * 30 * 4, 1e-9);
     assert_near(r.m.mean_depth_mm, 2.5, 1e-12);
     assert_near(r.mass.density_g_cm3, 1.05, 0);
-    assert_near(r.m.mass_g, 3.15, 1e-12);
+    assert_near(r.mass.mass_g, 3.15, 1e-12);
 }
 
 static void test_json_has_every_key_of_the_spec(void **state)

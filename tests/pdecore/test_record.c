@@ -48,16 +48,16 @@ static void make_record(pde_record *r, pde_real *store, int K, int n, double amp
     }
     pde_wound_metrics m;
     memset(&m, 0, sizeof(m));
-    m.area_mm2 = (pde_real)219.91;
-    m.area_sd = (pde_real)1.3;
-    m.projected_area_mm2 = (pde_real)219.0;
-    m.bed_area_mm2 = (pde_real)301.2;
-    m.volume_mm3 = (pde_real)705.3;
-    m.volume_sd = (pde_real)4.1;
-    m.max_depth_mm = (pde_real)4.9997;
-    m.perimeter_mm = (pde_real)53.82;
-    m.length_mm = (pde_real)20.0;
-    m.width_mm = (pde_real)13.95;
+    m.value.area_mm2 = (pde_real)219.91;
+    m.sd.area_mm2 = (pde_real)1.3;
+    m.value.projected_area_mm2 = (pde_real)219.0;
+    m.value.bed_area_mm2 = (pde_real)301.2;
+    m.value.volume_mm3 = (pde_real)705.3;
+    m.sd.volume_mm3 = (pde_real)4.1;
+    m.value.max_depth_mm = (pde_real)4.9997;
+    m.value.perimeter_mm = (pde_real)53.82;
+    m.value.length_mm = (pde_real)20.0;
+    m.value.width_mm = (pde_real)13.95;
     m.valid_fraction = (pde_real)0.998;
     pde_record_set_metrics(r, &m);
     r->value[PDE_REC_MODEL_RMS] = (pde_real)0.07;

@@ -561,28 +561,28 @@ static void test_half_ellipsoid_in_a_plane_gives_its_area_volume_and_extent(void
         double area = M_PI * s.A * s.B, vol = 2 * M_PI * s.A * s.B * s.C / 3;
         print_message("  plane ellipsoid (%s, %s): area %.4f (polygon %.4f, pi AB %.4f), volume %.3f "
                       "(2 pi ABC / 3 = %.3f, %+.3f%%), max depth %.4f, perimeter %.4f (%.4f), "
-                      "L %.4f W %.4f\n", TEST_REAL_NAME, rev ? "cw" : "ccw", (double)m.area_mm2, area_poly,
-                      area, (double)m.volume_mm3, vol, 100 * ((double)m.volume_mm3 / vol - 1),
-                      (double)m.max_depth_mm, (double)m.perimeter_mm, ellipse_perimeter(s.A, s.B),
-                      (double)m.length_mm, (double)m.width_mm);
+                      "L %.4f W %.4f\n", TEST_REAL_NAME, rev ? "cw" : "ccw", (double)m.value.area_mm2, area_poly,
+                      area, (double)m.value.volume_mm3, vol, 100 * ((double)m.value.volume_mm3 / vol - 1),
+                      (double)m.value.max_depth_mm, (double)m.value.perimeter_mm, ellipse_perimeter(s.A, s.B),
+                      (double)m.value.length_mm, (double)m.value.width_mm);
         /* the lid is a plane facing the camera: coverage x facet area is exact */
-        assert_rel(m.area_mm2, area_poly, REL_EXACT, 1.0);
-        assert_rel(m.area_mm2, area, 3e-5, 1.0);
-        assert_rel(m.projected_area_mm2, area_poly, REL_EXACT, 1.0);
-        assert_rel(m.volume_mm3, vol, VOL_TOL, 1.0);
-        assert_near(m.raised_volume_mm3, 0.0, 1e-6 * vol);
-        assert_near(m.max_depth_mm, s.C, 0.02);
-        assert_rel(m.perimeter_mm, ellipse_perimeter(s.A, s.B), 1e-4, 1.0);
-        assert_near(m.length_mm, 2 * s.A, 1e-3);
-        assert_near(m.width_mm, 2 * s.B, 1e-3);
-        assert_near(m.mean_depth_mm, m.volume_mm3 / m.area_mm2, 1e-6);
+        assert_rel(m.value.area_mm2, area_poly, REL_EXACT, 1.0);
+        assert_rel(m.value.area_mm2, area, 3e-5, 1.0);
+        assert_rel(m.value.projected_area_mm2, area_poly, REL_EXACT, 1.0);
+        assert_rel(m.value.volume_mm3, vol, VOL_TOL, 1.0);
+        assert_near(m.value.raised_volume_mm3, 0.0, 1e-6 * vol);
+        assert_near(m.value.max_depth_mm, s.C, 0.02);
+        assert_rel(m.value.perimeter_mm, ellipse_perimeter(s.A, s.B), 1e-4, 1.0);
+        assert_near(m.value.length_mm, 2 * s.A, 1e-3);
+        assert_near(m.value.width_mm, 2 * s.B, 1e-3);
+        assert_near(m.value.mean_depth_mm, m.value.volume_mm3 / m.value.area_mm2, 1e-6);
         assert_near(fabs((double)m.plane_normal[2]), 1.0, 1e-6);
         assert_true(m.plane_normal[2] < 0); /* towards the camera */
         assert_near(m.valid_fraction, 1.0, 1e-9);
         /* ruler figures */
-        assert_rel(m.lxw_mm2, (double)m.length_mm * (double)m.width_mm, 1e-6, 1.0);
-        assert_rel(m.ellipse_area_mm2, M_PI / 4 * (double)m.length_mm * (double)m.width_mm, 1e-6, 1.0);
-        assert_rel(m.kundin_volume_mm3, 0.327 * (double)m.length_mm * (double)m.width_mm * (double)m.max_depth_mm,
+        assert_rel(m.value.lxw_mm2, (double)m.value.length_mm * (double)m.value.width_mm, 1e-6, 1.0);
+        assert_rel(m.value.ellipse_area_mm2, M_PI / 4 * (double)m.value.length_mm * (double)m.value.width_mm, 1e-6, 1.0);
+        assert_rel(m.value.kundin_volume_mm3, 0.327 * (double)m.value.length_mm * (double)m.value.width_mm * (double)m.value.max_depth_mm,
                    1e-6, 1.0);
     }
     release(&g);
@@ -646,20 +646,20 @@ static void test_tilted_bowl_gives_cap_area_volume_and_bed_area(void **state)
     double bed = 2 * M_PI * s.rs * s.hcap;
     double area_poly = polygon_area3(P, N);
     print_message("  tilted bowl (%s): area %.4f (polygon %.4f, pi a^2 %.4f), volume %.3f (%.3f, %+.3f%%), "
-                  "bed area %.3f (%.3f, %+.3f%%), max depth %.4f\n", TEST_REAL_NAME, (double)m.area_mm2,
-                  area_poly, area, (double)m.volume_mm3, vol, 100 * ((double)m.volume_mm3 / vol - 1),
-                  (double)m.bed_area_mm2, bed, 100 * ((double)m.bed_area_mm2 / bed - 1), (double)m.max_depth_mm);
+                  "bed area %.3f (%.3f, %+.3f%%), max depth %.4f\n", TEST_REAL_NAME, (double)m.value.area_mm2,
+                  area_poly, area, (double)m.value.volume_mm3, vol, 100 * ((double)m.value.volume_mm3 / vol - 1),
+                  (double)m.value.bed_area_mm2, bed, 100 * ((double)m.value.bed_area_mm2 / bed - 1), (double)m.value.max_depth_mm);
     /* a tilted plane: the facets' affine interpolation differs from perspective only in
      * where the outline crosses a facet edge, well below 1e-6 */
-    assert_rel(m.area_mm2, area_poly, 1e-6 + REL_EXACT, 1.0);
-    assert_rel(m.area_mm2, area, 3e-5, 1.0);
-    assert_rel(m.projected_area_mm2, area_poly, 1e-6 + REL_EXACT, 1.0);
-    assert_rel(m.volume_mm3, vol, VOL_TOL, 1.0);
-    assert_rel(m.bed_area_mm2, bed, 2 * VOL_TOL, 1.0);
-    assert_near(m.max_depth_mm, s.hcap, 0.02);
-    assert_near(m.length_mm, 2 * a, 2e-3);
-    assert_near(m.width_mm, 2 * a, 2e-3);
-    assert_rel(m.perimeter_mm, 2 * M_PI * a, 1e-4, 1.0);
+    assert_rel(m.value.area_mm2, area_poly, 1e-6 + REL_EXACT, 1.0);
+    assert_rel(m.value.area_mm2, area, 3e-5, 1.0);
+    assert_rel(m.value.projected_area_mm2, area_poly, 1e-6 + REL_EXACT, 1.0);
+    assert_rel(m.value.volume_mm3, vol, VOL_TOL, 1.0);
+    assert_rel(m.value.bed_area_mm2, bed, 2 * VOL_TOL, 1.0);
+    assert_near(m.value.max_depth_mm, s.hcap, 0.02);
+    assert_near(m.value.length_mm, 2 * a, 2e-3);
+    assert_near(m.value.width_mm, 2 * a, 2e-3);
+    assert_rel(m.value.perimeter_mm, 2 * M_PI * a, 1e-4, 1.0);
     release(&g);
 }
 
@@ -693,22 +693,22 @@ static void test_cylinder_cavity_volume_is_exact_where_depth_times_area_overstat
     assert_ok(measure(&in, &m));
     double v_true = 2 * M_PI * s.A * s.B * s.C / 3 - M_PI * s.A * s.B * s.C * s.C / (4 * s.R);
     double v_dxa = 2 * M_PI * s.A * s.B * s.C / 3; /* depth x area */
-    double err = (double)m.volume_mm3 / v_true - 1;
+    double err = (double)m.value.volume_mm3 / v_true - 1;
     print_message("  cylinder cavity (%s): volume %.3f, true %.3f (%+.3f%%), depth x area %.3f (%+.2f%%, "
                   "3C/8R = %.2f%%); area %.4f (pi AB %.4f), L %.4f (2A %.4f), W %.4f (chord %.4f), "
-                  "perimeter %.4f (%.4f), max depth %.4f\n", TEST_REAL_NAME, (double)m.volume_mm3, v_true,
+                  "perimeter %.4f (%.4f), max depth %.4f\n", TEST_REAL_NAME, (double)m.value.volume_mm3, v_true,
                   100 * err, v_dxa, 100 * (v_dxa / v_true - 1), 100 * 3 * s.C / (8 * s.R),
-                  (double)m.area_mm2, M_PI * s.A * s.B, (double)m.length_mm, 2 * s.A, (double)m.width_mm,
-                  2 * s.R * sin(s.B / s.R), (double)m.perimeter_mm, ellipse_perimeter(s.A, s.B),
-                  (double)m.max_depth_mm);
-    assert_rel(m.volume_mm3, v_true, VOL_TOL, 1.0);
+                  (double)m.value.area_mm2, M_PI * s.A * s.B, (double)m.value.length_mm, 2 * s.A, (double)m.value.width_mm,
+                  2 * s.R * sin(s.B / s.R), (double)m.value.perimeter_mm, ellipse_perimeter(s.A, s.B),
+                  (double)m.value.max_depth_mm);
+    assert_rel(m.value.volume_mm3, v_true, VOL_TOL, 1.0);
     /* at least ten times closer to the truth than depth x area */
     assert_true(fabs(err) < 0.1 * (v_dxa / v_true - 1));
-    assert_rel(m.area_mm2, M_PI * s.A * s.B, 2e-4, 1.0);
-    assert_near(m.length_mm, 2 * s.A, 2e-3);
-    assert_near(m.width_mm, 2 * s.R * sin(s.B / s.R), 5e-3);
-    assert_rel(m.perimeter_mm, ellipse_perimeter(s.A, s.B), 2e-4, 1.0);
-    assert_near(m.max_depth_mm, s.C, 0.02);
+    assert_rel(m.value.area_mm2, M_PI * s.A * s.B, 2e-4, 1.0);
+    assert_near(m.value.length_mm, 2 * s.A, 2e-3);
+    assert_near(m.value.width_mm, 2 * s.R * sin(s.B / s.R), 5e-3);
+    assert_rel(m.value.perimeter_mm, ellipse_perimeter(s.A, s.B), 2e-4, 1.0);
+    assert_near(m.value.max_depth_mm, s.C, 0.02);
     release(&g);
 }
 
@@ -739,10 +739,10 @@ static void test_raised_volume_is_reported_separately_from_the_cavity(void **sta
     assert_ok(measure(&in, &m));
     double v = 2 * M_PI * s.A * s.B * s.C / 3;
     print_message("  pit and bump (%s): volume %.4f raised %.4f (each %.4f)\n", TEST_REAL_NAME,
-                  (double)m.volume_mm3, (double)m.raised_volume_mm3, v);
-    assert_rel(m.volume_mm3, v, 3 * VOL_TOL, 1.0);
-    assert_rel(m.raised_volume_mm3, v, 3 * VOL_TOL, 1.0);
-    assert_near(m.max_depth_mm, s.C, 0.03);
+                  (double)m.value.volume_mm3, (double)m.value.raised_volume_mm3, v);
+    assert_rel(m.value.volume_mm3, v, 3 * VOL_TOL, 1.0);
+    assert_rel(m.value.raised_volume_mm3, v, 3 * VOL_TOL, 1.0);
+    assert_near(m.value.max_depth_mm, s.C, 0.03);
     /* the deepest point is in the pit, on the left */
     assert_true((double)m.deepest_xyz[0] < 0);
     release(&g);
@@ -775,7 +775,7 @@ static void test_volume_sd_matches_the_scatter_of_noisy_beds(void **state)
     /* the predicted sd: about sigma x pixel area x sqrt(pixels), all at depth ~z0 */
     double apx = mmpx * mmpx;
     double rough = sigma * apx * sqrt((double)m0.coverage_px);
-    assert_rel(m0.volume_sd, rough, 0.1, 1e-9);
+    assert_rel(m0.sd.volume_mm3, rough, 0.1, 1e-9);
     uint64_t seed = 7;
 #ifdef TESTKIT_MINI
     enum { TRIALS = 12 };
@@ -796,17 +796,17 @@ static void test_volume_sd_matches_the_scatter_of_noisy_beds(void **state)
         }
         pde_wound_metrics m;
         assert_ok(measure(&in, &m));
-        sum += (double)m.volume_mm3;
-        sum2 += (double)m.volume_mm3 * (double)m.volume_mm3;
+        sum += (double)m.value.volume_mm3;
+        sum2 += (double)m.value.volume_mm3 * (double)m.value.volume_mm3;
     }
     double mean = sum / TRIALS, sd = sqrt((sum2 - TRIALS * mean * mean) / (TRIALS - 1));
     print_message("  noisy beds (%s): reported volume sd %.4f mm^3, scatter over %d beds %.4f, "
-                  "mean %.3f vs clean %.3f\n", TEST_REAL_NAME, (double)m0.volume_sd, TRIALS, sd, mean,
-                  (double)m0.volume_mm3);
+                  "mean %.3f vs clean %.3f\n", TEST_REAL_NAME, (double)m0.sd.volume_mm3, TRIALS, sd, mean,
+                  (double)m0.value.volume_mm3);
     /* a sample sd of n draws has a relative sd of 1 / sqrt(2 (n - 1)): 8% at 80, 21% at
      * 12; the tolerance is about 3.5 of those (400 draws gave 0.977 of the reported sd) */
-    assert_rel(sd, m0.volume_sd, sd_tol, 1e-9);
-    assert_near(mean, m0.volume_mm3, 4 * (double)m0.volume_sd / sqrt(TRIALS));
+    assert_rel(sd, m0.sd.volume_mm3, sd_tol, 1e-9);
+    assert_near(mean, m0.value.volume_mm3, 4 * (double)m0.sd.volume_mm3 / sqrt(TRIALS));
     free(clean);
     /* the margin's position: area_sd = perimeter x margin sd, and an outward offset of
      * the outline by that much changes the area by about as much */
@@ -814,7 +814,7 @@ static void test_volume_sd_matches_the_scatter_of_noisy_beds(void **state)
     in.margin_sd_mm = (pde_real)0.2;
     pde_wound_metrics m1, m2;
     assert_ok(measure(&in, &m1));
-    assert_rel(m1.area_sd, 0.2 * (double)m1.perimeter_mm, 1e-6, 1.0);
+    assert_rel(m1.sd.area_mm2, 0.2 * (double)m1.value.perimeter_mm, 1e-6, 1.0);
     pde_real grown[2 * N];
     for (int k = 0; k < N; k++) {
         double ph = 2 * M_PI * k / N;
@@ -823,7 +823,7 @@ static void test_volume_sd_matches_the_scatter_of_noisy_beds(void **state)
     }
     in.margin_xy = grown;
     assert_ok(measure(&in, &m2));
-    assert_rel((double)m2.area_mm2 - (double)m1.area_mm2, m1.area_sd, 0.05, 1e-9);
+    assert_rel((double)m2.value.area_mm2 - (double)m1.value.area_mm2, m1.sd.area_mm2, 0.05, 1e-9);
     release(&g);
 }
 
@@ -878,8 +878,8 @@ static void test_measure_refuses_inputs_it_cannot_measure(void **state)
     }
     assert_ok(pde_wound_measure(&in, work, sz, &holed));
     assert_true(holed.valid_fraction < 0.99 && holed.valid_fraction > 0.8);
-    assert_true(fabs((double)holed.volume_mm3 - (double)full.volume_mm3) < 2 * (double)holed.volume_sd);
-    assert_true(holed.volume_sd > full.volume_sd);
+    assert_true(fabs((double)holed.value.volume_mm3 - (double)full.value.volume_mm3) < 2 * (double)holed.sd.volume_mm3);
+    assert_true(holed.sd.volume_mm3 > full.sd.volume_mm3);
     in.min_valid_fraction = (pde_real)0.99;
     assert_int_equal(pde_wound_measure(&in, work, sz, &m), PDE_EEMPTY);
     in.min_valid_fraction = 0;
@@ -976,7 +976,7 @@ static double auto_area(auto_scene *a, const pde_real *xy, int n)
     pde_wound_input in = input_of(&a->g, xy, n);
     pde_wound_metrics m;
     assert_ok(measure(&in, &m));
-    return (double)m.area_mm2;
+    return (double)m.value.area_mm2;
 }
 
 #define AUTO_CAP 4096

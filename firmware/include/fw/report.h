@@ -9,22 +9,20 @@
 #include <stdbool.h>
 #include <stdio.h>
 
+#include "pdecore/wound.h"
+
 #define FW_REPORT_MAX_WARNINGS 8
 
-typedef struct fw_metrics {
-    double area_mm2, projected_area_mm2, bed_area_mm2;
-    double volume_mm3, raised_volume_mm3;
-    double max_depth_mm, mean_depth_mm;
-    double perimeter_mm, length_mm, width_mm;
-    double lxw_mm2, ellipse_area_mm2, kundin_volume_mm3;
-    double mass_g;
-} fw_metrics;
+/* The figures: pdecore's one metrics struct (pdecore/wound.h), whose key table names
+ * the JSON keys. */
+typedef pde_metrics fw_metrics;
 
 typedef struct fw_report {
     char capture[1024];
     char captured_at[64];
     fw_metrics m;
-    struct { double area_mm2, volume_mm3, max_depth_mm, perimeter_mm, length_mm, width_mm; } sd;
+    fw_metrics sd;           /* one standard deviation of each figure where estimated (NaN
+                                where not; the ruler figures have none) */
     struct { bool automatic; int vertices; } margin;
     struct { int modes; double rms_mm; int record_bytes; double area_mm2, volume_mm3, record_rms_mm; } model;
     struct { double density_g_cm3, mass_g, solid_mass_g; } mass;
@@ -38,7 +36,8 @@ typedef struct fw_report {
 /* Adds a warning (a constant string) if there is room. */
 void fw_report_warn(fw_report *r, const char *warning);
 
-/* Fills the ruler figures (L×W, ellipse, Kundin) and mean depth from the others. */
+/* Fills the ruler figures (L×W, ellipse, Kundin) and mean depth from the others
+ * (pde_metrics_derive) and the mass from the volume and density. */
 void fw_report_derive(fw_report *r);
 
 /* Writes the JSON object (one line per key group, UTF-8) to out. Returns 0 or -1. */

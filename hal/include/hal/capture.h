@@ -31,6 +31,7 @@
 #include "hal/hal.h"
 #include "pdecore/camera.h"
 #include "pdecore/pattern.h"
+#include "pdecore/wound.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -49,14 +50,11 @@ typedef struct hal_capture_frame {
     double t_us;                     /* < 0 when absent; start of exposure after frame 0's */
 } hal_capture_frame;
 
-/* The truth metrics of docs/measurements.md; NaN where a capture does not give one
- * (the writer omits NaN metrics; the reader maps an absent key or null to NaN). */
-typedef struct hal_truth_metrics {
-    double area_mm2, projected_area_mm2, bed_area_mm2;
-    double volume_mm3, raised_volume_mm3;
-    double max_depth_mm, mean_depth_mm;
-    double perimeter_mm, length_mm, width_mm;
-} hal_truth_metrics;
+/* The truth metrics of docs/measurements.md: pdecore's metrics struct (pdecore/wound.h),
+ * NaN where a capture does not give one (the writer omits NaN metrics; the reader maps
+ * an absent key or null to NaN). A capture holds the PDE_METRIC_GEOMETRIC figures a
+ * surface defines; the ruler figures stay NaN. */
+typedef pde_metrics hal_truth_metrics;
 
 typedef struct hal_capture {
     char dir[4096];                  /* the directory it was read from (set by the reader;

@@ -26,26 +26,18 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#include "pdecore/wound.h"
 #include "sim/scene.h"
 
 #define SIM_TRUTH_RES_DEFAULT 4
 
-/* The metrics of docs/measurements.md that come from geometry (mm, mm^2, mm^3). */
-typedef struct sim_metrics {
-    double area_mm2;           /* lid area inside the margin */
-    double projected_area_mm2; /* inside the margin projected on its least-squares plane */
-    double bed_area_mm2;       /* 3D area of the bed */
-    double volume_mm3;         /* between lid and bed where the bed is below the lid */
-    double raised_volume_mm3;  /* where the bed is above the lid */
-    double max_depth_mm;       /* largest bed-to-lid distance along the lid normal */
-    double mean_depth_mm;      /* volume / area */
-    double perimeter_mm;       /* 3D length of the margin */
-    double length_mm;          /* largest distance between two margin points */
-    double width_mm;           /* largest extent perpendicular to length, in the LS plane */
-} sim_metrics;
+/* The metrics of docs/measurements.md that come from geometry (mm, mm^2, mm^3): pdecore's
+ * metrics struct (pdecore/wound.h), of which the truth fills the SIM_NMETRICS figures a
+ * surface defines (the ruler figures derive from them). */
+typedef pde_metrics sim_metrics;
 
-#define SIM_NMETRICS 10
-/* Metric i of m (order of the struct) and its key in docs/measurements.md. */
+#define SIM_NMETRICS PDE_METRIC_GEOMETRIC
+/* Metric i of m (the key table's order) and its key (pde_metric_keys). */
 double *sim_metric_ptr(sim_metrics *m, int i);
 double sim_metric_get(const sim_metrics *m, int i);
 const char *sim_metric_key(int i);

@@ -1,5 +1,5 @@
 /*
- * pdecore/wound: the wound's margin and its measurements (spec/measurements.md), from
+ * pdecore/wound: the wound's margin and its measurements (docs/measurements.md), from
  * surfaces sampled on the camera's pixel grid.
  *
  * Inputs are organised grids: for every camera pixel (column i, row j, centre at image
@@ -156,17 +156,34 @@ typedef struct pde_wound_input {
      * missing above it, the volume and bed area are scaled up by the missing fraction
      * (mean-depth fill) and the filled part's volume is added to volume_sd. */
     pde_real min_valid_fraction;
+    /* The max depth's averaging (0: none, the single largest distance; 1..16). The
+     * largest single-pixel distance is the largest noise sample near the bottom as much
+     * as the bottom itself (+0.45 mm on a 2.2 mm wound at 0.3 mm tremor), so a device
+     * averages: with r > 0 the depth along the lid's normal, n . (B - L) per inside pixel
+     * (n from the lid's central differences), is averaged over the valid inside pixels
+     * by two passes of a (2 r + 1)-pixel running mean in rows and then columns, and the
+     * largest average is the max depth (r = 4: about a Gaussian of 3.7 px, 0.4 mm at
+     * 150 mm, which lowers a rounded bottom's maximum by well under 0.05 mm). Its sd is
+     * then that of the average: the pixels' sigma through the window's weights (two
+     * triangles of 4 r + 1 taps, renormalised over the valid pixels), times
+     * noise_corr_px, with the lid term. */
+    int max_depth_smooth_px;
 } pde_wound_input;
 
-/* The quantities of spec/measurements.md, mm, mm^2, mm^3, plus what they came from.
- * An *_sd is one standard deviation; the model is stated at each field. */
-typedef struct pde_wound_metrics {
+/* ---- the figures ---------------------------------------------------------------------- */
+
+/* The figures of docs/measurements.md, mm, mm^2, mm^3: the one struct that a measurement
+ * (pde_wound_metrics), a report, a capture's truth and the simulator's truth all hold,
+ * in the order of the key table below. A figure that is not known is NaN. */
+typedef struct pde_metrics {
     pde_real area_mm2;            /* lid area inside the margin */
     pde_real projected_area_mm2;  /* the lifted margin projected onto its LS plane */
     pde_real bed_area_mm2;        /* bed (3D) area inside the margin */
     pde_real volume_mm3;          /* between lid and bed, where the bed is behind the lid */
     pde_real raised_volume_mm3;   /* where the bed is in front of the lid */
-    pde_real max_depth_mm;        /* largest bed-to-lid distance along the lid's normal */
+    pde_real max_depth_mm;        /* largest bed-to-lid distance along the lid's normal
+                                   * (pde_wound_input.max_depth_smooth_px: of the depth
+                                   * averaged over a small window) */
     pde_real mean_depth_mm;       /* volume / area */
     pde_real perimeter_mm;        /* 3D length of the lifted margin */
     pde_real length_mm;           /* largest distance between two margin points */
@@ -175,19 +192,51 @@ typedef struct pde_wound_metrics {
     pde_real lxw_mm2;             /* length x width (ruler) */
     pde_real ellipse_area_mm2;    /* pi / 4 x length x width */
     pde_real kundin_volume_mm3;   /* 0.327 x length x width x max depth */
+} pde_metrics;
 
-    /* Uncertainties. Margin terms are margin_sd_mm times the figure's derivative with
-     * respect to a uniform normal offset of the margin (area: the perimeter; volume:
-     * the integral of the bed's depth along the margin; perimeter: 2 pi, exact for a
-     * convex margin; length, width: 2). Noise terms are the per-pixel sigma propagated
-     * through the figure's exact gradient (times noise_corr_px), and the lid term is
-     * lid_sd_mm times the figure's derivative with respect to a lid offset. The terms
-     * are added in quadrature. The shape of the lid's error (beyond an offset) is not
-     * modelled. */
-    pde_real area_sd, projected_area_sd, bed_area_sd;
-    pde_real volume_sd, raised_volume_sd;
-    pde_real max_depth_sd, mean_depth_sd;
-    pde_real perimeter_sd, length_sd, width_sd;
+/* The key table: figure i (0 <= i < PDE_METRIC_COUNT, the struct's order) is named
+ * pde_metric_keys[i] in JSON (docs/measurements.md, docs/capture-format.md) and has the
+ * unit pde_metric_units[i] ("mm2", "mm3", "mm"). The first PDE_METRIC_GEOMETRIC are
+ * what a surface and a margin define (a simulator's truth gives them); the ruler
+ * figures after them derive from length, width and max depth. */
+enum pde_metric {
+    PDE_METRIC_AREA, PDE_METRIC_PROJECTED_AREA, PDE_METRIC_BED_AREA, PDE_METRIC_VOLUME,
+    PDE_METRIC_RAISED_VOLUME, PDE_METRIC_MAX_DEPTH, PDE_METRIC_MEAN_DEPTH,
+    PDE_METRIC_PERIMETER, PDE_METRIC_LENGTH, PDE_METRIC_WIDTH,
+    PDE_METRIC_LXW, PDE_METRIC_ELLIPSE_AREA, PDE_METRIC_KUNDIN_VOLUME,
+    PDE_METRIC_COUNT,
+    PDE_METRIC_GEOMETRIC = PDE_METRIC_LXW
+};
+extern const char *const pde_metric_keys[PDE_METRIC_COUNT];
+extern const char *const pde_metric_units[PDE_METRIC_COUNT];
+
+/* Figure i of m (NULL for i out of range), and its value (NaN then). */
+pde_real *pde_metric_at(pde_metrics *m, int i);
+pde_real pde_metric_get(const pde_metrics *m, int i);
+
+/* Every figure NaN. */
+void pde_metrics_clear(pde_metrics *m);
+
+/* Fills the derived figures from the others: mean depth (volume / area, 0 for no area)
+ * and the ruler figures (pde_wound_ruler). */
+void pde_metrics_derive(pde_metrics *m);
+
+/* ---- measurement results ---------------------------------------------------------------- */
+
+/* A measurement: the figures, their uncertainties and what they came from. */
+typedef struct pde_wound_metrics {
+    pde_metrics value;
+
+    /* One standard deviation of each figure. Margin terms are margin_sd_mm times the
+     * figure's derivative with respect to a uniform normal offset of the margin (area: the
+     * perimeter; volume: the integral of the bed's depth along the margin; perimeter:
+     * 2 pi, exact for a convex margin; length, width: 2). Noise terms are the per-pixel
+     * sigma propagated through the figure's exact gradient (times noise_corr_px; the max
+     * depth: through the window's weights when it is averaged), and the lid term is
+     * lid_sd_mm times the figure's derivative with respect to a lid offset. The terms are
+     * added in quadrature. The shape of the lid's error (beyond an offset) is not
+     * modelled. The ruler figures' sd: 0 (not estimated). */
+    pde_metrics sd;
 
     /* What the figures came from. */
     pde_real valid_fraction;      /* lid-area-weighted fraction of the inside with a valid bed */
