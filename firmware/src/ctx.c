@@ -92,11 +92,52 @@ void *fw_ctx_buf_fresh(fw_ctx *c, int slot, size_t bytes, bool *fresh)
     return c->buf[slot].p;
 }
 
+void *fw_ctx_scratch_fresh(fw_ctx *c, int stage, int slot, size_t bytes, bool *fresh)
+{
+    *fresh = false;
+    if (slot < 0 || slot >= FW_CTX_NSLOTS || stage <= FW_STAGE_NONE || stage >= FW_STAGE_COUNT) {
+        return NULL;
+    }
+    if (c->owner[slot] != FW_STAGE_NONE && c->owner[slot] != stage) {
+        c->clashes++;
+        c->clash_slot = slot;
+        c->clash_stage = stage;
+        c->clash_owner = c->owner[slot];
+        return NULL;
+    }
+    void *p = fw_ctx_buf_fresh(c, slot, bytes, fresh);
+    if (p != NULL) {
+        c->owner[slot] = stage;
+    }
+    return p;
+}
+
+void *fw_ctx_scratch(fw_ctx *c, int stage, int slot, size_t bytes)
+{
+    bool fresh;
+    return fw_ctx_scratch_fresh(c, stage, slot, bytes, &fresh);
+}
+
+void fw_ctx_end(fw_ctx *c, int stage)
+{
+    for (int k = 0; k < FW_CTX_NSLOTS; k++) {
+        if (c->owner[k] == stage) {
+            c->owner[k] = FW_STAGE_NONE;
+        }
+    }
+}
+
+size_t fw_ctx_bytes(const fw_ctx *c, int slot)
+{
+    return slot >= 0 && slot < FW_CTX_NSLOTS ? c->buf[slot].bytes : 0;
+}
+
 void *fw_ctx_take(fw_ctx *c, int slot)
 {
     if (slot < 0 || slot >= FW_CTX_NSLOTS) {
         return NULL;
     }
+    c->owner[slot] = FW_STAGE_NONE;
     void *p = c->buf[slot].p;
     if (slot == FW_CTX_LID_X || slot == FW_CTX_LID_Y || slot == FW_CTX_LID_Z) {
         c->lid_box_valid = false;

@@ -32,7 +32,7 @@ static int sink_begin(void *ctx, const pde_pattern *patterns, int n)
         return rc;
     }
     if (s->ctx != NULL) {
-        s->work = fw_ctx_buf(s->ctx, FW_CTX_DECODER, need);
+        s->work = fw_ctx_scratch(s->ctx, FW_STAGE_SCAN, FW_CTX_DECODER, need);
         s->work_size = s->work != NULL ? need : 0;
         if (s->work == NULL) {
             return -12;

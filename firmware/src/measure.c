@@ -29,9 +29,9 @@ void fw_measurement_free(fw_measurement *m)
         free(m->lid_Y);
         free(m->lid_Z);
         free(m->mask);
+        free(m->margin);
     }
     m->borrowed = false;
-    free(m->margin);
     m->lid_X = m->lid_Y = m->lid_Z = NULL;
     m->mask = NULL;
     m->margin = NULL;
@@ -45,14 +45,16 @@ static int fill_holes(fw_ctx *c, pde_lid_scan *ls, int max_px, const uint8_t *wi
     pde_lid_fill_info info;
     int rc = PDE_ENOSPC;
     for (int tries = 0; tries < 2 && rc == PDE_ENOSPC; tries++) {
-        if (fw_ctx_buf(c, FW_CTX_SOLVER, need) == NULL) {
-            return -12;
+        void *ws = fw_ctx_scratch(c, FW_STAGE_FILL, FW_CTX_SOLVER, need);
+        if (ws == NULL) {
+            rc = -12;
+            break;
         }
-        rc = pde_lid_fill_holes(ls, max_px, within, c->buf[FW_CTX_SOLVER].p,
-                                c->buf[FW_CTX_SOLVER].bytes, &info);
+        rc = pde_lid_fill_holes(ls, max_px, within, ws, fw_ctx_bytes(c, FW_CTX_SOLVER), &info);
         need = info.work_needed;
     }
-    *filled = info.filled;
+    fw_ctx_end(c, FW_STAGE_FILL);
+    *filled = rc == 0 ? info.filled : 0;
     return rc;
 }
 
@@ -100,16 +102,16 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
             snprintf(err, errlen, "automatic margin: %s", pde_strerror(rc));
             return rc;
         }
-        void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, bytes);
+        void *ws = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_SOLVER, bytes);
         pde_real *white = NULL;
         size_t n = (size_t)s->width * (size_t)s->height;
         if (s->white != NULL) {
-            white = fw_ctx_buf(c, FW_CTX_WINDOW, n * sizeof *white);
+            white = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_WINDOW, n * sizeof *white);
         }
         const int cap = 8192;
-        pde_real *xy = malloc(2 * (size_t)cap * sizeof *xy);
+        pde_real *xy = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_MARGIN_XY, 2 * (size_t)cap * sizeof *xy);
         if (ws == NULL || xy == NULL || (s->white != NULL && white == NULL)) {
-            free(xy);
+            fw_ctx_end(c, FW_STAGE_MARGIN);
             snprintf(err, errlen, "out of memory for the automatic margin");
             return -12;
         }
@@ -127,17 +129,16 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
         pde_wound_auto_info info;
         int nv = 0;
         rc = pde_wound_auto_margin(&surf, &wv, &p, xy, cap, &nv, &info, ws, bytes);
+        fw_ctx_end(c, FW_STAGE_MARGIN); /* the polygon stays in its slot until copied */
         if (rc) {
-            free(xy);
             snprintf(err, errlen, "no wound found at the aim point: %s",
                      pde_wound_auto_reason_str(info.reason));
             return rc;
         }
-        m->margin = malloc(2 * (size_t)nv * sizeof *m->margin);
+        m->margin = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MARGIN, 2 * (size_t)nv * sizeof *m->margin);
         for (int i = 0; m->margin != NULL && i < 2 * nv; i++) {
             m->margin[i] = (double)xy[i];
         }
-        free(xy);
         m->margin_n = nv;
         m->report.margin.automatic = true;
     } else {
@@ -151,7 +152,7 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
             snprintf(err, errlen, "the capture has no outline: trace the wound (--outline FILE) or use --auto-margin");
             return PDE_EINVAL;
         }
-        m->margin = malloc(2 * (size_t)nv * sizeof *m->margin);
+        m->margin = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MARGIN, 2 * (size_t)nv * sizeof *m->margin);
         if (m->margin != NULL) {
             memcpy(m->margin, src, 2 * (size_t)nv * sizeof *m->margin);
         }
@@ -186,7 +187,7 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
     pde_wound_surface lid = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1};
     int count = 0;
     int rc = pde_wound_margin_lift_count(xy, m->margin_n, &count);
-    pde_real *mxyz = rc == 0 ? malloc(3 * (size_t)count * sizeof *mxyz) : NULL;
+    pde_real *mxyz = rc == 0 ? fw_ctx_scratch(c, FW_STAGE_MODEL, FW_CTX_LIFT, 3 * (size_t)count * sizeof *mxyz) : NULL;
     if (rc == 0 && mxyz == NULL) {
         return -12;
     }
@@ -197,7 +198,7 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
     pde_model_params_default(&p);
     p.density_g_cm3 = (pde_real)o->density_g_cm3;
     size_t bytes = pde_model_workspace_size(&p);
-    void *work = rc == 0 ? fw_ctx_buf(c, FW_CTX_MODEL, bytes) : NULL;
+    void *work = rc == 0 ? fw_ctx_scratch(c, FW_STAGE_MODEL, FW_CTX_MODEL, bytes) : NULL;
     if (rc == 0 && work == NULL) {
         rc = -12;
     }
@@ -206,7 +207,7 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
         pde_model_cloud lc = inside_cloud(m->lid_X, m->lid_Y, m->lid_Z, NULL, m->mask, w, box);
         rc = pde_model_fit(mxyz, count, &bed, &lc, &p, work, bytes, model);
     }
-    free(mxyz);
+    fw_ctx_end(c, FW_STAGE_MODEL);
     return rc;
 }
 
@@ -215,30 +216,14 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
 static double record_rms(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const uint8_t *buf,
                          size_t len, const int box[4])
 {
-    pde_record rec;
-    size_t need = 0;
-    if (pde_record_decode(buf, len, &rec, NULL, 0, &need) != PDE_ENOSPC && need == 0) {
+    size_t bytes = pde_record_bed_rms_workspace_size(buf, len);
+    void *work = bytes > 0 ? fw_ctx_scratch(c, FW_STAGE_RECORD, FW_CTX_SOLVER, bytes) : NULL;
+    pde_model_cloud cloud = inside_cloud(s->X, s->Y, s->Z, NULL, m->mask, s->width, box);
+    pde_model_rms_info info;
+    if (work == NULL || pde_record_bed_rms(buf, len, &cloud, 4096, work, bytes, &info) != 0) {
         return NAN;
     }
-    pde_real *coef = malloc((need ? need : 1) * sizeof *coef);
-    if (coef == NULL || pde_record_decode(buf, len, &rec, coef, need, &need) != 0 || rec.n_patches < 1) {
-        free(coef);
-        return NAN;
-    }
-    pde_bw_patch *bed = malloc(sizeof *bed);
-    double out = NAN;
-    if (bed != NULL && pde_model_patch_import(bed, rec.patch[0].a, rec.patch[0].n_modes, rec.patch[0].coef) == 0) {
-        size_t bytes = pde_model_rms_workspace_size(rec.patch[0].n_modes);
-        void *work = fw_ctx_buf(c, FW_CTX_MODEL, bytes);
-        pde_model_cloud cloud = inside_cloud(s->X, s->Y, s->Z, NULL, m->mask, s->width, box);
-        pde_model_rms_info info;
-        if (work != NULL && pde_model_rms(bed, &cloud, 4096, work, bytes, &info) == 0) {
-            out = info.rms_mm;
-        }
-    }
-    free(bed);
-    free(coef);
-    return out;
+    return info.rms_mm;
 }
 
 /* Fills the rows x0..x1 of rows y0..y1 of a w-wide array with NaN. */
@@ -268,7 +253,11 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (o.margin_sd_mm < 0) o.margin_sd_mm = 0.2;
     if (o.density_g_cm3 <= 0) o.density_g_cm3 = 1.05;
     memset(m, 0, sizeof *m);
-    m->borrowed = true; /* the lid and mask arrays are c's */
+    m->borrowed = true; /* the lid, mask and margin arrays are c's */
+    /* the last measurement's outputs and any stage a failure left live are released */
+    for (int st = FW_STAGE_MEASURE; st < FW_STAGE_COUNT; st++) {
+        fw_ctx_end(c, st);
+    }
     m->width = s->width;
     m->height = s->height;
     fw_report *r = &m->report;
@@ -288,7 +277,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
 
     /* what was decoded, before anything is filled: the gates below judge it */
     pde_lid_scan ls = {s->X, s->Y, s->Z, s->sigma, w, h, &s->rig.camera};
-    uint8_t *raw = fw_ctx_buf(c, FW_CTX_RAW, n);
+    uint8_t *raw = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_RAW, n);
     if (raw == NULL) {
         snprintf(err, errlen, "out of memory");
         return -12;
@@ -308,7 +297,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (rc) {
         return rc;
     }
-    pde_real *xy = malloc(2 * (size_t)m->margin_n * sizeof *xy);
+    pde_real *xy = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MARGIN_XY, 2 * (size_t)m->margin_n * sizeof *xy);
     if (xy == NULL) {
         snprintf(err, errlen, "out of memory");
         return -12;
@@ -319,7 +308,6 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     int where = -1;
     rc = pde_wound_margin_check(xy, m->margin_n, w, h, &where);
     if (rc) {
-        free(xy);
         return margin_error(rc, where, m->report.margin.automatic ? "proposed margin" : "outline",
                             err, errlen);
     }
@@ -328,16 +316,15 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     t0 = fw_now_ms();
     pde_lid_params lp = {o.ring_px, o.gap_px, o.skin_px, o.lid_step, 0};
     bool fresh[3];
-    m->mask = fw_ctx_buf(c, FW_CTX_MASK, n);
-    m->lid_X = fw_ctx_buf_fresh(c, FW_CTX_LID_X, n * sizeof *m->lid_X, &fresh[0]);
-    m->lid_Y = fw_ctx_buf_fresh(c, FW_CTX_LID_Y, n * sizeof *m->lid_Y, &fresh[1]);
-    m->lid_Z = fw_ctx_buf_fresh(c, FW_CTX_LID_Z, n * sizeof *m->lid_Z, &fresh[2]);
-    uint8_t *gap = fw_ctx_buf(c, FW_CTX_GAP, n);
+    m->mask = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MASK, n);
+    m->lid_X = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_X, n * sizeof *m->lid_X, &fresh[0]);
+    m->lid_Y = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_Y, n * sizeof *m->lid_Y, &fresh[1]);
+    m->lid_Z = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_Z, n * sizeof *m->lid_Z, &fresh[2]);
+    uint8_t *gap = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_GAP, n);
     pde_lid_masks lm = {m->mask, gap, w, h, {0, 0, -1, -1}, {0, 0, -1, -1}, {0, 0, -1, -1}, 0, 0};
     size_t mbytes = pde_lid_masks_workspace_size(xy, m->margin_n, w, h, &lp);
-    void *mwork = fw_ctx_buf(c, FW_CTX_SOLVER2, mbytes);
+    void *mwork = fw_ctx_scratch(c, FW_STAGE_MASKS, FW_CTX_SOLVER2, mbytes);
     if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !gap || !mwork) {
-        free(xy);
         snprintf(err, errlen, "out of memory for the lid");
         return -12;
     }
@@ -345,8 +332,8 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
      * by the wound's wall (blur and shadow at the rim), and the lid, clamped to the
      * ring's slope, would carry that across the wound */
     rc = pde_lid_masks_make(xy, m->margin_n, &lp, &lm, mwork, mbytes);
+    fw_ctx_end(c, FW_STAGE_MASKS);
     if (rc) {
-        free(xy);
         snprintf(err, errlen, "the margin's masks could not be made: %s", pde_strerror(rc));
         return rc;
     }
@@ -367,7 +354,6 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     pde_lid_coverage_info cov;
     rc = pde_lid_coverage(raw, &lm, &cov);
     if (rc) {
-        free(xy);
         if (cov.shortfall == PDE_LID_SHORT_INSIDE) {
             snprintf(err, errlen, "too little of the wound decoded (%.0f%%, at least 50%% needed): scan again",
                      cov.inside ? 100.0 * (double)cov.inside_decoded / (double)cov.inside : 0.0);
@@ -388,8 +374,9 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     }
     if (rc == 0 && o.smooth_steps > 0) {
         size_t sbytes = pde_lid_smooth_workspace_size(&lm);
-        void *swork = fw_ctx_buf(c, FW_CTX_SOLVER, sbytes);
+        void *swork = fw_ctx_scratch(c, FW_STAGE_SMOOTH, FW_CTX_SOLVER, sbytes);
         rc = swork == NULL ? -12 : pde_lid_smooth_bed(&ls, &lm, o.smooth_steps, swork, sbytes);
+        fw_ctx_end(c, FW_STAGE_SMOOTH);
         if (rc) {
             snprintf(err, errlen, "the bed could not be smoothed: %s", pde_strerror(rc));
         }
@@ -398,13 +385,13 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     memset(&li, 0, sizeof li);
     if (rc == 0) {
         size_t lbytes = pde_lid_workspace_size(&lm, &lp);
-        void *lwork = fw_ctx_buf(c, FW_CTX_SOLVER, lbytes);
+        void *lwork = fw_ctx_scratch(c, FW_STAGE_LID, FW_CTX_SOLVER, lbytes);
         rc = lwork == NULL ? -12
                            : pde_lid_build(&ls, raw, &lm, &lp, m->lid_X, m->lid_Y, m->lid_Z, &li,
                                            lwork, lbytes);
+        fw_ctx_end(c, FW_STAGE_LID);
         if (rc == PDE_EEMPTY) {
-            free(xy);
-            snprintf(err, errlen, "too little valid skin round the outline (%d of %d samples): scan again",
+                snprintf(err, errlen, "too little valid skin round the outline (%d of %d samples): scan again",
                      li.ring_valid, li.ring_total);
             return rc;
         }
@@ -415,7 +402,6 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     raw = NULL;
     m->t_lid = fw_now_ms() - t0;
     if (rc) {
-        free(xy);
         return rc;
     }
 
@@ -439,7 +425,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     in.max_depth_smooth_px = 4;
     size_t wbytes = 0;
     rc = pde_wound_workspace_size(&in, &wbytes);
-    void *work = rc == 0 ? fw_ctx_buf(c, FW_CTX_MODEL, wbytes) : NULL;
+    void *work = rc == 0 ? fw_ctx_scratch(c, FW_STAGE_METRICS, FW_CTX_MODEL, wbytes) : NULL;
     pde_wound_metrics wm;
     if (rc == 0 && work == NULL) {
         rc = -12;
@@ -447,9 +433,9 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (rc == 0) {
         rc = pde_wound_measure(&in, work, wbytes, &wm);
     }
+    fw_ctx_end(c, FW_STAGE_METRICS);
     m->t_metrics = fw_now_ms() - t0;
     if (rc) {
-        free(xy);
         if (rc == PDE_EEMPTY) {
             snprintf(err, errlen, "too few valid points inside or along the outline to measure: scan again");
         } else {
@@ -476,9 +462,11 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
 
     /* the PDE model: Bloor-Wilson bed and lid patches on the lifted margin */
     t0 = fw_now_ms();
-    pde_model *model = calloc(1, sizeof *model);
+    pde_model *model = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MODEL_OBJ, sizeof *model);
+    if (model != NULL) {
+        memset(model, 0, sizeof *model);
+    }
     rc = model == NULL ? -12 : ibox[2] < ibox[0] ? PDE_EEMPTY : fit_model(c, s, m, xy, &o, ibox, model);
-    free(xy);
     m->t_model = fw_now_ms() - t0;
     bool have_model = rc == 0;
     if (!have_model) {
@@ -494,11 +482,10 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     pde_real *coef = NULL;
     if (have_model) {
         int nc = PDE_MODEL_COEFS(model->N);
-        coef = malloc(2 * (size_t)nc * sizeof *coef);
+        coef = fw_ctx_scratch(c, FW_STAGE_RECORD, FW_CTX_COEF, 2 * (size_t)nc * sizeof *coef);
         const pde_bw_patch *pp[2] = {&model->bed, &model->lid};
         for (int k = 0; coef != NULL && k < 2; k++) {
             if (pde_model_patch_export(pp[k], coef + k * nc, nc) != 0) {
-                free(coef);
                 coef = NULL;
                 break;
             }
@@ -535,7 +522,6 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         r->mass.solid_mass_g = NAN;
     }
     rc = pde_record_encode(&rec, m->record, sizeof m->record, &m->record_bytes);
-    free(coef);
     if (rc == 0 && have_model) {
         r->model.record_rms_mm = record_rms(c, s, m, m->record, m->record_bytes, ibox);
         if (!(r->model.record_rms_mm <= 0.2)) {
@@ -548,7 +534,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     } else {
         r->model.record_rms_mm = NAN;
     }
-    free(model);
+    fw_ctx_end(c, FW_STAGE_RECORD);
     m->t_record = fw_now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "the record could not be encoded: %s", pde_strerror(rc));
@@ -569,6 +555,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     if (m->lid_Y != NULL) m->lid_Y = fw_ctx_take(&c, FW_CTX_LID_Y);
     if (m->lid_Z != NULL) m->lid_Z = fw_ctx_take(&c, FW_CTX_LID_Z);
     if (m->mask != NULL) m->mask = fw_ctx_take(&c, FW_CTX_MASK);
+    if (m->margin != NULL) m->margin = fw_ctx_take(&c, FW_CTX_MARGIN);
     m->borrowed = false;
     fw_ctx_release(&c);
     return rc;

@@ -125,14 +125,14 @@ static int scan_arrays_in(fw_ctx *c, fw_scan *s, int width, int height, bool kee
     s->width = width;
     s->height = height;
     s->borrowed = true;
-    s->X = fw_ctx_buf(c, FW_CTX_SCAN_X, n * sizeof *s->X);
-    s->Y = fw_ctx_buf(c, FW_CTX_SCAN_Y, n * sizeof *s->Y);
-    s->Z = fw_ctx_buf(c, FW_CTX_SCAN_Z, n * sizeof *s->Z);
-    s->sigma = fw_ctx_buf(c, FW_CTX_SCAN_SIGMA, n * sizeof *s->sigma);
-    s->x_q16 = fw_ctx_buf(c, FW_CTX_SCAN_XQ16, n * sizeof *s->x_q16);
-    s->modulation = fw_ctx_buf(c, FW_CTX_SCAN_MOD, n * sizeof *s->modulation);
-    s->status = fw_ctx_buf(c, FW_CTX_SCAN_STATUS, n);
-    s->white = keep_white ? fw_ctx_buf(c, FW_CTX_SCAN_WHITE, n * sizeof *s->white) : NULL;
+    s->X = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_X, n * sizeof *s->X);
+    s->Y = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_Y, n * sizeof *s->Y);
+    s->Z = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_Z, n * sizeof *s->Z);
+    s->sigma = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_SIGMA, n * sizeof *s->sigma);
+    s->x_q16 = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_XQ16, n * sizeof *s->x_q16);
+    s->modulation = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_MOD, n * sizeof *s->modulation);
+    s->status = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_STATUS, n);
+    s->white = keep_white ? fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_WHITE, n * sizeof *s->white) : NULL;
     if (!s->X || !s->Y || !s->Z || !s->sigma || !s->x_q16 || !s->modulation || !s->status ||
         (keep_white && !s->white)) {
         fw_scan_free(s);

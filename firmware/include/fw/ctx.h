@@ -34,19 +34,43 @@
 /* Buffer slots. A slot's content is not kept between the calls that use it (except
  * where the owner says so: the scan's arrays, the measurement's outputs). */
 enum fw_ctx_slot {
-    /* the scan (fw_scan_run_in) */
+    /* the scan (fw_scan_run_in): stage FW_STAGE_SCAN, until the next scan */
     FW_CTX_SCAN_X, FW_CTX_SCAN_Y, FW_CTX_SCAN_Z, FW_CTX_SCAN_SIGMA, FW_CTX_SCAN_XQ16,
     FW_CTX_SCAN_MOD, FW_CTX_SCAN_STATUS, FW_CTX_SCAN_WHITE, FW_CTX_DECODER,
-    /* the measurement's outputs (fw_measure_in) */
-    FW_CTX_LID_X, FW_CTX_LID_Y, FW_CTX_LID_Z, FW_CTX_MASK,
-    /* the measurement's scratch */
-    FW_CTX_RAW, FW_CTX_GAP, FW_CTX_LABEL, FW_CTX_FILL_LABEL, FW_CTX_FILL_QUEUE,
-    FW_CTX_SOLVER, FW_CTX_SOLVER2, FW_CTX_WINDOW, FW_CTX_WINDOW2, FW_CTX_MODEL,
+    /* the measurement's outputs and what its stages hand on (fw_measure_in): stage
+     * FW_STAGE_MEASURE, until the next measurement */
+    FW_CTX_LID_X, FW_CTX_LID_Y, FW_CTX_LID_Z, FW_CTX_MASK, FW_CTX_GAP, FW_CTX_RAW,
+    FW_CTX_MARGIN, FW_CTX_MARGIN_XY,
+    /* the stages' scratch: each stage's own while it runs */
+    FW_CTX_SOLVER, FW_CTX_SOLVER2, FW_CTX_WINDOW, FW_CTX_MODEL, FW_CTX_MODEL_OBJ,
+    FW_CTX_LIFT, FW_CTX_COEF,
     FW_CTX_NSLOTS
+};
+
+/* The stages that hold slots. A slot belongs to one live stage at a time: a stage takes
+ * it with fw_ctx_scratch and gives it back with fw_ctx_end; another stage asking for it
+ * meanwhile is refused (and the clash recorded), so that no stage reads scratch that a
+ * stage still running relies on. */
+enum fw_stage {
+    FW_STAGE_NONE = 0,
+    FW_STAGE_SCAN,      /* the scan's arrays and the decoder */
+    FW_STAGE_MEASURE,   /* the measurement's outputs and hand-overs */
+    FW_STAGE_FILL,      /* hole filling */
+    FW_STAGE_MARGIN,    /* the automatic margin */
+    FW_STAGE_MASKS,     /* the margin's masks */
+    FW_STAGE_SMOOTH,    /* the bed's smoothing */
+    FW_STAGE_LID,       /* the lid */
+    FW_STAGE_METRICS,   /* pde_wound_measure */
+    FW_STAGE_MODEL,     /* the PDE model */
+    FW_STAGE_RECORD,    /* the record and its check */
+    FW_STAGE_COUNT
 };
 
 typedef struct fw_ctx {
     struct { void *p; size_t bytes; } buf[FW_CTX_NSLOTS];
+    int owner[FW_CTX_NSLOTS];   /* enum fw_stage holding each slot (FW_STAGE_NONE: free) */
+    /* refused requests (fw_ctx_scratch), and the last one's slot, stage and owner */
+    int clashes, clash_slot, clash_stage, clash_owner;
     /* the triangulator of tri_rig, valid when tri_ready (its workspace is tri_work) */
     pde_tri tri;
     pde_rig tri_rig;
@@ -76,6 +100,21 @@ void *fw_ctx_buf(fw_ctx *c, int slot, size_t bytes);
 
 /* fw_ctx_buf, and *fresh: whether the buffer was (re)allocated by this call. */
 void *fw_ctx_buf_fresh(fw_ctx *c, int slot, size_t bytes, bool *fresh);
+
+/* Stage scratch: slot `slot` for stage `stage` (fw_ctx_buf's buffer), which holds it
+ * until fw_ctx_end(c, stage). NULL when another live stage holds it (c->clashes counts
+ * that, c->clash_* say who) or when out of memory. */
+void *fw_ctx_scratch(fw_ctx *c, int stage, int slot, size_t bytes);
+
+/* The same, and *fresh as fw_ctx_buf_fresh. */
+void *fw_ctx_scratch_fresh(fw_ctx *c, int stage, int slot, size_t bytes, bool *fresh);
+
+/* Stage `stage` has ended: the slots it held are free for other stages (their content
+ * is kept). */
+void fw_ctx_end(fw_ctx *c, int stage);
+
+/* The bytes slot `slot` holds now (0: nothing). */
+size_t fw_ctx_bytes(const fw_ctx *c, int slot);
 
 /* Hands slot `slot`'s buffer over to the caller (to free()) and forgets it. */
 void *fw_ctx_take(fw_ctx *c, int slot);

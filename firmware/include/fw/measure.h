@@ -70,7 +70,7 @@ typedef struct fw_measurement {
     size_t record_bytes;
     /* in-process stage times, ms */
     double t_fill, t_margin, t_lid, t_metrics, t_model, t_record;
-    bool borrowed;                     /* lid_* and mask belong to a context (fw_measure_in) */
+    bool borrowed;                     /* lid_*, mask and margin belong to a context (fw_measure_in) */
 } fw_measurement;
 
 fw_measure_opts fw_measure_defaults(void);
@@ -83,7 +83,7 @@ int fw_measure(fw_scan *scan, const hal_capture *meta, const fw_measure_opts *op
 
 /* fw_measure in a persistent context (fw/ctx.h): every full-image array and solver
  * workspace is c's and is reused; out's lid_* and mask stay valid until c's next
- * measurement (fw_measurement_free frees only the margin then). */
+ * measurement (fw_measurement_free frees nothing then). */
 int fw_measure_in(fw_ctx *c, fw_scan *scan, const hal_capture *meta, const fw_measure_opts *opts,
                   fw_measurement *out, char *err, size_t errlen);
 

@@ -148,6 +148,22 @@ int pde_record_peek(const uint8_t *buf, size_t avail, size_t *len);
 int pde_record_decode(const uint8_t *buf, size_t len, pde_record *rec, pde_real *coef,
                       size_t coef_cap, size_t *coef_needed);
 
+/* ---- the record's check -------------------------------------------------------------- */
+
+/* Workspace for pde_record_bed_rms on this record (the coefficients, the rebuilt bed
+ * patch and pde_model_rms's workspace); 0 when the record cannot be read. */
+size_t pde_record_bed_rms_workspace_size(const uint8_t *buf, size_t len);
+
+/* How closely the bed rebuilt from an encoded record (its patch 0) matches the measured
+ * bed: pde_model_rms of the rebuilt patch against cloud over at most max_points samples
+ * (pdecore/model.h), into *out. Returns 0, the decoder's codes, PDE_EEMPTY (no patch),
+ * PDE_ENOSPC, or pde_model_patch_import's and pde_model_rms's codes. */
+struct pde_model_cloud;
+struct pde_model_rms_info;
+int pde_record_bed_rms(const uint8_t *buf, size_t len, const struct pde_model_cloud *cloud,
+                       int max_points, void *work, size_t work_bytes,
+                       struct pde_model_rms_info *out);
+
 /* CRC-32 (IEEE 802.3 polynomial, reflected, initial and final xor 0xFFFFFFFF: zlib's
  * crc32), continued from crc (0 to start): pde_record_crc32(0, "123456789", 9) is
  * 0xCBF43926. */
