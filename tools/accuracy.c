@@ -565,7 +565,8 @@ typedef struct item_result {
     double scan_s, total_s;
 } item_result;
 
-static void errors_of(const hal_truth_metrics *t, const fw_metrics *m, double *e)
+/* the signed errors of a measurement's figures against the truth's (both pde_metrics) */
+static void errors_of(const pde_metrics *t, const pde_metrics *m, double *e)
 {
     e[M_AREA] = 100.0 * (m->area_mm2 - t->area_mm2) / t->area_mm2;
     bool shallow = t->max_depth_mm < 1.0;
@@ -1044,11 +1045,12 @@ static void ruler_table(const item_result *irs, int n, FILE *md)
         if (!ir->has_wound || ir->it.noise != 2 || m == 64) {
             continue;
         }
-        const hal_truth_metrics *tr = &ir->truth;
-        double LW = tr->length_mm * tr->width_mm;
-        lxw[m] = 100.0 * (LW - tr->area_mm2) / tr->area_mm2;
-        ell[m] = 100.0 * (M_PI / 4 * LW - tr->area_mm2) / tr->area_mm2;
-        kun[m] = 100.0 * (0.327 * LW * tr->max_depth_mm - tr->volume_mm3) / tr->volume_mm3;
+        const pde_metrics *tr = &ir->truth;
+        pde_real ruler[3]; /* from the true length, width and depth: a perfect ruler */
+        pde_wound_ruler(tr->length_mm, tr->width_mm, tr->max_depth_mm, ruler);
+        lxw[m] = 100.0 * (ruler[0] - tr->area_mm2) / tr->area_mm2;
+        ell[m] = 100.0 * (ruler[1] - tr->area_mm2) / tr->area_mm2;
+        kun[m] = 100.0 * (ruler[2] - tr->volume_mm3) / tr->volume_mm3;
         char(*row)[CELL] = tab_row(&t);
         cellf(row[0], "%s", ir->it.scene);
         cellf(row[1], "%s", pose_name(ir->it.pose));

@@ -198,17 +198,11 @@ int sim_export_describe(const sim_scene *sc, const sim_export_opts *x, const sim
     }
     if (truth != NULL) {
         cap->has_truth_metrics = true;
-        const sim_metrics *m = &truth->m;
-        cap->truth.area_mm2 = m->area_mm2;
-        cap->truth.projected_area_mm2 = m->projected_area_mm2;
-        cap->truth.bed_area_mm2 = m->bed_area_mm2;
-        cap->truth.volume_mm3 = m->volume_mm3;
-        cap->truth.raised_volume_mm3 = m->raised_volume_mm3;
-        cap->truth.max_depth_mm = m->max_depth_mm;
-        cap->truth.mean_depth_mm = m->mean_depth_mm;
-        cap->truth.perimeter_mm = m->perimeter_mm;
-        cap->truth.length_mm = m->length_mm;
-        cap->truth.width_mm = m->width_mm;
+        /* the same struct (pde_metrics): the figures a surface defines; no ruler ones */
+        pde_metrics_clear(&cap->truth);
+        for (int i = 0; i < SIM_NMETRICS; i++) {
+            *pde_metric_at(&cap->truth, i) = sim_metric_get(&truth->m, i);
+        }
     }
     return 0;
 }

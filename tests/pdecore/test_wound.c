@@ -827,6 +827,83 @@ static void test_volume_sd_matches_the_scatter_of_noisy_beds(void **state)
     release(&g);
 }
 
+/* The averaged max depth (max_depth_smooth_px): on a clean bed it is the depth, lowered
+ * by well under 0.05 mm on a rounded bottom; on noisy beds the single deepest pixel is
+ * biased up by the largest noise sample while the average is not, and the averaged
+ * depth's sd is that of the average (much smaller), which its scatter follows. */
+static void test_averaged_max_depth_is_robust_and_its_sd_is_the_averages(void **state)
+{
+    (void)state;
+    scene s = plane_scene();
+    grids g;
+    const double sigma = 0.1;
+    build(&s, &g, sigma);
+    enum { N = 240 };
+    pde_real poly[2 * N];
+    plane_margin(&s, N, poly, NULL, 0);
+    size_t npx = (size_t)g.w * (size_t)g.h;
+    pde_real *clean = malloc(3 * npx * sizeof(pde_real));
+    memcpy(clean, g.bed, 3 * npx * sizeof(pde_real));
+    pde_wound_input in = input_of(&g, poly, N);
+    pde_wound_metrics one, avg;
+    assert_ok(measure(&in, &one));
+    in.max_depth_smooth_px = 4;
+    assert_ok(measure(&in, &avg));
+    assert_near(one.value.max_depth_mm, s.C, 0.02);
+    assert_true(avg.value.max_depth_mm <= one.value.max_depth_mm + 1e-9);
+    /* the average lowers a rounded bottom by about the window's variance (2 x 80/12 px^2
+     * each way) times the curvatures (C / A^2, C / B^2) / 2: 0.01 mm at the device's
+     * 0.107 mm a pixel, 0.09 mm at 0.29 */
+    double mmpx = s.z0 / s.f, kv = 2 * 80.0 / 12.0 * mmpx * mmpx;
+    double lower = 0.5 * kv * (s.C / (s.A * s.A) + s.C / (s.B * s.B));
+    assert_near(avg.value.max_depth_mm, s.C - lower, 0.3 * lower + 0.005);
+    /* the ruler's Kundin volume follows the max depth the measurement reports */
+    assert_rel(avg.value.kundin_volume_mm3, 0.327 * (double)avg.value.length_mm *
+               (double)avg.value.width_mm * (double)avg.value.max_depth_mm, 1e-6, 1.0);
+    /* the noise term: sigma times the root of the window's squared weights (two
+     * triangles of 17 taps: 0.0745 each way), against sigma for a single pixel */
+    assert_rel(avg.sd.max_depth_mm, sigma * 0.0745, 0.1, 1e-9);
+    assert_true(one.sd.max_depth_mm > 0.9 * sigma);
+    in.max_depth_smooth_px = 17;
+    pde_wound_metrics bad;
+    assert_int_equal(measure(&in, &bad), PDE_EINVAL);
+    uint64_t seed = 11;
+#ifdef TESTKIT_MINI
+    enum { TRIALS = 6 };
+#else
+    enum { TRIALS = 30 };
+#endif
+    double s1 = 0, sa = 0, sa2 = 0;
+    for (int t = 0; t < TRIALS; t++) {
+        for (size_t o = 0; o < npx; o++) {
+            double z = (double)clean[3 * o + 2];
+            double k = (z + sigma * gauss(&seed)) / z;
+            for (int c = 0; c < 3; c++) {
+                g.bed[3 * o + c] = (pde_real)((double)clean[3 * o + c] * k);
+            }
+        }
+        pde_wound_metrics m;
+        in.max_depth_smooth_px = 0;
+        assert_ok(measure(&in, &m));
+        s1 += (double)m.value.max_depth_mm;
+        in.max_depth_smooth_px = 4;
+        assert_ok(measure(&in, &m));
+        sa += (double)m.value.max_depth_mm;
+        sa2 += (double)m.value.max_depth_mm * (double)m.value.max_depth_mm;
+    }
+    double b1 = s1 / TRIALS - s.C, ma = sa / TRIALS;
+    double sda = sqrt(fmax(sa2 / TRIALS - ma * ma, 0) * TRIALS / (TRIALS - 1));
+    print_message("  max depth over %d noisy beds (%s): single pixel %+.3f mm off, averaged %+.3f mm "
+                  "off (%.3f expected of the average), its scatter %.4f mm against a reported sd of "
+                  "%.4f\n", TRIALS, TEST_REAL_NAME, b1, ma - s.C, -lower, sda,
+                  (double)avg.sd.max_depth_mm);
+    assert_true(b1 > 0.2);                       /* the largest noise sample */
+    assert_near(ma, s.C - lower, 0.3 * lower + 0.01); /* the average is not fooled */
+    assert_true(sda < 3.0 * (double)avg.sd.max_depth_mm && sda > 0.2 * (double)avg.sd.max_depth_mm);
+    free(clean);
+    release(&g);
+}
+
 static void test_measure_refuses_inputs_it_cannot_measure(void **state)
 {
     scene s = plane_scene();
@@ -1097,6 +1174,7 @@ int main(void)
         cmocka_unit_test(test_cylinder_cavity_volume_is_exact_where_depth_times_area_overstates),
         cmocka_unit_test(test_raised_volume_is_reported_separately_from_the_cavity),
         cmocka_unit_test(test_volume_sd_matches_the_scatter_of_noisy_beds),
+        cmocka_unit_test(test_averaged_max_depth_is_robust_and_its_sd_is_the_averages),
         cmocka_unit_test(test_measure_refuses_inputs_it_cannot_measure),
         cmocka_unit_test(test_auto_margin_finds_a_cavity_below_the_skin),
         cmocka_unit_test(test_auto_margin_finds_a_shallow_wound_by_its_reflectance),
