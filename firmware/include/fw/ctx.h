@@ -18,7 +18,15 @@
  *         fw_measurement_free(&m); fw_scan_free(&s);    free only what is theirs
  *     fw_ctx_delete(c);
  * A scan's and a measurement's arrays stay valid until the next fw_scan_run_in or
- * fw_measure_in with the same context, or fw_ctx_delete. The one-shot calls
+ * fw_measure_in with the same context, or fw_ctx_delete.
+ *
+ * The contract: once a context has served one measurement of a device's captures, a
+ * scan and a measurement in it call no allocator, from the frames the device lends to
+ * the finished report struct (file I/O and text output aside; tests/firmware/
+ * test_memory.c counts malloc & co. over a second and a third measurement). The stages
+ * take their scratch with fw_ctx_scratch under their own enum fw_stage and give it back
+ * with fw_ctx_end; a slot a live stage holds is refused to any other (c->clashes), so
+ * no stage can read scratch another still relies on. The one-shot calls
  * (fw_scan_run, fw_measure) use a private context and hand its arrays over to the
  * result, which then owns them. A context serves one thread at a time.
  */

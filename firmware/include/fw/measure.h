@@ -5,19 +5,28 @@
  * (pdecore/wound), fit the PDE model (pdecore/model) and encode the record
  * (pdecore/record). The result fills a fw_report (fw/report.h).
  *
- * The lid: one robust surface (a quartic in the pixel coordinates, Tukey-weighted) is
- * fitted to the decoded skin of an annulus skin_px wide beyond a gap of gap_px round
- * the margin; its values clamp the biharmonic on the ring_px ring, so undecoded ring
- * pixels and the stripe-periodic decoding error of a moving hand do not tilt the lid.
- * When a sector of the annulus is under a quarter decoded, each ring sample comes from
- * a local plane through the skin round it instead. The biharmonic is solved on every
- * lid_step-th pixel of the wound's window and interpolated back.
+ * Every computation is pdecore's (docs/pdecore-lid.md gives the sequence as pdecore
+ * calls): pde_lid_fill_holes, the margin, pde_lid_masks_make, pde_lid_coverage, the fill
+ * within the margin, pde_lid_smooth_bed, pde_lid_build, pde_wound_measure, pde_model_fit,
+ * pde_record_encode and pde_record_bed_rms. This file sequences them, takes each stage's
+ * workspace from the context (fw/ctx.h: no allocation in a steady state) and words their
+ * refusals.
+ *
+ * The lid (pdecore/lid.h): one robust surface (pdecore/fit: a quartic in the pixel
+ * coordinates, Tukey-weighted) is fitted to the decoded skin of an annulus skin_px wide
+ * beyond a gap of gap_px round the margin; its values clamp the biharmonic on the
+ * ring_px ring, so undecoded ring pixels and the stripe-periodic decoding error of a
+ * moving hand do not tilt the lid. When a sector of the annulus is under a quarter
+ * decoded, each ring sample comes from a local plane through the skin round it instead.
+ * The biharmonic is solved on every lid_step-th pixel of the wound's window and
+ * interpolated back.
  *
  * Max depth: the depth along the lid's normal, averaged over about 0.4 mm (two 9-px
- * running means in rows and columns over the valid inside pixels), at its largest.
- * The deepest single noisy pixel is the largest noise sample near the bottom as much as
- * the bottom (+21% on a 2.2 mm wound at level 3); on a rounded bottom the average
- * lowers the maximum by well under 0.05 mm.
+ * running means in rows and columns over the valid inside pixels), at its largest:
+ * pde_wound_input.max_depth_smooth_px = 4, whose sd is the average's. The deepest single
+ * noisy pixel is the largest noise sample near the bottom as much as the bottom (+21% on
+ * a 2.2 mm wound at level 3); on a rounded bottom the average lowers the maximum by well
+ * under 0.05 mm.
  *
  * Refusals (the caller prints err and exits 1): under half the lit image, of the inside
  * or of the skin ring round it decoded, or under a quarter along the outline ("scan
