@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "pdecore/camera.h"
+#include "pdecore/linalg.h"
 
 double *sim_metric_ptr(sim_metrics *m, int i)
 {
@@ -212,52 +213,6 @@ static void gauss_legendre(int n, double *x, double *w)
         x[i] = 0.5 * (1.0 - z);
         w[i] = 1.0 / ((1.0 - z * z) * dp * dp);
     }
-}
-
-/* symmetric 3x3 eigen-decomposition (Jacobi); eigenvectors in the columns of V */
-static void eig3(const double Ain[9], double ev[3], double V[9])
-{
-    double A[9];
-    memcpy(A, Ain, sizeof A);
-    for (int i = 0; i < 9; i++) {
-        V[i] = (i % 4 == 0) ? 1.0 : 0.0;
-    }
-    for (int sweep = 0; sweep < 50; sweep++) {
-        double off = A[1] * A[1] + A[2] * A[2] + A[5] * A[5];
-        if (off < 1e-30 * (A[0] * A[0] + A[4] * A[4] + A[8] * A[8]) + 1e-300) {
-            break;
-        }
-        for (int p = 0; p < 2; p++) {
-            for (int q = p + 1; q < 3; q++) {
-                double apq = A[3 * p + q];
-                if (fabs(apq) < 1e-300) {
-                    continue;
-                }
-                double app = A[3 * p + p], aqq = A[3 * q + q];
-                double theta = (aqq - app) / (2.0 * apq);
-                double t = (theta >= 0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
-                double c = 1.0 / sqrt(t * t + 1.0), s = t * c;
-                for (int k = 0; k < 3; k++) {
-                    double akp = A[3 * k + p], akq = A[3 * k + q];
-                    A[3 * k + p] = c * akp - s * akq;
-                    A[3 * k + q] = s * akp + c * akq;
-                }
-                for (int k = 0; k < 3; k++) {
-                    double apk = A[3 * p + k], aqk = A[3 * q + k];
-                    A[3 * p + k] = c * apk - s * aqk;
-                    A[3 * q + k] = s * apk + c * aqk;
-                }
-                for (int k = 0; k < 3; k++) {
-                    double vkp = V[3 * k + p], vkq = V[3 * k + q];
-                    V[3 * k + p] = c * vkp - s * vkq;
-                    V[3 * k + q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    ev[0] = A[0];
-    ev[1] = A[4];
-    ev[2] = A[8];
 }
 
 /* golden-section maximisation of f on [a, b] */
@@ -492,7 +447,7 @@ int sim_truth_compute(const sim_scene *sc, int res, unsigned flags, sim_truth *o
         }
     }
     double ev[3], V[9];
-    eig3(cov, ev, V);
+    pde_linalg_sym3_eig(cov, ev, V); /* pdecore/linalg: eigenvectors in the columns */
     int imin = 0;
     for (int i = 1; i < 3; i++) {
         if (ev[i] < ev[imin]) {

@@ -180,7 +180,7 @@ static int fit_skin(skin *k, const int *idx, int ns, aspace *w)
         }
     }
     pde_real ev[3], V[9];
-    pde_wound__sym3_eig(cov, ev, V);
+    pde_linalg_sym3_eig(cov, ev, V);
     for (int c = 0; c < 3; c++) {
         k->c[c] = ref[c] + mean[c];
         k->n[c] = V[3 * c];

@@ -7,6 +7,7 @@
 #define PDECORE_WOUND_INTERNAL_H
 
 #include "pdecore/wound.h"
+#include "pdecore/linalg.h"
 #include "pdecore/pdmath.h"
 
 /* ---- surface access ------------------------------------------------------------------ */
@@ -84,9 +85,7 @@ static inline pde_real pde_wound__norm3(const pde_real a[3])
     return pde_sqrt(pde_wound__dot3(a, a));
 }
 
-/* Eigen-decomposition of a symmetric 3x3 matrix (row-major a[9]) by cyclic Jacobi:
- * eigenvalues ascending in w[3], unit eigenvectors in the columns of v[9]. */
-void pde_wound__sym3_eig(const pde_real a[9], pde_real w[3], pde_real v[9]);
+/* The 3x3 symmetric eigensolver is pdecore/linalg's (pde_linalg_sym3_eig). */
 
 /* Workspace carving: takes `bytes` from *p (aligned to PDE_ALIGN), NULL when exhausted.
  * With base NULL only counts (the size query). */

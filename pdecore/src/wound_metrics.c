@@ -654,7 +654,7 @@ static int margin_figures(const pde_real *pts, const pde_real *gap, int np, pde_
             cov[3 * r + c] = s2[3 * r + c] / sw - cen[r] * cen[c];
         }
     }
-    pde_wound__sym3_eig(cov, w, v);
+    pde_linalg_sym3_eig(cov, w, v);
     pde_real nrm[3] = {v[0], v[3], v[6]};
     pde_real cw[3];
     for (int r = 0; r < 3; r++) {

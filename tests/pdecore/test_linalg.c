@@ -209,6 +209,56 @@ static void test_lstsq_recovers_polynomial_and_residual_is_orthogonal(void **sta
                      PDE_EDOM);
 }
 
+static void test_sym3_eig_diagonalises_a_rotated_diagonal(void **state)
+{
+    (void)state;
+    /* A = R diag(1, 4, 9) R^T for a rotation R about (1, 2, 2) / 3 by 0.7 rad */
+    double ax[3] = {1.0 / 3, 2.0 / 3, 2.0 / 3}, c = cos(0.7), s = sin(0.7), R[9], A[9];
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) {
+            double e = i == j ? 1.0 : 0.0;
+            R[3 * i + j] = c * e + (1 - c) * ax[i] * ax[j];
+        }
+    }
+    R[1] -= s * ax[2];
+    R[2] += s * ax[1];
+    R[3] += s * ax[2];
+    R[5] -= s * ax[0];
+    R[6] -= s * ax[1];
+    R[7] += s * ax[0];
+    const double d[3] = {9.0, 1.0, 4.0};
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) {
+            double t = 0;
+            for (int k = 0; k < 3; k++) {
+                t += R[3 * i + k] * d[k] * R[3 * j + k];
+            }
+            A[3 * i + j] = t;
+        }
+    }
+    pde_real a[9], w[3], v[9];
+    for (int i = 0; i < 9; i++) {
+        a[i] = (pde_real)A[i];
+    }
+    pde_linalg_sym3_eig(a, w, v);
+    assert_near(w[0], 1.0, 64 * EPS * 9);
+    assert_near(w[1], 4.0, 64 * EPS * 9);
+    assert_near(w[2], 9.0, 64 * EPS * 9);
+    /* A v_c = w_c v_c, unit columns */
+    for (int col = 0; col < 3; col++) {
+        double nn = 0;
+        for (int i = 0; i < 3; i++) {
+            double av = 0;
+            for (int k = 0; k < 3; k++) {
+                av += A[3 * i + k] * (double)v[3 * k + col];
+            }
+            assert_near(av, (double)w[col] * (double)v[3 * i + col], 256 * EPS * 9);
+            nn += (double)v[3 * i + col] * (double)v[3 * i + col];
+        }
+        assert_near(nn, 1.0, 64 * EPS);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -218,6 +268,7 @@ int main(void)
         cmocka_unit_test(test_cond1_of_scaled_permutation_is_ratio_of_scales),
         cmocka_unit_test(test_gauss_legendre_integrates_degree_2n_minus_1_exactly),
         cmocka_unit_test(test_lstsq_recovers_polynomial_and_residual_is_orthogonal),
+        cmocka_unit_test(test_sym3_eig_diagonalises_a_rotated_diagonal),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

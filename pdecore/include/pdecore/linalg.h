@@ -79,6 +79,11 @@ int pde_linalg_lstsq(int m, int n, const pde_real *a, int lda, const pde_real *b
                      int nrhs, int ldb, pde_real *x, int ldx, pde_real *rnorm,
                      void *work, size_t work_bytes);
 
+/* Eigen-decomposition of a symmetric 3x3 matrix (row-major a[9]) by cyclic Jacobi
+ * rotations: eigenvalues ascending in w[3], unit eigenvectors in the columns of v[9]
+ * (v[3 r + c] is row r of eigenvector c). For the planes of point sets (covariances). */
+void pde_linalg_sym3_eig(const pde_real a[9], pde_real w[3], pde_real v[9]);
+
 #ifdef __cplusplus
 }
 #endif
