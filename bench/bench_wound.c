@@ -83,8 +83,8 @@ int main(void)
     in.margin_xy = poly;
     in.margin_n = N;
     in.margin_sd_mm = (pde_real)0.2;
-    size_t sz = 0;
-    if (pde_wound_workspace_size(&in, &sz) != 0) {
+    size_t sz = pde_wound_workspace_size(&in);
+    if (sz == 0) {
         fprintf(stderr, "bench_wound: bad input\n");
         return 1;
     }
@@ -118,8 +118,7 @@ int main(void)
     ap.aim_x = (pde_real)CX;
     ap.aim_y = (pde_real)CY;
     ap.window_half_px = 200;
-    size_t asz = 0;
-    (void)pde_wound_auto_workspace_size(&ap, &asz);
+    size_t asz = pde_wound_auto_workspace_size(&ap);
     void *awork = malloc(asz);
     static pde_real axy[2 * 8192];
     int an = 0;

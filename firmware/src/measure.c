@@ -96,11 +96,11 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
         /* the 720 px window spans a strongly curved limb or heel: a quadric skin leaves the
          * dome's flanks "below the skin" and the region leaks (heel-ulcer: +97% area) */
         p.skin_degree = 4;
-        size_t bytes = 0;
-        int rc = pde_wound_auto_workspace_size(&p, &bytes);
-        if (rc) {
-            snprintf(err, errlen, "automatic margin: %s", pde_strerror(rc));
-            return rc;
+        size_t bytes = pde_wound_auto_workspace_size(&p);
+        int rc = 0;
+        if (bytes == 0) {
+            snprintf(err, errlen, "automatic margin: %s", pde_strerror(PDE_EINVAL));
+            return PDE_EINVAL;
         }
         void *ws = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_SOLVER, bytes);
         pde_real *white = NULL;
@@ -423,9 +423,8 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     in.noise_corr_px = 1;
     /* the max depth averaged over about 0.4 mm (fw/measure.h) */
     in.max_depth_smooth_px = 4;
-    size_t wbytes = 0;
-    rc = pde_wound_workspace_size(&in, &wbytes);
-    void *work = rc == 0 ? fw_ctx_scratch(c, FW_STAGE_METRICS, FW_CTX_MODEL, wbytes) : NULL;
+    size_t wbytes = pde_wound_workspace_size(&in); /* 0: refused, as the measurement says */
+    void *work = fw_ctx_scratch(c, FW_STAGE_METRICS, FW_CTX_MODEL, wbytes);
     pde_wound_metrics wm;
     if (rc == 0 && work == NULL) {
         rc = -12;

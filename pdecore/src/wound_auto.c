@@ -71,19 +71,19 @@ static void carve(pde_wound__arena *a, int nw, int ww, aspace *s)
     s->wind = pde_wound__take(a, sizeof(int) * (size_t)(ww + 1));
 }
 
-int pde_wound_auto_workspace_size(const pde_wound_auto_params *p, size_t *size)
+size_t pde_wound_auto_workspace_size(const pde_wound_auto_params *p)
 {
     aparams a;
-    int err = params_of(p, &a);
-    if (err || size == NULL) {
-        return err ? err : PDE_EINVAL;
+    pde_wound_auto_params zero;
+    pde_memset(&zero, 0, sizeof(zero));
+    if (params_of(p != NULL ? p : &zero, &a) != 0) {
+        return 0;
     }
     int side = 2 * a.h + 1;
     pde_wound__arena ar = {NULL, 0, 0};
     aspace s;
     carve(&ar, side * side, side, &s);
-    *size = ar.used;
-    return 0;
+    return ar.used;
 }
 
 /* ---- robust statistics --------------------------------------------------------------- */
@@ -523,7 +523,7 @@ static int code_of(int reason)
 
 int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
                           const pde_wound_auto_params *p, pde_real *xy, int cap, int *n_out,
-                          pde_wound_auto_info *info, void *work, size_t work_size)
+                          pde_wound_auto_info *info, void *work, size_t work_bytes)
 {
     aparams A;
     int err = params_of(p, &A);
@@ -534,9 +534,8 @@ int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
         (white->width != surf->width || white->height != surf->height || white->stride < white->width)) {
         return PDE_EINVAL;
     }
-    size_t need = 0;
-    (void)pde_wound_auto_workspace_size(p, &need);
-    if (work == NULL || work_size < need) {
+    size_t need = pde_wound_auto_workspace_size(p);
+    if (work == NULL || work_bytes < need) {
         return PDE_ENOSPC;
     }
     if (info != NULL) {
@@ -562,7 +561,7 @@ int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
     if (k.fw < 8 || k.fh < 8) {
         return give(info, PDE_WOUND_AUTO_OUTSIDE, PDE_ERANGE);
     }
-    pde_wound__arena ar = {work, 0, work_size};
+    pde_wound__arena ar = {work, 0, work_bytes};
     aspace w;
     carve(&ar, k.fw * k.fh, k.fw, &w);
     if (white != NULL && white->data != NULL) {

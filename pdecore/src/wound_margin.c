@@ -563,7 +563,7 @@ size_t pde_wound_coverage_workspace_size(int window_width)
 }
 
 int pde_wound_coverage(const pde_real *xy, int n, int x0, int y0, pde_view *out,
-                       void *work, size_t work_size)
+                       void *work, size_t work_bytes)
 {
     if (xy == NULL || n < 3 || out == NULL || out->data == NULL || out->width < 1 ||
         out->height < 1 || out->stride < out->width) {
@@ -573,7 +573,7 @@ int pde_wound_coverage(const pde_real *xy, int n, int x0, int y0, pde_view *out,
     if (err) {
         return err;
     }
-    if (work == NULL || work_size < pde_wound_coverage_workspace_size(out->width)) {
+    if (work == NULL || work_bytes < pde_wound_coverage_workspace_size(out->width)) {
         return PDE_ENOSPC;
     }
     pde_real a = pde_wound__signed_area(xy, n);
@@ -600,7 +600,7 @@ size_t pde_wound_mask_workspace_size(int width)
 }
 
 int pde_wound_margin_mask(const pde_real *xy, int n, int ring, uint8_t *mask, int width,
-                          int height, int stride, void *work, size_t work_size)
+                          int height, int stride, void *work, size_t work_bytes)
 {
     if (xy == NULL || n < 3 || mask == NULL || width < 1 || height < 1 || stride < width ||
         ring < 0 || ring > 64) {
@@ -610,7 +610,7 @@ int pde_wound_margin_mask(const pde_real *xy, int n, int ring, uint8_t *mask, in
     if (err) {
         return err;
     }
-    if (work == NULL || work_size < pde_wound_mask_workspace_size(width)) {
+    if (work == NULL || work_bytes < pde_wound_mask_workspace_size(width)) {
         return PDE_ENOSPC;
     }
     int *wind = work;

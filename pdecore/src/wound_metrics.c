@@ -103,7 +103,9 @@ static void carve(pde_wound__arena *a, const wlayout *L, wspace *w)
     w->areaA = pde_wound__take(a, sizeof(pde_real) * nc);
     w->areaB = pde_wound__take(a, sizeof(pde_real) * nc);
     w->scr = pde_wound__take(a, sizeof(pde_real) * 2u * (nc + 1u));
-    w->wind = pde_wound__take(a, sizeof(int) * (nc + 1u));
+    /* the rows' inside flags; also the averaged max depth's window row (4 r + 1) */
+    size_t nwind = nc + 1u > (size_t)(4 * L->depth_r + 1) ? nc + 1u : (size_t)(4 * L->depth_r + 1);
+    w->wind = pde_wound__take(a, sizeof(int) * nwind);
     w->rows = pde_wound__take(a, sizeof(wnode) * 2u * (nc + 1u));
     w->pts = pde_wound__take(a, sizeof(pde_real) * 3u * np);
     w->gap = pde_wound__take(a, sizeof(pde_real) * np);
@@ -132,10 +134,11 @@ static int size_of(const pde_wound_input *in, wlayout *L, size_t *size)
     return 0;
 }
 
-int pde_wound_workspace_size(const pde_wound_input *in, size_t *size)
+size_t pde_wound_workspace_size(const pde_wound_input *in)
 {
     wlayout L;
-    return size == NULL ? PDE_EINVAL : size_of(in, &L, size);
+    size_t size = 0;
+    return size_of(in, &L, &size) == 0 ? size : 0;
 }
 
 /* ---- the figures and their keys ----------------------------------------------------------- */
@@ -884,7 +887,7 @@ static pde_real hyp(pde_real a, pde_real b, pde_real c, pde_real d)
     return pde_sqrt(a * a + b * b + c * c + d * d);
 }
 
-int pde_wound_measure(const pde_wound_input *in, void *work, size_t work_size,
+int pde_wound_measure(const pde_wound_input *in, void *work, size_t work_bytes,
                       pde_wound_metrics *out)
 {
     if (out == NULL) {
@@ -896,10 +899,10 @@ int pde_wound_measure(const pde_wound_input *in, void *work, size_t work_size,
     if (err) {
         return err;
     }
-    if (work == NULL || work_size < need) {
+    if (work == NULL || work_bytes < need) {
         return PDE_ENOSPC;
     }
-    pde_wound__arena a = {work, 0, work_size};
+    pde_wound__arena a = {work, 0, work_bytes};
     wspace w;
     carve(&a, &L, &w);
 

@@ -231,16 +231,12 @@ static pde_wound_input input_of(const grids *g, const pde_real *poly, int n)
 
 static int measure(const pde_wound_input *in, pde_wound_metrics *m)
 {
-    size_t sz = 0;
-    int err = pde_wound_workspace_size(in, &sz);
-    if (err) {
-        return err;
-    }
+    size_t sz = pde_wound_workspace_size(in); /* 0: refused, as the measurement says */
     void *work = malloc(sz + 16);
     assert_non_null(work);
     /* a guard past the end: the measurement must stay inside its workspace */
     memset((char *)work + sz, 0xA5, 16);
-    err = pde_wound_measure(in, work, sz, m);
+    int err = pde_wound_measure(in, work, sz, m);
     for (int k = 0; k < 16; k++) {
         if (((unsigned char *)work)[sz + k] != 0xA5) {
             fail_msg("pde_wound_measure wrote past its workspace (%zu bytes)", sz);
@@ -914,8 +910,8 @@ static void test_measure_refuses_inputs_it_cannot_measure(void **state)
     plane_margin(&s, N, poly, NULL, 0);
     pde_wound_input in = input_of(&g, poly, N);
     pde_wound_metrics m;
-    size_t sz = 0;
-    assert_ok(pde_wound_workspace_size(&in, &sz));
+    size_t sz = pde_wound_workspace_size(&in);
+    assert_true(sz > 0);
     void *work = malloc(sz);
     assert_int_equal(pde_wound_measure(&in, work, sz - 1, &m), PDE_ENOSPC);
     /* a self-intersecting outline */
@@ -1031,8 +1027,8 @@ static int auto_run(auto_scene *a, pde_real ax, pde_real ay, int half, pde_real 
     p.aim_x = ax;
     p.aim_y = ay;
     p.window_half_px = half;
-    size_t sz = 0;
-    assert_ok(pde_wound_auto_workspace_size(&p, &sz));
+    size_t sz = pde_wound_auto_workspace_size(&p);
+    assert_true(sz > 0);
     void *work = malloc(sz);
     pde_wound_surface surf = pde_wound_surface_xyz(a->g.bed, a->g.w, a->g.h);
     pde_cview white = {a->white, a->g.w, a->g.h, a->g.w};

@@ -110,7 +110,7 @@ int pde_wound_margin_lift(const pde_wound_surface *surf, const pde_real *xy, int
  * Returns 0, PDE_EINVAL (n < 3, bad view), PDE_EDOM, PDE_ENOSPC (work too small). */
 size_t pde_wound_coverage_workspace_size(int window_width);
 int pde_wound_coverage(const pde_real *xy, int n, int x0, int y0, pde_view *out,
-                       void *work, size_t work_size);
+                       void *work, size_t work_bytes);
 
 /* Pixel labels for the lid's interpolation (pdecore/grid): mask[j * stride + i] is
  *   PDE_WOUND_INSIDE (2) where pixel (i, j)'s centre is inside the margin,
@@ -122,7 +122,7 @@ int pde_wound_coverage(const pde_real *xy, int n, int x0, int y0, pde_view *out,
 enum { PDE_WOUND_OUTSIDE = 0, PDE_WOUND_RING = 1, PDE_WOUND_INSIDE = 2 };
 size_t pde_wound_mask_workspace_size(int width);
 int pde_wound_margin_mask(const pde_real *xy, int n, int ring, uint8_t *mask, int width,
-                          int height, int stride, void *work, size_t work_size);
+                          int height, int stride, void *work, size_t work_bytes);
 
 /* ---- measurement -------------------------------------------------------------------- */
 
@@ -250,22 +250,22 @@ typedef struct pde_wound_metrics {
     int margin_points;            /* points of the lifted margin */
 } pde_wound_metrics;
 
-/* The workspace pde_wound_measure needs for this input (it depends on the margin's
- * extent and its crossings). Returns 0 and *size, or the margin's error
- * (pde_wound_margin_check's codes), PDE_EINVAL for a missing surface or a size
- * mismatch between bed, lid and sigma. */
-int pde_wound_workspace_size(const pde_wound_input *in, size_t *size);
+/* The workspace bytes pde_wound_measure needs for this input (they depend on the
+ * margin's extent and its crossings, and on max_depth_smooth_px); 0 when the input is
+ * refused (pde_wound_measure then says why: the margin's codes, or PDE_EINVAL for a
+ * missing surface or a size mismatch between bed, lid and sigma). */
+size_t pde_wound_workspace_size(const pde_wound_input *in);
 
 /* Measures the wound. Returns 0 and fills *m, or
  *   the margin's codes (EINVAL, EDOM, ERANGE, EDEGEN) as pde_wound_margin_check;
  *   PDE_EEMPTY  the lid is invalid on a triangle the margin covers or crosses, or the
  *               bed is valid on less than min_valid_fraction of the inside;
- *   PDE_ENOSPC  work_size is below pde_wound_workspace_size;
+ *   PDE_ENOSPC  work_bytes is below pde_wound_workspace_size;
  *   PDE_EDEGEN  the lifted margin or the covered lid area is degenerate (zero).
  * Nothing is written to *m on failure.
  * Cost: O(n x rows of the margin) + O(pixels in the margin's bounding box) + O(P^2)
  * worst case for the length over P lifted points (pruned, near O(P log P) in practice). */
-int pde_wound_measure(const pde_wound_input *in, void *work, size_t work_size,
+int pde_wound_measure(const pde_wound_input *in, void *work, size_t work_bytes,
                       pde_wound_metrics *m);
 
 /* The ruler figures from length, width and max depth (what pde_wound_measure fills in,
@@ -327,9 +327,10 @@ typedef struct pde_wound_auto_info {
 /* A short English description of a reason ("aim point is not on skin"); never NULL. */
 const char *pde_wound_auto_reason_str(int reason);
 
-/* Workspace for pde_wound_auto_margin with these parameters (grows with the window,
- * about 5 reals per window pixel). Returns 0 and *size, or PDE_EINVAL. */
-int pde_wound_auto_workspace_size(const pde_wound_auto_params *p, size_t *size);
+/* Workspace bytes for pde_wound_auto_margin with these parameters (grows with the
+ * window, about 5 reals per window pixel; NULL: the defaults); 0 for parameters out of
+ * range. */
+size_t pde_wound_auto_workspace_size(const pde_wound_auto_params *p);
 
 /* Proposes a margin from the aim point: the connected region round it that lies below
  * a robust skin estimate or differs in reflectance, traced to sub-pixel accuracy.
@@ -352,7 +353,7 @@ int pde_wound_auto_workspace_size(const pde_wound_auto_params *p, size_t *size);
  * info may be NULL. */
 int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
                           const pde_wound_auto_params *p, pde_real *xy, int cap, int *n_out,
-                          pde_wound_auto_info *info, void *work, size_t work_size);
+                          pde_wound_auto_info *info, void *work, size_t work_bytes);
 
 #ifdef __cplusplus
 }
