@@ -7,11 +7,10 @@
 
 /* The layout: the coefficients, then the patch, then pde_model_rms's workspace for the
  * most modes the coefficients can hold (the header gives their count, not the modes). */
-static bool layout(const uint8_t *buf, size_t len, size_t *ncoef, size_t *bytes)
+static bool layout(const uint8_t *buf, size_t len, pde_record *rec, size_t *ncoef, size_t *bytes)
 {
-    pde_record rec;
     *ncoef = 0;
-    if (pde_record_decode(buf, len, &rec, NULL, 0, ncoef) != PDE_ENOSPC || *ncoef == 0) {
+    if (pde_record_decode(buf, len, rec, NULL, 0, ncoef) != PDE_ENOSPC || *ncoef == 0) {
         return false;
     }
     int N = 1;
@@ -28,8 +27,9 @@ static bool layout(const uint8_t *buf, size_t len, size_t *ncoef, size_t *bytes)
 
 size_t pde_record_bed_rms_workspace_size(const uint8_t *buf, size_t len)
 {
+    pde_record rec;
     size_t ncoef, bytes;
-    return buf != NULL && layout(buf, len, &ncoef, &bytes) ? bytes : 0;
+    return buf != NULL && layout(buf, len, &rec, &ncoef, &bytes) ? bytes : 0;
 }
 
 int pde_record_bed_rms(const uint8_t *buf, size_t len, const struct pde_model_cloud *cloud,
@@ -41,7 +41,7 @@ int pde_record_bed_rms(const uint8_t *buf, size_t len, const struct pde_model_cl
     if (buf == NULL || cloud == NULL || out == NULL) {
         return PDE_EINVAL;
     }
-    if (!layout(buf, len, &ncoef, &bytes)) {
+    if (!layout(buf, len, &rec, &ncoef, &bytes)) {
         size_t need = 0;
         int rc = pde_record_decode(buf, len, &rec, NULL, 0, &need);
         return rc != 0 && rc != PDE_ENOSPC ? rc : PDE_EEMPTY;

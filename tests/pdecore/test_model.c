@@ -5,6 +5,7 @@
  * the coefficients' round trip, the RMS check itself, and bad input. */
 #include "testkit.h"
 #include "pdecore/model.h"
+#include "pdecore/record.h"
 #include "woundgen.h"
 
 #include <stdlib.h>
@@ -418,6 +419,34 @@ static void test_bed_rebuilt_from_quantised_coefficients_is_within_0_2_mm(void *
     assert_true(ri.rms_mm < 0.2);
     assert_near(ri.rms_mm, g_model.rms_mm, 0.01);
     assert_true(ri.samples + ri.outside >= sc->inside * 99 / 100);
+    /* the same check from an encoded record (pde_record_bed_rms, in caller memory) */
+    {
+        pde_record rec;
+        memset(&rec, 0, sizeof rec);
+        rec.n_patches = 2;
+        const pde_real *co[2] = {cb, cl};
+        for (int k = 0; k < 2; k++) {
+            rec.patch[k].n_modes = N;
+            rec.patch[k].conditions = PDE_BW_POSITIONAL;
+            rec.patch[k].origin_mask = PDE_MODEL_ORIGIN_MASK;
+            rec.patch[k].a = g_model.a;
+            rec.patch[k].s = g_model.s;
+            rec.patch[k].t = g_model.t;
+            rec.patch[k].coef = co[k];
+        }
+        static uint8_t buf[2048];
+        size_t len = 0;
+        assert_ok(pde_record_encode(&rec, buf, sizeof buf, &len));
+        size_t need = pde_record_bed_rms_workspace_size(buf, len);
+        assert_true(need > 0 && need <= sizeof g_work);
+        pde_model_rms_info rr;
+        assert_int_equal(pde_record_bed_rms(buf, len, &cloud, 0, g_work, need - 1, &rr), PDE_ENOSPC);
+        assert_ok(pde_record_bed_rms(buf, len, &cloud, 0, g_work, need, &rr));
+        assert_near(rr.rms_mm, ri.rms_mm, 0.005);
+        buf[len / 2] ^= 0x10; /* a corrupt record */
+        assert_int_equal(pde_record_bed_rms_workspace_size(buf, len), 0);
+        assert_int_equal(pde_record_bed_rms(buf, len, &cloud, 0, g_work, need, &rr), PDE_ECORRUPT);
+    }
     /* area and volume of the rebuilt pair, its solid mass */
     pde_bw_props pr;
     const pde_bw_patch *set[2] = {&lid, &bed};
