@@ -37,6 +37,7 @@ static volatile int g_counting;
 static long g_calls;
 static struct { const char *what; size_t bytes; void *caller; } g_log[NLOG];
 
+#if COUNTING
 static void note(const char *what, size_t bytes, void *caller)
 {
     if (g_counting) {
@@ -49,7 +50,6 @@ static void note(const char *what, size_t bytes, void *caller)
     }
 }
 
-#if COUNTING
 extern void *__libc_malloc(size_t);
 extern void *__libc_calloc(size_t, size_t);
 extern void *__libc_realloc(void *, size_t);
