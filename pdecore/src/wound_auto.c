@@ -168,15 +168,21 @@ static int fit_skin(skin *k, const int *idx, int ns, aspace *w)
     (void)pde_wound__get(k->s, k->fx0 + idx[0] % k->fw, k->fy0 + idx[0] / k->fw, ref);
     for (int q = 0; q < ns; q++) {
         (void)pde_wound__get(k->s, k->fx0 + idx[q] % k->fw, k->fy0 + idx[q] / k->fw, p);
-        for (int c = 0; c < 3; c++) mean[c] += p[c] - ref[c];
+        for (int c = 0; c < 3; c++) {
+            mean[c] += p[c] - ref[c];
+        }
     }
-    for (int c = 0; c < 3; c++) mean[c] /= (pde_real)ns;
+    for (int c = 0; c < 3; c++) {
+        mean[c] /= (pde_real)ns;
+    }
     pde_real cov[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
     for (int q = 0; q < ns; q++) {
         (void)pde_wound__get(k->s, k->fx0 + idx[q] % k->fw, k->fy0 + idx[q] / k->fw, p);
         pde_real d[3] = {p[0] - ref[0] - mean[0], p[1] - ref[1] - mean[1], p[2] - ref[2] - mean[2]};
         for (int r = 0; r < 3; r++) {
-            for (int c = 0; c < 3; c++) cov[3 * r + c] += d[r] * d[c];
+            for (int c = 0; c < 3; c++) {
+                cov[3 * r + c] += d[r] * d[c];
+            }
         }
     }
     pde_real ev[3], V[9];
@@ -187,7 +193,9 @@ static int fit_skin(skin *k, const int *idx, int ns, aspace *w)
         k->e1[c] = V[3 * c + 2];
     }
     if (pde_wound__dot3(k->n, k->c) > PDE_R(0)) {
-        for (int c = 0; c < 3; c++) k->n[c] = -k->n[c];
+        for (int c = 0; c < 3; c++) {
+            k->n[c] = -k->n[c];
+        }
     }
     pde_wound__cross3(k->n, k->e1, k->e2);
     /* in-plane coordinates scaled to about [-1, 1] for the polynomial's conditioning */
@@ -277,7 +285,9 @@ static void indicate(const skin *k, const grid *g, pde_real ttrace, pde_real dma
             pde_real a = PDE_R(0), b = PDE_R(0);
             for (int t = -2; t <= 2; t++) {
                 int ii = i + t;
-                if (ii < 0 || ii >= g->w) continue;
+                if (ii < 0 || ii >= g->w) {
+                    continue;
+                }
                 int id = j * g->w + ii;
                 a += K[t + 2] * w->ind[id] * w->wgt[id];
                 b += K[t + 2] * w->wgt[id];
@@ -291,7 +301,9 @@ static void indicate(const skin *k, const grid *g, pde_real ttrace, pde_real dma
             pde_real a = PDE_R(0), b = PDE_R(0);
             for (int t = -2; t <= 2; t++) {
                 int jj = j + t;
-                if (jj < 0 || jj >= g->h) continue;
+                if (jj < 0 || jj >= g->h) {
+                    continue;
+                }
                 a += K[t + 2] * w->tmp1[jj * g->w + i];
                 b += K[t + 2] * w->tmp2[jj * g->w + i];
             }
@@ -394,7 +406,9 @@ static int trace(tracer *t, int ci, int cj, int e)
         for (int k = 0; k < 4; k++) {
             if (in[k] != in[(k + 1) % 4]) {
                 ncross++;
-                if (k != e) other = k;
+                if (k != e) {
+                    other = k;
+                }
             }
         }
         int ex;
@@ -482,10 +496,14 @@ static int region(const skin *k, const grid *g, aspace *w, tracer *t, int ai, in
     pde_real best = PDE_R(0);
     for (int j = 0; j < g->h; j++) {
         int y = g->y0 + g->st * j;
-        if (y < aj - 2 || y > aj + 2) continue;
+        if (y < aj - 2 || y > aj + 2) {
+            continue;
+        }
         for (int i = 0; i < g->w; i++) {
             int x = g->x0 + g->st * i;
-            if (x < ai - 2 || x > ai + 2) continue;
+            if (x < ai - 2 || x > ai + 2) {
+                continue;
+            }
             pde_real v = w->sm[j * g->w + i];
             if (v > best) {
                 best = v;

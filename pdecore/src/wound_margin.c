@@ -466,10 +466,18 @@ void pde_wound__cover_row(const pde_real *xy, int m, pde_real sgn, pde_real X0, 
         pde_real fl = pde_fmin(f0, f1), fh = pde_fmax(f0, f1);
         pde_real x1 = xa + fl * dx, x2 = xa + fh * dx;
         pde_real t1 = clamp01(ta + fl * dtt), t2 = clamp01(ta + fh * dtt);
-        if (fl == f0 && f0 > PDE_R(0)) t1 = PDE_R(0);
-        if (fl == f1 && f1 > PDE_R(0)) t1 = PDE_R(1);
-        if (fh == f0 && f0 < PDE_R(1)) t2 = PDE_R(0);
-        if (fh == f1 && f1 < PDE_R(1)) t2 = PDE_R(1);
+        if (fl == f0 && f0 > PDE_R(0)) {
+            t1 = PDE_R(0);
+        }
+        if (fl == f1 && f1 > PDE_R(0)) {
+            t1 = PDE_R(1);
+        }
+        if (fh == f0 && f0 < PDE_R(1)) {
+            t2 = PDE_R(0);
+        }
+        if (fh == f1 && f1 < PDE_R(1)) {
+            t2 = PDE_R(1);
+        }
         /* walk the piece through the columns: col -1 is everything left of the row
          * (cover for every cell), col ncells everything right of it (no effect) */
         pde_real ddx = x2 - x1, ddt = t2 - t1;
@@ -625,12 +633,16 @@ int pde_wound_margin_mask(const pde_real *xy, int n, int ring, uint8_t *mask, in
         int d = ring + 1;
         for (int i = 0; i < width; i++) {
             d = row[i] == PDE_WOUND_INSIDE ? 0 : d + 1;
-            if (d <= ring && row[i] != PDE_WOUND_INSIDE) row[i] = HSRC;
+            if (d <= ring && row[i] != PDE_WOUND_INSIDE) {
+                row[i] = HSRC;
+            }
         }
         d = ring + 1;
         for (int i = width - 1; i >= 0; i--) {
             d = row[i] == PDE_WOUND_INSIDE ? 0 : d + 1;
-            if (d <= ring && row[i] != PDE_WOUND_INSIDE) row[i] = HSRC;
+            if (d <= ring && row[i] != PDE_WOUND_INSIDE) {
+                row[i] = HSRC;
+            }
         }
     }
     /* vertical dilation of {inside, HSRC}; new ring pixels are not sources */
@@ -639,17 +651,23 @@ int pde_wound_margin_mask(const pde_real *xy, int n, int ring, uint8_t *mask, in
         for (int j = 0; j < height; j++) {
             uint8_t *v = mask + (size_t)j * (size_t)stride + i;
             d = (*v == PDE_WOUND_INSIDE || *v == HSRC) ? 0 : d + 1;
-            if (d <= ring && *v == PDE_WOUND_OUTSIDE) *v = PDE_WOUND_RING;
+            if (d <= ring && *v == PDE_WOUND_OUTSIDE) {
+                *v = PDE_WOUND_RING;
+            }
         }
         d = ring + 1;
         for (int j = height - 1; j >= 0; j--) {
             uint8_t *v = mask + (size_t)j * (size_t)stride + i;
             d = (*v == PDE_WOUND_INSIDE || *v == HSRC) ? 0 : d + 1;
-            if (d <= ring && *v == PDE_WOUND_OUTSIDE) *v = PDE_WOUND_RING;
+            if (d <= ring && *v == PDE_WOUND_OUTSIDE) {
+                *v = PDE_WOUND_RING;
+            }
         }
         for (int j = 0; j < height; j++) {
             uint8_t *v = mask + (size_t)j * (size_t)stride + i;
-            if (*v == HSRC) *v = PDE_WOUND_RING;
+            if (*v == HSRC) {
+                *v = PDE_WOUND_RING;
+            }
         }
     }
     return 0;
