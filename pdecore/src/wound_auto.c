@@ -7,9 +7,9 @@
  * margin traced at full resolution near it.
  */
 #include "wound_internal.h"
+#include "pdecore/fit.h"
 
 #define MAX_SAMPLES 4096
-#define MAX_TERMS 15
 
 const char *pde_wound_auto_reason_str(int reason)
 {
@@ -49,7 +49,8 @@ static int params_of(const pde_wound_auto_params *p, aparams *a)
 typedef struct aspace {
     pde_real *ind, *wgt, *sm, *tmp1, *tmp2, *lw;
     int *sidx;
-    pde_real *sres, *sabs, *sw, *sval, *sa, *sb;
+    pde_real *sval, *sa, *sb;
+    void *fitw; /* pde_fit_robust's workspace for MAX_SAMPLES */
     int *wind;
 } aspace;
 
@@ -63,143 +64,38 @@ static void carve(pde_wound__arena *a, int nw, int ww, aspace *s)
     s->tmp2 = pde_wound__take(a, sizeof(pde_real) * n);
     s->lw = pde_wound__take(a, sizeof(pde_real) * n);
     s->sidx = pde_wound__take(a, sizeof(int) * MAX_SAMPLES);
-    s->sres = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
-    s->sabs = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
-    s->sw = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
     s->sval = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
     s->sa = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
     s->sb = pde_wound__take(a, sizeof(pde_real) * MAX_SAMPLES);
+    s->fitw = pde_wound__take(a, pde_fit_workspace_size(MAX_SAMPLES));
     s->wind = pde_wound__take(a, sizeof(int) * (size_t)(ww + 1));
 }
 
-int pde_wound_auto_workspace_size(const pde_wound_auto_params *p, size_t *size)
+size_t pde_wound_auto_workspace_size(const pde_wound_auto_params *p)
 {
     aparams a;
-    int err = params_of(p, &a);
-    if (err || size == NULL) {
-        return err ? err : PDE_EINVAL;
+    pde_wound_auto_params zero;
+    pde_memset(&zero, 0, sizeof(zero));
+    if (params_of(p != NULL ? p : &zero, &a) != 0) {
+        return 0;
     }
     int side = 2 * a.h + 1;
     pde_wound__arena ar = {NULL, 0, 0};
     aspace s;
     carve(&ar, side * side, side, &s);
-    *size = ar.used;
-    return 0;
+    return ar.used;
 }
 
 /* ---- robust statistics --------------------------------------------------------------- */
 
-/* k-th smallest of v[0..n-1] (reorders v) */
-static pde_real select_kth(pde_real *v, int n, int k)
+/* The skin's robust fit of val ~ poly(sa, sb) over ns samples (pdecore/fit: at most 10
+ * solves, fewer once the scale settles within 1%), into *f. Returns 0 or PDE_EEMPTY. */
+static int robust_poly(const pde_real *sa, const pde_real *sb, const pde_real *val, int ns,
+                       int degree, pde_real floor_scale, void *work, pde_fit_poly *f)
 {
-    int lo = 0, hi = n - 1;
-    while (lo < hi) {
-        pde_real piv = v[(lo + hi) / 2];
-        int i = lo, j = hi;
-        while (i <= j) {
-            while (v[i] < piv) i++;
-            while (v[j] > piv) j--;
-            if (i <= j) {
-                pde_real t = v[i];
-                v[i] = v[j];
-                v[j] = t;
-                i++;
-                j--;
-            }
-        }
-        if (k <= j) {
-            hi = j;
-        } else if (k >= i) {
-            lo = i;
-        } else {
-            break;
-        }
-    }
-    return v[k];
-}
-
-static int n_terms(int degree)
-{
-    return (degree + 1) * (degree + 2) / 2;
-}
-
-/* 1, a, b, a^2, ab, b^2, a^3, ... */
-static void basis(int degree, pde_real a, pde_real b, pde_real *phi)
-{
-    pde_real pa[5], pb[5];
-    pa[0] = pb[0] = PDE_R(1);
-    for (int d = 1; d <= degree; d++) {
-        pa[d] = pa[d - 1] * a;
-        pb[d] = pb[d - 1] * b;
-    }
-    int k = 0;
-    for (int d = 0; d <= degree; d++) {
-        for (int e = 0; e <= d; e++) {
-            phi[k++] = pa[d - e] * pb[e];
-        }
-    }
-}
-
-/* Tukey-weighted IRLS of val ~ poly(sa, sb) over ns samples (at most 10 passes,
- * fewer once the scale settles within 1%). Returns the robust scale (1.4826 MAD, at
- * least floor_scale) or a negative status; res, wk and absr are ns-long scratch. */
-static pde_real robust_poly(const pde_real *sa, const pde_real *sb, const pde_real *val, int ns,
-                            int degree, pde_real floor_scale, pde_real *beta, pde_real *res,
-                            pde_real *wk, pde_real *absr)
-{
-    int nt = n_terms(degree);
-    for (int k = 0; k < ns; k++) {
-        wk[k] = PDE_R(1);
-    }
-    pde_real scale = PDE_R(0);
-    for (int it = 0; it < 10; it++) {
-        pde_real A[MAX_TERMS * MAX_TERMS], rhs[MAX_TERMS], phi[MAX_TERMS];
-        for (int r = 0; r < nt * nt; r++) A[r] = PDE_R(0);
-        for (int r = 0; r < nt; r++) rhs[r] = PDE_R(0);
-        for (int k = 0; k < ns; k++) {
-            if (wk[k] <= PDE_R(0)) {
-                continue;
-            }
-            basis(degree, sa[k], sb[k], phi);
-            for (int r = 0; r < nt; r++) {
-                pde_real wr = wk[k] * phi[r];
-                rhs[r] += wr * val[k];
-                for (int c = 0; c <= r; c++) {
-                    A[r * nt + c] += wr * phi[c];
-                }
-            }
-        }
-        pde_real tr = PDE_R(0);
-        for (int r = 0; r < nt; r++) {
-            for (int c = r + 1; c < nt; c++) A[r * nt + c] = A[c * nt + r];
-            tr += A[r * nt + r];
-        }
-        for (int r = 0; r < nt; r++) {
-            A[r * nt + r] += PDE_R(1e-6) * tr / (pde_real)nt;
-        }
-        if (pde_wound__cholesky_solve(A, rhs, nt) != 0) {
-            return (pde_real)PDE_ESINGULAR;
-        }
-        for (int r = 0; r < nt; r++) beta[r] = rhs[r];
-        for (int k = 0; k < ns; k++) {
-            basis(degree, sa[k], sb[k], phi);
-            pde_real p = PDE_R(0);
-            for (int r = 0; r < nt; r++) p += beta[r] * phi[r];
-            res[k] = val[k] - p;
-            absr[k] = pde_fabs(res[k]);
-        }
-        pde_real prev = scale;
-        scale = pde_fmax(PDE_R(1.4826) * select_kth(absr, ns, ns / 2), floor_scale);
-        if (it >= 2 && pde_fabs(scale - prev) <= PDE_R(0.01) * scale) {
-            break;
-        }
-        pde_real c = PDE_R(4.685) * scale;
-        for (int k = 0; k < ns; k++) {
-            pde_real u = res[k] / c;
-            wk[k] = pde_fabs(u) < PDE_R(1) ? (PDE_R(1) - u * u) * (PDE_R(1) - u * u) : PDE_R(0);
-        }
-    }
-    return scale;
+    pde_fit_params fp = {degree, 10, floor_scale, PDE_R(0.01)};
+    int err = pde_fit_robust(sa, sb, val, ns, &fp, f, work, pde_fit_workspace_size(MAX_SAMPLES));
+    return err ? PDE_EEMPTY : 0;
 }
 
 /* ---- the skin model --------------------------------------------------------------------- */
@@ -211,7 +107,7 @@ typedef struct skin {
     pde_real ax, ay, h;       /* aim point, window half-size */
     pde_real c[3], e1[3], e2[3], n[3], rho; /* the skin's plane and in-plane axes */
     int degree;
-    pde_real beta[MAX_TERMS], gbeta[MAX_TERMS];
+    pde_fit_poly fit, gfit;   /* the height over the plane; ln(white) over the window */
     pde_real scale, gscale, trefl;
     bool have_white;
 } skin;
@@ -272,26 +168,34 @@ static int fit_skin(skin *k, const int *idx, int ns, aspace *w)
     (void)pde_wound__get(k->s, k->fx0 + idx[0] % k->fw, k->fy0 + idx[0] / k->fw, ref);
     for (int q = 0; q < ns; q++) {
         (void)pde_wound__get(k->s, k->fx0 + idx[q] % k->fw, k->fy0 + idx[q] / k->fw, p);
-        for (int c = 0; c < 3; c++) mean[c] += p[c] - ref[c];
+        for (int c = 0; c < 3; c++) {
+            mean[c] += p[c] - ref[c];
+        }
     }
-    for (int c = 0; c < 3; c++) mean[c] /= (pde_real)ns;
+    for (int c = 0; c < 3; c++) {
+        mean[c] /= (pde_real)ns;
+    }
     pde_real cov[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
     for (int q = 0; q < ns; q++) {
         (void)pde_wound__get(k->s, k->fx0 + idx[q] % k->fw, k->fy0 + idx[q] / k->fw, p);
         pde_real d[3] = {p[0] - ref[0] - mean[0], p[1] - ref[1] - mean[1], p[2] - ref[2] - mean[2]};
         for (int r = 0; r < 3; r++) {
-            for (int c = 0; c < 3; c++) cov[3 * r + c] += d[r] * d[c];
+            for (int c = 0; c < 3; c++) {
+                cov[3 * r + c] += d[r] * d[c];
+            }
         }
     }
     pde_real ev[3], V[9];
-    pde_wound__sym3_eig(cov, ev, V);
+    pde_linalg_sym3_eig(cov, ev, V);
     for (int c = 0; c < 3; c++) {
         k->c[c] = ref[c] + mean[c];
         k->n[c] = V[3 * c];
         k->e1[c] = V[3 * c + 2];
     }
     if (pde_wound__dot3(k->n, k->c) > PDE_R(0)) {
-        for (int c = 0; c < 3; c++) k->n[c] = -k->n[c];
+        for (int c = 0; c < 3; c++) {
+            k->n[c] = -k->n[c];
+        }
     }
     pde_wound__cross3(k->n, k->e1, k->e2);
     /* in-plane coordinates scaled to about [-1, 1] for the polynomial's conditioning */
@@ -303,12 +207,10 @@ static int fit_skin(skin *k, const int *idx, int ns, aspace *w)
         w->sa[q] = pde_wound__dot3(d, k->e1) / k->rho;
         w->sb[q] = pde_wound__dot3(d, k->e2) / k->rho;
     }
-    pde_real sc = robust_poly(w->sa, w->sb, w->sval, ns, k->degree, PDE_R(0.005), k->beta,
-                              w->sres, w->sw, w->sabs);
-    if (sc < PDE_R(0)) {
+    if (robust_poly(w->sa, w->sb, w->sval, ns, k->degree, PDE_R(0.005), w->fitw, &k->fit) != 0) {
         return PDE_EEMPTY;
     }
-    k->scale = sc;
+    k->scale = k->fit.scale;
     k->have_white = false;
     if (k->lw != NULL) {
         int nv = 0;
@@ -323,23 +225,14 @@ static int fit_skin(skin *k, const int *idx, int ns, aspace *w)
             }
         }
         if (nv >= 30) {
-            pde_real gs = robust_poly(w->sa, w->sb, w->sval, nv, 2, PDE_R(0.002), k->gbeta,
-                                      w->sres, w->sw, w->sabs);
-            if (gs > PDE_R(0)) {
-                k->gscale = gs;
+            if (robust_poly(w->sa, w->sb, w->sval, nv, 2, PDE_R(0.002), w->fitw, &k->gfit) == 0 &&
+                k->gfit.scale > PDE_R(0)) {
+                k->gscale = k->gfit.scale;
                 k->have_white = true;
             }
         }
     }
     return 0;
-}
-
-static pde_real poly_eval(const pde_real *beta, int degree, pde_real a, pde_real b)
-{
-    pde_real phi[MAX_TERMS], v = PDE_R(0);
-    basis(degree, a, b, phi);
-    for (int r = 0; r < n_terms(degree); r++) v += beta[r] * phi[r];
-    return v;
 }
 
 /* The raw indicator at pixel (x, y): max(below / ttrace - 1, |ln r| / trefl - 1), the
@@ -356,14 +249,14 @@ static bool raw_indicator(const skin *k, int x, int y, pde_real ttrace, pde_real
     if (pde_wound__get(k->s, x, y, p)) {
         pde_real d[3] = {p[0] - k->c[0], p[1] - k->c[1], p[2] - k->c[2]};
         pde_real a = pde_wound__dot3(d, k->e1) / k->rho, b = pde_wound__dot3(d, k->e2) / k->rho;
-        pde_real below = poly_eval(k->beta, k->degree, a, b) - pde_wound__dot3(d, k->n);
+        pde_real below = pde_fit_eval(&k->fit, a, b) - pde_wound__dot3(d, k->n);
         *v = pde_fmax(-PDE_R(1), pde_fmin(below / ttrace - PDE_R(1), dmax));
         have = true;
     }
     pde_real l;
     if (k->have_white && white_at(k, x, y, &l)) {
         pde_real a = ((pde_real)x - k->ax) / k->h, b = ((pde_real)y - k->ay) / k->h;
-        pde_real r = pde_fabs(l - poly_eval(k->gbeta, 2, a, b)) / k->trefl - PDE_R(1);
+        pde_real r = pde_fabs(l - pde_fit_eval(&k->gfit, a, b)) / k->trefl - PDE_R(1);
         *refl = r > PDE_R(0);
         r = pde_fmax(-PDE_R(1), pde_fmin(r, PDE_R(1)));
         *v = have ? pde_fmax(*v, r) : r;
@@ -392,7 +285,9 @@ static void indicate(const skin *k, const grid *g, pde_real ttrace, pde_real dma
             pde_real a = PDE_R(0), b = PDE_R(0);
             for (int t = -2; t <= 2; t++) {
                 int ii = i + t;
-                if (ii < 0 || ii >= g->w) continue;
+                if (ii < 0 || ii >= g->w) {
+                    continue;
+                }
                 int id = j * g->w + ii;
                 a += K[t + 2] * w->ind[id] * w->wgt[id];
                 b += K[t + 2] * w->wgt[id];
@@ -406,7 +301,9 @@ static void indicate(const skin *k, const grid *g, pde_real ttrace, pde_real dma
             pde_real a = PDE_R(0), b = PDE_R(0);
             for (int t = -2; t <= 2; t++) {
                 int jj = j + t;
-                if (jj < 0 || jj >= g->h) continue;
+                if (jj < 0 || jj >= g->h) {
+                    continue;
+                }
                 a += K[t + 2] * w->tmp1[jj * g->w + i];
                 b += K[t + 2] * w->tmp2[jj * g->w + i];
             }
@@ -509,7 +406,9 @@ static int trace(tracer *t, int ci, int cj, int e)
         for (int k = 0; k < 4; k++) {
             if (in[k] != in[(k + 1) % 4]) {
                 ncross++;
-                if (k != e) other = k;
+                if (k != e) {
+                    other = k;
+                }
             }
         }
         int ex;
@@ -597,10 +496,14 @@ static int region(const skin *k, const grid *g, aspace *w, tracer *t, int ai, in
     pde_real best = PDE_R(0);
     for (int j = 0; j < g->h; j++) {
         int y = g->y0 + g->st * j;
-        if (y < aj - 2 || y > aj + 2) continue;
+        if (y < aj - 2 || y > aj + 2) {
+            continue;
+        }
         for (int i = 0; i < g->w; i++) {
             int x = g->x0 + g->st * i;
-            if (x < ai - 2 || x > ai + 2) continue;
+            if (x < ai - 2 || x > ai + 2) {
+                continue;
+            }
             pde_real v = w->sm[j * g->w + i];
             if (v > best) {
                 best = v;
@@ -638,7 +541,7 @@ static int code_of(int reason)
 
 int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
                           const pde_wound_auto_params *p, pde_real *xy, int cap, int *n_out,
-                          pde_wound_auto_info *info, void *work, size_t work_size)
+                          pde_wound_auto_info *info, void *work, size_t work_bytes)
 {
     aparams A;
     int err = params_of(p, &A);
@@ -649,9 +552,8 @@ int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
         (white->width != surf->width || white->height != surf->height || white->stride < white->width)) {
         return PDE_EINVAL;
     }
-    size_t need = 0;
-    (void)pde_wound_auto_workspace_size(p, &need);
-    if (work == NULL || work_size < need) {
+    size_t need = pde_wound_auto_workspace_size(p);
+    if (work == NULL || work_bytes < need) {
         return PDE_ENOSPC;
     }
     if (info != NULL) {
@@ -677,7 +579,7 @@ int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
     if (k.fw < 8 || k.fh < 8) {
         return give(info, PDE_WOUND_AUTO_OUTSIDE, PDE_ERANGE);
     }
-    pde_wound__arena ar = {work, 0, work_size};
+    pde_wound__arena ar = {work, 0, work_bytes};
     aspace w;
     carve(&ar, k.fw * k.fh, k.fw, &w);
     if (white != NULL && white->data != NULL) {
