@@ -68,6 +68,9 @@ CFG_aarch64-linux_FLAGS := -O2 -g -fno-math-errno -DPDE_REAL_FLOAT
 CROSS_TARGETS := cortex-m0plus cortex-m4f rv32imac aarch64-linux
 HOST_CFGS := host-double host-float
 SAN_CFGS := san-double san-float
+# the whole firmware on the handheld's aarch64 Linux SoC: pdecore in double, like the host's
+CFG_a64-double_CC := aarch64-linux-gnu-gcc
+CFG_a64-double_FLAGS := -O2 -g -fno-math-errno
 
 cfgdir = $(if $(filter $(CROSS_TARGETS),$(1)),$(B)/cross/$(1),$(B)/$(1))
 
@@ -78,10 +81,10 @@ $(call cfgdir,$(1))/obj/%.o: pdecore/src/%.c | deps
 	$$(call say,CC [$(1)] $$<)$$(CFG_$(1)_CC) $$(PDE_WARN) $$(CFG_$(1)_FLAGS) $$(PDE_INC) -MMD -MP -c $$< -o $$@
 $(call cfgdir,$(1))/libpdecore.a: $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))/obj/%.o,$(PDE_SRC))
 	@rm -f $$@
-	$$(Q)$$(if $$(filter aarch64-linux,$(1)),aarch64-linux-gnu-ar,$$(if $$(filter cortex-%,$(1)),arm-none-eabi-ar,$$(if $$(filter rv32%,$(1)),riscv64-unknown-elf-ar,ar))) rcs $$@ $$^
+	$$(Q)$$(if $$(filter aarch64-linux a64-double,$(1)),aarch64-linux-gnu-ar,$$(if $$(filter cortex-%,$(1)),arm-none-eabi-ar,$$(if $$(filter rv32%,$(1)),riscv64-unknown-elf-ar,ar))) rcs $$@ $$^
 -include $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))/obj/%.d,$(PDE_SRC))
 endef
-$(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(CROSS_TARGETS),$(eval $(call pdecore_lib,$(c))))
+$(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(CROSS_TARGETS) a64-double,$(eval $(call pdecore_lib,$(c))))
 
 # host pdecore tests (cmocka): $(call pdecore_host_tests,cfg)
 define pdecore_host_tests
@@ -180,8 +183,39 @@ test-cortex-m: $(CM4F_ELFS) $(CM0_ELFS) | deps
 	@scripts/run-tests.sh --wrap "$(QEMU_M)" --machine mps2-an386 "cortex-m4f" $(CM4F_ELFS)
 	@$(if $(CM0_ELFS),scripts/run-tests.sh --wrap "$(QEMU_M)" --machine mps2-an385 "cortex-m0plus" $(CM0_ELFS),true)
 
-test-aarch64: $(A64_BINS) | deps
+# ---- the whole firmware for aarch64 Linux (hal, host-sim, firmware, the programs) ---------
+# Built with aarch64-linux-gnu-gcc against Debian's multiarch arm64 libraries (scripts/deps.sh
+# installs them); the end-to-end test runs under qemu-aarch64 with tests/target/minitest, its
+# command-line cases through build/a64/bin/woundscan-qemu (the aarch64 woundscan under QEMU).
+A64_CC := aarch64-linux-gnu-gcc
+A64_QEMU := qemu-aarch64 -L /usr/aarch64-linux-gnu
+A64_HOSTED_TESTS := tests/firmware/test_e2e.c
+A64_OBJS := $(call hosted_objs,a64)
+A64_PROGRAMS := $(patsubst $(B)/bin/%,$(B)/a64/bin/%,$(PROGRAMS))
+A64_HOSTED_TEST_BINS := $(patsubst tests/%.c,$(B)/a64/tests/%,$(A64_HOSTED_TESTS))
+.SECONDARY: $(patsubst %.c,$(B)/hosted/a64/%.o,$(wildcard firmware/woundscan.c host-sim/woundsim.c) $(TOOL_SRC))
+$(B)/hosted/a64/%.o: %.c | deps
+	@mkdir -p $(@D)
+	$(call say,CC [a64] $<)$(A64_CC) $(HOSTED_CFLAGS) -MMD -MP -c $< -o $@
+$(B)/a64/bin/%: $(B)/hosted/a64/firmware/%.o $(A64_OBJS) $(B)/a64-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(HOSTED_LIBS)
+$(B)/a64/bin/woundsim: $(B)/hosted/a64/host-sim/woundsim.o $(A64_OBJS) $(B)/a64-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(HOSTED_LIBS)
+$(B)/a64/bin/%: $(B)/hosted/a64/tools/%.o $(A64_OBJS) $(B)/a64-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(HOSTED_LIBS)
+$(B)/a64/bin/woundscan-qemu: $(B)/a64/bin/woundscan
+	$(Q)printf '#!/bin/sh\nexec $(A64_QEMU) "$$(dirname "$$0")/woundscan" "$$@"\n' >$@ && chmod +x $@
+$(B)/a64/tests/%: tests/%.c $(A64_OBJS) $(B)/a64-double/libpdecore.a $(MINI) tests/testkit.h
+	@mkdir -p $(@D)
+	$(call say,TEST $@)$(A64_CC) $(TEST_CFLAGS) -DTESTKIT_MINI -MMD -MP -O1 -g $(HOSTED_INC) $< $(MINI) -o $@ \
+	  $(A64_OBJS) $(B)/a64-double/libpdecore.a $(HOSTED_LIBS)
+
+test-aarch64: $(A64_BINS) $(A64_PROGRAMS) $(B)/a64/bin/woundscan-qemu $(A64_HOSTED_TEST_BINS) | deps
 	@scripts/run-tests.sh --wrap "qemu-aarch64" "aarch64" $(A64_BINS)
+	@WOUNDSCAN_BIN=$(B)/a64/bin/woundscan-qemu scripts/run-tests.sh --wrap "$(A64_QEMU)" "aarch64-firmware" $(A64_HOSTED_TEST_BINS)
 
 # ---- benchmarks, demo, accuracy ----------------------------------------------------------
 BENCH_BINS := $(patsubst bench/%.c,$(B)/bench/%,$(BENCH_SRC))
@@ -218,6 +252,7 @@ help:
 	@echo "make cross      pdecore for $(CROSS_TARGETS)"
 	@echo "make size       pdecore's code and data size per cross target"
 	@echo "make test-cortex-m  pdecore tests on QEMU mps2-an386 (M4F) and fixed-point on mps2-an385 (M0+ code)"
-	@echo "make test-aarch64   pdecore tests (float) under qemu-aarch64"
+	@echo "make test-aarch64   pdecore tests (float) under qemu-aarch64; the whole firmware built for"
+	@echo "                    aarch64 Linux (build/a64/bin/) and its end-to-end test under qemu-aarch64"
 	@echo "make bench      benchmarks (JSON lines; a report, not a test)"
 	@echo "make accuracy   the accuracy tables over host-sim's suite (also build/accuracy.md)"

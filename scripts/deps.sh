@@ -8,6 +8,9 @@ pkgs=(
   gcc-arm-none-eabi libnewlib-arm-none-eabi gcc-riscv64-unknown-elf
   gcc-aarch64-linux-gnu libc6-dev-arm64-cross
   qemu-system-arm qemu-user
+  # the whole firmware for the handheld's aarch64 Linux SoC (make test-aarch64): the
+  # hosted modules' libraries from Debian's multiarch (arm64 beside the host's)
+  libcjson-dev:arm64 libpng-dev:arm64 libsqlite3-dev:arm64 zlib1g-dev:arm64
 )
 missing=()
 for p in "${pkgs[@]}"; do
@@ -21,5 +24,9 @@ else
   sudo=
 fi
 export DEBIAN_FRONTEND=noninteractive
+# the :arm64 packages need the architecture in dpkg's list (and its package lists)
+if ! { dpkg --print-architecture; dpkg --print-foreign-architectures; } | grep -qx arm64; then
+  $sudo dpkg --add-architecture arm64
+fi
 $sudo apt-get update -qq
 $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >&2
