@@ -179,6 +179,34 @@ CM0_ELFS := $(addprefix $(B)/cm0-tests/,$(addsuffix .elf,$(PDE_FX_TEST_NAMES)))
 A64_BINS := $(addprefix $(B)/a64-tests/,$(PDE_TEST_NAMES))
 QEMU_M := qemu-system-arm -nographic -semihosting-config enable=on,target=native -kernel
 
+# ---- the whole measurement on the emulated Cortex-M4F ------------------------------------
+# firmware/mcu/: pdecore and a freestanding driver (newlib's semihosting for files and
+# printing) in 256 KiB of flash and the board's 4 MiB of RAM. The host renders a 320x200
+# capture with woundsim, measures it with the Linux firmware and writes the job
+# (mcu-job); the target streams the frames from their files and measures them.
+MCU_DIR := $(B)/cross/cortex-m4f
+MCU_ELF := $(MCU_DIR)/measure.elf
+MCU_CAPTURE := $(MCU_DIR)/measure-capture
+MCU_JOB := $(MCU_DIR)/measure-job.txt
+MCU_SCENE := bowl-plane
+MCU_FLASH_BYTES := 262144
+MCU_STACK_BYTES := 65536
+$(MCU_ELF): firmware/mcu/measure_mcu.c firmware/mcu/mcu_job.h $(B)/cross/cortex-m4f/libpdecore.a \
+            tests/target/cm_startup.c tests/target/cm.ld
+	@mkdir -p $(@D)
+	$(call say,LINK $@)arm-none-eabi-gcc -std=c11 -Wall -Wextra -Wshadow -Werror $(CFG_cortex-m4f_FLAGS) \
+	  $(PDE_INC) -DMCU_JOB_PATH='"$(MCU_JOB)"' firmware/mcu/measure_mcu.c tests/target/cm_startup.c \
+	  $(B)/cross/cortex-m4f/libpdecore.a $(CM_LINK) -Wl,--defsym=__flash_bytes=$(MCU_FLASH_BYTES) \
+	  -Wl,--defsym=__stack_bytes=$(MCU_STACK_BYTES) -Wl,-Map=$(MCU_DIR)/measure.map -lm -o $@
+$(B)/hosted/mcu/mcu-job: firmware/mcu/mcu_job.c firmware/mcu/mcu_job.h $(HOSTED_OBJS) $(B)/host-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(HOSTCC) $(HOSTED_CFLAGS) $< -o $@ $(HOSTED_OBJS) $(B)/host-double/libpdecore.a $(HOSTED_LIBS)
+$(MCU_CAPTURE)/capture.json: $(B)/bin/woundsim
+	$(call say,RENDER $(MCU_CAPTURE))$(B)/bin/woundsim render --scene $(MCU_SCENE) --seed 1 --camera-scale 0.25 \
+	  --no-photo --quiet --out $(MCU_CAPTURE)
+$(MCU_JOB): $(MCU_CAPTURE)/capture.json $(B)/hosted/mcu/mcu-job
+	$(call say,JOB $@)$(B)/hosted/mcu/mcu-job $(MCU_CAPTURE) $@
+
 test-cortex-m: $(CM4F_ELFS) $(CM0_ELFS) | deps
 	@scripts/run-tests.sh --wrap "$(QEMU_M)" --machine mps2-an386 "cortex-m4f" $(CM4F_ELFS)
 	@$(if $(CM0_ELFS),scripts/run-tests.sh --wrap "$(QEMU_M)" --machine mps2-an385 "cortex-m0plus" $(CM0_ELFS),true)

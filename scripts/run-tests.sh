@@ -3,15 +3,18 @@
 # their "[  PASSED  ] N test(s)." / "[  FAILED  ] N test(s)" lines and prints one
 # closing "LABEL: N passed, N failed" line. A program that crashes or exits non-zero
 # without a summary counts as one failed test. Exit status 1 if anything failed.
-#   run-tests.sh [--wrap CMD] [--machine M] LABEL PROG...
+#   run-tests.sh [--wrap CMD] [--machine M] [--show REGEX] LABEL PROG...
+# --show prints each program's output lines that match REGEX (a result line).
 # With TEST_TALLY=FILE, appends "passed failed" to FILE (for .ci/run's total).
 set -u
 wrap=""
 machine=""
+show=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --wrap) wrap="$2"; shift 2 ;;
     --machine) machine="$2"; shift 2 ;;
+    --show) show="$2"; shift 2 ;;
     *) break ;;
   esac
 done
@@ -27,6 +30,7 @@ for prog in "$@"; do
   fi
   out=$(timeout 600 "${cmd[@]}" 2>&1 </dev/null)
   rc=$?
+  [ -n "$show" ] && grep -aE "$show" <<<"$out"
   p=$(grep -aoE '^\[  PASSED  \] [0-9]+ test' <<<"$out" | grep -oE '[0-9]+' | awk '{s+=$1} END {print s+0}')
   f=$(grep -aoE '^\[  FAILED  \] [0-9]+ test' <<<"$out" | grep -oE '[0-9]+' | awk '{s+=$1} END {print s+0}')
   if [ "$rc" -ne 0 ] && [ "$f" -eq 0 ]; then
