@@ -23,7 +23,7 @@ B := build
 HOSTCC ?= gcc
 HOSTCXX ?= g++
 
-PDE_WARN := -std=c11 -Wall -Wextra -Wshadow -Wconversion -Wdouble-promotion -Werror
+PDE_WARN := -std=c11 -Wall -Wextra -Wshadow -Wconversion -Wdouble-promotion -Wvla -Werror
 PDE_INC := -Ipdecore/include
 HOSTED_WARN := -std=c11 -Wall -Wextra -Wshadow -Werror -Wno-format-truncation -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64
 HOSTED_INC := -Ipdecore/include -Ihal/include -Ihost-sim/include -Ifirmware/include
@@ -66,6 +66,9 @@ CFG_aarch64-linux_CC := aarch64-linux-gnu-gcc
 CFG_aarch64-linux_FLAGS := -O2 -g -fno-math-errno -DPDE_REAL_FLOAT
 
 CROSS_TARGETS := cortex-m0plus cortex-m4f rv32imac aarch64-linux
+# pdecore's stack on the Cortex-M targets: per function (.su) and the call graph (.ci) beside
+# each object, read by scripts/stack.py (make size, and the header bounds' check in make test)
+PDE_STACK_FLAGS := -fstack-usage -fcallgraph-info=su
 HOST_CFGS := host-double host-float
 SAN_CFGS := san-double san-float
 # the whole firmware on the handheld's aarch64 Linux SoC: pdecore in double, like the host's
@@ -78,13 +81,23 @@ cfgdir = $(if $(filter $(CROSS_TARGETS),$(1)),$(B)/cross/$(1),$(B)/$(1))
 define pdecore_lib
 $(call cfgdir,$(1))/obj/%.o: pdecore/src/%.c | deps
 	@mkdir -p $$(@D)
-	$$(call say,CC [$(1)] $$<)$$(CFG_$(1)_CC) $$(PDE_WARN) $$(CFG_$(1)_FLAGS) $$(PDE_INC) -MMD -MP -c $$< -o $$@
+	$$(call say,CC [$(1)] $$<)$$(CFG_$(1)_CC) $$(PDE_WARN) $$(CFG_$(1)_FLAGS) $$(if $$(filter cortex-%,$(1)),$$(PDE_STACK_FLAGS)) $$(PDE_INC) -MMD -MP -c $$< -o $$@
 $(call cfgdir,$(1))/libpdecore.a: $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))/obj/%.o,$(PDE_SRC))
 	@rm -f $$@
 	$$(Q)$$(if $$(filter aarch64-linux a64-double,$(1)),aarch64-linux-gnu-ar,$$(if $$(filter cortex-%,$(1)),arm-none-eabi-ar,$$(if $$(filter rv32%,$(1)),riscv64-unknown-elf-ar,ar))) rcs $$@ $$^
 -include $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))/obj/%.d,$(PDE_SRC))
 endef
 $(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(CROSS_TARGETS) a64-double,$(eval $(call pdecore_lib,$(c))))
+
+# the call graph of an object (Cortex-M), remade with its object when missing
+STACK_TARGETS := cortex-m0plus cortex-m4f
+define pdecore_ci
+$(call cfgdir,$(1))/obj/%.ci: pdecore/src/%.c | deps
+	@mkdir -p $$(@D)
+	$$(call say,CC [$(1)] $$<)$$(CFG_$(1)_CC) $$(PDE_WARN) $$(CFG_$(1)_FLAGS) $$(PDE_STACK_FLAGS) $$(PDE_INC) -MMD -MP -c $$< -o $$(@:.ci=.o)
+endef
+$(foreach c,$(STACK_TARGETS),$(eval $(call pdecore_ci,$(c))))
+STACK_CI := $(foreach t,$(STACK_TARGETS),$(patsubst pdecore/src/%.c,$(call cfgdir,$(t))/obj/%.ci,$(PDE_SRC)))
 
 # host pdecore tests (cmocka): $(call pdecore_host_tests,cfg)
 define pdecore_host_tests
@@ -132,7 +145,7 @@ $(B)/hosted/san-tests/%: tests/%.c $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore
 	$(call say,TEST $@)$(HOSTCC) $(TEST_CFLAGS) -MMD -MP $(SAN) $(HOSTED_INC) $< -o $@ $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
 
 # ---- targets ----------------------------------------------------------------------------
-.PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols bench \
+.PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols check-stack bench \
         demo accuracy clean help
 
 all: $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a $(PROGRAMS)
@@ -143,7 +156,7 @@ deps:
 HOST_PDE_TEST_BINS := $(foreach c,$(HOST_CFGS),$(addprefix $(B)/$(c)/tests/,$(PDE_TEST_NAMES)))
 SAN_PDE_TEST_BINS := $(foreach c,$(SAN_CFGS),$(addprefix $(B)/$(c)/tests/,$(PDE_TEST_NAMES)))
 
-test: all $(HOST_PDE_TEST_BINS) $(HOSTED_TEST_BINS) check-symbols
+test: all $(HOST_PDE_TEST_BINS) $(HOSTED_TEST_BINS) check-symbols check-stack
 	@scripts/run-tests.sh "host" $(HOST_PDE_TEST_BINS) $(HOSTED_TEST_BINS)
 
 sanitize: $(SAN_PDE_TEST_BINS) $(HOSTED_SAN_TEST_BINS)
@@ -152,11 +165,15 @@ sanitize: $(SAN_PDE_TEST_BINS) $(HOSTED_SAN_TEST_BINS)
 
 cross: $(foreach t,$(CROSS_TARGETS),$(B)/cross/$(t)/libpdecore.a)
 
-size: cross
+size: cross $(STACK_CI)
 	@scripts/size.sh $(CROSS_TARGETS)
 
 check-symbols: cross
 	@scripts/check-symbols.sh $(B)/cross $(notdir $(PDE_FX_SRC:.c=.o))
+
+# every public function's worst call chain within its header's "Stack bound" (Cortex-M)
+check-stack: cross $(STACK_CI)
+	@scripts/stack.py --check --quiet $(B)/cross $(STACK_TARGETS)
 
 # ---- emulated targets ---------------------------------------------------------------------
 MINI := tests/target/minitest.c

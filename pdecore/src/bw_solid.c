@@ -203,6 +203,8 @@ static void prolong_add(const grid *coarse, grid *fine)
     }
 }
 
+/* One V-cycle from level l down to the coarsest, L - 1; one call per level:
+ * recursion depth <= 16 (MAX_LEVELS; scripts/stack.py counts it). */
 static void vcycle(grid *lv, int l, int L)
 {
     grid *g = &lv[l];

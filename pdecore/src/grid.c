@@ -294,7 +294,8 @@ static pde_real dot(const grid_level *L, const pde_real *a, const pde_real *b)
 
 /* One cycle at level l for A e = f from the current e: nu forward sweeps, the coarse
  * correction (gamma coarse cycles), nu backward sweeps. Symmetric in f -> e when e = 0
- * on entry, so it preconditions conjugate gradients. */
+ * on entry, so it preconditions conjugate gradients. One call per level below l:
+ * recursion depth <= 16 (PDE_GRID_MAXLEV levels; scripts/stack.py counts it). */
 static void cycle(pde_grid_mg *mg, int l, int nu, int gamma)
 {
     int c = mg->nlev - 1;

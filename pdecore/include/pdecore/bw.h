@@ -74,6 +74,10 @@
  * buffer too small), PDE_ESINGULAR (a mode's system too ill-conditioned), PDE_EDEGEN
  * (a degenerate patch: zero area; or no normal at a point), PDE_ECONV (the 3D solver
  * did not converge). On an error the outputs are untouched unless stated.
+ *
+ * Stack bound: 6400 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_BW_H
 #define PDECORE_BW_H

@@ -5,6 +5,10 @@
  * X_c in camera coordinates is X_p = R X_c + t in projector coordinates.
  *
  * Image coordinates: pixel (column i, row j) has its centre at (x = i, y = j).
+ *
+ * Stack bound: 256 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_CAMERA_H
 #define PDECORE_CAMERA_H

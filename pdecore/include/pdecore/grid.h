@@ -54,6 +54,10 @@
  *
  * Memory: nothing is allocated. Functions that need scratch memory have a workspace
  * query; the caller provides at least that many bytes, aligned to PDE_ALIGN.
+ *
+ * Stack bound: 12544 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_GRID_H
 #define PDECORE_GRID_H

@@ -7,6 +7,10 @@
  * Matrices are row-major: element (i, j) of an n-column matrix with leading dimension
  * ld (ld >= columns) is a[i * ld + j]. Every buffer belongs to the caller; nothing is
  * kept between calls. Sizes are checked: n >= 1, ld >= columns, n <= PDE_LINALG_MAX_N.
+ *
+ * Stack bound: 512 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_LINALG_H
 #define PDECORE_LINALG_H

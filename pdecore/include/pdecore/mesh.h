@@ -27,6 +27,10 @@
  * already multiples of 2^-e (for example integers, or k / 2^m, whenever the box allows
  * it) are used exactly, with no rounding at all. The info struct returns e and o, so
  * that a caller can reproduce the snapped coordinates.
+ *
+ * Stack bound: 1280 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_MESH_H
 #define PDECORE_MESH_H

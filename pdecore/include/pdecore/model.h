@@ -128,6 +128,10 @@
  * pixels with the defaults (the fit on 2048, the RMS on 4096 samples, the solid map
  * 8 x 32 x 4: 9.5 ms wall at N = 2, 14.6 at N = 4); the RMS over every sample costs
  * 0.4 us a sample.
+ *
+ * Stack bound: 12544 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_MODEL_H
 #define PDECORE_MODEL_H

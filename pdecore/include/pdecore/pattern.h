@@ -34,6 +34,10 @@
  *    a 1024-column projector, 0.3 s at 60 Hz. The measured alternatives (P = 16: 20
  *    frames and 15% of pixels lost at sigma 4 px; P = 64: 16 frames but twice the
  *    noise; N = 3: 17 frames but 4x the error under a 10% gamma error) are worse.
+ *
+ * Stack bound: 256 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_PATTERN_H
 #define PDECORE_PATTERN_H

@@ -13,6 +13,10 @@
  *    pde_<module>_workspace_size(...) query; the caller provides that many bytes
  *    (any alignment of at least PDE_ALIGN) and owns them.
  *  - No I/O and no global state: every function is re-entrant.
+ *
+ * Stack bound: 256 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_PDE_H
 #define PDECORE_PDE_H

@@ -12,6 +12,10 @@
  *   pde_log    x > 0; 0 gives -inf, negative gives NaN
  *   pde_sin, pde_cos, pde_atan2 (the C library's conventions, atan2(0, 0) = 0)
  *   pde_floor, pde_round (half away from zero), pde_hypot (no undue overflow)
+ *
+ * Stack bound: 256 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_PDMATH_H
 #define PDECORE_PDMATH_H

@@ -48,6 +48,10 @@
  * bits, out-of-range counts or widths, a layout that does not end at L - 4, and
  * non-finite floats. The CRC catches every single-bit and every burst error up to 32
  * bits; the complemented length catches a damaged length field on its own.
+ *
+ * Stack bound: 768 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_RECORD_H
 #define PDECORE_RECORD_H

@@ -76,6 +76,10 @@
  * exact for its operands); the scalar code elsewhere gives the same bits.
  *
  * Every function returns 0 or a negative PDE_E* code.
+ *
+ * Stack bound: 1024 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_SL_H
 #define PDECORE_SL_H

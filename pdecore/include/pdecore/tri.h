@@ -27,6 +27,10 @@
  * alone (the calibration's own error is not in it).
  *
  * Every function returns 0 or a negative PDE_E* code.
+ *
+ * Stack bound: 4096 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_TRI_H
 #define PDECORE_TRI_H

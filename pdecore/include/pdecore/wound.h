@@ -34,6 +34,10 @@
  *
  * Memory: every function takes caller memory only; pde_wound_workspace_size() and the
  * other *_workspace_size queries say how much. Nothing is kept between calls.
+ *
+ * Stack bound: 2560 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_WOUND_H
 #define PDECORE_WOUND_H
