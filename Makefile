@@ -165,7 +165,7 @@ sanitize: $(SAN_PDE_TEST_BINS) $(HOSTED_SAN_TEST_BINS)
 
 cross: $(foreach t,$(CROSS_TARGETS),$(B)/cross/$(t)/libpdecore.a)
 
-size: cross $(STACK_CI)
+size: cross $(STACK_CI) $(MCU_ELF)
 	@scripts/size.sh $(CROSS_TARGETS)
 
 check-symbols: cross
@@ -224,8 +224,9 @@ $(MCU_CAPTURE)/capture.json: $(B)/bin/woundsim
 $(MCU_JOB): $(MCU_CAPTURE)/capture.json $(B)/hosted/mcu/mcu-job
 	$(call say,JOB $@)$(B)/hosted/mcu/mcu-job $(MCU_CAPTURE) $@
 
-test-cortex-m: $(CM4F_ELFS) $(CM0_ELFS) | deps
+test-cortex-m: $(CM4F_ELFS) $(CM0_ELFS) $(MCU_ELF) $(MCU_JOB) | deps
 	@scripts/run-tests.sh --wrap "$(QEMU_M)" --machine mps2-an386 "cortex-m4f" $(CM4F_ELFS)
+	@scripts/run-tests.sh --wrap "$(QEMU_M)" --machine mps2-an386 --show "^m4f" "m4f-measure" $(MCU_ELF)
 	@$(if $(CM0_ELFS),scripts/run-tests.sh --wrap "$(QEMU_M)" --machine mps2-an385 "cortex-m0plus" $(CM0_ELFS),true)
 
 # ---- the whole firmware for aarch64 Linux (hal, host-sim, firmware, the programs) ---------

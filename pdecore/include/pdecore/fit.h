@@ -23,6 +23,10 @@
  * its volume by 0.06%), and pde_linalg_lu solves it.
  *
  * Memory: the samples are the caller's; the workspace holds two reals per sample.
+ *
+ * Stack bound: 2048 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_FIT_H
 #define PDECORE_FIT_H

@@ -48,6 +48,10 @@
  * pde_lid_fill_holes alone cannot know its need before labelling the holes: its query
  * gives the labelling's part and the call says the rest (see there).
  * Labels: PDE_WOUND_INSIDE / RING / OUTSIDE (pdecore/wound.h).
+ *
+ * Stack bound: 9216 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_LID_H
 #define PDECORE_LID_H
