@@ -89,12 +89,16 @@ $(call cfgdir,$(1))/libpdecore.a: $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))
 endef
 $(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(CROSS_TARGETS) a64-double,$(eval $(call pdecore_lib,$(c))))
 
-# the call graph of an object (Cortex-M), remade with its object when missing
+# the call graph of an object (Cortex-M): written with the object; made again, in a
+# scratch directory (the object untouched), for an object built before it was asked for
 STACK_TARGETS := cortex-m0plus cortex-m4f
 define pdecore_ci
-$(call cfgdir,$(1))/obj/%.ci: pdecore/src/%.c | deps
-	@mkdir -p $$(@D)
-	$$(call say,CC [$(1)] $$<)$$(CFG_$(1)_CC) $$(PDE_WARN) $$(CFG_$(1)_FLAGS) $$(PDE_STACK_FLAGS) $$(PDE_INC) -MMD -MP -c $$< -o $$(@:.ci=.o)
+$(call cfgdir,$(1))/obj/%.ci: $(call cfgdir,$(1))/obj/%.o
+	$$(Q)if [ ! -f $$@ ]; then \
+	  d=$$(@D)/ci-$$(*F) && mkdir -p $$$$d && \
+	  $$(CFG_$(1)_CC) $$(PDE_WARN) $$(CFG_$(1)_FLAGS) $$(PDE_STACK_FLAGS) $$(PDE_INC) -c pdecore/src/$$*.c -o $$$$d/$$(*F).o && \
+	  mv $$$$d/$$(*F).ci $$$$d/$$(*F).su $$(@D)/ && rm -rf $$$$d; \
+	fi && touch $$@
 endef
 $(foreach c,$(STACK_TARGETS),$(eval $(call pdecore_ci,$(c))))
 STACK_CI := $(foreach t,$(STACK_TARGETS),$(patsubst pdecore/src/%.c,$(call cfgdir,$(t))/obj/%.ci,$(PDE_SRC)))
@@ -292,12 +296,14 @@ clean:
 
 help:
 	@echo "make            host build (build/bin/)"
-	@echo "make test       every host test (pdecore in double and float) and the symbol checks"
+	@echo "make test       every host test (pdecore in double and float), the symbol and stack checks"
 	@echo "make demo       render a sample capture and measure it through the simulated HAL"
 	@echo "make sanitize   host tests under AddressSanitizer and UBSan"
 	@echo "make cross      pdecore for $(CROSS_TARGETS)"
-	@echo "make size       pdecore's code and data size per cross target"
-	@echo "make test-cortex-m  pdecore tests on QEMU mps2-an386 (M4F) and fixed-point on mps2-an385 (M0+ code)"
+	@echo "make size       pdecore's size per cross target and module, the M4F measurement image's flash"
+	@echo "                and RAM, each public function's worst stack chain (Cortex-M)"
+	@echo "make test-cortex-m  pdecore tests on QEMU mps2-an386 (M4F) and fixed-point on mps2-an385 (M0+ code);"
+	@echo "                a whole measurement of a 320x200 sim capture on the M4F against the host's"
 	@echo "make test-aarch64   pdecore tests (float) under qemu-aarch64; the whole firmware built for"
 	@echo "                    aarch64 Linux (build/a64/bin/) and its end-to-end test under qemu-aarch64"
 	@echo "make bench      benchmarks (JSON lines; a report, not a test)"

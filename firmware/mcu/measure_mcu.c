@@ -49,7 +49,7 @@ enum { MAX_HOLE_PX = 2500, SMOOTH_STEPS = 8 };
 #define VOLUME_TOL 0.01
 
 unsigned long cm_stack_used(void);
-extern uint8_t __flash_end, __bss_start__, __bss_end__, end;
+extern uint8_t __flash_end, __bss_start__, __bss_end__, end, __stack_limit, __stack_top;
 extern void *_sbrk(ptrdiff_t incr);
 
 /* ---- the arena ------------------------------------------------------------------------- */
@@ -524,6 +524,14 @@ int main(void)
     printf("m4f measurement: area %.2f mm2 volume %.2f mm3 max_depth %.3f mm; host area %.2f volume %.2f; "
            "text %lu B, ram %lu B, stack %lu B\n",
            area, vol, (double)r.m.max_depth_mm, j->host_area, j->host_volume, text, ram, stack);
+    /* painting sees the words written: a stack that left the region fails here when it
+     * wrote its bottom word; the chains of scripts/stack.py are the bound to trust */
+    unsigned long region = (unsigned long)(&__stack_top - &__stack_limit);
+    if (stack + 256u > region) {
+        printf("m4f: the stack reached the bottom of its %lu B region\n", region);
+        printf("[  FAILED  ] 1 test(s): the m4f measurement\n");
+        return 1;
+    }
     double da = rel_off(area, j->host_area), dv = rel_off(vol, j->host_volume);
     if (!(da <= AREA_TOL) || !(dv <= VOLUME_TOL)) {
         printf("m4f: area %.3f%% and volume %.3f%% off the host's (at most %.1f%% and %.1f%%)\n",
