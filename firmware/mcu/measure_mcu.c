@@ -543,6 +543,15 @@ int main(void)
            "off the host's; arena high-water %lu B after the scan, %lu B at the end\n",
            j->width, j->height, j->nframes, 100.0 * r.valid_fraction, 100.0 * da, 100.0 * dv,
            (unsigned long)g_scan_peak, (unsigned long)arena_peak);
+    const pde_wound_metrics *m = &r.m;
+    printf("m4f report: area %.1f +- %.1f mm2 (projected %.1f, bed %.1f), volume %.1f +- %.1f mm3 "
+           "(raised %.2f), max depth %.2f mm, mean depth %.2f mm, perimeter %.1f mm, length %.1f mm, "
+           "width %.1f mm; %.0f%% of the inside valid\n",
+           (double)m->area_mm2, (double)m->area_sd, (double)m->projected_area_mm2,
+           (double)m->bed_area_mm2, (double)m->volume_mm3, (double)m->volume_sd,
+           (double)m->raised_volume_mm3, (double)m->max_depth_mm, (double)m->mean_depth_mm,
+           (double)m->perimeter_mm, (double)m->length_mm, (double)m->width_mm,
+           100.0 * (double)m->valid_fraction);
     printf("[  PASSED  ] 1 test(s).\n");
     return 0;
 }
