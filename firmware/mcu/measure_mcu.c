@@ -43,7 +43,7 @@
 #endif
 
 /* the same settings as the Linux firmware's defaults (firmware/src/measure.c) */
-enum { MAX_HOLE_PX = 2500, SMOOTH_STEPS = 8 };
+enum { MAX_HOLE_PX = 2500, SMOOTH_STEPS = 8, MAX_DEPTH_SMOOTH_PX = 4 };
 #define MARGIN_SD_MM PDE_R(0.2)
 #define AREA_TOL 0.005
 #define VOLUME_TOL 0.01
@@ -480,6 +480,7 @@ static int measure(const job *j, result *out)
     in.margin_sd_mm = MARGIN_SD_MM;
     in.lid_sd_mm = li.lid_sd_mm;
     in.noise_corr_px = 1;
+    in.max_depth_smooth_px = MAX_DEPTH_SMOOTH_PX; /* the averaged max depth, as the firmware's */
     size_t wb = 0;
     rc = pde_wound_workspace_size(&in, &wb);
     work = rc == 0 ? take(wb) : NULL;

@@ -29,9 +29,9 @@ void fw_measurement_free(fw_measurement *m)
         free(m->lid_Y);
         free(m->lid_Z);
         free(m->mask);
+        free(m->margin);
     }
     m->borrowed = false;
-    free(m->margin);
     m->lid_X = m->lid_Y = m->lid_Z = NULL;
     m->mask = NULL;
     m->margin = NULL;
@@ -45,14 +45,16 @@ static int fill_holes(fw_ctx *c, pde_lid_scan *ls, int max_px, const uint8_t *wi
     pde_lid_fill_info info;
     int rc = PDE_ENOSPC;
     for (int tries = 0; tries < 2 && rc == PDE_ENOSPC; tries++) {
-        if (fw_ctx_buf(c, FW_CTX_SOLVER, need) == NULL) {
-            return -12;
+        void *ws = fw_ctx_scratch(c, FW_STAGE_FILL, FW_CTX_SOLVER, need);
+        if (ws == NULL) {
+            rc = -12;
+            break;
         }
-        rc = pde_lid_fill_holes(ls, max_px, within, c->buf[FW_CTX_SOLVER].p,
-                                c->buf[FW_CTX_SOLVER].bytes, &info);
+        rc = pde_lid_fill_holes(ls, max_px, within, ws, fw_ctx_bytes(c, FW_CTX_SOLVER), &info);
         need = info.work_needed;
     }
-    *filled = info.filled;
+    fw_ctx_end(c, FW_STAGE_FILL);
+    *filled = rc == 0 ? info.filled : 0;
     return rc;
 }
 
@@ -100,16 +102,16 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
             snprintf(err, errlen, "automatic margin: %s", pde_strerror(rc));
             return rc;
         }
-        void *ws = fw_ctx_buf(c, FW_CTX_SOLVER, bytes);
+        void *ws = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_SOLVER, bytes);
         pde_real *white = NULL;
         size_t n = (size_t)s->width * (size_t)s->height;
         if (s->white != NULL) {
-            white = fw_ctx_buf(c, FW_CTX_WINDOW, n * sizeof *white);
+            white = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_WINDOW, n * sizeof *white);
         }
         const int cap = 8192;
-        pde_real *xy = malloc(2 * (size_t)cap * sizeof *xy);
+        pde_real *xy = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_MARGIN_XY, 2 * (size_t)cap * sizeof *xy);
         if (ws == NULL || xy == NULL || (s->white != NULL && white == NULL)) {
-            free(xy);
+            fw_ctx_end(c, FW_STAGE_MARGIN);
             snprintf(err, errlen, "out of memory for the automatic margin");
             return -12;
         }
@@ -127,17 +129,16 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
         pde_wound_auto_info info;
         int nv = 0;
         rc = pde_wound_auto_margin(&surf, &wv, &p, xy, cap, &nv, &info, ws, bytes);
+        fw_ctx_end(c, FW_STAGE_MARGIN); /* the polygon stays in its slot until copied */
         if (rc) {
-            free(xy);
             snprintf(err, errlen, "no wound found at the aim point: %s",
                      pde_wound_auto_reason_str(info.reason));
             return rc;
         }
-        m->margin = malloc(2 * (size_t)nv * sizeof *m->margin);
+        m->margin = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MARGIN, 2 * (size_t)nv * sizeof *m->margin);
         for (int i = 0; m->margin != NULL && i < 2 * nv; i++) {
             m->margin[i] = (double)xy[i];
         }
-        free(xy);
         m->margin_n = nv;
         m->report.margin.automatic = true;
     } else {
@@ -151,7 +152,7 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
             snprintf(err, errlen, "the capture has no outline: trace the wound (--outline FILE) or use --auto-margin");
             return PDE_EINVAL;
         }
-        m->margin = malloc(2 * (size_t)nv * sizeof *m->margin);
+        m->margin = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MARGIN, 2 * (size_t)nv * sizeof *m->margin);
         if (m->margin != NULL) {
             memcpy(m->margin, src, 2 * (size_t)nv * sizeof *m->margin);
         }
@@ -186,7 +187,7 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
     pde_wound_surface lid = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1};
     int count = 0;
     int rc = pde_wound_margin_lift_count(xy, m->margin_n, &count);
-    pde_real *mxyz = rc == 0 ? malloc(3 * (size_t)count * sizeof *mxyz) : NULL;
+    pde_real *mxyz = rc == 0 ? fw_ctx_scratch(c, FW_STAGE_MODEL, FW_CTX_LIFT, 3 * (size_t)count * sizeof *mxyz) : NULL;
     if (rc == 0 && mxyz == NULL) {
         return -12;
     }
@@ -197,7 +198,7 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
     pde_model_params_default(&p);
     p.density_g_cm3 = (pde_real)o->density_g_cm3;
     size_t bytes = pde_model_workspace_size(&p);
-    void *work = rc == 0 ? fw_ctx_buf(c, FW_CTX_MODEL, bytes) : NULL;
+    void *work = rc == 0 ? fw_ctx_scratch(c, FW_STAGE_MODEL, FW_CTX_MODEL, bytes) : NULL;
     if (rc == 0 && work == NULL) {
         rc = -12;
     }
@@ -206,7 +207,7 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
         pde_model_cloud lc = inside_cloud(m->lid_X, m->lid_Y, m->lid_Z, NULL, m->mask, w, box);
         rc = pde_model_fit(mxyz, count, &bed, &lc, &p, work, bytes, model);
     }
-    free(mxyz);
+    fw_ctx_end(c, FW_STAGE_MODEL);
     return rc;
 }
 
@@ -215,30 +216,14 @@ static int fit_model(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const
 static double record_rms(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const uint8_t *buf,
                          size_t len, const int box[4])
 {
-    pde_record rec;
-    size_t need = 0;
-    if (pde_record_decode(buf, len, &rec, NULL, 0, &need) != PDE_ENOSPC && need == 0) {
+    size_t bytes = pde_record_bed_rms_workspace_size(buf, len);
+    void *work = bytes > 0 ? fw_ctx_scratch(c, FW_STAGE_RECORD, FW_CTX_SOLVER, bytes) : NULL;
+    pde_model_cloud cloud = inside_cloud(s->X, s->Y, s->Z, NULL, m->mask, s->width, box);
+    pde_model_rms_info info;
+    if (work == NULL || pde_record_bed_rms(buf, len, &cloud, 4096, work, bytes, &info) != 0) {
         return NAN;
     }
-    pde_real *coef = malloc((need ? need : 1) * sizeof *coef);
-    if (coef == NULL || pde_record_decode(buf, len, &rec, coef, need, &need) != 0 || rec.n_patches < 1) {
-        free(coef);
-        return NAN;
-    }
-    pde_bw_patch *bed = malloc(sizeof *bed);
-    double out = NAN;
-    if (bed != NULL && pde_model_patch_import(bed, rec.patch[0].a, rec.patch[0].n_modes, rec.patch[0].coef) == 0) {
-        size_t bytes = pde_model_rms_workspace_size(rec.patch[0].n_modes);
-        void *work = fw_ctx_buf(c, FW_CTX_MODEL, bytes);
-        pde_model_cloud cloud = inside_cloud(s->X, s->Y, s->Z, NULL, m->mask, s->width, box);
-        pde_model_rms_info info;
-        if (work != NULL && pde_model_rms(bed, &cloud, 4096, work, bytes, &info) == 0) {
-            out = info.rms_mm;
-        }
-    }
-    free(bed);
-    free(coef);
-    return out;
+    return info.rms_mm;
 }
 
 /* Fills the rows x0..x1 of rows y0..y1 of a w-wide array with NaN. */
@@ -252,106 +237,6 @@ static void nan_box(pde_real *a, int w, const int box[4])
     }
 }
 
-
-/* Running mean over 2 r + 1 samples of v (weights c: 1 where valid, else 0), n samples
- * `step` apart, in place: v becomes sum(c v) and c sum(c) over the window. tmp holds 2 n. */
-static void box_pass(float *v, float *c, int n, size_t step, int r, float *tmp)
-{
-    float *tv = tmp, *tc = tmp + n;
-    for (int q = 0; q < n; q++) {
-        tv[q] = v[(size_t)q * step] * c[(size_t)q * step];
-        tc[q] = c[(size_t)q * step];
-    }
-    double sv = 0, sc = 0;
-    for (int q = 0; q < r && q < n; q++) {
-        sv += tv[q];
-        sc += tc[q];
-    }
-    for (int q = 0; q < n; q++) {
-        if (q + r < n) {
-            sv += tv[q + r];
-            sc += tc[q + r];
-        }
-        if (q - r - 1 >= 0) {
-            sv -= tv[q - r - 1];
-            sc -= tc[q - r - 1];
-        }
-        v[(size_t)q * step] = sc > 0.5 ? (float)(sv / sc) : 0.0f;
-        c[(size_t)q * step] = sc > 0.5 ? 1.0f : 0.0f;
-    }
-}
-
-/* The maximum depth, robustly. The largest single-pixel distance from bed to lid is the
- * largest noise sample near the bottom as much as the bottom itself (level 3: +0.45 mm
- * on a 2.2 mm wound, over 20 captures). Here the depth along the lid's normal, n . (B - L)
- * per inside pixel (n from the lid's central differences), is averaged over its valid
- * inside neighbours by two passes of a 9-pixel running mean in rows and in columns (about
- * a Gaussian of 3.7 px, 0.4 mm at 150 mm: on a wound's rounded bottom it lowers the
- * maximum by well under 0.05 mm), and its largest value is the wound's maximum depth, at
- * *px. Returns false (nothing changed) when out of memory or no inside pixel has a depth. */
-static bool robust_max_depth(fw_ctx *ctx, const fw_scan *s, const fw_measurement *m,
-                             const int ibox[4], double *maxd, int px[2])
-{
-    int w = s->width, h = s->height;
-    /* every inside pixel lies in the inside's box; outside it the sums would add zeros */
-    int x0 = ibox[0], y0 = ibox[1], x1 = ibox[2], y1 = ibox[3];
-    if (x1 < x0 || y1 < y0) return false;
-    int bw = x1 - x0 + 1, bh = y1 - y0 + 1;
-    size_t nb = (size_t)bw * (size_t)bh;
-    /* the smoothing's and the lid's scratch slots, free once the lid is built */
-    float *d = fw_ctx_buf(ctx, FW_CTX_WINDOW, nb * sizeof *d);
-    float *c = fw_ctx_buf(ctx, FW_CTX_WINDOW2, nb * sizeof *c);
-    float *tmp = fw_ctx_buf(ctx, FW_CTX_SOLVER, 2 * (size_t)(bw > bh ? bw : bh) * sizeof *tmp);
-    if (!d || !c || !tmp) {
-        return false;
-    }
-    const pde_real *LX = m->lid_X, *LY = m->lid_Y, *LZ = m->lid_Z;
-    for (int j = y0; j <= y1; j++) {
-        for (int i = x0; i <= x1; i++) {
-            size_t k = (size_t)j * (size_t)w + (size_t)i, q = (size_t)(j - y0) * (size_t)bw + (size_t)(i - x0);
-            d[q] = 0;
-            c[q] = 0;
-            if (m->mask[k] != PDE_WOUND_INSIDE || i < 1 || j < 1 || i > w - 2 || j > h - 2) continue;
-            size_t kl = k - 1, kr = k + 1, ku = k - (size_t)w, kd = k + (size_t)w;
-            double pu[3] = {LX[kr] - LX[kl], LY[kr] - LY[kl], LZ[kr] - LZ[kl]};
-            double pv[3] = {LX[kd] - LX[ku], LY[kd] - LY[ku], LZ[kd] - LZ[ku]};
-            double n[3] = {pu[1] * pv[2] - pu[2] * pv[1], pu[2] * pv[0] - pu[0] * pv[2],
-                           pu[0] * pv[1] - pu[1] * pv[0]};
-            double b[3] = {s->X[k] - LX[k], s->Y[k] - LY[k], s->Z[k] - LZ[k]};
-            double nn = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-            double dd = (n[0] * b[0] + n[1] * b[1] + n[2] * b[2]) / nn;
-            if (!isfinite(dd)) continue;
-            /* n away from the camera, as the bed lies below the lid */
-            d[q] = (float)(n[0] * LX[k] + n[1] * LY[k] + n[2] * LZ[k] < 0 ? -dd : dd);
-            c[q] = 1;
-        }
-    }
-    for (int pass = 0; pass < 2; pass++) {
-        for (int j = 0; j < bh; j++) {
-            box_pass(d + (size_t)j * (size_t)bw, c + (size_t)j * (size_t)bw, bw, 1, 4, tmp);
-        }
-        for (int i = 0; i < bw; i++) {
-            box_pass(d + i, c + i, bh, (size_t)bw, 4, tmp);
-        }
-    }
-    /* the maximum over the inside pixels that had a depth of their own */
-    bool any = false;
-    double best = 0;
-    for (int j = y0; j <= y1; j++) {
-        for (int i = x0; i <= x1; i++) {
-            size_t k = (size_t)j * (size_t)w + (size_t)i, q = (size_t)(j - y0) * (size_t)bw + (size_t)(i - x0);
-            if (m->mask[k] != PDE_WOUND_INSIDE || !isfinite(s->Z[k]) || !(c[q] > 0)) continue;
-            if (!any || d[q] > best) {
-                best = d[q];
-                px[0] = i;
-                px[1] = j;
-                any = true;
-            }
-        }
-    }
-    if (any) *maxd = best > 0 ? best : 0;
-    return any;
-}
 
 int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
                   fw_measurement *m, char *err, size_t errlen)
@@ -368,7 +253,11 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (o.margin_sd_mm < 0) o.margin_sd_mm = 0.2;
     if (o.density_g_cm3 <= 0) o.density_g_cm3 = 1.05;
     memset(m, 0, sizeof *m);
-    m->borrowed = true; /* the lid and mask arrays are c's */
+    m->borrowed = true; /* the lid, mask and margin arrays are c's */
+    /* the last measurement's outputs and any stage a failure left live are released */
+    for (int st = FW_STAGE_MEASURE; st < FW_STAGE_COUNT; st++) {
+        fw_ctx_end(c, st);
+    }
     m->width = s->width;
     m->height = s->height;
     fw_report *r = &m->report;
@@ -388,7 +277,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
 
     /* what was decoded, before anything is filled: the gates below judge it */
     pde_lid_scan ls = {s->X, s->Y, s->Z, s->sigma, w, h, &s->rig.camera};
-    uint8_t *raw = fw_ctx_buf(c, FW_CTX_RAW, n);
+    uint8_t *raw = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_RAW, n);
     if (raw == NULL) {
         snprintf(err, errlen, "out of memory");
         return -12;
@@ -408,7 +297,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (rc) {
         return rc;
     }
-    pde_real *xy = malloc(2 * (size_t)m->margin_n * sizeof *xy);
+    pde_real *xy = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MARGIN_XY, 2 * (size_t)m->margin_n * sizeof *xy);
     if (xy == NULL) {
         snprintf(err, errlen, "out of memory");
         return -12;
@@ -419,7 +308,6 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     int where = -1;
     rc = pde_wound_margin_check(xy, m->margin_n, w, h, &where);
     if (rc) {
-        free(xy);
         return margin_error(rc, where, m->report.margin.automatic ? "proposed margin" : "outline",
                             err, errlen);
     }
@@ -428,16 +316,15 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     t0 = fw_now_ms();
     pde_lid_params lp = {o.ring_px, o.gap_px, o.skin_px, o.lid_step, 0};
     bool fresh[3];
-    m->mask = fw_ctx_buf(c, FW_CTX_MASK, n);
-    m->lid_X = fw_ctx_buf_fresh(c, FW_CTX_LID_X, n * sizeof *m->lid_X, &fresh[0]);
-    m->lid_Y = fw_ctx_buf_fresh(c, FW_CTX_LID_Y, n * sizeof *m->lid_Y, &fresh[1]);
-    m->lid_Z = fw_ctx_buf_fresh(c, FW_CTX_LID_Z, n * sizeof *m->lid_Z, &fresh[2]);
-    uint8_t *gap = fw_ctx_buf(c, FW_CTX_GAP, n);
+    m->mask = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MASK, n);
+    m->lid_X = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_X, n * sizeof *m->lid_X, &fresh[0]);
+    m->lid_Y = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_Y, n * sizeof *m->lid_Y, &fresh[1]);
+    m->lid_Z = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_Z, n * sizeof *m->lid_Z, &fresh[2]);
+    uint8_t *gap = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_GAP, n);
     pde_lid_masks lm = {m->mask, gap, w, h, {0, 0, -1, -1}, {0, 0, -1, -1}, {0, 0, -1, -1}, 0, 0};
     size_t mbytes = pde_lid_masks_workspace_size(xy, m->margin_n, w, h, &lp);
-    void *mwork = fw_ctx_buf(c, FW_CTX_SOLVER2, mbytes);
+    void *mwork = fw_ctx_scratch(c, FW_STAGE_MASKS, FW_CTX_SOLVER2, mbytes);
     if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !gap || !mwork) {
-        free(xy);
         snprintf(err, errlen, "out of memory for the lid");
         return -12;
     }
@@ -445,8 +332,8 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
      * by the wound's wall (blur and shadow at the rim), and the lid, clamped to the
      * ring's slope, would carry that across the wound */
     rc = pde_lid_masks_make(xy, m->margin_n, &lp, &lm, mwork, mbytes);
+    fw_ctx_end(c, FW_STAGE_MASKS);
     if (rc) {
-        free(xy);
         snprintf(err, errlen, "the margin's masks could not be made: %s", pde_strerror(rc));
         return rc;
     }
@@ -467,7 +354,6 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     pde_lid_coverage_info cov;
     rc = pde_lid_coverage(raw, &lm, &cov);
     if (rc) {
-        free(xy);
         if (cov.shortfall == PDE_LID_SHORT_INSIDE) {
             snprintf(err, errlen, "too little of the wound decoded (%.0f%%, at least 50%% needed): scan again",
                      cov.inside ? 100.0 * (double)cov.inside_decoded / (double)cov.inside : 0.0);
@@ -488,8 +374,9 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     }
     if (rc == 0 && o.smooth_steps > 0) {
         size_t sbytes = pde_lid_smooth_workspace_size(&lm);
-        void *swork = fw_ctx_buf(c, FW_CTX_SOLVER, sbytes);
+        void *swork = fw_ctx_scratch(c, FW_STAGE_SMOOTH, FW_CTX_SOLVER, sbytes);
         rc = swork == NULL ? -12 : pde_lid_smooth_bed(&ls, &lm, o.smooth_steps, swork, sbytes);
+        fw_ctx_end(c, FW_STAGE_SMOOTH);
         if (rc) {
             snprintf(err, errlen, "the bed could not be smoothed: %s", pde_strerror(rc));
         }
@@ -498,13 +385,13 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     memset(&li, 0, sizeof li);
     if (rc == 0) {
         size_t lbytes = pde_lid_workspace_size(&lm, &lp);
-        void *lwork = fw_ctx_buf(c, FW_CTX_SOLVER, lbytes);
+        void *lwork = fw_ctx_scratch(c, FW_STAGE_LID, FW_CTX_SOLVER, lbytes);
         rc = lwork == NULL ? -12
                            : pde_lid_build(&ls, raw, &lm, &lp, m->lid_X, m->lid_Y, m->lid_Z, &li,
                                            lwork, lbytes);
+        fw_ctx_end(c, FW_STAGE_LID);
         if (rc == PDE_EEMPTY) {
-            free(xy);
-            snprintf(err, errlen, "too little valid skin round the outline (%d of %d samples): scan again",
+                snprintf(err, errlen, "too little valid skin round the outline (%d of %d samples): scan again",
                      li.ring_valid, li.ring_total);
             return rc;
         }
@@ -515,7 +402,6 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     raw = NULL;
     m->t_lid = fw_now_ms() - t0;
     if (rc) {
-        free(xy);
         return rc;
     }
 
@@ -535,9 +421,11 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     /* the lid's offset error: the ring's noise averaged over its samples */
     in.lid_sd_mm = li.lid_sd_mm;
     in.noise_corr_px = 1;
+    /* the max depth averaged over about 0.4 mm (fw/measure.h) */
+    in.max_depth_smooth_px = 4;
     size_t wbytes = 0;
     rc = pde_wound_workspace_size(&in, &wbytes);
-    void *work = rc == 0 ? fw_ctx_buf(c, FW_CTX_MODEL, wbytes) : NULL;
+    void *work = rc == 0 ? fw_ctx_scratch(c, FW_STAGE_METRICS, FW_CTX_MODEL, wbytes) : NULL;
     pde_wound_metrics wm;
     if (rc == 0 && work == NULL) {
         rc = -12;
@@ -545,9 +433,9 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (rc == 0) {
         rc = pde_wound_measure(&in, work, wbytes, &wm);
     }
+    fw_ctx_end(c, FW_STAGE_METRICS);
     m->t_metrics = fw_now_ms() - t0;
     if (rc) {
-        free(xy);
         if (rc == PDE_EEMPTY) {
             snprintf(err, errlen, "too few valid points inside or along the outline to measure: scan again");
         } else {
@@ -555,34 +443,11 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         }
         return rc;
     }
-    double rmax;
-    int dpx[2] = {0, 0};
-    if (robust_max_depth(c, s, m, ibox, &rmax, dpx)) {
-        size_t kd = (size_t)dpx[1] * (size_t)w + (size_t)dpx[0];
-        wm.max_depth_mm = (pde_real)rmax;
-        wm.deepest_px[0] = (pde_real)dpx[0];
-        wm.deepest_px[1] = (pde_real)dpx[1];
-        wm.deepest_xyz[0] = s->X[kd];
-        wm.deepest_xyz[1] = s->Y[kd];
-        wm.deepest_xyz[2] = s->Z[kd];
+    r->m = wm.value;
+    r->sd = wm.sd;
+    for (int i = PDE_METRIC_GEOMETRIC; i < PDE_METRIC_COUNT; i++) {
+        *pde_metric_at(&r->sd, i) = NAN; /* the ruler figures: no sd */
     }
-    m->t_metrics = fw_now_ms() - t0; /* with the robust maximum depth */
-    fw_metrics *fm = &r->m;
-    fm->area_mm2 = wm.area_mm2;
-    fm->projected_area_mm2 = wm.projected_area_mm2;
-    fm->bed_area_mm2 = wm.bed_area_mm2;
-    fm->volume_mm3 = wm.volume_mm3;
-    fm->raised_volume_mm3 = wm.raised_volume_mm3;
-    fm->max_depth_mm = wm.max_depth_mm;
-    fm->perimeter_mm = wm.perimeter_mm;
-    fm->length_mm = wm.length_mm;
-    fm->width_mm = wm.width_mm;
-    r->sd.area_mm2 = wm.area_sd;
-    r->sd.volume_mm3 = wm.volume_sd;
-    r->sd.max_depth_mm = wm.max_depth_sd;
-    r->sd.perimeter_mm = wm.perimeter_sd;
-    r->sd.length_mm = wm.length_sd;
-    r->sd.width_mm = wm.width_sd;
     r->quality.valid_fraction_in_margin = wm.valid_fraction;
     fw_report_derive(r);
     if (m->filled_px > 0) {
@@ -591,15 +456,17 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (wm.valid_fraction < 0.9) {
         fw_report_warn(r, "part of the wound bed was not seen; its depth was estimated");
     }
-    if (wm.raised_volume_mm3 > 0.05 * (wm.volume_mm3 + 1.0)) {
+    if (wm.value.raised_volume_mm3 > 0.05 * (wm.value.volume_mm3 + 1.0)) {
         fw_report_warn(r, "tissue raised above the skin line (hypergranulation?)");
     }
 
     /* the PDE model: Bloor-Wilson bed and lid patches on the lifted margin */
     t0 = fw_now_ms();
-    pde_model *model = calloc(1, sizeof *model);
+    pde_model *model = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MODEL_OBJ, sizeof *model);
+    if (model != NULL) {
+        memset(model, 0, sizeof *model);
+    }
     rc = model == NULL ? -12 : ibox[2] < ibox[0] ? PDE_EEMPTY : fit_model(c, s, m, xy, &o, ibox, model);
-    free(xy);
     m->t_model = fw_now_ms() - t0;
     bool have_model = rc == 0;
     if (!have_model) {
@@ -615,11 +482,10 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     pde_real *coef = NULL;
     if (have_model) {
         int nc = PDE_MODEL_COEFS(model->N);
-        coef = malloc(2 * (size_t)nc * sizeof *coef);
+        coef = fw_ctx_scratch(c, FW_STAGE_RECORD, FW_CTX_COEF, 2 * (size_t)nc * sizeof *coef);
         const pde_bw_patch *pp[2] = {&model->bed, &model->lid};
         for (int k = 0; coef != NULL && k < 2; k++) {
             if (pde_model_patch_export(pp[k], coef + k * nc, nc) != 0) {
-                free(coef);
                 coef = NULL;
                 break;
             }
@@ -637,7 +503,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
             {PDE_REC_MODEL_RMS, model->rms_mm}, {PDE_REC_MODEL_AREA, model->area_mm2},
             {PDE_REC_MODEL_VOLUME, model->volume_mm3},
             {PDE_REC_DENSITY, (pde_real)o.density_g_cm3},
-            {PDE_REC_MASS, (pde_real)(o.density_g_cm3 * wm.volume_mm3 / 1000.0)},
+            {PDE_REC_MASS, (pde_real)(o.density_g_cm3 * wm.value.volume_mm3 / 1000.0)},
             {PDE_REC_SOLID_MASS, model->solid_mass_g},
         };
         for (size_t i = 0; i < sizeof vals / sizeof vals[0]; i++) {
@@ -656,7 +522,6 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         r->mass.solid_mass_g = NAN;
     }
     rc = pde_record_encode(&rec, m->record, sizeof m->record, &m->record_bytes);
-    free(coef);
     if (rc == 0 && have_model) {
         r->model.record_rms_mm = record_rms(c, s, m, m->record, m->record_bytes, ibox);
         if (!(r->model.record_rms_mm <= 0.2)) {
@@ -669,7 +534,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     } else {
         r->model.record_rms_mm = NAN;
     }
-    free(model);
+    fw_ctx_end(c, FW_STAGE_RECORD);
     m->t_record = fw_now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "the record could not be encoded: %s", pde_strerror(rc));
@@ -690,6 +555,7 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     if (m->lid_Y != NULL) m->lid_Y = fw_ctx_take(&c, FW_CTX_LID_Y);
     if (m->lid_Z != NULL) m->lid_Z = fw_ctx_take(&c, FW_CTX_LID_Z);
     if (m->mask != NULL) m->mask = fw_ctx_take(&c, FW_CTX_MASK);
+    if (m->margin != NULL) m->margin = fw_ctx_take(&c, FW_CTX_MARGIN);
     m->borrowed = false;
     fw_ctx_release(&c);
     return rc;
