@@ -516,7 +516,7 @@ int main(void)
         printf("[  FAILED  ] 1 test(s): the m4f measurement\n");
         return 1;
     }
-    double area = (double)r.m.area_mm2, vol = (double)r.m.volume_mm3;
+    double area = (double)r.m.value.area_mm2, vol = (double)r.m.value.volume_mm3;
     unsigned long text = (unsigned long)(uintptr_t)&__flash_end;
     unsigned long stat_ram = (unsigned long)(&__bss_end__ - &__bss_start__) - MCU_ARENA_BYTES;
     unsigned long heap = (unsigned long)((uint8_t *)_sbrk(0) - &end);
@@ -524,7 +524,7 @@ int main(void)
     unsigned long ram = stat_ram + (unsigned long)arena_peak + heap + stack;
     printf("m4f measurement: area %.2f mm2 volume %.2f mm3 max_depth %.3f mm; host area %.2f volume %.2f; "
            "text %lu B, ram %lu B, stack %lu B\n",
-           area, vol, (double)r.m.max_depth_mm, j->host_area, j->host_volume, text, ram, stack);
+           area, vol, (double)r.m.value.max_depth_mm, j->host_area, j->host_volume, text, ram, stack);
     /* painting sees the words written: a stack that left the region fails here when it
      * wrote its bottom word; the chains of scripts/stack.py are the bound to trust */
     unsigned long region = (unsigned long)(&__stack_top - &__stack_limit);
@@ -544,15 +544,17 @@ int main(void)
            "off the host's; arena high-water %lu B after the scan, %lu B at the end\n",
            j->width, j->height, j->nframes, 100.0 * r.valid_fraction, 100.0 * da, 100.0 * dv,
            (unsigned long)g_scan_peak, (unsigned long)arena_peak);
-    const pde_wound_metrics *m = &r.m;
-    printf("m4f report: area %.1f +- %.1f mm2 (projected %.1f, bed %.1f), volume %.1f +- %.1f mm3 "
-           "(raised %.2f), max depth %.2f mm, mean depth %.2f mm, perimeter %.1f mm, length %.1f mm, "
-           "width %.1f mm; %.0f%% of the inside valid\n",
-           (double)m->area_mm2, (double)m->area_sd, (double)m->projected_area_mm2,
-           (double)m->bed_area_mm2, (double)m->volume_mm3, (double)m->volume_sd,
-           (double)m->raised_volume_mm3, (double)m->max_depth_mm, (double)m->mean_depth_mm,
-           (double)m->perimeter_mm, (double)m->length_mm, (double)m->width_mm,
-           100.0 * (double)m->valid_fraction);
+    /* every figure of the report, named by pdecore's key table */
+    printf("m4f report:");
+    for (int i = 0; i < PDE_METRIC_COUNT; i++) {
+        double v = (double)pde_metric_get(&r.m.value, i), sd = (double)pde_metric_get(&r.m.sd, i);
+        if (sd > 0) {
+            printf(" %s %.2f +- %.2f %s;", pde_metric_keys[i], v, sd, pde_metric_units[i]);
+        } else {
+            printf(" %s %.2f %s;", pde_metric_keys[i], v, pde_metric_units[i]);
+        }
+    }
+    printf(" %.0f%% of the inside valid\n", 100.0 * (double)r.m.valid_fraction);
     printf("[  PASSED  ] 1 test(s).\n");
     return 0;
 }
