@@ -17,8 +17,10 @@ its chain counts N of its frames. Any other cycle is an error.
 
 Each public header states its bound in a line of its top comment,
     Stack bound: N bytes ...
-and --check fails (exit 1) when a function's worst chain on any target exceeds the bound
-of the header that declares it, or a header has no bound.
+and may give one function a bound of its own (a function far deeper than the rest),
+    Stack bound of pde_NAME: N bytes ...
+and --check fails (exit 1) when a function's worst chain on any target exceeds its bound
+(its own, else the header's), or a header has no bound.
 """
 import glob
 import os
@@ -39,6 +41,7 @@ NODE = re.compile(r'^node: \{ title: "([^"]+)" label: "([^"]*)"( shape : ellipse
 EDGE = re.compile(r'^edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
 FRAME = re.compile(r'\\n(\d+) bytes \(([a-z,]+)\)')
 BOUND = re.compile(r'Stack bound: (\d+) bytes')
+BOUND_FN = re.compile(r'Stack bound of (pde_\w+): (\d+) bytes')
 DEPTH = re.compile(r'recursion depth <= (\d+)')
 WHERE = re.compile(r'\\n([^\\]+):(\d+):\d+')
 
@@ -90,17 +93,19 @@ def read_graph(objdir):
 
 def public_functions(frames):
     """name -> header for global functions declared in a public header and defined."""
-    out, bounds = {}, {}
+    out, bounds, own = {}, {}, {}
     for h in sorted(glob.glob(os.path.join(HEADERS, "*.h"))):
         text = open(h).read()
         b = BOUND.search(text)
         bounds[os.path.basename(h)] = int(b.group(1)) if b else None
+        for name, n in BOUND_FN.findall(text):
+            own[name] = int(n)
         code = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
         code = re.sub(r"//[^\n]*", "", code)
         for name in re.findall(r"\b(pde_[A-Za-z0-9_]+)\s*\(", code):
             if name in frames and name not in out:
                 out[name] = os.path.basename(h)
-    return out, bounds
+    return out, bounds, own
 
 
 def analyse(objdir):
@@ -175,7 +180,7 @@ def main(argv):
         results[t] = memo
         errors += [f"{t}: {e}" for e in errs]
         frames0 = frames0 or frames
-    pub, bounds = public_functions(frames0)
+    pub, bounds, own = public_functions(frames0)
     over = []
     if not quiet:
         print(f"pdecore stack: worst call chain of each public function, bytes "
@@ -185,8 +190,11 @@ def main(argv):
     for h in sorted(set(pub.values())):
         if bounds.get(h) is None:
             errors.append(f"{h}: no 'Stack bound: N bytes' line")
+    for fn in sorted(own):
+        if fn not in pub:
+            errors.append(f"a stack bound for {fn}, which is not a public function")
     for fn in sorted(pub, key=lambda f: (pub[f], f)):
-        b = bounds.get(pub[fn])
+        b = own.get(fn, bounds.get(pub[fn]))
         row = []
         for t in targets:
             n, chain = results[t].get(fn, (0, [fn]))
@@ -199,9 +207,11 @@ def main(argv):
             print(f"{fn:<40}{cols} {b if b is not None else '-':>6}  {chain}")
     if not quiet:
         for h in sorted(bounds):
-            worst = {t: max([results[t][f][0] for f in pub if pub[f] == h] or [0]) for t in targets}
+            worst = {t: max([results[t][f][0] for f in pub if pub[f] == h and f not in own] or [0])
+                     for t in targets}
             print(f"  {h:<12} bound {bounds[h] if bounds[h] is not None else '-':>6} B; worst "
-                  + ", ".join(f"{t} {worst[t]} B" for t in targets))
+                  + ", ".join(f"{t} {worst[t]} B" for t in targets)
+                  + "".join(f"; {f} bound {own[f]} B" for f in sorted(own) if pub.get(f) == h))
     for e in errors + over:
         print(f"stack: {e}", file=sys.stderr)
     if check and (errors or over):

@@ -49,9 +49,10 @@
  * non-finite floats. The CRC catches every single-bit and every burst error up to 32
  * bits; the complemented length catches a damaged length field on its own.
  *
- * Stack bound: 768 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * Stack bound: 1024 bytes for any function declared here, on Cortex-M0+ and M4F: its
  * worst call chain with a margin (`make size` lists each chain; make test checks the
- * bound, scripts/stack.py).
+ * bound, scripts/stack.py). Stack bound of pde_record_bed_rms: 8960 bytes (it imports
+ * the model's patches).
  */
 #ifndef PDECORE_RECORD_H
 #define PDECORE_RECORD_H
