@@ -71,19 +71,19 @@ static void carve(pde_wound__arena *a, int nw, int ww, aspace *s)
     s->wind = pde_wound__take(a, sizeof(int) * (size_t)(ww + 1));
 }
 
-int pde_wound_auto_workspace_size(const pde_wound_auto_params *p, size_t *size)
+size_t pde_wound_auto_workspace_size(const pde_wound_auto_params *p)
 {
     aparams a;
-    int err = params_of(p, &a);
-    if (err || size == NULL) {
-        return err ? err : PDE_EINVAL;
+    pde_wound_auto_params zero;
+    pde_memset(&zero, 0, sizeof(zero));
+    if (params_of(p != NULL ? p : &zero, &a) != 0) {
+        return 0;
     }
     int side = 2 * a.h + 1;
     pde_wound__arena ar = {NULL, 0, 0};
     aspace s;
     carve(&ar, side * side, side, &s);
-    *size = ar.used;
-    return 0;
+    return ar.used;
 }
 
 /* ---- robust statistics --------------------------------------------------------------- */
@@ -168,26 +168,34 @@ static int fit_skin(skin *k, const int *idx, int ns, aspace *w)
     (void)pde_wound__get(k->s, k->fx0 + idx[0] % k->fw, k->fy0 + idx[0] / k->fw, ref);
     for (int q = 0; q < ns; q++) {
         (void)pde_wound__get(k->s, k->fx0 + idx[q] % k->fw, k->fy0 + idx[q] / k->fw, p);
-        for (int c = 0; c < 3; c++) mean[c] += p[c] - ref[c];
+        for (int c = 0; c < 3; c++) {
+            mean[c] += p[c] - ref[c];
+        }
     }
-    for (int c = 0; c < 3; c++) mean[c] /= (pde_real)ns;
+    for (int c = 0; c < 3; c++) {
+        mean[c] /= (pde_real)ns;
+    }
     pde_real cov[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
     for (int q = 0; q < ns; q++) {
         (void)pde_wound__get(k->s, k->fx0 + idx[q] % k->fw, k->fy0 + idx[q] / k->fw, p);
         pde_real d[3] = {p[0] - ref[0] - mean[0], p[1] - ref[1] - mean[1], p[2] - ref[2] - mean[2]};
         for (int r = 0; r < 3; r++) {
-            for (int c = 0; c < 3; c++) cov[3 * r + c] += d[r] * d[c];
+            for (int c = 0; c < 3; c++) {
+                cov[3 * r + c] += d[r] * d[c];
+            }
         }
     }
     pde_real ev[3], V[9];
-    pde_wound__sym3_eig(cov, ev, V);
+    pde_linalg_sym3_eig(cov, ev, V);
     for (int c = 0; c < 3; c++) {
         k->c[c] = ref[c] + mean[c];
         k->n[c] = V[3 * c];
         k->e1[c] = V[3 * c + 2];
     }
     if (pde_wound__dot3(k->n, k->c) > PDE_R(0)) {
-        for (int c = 0; c < 3; c++) k->n[c] = -k->n[c];
+        for (int c = 0; c < 3; c++) {
+            k->n[c] = -k->n[c];
+        }
     }
     pde_wound__cross3(k->n, k->e1, k->e2);
     /* in-plane coordinates scaled to about [-1, 1] for the polynomial's conditioning */
@@ -277,7 +285,9 @@ static void indicate(const skin *k, const grid *g, pde_real ttrace, pde_real dma
             pde_real a = PDE_R(0), b = PDE_R(0);
             for (int t = -2; t <= 2; t++) {
                 int ii = i + t;
-                if (ii < 0 || ii >= g->w) continue;
+                if (ii < 0 || ii >= g->w) {
+                    continue;
+                }
                 int id = j * g->w + ii;
                 a += K[t + 2] * w->ind[id] * w->wgt[id];
                 b += K[t + 2] * w->wgt[id];
@@ -291,7 +301,9 @@ static void indicate(const skin *k, const grid *g, pde_real ttrace, pde_real dma
             pde_real a = PDE_R(0), b = PDE_R(0);
             for (int t = -2; t <= 2; t++) {
                 int jj = j + t;
-                if (jj < 0 || jj >= g->h) continue;
+                if (jj < 0 || jj >= g->h) {
+                    continue;
+                }
                 a += K[t + 2] * w->tmp1[jj * g->w + i];
                 b += K[t + 2] * w->tmp2[jj * g->w + i];
             }
@@ -394,7 +406,9 @@ static int trace(tracer *t, int ci, int cj, int e)
         for (int k = 0; k < 4; k++) {
             if (in[k] != in[(k + 1) % 4]) {
                 ncross++;
-                if (k != e) other = k;
+                if (k != e) {
+                    other = k;
+                }
             }
         }
         int ex;
@@ -482,10 +496,14 @@ static int region(const skin *k, const grid *g, aspace *w, tracer *t, int ai, in
     pde_real best = PDE_R(0);
     for (int j = 0; j < g->h; j++) {
         int y = g->y0 + g->st * j;
-        if (y < aj - 2 || y > aj + 2) continue;
+        if (y < aj - 2 || y > aj + 2) {
+            continue;
+        }
         for (int i = 0; i < g->w; i++) {
             int x = g->x0 + g->st * i;
-            if (x < ai - 2 || x > ai + 2) continue;
+            if (x < ai - 2 || x > ai + 2) {
+                continue;
+            }
             pde_real v = w->sm[j * g->w + i];
             if (v > best) {
                 best = v;
@@ -523,7 +541,7 @@ static int code_of(int reason)
 
 int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
                           const pde_wound_auto_params *p, pde_real *xy, int cap, int *n_out,
-                          pde_wound_auto_info *info, void *work, size_t work_size)
+                          pde_wound_auto_info *info, void *work, size_t work_bytes)
 {
     aparams A;
     int err = params_of(p, &A);
@@ -534,9 +552,8 @@ int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
         (white->width != surf->width || white->height != surf->height || white->stride < white->width)) {
         return PDE_EINVAL;
     }
-    size_t need = 0;
-    (void)pde_wound_auto_workspace_size(p, &need);
-    if (work == NULL || work_size < need) {
+    size_t need = pde_wound_auto_workspace_size(p);
+    if (work == NULL || work_bytes < need) {
         return PDE_ENOSPC;
     }
     if (info != NULL) {
@@ -562,7 +579,7 @@ int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
     if (k.fw < 8 || k.fh < 8) {
         return give(info, PDE_WOUND_AUTO_OUTSIDE, PDE_ERANGE);
     }
-    pde_wound__arena ar = {work, 0, work_size};
+    pde_wound__arena ar = {work, 0, work_bytes};
     aspace w;
     carve(&ar, k.fw * k.fh, k.fw, &w);
     if (white != NULL && white->data != NULL) {
