@@ -481,15 +481,10 @@ static int measure(const job *j, result *out)
     in.lid_sd_mm = li.lid_sd_mm;
     in.noise_corr_px = 1;
     in.max_depth_smooth_px = MAX_DEPTH_SMOOTH_PX; /* the averaged max depth, as the firmware's */
-    size_t wb = 0;
-    rc = pde_wound_workspace_size(&in, &wb);
-    work = rc == 0 ? take(wb) : NULL;
-    if (rc == 0 && work == NULL) {
-        rc = PDE_ENOSPC;
-    }
-    if (rc == 0) {
-        rc = pde_wound_measure(&in, work, wb, &out->m);
-    }
+    size_t wb = pde_wound_workspace_size(&in);
+    work = wb > 0 ? take(wb) : NULL;
+    /* a refused input (query 0) gets pde_wound_measure's own code */
+    rc = wb > 0 && work == NULL ? PDE_ENOSPC : pde_wound_measure(&in, work, wb, &out->m);
     arena_top = mark;
     if (rc) {
         return refused("the measurement", rc);
