@@ -22,7 +22,9 @@ for t in "$@"; do
 done
 
 echo
-echo "pdecore per module, text bytes (data and bss are 0: no global state)"
+echo "pdecore per module, text bytes (pdecore has no mutable global state: data+bss, where"
+echo "shown, is a table of constant pointers that aarch64's position-independent code keeps"
+echo "in .data.rel.ro, read-only once relocated)"
 {
   for t in "$@"; do
     $(sizer "$t") "build/cross/$t/libpdecore.a" |
