@@ -24,7 +24,7 @@ B := build
 HOSTCC ?= gcc
 HOSTCXX ?= g++
 
-PDE_WARN := -std=c11 -Wall -Wextra -Wshadow -Wconversion -Wdouble-promotion -Werror
+PDE_WARN := -std=c11 -Wall -Wextra -Wshadow -Wconversion -Wdouble-promotion -Wvla -Werror
 PDE_INC := -Ipdecore/include
 HOSTED_WARN := -std=c11 -Wall -Wextra -Wshadow -Werror -Wno-format-truncation -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64
 HOSTED_INC := -Ipdecore/include -Ihal/include -Ihost-sim/include -Ifirmware/include -Ibench \
@@ -76,8 +76,14 @@ CFG_aarch64-linux_CC := aarch64-linux-gnu-gcc
 CFG_aarch64-linux_FLAGS := -O2 -g -fno-math-errno -DPDE_REAL_FLOAT
 
 CROSS_TARGETS := cortex-m0plus cortex-m4f rv32imac aarch64-linux
+# pdecore's stack on the Cortex-M targets: per function (.su) and the call graph (.ci) beside
+# each object, read by scripts/stack.py (make size, and the header bounds' check in make test)
+PDE_STACK_FLAGS := -fstack-usage -fcallgraph-info=su
 HOST_CFGS := host-double host-float
 SAN_CFGS := san-double san-float
+# the whole firmware on the handheld's aarch64 Linux SoC: pdecore in double, like the host's
+CFG_a64-double_CC := aarch64-linux-gnu-gcc
+CFG_a64-double_FLAGS := -O2 -g -fno-math-errno
 
 cfgdir = $(if $(filter $(CROSS_TARGETS),$(1)),$(B)/cross/$(1),$(B)/$(1))
 
@@ -85,13 +91,27 @@ cfgdir = $(if $(filter $(CROSS_TARGETS),$(1)),$(B)/cross/$(1),$(B)/$(1))
 define pdecore_lib
 $(call cfgdir,$(1))/obj/%.o: pdecore/src/%.c | deps
 	@mkdir -p $$(@D)
-	$$(call say,CC [$(1)] $$<)$$(CFG_$(1)_CC) $$(PDE_WARN) $$(CFG_$(1)_FLAGS) $$(PDE_INC) -MMD -MP -c $$< -o $$@
+	$$(call say,CC [$(1)] $$<)$$(CFG_$(1)_CC) $$(PDE_WARN) $$(CFG_$(1)_FLAGS) $$(if $$(filter cortex-%,$(1)),$$(PDE_STACK_FLAGS)) $$(PDE_INC) -MMD -MP -c $$< -o $$@
 $(call cfgdir,$(1))/libpdecore.a: $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))/obj/%.o,$(PDE_SRC))
 	@rm -f $$@
-	$$(Q)$$(if $$(filter aarch64-linux,$(1)),aarch64-linux-gnu-ar,$$(if $$(filter cortex-%,$(1)),arm-none-eabi-ar,$$(if $$(filter rv32%,$(1)),riscv64-unknown-elf-ar,ar))) rcs $$@ $$^
+	$$(Q)$$(if $$(filter aarch64-linux a64-double,$(1)),aarch64-linux-gnu-ar,$$(if $$(filter cortex-%,$(1)),arm-none-eabi-ar,$$(if $$(filter rv32%,$(1)),riscv64-unknown-elf-ar,ar))) rcs $$@ $$^
 -include $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))/obj/%.d,$(PDE_SRC))
 endef
-$(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(CROSS_TARGETS),$(eval $(call pdecore_lib,$(c))))
+$(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(CROSS_TARGETS) a64-double,$(eval $(call pdecore_lib,$(c))))
+
+# the call graph of an object (Cortex-M): written with the object; made again, in a
+# scratch directory (the object untouched), for an object built before it was asked for
+STACK_TARGETS := cortex-m0plus cortex-m4f
+define pdecore_ci
+$(call cfgdir,$(1))/obj/%.ci: $(call cfgdir,$(1))/obj/%.o
+	$$(Q)if [ ! -f $$@ ]; then \
+	  d=$$(@D)/ci-$$(*F) && mkdir -p $$$$d && \
+	  $$(CFG_$(1)_CC) $$(PDE_WARN) $$(CFG_$(1)_FLAGS) $$(PDE_STACK_FLAGS) $$(PDE_INC) -c pdecore/src/$$*.c -o $$$$d/$$(*F).o && \
+	  mv $$$$d/$$(*F).ci $$$$d/$$(*F).su $$(@D)/ && rm -rf $$$$d; \
+	fi && touch $$@
+endef
+$(foreach c,$(STACK_TARGETS),$(eval $(call pdecore_ci,$(c))))
+STACK_CI := $(foreach t,$(STACK_TARGETS),$(patsubst pdecore/src/%.c,$(call cfgdir,$(t))/obj/%.ci,$(PDE_SRC)))
 
 # host pdecore tests (cmocka): $(call pdecore_host_tests,cfg)
 define pdecore_host_tests
@@ -155,7 +175,7 @@ $(B)/hosted/san-tests/%: tests/%.c $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore
 	$(call say,TEST $@)$(HOSTCC) $(TEST_CFLAGS) -MMD -MP $(SAN) $(HOSTED_INC) $< -o $@ $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
 
 # ---- targets ----------------------------------------------------------------------------
-.PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols bench \
+.PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols check-stack bench \
         demo accuracy reliability clean help install install-check
 
 all: $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a $(PROGRAMS)
@@ -166,7 +186,7 @@ deps:
 HOST_PDE_TEST_BINS := $(foreach c,$(HOST_CFGS),$(addprefix $(B)/$(c)/tests/,$(PDE_TEST_NAMES)))
 SAN_PDE_TEST_BINS := $(foreach c,$(SAN_CFGS),$(addprefix $(B)/$(c)/tests/,$(PDE_TEST_NAMES)))
 
-test: all $(HOST_PDE_TEST_BINS) $(HOSTED_TEST_BINS) check-symbols
+test: all $(HOST_PDE_TEST_BINS) $(HOSTED_TEST_BINS) check-symbols check-stack
 	@scripts/run-tests.sh "host" $(HOST_PDE_TEST_BINS) $(HOSTED_TEST_BINS)
 	@scripts/test-install.sh "$(MAKE)"
 
@@ -176,11 +196,15 @@ sanitize: $(SAN_PDE_TEST_BINS) $(HOSTED_SAN_TEST_BINS)
 
 cross: $(foreach t,$(CROSS_TARGETS),$(B)/cross/$(t)/libpdecore.a)
 
-size: cross
+size: cross $(STACK_CI) $(MCU_ELF)
 	@scripts/size.sh $(CROSS_TARGETS)
 
 check-symbols: cross
 	@scripts/check-symbols.sh $(B)/cross $(notdir $(PDE_FX_SRC:.c=.o))
+
+# every public function's worst call chain within its header's "Stack bound" (Cortex-M)
+check-stack: cross $(STACK_CI)
+	@scripts/stack.py --check --quiet $(B)/cross $(STACK_TARGETS)
 
 # ---- emulated targets ---------------------------------------------------------------------
 MINI := tests/target/minitest.c
@@ -203,12 +227,72 @@ CM0_ELFS := $(addprefix $(B)/cm0-tests/,$(addsuffix .elf,$(PDE_FX_TEST_NAMES)))
 A64_BINS := $(addprefix $(B)/a64-tests/,$(PDE_TEST_NAMES))
 QEMU_M := qemu-system-arm -nographic -semihosting-config enable=on,target=native -kernel
 
-test-cortex-m: $(CM4F_ELFS) $(CM0_ELFS) | deps
+# ---- the whole measurement on the emulated Cortex-M4F ------------------------------------
+# firmware/mcu/: pdecore and a freestanding driver (newlib's semihosting for files and
+# printing) in 256 KiB of flash and the board's 4 MiB of RAM. The host renders a 320x200
+# capture with woundsim, measures it with the Linux firmware and writes the job
+# (mcu-job); the target streams the frames from their files and measures them.
+MCU_DIR := $(B)/cross/cortex-m4f
+MCU_ELF := $(MCU_DIR)/measure.elf
+MCU_CAPTURE := $(MCU_DIR)/measure-capture
+MCU_JOB := $(MCU_DIR)/measure-job.txt
+MCU_SCENE := bowl-plane
+MCU_FLASH_BYTES := 262144
+MCU_STACK_BYTES := 65536
+$(MCU_ELF): firmware/mcu/measure_mcu.c firmware/mcu/mcu_job.h $(B)/cross/cortex-m4f/libpdecore.a \
+            tests/target/cm_startup.c tests/target/cm.ld
+	@mkdir -p $(@D)
+	$(call say,LINK $@)arm-none-eabi-gcc -std=c11 -Wall -Wextra -Wshadow -Werror $(CFG_cortex-m4f_FLAGS) \
+	  $(PDE_INC) -DMCU_JOB_PATH='"$(MCU_JOB)"' firmware/mcu/measure_mcu.c tests/target/cm_startup.c \
+	  $(B)/cross/cortex-m4f/libpdecore.a $(CM_LINK) -Wl,--defsym=__flash_bytes=$(MCU_FLASH_BYTES) \
+	  -Wl,--defsym=__stack_bytes=$(MCU_STACK_BYTES) -Wl,-Map=$(MCU_DIR)/measure.map -lm -o $@
+$(B)/hosted/mcu/mcu-job: firmware/mcu/mcu_job.c firmware/mcu/mcu_job.h $(HOSTED_OBJS) $(B)/host-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(HOSTCC) $(HOSTED_CFLAGS) $< -o $@ $(HOSTED_OBJS) $(B)/host-double/libpdecore.a $(HOSTED_LIBS)
+$(MCU_CAPTURE)/capture.json: $(B)/bin/woundsim
+	$(call say,RENDER $(MCU_CAPTURE))$(B)/bin/woundsim render --scene $(MCU_SCENE) --seed 1 --camera-scale 0.25 \
+	  --no-photo --quiet --out $(MCU_CAPTURE)
+$(MCU_JOB): $(MCU_CAPTURE)/capture.json $(B)/hosted/mcu/mcu-job
+	$(call say,JOB $@)$(B)/hosted/mcu/mcu-job $(MCU_CAPTURE) $@
+
+test-cortex-m: $(CM4F_ELFS) $(CM0_ELFS) $(MCU_ELF) $(MCU_JOB) | deps
 	@scripts/run-tests.sh --wrap "$(QEMU_M)" --machine mps2-an386 "cortex-m4f" $(CM4F_ELFS)
+	@scripts/run-tests.sh --wrap "$(QEMU_M)" --machine mps2-an386 --show "^m4f" "m4f-measure" $(MCU_ELF)
 	@$(if $(CM0_ELFS),scripts/run-tests.sh --wrap "$(QEMU_M)" --machine mps2-an385 "cortex-m0plus" $(CM0_ELFS),true)
 
-test-aarch64: $(A64_BINS) | deps
+# ---- the whole firmware for aarch64 Linux (hal, host-sim, firmware, the programs) ---------
+# Built with aarch64-linux-gnu-gcc against Debian's multiarch arm64 libraries (scripts/deps.sh
+# installs them); the end-to-end test runs under qemu-aarch64 with tests/target/minitest, its
+# command-line cases through build/a64/bin/woundscan-qemu (the aarch64 woundscan under QEMU).
+A64_CC := aarch64-linux-gnu-gcc
+A64_QEMU := qemu-aarch64 -L /usr/aarch64-linux-gnu
+A64_HOSTED_TESTS := tests/firmware/test_e2e.c
+A64_OBJS := $(call hosted_objs,a64)
+A64_PROGRAMS := $(patsubst $(B)/bin/%,$(B)/a64/bin/%,$(PROGRAMS))
+A64_HOSTED_TEST_BINS := $(patsubst tests/%.c,$(B)/a64/tests/%,$(A64_HOSTED_TESTS))
+.SECONDARY: $(patsubst %.c,$(B)/hosted/a64/%.o,$(wildcard firmware/woundscan.c host-sim/woundsim.c) $(TOOL_SRC))
+$(B)/hosted/a64/%.o: %.c | deps
+	@mkdir -p $(@D)
+	$(call say,CC [a64] $<)$(A64_CC) $(HOSTED_CFLAGS) -MMD -MP -c $< -o $@
+$(B)/a64/bin/%: $(B)/hosted/a64/firmware/%.o $(A64_OBJS) $(B)/a64-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(HOSTED_LIBS)
+$(B)/a64/bin/woundsim: $(B)/hosted/a64/host-sim/woundsim.o $(A64_OBJS) $(B)/a64-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(HOSTED_LIBS)
+$(B)/a64/bin/%: $(B)/hosted/a64/tools/%.o $(A64_OBJS) $(B)/a64-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(HOSTED_LIBS)
+$(B)/a64/bin/woundscan-qemu: $(B)/a64/bin/woundscan
+	$(Q)printf '#!/bin/sh\nexec $(A64_QEMU) "$$(dirname "$$0")/woundscan" "$$@"\n' >$@ && chmod +x $@
+$(B)/a64/tests/%: tests/%.c $(A64_OBJS) $(B)/a64-double/libpdecore.a $(MINI) tests/testkit.h
+	@mkdir -p $(@D)
+	$(call say,TEST $@)$(A64_CC) $(TEST_CFLAGS) -DTESTKIT_MINI -MMD -MP -O1 -g $(HOSTED_INC) $< $(MINI) -o $@ \
+	  $(A64_OBJS) $(B)/a64-double/libpdecore.a $(HOSTED_LIBS)
+
+test-aarch64: $(A64_BINS) $(A64_PROGRAMS) $(B)/a64/bin/woundscan-qemu $(A64_HOSTED_TEST_BINS) | deps
 	@scripts/run-tests.sh --wrap "qemu-aarch64" "aarch64" $(A64_BINS)
+	@WOUNDSCAN_BIN=$(B)/a64/bin/woundscan-qemu scripts/run-tests.sh --wrap "$(A64_QEMU)" "aarch64-firmware" $(A64_HOSTED_TEST_BINS)
 
 # ---- install ------------------------------------------------------------------------------
 # make install [PREFIX=/usr/local] [DESTDIR=]: libpdecore.a (host, double) with its headers
@@ -269,13 +353,16 @@ clean:
 
 help:
 	@echo "make            host build (build/bin/)"
-	@echo "make test       every host test (pdecore in double and float) and the symbol checks"
+	@echo "make test       every host test (pdecore in double and float), the symbol and stack checks"
 	@echo "make demo       render a sample capture and measure it through the simulated HAL; a healing series"
 	@echo "make sanitize   host tests under AddressSanitizer and UBSan"
 	@echo "make cross      pdecore for $(CROSS_TARGETS)"
-	@echo "make size       pdecore's code and data size per cross target"
-	@echo "make test-cortex-m  pdecore tests on QEMU mps2-an386 (M4F) and fixed-point on mps2-an385 (M0+ code)"
-	@echo "make test-aarch64   pdecore tests (float) under qemu-aarch64"
+	@echo "make size       pdecore's size per cross target and module, the M4F measurement image's flash"
+	@echo "                and RAM, each public function's worst stack chain (Cortex-M)"
+	@echo "make test-cortex-m  pdecore tests on QEMU mps2-an386 (M4F) and fixed-point on mps2-an385 (M0+ code);"
+	@echo "                a whole measurement of a 320x200 sim capture on the M4F against the host's"
+	@echo "make test-aarch64   pdecore tests (float) under qemu-aarch64; the whole firmware built for"
+	@echo "                    aarch64 Linux (build/a64/bin/) and its end-to-end test under qemu-aarch64"
 	@echo "make bench      benchmarks (JSON lines; a report, not a test)"
 	@echo "make accuracy   the accuracy tables over host-sim's suite (also build/accuracy.md)"
 	@echo "make install    PREFIX=/usr/local DESTDIR=: libpdecore.a, headers, pdecore.pc (one per"

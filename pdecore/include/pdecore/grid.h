@@ -58,6 +58,10 @@
  * the caller provides at least that many bytes, aligned to PDE_ALIGN, owns them, and may
  * reuse them as soon as the call returns (no function keeps a pointer into them, except
  * the multigrid hierarchy, which lives in its workspace until the caller reuses it).
+ *
+ * Stack bound: 12544 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_GRID_H
 #define PDECORE_GRID_H

@@ -20,6 +20,10 @@
  *  - Internal symbols shared between a module's files are pde_<module>__<what>.
  *  - No I/O and no global state: every function is re-entrant.
  * docs/pdecore.md states these rules in full.
+ *
+ * Stack bound: 256 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * worst call chain with a margin (`make size` lists each chain; make test checks the
+ * bound, scripts/stack.py).
  */
 #ifndef PDECORE_PDE_H
 #define PDECORE_PDE_H
