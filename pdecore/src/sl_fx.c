@@ -144,7 +144,7 @@ static void unpack(const uint8_t *row, pde_sl_pixfmt format, int x0, int n, uint
  * and the pixel is inconsistent above (ref >> o1) + (ref >> o2) + slack (a pair's
  * contrast cannot exceed white - black, a single pattern's half of it). */
 typedef struct sl_gray_op {
-    int32_t neg, slack;
+    int32_t neg, slack, margin;
     unsigned j, wsh, o1, o2;
     bool first;
 } sl_gray_op;
@@ -156,7 +156,8 @@ static void gray_op_of(const pde_sl_decoder *d, int k, sl_gray_op *g)
     g->neg = !single && (fl & SL_F_POS_FIRST) != 0u ? -1 : 0;
     g->slack = d->min_contrast < 8192 ? d->min_contrast : 8192;
     g->j = d->arg[k];
-    g->wsh = (unsigned)d->weak_shift + (single ? 1u : 0u);
+    g->wsh = (unsigned)d->weak_shift + (single ? 2u : 0u);
+    g->margin = single ? d->single_margin : 0;
     g->o1 = single ? 1u : 0u;
     g->o2 = single ? 3u : 2u;
     g->first = (fl & SL_F_CODE) != 0u;
@@ -167,7 +168,7 @@ SL_INLINE void k_gray_narrow(const uint8_t *restrict src, int kind, uint32_t mas
                              const uint16_t *restrict other, const uint16_t *restrict ref,
                              uint16_t *restrict code, int n, const sl_gray_op *g)
 {
-    const int16_t neg = (int16_t)g->neg, slack = (int16_t)g->slack;
+    const int16_t neg = (int16_t)g->neg, slack = (int16_t)g->slack, margin = (int16_t)g->margin;
     const unsigned wsh = g->wsh, o1 = g->o1, o2 = g->o2;
     const uint16_t bj = (uint16_t)(1u << g->j), wj = (uint16_t)(1u << (g->j + SL_C16_WS));
     const uint16_t fj = (uint16_t)(1u << SL_C16_FLAG);
@@ -178,7 +179,7 @@ SL_INLINE void k_gray_narrow(const uint8_t *restrict src, int kind, uint32_t mas
         dv = (int16_t)((dv ^ neg) - neg);
         int16_t ad = (int16_t)(dv < 0 ? -dv : dv);
         int16_t r = (int16_t)ref[i];
-        int16_t wl = (int16_t)(r >> wsh);
+        int16_t wl = (int16_t)((r >> wsh) + margin);
         int16_t ol = (int16_t)((r >> o1) + (r >> o2) + slack);
         w[i] = (uint16_t)((dv > 0 ? bj : 0u) | (ad < wl ? wj : 0u) | (ad > ol ? fj : 0u));
     }
@@ -201,7 +202,7 @@ SL_INLINE uint32_t gray_word(int32_t v, int32_t other, int32_t r, const sl_gray_
 {
     int32_t dv = ((v - other) ^ g->neg) - g->neg;
     int32_t ad = dv < 0 ? -dv : dv;
-    int32_t wl = r >> g->wsh, ol = (r >> g->o1) + (r >> g->o2) + g->slack;
+    int32_t wl = (r >> g->wsh) + g->margin, ol = (r >> g->o1) + (r >> g->o2) + g->slack;
     return (uint32_t)(dv > 0) << g->j | (uint32_t)(ad < wl) << (g->j + ws) |
            (uint32_t)(ad > ol) << flag;
 }
@@ -271,6 +272,43 @@ SL_INLINE void k_phase_wide(const uint8_t *restrict src, int kind, uint32_t mask
     }
 }
 
+/* 3-step phase in int16: C' += 2v (step 0) or -v, S' += v (step 1) or -v (step 2);
+ * the first touch of a sum stores instead of adding (step 0 leaves S' alone) */
+SL_INLINE void k_phase3(const uint8_t *restrict src, int kind, uint32_t mask,
+                        int16_t *restrict c, int16_t *restrict s, int n, int step, bool fc,
+                        bool fs)
+{
+    if (step == 0) {
+        SL_IVDEP
+        for (int i = 0; i < n; i++) {
+            int16_t v = (int16_t)px(src, i, kind, mask);
+            c[i] = (int16_t)((fc ? 0 : c[i]) + 2 * v);
+        }
+        return;
+    }
+    const int16_t ss = (int16_t)(step == 1 ? 0 : -1);
+    SL_IVDEP
+    for (int i = 0; i < n; i++) {
+        int16_t v = (int16_t)px(src, i, kind, mask);
+        c[i] = (int16_t)((fc ? 0 : c[i]) - v);
+        s[i] = (int16_t)((fs ? 0 : s[i]) + ((v ^ ss) - ss));
+    }
+}
+
+/* no references: the peak of the phase frames, the saturation mark where one reached
+ * sat (the mark, 0xFFFF, is above every value) */
+SL_INLINE void k_peak(const uint8_t *restrict src, int kind, uint32_t mask, uint16_t *restrict ref,
+                      int n, int32_t sat, bool first)
+{
+    SL_IVDEP
+    for (int i = 0; i < n; i++) {
+        int32_t v = px(src, i, kind, mask);
+        int32_t m = v >= sat ? (int32_t)SL_REF_SAT : v;
+        int32_t r = first ? 0 : ref[i];
+        ref[i] = (uint16_t)(m > r ? m : r);
+    }
+}
+
 #if SL_SIMD
 /* 8 pixels from src at i as int16 lanes */
 SL_INLINE sl_v8 vpx(const uint8_t *src, int i, int kind, int16_t mask)
@@ -303,6 +341,7 @@ static void v_gray(const uint8_t *restrict src, int kind, uint32_t mask,
                    uint16_t *restrict code, const sl_gray_op *g)
 {
     const int16_t m16 = (int16_t)mask, neg = (int16_t)g->neg, slack = (int16_t)g->slack;
+    const int16_t margin = (int16_t)g->margin;
     const int wsh = (int)g->wsh, o1 = (int)g->o1, o2 = (int)g->o2;
     const int16_t bj = (int16_t)(1u << g->j), wj = (int16_t)(1u << (g->j + SL_C16_WS));
     const int16_t fj = (int16_t)(1u << SL_C16_FLAG);
@@ -312,7 +351,7 @@ static void v_gray(const uint8_t *restrict src, int kind, uint32_t mask,
         sl_v8 sg = dv >> 15;
         sl_v8 ad = (dv ^ sg) - sg;
         sl_v8 r = vload(ref + i);
-        sl_v8 wl = r >> wsh, ol = (r >> o1) + (r >> o2) + slack;
+        sl_v8 wl = (r >> wsh) + margin, ol = (r >> o1) + (r >> o2) + slack;
         sl_v8 w = ((dv > 0) & bj) | ((ad < wl) & wj) | ((ad > ol) & fj);
         vstore(code + i, g->first ? w : vload(code + i) | w);
     }
@@ -412,21 +451,28 @@ SL_INLINE void apply(const pde_sl_decoder *d, int k, const uint8_t *restrict src
     }
     case SL_OP_PHASE: {
         const int s = d->arg[k];
-        if (d->compact) {
-            int16_t *acc = (s % 2 == 0 ? d->c16 : d->s16) + base;
+        const pde_sl_seq *sq = &d->seq[d->sqi[k]];
+        if ((fl & SL_F_PEAK) != 0u) {
+            k_peak(src, kind, mask, d->ref + base, n, d->sat_level, (fl & SL_F_PEAK_FIRST) != 0u);
+        }
+        if (sq->compact == 4) {
+            int16_t *acc = (s % 2 == 0 ? sq->c16 : sq->s16) + base;
             int16_t sa = (int16_t)(s < 2 ? 0 : -1), sr = (int16_t)(s % 2 == 0 ? 0 : -1);
             bool first_acc = (fl & (s % 2 == 0 ? SL_F_C : SL_F_S)) != 0u;
 #if SL_SIMD
             if (n == SL_BLK) {
-                v_phase(src, kind, mask, acc, d->r16 + base, sa, sr, first_acc, (fl & SL_F_R) != 0u);
+                v_phase(src, kind, mask, acc, sq->r16 + base, sa, sr, first_acc, (fl & SL_F_R) != 0u);
                 break;
             }
 #endif
-            k_phase_narrow(src, kind, mask, acc, d->r16 + base, n, sa, sr, first_acc,
+            k_phase_narrow(src, kind, mask, acc, sq->r16 + base, n, sa, sr, first_acc,
                            (fl & SL_F_R) != 0u);
+        } else if (sq->compact == 3) {
+            k_phase3(src, kind, mask, sq->c16 + base, sq->s16 + base, n, s,
+                     (fl & SL_F_C) != 0u, (fl & SL_F_S) != 0u);
         } else {
-            k_phase_wide(src, kind, mask, d->c32 + base, d->s32 + base,
-                         d->even ? d->r32 + base : NULL, n, d->wc[s], d->ws[s],
+            k_phase_wide(src, kind, mask, sq->c32 + base, sq->s32 + base,
+                         sq->even ? sq->r32 + base : NULL, n, sq->wc[s], sq->ws[s],
                          s % 2 == 0 ? 0 : -1, (fl & SL_F_C) != 0u);
         }
         break;
@@ -595,10 +641,97 @@ int pde_sl_feed_all(pde_sl_decoder *dec, const pde_sl_frame *frames, const pde_p
 
 /* ---- the fixed-point finish ------------------------------------------------------------- */
 
+/* Sequence sq's sums at pixel i, in the general path's scale (int32, Q(q)); r: the
+ * N/2 harmonic (0 for odd N). The 3-step int16 sums give the same values exactly. */
+static inline void fx_sums(const pde_sl_seq *sq, size_t i, int32_t *c, int32_t *s, int32_t *r)
+{
+    if (sq->compact == 4) {
+        *c = sq->c16[i];
+        *s = sq->s16[i];
+        *r = sq->r16[i];
+    } else if (sq->compact == 3) {
+        *c = (int32_t)sq->c16[i] * ((int32_t)1 << (sq->q - 1));
+        *s = (int32_t)sq->s16[i] * sq->ws[1];
+        *r = 0;
+    } else {
+        *c = sq->c32[i];
+        *s = sq->s32[i];
+        *r = sq->even ? sq->r32[i] : 0;
+    }
+}
+
+/* The position (Q16.16, int64) that binary angle a gives at period p_q16 (< 2^47):
+ * a / 2^32 p - 1/2 px. */
+static inline int64_t fx_pos(uint32_t a, int64_t p_q16)
+{
+    int64_t hi = (int64_t)(a >> 16) * p_q16;
+    int64_t lo = ((int64_t)(a & 0xFFFFu) * p_q16 + 32768) >> 16;
+    return ((hi + lo + 32768) >> 16) - 32768;
+}
+
+/* Temporal unwrapping: each sequence's phase and checks, then the stages (sl.h). The
+ * modulation is the finest sequence's; k the period index of the finest sequence (for
+ * the direction check). */
+static int fx_temporal(const sl_fin *f, size_t i, uint32_t ref, int32_t *x_out, uint32_t *mod_out,
+                       uint32_t *k_out)
+{
+    uint32_t a[3] = {0, 0, 0}, amin = 0xFFFFFFFFu;
+    for (int q = 0; q < f->nseq; q++) {
+        const pde_sl_seq *sq = &f->seq[q];
+        int32_t c, s, r;
+        fx_sums(sq, i, &c, &s, &r);
+        uint32_t cs;
+        a[q] = fx_atan2(s, c, &cs);
+        uint32_t amp = (uint32_t)(((uint64_t)cs * sq->mod_scale_q32 + 0x80000000u) >> 32);
+        if (q == 0) {
+            *mod_out = amp;
+        }
+        int st = sl_check_phase_seq(f, sq, ref, amp, cs, r < 0 ? 0u - (uint32_t)r : (uint32_t)r);
+        if (st != PDE_SL_VALID) {
+            return st;
+        }
+        amin = amp < amin ? amp : amin;
+    }
+    int64_t x = 0;
+    for (int g = 0; g < f->nstage; g++) {
+        const pde_sl_stage *sg = &f->stage[g];
+        uint32_t ang = 0;
+        for (int q = 0; q < f->nseq; q++) {
+            ang += (uint32_t)(int32_t)sg->coef[q] * a[q];
+        }
+        int64_t frac = fx_pos(ang, sg->period_q16);
+        if (g == 0) {
+            x = frac;
+        } else {
+            int64_t prev = x < -((int64_t)1 << 30) ? -((int64_t)1 << 30)
+                         : x > ((int64_t)1 << 30) ? ((int64_t)1 << 30) : x;
+            int64_t n = sl_floor_shift((prev - frac) * sg->inv_period_q48 + ((int64_t)1 << 47), 48);
+            x = frac + n * sg->period_q16;
+            int64_t dev = prev - x;
+            dev = dev < 0 ? -dev : dev;
+            if (dev > sg->period_q16 / 4) {
+                return PDE_SL_MISMATCH;
+            }
+            if (g == f->nstage - 1) {
+                *k_out = (uint32_t)n;
+            }
+        }
+        if (sg->need_amp > amin) {
+            return PDE_SL_SHADOW; /* too weak a cue to unwrap the next period */
+        }
+    }
+    if (x < -((int64_t)1 << 30) || x > ((int64_t)1 << 30)) {
+        return PDE_SL_OUTSIDE;
+    }
+    *x_out = (int32_t)x;
+    return PDE_SL_VALID;
+}
+
 /* One pixel. The layout flags are parameters so that the row loop below can be
- * instantiated for the standard set's layout with them as constants. */
+ * instantiated for the standard set's layout with them as constants. level: the Gray
+ * level of x (sl.h). */
 SL_INLINE int fx_pixel(const sl_fin *f, size_t i, int32_t *x_out, uint32_t *mod_out,
-                       uint32_t *k_out, const bool has_gray, const bool has_phase,
+                       uint32_t *k_out, int *level, const bool has_gray, const bool has_phase,
                        const bool compact, const bool even, const bool c16)
 {
     uint32_t ref = f->ref[i], g = 0, weak = 0;
@@ -616,6 +749,17 @@ SL_INLINE int fx_pixel(const sl_fin *f, size_t i, int32_t *x_out, uint32_t *mod_
         return st;
     }
     int32_t x = 0;
+    if (has_phase && f->nstage > 1) {
+        st = fx_temporal(f, i, ref, &x, mod_out, k_out);
+        if (st != PDE_SL_VALID) {
+            return st;
+        }
+        if (!sl_inside(f, x)) {
+            return PDE_SL_OUTSIDE;
+        }
+        *x_out = x;
+        return PDE_SL_VALID;
+    }
     if (has_phase) {
         int32_t c, s, r;
         if (compact) {
@@ -623,9 +767,7 @@ SL_INLINE int fx_pixel(const sl_fin *f, size_t i, int32_t *x_out, uint32_t *mod_
             s = f->s16[i];
             r = even ? f->r16[i] : 0;
         } else {
-            c = f->c32[i];
-            s = f->s32[i];
-            r = even ? f->r32[i] : 0;
+            fx_sums(&f->seq[0], i, &c, &s, &r);
         }
         uint32_t cs;
         uint32_t th = fx_atan2(s, c, &cs);
@@ -640,15 +782,15 @@ SL_INLINE int fx_pixel(const sl_fin *f, size_t i, int32_t *x_out, uint32_t *mod_
     uint32_t k = 0;
     if (has_gray) {
         k = sl_gray_to_binary(g);
-        int32_t centre = sl_block_centre_q16(f, k);
         if (has_phase) {
+            int32_t centre = sl_block_centre_q16(f, k);
             int64_t diff = (int64_t)centre - x;
             int64_t n = sl_floor_shift(diff * f->inv_period_q48 + ((int64_t)1 << 47), 48);
             x = (int32_t)(x + n * f->period_q16);
+            st = sl_check_bits(f, g, weak, x);
         } else {
-            x = centre;
+            st = sl_gray_level(f, g, weak, &x, level);
         }
-        st = sl_check_bits(f, g, weak, x);
         if (st != PDE_SL_VALID) {
             return st;
         }
@@ -816,7 +958,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     xs[3] = *xp;
     ks[3] = (int32_t)*kp;
     ss[3] = *prev ? PDE_SL_VALID : PDE_SL_SHADOW;
-    sl_v4 pending = {0}, m_lo = {0};
+    sl_v4 pending = {0}, m_lo = {0}, lowm = {0};
     for (int i = 0; i < SL_BLK; i += 4) {
         sl_h4 h;
         sl_s4 q;
@@ -882,6 +1024,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         st = sel(c2, splat(PDE_SL_SHADOW), st);
         st = sel(c1, splat(PDE_SL_SATURATED), st);
         pending |= st == SL_PENDING;
+        lowm -= c4 & ~(c1 | c2 | c3);
         const sl_v4 mod = sel(c1 | c2 | c3, sel(c1, (sl_v4){0}, ref >> 1), amp);
         __builtin_memcpy(xs + 4 + i, &x, 16);
         __builtin_memcpy(ks + 4 + i, &k, 16);
@@ -901,6 +1044,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
                 if (st == PDE_SL_VALID && !sl_inside(f, xs[4 + i])) {
                     st = PDE_SL_OUTSIDE;
                 }
+                t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, f->ref[i0 + (size_t)i]);
                 ss[4 + i] = st;
             }
         }
@@ -945,6 +1089,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     for (int j = 0; j < PDE_SL_NSTATUS; j++) {
         t->counts[j] += (uint32_t)(n[j][0] + n[j][1] + n[j][2] + n[j][3]);
     }
+    t->n_lowmod += (uint32_t)(lowm[0] + lowm[1] + lowm[2] + lowm[3]);
     t->dir_in += din[0] + din[1] + din[2] + din[3];
     t->n_in += (uint32_t)(nin[0] + nin[1] + nin[2] + nin[3]);
     t->dir_cross += dcr[0] + dcr[1] + dcr[2] + dcr[3];
@@ -970,9 +1115,9 @@ static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint1
 #endif
 
 SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x_q16,
-                      uint16_t *restrict modulation, uint8_t *restrict status, sl_tally *t,
-                      const bool has_gray, const bool has_phase, const bool compact,
-                      const bool even, const bool c16)
+                      uint16_t *restrict modulation, uint8_t *restrict status,
+                      uint8_t *restrict level, sl_tally *t, const bool has_gray,
+                      const bool has_phase, const bool compact, const bool even, const bool c16)
 {
     bool prev = false;
     int32_t xp = 0;
@@ -985,13 +1130,17 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
         for (; i + SL_BLK <= i1; i += SL_BLK) {
             fx_block_std(f, i, x_q16 + i, modulation != NULL ? modulation + i : m,
                          status != NULL ? status + i : st, t, &prev, &xp, &kp);
+            if (level != NULL) {
+                pde_memset(level + i, 0, SL_BLK);
+            }
         }
     }
 #endif
     for (; i < i1; i++) {
         int32_t x = PDE_SL_X_INVALID;
         uint32_t m, k = 0;
-        int st = fx_pixel(f, i, &x, &m, &k, has_gray, has_phase, compact, even, c16);
+        int lv = 0;
+        int st = fx_pixel(f, i, &x, &m, &k, &lv, has_gray, has_phase, compact, even, c16);
         bool ok = st == PDE_SL_VALID;
         x_q16[i] = ok ? x : PDE_SL_X_INVALID;
         if (modulation != NULL) {
@@ -1000,6 +1149,17 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
         if (status != NULL) {
             status[i] = (uint8_t)st;
         }
+        if (level != NULL) {
+            level[i] = (uint8_t)(ok ? lv : 0);
+        }
+        if (has_gray && !has_phase && ok) {
+            t->n_level[lv & 15]++;
+        }
+        if (has_phase && st == PDE_SL_SHADOW && f->ref[i] != SL_REF_SAT &&
+            f->ref[i] >= f->min_contrast) {
+            t->n_lowmod++;
+        }
+        t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, f->ref[i]);
         uint8_t s8 = (uint8_t)st;
         fx_tally(t, &s8, &x, &k, 1, &prev, &xp, &kp);
     }
@@ -1007,7 +1167,8 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
 
 /* rows y0..y1-1 */
 static void fx_finish_rows(pde_sl_decoder *d, int y0, int y1, int32_t *restrict x_q16,
-                           uint16_t *restrict modulation, uint8_t *restrict status)
+                           uint16_t *restrict modulation, uint8_t *restrict status,
+                           uint8_t *restrict level)
 {
     const sl_fin fin = sl_fin_of(d);
     const size_t w = (size_t)d->width;
@@ -1018,17 +1179,18 @@ static void fx_finish_rows(pde_sl_decoder *d, int y0, int y1, int32_t *restrict 
     sl_tally_clear(&t);
     for (size_t y = (size_t)y0; y < (size_t)y1; y++) {
         if (standard) {
-            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, &t, true, true, true, true,
-                   true);
+            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, level, &t, true, true,
+                   true, true, true);
         } else {
-            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, &t, fin.has_gray,
+            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, level, &t, fin.has_gray,
                    fin.has_phase, fin.compact, fin.even, fin.code16 != NULL);
         }
     }
     sl_tally_add(d, &t);
 }
 
-int pde_sl_fx_finish(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modulation, uint8_t *status)
+int pde_sl_fx_finish_levels(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modulation,
+                            uint8_t *status, uint8_t *level)
 {
     if (dec == NULL || x_q16 == NULL) {
         return PDE_EINVAL;
@@ -1037,8 +1199,13 @@ int pde_sl_fx_finish(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modulation, 
         return PDE_EORDER;
     }
     sl_counts_clear(dec);
-    fx_finish_rows(dec, 0, dec->height, x_q16, modulation, status);
+    fx_finish_rows(dec, 0, dec->height, x_q16, modulation, status, level);
     return sl_verdict(dec);
+}
+
+int pde_sl_fx_finish(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modulation, uint8_t *status)
+{
+    return pde_sl_fx_finish_levels(dec, x_q16, modulation, status, NULL);
 }
 
 int pde_sl_fx_decode(pde_sl_decoder *dec, const pde_sl_frame *frames, const pde_pattern *patterns,
@@ -1061,7 +1228,7 @@ int pde_sl_fx_decode(pde_sl_decoder *dec, const pde_sl_frame *frames, const pde_
         for (int i = 0; i < count; i++) {
             feed_rows(dec, dec->next + i, &frames[i], y0, y1);
         }
-        fx_finish_rows(dec, y0, y1, x_q16, modulation, status);
+        fx_finish_rows(dec, y0, y1, x_q16, modulation, status, NULL);
     }
     dec->next += count;
     return sl_verdict(dec);

@@ -27,6 +27,8 @@ enum {
 #define SL_F_R 0x08u
 #define SL_F_POS_FIRST 0x10u /* pair: the pending frame was the non-inverted pattern */
 #define SL_F_WHITE 0x20u     /* REF_STORE: the frame is the white */
+#define SL_F_PEAK 0x40u      /* phase without references: ref = max(ref, v) */
+#define SL_F_PEAK_FIRST 0x80u /* ... the first such frame: ref = v */
 
 /* the saturation mark in ref */
 #define SL_REF_SAT 0xFFFFu
@@ -90,6 +92,9 @@ typedef struct sl_fin {
     uint32_t window_q16, strong_window_q16, mod_scale_q32;
     int32_t period_q16;
     int64_t inv_period_q48;
+    int nseq, nstage;               /* temporal unwrapping when nstage > 1 */
+    const pde_sl_seq *seq;
+    const pde_sl_stage *stage;
 } sl_fin;
 
 static inline sl_fin sl_fin_of(const pde_sl_decoder *d)
@@ -122,6 +127,10 @@ static inline sl_fin sl_fin_of(const pde_sl_decoder *d)
     f.mod_scale_q32 = d->mod_scale_q32;
     f.period_q16 = d->period_q16;
     f.inv_period_q48 = d->inv_period_q48;
+    f.nseq = d->nseq;
+    f.nstage = d->nstage;
+    f.seq = d->seq;
+    f.stage = d->stage;
     return f;
 }
 
@@ -130,6 +139,8 @@ typedef struct sl_tally {
     uint32_t counts[PDE_SL_NSTATUS];
     int64_t dir_in, dir_cross;
     uint32_t n_in, n_cross;
+    uint32_t n_lowmod, n_amb_lit;
+    uint32_t n_level[16];
 } sl_tally;
 
 static inline void sl_tally_clear(sl_tally *t)
@@ -146,6 +157,11 @@ static inline void sl_tally_add(pde_sl_decoder *d, const sl_tally *t)
     d->dir_cross += t->dir_cross;
     d->n_in += t->n_in;
     d->n_cross += t->n_cross;
+    d->n_lowmod += t->n_lowmod;
+    d->n_amb_lit += t->n_amb_lit;
+    for (int j = 0; j < 16; j++) {
+        d->n_level[j] += t->n_level[j];
+    }
 }
 
 static inline void sl_counts_clear(pde_sl_decoder *d)
@@ -155,6 +171,11 @@ static inline void sl_counts_clear(pde_sl_decoder *d)
     }
     d->dir_in = d->dir_cross = 0;
     d->n_in = d->n_cross = 0;
+    d->n_lowmod = 0;
+    d->n_amb_lit = 0;
+    for (int j = 0; j < 16; j++) {
+        d->n_level[j] = 0;
+    }
 }
 
 /* The word of pixel i: Gray bits, weak bits and flag, unpacked. */
@@ -208,6 +229,62 @@ static inline int sl_check_phase(const sl_fin *f, uint32_t ref, uint32_t amp_dn,
         }
     }
     return PDE_SL_VALID;
+}
+
+/* sl_check_phase for sequence sq of a temporal set. */
+static inline int sl_check_phase_seq(const sl_fin *f, const pde_sl_seq *sq, uint32_t ref,
+                                     uint32_t amp_dn, uint64_t cs, uint64_t r_abs)
+{
+    if (amp_dn < f->min_modulation) {
+        return PDE_SL_SHADOW;
+    }
+    if (amp_dn > ref / 2u + ref / 8u + f->min_contrast) {
+        return PDE_SL_INCONSISTENT;
+    }
+    if (sq->even) {
+        uint64_t lhs = r_abs << (unsigned)sq->q;
+        uint64_t slack = ((uint64_t)(uint32_t)sq->steps * f->min_modulation / 2u) << (unsigned)sq->q;
+        if (lhs > ((cs * f->residual_q8) >> 8) + slack) {
+            return PDE_SL_INCONSISTENT;
+        }
+    }
+    return PDE_SL_VALID;
+}
+
+/* Gray alone, graceful: the finest level j (0 .. gray_bits - 1) at which every weak bit
+ * at or above j lies within window 2^j of its own transition, seen from the centre of
+ * the level-j block (2^(L+j) columns); the bits below j are dropped. Writes that centre
+ * (Q16.16) and *level = L + j; AMBIGUOUS when no level qualifies. At j = 0 this is
+ * sl_check_bits of the block centre (a confidently read bit cannot disagree with the
+ * centre of its own block). */
+static inline int sl_gray_level(const sl_fin *f, uint32_t g, uint32_t weak, int32_t *x_q16,
+                                int *level)
+{
+    const uint32_t k = sl_gray_to_binary(g);
+    for (int j = 0; j < f->gray_bits; j++) {
+        const unsigned lb = (unsigned)(f->low_bit + j);
+        const uint32_t x = ((k >> j) << (lb + 16u)) + (((1u << lb) - 1u) << 15);
+        const uint32_t lim = (uint32_t)f->window_q16 << j;
+        const uint32_t bits = weak >> j << j;
+        bool ok = true;
+        for (int b = j; b < f->gray_bits && ok; b++) {
+            if (((bits >> b) & 1u) == 0u) {
+                continue;
+            }
+            /* transitions of bit c = L + b at x = 2^c - 1/2 + m 2^(c+1) */
+            const unsigned c = (unsigned)(f->low_bit + b);
+            const uint32_t per = 1u << (c + 17u);
+            const uint32_t u = (x + 32768u - (1u << (c + 16u))) & (per - 1u);
+            const uint32_t dist = u < per - u ? u : per - u;
+            ok = dist <= lim;
+        }
+        if (ok) {
+            *x_q16 = (int32_t)x;
+            *level = (int)lb;
+            return PDE_SL_VALID;
+        }
+    }
+    return PDE_SL_AMBIGUOUS;
 }
 
 /* The Gray block's centre in Q16.16: block k covers columns k 2^L .. k 2^L + 2^L - 1. */
@@ -270,24 +347,42 @@ static inline void sl_dir_update(sl_tally *t, int32_t x0, uint32_t k0, int32_t x
     }
 }
 
-/* The capture-level verdict after a finish: PDE_ECORRUPT when too many lit pixels fail
- * the consistency checks or the phase runs against the Gray code, else 0. */
+/* The sequence error's signature after a finish: the lit, unsaturated pixels that fail
+ * the consistency checks (inconsistent or mismatched; ambiguous and outside pixels are
+ * blur and edges, not sequence errors), and whether the phase runs against the Gray
+ * code. */
+static inline uint64_t sl_adequate(const uint32_t *c)
+{
+    return (uint64_t)c[PDE_SL_VALID] + c[PDE_SL_INCONSISTENT] + c[PDE_SL_AMBIGUOUS] +
+           c[PDE_SL_MISMATCH] + c[PDE_SL_OUTSIDE];
+}
+
+static inline bool sl_reversed(const pde_sl_decoder *d)
+{
+    int64_t ain = d->dir_in < 0 ? -d->dir_in : d->dir_in;
+    int64_t acr = d->dir_cross < 0 ? -d->dir_cross : d->dir_cross;
+    return d->n_in >= 32u && d->n_cross >= 4u && 2 * ain >= (int64_t)d->n_in &&
+           2 * acr >= (int64_t)d->n_cross && (d->dir_in < 0) != (d->dir_cross < 0);
+}
+
+/* An ambiguous pixel is part of the signature where white - black is at least this
+ * (a Gray bit too weak to read, away from its transition, in good light: the two frames
+ * of a pair show the same pattern, or a reference is out of place) */
+static inline bool sl_amb_counts(const sl_fin *f, uint32_t ref)
+{
+    return ref != SL_REF_SAT && ref >= 4u * f->min_contrast;
+}
+
+/* PDE_ECORRUPT when the capture carries a sequence error's signature, else 0. */
 static inline int sl_verdict(const pde_sl_decoder *d)
 {
     const uint32_t *c = d->counts;
-    uint64_t lit = (uint64_t)c[PDE_SL_VALID] + c[PDE_SL_INCONSISTENT] + c[PDE_SL_AMBIGUOUS] +
-                   c[PDE_SL_MISMATCH] + c[PDE_SL_OUTSIDE];
-    uint64_t bad = lit - c[PDE_SL_VALID];
+    uint64_t lit = sl_adequate(c);
+    uint64_t bad = (uint64_t)c[PDE_SL_INCONSISTENT] + c[PDE_SL_MISMATCH] + d->n_amb_lit;
     if (lit >= 16u && bad * 256u > (uint64_t)(uint32_t)d->max_bad_q8 * lit) {
         return PDE_ECORRUPT;
     }
-    int64_t ain = d->dir_in < 0 ? -d->dir_in : d->dir_in;
-    int64_t acr = d->dir_cross < 0 ? -d->dir_cross : d->dir_cross;
-    if (d->n_in >= 32u && d->n_cross >= 4u && 2 * ain >= (int64_t)d->n_in &&
-        2 * acr >= (int64_t)d->n_cross && (d->dir_in < 0) != (d->dir_cross < 0)) {
-        return PDE_ECORRUPT;
-    }
-    return 0;
+    return sl_reversed(d) ? PDE_ECORRUPT : 0;
 }
 
 /* x (Q16.16) inside the projector, [-1/2, W - 1/2)? */

@@ -252,12 +252,25 @@ static void test_state_bytes_per_pixel_are_as_documented(void **state)
     n = scene_sequence(pats, 1024, 0, 1, 0, 0); /* Gray 9..0 alone: a 32-bit word */
     cfg = scene_config(&s, pats, n);
     assert_int_equal(pde_sl_state_bytes(&cfg), 2 + 2 + 4);
-    n = scene_sequence(pats, 1024, 4, 0, 32, 3); /* singles, odd N: no residual */
+    n = scene_sequence(pats, 1024, 4, 0, 32, 3); /* singles, 3 steps: int16 C', S' */
     cfg = scene_config(&s, pats, n);
+    assert_int_equal(pde_sl_state_bytes(&cfg), 2 + 2 + 2 + 2 * 2);
+    cfg.bit_depth = 15; /* 3 steps past 14 bits: int32 sums */
     assert_int_equal(pde_sl_state_bytes(&cfg), 2 + 2 + 2 + 2 * 4);
+    /* fine + cue without references (two 3-step sequences, up to 14 bits): the peak and
+     * two pairs of int16 sums, the header's figure of 10 bytes */
+    n = scene_sequence(pats, 1024, -1, 0, 64, 3);
+    n += scene_sequence(pats + n, 1024, -1, 0, 1024, 3);
+    memmove(pats, pats + 2, 3 * sizeof pats[0]);
+    memmove(pats + 3, pats + 7, 3 * sizeof pats[0]);
+    cfg = scene_config(&s, pats, 6);
+    for (int bits = 8; bits <= 14; bits++) {
+        cfg.bit_depth = bits;
+        assert_int_equal(pde_sl_state_bytes(&cfg), 2 + 4 * 2);
+    }
     size_t ws;
     assert_ok(pde_sl_workspace_size(&cfg, &ws));
-    assert_true(ws >= (size_t)CW * CH * 14);
+    assert_true(ws >= (size_t)CW * CH * 10);
 }
 
 static void test_undecodable_sets_are_refused(void **state)

@@ -171,41 +171,85 @@ typedef struct pde_sl_config {
                               inconsistent (R is the N/2 harmonic, 0 for a sinusoid;
                               a 10% gamma error gives about 0.05); default 64 */
     int max_bad_q8;        /* the finish functions return PDE_ECORRUPT when more than
-                              max_bad_q8/256 of the lit, unsaturated pixels are
-                              inconsistent, ambiguous, mismatched or outside; default 51
-                              (20%) */
+                              max_bad_q8/256 of the lit, unsaturated pixels carry a
+                              sequence error's signature (inconsistent or mismatched);
+                              default 51 (20%). Ambiguous and outside pixels never count:
+                              blur and dim light are not sequence errors */
+    int noise_q4;          /* 1/16 DN: the camera's noise per frame (1 sigma); default
+                              3 DN at 10 bits, scaled by 2^(bit_depth - 10) above 10 bits
+                              (3 DN below). It sets the single patterns' margin (a bit
+                              read against the white/black midpoint is weak below
+                              (white - black) / 2^(weak_shift + 2) + 3.7 sigma) and the
+                              modulation a temporal cue needs to unwrap its finer
+                              period (sl.h, "Temporal phase unwrapping") */
 } pde_sl_config;
 
 /* ---- the decoder --------------------------------------------------------------------- */
 
-/* The decoder object. The caller owns it (a static or stack object, about 5 KiB) and
+/* One axis-x phase sequence of the decoder (private to sl.c and sl_fx.c). compact: 0
+ * int32 sums C, S (and R for even N) with weights in Q(q); 4: the 4-step int16 sums
+ * (C, S, R, weights 0 and +-1); 3: the 3-step int16 sums C' = 2 v0 - v1 - v2 and
+ * S' = v1 - v2, from which the int32 sums of the general path follow exactly
+ * (C = C' 2^(q-1), S = S' ws[1]). */
+typedef struct pde_sl_seq {
+    int steps, q, compact, even;
+    int32_t period_q16;            /* P in Q16.16 */
+    int64_t inv_period_q48;        /* 2^48 / period_q16 */
+    uint32_t mod_scale_q32;        /* |C + iS| -> DN: 2^32 * 2 / (N 2^q) */
+    pde_real period;
+    int32_t wc[64], ws[64];        /* weights, Q(q) */
+    int16_t *c16, *s16, *r16;      /* state planes (or NULL) */
+    int32_t *c32, *s32, *r32;
+} pde_sl_seq;
+
+/* One step of temporal phase unwrapping: the binary angle coef[0] a0 + coef[1] a1 +
+ * coef[2] a2 of the sequences' phases (a beat when two coefficients are non-zero) read
+ * as a position of period period_q16; stage 0 is absolute (its period spans the
+ * projector), every later stage is unwrapped against the one before. */
+typedef struct pde_sl_stage {
+    int8_t coef[3];
+    int64_t period_q16;            /* may exceed 2^31 for a beat */
+    int64_t inv_period_q48;        /* 2^48 / period_q16 (0 for stage 0) */
+    uint32_t need_amp;             /* DN: the weakest sequence's modulation needed for this
+                                      stage's position to unwrap the next one (0: none) */
+    pde_real period;
+} pde_sl_stage;
+
+/* The decoder object. The caller owns it (a static or stack object, about 7 KiB) and
  * the workspace it points into; every field is private to sl.c and sl_fx.c. */
 typedef struct pde_sl_decoder {
     int width, height, bits, proj_width, proj_height;
     int count, next;               /* frames in the sequence, index of the next one */
-    int has_phase, has_gray, has_pairs, has_singles, compact, even;
+    int has_phase, has_gray, has_pairs, has_singles, has_refs, compact, even;
     int low_bit, gray_bits, steps, q;
-    int min_contrast, min_modulation, sat_level, weak_shift;
+    int min_contrast, min_modulation, sat_level, weak_shift, single_margin;
     int32_t window_q16, strong_window_q16, residual_q8;
-    int32_t period_q16;            /* P in Q16.16 */
+    int32_t period_q16;            /* sequence 0's P in Q16.16 */
     int64_t inv_period_q48;        /* 2^48 / period_q16 */
     uint32_t mod_scale_q32;        /* phase |C + iS| -> DN: 2^32 * 2 / (N 2^q) */
     pde_real period;               /* P, for the pde_real path */
+    int nseq, nstage;              /* axis-x phase sequences (finest first), stages */
+    pde_sl_seq seq[3];
+    pde_sl_stage stage[3];
     uint8_t op[PDE_SL_MAX_FRAMES];    /* per frame: what feeding it does */
     uint8_t arg[PDE_SL_MAX_FRAMES];   /* Gray bit index j = bit - L, or phase step */
+    uint8_t sqi[PDE_SL_MAX_FRAMES];   /* phase: which sequence */
     uint8_t first[PDE_SL_MAX_FRAMES]; /* first-touch flags: store, do not accumulate */
     uint32_t key[PDE_SL_MAX_FRAMES];  /* the pattern's integer fields, for feed's check */
     uint64_t pbits[PDE_SL_MAX_FRAMES];/* a phase pattern's period, bit for bit */
-    int32_t wc[64], ws[64];           /* phase weights, Q(q) */
     uint16_t *ref, *pend, *mid;       /* state planes, width * height each (or NULL) */
     uint16_t *code16;
     uint32_t *code32;
-    int16_t *c16, *s16, *r16;
+    int16_t *c16, *s16, *r16;         /* sequence 0's planes (copies of seq[0]'s) */
     int32_t *c32, *s32, *r32;
     int max_bad_q8;
     uint32_t counts[PDE_SL_NSTATUS];  /* per status, filled by the finish functions */
     int64_t dir_in, dir_cross;        /* the direction check's sums (sl_internal.h) */
     uint32_t n_in, n_cross;
+    uint32_t n_lowmod;                /* shadow by phase modulation, with white - black
+                                         above min_contrast (blur, not darkness) */
+    uint32_t n_amb_lit;               /* ambiguous with white - black >= 4 min_contrast */
+    uint32_t n_level[16];             /* valid pixels per Gray level (Gray alone) */
 } pde_sl_decoder;
 
 /* Workspace bytes for a configuration, into *bytes. Validates everything init does, so
@@ -262,11 +306,76 @@ int pde_sl_finish(pde_sl_decoder *dec, pde_real *x, pde_real *modulation, uint8_
  * written, PDE_EORDER, PDE_EINVAL). */
 int pde_sl_fx_finish(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modulation, uint8_t *status);
 
+/* The finishes with the per-pixel Gray level as one more output (may be NULL):
+ * level[i] = j when x is the centre of a Gray block of 2^j projector columns (Gray-alone
+ * sets: the finest level the pixel's bits can be trusted at, L at best; its projector-x
+ * sigma is 2^j / sqrt(12) px), 0 where x comes from a phase (its sigma is
+ * pde_sl_sigma_model's) and where the pixel is invalid. pde_tri_points_fx_levels takes
+ * it. Otherwise as pde_sl_fx_finish and pde_sl_finish. */
+int pde_sl_fx_finish_levels(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modulation,
+                            uint8_t *status, uint8_t *level);
+int pde_sl_finish_levels(pde_sl_decoder *dec, pde_real *x, pde_real *modulation, uint8_t *status,
+                         uint8_t *level);
+
 /* pde_sl_feed_all followed by pde_sl_fx_finish, band by band: the fastest way to
  * decode a capture held in memory. Same results and codes as the two calls. */
 int pde_sl_fx_decode(pde_sl_decoder *dec, const pde_sl_frame *frames,
                      const pde_pattern *patterns, int count,
                      int32_t *x_q16, uint16_t *modulation, uint8_t *status);
+
+/* ---- the whole capture's verdict ----------------------------------------------------- */
+
+/* Why a capture cannot be measured, or what it lost most. */
+typedef enum pde_sl_cause {
+    PDE_SL_CAUSE_NONE = 0,        /* decodable: enough of the image decoded */
+    PDE_SL_CAUSE_OUT_OF_SYNC = 1, /* a sequence error: the projector and camera out of step,
+                                     a frame swapped, repeated or late (the signatures
+                                     cover most of the lit image, or the phase runs
+                                     against the Gray code) */
+    PDE_SL_CAUSE_MOVED = 2,       /* the frames disagree in part of the image only: the
+                                     scanner or the patient moved during the sequence */
+    PDE_SL_CAUSE_DARK = 3,        /* too dark: white - black below min_contrast */
+    PDE_SL_CAUSE_BLURRED = 4,     /* out of focus or blurred: the patterns' finest detail
+                                     unreadable (ambiguous Gray bits, phase modulation
+                                     below min_modulation where white - black is fine) */
+    PDE_SL_CAUSE_SATURATED = 5,   /* the white reference (or a phase frame) saturated */
+    PDE_SL_CAUSE_TOO_LITTLE = 6,  /* too little of the wound seen (the firmware's
+                                     judgement on the wound's own pixels; the decoder
+                                     never gives it) */
+    PDE_SL_NCAUSE = 7
+} pde_sl_cause;
+
+/* A short constant English name of a cause ("out of sync"); never NULL. */
+const char *pde_sl_cause_name(int cause);
+
+/* The whole-capture judgement of the last finish. Fractions in Q16 (65536 = all):
+ *   sequence_q16   inconsistent + mismatched over the pixels with adequate contrast
+ *                  (lit, unsaturated: not shadow, not saturated), the signature of a
+ *                  sequence error (blur and dim light give ambiguous or shadow pixels,
+ *                  which never count)
+ *   dark_q16       shadow by white - black (below min_contrast) over all pixels
+ *   saturated_q16  saturated over all pixels
+ *   blurred_q16    ambiguous, plus shadow by phase modulation where white - black is
+ *                  fine, over the pixels with adequate contrast
+ *   valid_q16      valid over all pixels
+ * cause and fraction_q16: OUT_OF_SYNC or MOVED with sequence_q16 when the finish
+ * refused the capture (PDE_ECORRUPT): OUT_OF_SYNC when the phase runs against the Gray
+ * code or the signature covers at least half of the adequate pixels, MOVED when it
+ * covers part of them (more than max_bad_q8, less than half). Otherwise, when valid_q16
+ * is below min_valid_q16 (0: the default, 1/2), the largest loss of DARK, SATURATED and
+ * BLURRED with its fraction; else NONE with valid_q16. levels[j]: valid pixels decoded
+ * at Gray level j (Gray-alone sets; sl.h's per-pixel level). */
+typedef struct pde_sl_verdict {
+    int cause;                /* pde_sl_cause */
+    uint32_t fraction_q16;
+    uint32_t sequence_q16, dark_q16, saturated_q16, blurred_q16, valid_q16;
+    uint32_t levels[16];
+} pde_sl_verdict;
+
+/* Fills *v from the last finish (pde_sl_finish, pde_sl_fx_finish or pde_sl_fx_decode
+ * and their _levels forms). Returns 0; PDE_EINVAL for NULL arguments or min_valid_q16
+ * outside 0..65536; PDE_EORDER when no finish has run. Integer only. */
+int pde_sl_judge(const pde_sl_decoder *dec, int min_valid_q16, pde_sl_verdict *v);
 
 /* The projector-x noise of a valid pixel, in projector px, for an input noise of
  * noise_dn (DN, per frame): P / (2 pi) sqrt(2 / N) noise_dn / modulation for phase
