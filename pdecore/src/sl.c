@@ -134,7 +134,7 @@ static int plan(const pde_sl_config *cfg, pde_sl_decoder *d, sl_summary *sum)
     if (cfg->min_contrast < 0 || cfg->min_modulation < 0 || cfg->sat_level < 0 ||
         cfg->weak_shift < 0 || cfg->weak_shift > 8 || cfg->window_q4 < 0 ||
         cfg->strong_window_q4 < 0 || cfg->residual_q8 < 0 || cfg->max_bad_q8 < 0 || cfg->window_q4 > 65535 ||
-        cfg->noise_q4 < 0 || cfg->noise_q4 > (1 << 20) ||
+        cfg->noise_q4 < 0 || cfg->noise_q4 > (1 << 20) || cfg->x_direction < -1 || cfg->x_direction > 1 ||
         cfg->strong_window_q4 > 65535) {
         return PDE_EINVAL;
     }
@@ -400,10 +400,10 @@ static int plan(const pde_sl_config *cfg, pde_sl_decoder *d, sl_summary *sum)
     d->min_modulation = cfg->min_modulation > 0 ? cfg->min_modulation : 1 << (bits - 7);
     d->sat_level = cfg->sat_level > 0 ? cfg->sat_level : (1 << bits) - 1;
     d->weak_shift = cfg->weak_shift > 0 ? cfg->weak_shift : 1;
-    /* the input noise (DN, per frame) and the single patterns' margin: 3 sigma of
-     * v - (W + B) / 2, whose variance is 3/2 sigma^2 (3.67 sigma, rounded up) */
+    /* the input noise (DN, per frame) and the single patterns' margin: 2 sigma of
+     * v - (W + B) / 2, whose variance is 3/2 sigma^2 (2.45 sigma, rounded up) */
     const int32_t noise_q4 = cfg->noise_q4 > 0 ? cfg->noise_q4 : 48 << (bits > 10 ? bits - 10 : 0);
-    d->single_margin = (int)((noise_q4 * 59 + 255) >> 8);
+    d->single_margin = (int)((noise_q4 * 39 + 255) >> 8);
     d->single_margin = d->single_margin < 16383 ? d->single_margin : 16383;
     if (cfg->window_q4 > 0) {
         d->window_q16 = (int32_t)cfg->window_q4 << 12;
@@ -415,6 +415,7 @@ static int plan(const pde_sl_config *cfg, pde_sl_decoder *d, sl_summary *sum)
     d->strong_window_q16 = (int32_t)cfg->strong_window_q4 << 12;
     d->residual_q8 = cfg->residual_q8 > 0 ? cfg->residual_q8 : 64;
     d->max_bad_q8 = cfg->max_bad_q8 > 0 ? cfg->max_bad_q8 : 51;
+    d->x_direction = cfg->x_direction;
     d->period = phase ? period : PDE_R(0);
     d->nseq = ngroup;
     for (int i = 0; i < ngroup; i++) {
@@ -856,7 +857,7 @@ static int finish_pixel(const sl_fin *d, pde_real period, size_t i, pde_real *x_
         if (st != PDE_SL_VALID) {
             return st;
         }
-        k = sl_gray_to_binary(g);
+        k = sl_gray_to_binary(g) >> (unsigned)(*level - d->low_bit);
         if (!sl_inside(d, xq)) {
             return PDE_SL_OUTSIDE;
         }
@@ -910,6 +911,7 @@ int pde_sl_finish_levels(pde_sl_decoder *dec, pde_real *x, pde_real *modulation,
         bool prev = false;
         int32_t xp = 0;
         uint32_t kp = 0;
+        int lvp = 0;
         for (size_t i = y * w; i < y * w + w; i++) {
             pde_real xi = nan, mi;
             int32_t xq = 0;
@@ -929,12 +931,17 @@ int pde_sl_finish_levels(pde_sl_decoder *dec, pde_real *x, pde_real *modulation,
             t.counts[st]++;
             if (fin.has_gray && !fin.has_phase && st == PDE_SL_VALID) {
                 t.n_level[lv & 15]++;
+                t.n_amb_lit += sl_fallback_counts(&fin, i, lv);
             }
             if (fin.has_phase && st == PDE_SL_SHADOW && fin.ref[i] != SL_REF_SAT &&
                 fin.ref[i] >= fin.min_contrast) {
                 t.n_lowmod++;
             }
-            t.n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(&fin, fin.ref[i]);
+            t.n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(&fin, i, (uint32_t)mi);
+            if (fin.has_gray && !fin.has_phase) {
+                prev = prev && lv == lvp; /* one level only, as the fx finish */
+                lvp = lv;
+            }
             if (st == PDE_SL_VALID && prev) {
                 sl_dir_update(&t, xp, kp, xq, k);
             }

@@ -156,7 +156,7 @@ static void gray_op_of(const pde_sl_decoder *d, int k, sl_gray_op *g)
     g->neg = !single && (fl & SL_F_POS_FIRST) != 0u ? -1 : 0;
     g->slack = d->min_contrast < 8192 ? d->min_contrast : 8192;
     g->j = d->arg[k];
-    g->wsh = (unsigned)d->weak_shift + (single ? 2u : 0u);
+    g->wsh = (unsigned)d->weak_shift + (single ? 3u : 0u);
     g->margin = single ? d->single_margin : 0;
     g->o1 = single ? 1u : 0u;
     g->o2 = single ? 3u : 2u;
@@ -799,7 +799,8 @@ SL_INLINE int fx_pixel(const sl_fin *f, size_t i, int32_t *x_out, uint32_t *mod_
         return PDE_SL_OUTSIDE;
     }
     *x_out = x;
-    *k_out = k;
+    /* Gray alone: the block at the pixel's level (the bits below it are dropped) */
+    *k_out = has_gray && !has_phase ? k >> (unsigned)(*level - f->low_bit) : k;
     return PDE_SL_VALID;
 }
 
@@ -811,7 +812,7 @@ static inline void fx_tally(sl_tally *t, const uint8_t *st, const int32_t *x, co
 {
     uint32_t h[4][PDE_SL_NSTATUS + 1] = {{0}};
     int64_t din = 0, dcr = 0;
-    uint32_t nin = 0, ncr = 0;
+    uint32_t nin = 0, ncr = 0, ju = 0, jd = 0;
     bool pv = *prev;
     int32_t px = *xp;
     uint32_t pk = *kp;
@@ -825,6 +826,8 @@ static inline void fx_tally(sl_tally *t, const uint8_t *st, const int32_t *x, co
         nin += both && same && moved;
         dcr += both && !same ? sk : 0;
         ncr += both && !same;
+        ju += both && k[i] >= pk + 3u;
+        jd += both && pk >= k[i] + 3u;
         pv = ok;
         px = x[i];
         pk = k[i];
@@ -836,6 +839,8 @@ static inline void fx_tally(sl_tally *t, const uint8_t *st, const int32_t *x, co
     t->dir_cross += dcr;
     t->n_in += nin;
     t->n_cross += ncr;
+    t->n_jump[0] += ju;
+    t->n_jump[1] += jd;
     *prev = pv;
     *xp = px;
     *kp = pk;
@@ -1044,7 +1049,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
                 if (st == PDE_SL_VALID && !sl_inside(f, xs[4 + i])) {
                     st = PDE_SL_OUTSIDE;
                 }
-                t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, f->ref[i0 + (size_t)i]);
+                t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, i0 + (size_t)i, mo[i]);
                 ss[4 + i] = st;
             }
         }
@@ -1122,6 +1127,7 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     bool prev = false;
     int32_t xp = 0;
     uint32_t kp = 0;
+    int lvp = 0;
     size_t i = i0;
 #if SL_SIMD
     if (fx_std(f)) {
@@ -1154,12 +1160,19 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
         }
         if (has_gray && !has_phase && ok) {
             t->n_level[lv & 15]++;
+            t->n_amb_lit += sl_fallback_counts(f, i, lv);
         }
         if (has_phase && st == PDE_SL_SHADOW && f->ref[i] != SL_REF_SAT &&
             f->ref[i] >= f->min_contrast) {
             t->n_lowmod++;
         }
-        t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, f->ref[i]);
+        t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, i, m);
+        if (has_gray && !has_phase) {
+            /* Gray alone: the direction check between pixels of one level only (a coarse
+             * block's centre may lie behind its finer neighbour's) */
+            prev = prev && lv == lvp;
+            lvp = lv;
+        }
         uint8_t s8 = (uint8_t)st;
         fx_tally(t, &s8, &x, &k, 1, &prev, &xp, &kp);
     }

@@ -140,6 +140,7 @@ typedef struct sl_tally {
     int64_t dir_in, dir_cross;
     uint32_t n_in, n_cross;
     uint32_t n_lowmod, n_amb_lit;
+    uint32_t n_jump[2];            /* neighbours 3+ blocks apart, up and down */
     uint32_t n_level[16];
 } sl_tally;
 
@@ -159,6 +160,8 @@ static inline void sl_tally_add(pde_sl_decoder *d, const sl_tally *t)
     d->n_cross += t->n_cross;
     d->n_lowmod += t->n_lowmod;
     d->n_amb_lit += t->n_amb_lit;
+    d->n_jump[0] += t->n_jump[0];
+    d->n_jump[1] += t->n_jump[1];
     for (int j = 0; j < 16; j++) {
         d->n_level[j] += t->n_level[j];
     }
@@ -173,6 +176,7 @@ static inline void sl_counts_clear(pde_sl_decoder *d)
     d->n_in = d->n_cross = 0;
     d->n_lowmod = 0;
     d->n_amb_lit = 0;
+    d->n_jump[0] = d->n_jump[1] = 0;
     for (int j = 0; j < 16; j++) {
         d->n_level[j] = 0;
     }
@@ -266,7 +270,9 @@ static inline int sl_gray_level(const sl_fin *f, uint32_t g, uint32_t weak, int3
         const uint32_t x = ((k >> j) << (lb + 16u)) + (((1u << lb) - 1u) << 15);
         const uint32_t lim = (uint32_t)f->window_q16 << j;
         const uint32_t bits = weak >> j << j;
-        bool ok = true;
+        /* above the finest level, the finest kept bit must be read confidently: its
+         * weakness was what the finer level could not explain by blur */
+        bool ok = j == 0 || ((weak >> j) & 1u) == 0u;
         for (int b = j; b < f->gray_bits && ok; b++) {
             if (((bits >> b) & 1u) == 0u) {
                 continue;
@@ -344,6 +350,8 @@ static inline void sl_dir_update(sl_tally *t, int32_t x0, uint32_t k0, int32_t x
     } else {
         t->dir_cross += k1 > k0 ? 1 : -1;
         t->n_cross++;
+        t->n_jump[0] += k1 >= k0 + 3u;
+        t->n_jump[1] += k0 >= k1 + 3u;
     }
 }
 
@@ -361,16 +369,76 @@ static inline bool sl_reversed(const pde_sl_decoder *d)
 {
     int64_t ain = d->dir_in < 0 ? -d->dir_in : d->dir_in;
     int64_t acr = d->dir_cross < 0 ? -d->dir_cross : d->dir_cross;
-    return d->n_in >= 32u && d->n_cross >= 4u && 2 * ain >= (int64_t)d->n_in &&
-           2 * acr >= (int64_t)d->n_cross && (d->dir_in < 0) != (d->dir_cross < 0);
+    if (d->n_in >= 32u && d->n_cross >= 4u && 2 * ain >= (int64_t)d->n_in &&
+        2 * acr >= (int64_t)d->n_cross && (d->dir_in < 0) != (d->dir_cross < 0)) {
+        return true; /* the phase runs against the Gray code (or the cue) */
+    }
+    if (d->has_gray || d->nstage > 1) {
+        /* the codes must advance along camera rows: a Gray bit's frames swapped reflects
+         * the columns within the bit's period, which runs them backwards as often as
+         * forwards; and, when the rig's direction is known, the right way */
+        if (d->n_cross >= 32u && 4 * acr < (int64_t)d->n_cross) {
+            return true;
+        }
+
+        /* with the rig's direction known: more than one step in eight the wrong way
+         * (a clean capture steps back only where a bit is misread next to its
+         * transition, or at an occlusion) */
+        if (d->x_direction != 0 && d->n_cross >= 32u) {
+            int64_t fwd = d->x_direction > 0 ? d->dir_cross : -d->dir_cross;
+            int64_t back2 = (int64_t)d->n_cross - fwd; /* twice the backward steps */
+            if (16 * back2 > 2 * (int64_t)d->n_cross) {
+                return true;
+            }
+        }
+        /* Gray alone: jumps of 3 or more blocks both ways along rows. A misread bit next
+         * to its transition moves a pixel by a block or two; a surface's steps jump one
+         * way (occlusions are rare and short); the frames of a bit out of place
+         * reflect blocks within the bit's period, jumping both ways: one in 32 steps,
+         * or (a top bit's period spans the image) one per four rows */
+        uint32_t jmin = d->n_jump[0] < d->n_jump[1] ? d->n_jump[0] : d->n_jump[1];
+        if (!d->has_phase && d->n_cross >= 32u && jmin >= 4u &&
+            (32u * (uint64_t)jmin > d->n_cross || 4u * (uint64_t)jmin >= (uint64_t)d->height)) {
+            return true;
+        }
+    } else if (d->x_direction != 0 && d->n_in >= 32u && 2 * ain >= (int64_t)d->n_in &&
+               (d->dir_in < 0) != (d->x_direction < 0)) {
+        return true; /* phase alone running against the rig */
+    }
+    return false;
 }
 
-/* An ambiguous pixel is part of the signature where white - black is at least this
- * (a Gray bit too weak to read, away from its transition, in good light: the two frames
- * of a pair show the same pattern, or a reference is out of place) */
-static inline bool sl_amb_counts(const sl_fin *f, uint32_t ref)
+/* An ambiguous pixel i (phase modulation amp_dn) is part of the signature where
+ * white - black is at least 4 min_contrast and, with a phase, the phase is sharp
+ * (modulation at least a quarter of white - black: a blur wide enough to weaken a Gray
+ * bit beyond the window round its transition would have flattened the phase too). A
+ * pair of frames showing the same pattern, or a reference out of place, leaves bits
+ * weak anywhere. Gray alone falls back to coarser levels under blur, so that an
+ * ambiguous pixel there is one no level explains. */
+static inline bool sl_amb_counts(const sl_fin *f, size_t i, uint32_t amp_dn)
 {
-    return ref != SL_REF_SAT && ref >= 4u * f->min_contrast;
+    uint32_t ref = f->ref[i];
+    if (ref == SL_REF_SAT || ref < 4u * f->min_contrast) {
+        return false;
+    }
+    return !f->has_phase || 4u * amp_dn >= ref;
+}
+
+/* Gray alone: a valid pixel i decoded at a coarser level than the finest, in good
+ * light, where a bit below that level was read confidently under a weak one: blur
+ * weakens the finest bits first (the dropped bits' weak mask 0..m), so what made a
+ * coarser bit unreadable there was not blur but the frames of a bit out of place.
+ * Part of the signature. */
+static inline bool sl_fallback_counts(const sl_fin *f, size_t i, int level)
+{
+    uint32_t ref = f->ref[i], g, weak;
+    bool flag;
+    if (level == f->low_bit || ref == SL_REF_SAT || ref < 4u * f->min_contrast) {
+        return false;
+    }
+    sl_code_of(f, i, &g, &weak, &flag);
+    uint32_t m = weak & ((1u << (unsigned)(level - f->low_bit)) - 1u);
+    return m == 0u || (m & (m + 1u)) != 0u;
 }
 
 /* PDE_ECORRUPT when the capture carries a sequence error's signature, else 0. */

@@ -179,9 +179,16 @@ typedef struct pde_sl_config {
                               3 DN at 10 bits, scaled by 2^(bit_depth - 10) above 10 bits
                               (3 DN below). It sets the single patterns' margin (a bit
                               read against the white/black midpoint is weak below
-                              (white - black) / 2^(weak_shift + 2) + 3.7 sigma) and the
+                              (white - black) / 2^(weak_shift + 3) + 2.45 sigma, two sigma of
+                              the difference) and the
                               modulation a temporal cue needs to unwrap its finer
                               period (sl.h, "Temporal phase unwrapping") */
+    int x_direction;       /* the rig's direction: +1 when projector columns increase
+                              with the camera's x (projector to the camera's left... as
+                              the calibration gives it), -1 when they decrease, 0 unknown.
+                              When known, codes running the other way along camera rows
+                              are a sequence error (a Gray bit's frames swapped mirrors
+                              the columns, which no per-pixel check can see) */
 } pde_sl_config;
 
 /* ---- the decoder --------------------------------------------------------------------- */
@@ -242,13 +249,15 @@ typedef struct pde_sl_decoder {
     uint32_t *code32;
     int16_t *c16, *s16, *r16;         /* sequence 0's planes (copies of seq[0]'s) */
     int32_t *c32, *s32, *r32;
-    int max_bad_q8;
+    int max_bad_q8, x_direction;
     uint32_t counts[PDE_SL_NSTATUS];  /* per status, filled by the finish functions */
     int64_t dir_in, dir_cross;        /* the direction check's sums (sl_internal.h) */
     uint32_t n_in, n_cross;
     uint32_t n_lowmod;                /* shadow by phase modulation, with white - black
                                          above min_contrast (blur, not darkness) */
-    uint32_t n_amb_lit;               /* ambiguous with white - black >= 4 min_contrast */
+    uint32_t n_amb_lit;               /* ambiguous (and Gray-alone fallback) pixels in
+                                         the sequence signature */
+    uint32_t n_jump[2];               /* Gray alone: neighbours 3+ blocks apart, up, down */
     uint32_t n_level[16];             /* valid pixels per Gray level (Gray alone) */
 } pde_sl_decoder;
 
