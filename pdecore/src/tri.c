@@ -646,3 +646,38 @@ int pde_tri_points(const pde_tri *t, const pde_real *x, const pde_real *modulati
     }
     return 0;
 }
+
+int pde_tri_points_fx_levels(const pde_tri *t, const int32_t *x_q16, const uint16_t *modulation,
+                             const uint8_t *level, pde_real k, pde_real floor_px, pde_real *X,
+                             pde_real *Y, pde_real *Z, pde_real *sigma_z, size_t *valid)
+{
+    if (t == NULL || x_q16 == NULL || Z == NULL) {
+        return PDE_EINVAL;
+    }
+    if (level != NULL) {
+        for (size_t i = 0; i < (size_t)t->width * (size_t)t->height; i++) {
+            if (level[i] > 15u) {
+                return PDE_EINVAL;
+            }
+        }
+    }
+    size_t v = points(t, x_q16, NULL, modulation, NULL, k, floor_px, X, Y, Z, sigma_z);
+    if (valid != NULL) {
+        *valid = v;
+    }
+    if (level == NULL || sigma_z == NULL) {
+        return 0;
+    }
+    /* sigma_z = |dZ/du| sigma_u: the level's sigma_u in place of the model's */
+    const pde_real r12 = PDE_R(1) / pde_sqrt(PDE_R(12));
+    for (size_t i = 0; i < (size_t)t->width * (size_t)t->height; i++) {
+        if (level[i] == 0u || !pde_isfinite(sigma_z[i])) {
+            continue;
+        }
+        pde_real m = modulation != NULL ? (pde_real)modulation[i] : PDE_R(0);
+        pde_real su = modulation != NULL && k > PDE_R(0) ? floor_px + k / m : floor_px;
+        pde_real sl = (pde_real)(1L << level[i]) * r12;
+        sigma_z[i] = su > PDE_R(0) ? sigma_z[i] / su * sl : sigma_z[i];
+    }
+    return 0;
+}

@@ -6,6 +6,7 @@
  * frame, the projector a frame out of step) on every kind of set the decoder accepts. */
 #include "testkit.h"
 #include "slscene.h"
+#include "pdecore/tri.h"
 
 #ifdef TESTKIT_MINI
 #define SUBSET 5
@@ -505,6 +506,47 @@ static void test_real_like_gray_alone_decodes_gracefully(void **state)
             fail_msg("albedo %.0f: %.1f%% decoded (>= 95%% needed), %.1f%% at the finest two "
                      "levels (>= 85%%)", albedos[a], 100.0 * dec / n8, 100.0 * fine2 / n8);
         }
+        /* through the triangulation: each level's depth error within 1.5x its sd */
+        pde_rig rig;
+        scene_to_rig(&s, &rig);
+        size_t tws;
+        assert_ok(pde_tri_workspace_size(&rig, &tws));
+        void *tw = malloc(tws);
+        pde_tri tri;
+        assert_ok(pde_tri_init(&tri, &rig, tw, tws));
+        pde_real *Z = malloc(o.n * sizeof *Z), *S = malloc(o.n * sizeof *S);
+        pde_real kk = 0, fl = 0;
+        /* the Gray-alone model: floor 2^L / sqrt(12), which level L itself matches */
+        fl = (pde_real)(2.0 / sqrt(12.0));
+        assert_ok(pde_tri_points_fx_levels(&tri, o.xq, o.mq, o.lq, kk, fl, NULL, NULL, Z, S, NULL));
+        double ze[16] = {0}, zs[16] = {0};
+        int zc[16] = {0};
+        for (size_t i = 0; i < o.n; i++) {
+            if (o.sq[i] != PDE_SL_VALID || !isfinite((double)Z[i])) {
+                continue;
+            }
+            int lv = o.lq[i];
+            double e = (double)Z[i] - s.X[3 * i + 2];
+            ze[lv] += e * e;
+            zs[lv] += (double)S[i] * (double)S[i];
+            zc[lv]++;
+        }
+        for (int lv = 1; lv < 12; lv++) {
+            if (zc[lv] < 20) {
+                continue;
+            }
+            double rms = sqrt(ze[lv] / zc[lv]), sd = sqrt(zs[lv] / zc[lv]);
+            print_message("    level %d: depth rms %.4f mm, reported sd %.4f mm\n", lv, rms, sd);
+            /* the block's spread plus the column a pixel spans, as for x above */
+            double one = sd / ((double)(1 << lv) / sqrt(12.0)) / sqrt(12.0);
+            if (!(rms <= 1.5 * sqrt(sd * sd + one * one))) {
+                fail_msg("albedo %.0f, level %d: depth rms %.4f mm above 1.5 x its sd %.4f mm",
+                         albedos[a], lv, rms, sd);
+            }
+        }
+        free(Z);
+        free(S);
+        free(tw);
         /* the verdict's level histogram is the output's */
         uint32_t sum = 0;
         for (int lv = 0; lv < 16; lv++) {

@@ -83,6 +83,14 @@ int pde_tri_points_fx(const pde_tri *t, const int32_t *x_q16, const uint16_t *mo
                       pde_real k, pde_real floor_px, pde_real *X, pde_real *Y, pde_real *Z,
                       pde_real *sigma_z, size_t *valid);
 
+/* pde_tri_points_fx with the decoder's per-pixel Gray level (pde_sl_fx_finish_levels;
+ * may be NULL): where level[i] = j > 0, x is the centre of a block of 2^j columns and
+ * sigma_u = 2^j / sqrt(12) px replaces floor_px + k / modulation. Returns 0, or
+ * PDE_EINVAL for a NULL x_q16 or Z or a level above 15. */
+int pde_tri_points_fx_levels(const pde_tri *t, const int32_t *x_q16, const uint16_t *modulation,
+                             const uint8_t *level, pde_real k, pde_real floor_px, pde_real *X,
+                             pde_real *Y, pde_real *Z, pde_real *sigma_z, size_t *valid);
+
 /* The same from the pde_real decoder's output (pde_sl_finish): x NaN where invalid. */
 int pde_tri_points(const pde_tri *t, const pde_real *x, const pde_real *modulation,
                    pde_real k, pde_real floor_px, pde_real *X, pde_real *Y, pde_real *Z,
