@@ -1198,8 +1198,10 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     r->quality.valid_fraction = s->valid_fraction;
     r->mass.density_g_cm3 = o.density_g_cm3;
     if (s->valid_fraction < 0.5) {
-        snprintf(err, errlen, "only %.0f%% of the lit image could be decoded (at least 50%% needed): scan again",
-                 100.0 * s->valid_fraction);
+        char why[200];
+        fw_scan_cause_text(&s->verdict, why, sizeof why);
+        snprintf(err, errlen, "only %.0f%% of the lit image could be decoded (at least 50%% needed)%s%s: scan again",
+                 100.0 * s->valid_fraction, why[0] ? "; " : "", why);
         return PDE_EEMPTY;
     }
     int w = s->width, h = s->height;

@@ -35,9 +35,10 @@ int fw_scan_alloc(fw_scan *s, int width, int height, bool keep_white)
     s->x_q16 = malloc(n * sizeof *s->x_q16);
     s->modulation = malloc(n * sizeof *s->modulation);
     s->status = malloc(n);
+    s->level = calloc(n, 1);
     s->white = keep_white ? calloc(n, sizeof *s->white) : NULL;
     if (!s->X || !s->Y || !s->Z || !s->sigma || !s->x_q16 || !s->modulation || !s->status ||
-        (keep_white && !s->white)) {
+        !s->level || (keep_white && !s->white)) {
         fw_scan_free(s);
         return -12;
     }
@@ -51,6 +52,7 @@ void fw_scan_free(fw_scan *s)
         s->x_q16 = NULL;
         s->modulation = NULL;
         s->status = NULL;
+        s->level = NULL;
         s->white = NULL;
         s->borrowed = false;
         return;
@@ -62,12 +64,68 @@ void fw_scan_free(fw_scan *s)
     free(s->x_q16);
     free(s->modulation);
     free(s->status);
+    free(s->level);
     free(s->white);
     s->X = s->Y = s->Z = s->sigma = NULL;
     s->x_q16 = NULL;
     s->modulation = NULL;
     s->status = NULL;
+    s->level = NULL;
     s->white = NULL;
+}
+
+int fw_scan_cause_code(int cause)
+{
+    switch (cause) {
+    case PDE_SL_CAUSE_OUT_OF_SYNC: return FW_SCAN_ESYNC;
+    case PDE_SL_CAUSE_MOVED: return FW_SCAN_EMOVED;
+    case PDE_SL_CAUSE_DARK: return FW_SCAN_EDARK;
+    case PDE_SL_CAUSE_BLURRED: return FW_SCAN_EBLURRED;
+    case PDE_SL_CAUSE_SATURATED: return FW_SCAN_ESATURATED;
+    default: return 0;
+    }
+}
+
+char *fw_scan_cause_text(const pde_sl_verdict *v, char *out, size_t len)
+{
+    double f = 100.0 * v->fraction_q16 / 65536.0;
+    switch (v->cause) {
+    case PDE_SL_CAUSE_OUT_OF_SYNC:
+        snprintf(out, len, "the projector and camera were out of step, or frames came in the wrong "
+                           "order (%.0f%% of the well-lit image disagrees with the patterns)", f);
+        break;
+    case PDE_SL_CAUSE_MOVED:
+        snprintf(out, len, "the scanner or the patient moved during the scan (%.0f%% of the "
+                           "well-lit image disagrees between frames)", f);
+        break;
+    case PDE_SL_CAUSE_DARK:
+        snprintf(out, len, "too dark: %.0f%% of the image saw too little projector light", f);
+        break;
+    case PDE_SL_CAUSE_BLURRED:
+        snprintf(out, len, "out of focus or blurred: the finest patterns unreadable in %.0f%% of the "
+                           "lit image", f);
+        break;
+    case PDE_SL_CAUSE_SATURATED:
+        snprintf(out, len, "saturated: %.0f%% of the image too bright", f);
+        break;
+    default:
+        if (len > 0) {
+            out[0] = '\0';
+        }
+        break;
+    }
+    return out;
+}
+
+int fw_scan_x_direction(const pde_rig *rig)
+{
+    /* u = fx (R0 . X + t0) / (R2 . X + t2) + cx at X = (x, 0, z): du/dx at x = 0 has the
+     * sign of R00 (R22 z + t2) - R20 (R02 z + t0) (fx > 0) */
+    const double z = 150.0;
+    const pde_real *R = rig->R, *t = rig->t;
+    double num = (double)R[0] * ((double)R[8] * z + (double)t[2]) -
+                 (double)R[6] * ((double)R[2] * z + (double)t[0]);
+    return num > 0 ? 1 : num < 0 ? -1 : 0;
 }
 
 /* The points from a ready triangulator; t0 is when triangulation started. */
@@ -79,8 +137,8 @@ static int triangulate_with(fw_scan *s, const pde_tri *t, const pde_sl_decoder *
         noise_dn = 3.0 * pow(2.0, s->bit_depth - 10);
     }
     pde_sl_sigma_model(dec, (pde_real)noise_dn, &k, &floor_px);
-    int rc = pde_tri_points_fx(t, s->x_q16, s->modulation, k, floor_px, s->X, s->Y, s->Z,
-                               s->sigma, &s->valid);
+    int rc = pde_tri_points_fx_levels(t, s->x_q16, s->modulation, s->level, k, floor_px, s->X,
+                                      s->Y, s->Z, s->sigma, &s->valid);
     s->triangulate_ms = fw_now_ms() - t0;
     if (rc) {
         snprintf(err, errlen, "triangulation failed: %s", pde_strerror(rc));
@@ -132,9 +190,10 @@ static int scan_arrays_in(fw_ctx *c, fw_scan *s, int width, int height, bool kee
     s->x_q16 = fw_ctx_buf(c, FW_CTX_SCAN_XQ16, n * sizeof *s->x_q16);
     s->modulation = fw_ctx_buf(c, FW_CTX_SCAN_MOD, n * sizeof *s->modulation);
     s->status = fw_ctx_buf(c, FW_CTX_SCAN_STATUS, n);
+    s->level = fw_ctx_buf(c, FW_CTX_SCAN_LEVEL, n);
     s->white = keep_white ? fw_ctx_buf(c, FW_CTX_SCAN_WHITE, n * sizeof *s->white) : NULL;
     if (!s->X || !s->Y || !s->Z || !s->sigma || !s->x_q16 || !s->modulation || !s->status ||
-        (keep_white && !s->white)) {
+        !s->level || (keep_white && !s->white)) {
         fw_scan_free(s);
         return -12;
     }
@@ -189,15 +248,23 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
     fw_decode_sink_init(&ds, s->width, s->height, s->bit_depth, s->rig.projector.width,
                         s->rig.projector.height, s->white);
     ds.ctx = c;
+    ds.cfg.x_direction = fw_scan_x_direction(&s->rig);
+    if (o.noise_dn > 0) {
+        ds.cfg.noise_q4 = (int)(o.noise_dn * 16.0 + 0.5) > 1 ? (int)(o.noise_dn * 16.0 + 0.5) : 1;
+    }
     {
         fw_sink sink = fw_decode_sink_ops(&ds);
         double t0 = fw_now_ms();
         rc = fw_session_run(&dev->camera, &dev->projector, patterns, n, &o.session, &sink,
                             &s->session, err, errlen);
         if (rc == 0) {
-            rc = pde_sl_fx_finish(&ds.dec, s->x_q16, s->modulation, s->status);
-            if (rc == PDE_ECORRUPT) {
-                snprintf(err, errlen, "the frames do not fit the patterns (moved, or out of sync): scan again");
+            rc = pde_sl_fx_finish_levels(&ds.dec, s->x_q16, s->modulation, s->status, s->level);
+            int jr = rc == 0 || rc == PDE_ECORRUPT ? pde_sl_judge(&ds.dec, 0, &s->verdict) : rc;
+            if (rc == PDE_ECORRUPT && jr == 0) {
+                char why[200];
+                snprintf(err, errlen, "%s: scan again", fw_scan_cause_text(&s->verdict, why, sizeof why));
+                rc = fw_scan_cause_code(s->verdict.cause);
+                rc = rc != 0 ? rc : FW_SCAN_ESYNC;
             } else if (rc) {
                 snprintf(err, errlen, "decoding failed: %s", pde_strerror(rc));
             }
@@ -229,6 +296,7 @@ int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *s, char *err
         s->x_q16 = fw_ctx_take(&c, FW_CTX_SCAN_XQ16);
         s->modulation = fw_ctx_take(&c, FW_CTX_SCAN_MOD);
         s->status = fw_ctx_take(&c, FW_CTX_SCAN_STATUS);
+        s->level = fw_ctx_take(&c, FW_CTX_SCAN_LEVEL);
         s->white = s->white != NULL ? fw_ctx_take(&c, FW_CTX_SCAN_WHITE) : NULL;
         s->borrowed = false;
     }

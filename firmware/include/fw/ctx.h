@@ -36,7 +36,7 @@
 enum fw_ctx_slot {
     /* the scan (fw_scan_run_in) */
     FW_CTX_SCAN_X, FW_CTX_SCAN_Y, FW_CTX_SCAN_Z, FW_CTX_SCAN_SIGMA, FW_CTX_SCAN_XQ16,
-    FW_CTX_SCAN_MOD, FW_CTX_SCAN_STATUS, FW_CTX_SCAN_WHITE, FW_CTX_DECODER,
+    FW_CTX_SCAN_MOD, FW_CTX_SCAN_STATUS, FW_CTX_SCAN_WHITE, FW_CTX_DECODER, FW_CTX_SCAN_LEVEL,
     /* the measurement's outputs (fw_measure_in) */
     FW_CTX_LID_X, FW_CTX_LID_Y, FW_CTX_LID_Z, FW_CTX_MASK,
     /* the measurement's scratch */

@@ -36,8 +36,10 @@ typedef struct fw_scan {
     int32_t *x_q16;          /* decoded projector column (Q16.16), PDE_SL_X_INVALID */
     uint16_t *modulation;    /* DN */
     uint8_t *status;         /* pde_sl_status */
+    uint8_t *level;          /* Gray level of x (pde_sl_fx_finish_levels): 0 for phase */
     uint16_t *white;         /* the white frame's values, or NULL */
     uint32_t counts[PDE_SL_NSTATUS];
+    pde_sl_verdict verdict;  /* the decoder's whole-capture judgement */
     size_t valid;            /* pixels with a point */
     size_t lit;              /* pixels that saw the projector (not rejected as shadow) */
     double valid_fraction;   /* valid / lit: how much of what was lit decoded (0 when
@@ -46,6 +48,26 @@ typedef struct fw_scan {
     double decode_ms, triangulate_ms;  /* in-process, this scan */
     bool borrowed;           /* the arrays belong to a context (fw_scan_run_in) */
 } fw_scan;
+
+/* fw_scan_run's refusals of a capture, one code per cause (pde_sl_judge), each with a
+ * one-line reason and the measured fraction in err */
+#define FW_SCAN_ESYNC (-301)      /* the projector and camera out of step, or frames swapped */
+#define FW_SCAN_EMOVED (-302)     /* the scanner or the patient moved during the sequence */
+#define FW_SCAN_EDARK (-303)      /* too little projector light */
+#define FW_SCAN_EBLURRED (-304)   /* out of focus or blurred */
+#define FW_SCAN_ESATURATED (-305) /* too bright: saturated */
+
+/* The code of a decoder cause (PDE_SL_CAUSE_*; 0 for none or an unknown one). */
+int fw_scan_cause_code(int cause);
+
+/* One line saying why a capture failed, from its verdict: "the scanner or the patient
+ * moved during the scan (31% of the well-lit image disagrees between frames)". Empty
+ * when the verdict names no cause. Returns out. */
+char *fw_scan_cause_text(const pde_sl_verdict *v, char *out, size_t len);
+
+/* The rig's direction for the decoder (pde_sl_config.x_direction): the sign of the
+ * projector column's change with the camera's x, at the camera centre, 150 mm out. */
+int fw_scan_x_direction(const pde_rig *rig);
 
 fw_scan_opts fw_scan_defaults(void);
 
