@@ -17,23 +17,37 @@
  * band, with the state of a band kept in cache (same results, bit for bit).
  *
  * ---- What it decodes (axis x patterns; axis y patterns are passed over) -------------
- *  - white and black references: both required, exactly once each;
+ *  - white and black references: once each; required with a Gray code, optional for
+ *    phase-only sets (without them the phase frames' peak stands in for white - black:
+ *    saturation, shadow and the amplitude checks come from the phase);
  *  - Gray code, bits top..L where top = pde_pattern_gray_top_bit(proj_width) and
  *    0 <= L <= top (a Gray code that stops short of bit 0 resolves blocks of 2^L
  *    columns). Each bit either with its inverse (the pair is compared: albedo-free) or
- *    alone (thresholded against the white/black midpoint); mixing is allowed;
+ *    alone (thresholded against the white/black midpoint, with a margin from noise_q4);
+ *    mixing is allowed;
  *  - one N-step phase sequence (3 <= N <= 64, every step once) of any period P
  *    (2 <= P < 32768, need not be an integer or a power of two);
  *  - combined: the Gray code picks the period, the phase gives the position in it. This
  *    needs 2^L <= P / 2, which is what makes the unwrapping robust: a Gray code wrong
  *    by one block next to a block boundary (where its last bit is blurred) still lies
  *    within P/2 of the truth, so the period is still right (docs/pdecore-sl.md).
- *  - Gray alone (x is the centre of the 2^L block, exact columns when L = 0);
- *  - phase alone when one period spans the projector (P >= proj_width).
- * Anything else (no references, Gray bits missing at the top or with gaps, two x phase
- * periods, a repeated pattern, 2^L > P/2, phase alone with P < proj_width) is refused
- * by pde_sl_workspace_size and pde_sl_init with PDE_EUNSUP; invalid patterns with the
- * code of pde_pattern_check.
+ *  - Gray alone, graceful: x is the centre of the finest block the pixel's bits can be
+ *    trusted at (2^L columns at best; the per-pixel level is an output of the _levels
+ *    finishes, its sigma 2^level / sqrt(12) px);
+ *  - phase alone when one period spans the projector (P >= proj_width);
+ *  - temporal phase unwrapping: two or three x phase sequences of different periods,
+ *    each N >= 3 steps, without a Gray code: a fine period with a one-period cue
+ *    (P2 >= proj_width), a chain of three ending in one period, or the two- or
+ *    three-frequency heterodyne (the beat P1 P2 / (P2 - P1), or the beat of the two
+ *    beats, spans the projector). Each stage is unwrapped against the one before; a
+ *    stage more than P/4 off its predecessor is MISMATCH, a pixel too faint for its cue
+ *    to unwrap the next period (4 sigma of the stage's position, from noise_q4, within
+ *    P_next / 4) is SHADOW.
+ * Anything else (a Gray code without references, one reference alone, Gray bits
+ * missing at the top or with gaps, Gray with two phase periods, four periods, periods
+ * no cue or beat spans the projector with, a repeated pattern, 2^L > P/2, phase alone
+ * with P < proj_width) is refused by pde_sl_workspace_size and pde_sl_init with
+ * PDE_EUNSUP; invalid patterns with the code of pde_pattern_check.
  *
  * ---- Order (checked on the whole sequence at init, PDE_EORDER if broken) ------------
  *  - white and black (either order) come before every axis-x Gray frame;
@@ -45,14 +59,16 @@
  * PDE_EORDER for a frame whose pattern is not the next one configured.
  *
  * ---- State per pixel (pde_sl_state_bytes) --------------------------------------------
- *   uint16 white-black contrast (or the saturation mark)           2
+ *   uint16 white-black contrast, or the phase frames' peak (or the saturation mark) 2
  *   uint16 pending first frame of a Gray pair      (if any pair)   2
  *   uint16 white/black midpoint     (if any Gray bit without inverse) 2
  *   Gray code and weak-bit mask: uint16 up to 7 bits, else uint32  2 or 4
- *   phase sums C, S (and R, the N/2 harmonic, for even N):
- *     int16 each when N = 4 and bit_depth <= 14 (exact), else int32   4-6 or 8-12
+ *   per x phase sequence, sums C, S (and R, the N/2 harmonic, for even N):
+ *     int16 each when N = 4 or N = 3 and bit_depth <= 14 (exact), else int32
+ *                                                                  4-6 or 8-12
  * The standard set (white, black, Gray 9..4 with inverses, 4-step phase, period 32) at
- * bit depths up to 14: 2 + 2 + 2 + 3 x 2 = 12 bytes per pixel.
+ * bit depths up to 14: 2 + 2 + 2 + 3 x 2 = 12 bytes per pixel. Two 3-step sequences
+ * (fine + cue) at up to 14 bits, with or without references: 2 + 4 x 2 = 10 bytes.
  *
  * ---- Per-pixel output -------------------------------------------------------------
  *   x            projector column coordinate, projector pixels, column c spans
@@ -300,10 +316,12 @@ bool pde_sl_complete(const pde_sl_decoder *dec);
 /* The pde_real reference path: x (projector px, NaN where invalid), modulation (DN;
  * may be NULL) and status (may be NULL), width * height each, row-major, dense.
  * Fills dec->counts (pixels per pde_sl_status).
- * Returns 0; PDE_ECORRUPT, with every output written, when the capture as a whole
- * fails (a sequence error: more than max_bad_q8 of the lit pixels fail the per-pixel
- * consistency checks, or the phase advances against the Gray code, the signature of
- * swapped phase steps; a frame swapped, moved or the projector sync slipped);
+ * Returns 0; PDE_ECORRUPT, with every output written, when the capture carries a
+ * sequence error's signature (more than max_bad_q8 of the pixels in good light
+ * inconsistent, mismatched or unreadable where blur cannot explain it, or the codes
+ * running the wrong way along camera rows: a frame swapped, repeated or late, the
+ * projector out of step, or a part of the scene moved; pde_sl_judge says which and how
+ * much). Blur, dim light and shadow never give it;
  * PDE_EORDER when the sequence is incomplete; PDE_EINVAL for a NULL x.
  * The direction check needs neighbouring camera pixels that share Gray blocks (camera
  * sampling finer than 2^L projector px, as on the device: about 0.8 px per pixel). */
