@@ -911,7 +911,7 @@ int pde_sl_finish_levels(pde_sl_decoder *dec, pde_real *x, pde_real *modulation,
         bool prev = false;
         int32_t xp = 0;
         uint32_t kp = 0;
-        int lvp = 0;
+        sl_order ord = {false, 0, 0};
         for (size_t i = y * w; i < y * w + w; i++) {
             pde_real xi = nan, mi;
             int32_t xq = 0;
@@ -938,9 +938,8 @@ int pde_sl_finish_levels(pde_sl_decoder *dec, pde_real *x, pde_real *modulation,
                 t.n_lowmod++;
             }
             t.n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(&fin, i, (uint32_t)mi);
-            if (fin.has_gray && !fin.has_phase) {
-                prev = prev && lv == lvp; /* one level only, as the fx finish */
-                lvp = lv;
+            if (!fin.has_phase || fin.nstage > 1) {
+                sl_order_update(&fin, &t, &ord, i, st == PDE_SL_VALID, lv, k);
             }
             if (st == PDE_SL_VALID && prev) {
                 sl_dir_update(&t, xp, kp, xq, k);

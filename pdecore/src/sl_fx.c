@@ -812,7 +812,7 @@ static inline void fx_tally(sl_tally *t, const uint8_t *st, const int32_t *x, co
 {
     uint32_t h[4][PDE_SL_NSTATUS + 1] = {{0}};
     int64_t din = 0, dcr = 0;
-    uint32_t nin = 0, ncr = 0, ju = 0, jd = 0;
+    uint32_t nin = 0, ncr = 0;
     bool pv = *prev;
     int32_t px = *xp;
     uint32_t pk = *kp;
@@ -826,8 +826,6 @@ static inline void fx_tally(sl_tally *t, const uint8_t *st, const int32_t *x, co
         nin += both && same && moved;
         dcr += both && !same ? sk : 0;
         ncr += both && !same;
-        ju += both && k[i] >= pk + 3u;
-        jd += both && pk >= k[i] + 3u;
         pv = ok;
         px = x[i];
         pk = k[i];
@@ -839,8 +837,6 @@ static inline void fx_tally(sl_tally *t, const uint8_t *st, const int32_t *x, co
     t->dir_cross += dcr;
     t->n_in += nin;
     t->n_cross += ncr;
-    t->n_jump[0] += ju;
-    t->n_jump[1] += jd;
     *prev = pv;
     *xp = px;
     *kp = pk;
@@ -1127,7 +1123,7 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     bool prev = false;
     int32_t xp = 0;
     uint32_t kp = 0;
-    int lvp = 0;
+    sl_order ord = {false, 0, 0};
     size_t i = i0;
 #if SL_SIMD
     if (fx_std(f)) {
@@ -1167,11 +1163,8 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
             t->n_lowmod++;
         }
         t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, i, m);
-        if (has_gray && !has_phase) {
-            /* Gray alone: the direction check between pixels of one level only (a coarse
-             * block's centre may lie behind its finer neighbour's) */
-            prev = prev && lv == lvp;
-            lvp = lv;
+        if (!has_phase || f->nstage > 1) {
+            sl_order_update(f, t, &ord, i, ok, lv, k);
         }
         uint8_t s8 = (uint8_t)st;
         fx_tally(t, &s8, &x, &k, 1, &prev, &xp, &kp);

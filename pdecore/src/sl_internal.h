@@ -140,6 +140,8 @@ typedef struct sl_tally {
     int64_t dir_in, dir_cross;
     uint32_t n_in, n_cross;
     uint32_t n_lowmod, n_amb_lit;
+    int64_t dir2;                  /* sl_order_update's sums */
+    uint32_t n2;
     uint32_t n_jump[2];            /* neighbours 3+ blocks apart, up and down */
     uint32_t n_level[16];
 } sl_tally;
@@ -160,6 +162,8 @@ static inline void sl_tally_add(pde_sl_decoder *d, const sl_tally *t)
     d->n_cross += t->n_cross;
     d->n_lowmod += t->n_lowmod;
     d->n_amb_lit += t->n_amb_lit;
+    d->dir2 += t->dir2;
+    d->n2 += t->n2;
     d->n_jump[0] += t->n_jump[0];
     d->n_jump[1] += t->n_jump[1];
     for (int j = 0; j < 16; j++) {
@@ -177,6 +181,8 @@ static inline void sl_counts_clear(pde_sl_decoder *d)
     d->n_lowmod = 0;
     d->n_amb_lit = 0;
     d->n_jump[0] = d->n_jump[1] = 0;
+    d->dir2 = 0;
+    d->n2 = 0;
     for (int j = 0; j < 16; j++) {
         d->n_level[j] = 0;
     }
@@ -350,9 +356,34 @@ static inline void sl_dir_update(sl_tally *t, int32_t x0, uint32_t k0, int32_t x
     } else {
         t->dir_cross += k1 > k0 ? 1 : -1;
         t->n_cross++;
-        t->n_jump[0] += k1 >= k0 + 3u;
-        t->n_jump[1] += k0 >= k1 + 3u;
     }
+}
+
+/* The order check of Gray-alone and temporal sets (never the Gray + phase layout, so
+ * that the vector finish need not feed it): horizontally adjacent valid pixels in good
+ * light (white - black >= 4 min_contrast) whose blocks differ (Gray alone: blocks at the
+ * pixels' common level; temporal: the fine period's index), the sign of each step and
+ * the jumps of 3+ blocks each way. */
+typedef struct sl_order {
+    bool prev;
+    int level;
+    uint32_t k;
+} sl_order;
+
+static inline void sl_order_update(const sl_fin *f, sl_tally *t, sl_order *o, size_t i, bool valid,
+                                   int level, uint32_t k)
+{
+    uint32_t ref = f->ref[i];
+    bool ok = valid && ref != SL_REF_SAT && ref >= 4u * f->min_contrast;
+    if (ok && o->prev && level == o->level && k != o->k) {
+        t->dir2 += k > o->k ? 1 : -1;
+        t->n2++;
+        t->n_jump[0] += k >= o->k + 3u;
+        t->n_jump[1] += o->k >= k + 3u;
+    }
+    o->prev = ok;
+    o->level = level;
+    o->k = k;
 }
 
 /* The sequence error's signature after a finish: the lit, unsaturated pixels that fail
@@ -373,35 +404,31 @@ static inline bool sl_reversed(const pde_sl_decoder *d)
         2 * acr >= (int64_t)d->n_cross && (d->dir_in < 0) != (d->dir_cross < 0)) {
         return true; /* the phase runs against the Gray code (or the cue) */
     }
-    if (d->has_gray || d->nstage > 1) {
-        /* the codes must advance along camera rows: a Gray bit's frames swapped reflects
-         * the columns within the bit's period, which runs them backwards as often as
-         * forwards; and, when the rig's direction is known, the right way */
-        if (d->n_cross >= 32u && 4 * acr < (int64_t)d->n_cross) {
+    if (!d->has_phase || d->nstage > 1) {
+        /* Gray alone and temporal sets (sl_order_update): the codes must advance along
+         * camera rows. A Gray bit's frames out of place reflect the columns within the
+         * bit's period, which runs them backwards as often as forwards; with the rig's
+         * direction known, more than one step in eight the wrong way (a clean capture
+         * steps back only where a bit is misread next to its transition, or at an
+         * occlusion); for Gray alone, jumps of 3+ blocks both ways (a misread bit moves a
+         * pixel by a block or two, a surface's steps jump one way): one in 32 steps, or
+         * (a top bit's period spans the image) one per four rows */
+        const int64_t a2 = d->dir2 < 0 ? -d->dir2 : d->dir2;
+        if (d->n2 >= 32u && 4 * a2 < (int64_t)d->n2) {
             return true;
         }
-
-        /* with the rig's direction known: more than one step in eight the wrong way
-         * (a clean capture steps back only where a bit is misread next to its
-         * transition, or at an occlusion) */
-        if (d->x_direction != 0 && d->n_cross >= 32u) {
-            int64_t fwd = d->x_direction > 0 ? d->dir_cross : -d->dir_cross;
-            int64_t back2 = (int64_t)d->n_cross - fwd; /* twice the backward steps */
-            if (16 * back2 > 2 * (int64_t)d->n_cross) {
+        if (d->x_direction != 0 && d->n2 >= 32u) {
+            int64_t fwd = d->x_direction > 0 ? d->dir2 : -d->dir2;
+            if (8 * ((int64_t)d->n2 - fwd) > 2 * (int64_t)d->n2) {
                 return true;
             }
         }
-        /* Gray alone: jumps of 3 or more blocks both ways along rows. A misread bit next
-         * to its transition moves a pixel by a block or two; a surface's steps jump one
-         * way (occlusions are rare and short); the frames of a bit out of place
-         * reflect blocks within the bit's period, jumping both ways: one in 32 steps,
-         * or (a top bit's period spans the image) one per four rows */
         uint32_t jmin = d->n_jump[0] < d->n_jump[1] ? d->n_jump[0] : d->n_jump[1];
-        if (!d->has_phase && d->n_cross >= 32u && jmin >= 4u &&
-            (32u * (uint64_t)jmin > d->n_cross || 4u * (uint64_t)jmin >= (uint64_t)d->height)) {
+        if (!d->has_phase && d->n2 >= 32u && jmin >= 4u &&
+            (32u * (uint64_t)jmin > d->n2 || 4u * (uint64_t)jmin >= (uint64_t)d->height)) {
             return true;
         }
-    } else if (d->x_direction != 0 && d->n_in >= 32u && 2 * ain >= (int64_t)d->n_in &&
+    } else if (d->x_direction != 0 && !d->has_gray && d->n_in >= 32u && 2 * ain >= (int64_t)d->n_in &&
                (d->dir_in < 0) != (d->x_direction < 0)) {
         return true; /* phase alone running against the rig */
     }

@@ -273,6 +273,8 @@ typedef struct pde_sl_decoder {
                                          above min_contrast (blur, not darkness) */
     uint32_t n_amb_lit;               /* ambiguous (and Gray-alone fallback) pixels in
                                          the sequence signature */
+    int64_t dir2;                     /* the order check (sl_internal.h) */
+    uint32_t n2;
     uint32_t n_jump[2];               /* Gray alone: neighbours 3+ blocks apart, up, down */
     uint32_t n_level[16];             /* valid pixels per Gray level (Gray alone) */
 } pde_sl_decoder;
