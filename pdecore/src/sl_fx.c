@@ -959,7 +959,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     xs[3] = *xp;
     ks[3] = (int32_t)*kp;
     ss[3] = *prev ? PDE_SL_VALID : PDE_SL_SHADOW;
-    sl_v4 pending = {0}, m_lo = {0}, lowm = {0};
+    sl_v4 pending = {0}, m_lo = {0}, dark = {0};
     for (int i = 0; i < SL_BLK; i += 4) {
         sl_h4 h;
         sl_s4 q;
@@ -1025,7 +1025,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         st = sel(c2, splat(PDE_SL_SHADOW), st);
         st = sel(c1, splat(PDE_SL_SATURATED), st);
         pending |= st == SL_PENDING;
-        lowm -= c4 & ~(c1 | c2 | c3);
+        dark -= c2; /* the shadow by white - black; the rest of the shadow is by modulation */
         const sl_v4 mod = sel(c1 | c2 | c3, sel(c1, (sl_v4){0}, ref >> 1), amp);
         __builtin_memcpy(xs + 4 + i, &x, 16);
         __builtin_memcpy(ks + 4 + i, &k, 16);
@@ -1090,7 +1090,8 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     for (int j = 0; j < PDE_SL_NSTATUS; j++) {
         t->counts[j] += (uint32_t)(n[j][0] + n[j][1] + n[j][2] + n[j][3]);
     }
-    t->n_lowmod += (uint32_t)(lowm[0] + lowm[1] + lowm[2] + lowm[3]);
+    t->n_lowmod += (uint32_t)(n[1][0] + n[1][1] + n[1][2] + n[1][3]) -
+                   (uint32_t)(dark[0] + dark[1] + dark[2] + dark[3]);
     t->dir_in += din[0] + din[1] + din[2] + din[3];
     t->n_in += (uint32_t)(nin[0] + nin[1] + nin[2] + nin[3]);
     t->dir_cross += dcr[0] + dcr[1] + dcr[2] + dcr[3];
