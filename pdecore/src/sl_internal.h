@@ -221,8 +221,8 @@ static inline int sl_check_refs(const sl_fin *f, uint32_t ref, bool flag)
 
 /* The phase amplitude checks: amp_dn against min_modulation and white - black, and for
  * even N the residual. cs: |C + iS| in the sums' own scale (Q(q)), r_abs: |R|. */
-static inline int sl_check_phase(const sl_fin *f, uint32_t ref, uint32_t amp_dn, uint64_t cs,
-                                 uint64_t r_abs)
+static inline int sl_check_amp(const sl_fin *f, bool even, int q, int steps, uint32_t ref,
+                               uint32_t amp_dn, uint64_t cs, uint64_t r_abs)
 {
     if (amp_dn < f->min_modulation) {
         return PDE_SL_SHADOW;
@@ -230,10 +230,10 @@ static inline int sl_check_phase(const sl_fin *f, uint32_t ref, uint32_t amp_dn,
     if (amp_dn > ref / 2u + ref / 8u + f->min_contrast) {
         return PDE_SL_INCONSISTENT;
     }
-    if (f->even) {
+    if (even) {
         /* |R| 2^q <= residual/256 |C + iS| + slack, slack N min_modulation / 2 in DN */
-        uint64_t lhs = r_abs << (unsigned)f->q;
-        uint64_t slack = ((uint64_t)(uint32_t)f->steps * f->min_modulation / 2u) << (unsigned)f->q;
+        uint64_t lhs = r_abs << (unsigned)q;
+        uint64_t slack = ((uint64_t)(uint32_t)steps * f->min_modulation / 2u) << (unsigned)q;
         if (lhs > ((cs * f->residual_q8) >> 8) + slack) {
             return PDE_SL_INCONSISTENT;
         }
@@ -241,24 +241,18 @@ static inline int sl_check_phase(const sl_fin *f, uint32_t ref, uint32_t amp_dn,
     return PDE_SL_VALID;
 }
 
-/* sl_check_phase for sequence sq of a temporal set. */
+/* sl_check_amp for the (first) phase sequence */
+static inline int sl_check_phase(const sl_fin *f, uint32_t ref, uint32_t amp_dn, uint64_t cs,
+                                 uint64_t r_abs)
+{
+    return sl_check_amp(f, f->even, f->q, f->steps, ref, amp_dn, cs, r_abs);
+}
+
+/* sl_check_amp for sequence sq of a temporal set */
 static inline int sl_check_phase_seq(const sl_fin *f, const pde_sl_seq *sq, uint32_t ref,
                                      uint32_t amp_dn, uint64_t cs, uint64_t r_abs)
 {
-    if (amp_dn < f->min_modulation) {
-        return PDE_SL_SHADOW;
-    }
-    if (amp_dn > ref / 2u + ref / 8u + f->min_contrast) {
-        return PDE_SL_INCONSISTENT;
-    }
-    if (sq->even) {
-        uint64_t lhs = r_abs << (unsigned)sq->q;
-        uint64_t slack = ((uint64_t)(uint32_t)sq->steps * f->min_modulation / 2u) << (unsigned)sq->q;
-        if (lhs > ((cs * f->residual_q8) >> 8) + slack) {
-            return PDE_SL_INCONSISTENT;
-        }
-    }
-    return PDE_SL_VALID;
+    return sl_check_amp(f, sq->even != 0, sq->q, sq->steps, ref, amp_dn, cs, r_abs);
 }
 
 /* Gray alone, graceful: the finest level j (0 .. gray_bits - 1) at which every weak bit
