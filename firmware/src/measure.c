@@ -1304,6 +1304,16 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (rc == 0) {
         rc = check_coverage(raw, m->mask, gap, w, h, err, errlen);
         if (rc) {
+            /* the decoder's own reason, when it has one: "...: too dark: 97% of ..." */
+            char why[200];
+            size_t len = strlen(err);
+            const char *tail = ": scan again";
+            if (fw_scan_cause_text(&s->verdict, why, sizeof why)[0] != '\0' && len > strlen(tail) &&
+                strcmp(err + len - strlen(tail), tail) == 0) {
+                err[len - strlen(tail)] = '\0';
+                size_t used = strlen(err);
+                snprintf(err + used, errlen - used, "; %s: scan again", why);
+            }
             free(xy);
             return rc;
         }

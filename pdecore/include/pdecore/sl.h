@@ -198,7 +198,7 @@ typedef struct pde_sl_config {
                               (white - black) / 2^(weak_shift + 3) + 2.45 sigma, two sigma of
                               the difference) and the
                               modulation a temporal cue needs to unwrap its finer
-                              period (sl.h, "Temporal phase unwrapping") */
+                              period (the temporal sets above) */
     int x_direction;       /* the rig's direction: +1 when projector columns increase
                               with the camera's x (projector to the camera's left... as
                               the calibration gives it), -1 when they decrease, 0 unknown.
