@@ -84,7 +84,17 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
     *restart = false;
     int rc = sink->begin(sink->ctx, patterns, n);
     if (rc) {
-        snprintf(err, errlen, "the decoder refused the pattern sequence (%d)", rc);
+        if (rc == PDE_EUNSUP) {
+            snprintf(err, errlen, "the decoder does not decode this set of patterns (it needs white "
+                                  "and black with a complete Gray code, or phase sequences whose "
+                                  "longest period or beat spans the projector)");
+        } else if (rc == PDE_EORDER) {
+            snprintf(err, errlen, "the patterns come in an order the decoder cannot stream (white "
+                                  "and black before the Gray code, each Gray pattern next to its "
+                                  "inverse)");
+        } else {
+            snprintf(err, errlen, "the decoder refused the pattern sequence: %s", pde_strerror(rc));
+        }
         return rc;
     }
     uint32_t last_seq = 0;

@@ -98,12 +98,45 @@ static void test_an_underexposed_capture_says_too_dark(void **s)
     }
 }
 
+static void test_an_undecodable_set_is_refused_with_a_reason(void **s)
+{
+    (void)s;
+    hal_device dev;
+    const hal_backend *be = NULL;
+    char err[512] = "";
+    assert_int_equal(hal_device_open("sim:plane,seed=1", &dev, &be, err, sizeof err), 0);
+    /* a 3-step phase of 32 columns alone: nothing to unwrap it with */
+    pde_pattern p[3];
+    memset(p, 0, sizeof p);
+    for (int k = 0; k < 3; k++) {
+        p[k].kind = PDE_PATTERN_PHASE;
+        p[k].axis = PDE_AXIS_X;
+        p[k].period = 32;
+        p[k].steps = 3;
+        p[k].step = k;
+    }
+    const pde_pattern *own = dev.patterns;
+    int nown = dev.npatterns;
+    dev.patterns = p;
+    dev.npatterns = 3;
+    fw_scan scan;
+    int rc = fw_scan_run(&dev, NULL, &scan, err, sizeof err);
+    dev.patterns = own;
+    dev.npatterns = nown;
+    be->close(&dev);
+    assert_int_equal(rc, PDE_EUNSUP);
+    if (strstr(err, "does not decode this set") == NULL || strstr(err, "-64") != NULL) {
+        fail_msg("expected a reason, not a code; got \"%s\"", err);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_each_cause_has_a_code_and_a_line_with_its_fraction),
         cmocka_unit_test(test_the_rig_direction_follows_the_baseline),
         cmocka_unit_test(test_an_underexposed_capture_says_too_dark),
+        cmocka_unit_test(test_an_undecodable_set_is_refused_with_a_reason),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
