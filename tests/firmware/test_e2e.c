@@ -398,6 +398,10 @@ static void test_capture_under_half_valid_is_refused(void **s)
     if (strstr(err, "scan again") == NULL || strstr(err, "50%") == NULL) {
         fail_msg("expected a reason saying under 50%% decoded, scan again; got \"%s\"", err);
     }
+    /* and why: the decoder's cause with its measured fraction */
+    if (strstr(err, "too dark") == NULL || strstr(err, "% of the image") == NULL) {
+        fail_msg("expected the reason to name darkness with its fraction; got \"%s\"", err);
+    }
 }
 
 /* ---- the command line ----------------------------------------------------------------------------- */

@@ -1,8 +1,8 @@
 /*
  * The scan's refusals name their cause: each decoder cause has its own code and one line
- * with its fraction, the rig's direction comes from the calibration, and an
- * underexposed capture through the simulated device says "too dark" with the share of
- * the image it measured.
+ * with its fraction, the rig's direction comes from the calibration, and a pattern set
+ * the decoder refuses is refused with a reason (test_e2e's underexposed capture checks
+ * that darkness is named with its fraction).
  */
 #include "testkit.h"
 #include "fw/measure.h"
@@ -70,34 +70,6 @@ static void test_the_rig_direction_follows_the_baseline(void **s)
     assert_int_equal(fw_scan_x_direction(&rig), -d);
 }
 
-static void test_an_underexposed_capture_says_too_dark(void **s)
-{
-    (void)s;
-    const char *spec = "sim:bowl-plane,seed=1,noise=2,expo=0.03";
-    hal_device dev;
-    const hal_backend *be = NULL;
-    char err[512] = "";
-    assert_int_equal(hal_device_open(spec, &dev, &be, err, sizeof err), 0);
-    fw_scan scan;
-    fw_scan_opts so = fw_scan_defaults();
-    int rc = fw_scan_run(&dev, &so, &scan, err, sizeof err);
-    if (rc == 0) {
-        assert_int_equal(scan.verdict.cause, PDE_SL_CAUSE_DARK);
-        assert_true(scan.verdict.fraction_q16 > 32768u);
-        fw_measurement m;
-        fw_measure_opts mo = fw_measure_defaults();
-        rc = fw_measure(&scan, dev.capture, &mo, &m, err, sizeof err);
-        fw_measurement_free(&m);
-        fw_scan_free(&scan);
-    }
-    be->close(&dev);
-    assert_int_not_equal(rc, 0);
-    if (strstr(err, "too dark") == NULL || strstr(err, "% of the image") == NULL ||
-        strstr(err, "scan again") == NULL) {
-        fail_msg("expected the reason to name darkness with its fraction; got \"%s\"", err);
-    }
-}
-
 static void test_an_undecodable_set_is_refused_with_a_reason(void **s)
 {
     (void)s;
@@ -135,7 +107,6 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_each_cause_has_a_code_and_a_line_with_its_fraction),
         cmocka_unit_test(test_the_rig_direction_follows_the_baseline),
-        cmocka_unit_test(test_an_underexposed_capture_says_too_dark),
         cmocka_unit_test(test_an_undecodable_set_is_refused_with_a_reason),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
