@@ -235,6 +235,20 @@ static void nan_box(pde_real *a, int w, const int box[4])
 }
 
 
+/* Appends the decoder's own reason, when it has one, to a "...: scan again" refusal:
+ * "...; too dark: 97% of the image saw too little projector light: scan again" */
+static void append_cause(const pde_sl_verdict *v, char *err, size_t errlen)
+{
+    char why[200];
+    const char *tail = ": scan again";
+    size_t len = strlen(err), tl = strlen(tail);
+    if (fw_scan_cause_text(v, why, sizeof why)[0] != '\0' && len > tl && strcmp(err + len - tl, tail) == 0) {
+        err[len - tl] = '\0';
+        size_t used = strlen(err);
+        snprintf(err + used, errlen - used, "; %s: scan again", why);
+    }
+}
+
 int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
                   fw_measurement *m, char *err, size_t errlen)
 {
@@ -267,6 +281,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (s->valid_fraction < 0.5) {
         snprintf(err, errlen, "only %.0f%% of the lit image could be decoded (at least 50%% needed): scan again",
                  100.0 * s->valid_fraction);
+        append_cause(&s->verdict, err, errlen);
         return FW_ECOVERAGE;
     }
     int w = s->width, h = s->height;
@@ -358,6 +373,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
             snprintf(err, errlen, "no valid data along the outline (%.0f%% of it decoded, at least 25%% needed): scan again",
                      cov.edge ? 100.0 * (double)cov.edge_decoded / (double)cov.edge : 0.0);
         }
+        append_cause(&s->verdict, err, errlen);
         return FW_ECOVERAGE;
     }
     int more = 0;

@@ -85,7 +85,18 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
     *restart = false;
     int rc = sink->begin(sink->ctx, patterns, n);
     if (rc) {
-        return fw_fail(err, errlen, rc, "the decoder refused the pattern sequence");
+        if (rc == PDE_EUNSUP) {
+            snprintf(err, errlen, "the decoder does not decode this set of patterns (it needs white "
+                                  "and black with a complete Gray code, or phase sequences whose "
+                                  "longest period or beat spans the projector)");
+        } else if (rc == PDE_EORDER) {
+            snprintf(err, errlen, "the patterns come in an order the decoder cannot stream (white "
+                                  "and black before the Gray code, each Gray pattern next to its "
+                                  "inverse)");
+        } else {
+            return fw_fail(err, errlen, rc, "the decoder refused the pattern sequence");
+        }
+        return rc;
     }
     uint32_t last_seq = 0;
     bool have_seq = false;

@@ -52,6 +52,10 @@ const char *fw_status_message(int code)
     case FW_ECORRUPT: return "the file is not a WoundScan record store, or it is damaged";
     case FW_EVERSION: return "the record store was written by a newer WoundScan";
     case FW_EEXIST: return "the wound is already recorded with another patient or aetiology";
+    case FW_EMOVED: return "the scanner or the patient moved during the scan, hold still and scan again";
+    case FW_EDARK: return "too little projector light reached the camera";
+    case FW_EBLURRED: return "the scan is out of focus or blurred";
+    case FW_ESATURATED: return "the camera saturated: too bright";
     default: return "an unexpected internal error occurred";
     }
 }

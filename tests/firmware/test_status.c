@@ -199,9 +199,8 @@ static void test_a_decoder_refusal_is_worded_not_numbered(void **s)
     int rc = fw_session_run(&dev.camera, &dev.projector, pats, np, NULL, &sink, NULL, err, sizeof err);
     assert_int_equal(rc, PDE_EUNSUP);
     char want[256];
-    snprintf(want, sizeof want, "the decoder refused the pattern sequence: %s",
-             fw_status_message(PDE_EUNSUP));
-    assert_string_equal(err, want);
+    /* an unsupported set is worded by what the decoder needs (fw/session.h) */
+    assert_true(strncmp(err, "the decoder does not decode this set of patterns (", 50) == 0);
     assert_false(has_digit(err));
 
     fw_sink sink2 = {accepting_begin, refusing_feed, NULL};

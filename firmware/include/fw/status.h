@@ -13,7 +13,8 @@
  *    PDE_E* and FW_ENOMEM).
  *  - fw_scan_run, fw_scan_run_in (fw/scan.h): all three families; FW_EDEVICE when the
  *    device does not describe itself or its frames do not match its calibration,
- *    FW_ESYNC when the frames do not fit the patterns, FW_ENOMEM.
+ *    FW_ESYNC, FW_EMOVED, FW_EDARK, FW_EBLURRED or FW_ESATURATED when the decoder judges
+ *    the capture unusable (its cause, pde_sl_judge), FW_ENOMEM.
  *  - fw_scan_alloc, fw_ctx_tri: FW_ENOMEM, and fw_ctx_tri pdecore/tri's PDE_E*.
  *  - fw_measure, fw_measure_in (fw/measure.h): PDE_E* from the pdecore stages,
  *    FW_ECOVERAGE ("scan again"), FW_ENOOUTLINE, FW_ENOMEM.
@@ -61,12 +62,17 @@ typedef enum fw_status {
     FW_EFULL = -310,       /* the disk is full */
     FW_ECORRUPT = -311,    /* not a WoundScan store, or a damaged one */
     FW_EVERSION = -312,    /* a store written by a newer WoundScan */
-    FW_EEXIST = -313       /* the wound exists with another patient or aetiology */
+    FW_EEXIST = -313,      /* the wound exists with another patient or aetiology */
+    /* a capture the decoder judged unusable (pde_sl_judge, fw/scan.h), besides FW_ESYNC */
+    FW_EMOVED = -314,      /* the scanner or the patient moved during the sequence */
+    FW_EDARK = -315,       /* too little projector light */
+    FW_EBLURRED = -316,    /* out of focus or blurred */
+    FW_ESATURATED = -317   /* too bright: saturated */
 } fw_status;
 
 /* The first and last firmware code (FW_STATUS_FIRST >= code >= FW_STATUS_LAST). */
 #define FW_STATUS_FIRST FW_ENOMEM
-#define FW_STATUS_LAST FW_EEXIST
+#define FW_STATUS_LAST FW_ESATURATED
 
 /* The user's words for any code: 0, a PDE_E*, HAL_E* or FW_E* code. A constant
  * sentence fragment in lower case without a final full stop and without any number,

@@ -17,23 +17,37 @@
  * band, with the state of a band kept in cache (same results, bit for bit).
  *
  * ---- What it decodes (axis x patterns; axis y patterns are passed over) -------------
- *  - white and black references: both required, exactly once each;
+ *  - white and black references: once each; required with a Gray code, optional for
+ *    phase-only sets (without them the phase frames' peak stands in for white - black:
+ *    saturation, shadow and the amplitude checks come from the phase);
  *  - Gray code, bits top..L where top = pde_pattern_gray_top_bit(proj_width) and
  *    0 <= L <= top (a Gray code that stops short of bit 0 resolves blocks of 2^L
  *    columns). Each bit either with its inverse (the pair is compared: albedo-free) or
- *    alone (thresholded against the white/black midpoint); mixing is allowed;
+ *    alone (thresholded against the white/black midpoint, with a margin from noise_q4);
+ *    mixing is allowed;
  *  - one N-step phase sequence (3 <= N <= 64, every step once) of any period P
  *    (2 <= P < 32768, need not be an integer or a power of two);
  *  - combined: the Gray code picks the period, the phase gives the position in it. This
  *    needs 2^L <= P / 2, which is what makes the unwrapping robust: a Gray code wrong
  *    by one block next to a block boundary (where its last bit is blurred) still lies
  *    within P/2 of the truth, so the period is still right (docs/pdecore-sl.md).
- *  - Gray alone (x is the centre of the 2^L block, exact columns when L = 0);
- *  - phase alone when one period spans the projector (P >= proj_width).
- * Anything else (no references, Gray bits missing at the top or with gaps, two x phase
- * periods, a repeated pattern, 2^L > P/2, phase alone with P < proj_width) is refused
- * by pde_sl_workspace_size and pde_sl_init with PDE_EUNSUP; invalid patterns with the
- * code of pde_pattern_check.
+ *  - Gray alone, graceful: x is the centre of the finest block the pixel's bits can be
+ *    trusted at (2^L columns at best; the per-pixel level is an output of the _levels
+ *    finishes, its sigma 2^level / sqrt(12) px);
+ *  - phase alone when one period spans the projector (P >= proj_width);
+ *  - temporal phase unwrapping: two or three x phase sequences of different periods,
+ *    each N >= 3 steps, without a Gray code: a fine period with a one-period cue
+ *    (P2 >= proj_width), a chain of three ending in one period, or the two- or
+ *    three-frequency heterodyne (the beat P1 P2 / (P2 - P1), or the beat of the two
+ *    beats, spans the projector). Each stage is unwrapped against the one before; a
+ *    stage more than P/4 off its predecessor is MISMATCH, a pixel too faint for its cue
+ *    to unwrap the next period (4 sigma of the stage's position, from noise_q4, within
+ *    P_next / 4) is SHADOW.
+ * Anything else (a Gray code without references, one reference alone, Gray bits
+ * missing at the top or with gaps, Gray with two phase periods, four periods, periods
+ * no cue or beat spans the projector with, a repeated pattern, 2^L > P/2, phase alone
+ * with P < proj_width) is refused by pde_sl_workspace_size and pde_sl_init with
+ * PDE_EUNSUP; invalid patterns with the code of pde_pattern_check.
  *
  * ---- Order (checked on the whole sequence at init, PDE_EORDER if broken) ------------
  *  - white and black (either order) come before every axis-x Gray frame;
@@ -45,14 +59,16 @@
  * PDE_EORDER for a frame whose pattern is not the next one configured.
  *
  * ---- State per pixel (pde_sl_state_bytes) --------------------------------------------
- *   uint16 white-black contrast (or the saturation mark)           2
+ *   uint16 white-black contrast, or the phase frames' peak (or the saturation mark) 2
  *   uint16 pending first frame of a Gray pair      (if any pair)   2
  *   uint16 white/black midpoint     (if any Gray bit without inverse) 2
  *   Gray code and weak-bit mask: uint16 up to 7 bits, else uint32  2 or 4
- *   phase sums C, S (and R, the N/2 harmonic, for even N):
- *     int16 each when N = 4 and bit_depth <= 14 (exact), else int32   4-6 or 8-12
+ *   per x phase sequence, sums C, S (and R, the N/2 harmonic, for even N):
+ *     int16 each when N = 4 or N = 3 and bit_depth <= 14 (exact), else int32
+ *                                                                  4-6 or 8-12
  * The standard set (white, black, Gray 9..4 with inverses, 4-step phase, period 32) at
- * bit depths up to 14: 2 + 2 + 2 + 3 x 2 = 12 bytes per pixel.
+ * bit depths up to 14: 2 + 2 + 2 + 3 x 2 = 12 bytes per pixel. Two 3-step sequences
+ * (fine + cue) at up to 14 bits, with or without references: 2 + 4 x 2 = 10 bytes.
  *
  * ---- Per-pixel output -------------------------------------------------------------
  *   x            projector column coordinate, projector pixels, column c spans
@@ -77,7 +93,7 @@
  *
  * Every function returns 0 or a negative PDE_E* code.
  *
- * Stack bound: 1024 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * Stack bound: 2048 bytes for any function declared here, on Cortex-M0+ and M4F: its
  * worst call chain with a margin (`make size` lists each chain; make test checks the
  * bound, scripts/stack.py).
  */
@@ -177,41 +193,96 @@ typedef struct pde_sl_config {
                               inconsistent (R is the N/2 harmonic, 0 for a sinusoid;
                               a 10% gamma error gives about 0.05); default 64 */
     int max_bad_q8;        /* the finish functions return PDE_ECORRUPT when more than
-                              max_bad_q8/256 of the lit, unsaturated pixels are
-                              inconsistent, ambiguous, mismatched or outside; default 51
-                              (20%) */
+                              max_bad_q8/256 of the lit, unsaturated pixels carry a
+                              sequence error's signature (inconsistent or mismatched);
+                              default 51 (20%). Ambiguous and outside pixels never count:
+                              blur and dim light are not sequence errors */
+    int noise_q4;          /* 1/16 DN: the camera's noise per frame (1 sigma); default
+                              3 DN at 10 bits, scaled by 2^(bit_depth - 10) above 10 bits
+                              (3 DN below). It sets the single patterns' margin (a bit
+                              read against the white/black midpoint is weak below
+                              (white - black) / 2^(weak_shift + 3) + 2.45 sigma, two sigma of
+                              the difference) and the
+                              modulation a temporal cue needs to unwrap its finer
+                              period (the temporal sets above) */
+    int x_direction;       /* the rig's direction: +1 when projector columns increase
+                              with the camera's x (projector to the camera's left... as
+                              the calibration gives it), -1 when they decrease, 0 unknown.
+                              When known, codes running the other way along camera rows
+                              are a sequence error (a Gray bit's frames swapped mirrors
+                              the columns, which no per-pixel check can see) */
 } pde_sl_config;
 
 /* ---- the decoder --------------------------------------------------------------------- */
 
-/* The decoder object. The caller owns it (a static or stack object, about 5 KiB) and
+/* One axis-x phase sequence of the decoder (private to sl.c and sl_fx.c). compact: 0
+ * int32 sums C, S (and R for even N) with weights in Q(q); 4: the 4-step int16 sums
+ * (C, S, R, weights 0 and +-1); 3: the 3-step int16 sums C' = 2 v0 - v1 - v2 and
+ * S' = v1 - v2, from which the int32 sums of the general path follow exactly
+ * (C = C' 2^(q-1), S = S' ws[1]). */
+typedef struct pde_sl_seq {
+    int steps, q, compact, even;
+    int32_t period_q16;            /* P in Q16.16 */
+    int64_t inv_period_q48;        /* 2^48 / period_q16 */
+    uint32_t mod_scale_q32;        /* |C + iS| -> DN: 2^32 * 2 / (N 2^q) */
+    pde_real period;
+    int32_t wc[64], ws[64];        /* weights, Q(q) */
+    int16_t *c16, *s16, *r16;      /* state planes (or NULL) */
+    int32_t *c32, *s32, *r32;
+} pde_sl_seq;
+
+/* One step of temporal phase unwrapping: the binary angle coef[0] a0 + coef[1] a1 +
+ * coef[2] a2 of the sequences' phases (a beat when two coefficients are non-zero) read
+ * as a position of period period_q16; stage 0 is absolute (its period spans the
+ * projector), every later stage is unwrapped against the one before. */
+typedef struct pde_sl_stage {
+    int8_t coef[3];
+    int64_t period_q16;            /* may exceed 2^31 for a beat */
+    int64_t inv_period_q48;        /* 2^48 / period_q16 (0 for stage 0) */
+    uint32_t need_amp;             /* DN: the weakest sequence's modulation needed for this
+                                      stage's position to unwrap the next one (0: none) */
+    pde_real period;
+} pde_sl_stage;
+
+/* The decoder object. The caller owns it (a static or stack object, about 7 KiB) and
  * the workspace it points into; every field is private to sl.c and sl_fx.c. */
 typedef struct pde_sl_decoder {
     int width, height, bits, proj_width, proj_height;
     int count, next;               /* frames in the sequence, index of the next one */
-    int has_phase, has_gray, has_pairs, has_singles, compact, even;
+    int has_phase, has_gray, has_pairs, has_singles, has_refs, compact, even;
     int low_bit, gray_bits, steps, q;
-    int min_contrast, min_modulation, sat_level, weak_shift;
+    int min_contrast, min_modulation, sat_level, weak_shift, single_margin;
     int32_t window_q16, strong_window_q16, residual_q8;
-    int32_t period_q16;            /* P in Q16.16 */
+    int32_t period_q16;            /* sequence 0's P in Q16.16 */
     int64_t inv_period_q48;        /* 2^48 / period_q16 */
     uint32_t mod_scale_q32;        /* phase |C + iS| -> DN: 2^32 * 2 / (N 2^q) */
     pde_real period;               /* P, for the pde_real path */
+    int nseq, nstage;              /* axis-x phase sequences (finest first), stages */
+    pde_sl_seq seq[3];
+    pde_sl_stage stage[3];
     uint8_t op[PDE_SL_MAX_FRAMES];    /* per frame: what feeding it does */
     uint8_t arg[PDE_SL_MAX_FRAMES];   /* Gray bit index j = bit - L, or phase step */
+    uint8_t sqi[PDE_SL_MAX_FRAMES];   /* phase: which sequence */
     uint8_t first[PDE_SL_MAX_FRAMES]; /* first-touch flags: store, do not accumulate */
     uint32_t key[PDE_SL_MAX_FRAMES];  /* the pattern's integer fields, for feed's check */
     uint64_t pbits[PDE_SL_MAX_FRAMES];/* a phase pattern's period, bit for bit */
-    int32_t wc[64], ws[64];           /* phase weights, Q(q) */
     uint16_t *ref, *pend, *mid;       /* state planes, width * height each (or NULL) */
     uint16_t *code16;
     uint32_t *code32;
-    int16_t *c16, *s16, *r16;
+    int16_t *c16, *s16, *r16;         /* sequence 0's planes (copies of seq[0]'s) */
     int32_t *c32, *s32, *r32;
-    int max_bad_q8;
+    int max_bad_q8, x_direction;
     uint32_t counts[PDE_SL_NSTATUS];  /* per status, filled by the finish functions */
     int64_t dir_in, dir_cross;        /* the direction check's sums (sl_internal.h) */
     uint32_t n_in, n_cross;
+    uint32_t n_lowmod;                /* shadow by phase modulation, with white - black
+                                         above min_contrast (blur, not darkness) */
+    uint32_t n_amb_lit;               /* ambiguous (and Gray-alone fallback) pixels in
+                                         the sequence signature */
+    int64_t dir2;                     /* the order check (sl_internal.h) */
+    uint32_t n2;
+    uint32_t n_jump[2];               /* Gray alone: neighbours 3+ blocks apart, up, down */
+    uint32_t n_level[16];             /* valid pixels per Gray level (Gray alone) */
 } pde_sl_decoder;
 
 /* Workspace bytes for a configuration, into *bytes. Validates everything init does, so
@@ -253,10 +324,12 @@ bool pde_sl_complete(const pde_sl_decoder *dec);
 /* The pde_real reference path: x (projector px, NaN where invalid), modulation (DN;
  * may be NULL) and status (may be NULL), width * height each, row-major, dense.
  * Fills dec->counts (pixels per pde_sl_status).
- * Returns 0; PDE_ECORRUPT, with every output written, when the capture as a whole
- * fails (a sequence error: more than max_bad_q8 of the lit pixels fail the per-pixel
- * consistency checks, or the phase advances against the Gray code, the signature of
- * swapped phase steps; a frame swapped, moved or the projector sync slipped);
+ * Returns 0; PDE_ECORRUPT, with every output written, when the capture carries a
+ * sequence error's signature (more than max_bad_q8 of the pixels in good light
+ * inconsistent, mismatched or unreadable where blur cannot explain it, or the codes
+ * running the wrong way along camera rows: a frame swapped, repeated or late, the
+ * projector out of step, or a part of the scene moved; pde_sl_judge says which and how
+ * much). Blur, dim light and shadow never give it;
  * PDE_EORDER when the sequence is incomplete; PDE_EINVAL for a NULL x.
  * The direction check needs neighbouring camera pixels that share Gray blocks (camera
  * sampling finer than 2^L projector px, as on the device: about 0.8 px per pixel). */
@@ -268,11 +341,76 @@ int pde_sl_finish(pde_sl_decoder *dec, pde_real *x, pde_real *modulation, uint8_
  * written, PDE_EORDER, PDE_EINVAL). */
 int pde_sl_fx_finish(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modulation, uint8_t *status);
 
+/* The finishes with the per-pixel Gray level as one more output (may be NULL):
+ * level[i] = j when x is the centre of a Gray block of 2^j projector columns (Gray-alone
+ * sets: the finest level the pixel's bits can be trusted at, L at best; its projector-x
+ * sigma is 2^j / sqrt(12) px), 0 where x comes from a phase (its sigma is
+ * pde_sl_sigma_model's) and where the pixel is invalid. pde_tri_points_fx_levels takes
+ * it. Otherwise as pde_sl_fx_finish and pde_sl_finish. */
+int pde_sl_fx_finish_levels(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modulation,
+                            uint8_t *status, uint8_t *level);
+int pde_sl_finish_levels(pde_sl_decoder *dec, pde_real *x, pde_real *modulation, uint8_t *status,
+                         uint8_t *level);
+
 /* pde_sl_feed_all followed by pde_sl_fx_finish, band by band: the fastest way to
  * decode a capture held in memory. Same results and codes as the two calls. */
 int pde_sl_fx_decode(pde_sl_decoder *dec, const pde_sl_frame *frames,
                      const pde_pattern *patterns, int count,
                      int32_t *x_q16, uint16_t *modulation, uint8_t *status);
+
+/* ---- the whole capture's verdict ----------------------------------------------------- */
+
+/* Why a capture cannot be measured, or what it lost most. */
+typedef enum pde_sl_cause {
+    PDE_SL_CAUSE_NONE = 0,        /* decodable: enough of the image decoded */
+    PDE_SL_CAUSE_OUT_OF_SYNC = 1, /* a sequence error: the projector and camera out of step,
+                                     a frame swapped, repeated or late (the signatures
+                                     cover most of the lit image, or the phase runs
+                                     against the Gray code) */
+    PDE_SL_CAUSE_MOVED = 2,       /* the frames disagree in part of the image only: the
+                                     scanner or the patient moved during the sequence */
+    PDE_SL_CAUSE_DARK = 3,        /* too dark: white - black below min_contrast */
+    PDE_SL_CAUSE_BLURRED = 4,     /* out of focus or blurred: the patterns' finest detail
+                                     unreadable (ambiguous Gray bits, phase modulation
+                                     below min_modulation where white - black is fine) */
+    PDE_SL_CAUSE_SATURATED = 5,   /* the white reference (or a phase frame) saturated */
+    PDE_SL_CAUSE_TOO_LITTLE = 6,  /* too little of the wound seen (the firmware's
+                                     judgement on the wound's own pixels; the decoder
+                                     never gives it) */
+    PDE_SL_NCAUSE = 7
+} pde_sl_cause;
+
+/* A short constant English name of a cause ("out of sync"); never NULL. */
+const char *pde_sl_cause_name(int cause);
+
+/* The whole-capture judgement of the last finish. Fractions in Q16 (65536 = all):
+ *   sequence_q16   inconsistent + mismatched over the pixels with adequate contrast
+ *                  (lit, unsaturated: not shadow, not saturated), the signature of a
+ *                  sequence error (blur and dim light give ambiguous or shadow pixels,
+ *                  which never count)
+ *   dark_q16       shadow by white - black (below min_contrast) over all pixels
+ *   saturated_q16  saturated over all pixels
+ *   blurred_q16    ambiguous, plus shadow by phase modulation where white - black is
+ *                  fine, over the pixels with adequate contrast
+ *   valid_q16      valid over all pixels
+ * cause and fraction_q16: OUT_OF_SYNC or MOVED with sequence_q16 when the finish
+ * refused the capture (PDE_ECORRUPT): OUT_OF_SYNC when the phase runs against the Gray
+ * code or the signature covers at least half of the adequate pixels, MOVED when it
+ * covers part of them (more than max_bad_q8, less than half). Otherwise, when valid_q16
+ * is below min_valid_q16 (0: the default, 1/2), the largest loss of DARK, SATURATED and
+ * BLURRED with its fraction; else NONE with valid_q16. levels[j]: valid pixels decoded
+ * at Gray level j (Gray-alone sets; sl.h's per-pixel level). */
+typedef struct pde_sl_verdict {
+    int cause;                /* pde_sl_cause */
+    uint32_t fraction_q16;
+    uint32_t sequence_q16, dark_q16, saturated_q16, blurred_q16, valid_q16;
+    uint32_t levels[16];
+} pde_sl_verdict;
+
+/* Fills *v from the last finish (pde_sl_finish, pde_sl_fx_finish or pde_sl_fx_decode
+ * and their _levels forms). Returns 0; PDE_EINVAL for NULL arguments or min_valid_q16
+ * outside 0..65536; PDE_EORDER when no finish has run. Integer only. */
+int pde_sl_judge(const pde_sl_decoder *dec, int min_valid_q16, pde_sl_verdict *v);
 
 /* The projector-x noise of a valid pixel, in projector px, for an input noise of
  * noise_dn (DN, per frame): P / (2 pi) sqrt(2 / N) noise_dn / modulation for phase
