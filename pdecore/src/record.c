@@ -171,15 +171,49 @@ typedef struct quant {
     pde_real q, o[3];
 } quant;
 
+/* the value a stored integer k stands for (decoding and encoding alike) */
+static pde_real dequantise(const quant *Q, int32_t k, bool position, int d)
+{
+    pde_real v = (pde_real)k * Q->q;
+    return position ? v + Q->o[d] : v;
+}
+
+/* what the decoder accepts of a stored integer, so exactly what the encoder writes */
+static bool stored_ok(const quant *Q, int32_t k, bool position, int d)
+{
+    pde_real v = dequantise(Q, k, position, d);
+    return k >= -32767 && k <= 32767 && pde_isfinite(v) &&
+           pde_fabs(v) <= PDE_R(PDE_RECORD_MAX_ABS_MM);
+}
+
+/* the step and origin the decoder accepts (the encoder chooses only these) */
+static bool quant_ok(const quant *Q)
+{
+    for (int d = 0; d < 3; d++) {
+        if (!f32_ok(Q->o32[d]) || pde_fabs(Q->o[d]) > PDE_R(PDE_RECORD_MAX_ABS_MM)) {
+            return false;
+        }
+    }
+    return f32_ok(Q->q32) && Q->q32 >= (float)PDE_RECORD_MIN_QUANTUM_MM &&
+           Q->q32 <= (float)PDE_RECORD_MAX_QUANTUM_MM;
+}
+
 static int32_t quantise(const quant *Q, const pde_record_patch *p, int idx)
 {
+    bool pos = is_position(p, idx);
     pde_real v = p->coef[idx];
-    if (is_position(p, idx)) {
+    if (pos) {
         v -= Q->o[idx % 3];
     }
     pde_real r = pde_round(v / Q->q);
     r = pde_fmax(-PDE_R(32767), pde_fmin(r, PDE_R(32767)));
-    return (int32_t)r;
+    int32_t k = (int32_t)r;
+    /* a value within q / 2 of the limit may round beyond it: a step inward (k = 0
+     * stands for 0 or the origin, both within the limit) */
+    while (k != 0 && !stored_ok(Q, k, pos, idx % 3)) {
+        k += k > 0 ? -1 : 1;
+    }
+    return k;
 }
 
 static int check_record(const pde_record *rec)
@@ -204,6 +238,17 @@ static int check_record(const pde_record *rec)
             }
         }
     }
+    for (int k = 0; k < rec->n_patches; k++) {
+        const pde_record_patch *p = &rec->patch[k];
+        for (int i = 0; i < PDE_RECORD_PATCH_COEFS(p->n_modes); i++) {
+            if (pde_fabs(p->coef[i]) > PDE_R(PDE_RECORD_MAX_ABS_MM)) {
+                return PDE_ERANGE;
+            }
+        }
+    }
+    if (rec->quantum_mm > PDE_R(PDE_RECORD_MAX_QUANTUM_MM)) {
+        return PDE_EINVAL;
+    }
     for (int k = 0; k < PDE_REC_NKEYS; k++) {
         if (((rec->present >> k) & 1u) && !pde_isfinite(rec->value[k])) {
             return PDE_EDOM;
@@ -212,6 +257,18 @@ static int check_record(const pde_record *rec)
     return 0;
 }
 
+/* the next float32 above a positive finite x (x's bit pattern plus one) */
+static float next_up(float x)
+{
+    uint32_t u;
+    pde_memcpy(&u, &x, sizeof(u));
+    u++;
+    pde_memcpy(&x, &u, sizeof(x));
+    return x;
+}
+
+/* Coefficients are within PDE_RECORD_MAX_ABS_MM (check_record), so no sum, difference
+ * or quotient below overflows, in either precision. */
 static int choose_quant(const pde_record *rec, quant *Q)
 {
     pde_real sum[3] = {0, 0, 0};
@@ -227,11 +284,14 @@ static int choose_quant(const pde_record *rec, quant *Q)
             }
         }
     }
+    const pde_real lim = PDE_R(PDE_RECORD_MAX_ABS_MM);
     for (int d = 0; d < 3; d++) {
-        int err = to_f32(cnt > 0 ? sum[d] / (pde_real)cnt : PDE_R(0), &Q->o32[d]);
+        pde_real o = cnt > 0 ? sum[d] / (pde_real)cnt : PDE_R(0);
+        int err = to_f32(pde_fmax(-lim, pde_fmin(o, lim)), &Q->o32[d]);
         if (err) {
             return err;
         }
+        /* (the limit is a float32, so the rounded mean stays within it) */
         Q->o[d] = (pde_real)Q->o32[d];
     }
     pde_real maxabs = PDE_R(0);
@@ -243,20 +303,22 @@ static int choose_quant(const pde_record *rec, quant *Q)
         }
     }
     pde_real q = rec->quantum_mm > PDE_R(0) ? rec->quantum_mm : PDE_R(PDE_RECORD_QUANTUM_MM);
+    q = pde_fmax(q, PDE_R(PDE_RECORD_MIN_QUANTUM_MM));
     q = pde_fmax(q, maxabs / PDE_R(32767));
     int err = to_f32(q, &Q->q32);
     if (err) {
         return err;
     }
-    /* float32 rounding must not shrink the step below what the largest value needs */
-    while ((pde_real)Q->q32 * PDE_R(32767) < maxabs) {
-        err = to_f32((pde_real)Q->q32 * (PDE_R(1) + PDE_R(1e-6)), &Q->q32);
-        if (err) {
-            return err;
-        }
+    if (Q->q32 < (float)PDE_RECORD_MIN_QUANTUM_MM) {
+        Q->q32 = (float)PDE_RECORD_MIN_QUANTUM_MM;
+    }
+    /* float32 rounding must not shrink the step below what the largest value needs:
+     * one float32 up at a time (a normal step, a few steps at most) */
+    while ((pde_real)Q->q32 * PDE_R(32767) < maxabs && Q->q32 <= (float)PDE_RECORD_MAX_QUANTUM_MM) {
+        Q->q32 = next_up(Q->q32);
     }
     Q->q = (pde_real)Q->q32;
-    return Q->q > PDE_R(0) ? 0 : PDE_ERANGE;
+    return quant_ok(Q) ? 0 : PDE_ERANGE;
 }
 
 /* writes (or with buf NULL counts) the whole record; returns its length */
@@ -450,19 +512,21 @@ static size_t walk_patches(const uint8_t *buf, size_t end, int K, const quant *Q
         if ((nbits & 7u) && (buf[pos + nbytes - 1u] >> (nbits & 7u)) != 0) {
             return 0;
         }
-        if (out != NULL) {
-            pde_real *c = out + nc;
-            bits b = {NULL, buf + pos, 0};
-            for (int blk = 0; blk < nb; blk++) {
-                for (int i = 0; i < block_len(blk); i++) {
-                    int idx = block_off(blk) + i;
-                    pde_real v = (pde_real)bits_get(&b, wid[blk]) * Q->q;
-                    if (idx < 12 && ((mask >> (idx / 3)) & 1u)) {
-                        v += Q->o[idx % 3];
-                    }
-                    c[idx] = v;
+        bits b = {NULL, buf + pos, 0};
+        for (int blk = 0; blk < nb; blk++) {
+            for (int i = 0; i < block_len(blk); i++) {
+                int idx = block_off(blk) + i;
+                bool position = idx < 12 && ((mask >> (idx / 3)) & 1u);
+                int32_t v = bits_get(&b, wid[blk]);
+                if (!stored_ok(Q, v, position, idx % 3)) {
+                    return 0;
+                }
+                if (out != NULL) {
+                    out[nc + (size_t)idx] = dequantise(Q, v, position, idx % 3);
                 }
             }
+        }
+        if (out != NULL) {
             pde_record_patch *p = &rec->patch[k];
             p->n_modes = N;
             p->conditions = h[1];
@@ -470,7 +534,7 @@ static size_t walk_patches(const uint8_t *buf, size_t end, int K, const quant *Q
             p->a = (pde_real)a;
             p->s = (pde_real)s;
             p->t = (pde_real)t;
-            p->coef = c;
+            p->coef = out + nc;
         }
         nc += (size_t)PDE_RECORD_PATCH_COEFS(N);
         pos += nbytes;
@@ -505,16 +569,13 @@ int pde_record_decode(const uint8_t *buf, size_t len, pde_record *rec, pde_real 
     }
     quant Q;
     Q.q32 = get_f32(buf + 24);
-    if (!f32_ok(Q.q32) || !(Q.q32 > 0.0f)) {
-        return PDE_ECORRUPT;
-    }
     Q.q = (pde_real)Q.q32;
     for (int d = 0; d < 3; d++) {
         Q.o32[d] = get_f32(buf + 28 + 4 * d);
-        if (!f32_ok(Q.o32[d])) {
-            return PDE_ECORRUPT;
-        }
         Q.o[d] = (pde_real)Q.o32[d];
+    }
+    if (!quant_ok(&Q)) {
+        return PDE_ECORRUPT;
     }
     size_t nc = 0;
     size_t pos = walk_patches(buf, end, K, &Q, NULL, NULL, &nc);

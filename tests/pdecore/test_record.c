@@ -4,6 +4,8 @@
 #include "testkit.h"
 #include <stdlib.h>
 #include <string.h>
+#include <float.h>
+#include <stdbool.h>
 #include "pdecore/record.h"
 
 #define MAXC (PDE_RECORD_MAX_PATCHES * PDE_RECORD_PATCH_COEFS(PDE_RECORD_MAX_MODES))
@@ -313,6 +315,185 @@ static void test_encode_and_decode_refuse_what_they_cannot_hold(void **state)
     assert_near(d.value[PDE_REC_AREA], 219.91, 1e-4);
 }
 
+/* ---- crafted records: the bytes written here by hand, to the layout of record.h ---- */
+
+static void put_le32(uint8_t *b, uint32_t v)
+{
+    for (int k = 0; k < 4; k++) {
+        b[k] = (uint8_t)(v >> (8 * k));
+    }
+}
+
+static void put_le_f32(uint8_t *b, float f)
+{
+    uint32_t u;
+    memcpy(&u, &f, sizeof(u));
+    put_le32(b, u);
+}
+
+/* A CRC-valid record of one patch of mode 0 only: step q, origin o, origin mask mask,
+ * the 12 values k[] stored at 16 bits, no measurements. Returns its length. */
+static size_t craft(uint8_t *buf, float q, float o, unsigned mask, const int32_t k[12])
+{
+    size_t L = 40 + 16 + 1 + 12 * 2 + 4;
+    memset(buf, 0, L);
+    memcpy(buf, "WSRC", 4);
+    buf[4] = PDE_RECORD_VERSION;
+    buf[6] = (uint8_t)L;
+    buf[7] = (uint8_t)(L >> 8);
+    buf[8] = (uint8_t)~L;
+    buf[9] = (uint8_t)(~L >> 8);
+    buf[10] = 1;
+    put_le_f32(buf + 24, q);
+    for (int d = 0; d < 3; d++) {
+        put_le_f32(buf + 28 + 4 * d, o);
+    }
+    uint8_t *h = buf + 40;
+    h[0] = 0;
+    h[1] = 1;
+    h[2] = (uint8_t)mask;
+    put_le_f32(h + 4, 1.0f);
+    put_le_f32(h + 8, 0.25f);
+    put_le_f32(h + 12, 0.75f);
+    h[16] = 16;
+    for (int i = 0; i < 12; i++) {
+        uint32_t u = (uint32_t)k[i] & 0xFFFFu;
+        h[17 + 2 * i] = (uint8_t)u;
+        h[18 + 2 * i] = (uint8_t)(u >> 8);
+    }
+    put_le32(buf + L - 4, pde_record_crc32(0, buf, L - 4));
+    return L;
+}
+
+/* decode -> encode -> decode: the second decode gives every coefficient back within
+ * half its step, the parameters exactly */
+static void check_encodes_again(const pde_record *d, const char *what)
+{
+    static pde_real back[MAXC];
+    static uint8_t buf[4096];
+    size_t len = 0;
+    int err = pde_record_encode(d, buf, sizeof(buf), &len);
+    if (err != 0) {
+        fail_msg("%s: decoded, but encoding it again gave %d", what, err);
+    }
+    pde_record e;
+    err = pde_record_decode(buf, len, &e, back, MAXC, NULL);
+    if (err != 0) {
+        fail_msg("%s: its re-encoding does not decode (%d)", what, err);
+    }
+    assert_int_equal(e.n_patches, d->n_patches);
+    for (int p = 0; p < d->n_patches; p++) {
+        assert_int_equal(e.patch[p].n_modes, d->patch[p].n_modes);
+        assert_true(e.patch[p].a == d->patch[p].a && e.patch[p].s == d->patch[p].s);
+        for (int i = 0; i < PDE_RECORD_PATCH_COEFS(d->patch[p].n_modes); i++) {
+            double x = (double)d->patch[p].coef[i], y = (double)e.patch[p].coef[i];
+            double tol = 0.5 * (double)e.quantum_mm * (1.0 + 1e-6) + fabs(x) * 1e-6;
+            if (!(fabs(x - y) <= tol)) {
+                fail_msg("%s: coefficient %d %.9g came back as %.9g (step %.9g)", what, i, x, y,
+                         (double)e.quantum_mm);
+            }
+        }
+    }
+}
+
+static void test_the_decoder_accepts_only_what_the_encoder_writes(void **state)
+{
+    static pde_real back[MAXC];
+    static uint8_t buf[256];
+    const int32_t big[12] = {32767, -32767, 100, 0, 0, 0, 0, 0, 0, 0, 0, 1};
+    const int32_t low[12] = {5, -32768, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    const int32_t small[12] = {5, -3, 0, 0, 0, 0, 0, 0, 0, 0, 0, 7};
+    const int32_t km[12] = {1000, -1000, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    const int32_t over[12] = {1001, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    struct {
+        float q, o;
+        unsigned mask;
+        const int32_t *k;
+        bool valid;
+        const char *what;
+    } cases[] = {
+        /* values of 32767 x 5.44e37 mm: infinite in float, beyond float32 in double */
+        {5.44e37f, 0.0f, 0, big, false, "a step of 5.44e37 mm"},
+        {5.44e37f, 0.0f, 0, small, false, "a step of 5.44e37 mm, small values"},
+        {FLT_MAX, 0.0f, 0, small, false, "a step of FLT_MAX"},
+        {1000.0f, 0.0f, 0, km, true, "values of +-1 km (the limit)"},
+        {1000.0f, 0.0f, 0, over, false, "a value of 1.001 km"},
+        {1000.0f, 5e5f, 1, km, false, "a position of 1.5 km"},
+        {0.01f, 2e6f, 1, small, false, "an origin of 2 km"},
+        {0.01f, 150.0f, 1, big, true, "the largest values at the default step"},
+        {0.01f, 150.0f, 1, low, false, "a stored -32768"},
+        {(float)PDE_RECORD_MIN_QUANTUM_MM, 0.0f, 0, big, true, "the smallest step"},
+        {FLT_MIN, 0.0f, 0, small, false, "a step of FLT_MIN"},
+        {FLT_TRUE_MIN, 0.0f, 0, small, false, "a subnormal step"},
+        {FLT_TRUE_MIN, 0.0f, 0, low, false, "a subnormal step and a stored -32768"},
+        {-0.01f, 0.0f, 0, small, false, "a negative step"},
+    };
+    for (size_t c = 0; c < sizeof(cases) / sizeof(cases[0]); c++) {
+        size_t len = craft(buf, cases[c].q, cases[c].o, cases[c].mask, cases[c].k);
+        pde_record d;
+        int err = pde_record_decode(buf, len, &d, back, MAXC, NULL);
+        if (cases[c].valid) {
+            if (err != 0) {
+                fail_msg("%s: decode gave %d, expected 0", cases[c].what, err);
+            }
+            check_encodes_again(&d, cases[c].what);
+        } else if (err != PDE_ECORRUPT) {
+            fail_msg("%s: decode gave %d, expected PDE_ECORRUPT", cases[c].what, err);
+        }
+    }
+}
+
+static void test_the_encoder_terminates_on_any_step_and_stays_in_range(void **state)
+{
+    static pde_real store[MAXC], back[MAXC];
+    static uint8_t buf[4096];
+    rng_state = 6;
+    pde_record r, d;
+    size_t len = 0;
+    /* a subnormal requested step with a value just beyond 32767 of it: the step was
+     * grown by 1 + 1e-6, which rounds back to the same subnormal float, for ever */
+    make_record(&r, store, 1, 0, 8.0, 1.0);
+    r.patch[0].origin_mask = 0;
+    for (int i = 0; i < 12; i++) {
+        store[i] = 0;
+    }
+    store[4] = (pde_real)(32768.0 * (double)FLT_TRUE_MIN);
+    r.quantum_mm = (pde_real)FLT_TRUE_MIN;
+    assert_ok(pde_record_encode(&r, buf, sizeof(buf), &len));
+    assert_ok(pde_record_decode(buf, len, &d, back, MAXC, NULL));
+    assert_true(d.quantum_mm >= (pde_real)(float)PDE_RECORD_MIN_QUANTUM_MM);
+    check_round_trip(&r, &d);
+    /* near the limit a value rounds inward, within one step */
+    store[4] = (pde_real)PDE_RECORD_MAX_ABS_MM;
+    store[7] = -(pde_real)PDE_RECORD_MAX_ABS_MM;
+    r.quantum_mm = (pde_real)700.0;
+    assert_ok(pde_record_encode(&r, buf, sizeof(buf), &len));
+    assert_ok(pde_record_decode(buf, len, &d, back, MAXC, NULL));
+    for (int i = 0; i < 12; i++) {
+        double x = (double)store[i], y = (double)d.patch[0].coef[i];
+        assert_true(fabs(y) <= PDE_RECORD_MAX_ABS_MM);
+        assert_true(fabs(x - y) < (double)d.quantum_mm);
+    }
+    check_encodes_again(&d, "values at the limit");
+    /* beyond the limit, or a step too large to ask for: refused */
+    store[4] = (pde_real)(PDE_RECORD_MAX_ABS_MM * 1.001);
+    assert_int_equal(pde_record_encode(&r, buf, sizeof(buf), &len), PDE_ERANGE);
+    store[4] = 0;
+    store[7] = 0;
+    r.quantum_mm = (pde_real)(PDE_RECORD_MAX_QUANTUM_MM * 2);
+    assert_int_equal(pde_record_encode(&r, buf, sizeof(buf), &len), PDE_EINVAL);
+    /* the requested step anywhere from the smallest float up to the largest allowed:
+     * encoding ends, and what it writes decodes */
+    const double steps[] = {(double)FLT_TRUE_MIN, (double)FLT_MIN, 1e-9, 1e-6, 0.01, 3.7, 999.0};
+    for (size_t k = 0; k < sizeof(steps) / sizeof(steps[0]); k++) {
+        r.quantum_mm = (pde_real)steps[k];
+        store[4] = (pde_real)fmin(32767.5 * steps[k], 0.9 * PDE_RECORD_MAX_ABS_MM);
+        assert_ok(pde_record_encode(&r, buf, sizeof(buf), &len));
+        assert_ok(pde_record_decode(buf, len, &d, back, MAXC, NULL));
+        check_encodes_again(&d, "a requested step");
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -322,6 +503,8 @@ int main(void)
         cmocka_unit_test(test_every_single_bit_flip_is_refused),
         cmocka_unit_test(test_unknown_versions_and_bad_layouts_are_refused_despite_a_good_crc),
         cmocka_unit_test(test_encode_and_decode_refuse_what_they_cannot_hold),
+        cmocka_unit_test(test_the_decoder_accepts_only_what_the_encoder_writes),
+        cmocka_unit_test(test_the_encoder_terminates_on_any_step_and_stays_in_range),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -12,12 +12,17 @@
  * the record stores the numbers and the parameters that give them meaning.
  *
  * Coefficients are quantised to integers of one step q (mm) for the whole record:
- * q = max(requested step (0.01 mm by default), largest |value| / 32767), so that every
- * value fits 16 bits; mode 0's coefficients flagged as positions are stored relative to
- * an origin (the mean of those positions). Each mode's block is bit-packed at the
+ * q = max(requested step (0.01 mm by default), PDE_RECORD_MIN_QUANTUM_MM, largest
+ * |value| / 32767), rounded up to a float32, so that every value fits 16 bits as an
+ * integer in -32767..32767; mode 0's coefficients flagged as positions are stored
+ * relative to an origin (the mean of those positions). Every coefficient, the origin
+ * and every value a stored integer stands for lie within PDE_RECORD_MAX_ABS_MM (far
+ * beyond any scanner's reach, and small enough that no step of encoding or decoding
+ * overflows in float). Each mode's block is bit-packed at the
  * width its largest value needs (at most 16 bits), so smooth wounds, whose high modes
  * are small, take far less than 16 bits a value. Decoding gives back every coefficient
- * within q / 2 of what was encoded; a, s, t, q, the origin and the measurements are
+ * within q / 2 of what was encoded (within q for a value less than q / 2 from
+ * +-PDE_RECORD_MAX_ABS_MM, which is rounded inward); a, s, t, q, the origin and the measurements are
  * float32 (exact in the float build, 6e-8 relative in the double build).
  *
  * Size: 40 + sum over patches of (16 + N + 1 + packed bits / 8) + 4 per measurement
@@ -45,8 +50,11 @@
  *   L-4 4  CRC-32 (IEEE 802.3, reflected, as zlib's crc32) of bytes 0 .. L-5
  * Decoding refuses (PDE_ECORRUPT) a wrong magic, an unknown version, a length that
  * disagrees with its complement or with the buffer, a CRC mismatch, nonzero reserved
- * bits, out-of-range counts or widths, a layout that does not end at L - 4, and
- * non-finite floats. The CRC catches every single-bit and every burst error up to 32
+ * bits, out-of-range counts or widths, a layout that does not end at L - 4,
+ * non-finite floats, a step outside PDE_RECORD_MIN_QUANTUM_MM..MAX_QUANTUM_MM, a stored
+ * integer of -32768, and an origin or a value beyond PDE_RECORD_MAX_ABS_MM: it accepts
+ * exactly the numbers the encoder writes, so a decoded record always encodes again
+ * (to within q / 2 of itself), in the float build and the double build alike. The CRC catches every single-bit and every burst error up to 32
  * bits; the complemented length catches a damaged length field on its own.
  */
 #ifndef PDECORE_RECORD_H
@@ -66,6 +74,12 @@ extern "C" {
 #define PDE_RECORD_PATCH_COEFS(n) (12 + 24 * (n))
 /* the default quantisation step, mm */
 #define PDE_RECORD_QUANTUM_MM 0.01
+/* the smallest step (a smaller requested one is raised to it) and the largest
+ * requested step (beyond it PDE_EINVAL), mm */
+#define PDE_RECORD_MIN_QUANTUM_MM 1e-6
+#define PDE_RECORD_MAX_QUANTUM_MM 1000.0
+/* the largest |coefficient| a record holds, mm (1 km; a float32 exactly) */
+#define PDE_RECORD_MAX_ABS_MM 1e6
 
 /* One Bloor-Wilson patch. */
 typedef struct pde_record_patch {
@@ -129,9 +143,11 @@ void pde_record_set_metrics(pde_record *rec, const pde_wound_metrics *m);
 
 /* Encodes rec into buf (cap bytes). With buf NULL, only sets *len to the size the
  * record needs. Returns 0 and *len, or
- *   PDE_EINVAL  a count, condition id, mask or key out of range, or a NULL coef;
+ *   PDE_EINVAL  a count, condition id, mask or key out of range, a NULL coef, or a
+ *               requested step above PDE_RECORD_MAX_QUANTUM_MM;
  *   PDE_EDOM    a coefficient, parameter or present measurement not finite;
- *   PDE_ERANGE  a value too large for float32 or for 16 bits at the step;
+ *   PDE_ERANGE  a coefficient beyond PDE_RECORD_MAX_ABS_MM, or a parameter or
+ *               measurement too large for float32;
  *   PDE_ENOSPC  cap < *len (*len is the size needed; buf is not written). */
 int pde_record_encode(const pde_record *rec, uint8_t *buf, size_t cap, size_t *len);
 
