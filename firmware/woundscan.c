@@ -11,13 +11,13 @@
  */
 #include "fw/clock.h"
 #include "fw/measure.h"
+#include "fw/outline.h"
 #include "fw/output.h"
 #include "fw/report.h"
 #include "fw/scan.h"
 #include "hal/backend.h"
 #include "hal/capture.h"
 
-#include <cjson/cJSON.h>
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -220,67 +220,6 @@ static int cmd_depth(int argc, char **argv)
     return rc ? fail(capture, err) : 0;
 }
 
-/* --outline FILE: a JSON array of [x, y] points */
-static int read_outline(const char *path, double **xy, int *n, char *err, size_t errlen)
-{
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
-        snprintf(err, errlen, "%s", strerror(errno));
-        return -1;
-    }
-    char *text = NULL;
-    size_t len = 0, cap = 0;
-    for (;;) {
-        if (len + 4096 + 1 > cap) {
-            cap = cap ? 2 * cap : 8192;
-            if (cap > (64u << 20)) {
-                break;
-            }
-            char *t = realloc(text, cap);
-            if (t == NULL) {
-                break;
-            }
-            text = t;
-        }
-        size_t got = fread(text + len, 1, 4096, f);
-        len += got;
-        if (got == 0) {
-            break;
-        }
-    }
-    fclose(f);
-    if (text == NULL) {
-        snprintf(err, errlen, "cannot read");
-        return -1;
-    }
-    text[len] = '\0';
-    cJSON *j = cJSON_Parse(text);
-    free(text);
-    int count = cJSON_IsArray(j) ? cJSON_GetArraySize(j) : -1;
-    if (count < 3) {
-        cJSON_Delete(j);
-        snprintf(err, errlen, "expected a JSON array of at least 3 [x, y] points");
-        return -1;
-    }
-    *xy = malloc(2 * (size_t)count * sizeof **xy);
-    int i = 0;
-    for (cJSON *p = j->child; p != NULL && *xy != NULL; p = p->next, i++) {
-        cJSON *x = cJSON_GetArrayItem(p, 0), *y = cJSON_GetArrayItem(p, 1);
-        if (!cJSON_IsArray(p) || cJSON_GetArraySize(p) != 2 || !cJSON_IsNumber(x) || !cJSON_IsNumber(y)) {
-            snprintf(err, errlen, "point %d: expected [x, y] with two numbers", i);
-            free(*xy);
-            *xy = NULL;
-            cJSON_Delete(j);
-            return -1;
-        }
-        (*xy)[2 * i] = x->valuedouble;
-        (*xy)[2 * i + 1] = y->valuedouble;
-    }
-    cJSON_Delete(j);
-    *n = count;
-    return *xy != NULL ? 0 : -1;
-}
-
 static int write_text_file(const char *dir, const char *name, const fw_report *r, bool json,
                            char *err, size_t errlen)
 {
@@ -334,8 +273,9 @@ static int cmd_measure(int argc, char **argv)
     char spec[4200], err[512] = "";
     double *xy = NULL;
     if (outline != NULL) {
-        if (read_outline(outline, &xy, &mo.outline_n, err, sizeof err) != 0) {
-            return fail(outline, err);
+        if (fw_outline_read(outline, &xy, &mo.outline_n, err, sizeof err) != 0) {
+            fprintf(stderr, "woundscan: %s\n", err);
+            return 1;
         }
         mo.outline = xy;
     }

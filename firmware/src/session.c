@@ -116,7 +116,9 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
                 return rc ? rc : HAL_EIO;
             }
             if (out == FAIL) {
-                snprintf(err, errlen, "camera error at pattern %d: %s", k, hal_strerror(rc));
+                const char *why = cam->ops->why != NULL ? cam->ops->why(cam->ctx) : NULL;
+                snprintf(err, errlen, "camera error at pattern %d: %s", k,
+                         why != NULL && why[0] != '\0' ? why : hal_strerror(rc));
                 return rc;
             }
             if (++tries > o->max_retries) {

@@ -7,6 +7,7 @@
  * hal_capture (types, integers, required keys), then hal_capture_validate (ranges)
  * and the files. Every message starts with the file it is about and names the key.
  */
+#include "hal/text.h"
 #include "hal_priv.h"
 
 #include <cjson/cJSON.h>
@@ -119,72 +120,16 @@ static const char *jtype(const cJSON *v)
 
 /* ---- raw text checks ------------------------------------------------------------------- */
 
-/* Length of the valid UTF-8 sequence at s (n bytes left), 0 when invalid. */
-static size_t utf8_seq(const unsigned char *s, size_t n)
-{
-    unsigned c = s[0];
-    if (c < 0x80) return 1;
-    size_t len;
-    unsigned cp, min;
-    if (c >= 0xc2 && c <= 0xdf) { len = 2; cp = c & 0x1f; min = 0x80; }
-    else if (c >= 0xe0 && c <= 0xef) { len = 3; cp = c & 0x0f; min = 0x800; }
-    else if (c >= 0xf0 && c <= 0xf4) { len = 4; cp = c & 0x07; min = 0x10000; }
-    else return 0;
-    if (n < len) return 0;
-    for (size_t i = 1; i < len; i++) {
-        if ((s[i] & 0xc0) != 0x80) return 0;
-        cp = cp << 6 | (s[i] & 0x3fu);
-    }
-    if (cp < min || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff)) return 0;
-    return len;
-}
-
 static bool utf8_valid(const char *s)
 {
     size_t n = strlen(s);
     const unsigned char *u = (const unsigned char *)s;
     for (size_t i = 0; i < n;) {
-        size_t l = utf8_seq(u + i, n - i);
+        size_t l = hal_utf8_seq(u + i, n - i);
         if (l == 0) return false;
         i += l;
     }
     return true;
-}
-
-/* NUL bytes, invalid UTF-8 and \u0000 escapes (which cJSON would silently cut a string
- * at) are refused before parsing. */
-static int check_text(const char *text, size_t n, char *err, size_t errlen)
-{
-    const unsigned char *u = (const unsigned char *)text;
-    size_t line = 1;
-    bool in_string = false;
-    for (size_t i = 0; i < n;) {
-        if (u[i] == 0) {
-            return hal_fail(err, errlen, HAL_EFORMAT,
-                            HAL_CAPTURE_MANIFEST ": line %zu: a NUL byte (not JSON text)", line);
-        }
-        size_t l = utf8_seq(u + i, n - i);
-        if (l == 0) {
-            return hal_fail(err, errlen, HAL_EFORMAT,
-                            HAL_CAPTURE_MANIFEST ": line %zu: byte %zu is not valid UTF-8", line, i);
-        }
-        if (u[i] == '\n') {
-            line++;
-        }
-        if (in_string && u[i] == '\\' && i + 1 < n) {
-            if (u[i + 1] == 'u' && i + 5 < n && memcmp(text + i + 2, "0000", 4) == 0) {
-                return hal_fail(err, errlen, HAL_EFORMAT,
-                                HAL_CAPTURE_MANIFEST ": line %zu: a string holds \\u0000", line);
-            }
-            i += 2;
-            continue;
-        }
-        if (u[i] == '"') {
-            in_string = !in_string;
-        }
-        i += l;
-    }
-    return 0;
 }
 
 /* ---- typed access to the tree ---------------------------------------------------------- */
@@ -239,6 +184,9 @@ static int as_number(const cJSON *v, const char *path, const char *key, double *
 {
     if (!cJSON_IsNumber(v)) {
         return kfail(err, errlen, path, key, "must be a number, got %s", jtype(v));
+    }
+    if (!hal_json_finite(v)) {
+        return kfail(err, errlen, path, key, "must be a finite number (%g)", v->valuedouble);
     }
     *out = v->valuedouble;
     return 0;
@@ -1183,30 +1131,14 @@ static int read_manifest_text(const char *dir, char **text, size_t *len, char *e
     return 0;
 }
 
+/* hal_json_parse: NUL bytes, invalid UTF-8, \u0000 escapes (which cJSON would silently
+ * cut a string at), numbers outside JSON's grammar or not finite, and trailing text are
+ * refused */
 static int parse_json(const char *text, size_t n, cJSON **root, char *err, size_t errlen)
 {
-    int e = check_text(text, n, err, errlen);
+    cJSON *tree = NULL;
+    int e = hal_json_parse(text, n, HAL_CAPTURE_MANIFEST, &tree, err, errlen);
     if (e) return e;
-    const char *start = text;
-    if (n >= 3 && memcmp(text, "\xef\xbb\xbf", 3) == 0) {
-        start += 3; /* a byte order mark, which RFC 8259 lets a parser ignore */
-    }
-    const char *end = NULL;
-    cJSON *tree = cJSON_ParseWithOpts(start, &end, 1);
-    if (tree == NULL) {
-        size_t line = 1, col = 1;
-        const char *stop = (end != NULL && end >= text && end <= text + n) ? end : text;
-        for (const char *p = text; p < stop; p++) {
-            if (*p == '\n') {
-                line++;
-                col = 1;
-            } else {
-                col++;
-            }
-        }
-        return hal_fail(err, errlen, HAL_EFORMAT,
-                        HAL_CAPTURE_MANIFEST ": line %zu, column %zu: not valid JSON", line, col);
-    }
     if (!cJSON_IsObject(tree)) {
         cJSON_Delete(tree);
         return hal_fail(err, errlen, HAL_EFORMAT,

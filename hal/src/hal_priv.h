@@ -15,6 +15,9 @@
 #define HAL_PRINTF(a, b)
 #endif
 
+/* Length of the valid UTF-8 sequence at s (n >= 1 bytes left), 0 when invalid (text.c). */
+size_t hal_utf8_seq(const unsigned char *s, size_t n);
+
 /* Writes a formatted message to err (when err != NULL and errlen > 0) and returns code. */
 int hal_fail(char *err, size_t errlen, int code, const char *fmt, ...) HAL_PRINTF(4, 5);
 

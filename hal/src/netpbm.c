@@ -3,6 +3,7 @@
  * rules). Readers never trust a header: sizes are checked against the file's length
  * before anything is allocated, and a file that is not regular is refused.
  */
+#include "hal/text.h"
 #include "hal_priv.h"
 
 #include <errno.h>
@@ -174,10 +175,8 @@ static int parse_header(pnm_reader *r, const char *name, hal_pnm_info *info, cha
             return hal_fail(err, errlen, HAL_EFORMAT, "%s: PFM scale is missing or malformed",
                             name);
         }
-        char *end = NULL;
-        errno = 0;
-        double s = strtod(tok, &end);
-        if (n == 0 || end != tok + n || !isfinite(s) || s == 0.0) {
+        double s = 0.0;
+        if (n == 0 || hal_scan_number(tok, &s) != n || s == 0.0) {
             return hal_fail(err, errlen, HAL_EFORMAT,
                             "%s: PFM scale \"%s\" is not a finite non-zero number", name, tok);
         }

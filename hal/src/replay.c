@@ -171,6 +171,7 @@ static int rp_dequeue(void *ctx, hal_frame *frame, int timeout_ms)
     if (frame == NULL) {
         return HAL_EINVAL;
     }
+    r->err[0] = '\0';
     const hal_capture *c = r->cap;
     if (r->next >= c->nframes) {
         return HAL_EEND;
@@ -271,6 +272,11 @@ static void rp_close(void *ctx)
     r->opened = false;
 }
 
+static const char *rp_why(void *ctx)
+{
+    return ((hal_replay *)ctx)->err;
+}
+
 const hal_camera_ops hal_replay_ops = {
-    rp_open, rp_set_exposure, rp_start, rp_dequeue, rp_requeue, rp_stop, rp_close,
+    rp_open, rp_set_exposure, rp_start, rp_dequeue, rp_requeue, rp_stop, rp_close, rp_why,
 };

@@ -19,6 +19,7 @@
 #include <sys/stat.h>
 
 #include "hal/capture.h"
+#include "hal/text.h"
 
 #define EXIT_USAGE 2
 
@@ -83,43 +84,25 @@ static const char *const g_sheet_help =
 
 /* ---- small parsing helpers ------------------------------------------------------------- */
 
+/* strict: decimal, finite, the whole argument (hal/text.h) */
 static bool parse_double(const char *s, double lo, double hi, double *out)
 {
-    char *end;
-    errno = 0;
-    double v = strtod(s, &end);
-    if (*s == '\0' || *end != '\0' || errno != 0 || !isfinite(v) || v < lo || v > hi) {
-        return false;
-    }
-    *out = v;
-    return true;
+    return hal_parse_number(s, lo, hi, out);
 }
 
 static bool parse_int(const char *s, long lo, long hi, long *out)
 {
-    char *end;
-    errno = 0;
-    long v = strtol(s, &end, 10);
-    if (*s == '\0' || *end != '\0' || errno != 0 || v < lo || v > hi) {
+    long long v;
+    if (!hal_parse_int(s, lo, hi, &v)) {
         return false;
     }
-    *out = v;
+    *out = (long)v;
     return true;
 }
 
 static bool parse_u64(const char *s, uint64_t *out)
 {
-    char *end;
-    errno = 0;
-    if (*s == '-' || *s == '\0') {
-        return false;
-    }
-    unsigned long long v = strtoull(s, &end, 10);
-    if (*end != '\0' || errno != 0) {
-        return false;
-    }
-    *out = v;
-    return true;
+    return hal_parse_u64(s, UINT64_MAX, out);
 }
 
 static bool parse_onoff(const char *s, bool *out)

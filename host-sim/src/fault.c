@@ -6,6 +6,7 @@
 #include "sim/util.h"
 
 #include "hal/capture.h"
+#include "hal/text.h"
 
 #include <errno.h>
 #include <math.h>
@@ -373,21 +374,47 @@ static void fault_close(void *ctx)
     f->inner.ops->close(f->inner.ctx);
 }
 
+static const char *fault_why(void *ctx)
+{
+    sim_fault *f = ctx;
+    return f->inner.ops->why != NULL ? f->inner.ops->why(f->inner.ctx) : NULL;
+}
+
 const hal_camera_ops sim_fault_ops = {fault_open, fault_set_exposure, fault_start, fault_dequeue,
-                                      fault_requeue, fault_stop, fault_close};
+                                      fault_requeue, fault_stop, fault_close, fault_why};
 
 /* ---- parsing ---------------------------------------------------------------------------------- */
+
+/* the decimal digits at s as an integer 0..hi (strict: no sign, no space); the digits'
+ * length, 0 when none or beyond hi */
+static size_t scan_count(const char *s, long hi, long *out)
+{
+    size_t n = 0;
+    long v = 0;
+    while (s[n] >= '0' && s[n] <= '9') {
+        v = v * 10 + (s[n] - '0');
+        if (v > hi) {
+            return 0;
+        }
+        n++;
+    }
+    *out = v;
+    return n;
+}
 
 static int parse_knob(sim_fault_knob *k, const char *key, const char *v, char *err, size_t errlen)
 {
     *k = g_off;
     const char *p = v;
+    if (*p == '\0') {
+        return sim_fail(err, errlen, "fault %s: expected P, @INDEX or %%EVERY", key);
+    }
     while (*p) {
-        char *end;
-        errno = 0;
+        size_t used;
         if (*p == '@' || *p == '%') {
-            long n = strtol(p + 1, &end, 10);
-            if (end == p + 1 || n < 0 || n > 1000000 || errno || (*p == '%' && n == 0)) {
+            long n = 0;
+            used = scan_count(p + 1, 1000000, &n);
+            if (used == 0 || (*p == '%' && n == 0)) {
                 return sim_fail(err, errlen, "fault %s: '%s': expected P, @INDEX or %%EVERY", key, v);
             }
             if (*p == '@') {
@@ -395,15 +422,17 @@ static int parse_knob(sim_fault_knob *k, const char *key, const char *v, char *e
             } else {
                 k->every = (int)n;
             }
+            used++;
         } else {
-            double d = strtod(p, &end);
-            if (end == p || !(d >= 0 && d <= 1)) {
+            double d = 0;
+            used = hal_scan_number(p, &d);
+            if (used == 0 || !(d >= 0 && d <= 1)) {
                 return sim_fail(err, errlen, "fault %s: '%s': a probability must be in [0, 1]", key, v);
             }
             k->prob = d;
         }
-        p = end;
-        if (*p == '+') {
+        p += used;
+        if (*p == '+' && p[1] != '\0') {
             p++;
         } else if (*p != '\0') {
             return sim_fail(err, errlen, "fault %s: '%s': expected P, @INDEX or %%EVERY joined by +", key, v);
@@ -443,44 +472,38 @@ int sim_fault_parse(sim_fault_config *c, const char *spec, char *err, size_t err
         if (done) {
             continue;
         }
-        char *end;
-        errno = 0;
+        long long n = 0;
+        double d = 0;
         if (strcmp(key, "sync") == 0) {
-            long n = strtol(v, &end, 10);
-            if (*v == '\0' || *end || n < -8 || n > 8) {
+            if (!hal_parse_int(v, -8, 8, &n)) {
                 return sim_fail(err, errlen, "fault sync: '%s': an integer -8..8", v);
             }
             c->sync_offset = (int)n;
         } else if (strcmp(key, "gamma") == 0 || strcmp(key, "gain") == 0) {
-            double d = strtod(v, &end);
-            if (*v == '\0' || *end || !(d > 0 && d <= 100)) {
+            if (!hal_parse_number(v, 0, 100, &d) || !(d > 0)) {
                 return sim_fail(err, errlen, "fault %s: '%s': a number in (0, 100]", key, v);
             }
             *(strcmp(key, "gamma") == 0 ? &c->gamma : &c->gain) = d;
         } else if (strcmp(key, "shift") == 0) {
-            double a = strtod(v, &end), b;
-            if (end == v || *end != '/') {
-                return sim_fail(err, errlen, "fault shift: '%s': expected DX/DY (pixels per frame)", v);
-            }
-            const char *q = end + 1;
-            b = strtod(q, &end);
-            if (end == q || *end || !isfinite(a) || !isfinite(b) || fabs(a) > 100 || fabs(b) > 100) {
+            double a = 0, b = 0;
+            size_t used = hal_scan_number(v, &a);
+            if (used == 0 || v[used] != '/' || !hal_parse_number(v + used + 1, -100, 100, &b) ||
+                fabs(a) > 100) {
                 return sim_fail(err, errlen, "fault shift: '%s': expected DX/DY (pixels per frame)", v);
             }
             c->shift_px[0] = a;
             c->shift_px[1] = b;
         } else if (strcmp(key, "late_us") == 0) {
-            long n = strtol(v, &end, 10);
-            if (*v == '\0' || *end || n < 1 || n > 10000000) {
+            if (!hal_parse_int(v, 1, 10000000, &n)) {
                 return sim_fail(err, errlen, "fault late_us: '%s': an integer 1..1e7", v);
             }
-            c->late_us = n;
+            c->late_us = (int64_t)n;
         } else if (strcmp(key, "fseed") == 0) {
-            unsigned long long n = strtoull(v, &end, 10);
-            if (*v == '\0' || *end || errno) {
+            uint64_t u = 0;
+            if (!hal_parse_u64(v, UINT64_MAX, &u)) {
                 return sim_fail(err, errlen, "fault fseed: '%s': an integer", v);
             }
-            c->seed = n;
+            c->seed = u;
         } else {
             return sim_fail(err, errlen, "fault '%s': unknown (drop dup corrupt late eio buferr eagain eintr timeout sync gamma gain shift late_us fseed)", key);
         }

@@ -5,6 +5,7 @@
  */
 #include "sim/util.h"
 #include "sim/scene.h"
+#include "hal/text.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -19,6 +20,11 @@ static int only_keys(const cJSON *obj, const char *path, const char *const *keys
                      size_t errlen)
 {
     for (const cJSON *it = obj->child; it != NULL; it = it->next) {
+        for (const cJSON *before = obj->child; before != it; before = before->next) {
+            if (it->string != NULL && before->string != NULL && strcmp(it->string, before->string) == 0) {
+                return fail(err, errlen, "%s%s%s: given twice", path, *path ? "." : "", it->string);
+            }
+        }
         bool known = false;
         for (int i = 0; keys[i] != NULL; i++) {
             if (it->string != NULL && strcmp(it->string, keys[i]) == 0) {
@@ -138,9 +144,9 @@ static int lens_from_json(const cJSON *o, const char *path, pde_lens *L, bool pr
 
 int sim_scene_from_json(sim_scene *sc, const char *text, char *err, size_t errlen)
 {
-    cJSON *root = cJSON_Parse(text);
-    if (root == NULL) {
-        return fail(err, errlen, "scene: not valid JSON");
+    cJSON *root = NULL;
+    if (text == NULL || hal_json_parse(text, strlen(text), "scene", &root, err, errlen) != 0) {
+        return -1;
     }
     int e = 0, rc = 0;
     const cJSON *o;
@@ -350,6 +356,15 @@ int sim_scene_load(const char *path, sim_scene *sc, char *err, size_t errlen)
         return fail(err, errlen, "%s: read error", path);
     }
     buf[n] = '\0';
+    const char *nul = memchr(buf, 0, n);
+    if (nul != NULL) {
+        size_t line = 1;
+        for (const char *p = buf; p < nul; p++) {
+            line += *p == '\n';
+        }
+        free(buf);
+        return fail(err, errlen, "%s: line %zu: a NUL byte (not JSON text)", path, line);
+    }
     char inner[256];
     int e = sim_scene_from_json(sc, buf, inner, sizeof inner);
     free(buf);

@@ -13,6 +13,7 @@
  *   simulated camera in the fault injector.
  */
 #include "hal/backend.h"
+#include "hal/text.h"
 #include "sim/export.h"
 #include "sim/fault.h"
 #include "sim/scene.h"
@@ -33,16 +34,37 @@ typedef struct sim_backend_state {
     hal_capture cap;    /* the device's description: sensor, calibration, outline, truth */
 } sim_backend_state;
 
+/* strict numbers (hal/text.h): decimal, finite, the whole value; integer keys integral */
 static int parse_num(const char *key, const char *v, double lo, double hi, double *out, char *err,
                      size_t errlen)
 {
-    char *end;
-    errno = 0;
-    double d = strtod(v, &end);
-    if (*v == '\0' || *end || errno || !(d >= lo && d <= hi)) {
+    if (!hal_parse_number(v, lo, hi, out)) {
         return sim_fail(err, errlen, "sim: %s=%s: expected a number in [%g, %g]", key, v, lo, hi);
     }
-    *out = d;
+    return 0;
+}
+
+static int parse_count(const char *key, const char *v, long long hi, long long *out, char *err,
+                       size_t errlen)
+{
+    if (!hal_parse_int(v, 0, hi, out)) {
+        return sim_fail(err, errlen, "sim: %s=%s: expected an integer in [0, %lld]", key, v, hi);
+    }
+    return 0;
+}
+
+/* X/Y/Z, three strict numbers */
+static int parse_triple(const char *key, const char *v, double out[3], char *err, size_t errlen)
+{
+    const char *p = v;
+    for (int i = 0; i < 3; i++) {
+        size_t n = hal_scan_number(p, &out[i]);
+        if (n == 0 || p[n] != (i < 2 ? '/' : '\0') || fabs(out[i]) > 1e3) {
+            return sim_fail(err, errlen, "sim: %s=%s: expected X/Y/Z in mm/s (each within 1000)",
+                            key, v);
+        }
+        p += n + 1;
+    }
     return 0;
 }
 
@@ -82,30 +104,27 @@ static int sim_open(const char *arg, hal_device *dev, char *err, size_t errlen)
     char faults[1024] = "";
     for (tok = strtok_r(NULL, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save)) {
         char *eq = strchr(tok, '=');
-        double d;
+        long long n = 0;
         int rc = 0;
         if (eq == NULL) {
             rc = sim_fail(err, errlen, "sim: '%s': expected KEY=VALUE", tok);
         } else if (strncmp(tok, "seed=", 5) == 0) {
-            rc = parse_num("seed", eq + 1, 0, 9007199254740992.0, &d, err, errlen);
-            seed = (uint64_t)d;
+            rc = parse_count("seed", eq + 1, 9007199254740992LL, &n, err, errlen);
+            seed = (uint64_t)n;
         } else if (strncmp(tok, "noise=", 6) == 0) {
-            rc = parse_num("noise", eq + 1, 0, 3, &d, err, errlen);
-            noise = (int)d;
+            rc = parse_count("noise", eq + 1, 3, &n, err, errlen);
+            noise = (int)n;
         } else if (strncmp(tok, "jitter=", 7) == 0) {
             rc = parse_num("jitter", eq + 1, 0, 10, &jitter, err, errlen);
         } else if (strncmp(tok, "latency=", 8) == 0) {
-            rc = parse_num("latency", eq + 1, 0, 8, &d, err, errlen);
-            knobs.latency_frames = (int)d;
+            rc = parse_count("latency", eq + 1, 8, &n, err, errlen);
+            knobs.latency_frames = (int)n;
         } else if (strncmp(tok, "pgamma=", 7) == 0) {
             rc = parse_num("pgamma", eq + 1, 0.1, 10, &knobs.gamma, err, errlen);
         } else if (strncmp(tok, "expo=", 5) == 0) {
             rc = parse_num("expo", eq + 1, 0.01, 100, &knobs.exposure_gain, err, errlen);
         } else if (strncmp(tok, "drift=", 6) == 0) {
-            if (sscanf(eq + 1, "%lf/%lf/%lf", &knobs.drift_mm_s[0], &knobs.drift_mm_s[1],
-                       &knobs.drift_mm_s[2]) != 3) {
-                rc = sim_fail(err, errlen, "sim: drift=%s: expected X/Y/Z in mm/s", eq + 1);
-            }
+            rc = parse_triple("drift", eq + 1, knobs.drift_mm_s, err, errlen);
         } else {
             size_t used = strlen(faults);
             if (used + strlen(tok) + 2 >= sizeof faults) {

@@ -398,4 +398,4 @@ static void cam_close(void *ctx)
 }
 
 const hal_camera_ops sim_camera_ops = {cam_open, cam_set_exposure, cam_start, cam_dequeue,
-                                       cam_requeue, cam_stop, cam_close};
+                                       cam_requeue, cam_stop, cam_close, NULL};

@@ -101,7 +101,7 @@ static int f_dequeue(void *c, hal_frame *fr, int t)
     f->have_held = 1;
     return 0;
 }
-static const hal_camera_ops faulty_ops = {f_open, f_exp, f_start, f_dequeue, f_requeue, f_stop, f_close};
+static const hal_camera_ops faulty_ops = {f_open, f_exp, f_start, f_dequeue, f_requeue, f_stop, f_close, NULL};
 
 typedef struct fixture {
     char *dir;

@@ -97,6 +97,10 @@ typedef struct hal_camera_ops {
     int (*requeue)(void *ctx, const hal_frame *frame);
     int (*stop)(void *ctx);
     void (*close)(void *ctx);
+    /* Optional (NULL when the backend has no words for it): the reason of the last
+     * failed call, one line naming the file or device and what was wrong ("" when there
+     * is none); valid until the next call. */
+    const char *(*why)(void *ctx);
 } hal_camera_ops;
 
 typedef struct hal_camera {
