@@ -65,9 +65,18 @@ CFG_rv32imac_FLAGS := $(CROSS_COMMON) -march=rv32imac -mabi=ilp32 -ffreestanding
 CFG_aarch64-linux_CC := aarch64-linux-gnu-gcc
 CFG_aarch64-linux_FLAGS := -O2 -g -fno-math-errno -DPDE_REAL_FLOAT
 
+# the fuzzers' pdecore (clang, libFuzzer's coverage; sl_fx.c's scalar path, and clang's
+# extra warnings are not errors here: the gcc builds hold the line)
+FUZZ_SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+CFG_fuzz-double_CC := clang
+CFG_fuzz-double_FLAGS := -O1 -g -fno-math-errno -DSL_NO_SIMD -Wno-error -fsanitize=fuzzer-no-link $(FUZZ_SAN)
+CFG_fuzz-float_CC := clang
+CFG_fuzz-float_FLAGS := $(CFG_fuzz-double_FLAGS) -DPDE_REAL_FLOAT
+
 CROSS_TARGETS := cortex-m0plus cortex-m4f rv32imac aarch64-linux
 HOST_CFGS := host-double host-float
 SAN_CFGS := san-double san-float
+FUZZ_CFGS := fuzz-double fuzz-float
 
 cfgdir = $(if $(filter $(CROSS_TARGETS),$(1)),$(B)/cross/$(1),$(B)/$(1))
 
@@ -81,7 +90,7 @@ $(call cfgdir,$(1))/libpdecore.a: $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))
 	$$(Q)$$(if $$(filter aarch64-linux,$(1)),aarch64-linux-gnu-ar,$$(if $$(filter cortex-%,$(1)),arm-none-eabi-ar,$$(if $$(filter rv32%,$(1)),riscv64-unknown-elf-ar,ar))) rcs $$@ $$^
 -include $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))/obj/%.d,$(PDE_SRC))
 endef
-$(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(CROSS_TARGETS),$(eval $(call pdecore_lib,$(c))))
+$(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(FUZZ_CFGS) $(CROSS_TARGETS),$(eval $(call pdecore_lib,$(c))))
 
 # host pdecore tests (cmocka): $(call pdecore_host_tests,cfg)
 define pdecore_host_tests
@@ -128,9 +137,50 @@ $(B)/hosted/san-tests/%: tests/%.c $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore
 	@mkdir -p $(@D)
 	$(call say,TEST $@)$(HOSTCC) $(TEST_CFLAGS) -MMD -MP $(SAN) $(HOSTED_INC) $< -o $@ $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
 
+# ---- fuzzing: libFuzzer targets tests/fuzz/fuzz_*.c (clang, ASan + UBSan) -----------------
+# Seeds come from code: a capture the simulator renders, and tests/fuzz/seeds.c.
+FUZZ_S ?= 600
+FUZZ_TARGETS := $(patsubst tests/fuzz/fuzz_%.c,%,$(sort $(wildcard tests/fuzz/fuzz_*.c))) record-float
+FUZZ_BINS := $(addprefix $(B)/fuzz/fuzz_,$(FUZZ_TARGETS))
+FUZZ_HOSTED_OBJS := $(call hosted_objs,fuzz)
+FUZZ_CFLAGS := -O1 -g $(filter-out -Wno-format-truncation,$(HOSTED_WARN)) $(HOSTED_INC) -Ihal/src $(FUZZ_SAN)
+$(B)/hosted/fuzz/%.o: %.c | deps
+	@mkdir -p $(@D)
+	$(call say,CC [fuzz] $<)clang $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link -MMD -MP -c $< -o $@
+$(B)/hosted/fuzz/libhosted.a: $(FUZZ_HOSTED_OBJS)
+	@rm -f $@
+	$(Q)ar rcs $@ $^
+$(B)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c tests/fuzz/fuzzkit.h $(B)/hosted/fuzz/libhosted.a $(B)/fuzz-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,FUZZ $@)clang $(FUZZ_CFLAGS) -fsanitize=fuzzer $< -o $@ $(B)/hosted/fuzz/libhosted.a \
+	  $(B)/fuzz-double/libpdecore.a $(HOSTED_LIBS)
+$(B)/fuzz/fuzz_record-float: tests/fuzz/fuzz_record.c tests/fuzz/fuzzkit.h $(B)/fuzz-float/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,FUZZ $@)clang $(FUZZ_CFLAGS) -DPDE_REAL_FLOAT -fsanitize=fuzzer $< -o $@ $(B)/fuzz-float/libpdecore.a -lm
+$(B)/bin/fuzz-seeds: $(B)/hosted/obj/tests/fuzz/seeds.o $(HOSTED_OBJS) $(B)/host-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(HOSTCC) -o $@ $^ $(HOSTED_LIBS)
+$(B)/fuzz/seeds/.stamp: $(B)/bin/woundsim $(B)/bin/fuzz-seeds
+	@rm -rf $(B)/fuzz/capture $(B)/fuzz/seeds
+	$(call say,SEEDS $(B)/fuzz/seeds)$(B)/bin/woundsim render --scene bowl-plane --out $(B)/fuzz/capture \
+	  --camera-scale 0.1 --quiet && $(B)/bin/fuzz-seeds $(B)/fuzz/capture $(B)/fuzz/seeds && touch $@
+
 # ---- targets ----------------------------------------------------------------------------
 .PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols bench \
-        demo accuracy clean help
+        demo accuracy clean help fuzz valgrind reliability
+
+# every fuzzer for FUZZ_S seconds (default 600): "fuzz TARGET: E execs, C crashes"
+fuzz: $(FUZZ_BINS) $(B)/fuzz/seeds/.stamp
+	@scripts/fuzz.sh $(FUZZ_S) $(B)/fuzz $(FUZZ_TARGETS)
+
+# memcheck over the hosted tests (the -O1 -g build of make test)
+VALGRIND := valgrind --error-exitcode=99 --leak-check=full --errors-for-leak-kinds=definite \
+            --track-fds=no --quiet
+valgrind: all $(HOSTED_TEST_BINS)
+	@scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind" $(HOSTED_TEST_BINS)
+
+# the long runs: fuzzing at full length, valgrind
+reliability: fuzz valgrind
 
 all: $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a $(PROGRAMS)
 
@@ -221,3 +271,6 @@ help:
 	@echo "make test-aarch64   pdecore tests (float) under qemu-aarch64"
 	@echo "make bench      benchmarks (JSON lines; a report, not a test)"
 	@echo "make accuracy   the accuracy tables over host-sim's suite (also build/accuracy.md)"
+	@echo "make fuzz       every libFuzzer target for FUZZ_S seconds (default 600; CI: 60)"
+	@echo "make valgrind   the hosted tests under valgrind's memcheck"
+	@echo "make reliability  the long runs: make fuzz (600 s a target) and make valgrind"

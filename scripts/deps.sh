@@ -8,6 +8,7 @@ pkgs=(
   gcc-arm-none-eabi libnewlib-arm-none-eabi gcc-riscv64-unknown-elf
   gcc-aarch64-linux-gnu libc6-dev-arm64-cross
   qemu-system-arm qemu-user
+  clang libclang-rt-14-dev valgrind
 )
 missing=()
 for p in "${pkgs[@]}"; do

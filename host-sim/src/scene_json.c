@@ -15,6 +15,18 @@
 
 #define fail sim_fail
 
+/* a key as a message shows it: printable ASCII, others as '?', at most 40 bytes */
+static const char *shown(const char *key, char *buf, size_t len)
+{
+    size_t n = 0;
+    for (; key != NULL && key[n] != '\0' && n + 1 < len && n < 40; n++) {
+        unsigned char c = (unsigned char)key[n];
+        buf[n] = c >= 0x20 && c < 0x7f ? (char)c : '?';
+    }
+    buf[n] = '\0';
+    return buf;
+}
+
 /* every key of obj must be in the NULL-terminated list */
 static int only_keys(const cJSON *obj, const char *path, const char *const *keys, char *err,
                      size_t errlen)
@@ -22,7 +34,9 @@ static int only_keys(const cJSON *obj, const char *path, const char *const *keys
     for (const cJSON *it = obj->child; it != NULL; it = it->next) {
         for (const cJSON *before = obj->child; before != it; before = before->next) {
             if (it->string != NULL && before->string != NULL && strcmp(it->string, before->string) == 0) {
-                return fail(err, errlen, "%s%s%s: given twice", path, *path ? "." : "", it->string);
+                char k[48];
+                return fail(err, errlen, "%s%s%s: given twice", path, *path ? "." : "",
+                            shown(it->string, k, sizeof k));
             }
         }
         bool known = false;
@@ -33,8 +47,9 @@ static int only_keys(const cJSON *obj, const char *path, const char *const *keys
             }
         }
         if (!known) {
+            char k[48];
             return fail(err, errlen, "%s%s%s: unknown key", path, *path ? "." : "",
-                        it->string ? it->string : "?");
+                        shown(it->string, k, sizeof k));
         }
     }
     return 0;

@@ -229,6 +229,17 @@ static void test_scene_json_is_strict(void **state)
             fail_msg("scene '%s': expected a refusal with \"%s\", got \"%s\"", cases[i][0], cases[i][1], err);
         }
     }
+    /* an unknown key with a line break in it (found by fuzz_scene): still one line */
+    {
+        sim_scene sc;
+        sim_scene_default(&sc);
+        char err[256] = "";
+        const char *js = "{\"builtin\": \"bowl-plane\", \"sensor\": {\"\\tb\\n\\u0007\": 1}}";
+        if (sim_scene_from_json(&sc, js, err, sizeof err) == 0 || strchr(err, '\n') != NULL ||
+            strstr(err, "sensor.?b??: unknown key") == NULL) {
+            fail_msg("an unknown key holding control characters: expected one line naming it, got \"%s\"", err);
+        }
+    }
     /* a NUL byte in a scene file */
     char *dir = fx_mkdtemp();
     char path[4200];

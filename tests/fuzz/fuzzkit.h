@@ -1,0 +1,81 @@
+/*
+ * What the libFuzzer targets in tests/fuzz/ share: a private scratch directory in
+ * memory (/dev/shm, else $TMPDIR or /tmp), writing an input to a file there, and a
+ * check that aborts (a crash libFuzzer reports) with a message.
+ */
+#ifndef WOUNDSCAN_FUZZKIT_H
+#define WOUNDSCAN_FUZZKIT_H
+
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+/* the scratch directory, made on first use and kept for the process */
+__attribute__((unused)) static const char *fk_dir(void)
+{
+    static char dir[256];
+    if (dir[0] == '\0') {
+        const char *base = access("/dev/shm", W_OK | X_OK) == 0 ? "/dev/shm" : getenv("TMPDIR");
+        snprintf(dir, sizeof dir, "%s/wsfuzz-XXXXXX", base != NULL ? base : "/tmp");
+        if (mkdtemp(dir) == NULL) {
+            perror("fuzz: mkdtemp");
+            abort();
+        }
+    }
+    return dir;
+}
+
+/* dir/name */
+__attribute__((unused)) static const char *fk_path(const char *name)
+{
+    static char p[512];
+    snprintf(p, sizeof p, "%s/%s", fk_dir(), name);
+    return p;
+}
+
+/* Writes data to dir/name (replacing it); returns its path. */
+__attribute__((unused)) static const char *fk_write(const char *name, const uint8_t *data, size_t size)
+{
+    const char *p = fk_path(name);
+    FILE *f = fopen(p, "wb");
+    if (f == NULL || (size > 0 && fwrite(data, 1, size, f) != size) || fclose(f) != 0) {
+        perror(p);
+        abort();
+    }
+    return p;
+}
+
+/* data as a NUL-terminated string of size bytes (malloc'ed) */
+__attribute__((unused)) static char *fk_text(const uint8_t *data, size_t size)
+{
+    char *t = malloc(size + 1);
+    if (t == NULL) {
+        abort();
+    }
+    if (size > 0) {
+        memcpy(t, data, size);
+    }
+    t[size] = '\0';
+    return t;
+}
+
+__attribute__((unused, format(printf, 2, 3))) static void fk_check(int ok, const char *fmt, ...)
+{
+    if (!ok) {
+        va_list ap;
+        va_start(ap, fmt);
+        fputs("fuzz check failed: ", stderr);
+        vfprintf(stderr, fmt, ap);
+        fputc('\n', stderr);
+        va_end(ap);
+        abort();
+    }
+}
+
+#endif
