@@ -177,7 +177,7 @@ fuzz: $(FUZZ_BINS) $(B)/fuzz/seeds/.stamp
 VALGRIND := valgrind --error-exitcode=99 --leak-check=full --errors-for-leak-kinds=definite \
             --track-fds=no --quiet
 valgrind: all $(HOSTED_TEST_BINS)
-	@scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind" $(HOSTED_TEST_BINS)
+	@TEST_TIMEOUT=$${TEST_TIMEOUT:-5400} scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind" $(HOSTED_TEST_BINS)
 
 # the long runs: fuzzing at full length, valgrind
 reliability: fuzz valgrind

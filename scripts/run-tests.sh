@@ -5,6 +5,7 @@
 # without a summary counts as one failed test. Exit status 1 if anything failed.
 #   run-tests.sh [--wrap CMD] [--machine M] LABEL PROG...
 # With TEST_TALLY=FILE, appends "passed failed" to FILE (for .ci/run's total).
+# TEST_TIMEOUT=S: seconds a program may take (default 600).
 set -u
 wrap=""
 machine=""
@@ -25,7 +26,7 @@ for prog in "$@"; do
   else
     cmd=("$prog")
   fi
-  out=$(timeout 600 "${cmd[@]}" 2>&1 </dev/null)
+  out=$(timeout "${TEST_TIMEOUT:-600}" "${cmd[@]}" 2>&1 </dev/null)
   rc=$?
   p=$(grep -aoE '^\[  PASSED  \] [0-9]+ test' <<<"$out" | grep -oE '[0-9]+' | awk '{s+=$1} END {print s+0}')
   f=$(grep -aoE '^\[  FAILED  \] [0-9]+ test' <<<"$out" | grep -oE '[0-9]+' | awk '{s+=$1} END {print s+0}')

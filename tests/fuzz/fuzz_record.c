@@ -1,8 +1,9 @@
 /* libFuzzer target: the stored record (pdecore/record.h), built in double and in float
  * (PDE_REAL_FLOAT). Whatever decodes must encode again, and decode ∘ encode ∘ decode is
  * stable: the same layout, parameters and measurements bit for bit, every coefficient
- * within half the step; a second round gives the same bytes as the first or stays
- * within half a step again. Refusals are PDE_ECORRUPT. */
+ * within half the step, and a second round stays within half a step again. Refusals
+ * are PDE_ECORRUPT. Each input is tried as it is and resealed (its length fields and
+ * CRC rewritten), so that mutations reach the checks behind the CRC. */
 #include "fuzzkit.h"
 #include "pdecore/record.h"
 
@@ -27,23 +28,26 @@ static void same_but_coefs(const pde_record *a, const pde_record *b)
                  x->origin_mask == y->origin_mask && x->a == y->a && x->s == y->s && x->t == y->t,
                  "patch %d's parameters changed", p);
         double q = (double)b->quantum_mm;
+        /* half a step, and pde_real's rounding of c - origin and back (8 ulps) */
+        double ulp = PDE_REAL_IS_FLOAT ? 1.2e-7 : 2.3e-16;
+        double omax = fmax(fabs((double)b->origin[0]), fmax(fabs((double)b->origin[1]), fabs((double)b->origin[2])));
         for (int i = 0; i < PDE_RECORD_PATCH_COEFS(x->n_modes); i++) {
             double u = (double)x->coef[i], v = (double)y->coef[i];
-            double tol = 0.5 * q * (1 + 1e-5) + 1e-6 * fabs(u);
+            double tol = 0.5 * q * (1 + 1e-6) + 8 * ulp * (fabs(u) + fabs(v) + omax);
             fk_check(isfinite(v) && fabs(u - v) <= tol,
                      "patch %d coefficient %d: %.9g came back as %.9g (step %.9g)", p, i, u, v, q);
         }
     }
 }
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+static void one(const uint8_t *data, size_t size)
 {
     pde_record d1, d2, d3;
     size_t need = 0;
     int e = pde_record_decode(data, size, &d1, c1, MAXC, &need);
     fk_check(e == 0 || e == PDE_ECORRUPT, "decode gave %d", e);
     if (e != 0) {
-        return 0;
+        return;
     }
     for (int p = 0; p < d1.n_patches; p++) {
         for (int i = 0; i < PDE_RECORD_PATCH_COEFS(d1.patch[p].n_modes); i++) {
@@ -61,5 +65,24 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     e = pde_record_decode(b3, len3, &d3, c3, MAXC, NULL);
     fk_check(e == 0, "the second round does not decode (%d)", e);
     same_but_coefs(&d2, &d3);
+}
+
+static uint8_t sealed[65536];
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    one(data, size);
+    if (size >= 44 && size <= 0xFFFFu) {
+        memcpy(sealed, data, size);
+        sealed[6] = (uint8_t)size;
+        sealed[7] = (uint8_t)(size >> 8);
+        sealed[8] = (uint8_t)~size;
+        sealed[9] = (uint8_t)(~size >> 8);
+        uint32_t crc = pde_record_crc32(0, sealed, size - 4);
+        for (int k = 0; k < 4; k++) {
+            sealed[size - 4 + (size_t)k] = (uint8_t)(crc >> (8 * k));
+        }
+        one(sealed, size);
+    }
     return 0;
 }

@@ -22,7 +22,8 @@
  * width its largest value needs (at most 16 bits), so smooth wounds, whose high modes
  * are small, take far less than 16 bits a value. Decoding gives back every coefficient
  * within q / 2 of what was encoded (within q for a value less than q / 2 from
- * +-PDE_RECORD_MAX_ABS_MM, which is rounded inward); a, s, t, q, the origin and the measurements are
+ * +-PDE_RECORD_MAX_ABS_MM, which is rounded inward), plus pde_real's rounding of
+ * value - origin and back (in float a few ulps of the origin: 1e-5 mm at 150 mm); a, s, t, q, the origin and the measurements are
  * float32 (exact in the float build, 6e-8 relative in the double build).
  *
  * Size: 40 + sum over patches of (16 + N + 1 + packed bits / 8) + 4 per measurement
