@@ -167,7 +167,7 @@ $(B)/fuzz/seeds/.stamp: $(B)/bin/woundsim $(B)/bin/fuzz-seeds
 
 # ---- targets ----------------------------------------------------------------------------
 .PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols bench \
-        demo accuracy clean help fuzz valgrind reliability
+        demo accuracy clean help fuzz valgrind fault-matrix reliability
 
 # every fuzzer for FUZZ_S seconds (default 600): "fuzz TARGET: E execs, C crashes"
 fuzz: $(FUZZ_BINS) $(B)/fuzz/seeds/.stamp
@@ -179,8 +179,13 @@ VALGRIND := valgrind --error-exitcode=99 --leak-check=full --errors-for-leak-kin
 valgrind: all $(HOSTED_TEST_BINS)
 	@TEST_TIMEOUT=$${TEST_TIMEOUT:-5400} scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind" $(HOSTED_TEST_BINS)
 
-# the long runs: fuzzing at full length, valgrind
-reliability: fuzz valgrind
+# every fault knob at three strengths through the measurement: build/fault-matrix.md
+# (a report, not a test: some cells are wrong numbers today)
+fault-matrix: $(B)/bin/faultmatrix
+	@$(B)/bin/faultmatrix --markdown $(B)/fault-matrix.md $(FAULTMATRIX_FLAGS)
+
+# the long runs: fuzzing at full length, valgrind, the fault matrix
+reliability: fuzz valgrind fault-matrix
 
 all: $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a $(PROGRAMS)
 
@@ -273,4 +278,5 @@ help:
 	@echo "make accuracy   the accuracy tables over host-sim's suite (also build/accuracy.md)"
 	@echo "make fuzz       every libFuzzer target for FUZZ_S seconds (default 600; CI: 60)"
 	@echo "make valgrind   the hosted tests under valgrind's memcheck"
-	@echo "make reliability  the long runs: make fuzz (600 s a target) and make valgrind"
+	@echo "make fault-matrix  every fault knob at three strengths through the measurement (build/fault-matrix.md)"
+	@echo "make reliability  the long runs: make fuzz (600 s a target), make valgrind, make fault-matrix"
