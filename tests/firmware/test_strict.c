@@ -291,6 +291,37 @@ static void test_woundsim_options_are_strict(void **state)
     }
 }
 
+/* The capture manifest: a number outside JSON's grammar is refused with its line (cJSON
+ * alone reads "064" as 64 and "-" as 0) */
+static void test_the_manifest_refuses_numbers_outside_json(void **state)
+{
+    (void)state;
+    static const char *const edits[][2] = {
+        {"\"bit_depth\":\t10", "\"bit_depth\":\t010"},
+        {"\"bit_depth\":\t10", "\"bit_depth\":\t+10"},
+        {"\"bit_depth\":\t10", "\"bit_depth\":\t10."},
+    };
+    for (size_t i = 0; i < sizeof edits / sizeof edits[0]; i++) {
+        char *dir = fx_make(22, NULL);
+        assert_non_null(dir);
+        if (fx_text_replace(dir, edits[i][0], edits[i][1]) != 0) {
+            fx_done(dir);
+            fail_msg("the manifest has no '%s'", edits[i][0]);
+        }
+        static hal_capture c;
+        char err[512] = "";
+        int e = hal_capture_read(dir, &c, err, sizeof err);
+        fx_done(dir);
+        if (e != HAL_EFORMAT || strstr(err, "capture.json: line") == NULL ||
+            strstr(err, "not a JSON number") == NULL) {
+            if (e == 0) {
+                hal_capture_free(&c);
+            }
+            fail_msg("manifest with %s: expected a refusal with its line, got %d \"%s\"", edits[i][1], e, err);
+        }
+    }
+}
+
 /* A capture written by code (tests/hal/capfix.h) whose frame 7 holds one sample above
  * its maxval: replaying it names the frame's file and the pixel. */
 static void test_a_sample_over_maxval_names_the_file_and_the_pixel(void **state)
@@ -348,6 +379,7 @@ int main(void)
         cmocka_unit_test(test_the_sim_device_options_are_strict),
         cmocka_unit_test(test_scene_json_is_strict),
         cmocka_unit_test(test_woundsim_options_are_strict),
+        cmocka_unit_test(test_the_manifest_refuses_numbers_outside_json),
         cmocka_unit_test(test_a_sample_over_maxval_names_the_file_and_the_pixel),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
