@@ -113,8 +113,8 @@ static int fake_ioctl(unsigned long req, void *arg)
         for (int i = 0; i < fk.nlist; i++) {
             if (fk.list[i] == f->fmt.pix.pixelformat) pick = fk.list[i];
         }
-        hal_pixfmt hf;
-        hal_v4l2_format_from_fourcc(pick, &hf, NULL);
+        hal_pixfmt hf = HAL_PIX_Y16; /* the row size of a format the HAL does not read */
+        (void)hal_v4l2_format_from_fourcc(pick, &hf, NULL);
         fk.fourcc = pick;
         fk.bpl = (uint32_t)hal_row_bytes(hf, FK_W) + 8u; /* padded rows */
         fk.sizeimage = fk.bpl * FK_H;
