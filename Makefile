@@ -75,6 +75,14 @@ CFG_rv32imac_FLAGS := $(CROSS_COMMON) -march=rv32imac -mabi=ilp32 -ffreestanding
 CFG_aarch64-linux_CC := aarch64-linux-gnu-gcc
 CFG_aarch64-linux_FLAGS := -O2 -g -fno-math-errno -DPDE_REAL_FLOAT
 
+# the fuzzers' pdecore (clang, libFuzzer's coverage; sl_fx.c's scalar path, and clang's
+# extra warnings are not errors here: the gcc builds hold the line)
+FUZZ_SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+CFG_fuzz-double_CC := clang
+CFG_fuzz-double_FLAGS := -O1 -g -fno-math-errno -DSL_NO_SIMD -Wno-error -fsanitize=fuzzer-no-link $(FUZZ_SAN)
+CFG_fuzz-float_CC := clang
+CFG_fuzz-float_FLAGS := $(CFG_fuzz-double_FLAGS) -DPDE_REAL_FLOAT
+
 CROSS_TARGETS := cortex-m0plus cortex-m4f rv32imac aarch64-linux
 # pdecore's stack on the Cortex-M targets: per function (.su) and the call graph (.ci) beside
 # each object, read by scripts/stack.py (make size, and the header bounds' check in make test)
@@ -84,6 +92,7 @@ SAN_CFGS := san-double san-float
 # the whole firmware on the handheld's aarch64 Linux SoC: pdecore in double, like the host's
 CFG_a64-double_CC := aarch64-linux-gnu-gcc
 CFG_a64-double_FLAGS := -O2 -g -fno-math-errno
+FUZZ_CFGS := fuzz-double fuzz-float
 
 cfgdir = $(if $(filter $(CROSS_TARGETS),$(1)),$(B)/cross/$(1),$(B)/$(1))
 
@@ -97,7 +106,7 @@ $(call cfgdir,$(1))/libpdecore.a: $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))
 	$$(Q)$$(if $$(filter aarch64-linux a64-double,$(1)),aarch64-linux-gnu-ar,$$(if $$(filter cortex-%,$(1)),arm-none-eabi-ar,$$(if $$(filter rv32%,$(1)),riscv64-unknown-elf-ar,ar))) rcs $$@ $$^
 -include $(patsubst pdecore/src/%.c,$(call cfgdir,$(1))/obj/%.d,$(PDE_SRC))
 endef
-$(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(CROSS_TARGETS) a64-double,$(eval $(call pdecore_lib,$(c))))
+$(foreach c,$(HOST_CFGS) $(SAN_CFGS) $(FUZZ_CFGS) $(CROSS_TARGETS) a64-double,$(eval $(call pdecore_lib,$(c))))
 
 # the call graph of an object (Cortex-M): written with the object; made again, in a
 # scratch directory (the object untouched), for an object built before it was asked for
@@ -151,6 +160,12 @@ $(B)/hosted/san/%.o: %.cpp | deps
 endif
 hosted_objs = $(patsubst %.c,$(B)/hosted/$(1)/%.o,$(FW_SRC) $(SIM_SRC) $(HAL_SRC)) \
               $(patsubst %.cpp,$(B)/hosted/$(1)/%.o,$(LIBCAMERA_SRC))
+# the same modules without the optional Linux libraries (libcamera's C++ shim, libdrm):
+# the fuzz build (clang) and the aarch64 build (Debian's arm64 libraries) use these
+portable_objs = $(patsubst %.c,$(B)/hosted/$(1)/%.o,$(FW_SRC) $(SIM_SRC) $(HAL_SRC))
+PORTABLE_CFLAGS = $(filter-out -DHAVE_LIBCAMERA -DHAVE_LIBDRM $(DRM_CFLAGS),$(HOSTED_CFLAGS))
+PORTABLE_INC = $(filter-out -DHAVE_LIBDRM $(DRM_CFLAGS),$(HOSTED_INC))
+PORTABLE_LIBS = $(filter-out $(DRM_LIBS) $(LIBCAMERA_LIBS) -lstdc++ -lpthread,$(HOSTED_LIBS))
 HOSTED_OBJS := $(call hosted_objs,obj)
 HOSTED_SAN_OBJS := $(call hosted_objs,san)
 
@@ -174,9 +189,55 @@ $(B)/hosted/san-tests/%: tests/%.c $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore
 	@mkdir -p $(@D)
 	$(call say,TEST $@)$(HOSTCC) $(TEST_CFLAGS) -MMD -MP $(SAN) $(HOSTED_INC) $< -o $@ $(HOSTED_SAN_OBJS) $(B)/san-double/libpdecore.a -lcmocka $(HOSTED_LIBS)
 
+# ---- fuzzing: libFuzzer targets tests/fuzz/fuzz_*.c (clang, ASan + UBSan) -----------------
+# Seeds come from code: a capture the simulator renders, and tests/fuzz/seeds.c.
+FUZZ_S ?= 600
+FUZZ_TARGETS := $(patsubst tests/fuzz/fuzz_%.c,%,$(sort $(wildcard tests/fuzz/fuzz_*.c))) record-float
+FUZZ_BINS := $(addprefix $(B)/fuzz/fuzz_,$(FUZZ_TARGETS))
+FUZZ_HOSTED_OBJS := $(call portable_objs,fuzz)
+FUZZ_CFLAGS := -O1 -g $(filter-out -Wno-format-truncation,$(HOSTED_WARN)) $(PORTABLE_INC) -Ihal/src $(FUZZ_SAN)
+$(B)/hosted/fuzz/%.o: %.c | deps
+	@mkdir -p $(@D)
+	$(call say,CC [fuzz] $<)clang $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link -MMD -MP -c $< -o $@
+$(B)/hosted/fuzz/libhosted.a: $(FUZZ_HOSTED_OBJS)
+	@rm -f $@
+	$(Q)ar rcs $@ $^
+$(B)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c tests/fuzz/fuzzkit.h $(B)/hosted/fuzz/libhosted.a $(B)/fuzz-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,FUZZ $@)clang $(FUZZ_CFLAGS) -fsanitize=fuzzer $< -o $@ $(B)/hosted/fuzz/libhosted.a \
+	  $(B)/fuzz-double/libpdecore.a $(PORTABLE_LIBS)
+$(B)/fuzz/fuzz_record-float: tests/fuzz/fuzz_record.c tests/fuzz/fuzzkit.h $(B)/fuzz-float/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,FUZZ $@)clang $(FUZZ_CFLAGS) -DPDE_REAL_FLOAT -fsanitize=fuzzer $< -o $@ $(B)/fuzz-float/libpdecore.a -lm
+$(B)/bin/fuzz-seeds: $(B)/hosted/obj/tests/fuzz/seeds.o $(HOSTED_OBJS) $(B)/host-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(HOSTCC) -o $@ $^ $(HOSTED_LIBS)
+$(B)/fuzz/seeds/.stamp: $(B)/bin/woundsim $(B)/bin/fuzz-seeds
+	@rm -rf $(B)/fuzz/capture $(B)/fuzz/seeds
+	$(call say,SEEDS $(B)/fuzz/seeds)$(B)/bin/woundsim render --scene bowl-plane --out $(B)/fuzz/capture \
+	  --camera-scale 0.1 --quiet && $(B)/bin/fuzz-seeds $(B)/fuzz/capture $(B)/fuzz/seeds && touch $@
+
 # ---- targets ----------------------------------------------------------------------------
 .PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols check-stack bench \
-        demo accuracy reliability clean help install install-check
+        demo accuracy reliability clean help install install-check fuzz valgrind fault-matrix store-kills
+
+# every fuzzer for FUZZ_S seconds (default 600): "fuzz TARGET: E execs, C crashes"
+fuzz: $(FUZZ_BINS) $(B)/fuzz/seeds/.stamp
+	@scripts/fuzz.sh $(FUZZ_S) $(B)/fuzz $(FUZZ_TARGETS)
+
+# memcheck over the hosted tests (the -O1 -g build of make test)
+VALGRIND := valgrind --error-exitcode=99 --leak-check=full --errors-for-leak-kinds=definite \
+            --track-fds=no --quiet
+valgrind: all $(HOSTED_TEST_BINS)
+	@TEST_TIMEOUT=$${TEST_TIMEOUT:-5400} scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind" $(HOSTED_TEST_BINS)
+
+# every fault knob at three strengths through the measurement: build/fault-matrix.md
+# (a report, not a test: some cells are wrong numbers today)
+fault-matrix: $(B)/bin/faultmatrix
+	@$(B)/bin/faultmatrix --markdown $(B)/fault-matrix.md $(FAULTMATRIX_FLAGS)
+
+# the long runs: fuzzing at full length, valgrind, the fault matrix, the store's kill test
+reliability: fuzz valgrind fault-matrix store-kills
 
 all: $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a $(PROGRAMS)
 
@@ -267,28 +328,28 @@ test-cortex-m: $(CM4F_ELFS) $(CM0_ELFS) $(MCU_ELF) $(MCU_JOB) | deps
 A64_CC := aarch64-linux-gnu-gcc
 A64_QEMU := qemu-aarch64 -L /usr/aarch64-linux-gnu
 A64_HOSTED_TESTS := tests/firmware/test_e2e.c
-A64_OBJS := $(call hosted_objs,a64)
+A64_OBJS := $(call portable_objs,a64)
 A64_PROGRAMS := $(patsubst $(B)/bin/%,$(B)/a64/bin/%,$(PROGRAMS))
 A64_HOSTED_TEST_BINS := $(patsubst tests/%.c,$(B)/a64/tests/%,$(A64_HOSTED_TESTS))
 .SECONDARY: $(patsubst %.c,$(B)/hosted/a64/%.o,$(wildcard firmware/woundscan.c host-sim/woundsim.c) $(TOOL_SRC))
 $(B)/hosted/a64/%.o: %.c | deps
 	@mkdir -p $(@D)
-	$(call say,CC [a64] $<)$(A64_CC) $(HOSTED_CFLAGS) -MMD -MP -c $< -o $@
+	$(call say,CC [a64] $<)$(A64_CC) $(PORTABLE_CFLAGS) -MMD -MP -c $< -o $@
 $(B)/a64/bin/%: $(B)/hosted/a64/firmware/%.o $(A64_OBJS) $(B)/a64-double/libpdecore.a
 	@mkdir -p $(@D)
-	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(HOSTED_LIBS)
+	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(PORTABLE_LIBS)
 $(B)/a64/bin/woundsim: $(B)/hosted/a64/host-sim/woundsim.o $(A64_OBJS) $(B)/a64-double/libpdecore.a
 	@mkdir -p $(@D)
-	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(HOSTED_LIBS)
+	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(PORTABLE_LIBS)
 $(B)/a64/bin/%: $(B)/hosted/a64/tools/%.o $(A64_OBJS) $(B)/a64-double/libpdecore.a
 	@mkdir -p $(@D)
-	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(HOSTED_LIBS)
+	$(call say,LINK $@)$(A64_CC) -o $@ $^ $(PORTABLE_LIBS)
 $(B)/a64/bin/woundscan-qemu: $(B)/a64/bin/woundscan
 	$(Q)printf '#!/bin/sh\nexec $(A64_QEMU) "$$(dirname "$$0")/woundscan" "$$@"\n' >$@ && chmod +x $@
 $(B)/a64/tests/%: tests/%.c $(A64_OBJS) $(B)/a64-double/libpdecore.a $(MINI) tests/testkit.h
 	@mkdir -p $(@D)
-	$(call say,TEST $@)$(A64_CC) $(TEST_CFLAGS) -DTESTKIT_MINI -MMD -MP -O1 -g $(HOSTED_INC) $< $(MINI) -o $@ \
-	  $(A64_OBJS) $(B)/a64-double/libpdecore.a $(HOSTED_LIBS)
+	$(call say,TEST $@)$(A64_CC) $(TEST_CFLAGS) -DTESTKIT_MINI -MMD -MP -O1 -g $(PORTABLE_INC) $< $(MINI) -o $@ \
+	  $(A64_OBJS) $(B)/a64-double/libpdecore.a $(PORTABLE_LIBS)
 
 test-aarch64: $(A64_BINS) $(A64_PROGRAMS) $(B)/a64/bin/woundscan-qemu $(A64_HOSTED_TEST_BINS) | deps
 	@scripts/run-tests.sh --wrap "qemu-aarch64" "aarch64" $(A64_BINS)
@@ -345,7 +406,7 @@ accuracy: $(B)/bin/accuracy
 	@$(B)/bin/accuracy --jobs 2 --markdown $(B)/accuracy.md $(ACCURACY_FLAGS)
 
 # the record store's crash test at full length (make test runs a short form of it)
-reliability: $(B)/hosted/tests/firmware/test_store
+store-kills: $(B)/hosted/tests/firmware/test_store
 	@STORE_KILLS=$${STORE_KILLS:-250} scripts/run-tests.sh "reliability" $<
 
 clean:
@@ -367,4 +428,7 @@ help:
 	@echo "make accuracy   the accuracy tables over host-sim's suite (also build/accuracy.md)"
 	@echo "make install    PREFIX=/usr/local DESTDIR=: libpdecore.a, headers, pdecore.pc (one per"
 	@echo "                built target under lib/TARGET/), woundscan, woundsim and their man pages"
-	@echo "make reliability  the record store's crash test: 250 SIGKILLs of a writer (STORE_KILLS=N)"
+	@echo "make fuzz       every libFuzzer target for FUZZ_S seconds (default 600; CI: 60)"
+	@echo "make valgrind   the hosted tests under valgrind's memcheck"
+	@echo "make fault-matrix  every fault knob at three strengths through the measurement (build/fault-matrix.md)"
+	@echo "make reliability  the long runs: make fuzz (600 s a target), make valgrind, make fault-matrix, the record store's crash test (250 SIGKILLs of a writer, STORE_KILLS=N)"

@@ -9,9 +9,10 @@ pkgs=(
   gcc-arm-none-eabi libnewlib-arm-none-eabi gcc-riscv64-unknown-elf
   gcc-aarch64-linux-gnu libc6-dev-arm64-cross
   qemu-system-arm qemu-user
+  clang libclang-rt-14-dev valgrind
   # the whole firmware for the handheld's aarch64 Linux SoC (make test-aarch64): the
   # hosted modules' libraries from Debian's multiarch (arm64 beside the host's)
-  libcjson-dev:arm64 libpng-dev:arm64 libsqlite3-dev:arm64 zlib1g-dev:arm64
+  libcjson-dev:arm64 libpng-dev:arm64 libsqlite3-dev:arm64 zlib1g-dev:arm64 libfreetype-dev:arm64
 )
 missing=()
 for p in "${pkgs[@]}"; do

@@ -6,6 +6,7 @@
 #   run-tests.sh [--wrap CMD] [--machine M] [--show REGEX] LABEL PROG...
 # --show prints each program's output lines that match REGEX (a result line).
 # With TEST_TALLY=FILE, appends "passed failed" to FILE (for .ci/run's total).
+# TEST_TIMEOUT=S: seconds a program may take (default 600).
 set -u
 wrap=""
 machine=""
@@ -28,7 +29,7 @@ for prog in "$@"; do
   else
     cmd=("$prog")
   fi
-  out=$(timeout 600 "${cmd[@]}" 2>&1 </dev/null)
+  out=$(timeout "${TEST_TIMEOUT:-600}" "${cmd[@]}" 2>&1 </dev/null)
   rc=$?
   [ -n "$show" ] && grep -aE "$show" <<<"$out"
   p=$(grep -aoE '^\[  PASSED  \] [0-9]+ test' <<<"$out" | grep -oE '[0-9]+' | awk '{s+=$1} END {print s+0}')

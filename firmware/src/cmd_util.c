@@ -108,60 +108,6 @@ void fw_cmd_shot_free(fw_cmd_shot *shot)
     memset(shot, 0, sizeof *shot);
 }
 
-int fw_cmd_read_outline(const char *path, double **xy, int *n, char *err, size_t errlen)
-{
-    *xy = NULL;
-    *n = 0;
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
-        snprintf(err, errlen, "%s", strerror(errno));
-        return FW_EIO;
-    }
-    char *text = NULL;
-    size_t len = 0;
-    bool ok = fseek(f, 0, SEEK_END) == 0;
-    long size = ok ? ftell(f) : -1;
-    if (size >= 0 && size <= (16L << 20) && fseek(f, 0, SEEK_SET) == 0 &&
-        (text = malloc((size_t)size + 1)) != NULL) {
-        len = fread(text, 1, (size_t)size, f);
-        text[len] = '\0';
-    }
-    fclose(f);
-    if (text == NULL) {
-        snprintf(err, errlen, "cannot read (not a file, or over 16 MiB)");
-        return FW_EIO;
-    }
-    cJSON *j = cJSON_Parse(text);
-    free(text);
-    int count = cJSON_IsArray(j) ? cJSON_GetArraySize(j) : 0;
-    if (count < 3) {
-        cJSON_Delete(j);
-        snprintf(err, errlen, "expected a JSON array of at least 3 [x, y] points");
-        return FW_EUSAGE;
-    }
-    double *p = malloc(2 * (size_t)count * sizeof *p);
-    int i = 0;
-    for (const cJSON *e = j->child; e != NULL && p != NULL; e = e->next, i++) {
-        const cJSON *x = cJSON_GetArrayItem(e, 0), *y = cJSON_GetArrayItem(e, 1);
-        if (cJSON_GetArraySize(e) != 2 || !cJSON_IsNumber(x) || !cJSON_IsNumber(y)) {
-            snprintf(err, errlen, "point %d: expected [x, y] with two numbers", i);
-            free(p);
-            cJSON_Delete(j);
-            return FW_EUSAGE;
-        }
-        p[2 * i] = x->valuedouble;
-        p[2 * i + 1] = y->valuedouble;
-    }
-    cJSON_Delete(j);
-    if (p == NULL) {
-        snprintf(err, errlen, "out of memory");
-        return FW_ENOMEM;
-    }
-    *xy = p;
-    *n = count;
-    return 0;
-}
-
 /* FNV-1a over the numbers' decimal forms (independent of struct padding and of the
  * build's pde_real) */
 static uint64_t fnv(uint64_t h, const char *s)

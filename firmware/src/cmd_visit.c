@@ -5,6 +5,7 @@
  */
 #include "fw/clock.h"
 #include "fw/cmd.h"
+#include "fw/outline.h"
 #include "fw/history.h"
 #include "fw/report.h"
 #include "fw/store.h"
@@ -228,9 +229,9 @@ int fw_cmd_visit(int argc, char **argv)
     mo.auto_margin = a.auto_margin;
     double *xy = NULL;
     if (a.outline != NULL) {
-        if (fw_cmd_read_outline(a.outline, &xy, &mo.outline_n, err, sizeof err) != 0) {
+        if (fw_outline_read(a.outline, &xy, &mo.outline_n, err, sizeof err) != 0) {
             fw_store_close(s);
-            return fw_cmd_fail(a.outline, err);
+            return fw_cmd_fail("visit --outline", err);
         }
         mo.outline = xy;
     }

@@ -125,6 +125,11 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
                 return rc ? rc : HAL_EIO;
             }
             if (out == FAIL) {
+                const char *why = cam->ops->why != NULL ? cam->ops->why(cam->ctx) : NULL;
+                if (why != NULL && why[0] != '\0') {
+                    snprintf(err, errlen, "camera error at pattern %d: %s", k, why);
+                    return rc;
+                }
                 return fw_fail(err, errlen, rc, "camera error at pattern %d", k);
             }
             if (++tries > o->max_retries) {

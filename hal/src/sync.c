@@ -73,8 +73,14 @@ static void c_close(void *ctx)
     s->camera.ops->close(s->camera.ctx);
 }
 
+static const char *c_why(void *ctx)
+{
+    hal_sync *s = ctx;
+    return s->camera.ops->why != NULL ? s->camera.ops->why(s->camera.ctx) : NULL;
+}
+
 const hal_camera_ops hal_sync_camera_ops = {c_open, c_set_exposure, c_start, c_dequeue,
-                                            c_requeue, c_stop, c_close};
+                                            c_requeue, c_stop, c_close, c_why};
 
 /* ---- projector ------------------------------------------------------------------------- */
 

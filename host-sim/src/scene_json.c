@@ -5,6 +5,7 @@
  */
 #include "sim/util.h"
 #include "sim/scene.h"
+#include "hal/text.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -14,11 +15,30 @@
 
 #define fail sim_fail
 
+/* a key as a message shows it: printable ASCII, others as '?', at most 40 bytes */
+static const char *shown(const char *key, char *buf, size_t len)
+{
+    size_t n = 0;
+    for (; key != NULL && key[n] != '\0' && n + 1 < len && n < 40; n++) {
+        unsigned char c = (unsigned char)key[n];
+        buf[n] = c >= 0x20 && c < 0x7f ? (char)c : '?';
+    }
+    buf[n] = '\0';
+    return buf;
+}
+
 /* every key of obj must be in the NULL-terminated list */
 static int only_keys(const cJSON *obj, const char *path, const char *const *keys, char *err,
                      size_t errlen)
 {
     for (const cJSON *it = obj->child; it != NULL; it = it->next) {
+        for (const cJSON *before = obj->child; before != it; before = before->next) {
+            if (it->string != NULL && before->string != NULL && strcmp(it->string, before->string) == 0) {
+                char k[48];
+                return fail(err, errlen, "%s%s%s: given twice", path, *path ? "." : "",
+                            shown(it->string, k, sizeof k));
+            }
+        }
         bool known = false;
         for (int i = 0; keys[i] != NULL; i++) {
             if (it->string != NULL && strcmp(it->string, keys[i]) == 0) {
@@ -27,8 +47,9 @@ static int only_keys(const cJSON *obj, const char *path, const char *const *keys
             }
         }
         if (!known) {
+            char k[48];
             return fail(err, errlen, "%s%s%s: unknown key", path, *path ? "." : "",
-                        it->string ? it->string : "?");
+                        shown(it->string, k, sizeof k));
         }
     }
     return 0;
@@ -164,9 +185,9 @@ static int lens_from_json(const cJSON *o, const char *path, pde_lens *L, bool pr
 
 int sim_scene_from_json(sim_scene *sc, const char *text, char *err, size_t errlen)
 {
-    cJSON *root = cJSON_Parse(text);
-    if (root == NULL) {
-        return fail(err, errlen, "scene: not valid JSON");
+    cJSON *root = NULL;
+    if (text == NULL || hal_json_parse(text, strlen(text), "scene", &root, err, errlen) != 0) {
+        return -1;
     }
     int e = 0, rc = 0;
     const cJSON *o;
@@ -380,6 +401,15 @@ int sim_scene_load(const char *path, sim_scene *sc, char *err, size_t errlen)
         return fail(err, errlen, "%s: read error", path);
     }
     buf[n] = '\0';
+    const char *nul = memchr(buf, 0, n);
+    if (nul != NULL) {
+        size_t line = 1;
+        for (const char *p = buf; p < nul; p++) {
+            line += *p == '\n';
+        }
+        free(buf);
+        return fail(err, errlen, "%s: line %zu: a NUL byte (not JSON text)", path, line);
+    }
     char inner[256];
     int e = sim_scene_from_json(sc, buf, inner, sizeof inner);
     free(buf);

@@ -1,4 +1,4 @@
-/* The structured-light decoder on synthetic captures of a plane (tests/pdecore/slscene.h):
+/* The structured-light decoder on synthetic captures of a plane (tests/fixtures/slscene.h):
  * every supported set decodes to the exact column, both paths agree, bad sequences are
  * refused or detected, and the reasons for invalid pixels are the right ones. */
 #include "testkit.h"

@@ -45,8 +45,6 @@ int fw_cmd_measure(const char *capture, const fw_measure_opts *mo, fw_cmd_shot *
                    size_t errlen);
 void fw_cmd_shot_free(fw_cmd_shot *shot);
 
-/* --outline FILE: a JSON array of at least 3 [x, y] points, malloc'ed into *xy. */
-int fw_cmd_read_outline(const char *path, double **xy, int *n, char *err, size_t errlen);
 
 /* The calibration's id: "rig-" and 16 hex digits of a hash of every calibration
  * number (the same rig gives the same id on every device and run). */
