@@ -142,3 +142,156 @@ int pde_pattern_standard_set(int proj_width, pde_pattern *out, int cap, int *cou
     }
     return 0;
 }
+
+/* ---- named sets ------------------------------------------------------------------------ */
+
+static const char *const g_set_names[] = {"standard",  "gray-full",   "real-gray",    "opencv46",
+                                          "fine-cue",  "fine-cue4",   "wb-fine-cue",  "wb-fine-cue4",
+                                          "tri-freq",  "short-gray"};
+#define NSETS ((int)(sizeof g_set_names / sizeof g_set_names[0]))
+
+int pde_pattern_named_set_count(void)
+{
+    return NSETS;
+}
+
+const char *pde_pattern_named_set_name(int i)
+{
+    return i >= 0 && i < NSETS ? g_set_names[i] : NULL;
+}
+
+static bool same_name(const char *a, const char *b)
+{
+    while (*a != '\0' && *a == *b) {
+        a++;
+        b++;
+    }
+    return *a == *b;
+}
+
+/* a set being built: patterns are counted always and written while they fit */
+typedef struct set_builder {
+    pde_pattern *out;
+    int cap, n;
+} set_builder;
+
+static void put(set_builder *b, pde_pattern_kind kind, pde_axis axis, int bit, bool inv,
+                pde_real period, int steps, int step)
+{
+    if (b->out != NULL && b->n < b->cap) {
+        pde_pattern *p = &b->out[b->n];
+        p->kind = kind;
+        p->axis = axis;
+        p->bit = bit;
+        p->inverted = inv;
+        p->period = period;
+        p->steps = steps;
+        p->step = step;
+    }
+    b->n++;
+}
+
+static void put_refs(set_builder *b)
+{
+    put(b, PDE_PATTERN_WHITE, PDE_AXIS_X, 0, false, PDE_R(0), 0, 0);
+    put(b, PDE_PATTERN_BLACK, PDE_AXIS_X, 0, false, PDE_R(0), 0, 0);
+}
+
+static void put_gray(set_builder *b, pde_axis axis, int top, int low, bool pairs)
+{
+    for (int bit = top; bit >= low; bit--) {
+        put(b, PDE_PATTERN_GRAY, axis, bit, false, PDE_R(0), 0, 0);
+        if (pairs) {
+            put(b, PDE_PATTERN_GRAY, axis, bit, true, PDE_R(0), 0, 0);
+        }
+    }
+}
+
+static void put_phase(set_builder *b, pde_real period, int steps)
+{
+    for (int k = 0; k < steps; k++) {
+        put(b, PDE_PATTERN_PHASE, PDE_AXIS_X, 0, false, period, steps, k);
+    }
+}
+
+int pde_pattern_named_set(const char *name, int proj_width, int proj_height, pde_pattern *out,
+                          int cap, int *count)
+{
+    if (count == NULL) {
+        return PDE_EINVAL;
+    }
+    *count = 0;
+    if (name == NULL || proj_width < 1 || proj_height < 1 || cap < 0) {
+        return PDE_EINVAL;
+    }
+    int which = -1;
+    for (int i = 0; i < NSETS; i++) {
+        if (same_name(name, g_set_names[i])) {
+            which = i;
+        }
+    }
+    if (which == 0) {
+        return pde_pattern_standard_set(proj_width, out, cap, count);
+    }
+    const int top = pde_pattern_gray_top_bit(proj_width);
+    const pde_real W = (pde_real)proj_width;
+    set_builder b = {out, cap, 0};
+    switch (which) {
+    case 1: /* gray-full */
+        put_refs(&b);
+        put_gray(&b, PDE_AXIS_X, top, 0, true);
+        break;
+    case 2: /* real-gray */
+        if (top < 1) {
+            return PDE_EINVAL;
+        }
+        put_refs(&b);
+        put_gray(&b, PDE_AXIS_X, top, 1, false);
+        break;
+    case 3: /* opencv46 */
+        if (proj_width <= 512 || proj_height <= 512) {
+            return PDE_EINVAL;
+        }
+        put_refs(&b);
+        put_gray(&b, PDE_AXIS_X, 9, 0, true);
+        put_phase(&b, PDE_R(16), 4);
+        put_gray(&b, PDE_AXIS_Y, 9, 0, true);
+        break;
+    case 4: /* fine-cue */
+    case 5: /* fine-cue4 */
+    case 6: /* wb-fine-cue */
+    case 7: /* wb-fine-cue4 */
+        if (proj_width < 48) {
+            return PDE_EINVAL;
+        }
+        if (which >= 6) {
+            put_refs(&b);
+        }
+        put_phase(&b, W / PDE_R(16), which == 5 || which == 7 ? 4 : 3);
+        put_phase(&b, W, which == 5 || which == 7 ? 4 : 3);
+        break;
+    case 8: /* tri-freq */
+        if (proj_width < 48) {
+            return PDE_EINVAL;
+        }
+        put_phase(&b, W / PDE_R(16), 3);
+        put_phase(&b, W / PDE_R(15), 3);
+        put_phase(&b, W / PDE_R(12), 3);
+        break;
+    case 9: /* short-gray */
+        if (proj_width < 128) {
+            return PDE_EINVAL;
+        }
+        put_refs(&b);
+        put_gray(&b, PDE_AXIS_X, top, 5, false);
+        put_phase(&b, PDE_R(64), 3);
+        break;
+    default:
+        return PDE_EINVAL;
+    }
+    *count = b.n;
+    if (out == NULL && cap == 0) {
+        return 0;
+    }
+    return b.n > cap || out == NULL ? PDE_ENOSPC : 0;
+}

@@ -194,6 +194,125 @@ static void test_gray_top_bit_covers_the_width(void **state)
     assert_int_equal(pde_pattern_gray_top_bit(1025), 10);
 }
 
+
+/* every named set: its count (query, then full), every pattern valid for the projector,
+ * ENOSPC one short, and its layout */
+static void check_set(const char *name, int w, int h, int expect, pde_pattern *s, int cap)
+{
+    int n = -1;
+    assert_ok(pde_pattern_named_set(name, w, h, NULL, 0, &n));
+    assert_int_equal(n, expect);
+    assert_int_equal(pde_pattern_named_set(name, w, h, s, expect - 1, &n), PDE_ENOSPC);
+    assert_ok(pde_pattern_named_set(name, w, h, s, cap, &n));
+    assert_int_equal(n, expect);
+    for (int k = 0; k < n; k++) {
+        assert_ok(pde_pattern_check(&s[k], w, h));
+    }
+}
+
+static void test_named_sets_have_their_layouts(void **state)
+{
+    pde_pattern s[64];
+    /* standard: the same as pde_pattern_standard_set */
+    pde_pattern t[64];
+    int n = 0;
+    check_set("standard", 1024, 768, 18, s, 64);
+    assert_ok(pde_pattern_standard_set(1024, t, 64, &n));
+    for (int k = 0; k < 18; k++) {
+        assert_int_equal(s[k].kind, t[k].kind);
+        assert_int_equal(s[k].bit, t[k].bit);
+        assert_int_equal(s[k].inverted, t[k].inverted);
+        assert_int_equal(s[k].steps, t[k].steps);
+        assert_int_equal(s[k].step, t[k].step);
+        assert_true(s[k].period == t[k].period);
+    }
+    /* gray-full: every bit with its inverse */
+    check_set("gray-full", 1024, 768, 22, s, 64);
+    assert_int_equal(s[2].bit, 9);
+    assert_int_equal(s[21].bit, 0);
+    assert_true(s[21].inverted);
+    /* real-gray on the 1824-column projector: white, black, bits 10..1, no inverses */
+    check_set("real-gray", 1824, 1140, 12, s, 64);
+    assert_int_equal(s[0].kind, PDE_PATTERN_WHITE);
+    assert_int_equal(s[1].kind, PDE_PATTERN_BLACK);
+    for (int k = 2; k < 12; k++) {
+        assert_int_equal(s[k].kind, PDE_PATTERN_GRAY);
+        assert_int_equal(s[k].bit, 12 - k);
+        assert_false(s[k].inverted);
+    }
+    /* opencv46: x pairs 9..0, phase 16 x 4, y pairs 9..0 */
+    check_set("opencv46", 1024, 768, 46, s, 64);
+    for (int k = 2; k < 22; k++) {
+        assert_int_equal(s[k].kind, PDE_PATTERN_GRAY);
+        assert_int_equal(s[k].axis, PDE_AXIS_X);
+        assert_int_equal(s[k].bit, 9 - (k - 2) / 2);
+        assert_int_equal(s[k].inverted, (k % 2) == 1);
+    }
+    for (int k = 22; k < 26; k++) {
+        assert_int_equal(s[k].kind, PDE_PATTERN_PHASE);
+        assert_true(s[k].period == PDE_R(16));
+        assert_int_equal(s[k].steps, 4);
+        assert_int_equal(s[k].step, k - 22);
+    }
+    for (int k = 26; k < 46; k++) {
+        assert_int_equal(s[k].kind, PDE_PATTERN_GRAY);
+        assert_int_equal(s[k].axis, PDE_AXIS_Y);
+        assert_int_equal(s[k].bit, 9 - (k - 26) / 2);
+    }
+    assert_int_equal(pde_pattern_named_set("opencv46", 1024, 512, s, 64, &n), PDE_EINVAL);
+    /* fine-cue: period W/16 then W, 3 steps each, no references */
+    check_set("fine-cue", 1824, 1140, 6, s, 64);
+    for (int k = 0; k < 6; k++) {
+        assert_int_equal(s[k].kind, PDE_PATTERN_PHASE);
+        assert_int_equal(s[k].steps, 3);
+        assert_int_equal(s[k].step, k % 3);
+        assert_true(s[k].period == (k < 3 ? PDE_R(114) : PDE_R(1824)));
+    }
+    check_set("fine-cue4", 1024, 768, 8, s, 64);
+    assert_true(s[0].period == PDE_R(64) && s[7].period == PDE_R(1024) && s[7].steps == 4);
+    check_set("wb-fine-cue", 1024, 768, 8, s, 64);
+    assert_int_equal(s[0].kind, PDE_PATTERN_WHITE);
+    assert_int_equal(s[1].kind, PDE_PATTERN_BLACK);
+    assert_true(s[2].period == PDE_R(64) && s[2].steps == 3);
+    check_set("wb-fine-cue4", 1024, 768, 10, s, 64);
+    assert_true(s[9].period == PDE_R(1024) && s[9].steps == 4 && s[9].step == 3);
+    /* tri-freq: 16, 15 and 12 periods over the projector */
+    check_set("tri-freq", 1024, 768, 9, s, 64);
+    for (int k = 0; k < 9; k++) {
+        const double periods[3] = {16, 15, 12};
+        assert_true(fabs((double)(1024 / s[k].period) - periods[k / 3]) < 1e-4);
+        assert_int_equal(s[k].steps, 3);
+    }
+    check_set("short-gray", 1024, 768, 10, s, 64);
+    assert_int_equal(s[2].bit, 9);
+    assert_int_equal(s[6].bit, 5);
+    assert_false(s[6].inverted);
+    assert_true(s[7].period == PDE_R(64) && s[9].step == 2);
+    /* the short candidates stay within 10 frames at 1024 columns */
+    for (int i = 0; i < pde_pattern_named_set_count(); i++) {
+        const char *nm = pde_pattern_named_set_name(i);
+        assert_non_null(nm);
+        assert_ok(pde_pattern_named_set(nm, 1024, 768, NULL, 0, &n));
+        assert_true(n >= 6 && n <= 46);
+    }
+    assert_null(pde_pattern_named_set_name(pde_pattern_named_set_count()));
+    assert_null(pde_pattern_named_set_name(-1));
+}
+
+static void test_unknown_named_sets_are_refused(void **state)
+{
+    pde_pattern s[8];
+    int n = 5;
+    assert_int_equal(pde_pattern_named_set("standar", 1024, 768, s, 8, &n), PDE_EINVAL);
+    assert_int_equal(n, 0);
+    assert_int_equal(pde_pattern_named_set("standard-", 1024, 768, s, 8, &n), PDE_EINVAL);
+    assert_int_equal(pde_pattern_named_set("", 1024, 768, s, 8, &n), PDE_EINVAL);
+    assert_int_equal(pde_pattern_named_set(NULL, 1024, 768, s, 8, &n), PDE_EINVAL);
+    assert_int_equal(pde_pattern_named_set("fine-cue", 1024, 768, s, 8, NULL), PDE_EINVAL);
+    assert_int_equal(pde_pattern_named_set("fine-cue", 0, 768, s, 8, &n), PDE_EINVAL);
+    assert_int_equal(pde_pattern_named_set("fine-cue", 1024, 768, NULL, 8, &n), PDE_ENOSPC);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -203,6 +322,8 @@ int main(void)
         cmocka_unit_test(test_invalid_patterns_are_refused),
         cmocka_unit_test(test_standard_set_is_white_black_gray_9_to_4_pairs_and_4_phase_steps),
         cmocka_unit_test(test_gray_top_bit_covers_the_width),
+        cmocka_unit_test(test_named_sets_have_their_layouts),
+        cmocka_unit_test(test_unknown_named_sets_are_refused),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

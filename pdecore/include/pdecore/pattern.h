@@ -97,6 +97,39 @@ int pde_pattern_row_u8(const pde_pattern *p, int proj_width, int proj_height, in
 #define PDE_STD_GRAY_LOW_BIT 4
 int pde_pattern_standard_set(int proj_width, pde_pattern *out, int cap, int *count);
 
+/* Named pattern sets, so that projector, simulator and decoder build the same list from
+ * one word. Every set is for a projector proj_width x proj_height; W below is proj_width,
+ * "top" is pde_pattern_gray_top_bit(W) (9 for 1024 columns, 10 for 1824).
+ *   standard      pde_pattern_standard_set (18 frames at 1024 columns)
+ *   gray-full     white, black, Gray bits top..0 each followed by its inverse (22)
+ *   real-gray     white, black, Gray bits top..1, no inverses (12 at 1824 columns): the
+ *                 layout of a common public structured-light capture
+ *   opencv46      white, black, Gray x pairs bits 9..0, a 4-step phase x of period 16,
+ *                 Gray y pairs bits 9..0 (46; needs W and proj_height above 512)
+ *   fine-cue      3-step phase of period W/16, then a 3-step phase of period W (one
+ *                 period over the projector: the cue for temporal unwrapping); no
+ *                 references (6)
+ *   fine-cue4     the same with 4 steps each (8)
+ *   wb-fine-cue   white, black, then fine-cue (8)
+ *   wb-fine-cue4  white, black, then fine-cue4 (10)
+ *   tri-freq      3-step phases of W/16, W/15 and W/12 (16, 15 and 12 periods over the
+ *                 projector: the optimum three-frequency heterodyne, whose beats have 1
+ *                 and 4 periods) (9)
+ *   short-gray    white, black, Gray bits top..5 without inverses, 3-step phase of
+ *                 period 64 (10 at 1024 columns)
+ * The sets of at most 10 frames are the short candidates for hand-held use
+ * (docs/results.md, "Short sequences"). Writes up to cap patterns to out and the count
+ * to *count (a query: out NULL and cap 0 returns 0). Returns 0, PDE_ENOSPC when cap is
+ * too small, PDE_EINVAL for an unknown name (then *count = 0), a NULL count, or a
+ * projector too small for the set. The name is compared byte by byte (no string.h). */
+int pde_pattern_named_set(const char *name, int proj_width, int proj_height, pde_pattern *out,
+                          int cap, int *count);
+
+/* The number of named sets, and the name of set i (0 <= i < count; NULL outside), in the
+ * order of the list above. */
+int pde_pattern_named_set_count(void);
+const char *pde_pattern_named_set_name(int i);
+
 /* The index of the highest Gray bit needed to cover n projector columns or rows:
  * the smallest b with 2^(b+1) >= n. */
 int pde_pattern_gray_top_bit(int n);
