@@ -1559,3 +1559,69 @@ int hal_capture_write_manifest(const char *dir, const hal_capture *cap, char *er
     }
     return 0;
 }
+
+/* ---- pattern list files ---------------------------------------------------------------- */
+
+#define PATTERNS_MAX_BYTES (1u << 20)
+
+int hal_patterns_read(const char *path, pde_pattern *out, int cap, int *count, char *err,
+                      size_t errlen)
+{
+    *count = 0;
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        int en = errno;
+        return hal_fail(err, errlen, HAL_EIO, "%s: cannot open: %s", path, strerror(en));
+    }
+    char *text = malloc(PATTERNS_MAX_BYTES + 1);
+    size_t n = text != NULL ? fread(text, 1, PATTERNS_MAX_BYTES + 1, f) : 0;
+    bool rd_err = ferror(f) != 0;
+    fclose(f);
+    if (text == NULL) {
+        return hal_fail(err, errlen, HAL_ENOMEM, "%s: out of memory", path);
+    }
+    if (rd_err || n > PATTERNS_MAX_BYTES) {
+        free(text);
+        return hal_fail(err, errlen, rd_err ? HAL_EIO : HAL_EFORMAT, "%s: %s", path,
+                        rd_err ? "read error" : "too large");
+    }
+    text[n] = '\0';
+    cJSON *root = strlen(text) == n ? cJSON_Parse(text) : NULL;
+    free(text);
+    if (root == NULL || !cJSON_IsArray(root)) {
+        cJSON_Delete(root);
+        return hal_fail(err, errlen, HAL_EFORMAT, "%s: expected a JSON array of pattern objects",
+                        path);
+    }
+    int np = cJSON_GetArraySize(root);
+    if (np < 1 || np > cap) {
+        cJSON_Delete(root);
+        return hal_fail(err, errlen, HAL_EFORMAT, "%s: %d patterns; expected 1 to %d", path, np,
+                        cap);
+    }
+    int i = 0, e = 0;
+    for (cJSON *it = root->child; it != NULL; it = it->next, i++) {
+        char where[32];
+        snprintf(where, sizeof where, "[%d]", i);
+        cJSON *w = cJSON_CreateObject();
+        if (w == NULL || !cJSON_AddItemReferenceToObject(w, "pattern", it)) {
+            cJSON_Delete(w);
+            e = hal_fail(err, errlen, HAL_ENOMEM, "%s: out of memory", path);
+            break;
+        }
+        char inner[400];
+        e = parse_pattern(w, where, &out[i], inner, sizeof inner);
+        cJSON_Delete(w);
+        if (e) {
+            /* the reason names capture.json's frame path; name this file and entry instead */
+            const char *why = strstr(inner, ": ");
+            hal_fail(err, errlen, e, "%s: %s", path, why != NULL ? why + 2 : inner);
+            break;
+        }
+    }
+    cJSON_Delete(root);
+    if (e == 0) {
+        *count = np;
+    }
+    return e;
+}

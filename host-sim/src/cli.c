@@ -43,11 +43,18 @@ static const char *const g_render_help =
     "  --seed S            seed of noise, tremor and trace jitter (default 1), and of the\n"
     "                      scene's shape unless --scene-seed is given\n"
     "  --scene-seed S      seed of the irregular margin, granulation and albedo texture\n"
-    "  --noise L           realism level of DESIGN.md: 0 ideal, 1 bench, 2 skin (default),\n"
-    "                      3 hand-held\n"
+    "  --noise L           realism level: 0 ideal, 1 bench, 2 skin (default), 3 hand-held,\n"
+    "                      4 or real (a real camera in a hand: dim wall, depth defocus, moist\n"
+    "                      bed, gamma error, interreflection, motion per unit time; rig opencv46)\n"
     "  --trace-jitter MM   jitter the clinician's outline by MM (RMS); default 0 = true margin\n"
-    "  --patterns SET      standard (default) or gray-full (white, black, Gray bits 9..0 with\n"
-    "                      inverses: every projector column, for decoding checks)\n"
+    "  --patterns SET|FILE a named set (standard, the default; gray-full; real-gray; opencv46;\n"
+    "                      fine-cue; fine-cue4; wb-fine-cue; wb-fine-cue4; tri-freq; short-gray:\n"
+    "                      docs/host-sim.md) or a JSON file listing the capture format's\n"
+    "                      pattern objects in capture order\n"
+    "  --rig NAME          default, opencv46 (lens distortion on both) or real-gray (1688x1352\n"
+    "                      8-bit camera, 1824-column projector); scene: keep the scene's. Default:\n"
+    "                      the pattern set's rig (real-gray, opencv46), else opencv46 at level 4\n"
+    "  --fps F             frame rate (default 60): frame times and motion per unit time\n"
     "scene (override the scene's values):\n"
     "  --surface plane|cylinder|heel  --radius MM  --across MM  --along MM\n"
     "  --margin none|ellipse|irregular  --a MM  --b MM  --angle DEG  --harmonics N\n"
@@ -59,6 +66,10 @@ static const char *const g_render_help =
     "  --read-noise DN  --shot E_PER_DN  --ambient F  --defocus PX  --subsurface MM\n"
     "  --specular F  --texture on|off  --point-sample on|off  --camera-blur PX\n"
     "  --tremor MM  --tremor-deg DEG  --gamma G (projector light = v^G)  --exposure F\n"
+    "  --tremor-rms MM  --drift MM_PER_S (motion per unit time: 8-12 Hz tremor, drift)\n"
+    "  --background F (a sheet at F x the distance; 0 none)  --background-albedo A\n"
+    "  --focus MM  --defocus-gain PX  --camera-defocus-gain PX (sigma per |1 - focus/z|)\n"
+    "  --interreflect F (light re-reflected inside the bed)\n"
     "other:\n"
     "  --camera-scale F    scale the camera's size and focal length (fast previews, tests)\n"
     "  --no-photo  --truth-res N (1..16, default 4)  --captured-at TEXT  --quiet\n";
@@ -176,6 +187,9 @@ static const optdef g_overrides[] = {
     {"--texture", K_ONOFF, 0, 0},     {"--point-sample", K_ONOFF, 0, 0}, {"--camera-blur", K_NUM, 0, 10},
     {"--tremor", K_NUM, 0, 10},       {"--tremor-deg", K_NUM, 0, 10},    {"--gamma", K_NUM, 0.2, 5},
     {"--exposure", K_NUM, 0.01, 100},
+    {"--tremor-rms", K_NUM, 0, 10},   {"--drift", K_NUM, 0, 100},        {"--background", K_NUM, 0, 20},
+    {"--background-albedo", K_NUM, 0, 1}, {"--focus", K_NUM, 0, 1000},   {"--defocus-gain", K_NUM, 0, 50},
+    {"--camera-defocus-gain", K_NUM, 0, 50}, {"--interreflect", K_NUM, 0, 2},
 };
 #define NOVERRIDES ((int)(sizeof g_overrides / sizeof g_overrides[0]))
 
@@ -319,30 +333,24 @@ static bool apply_override(const optdef *d, const char *v, sim_scene *sc, sim_op
         o->gamma = x;
     } else if (strcmp(nm, "exposure") == 0) {
         o->exposure = x;
+    } else if (strcmp(nm, "tremor-rms") == 0) {
+        o->tremor_rms_mm = x;
+    } else if (strcmp(nm, "drift") == 0) {
+        o->drift_mm_s = x;
+    } else if (strcmp(nm, "background") == 0) {
+        o->background = x;
+    } else if (strcmp(nm, "background-albedo") == 0) {
+        o->background_albedo = x;
+    } else if (strcmp(nm, "focus") == 0) {
+        o->focus_mm = x;
+    } else if (strcmp(nm, "defocus-gain") == 0) {
+        o->defocus_gain_px = x;
+    } else if (strcmp(nm, "camera-defocus-gain") == 0) {
+        o->camera_defocus_gain_px = x;
+    } else if (strcmp(nm, "interreflect") == 0) {
+        o->interreflect = x;
     }
     return true;
-}
-
-/* white, black, then Gray bits from the top down to 0, each with its inverse */
-static int gray_full_set(int proj_width, pde_pattern *out, int cap)
-{
-    int top = pde_pattern_gray_top_bit(proj_width), k = 0;
-    if (cap < 2 + 2 * (top + 1)) {
-        return -1;
-    }
-    memset(out, 0, sizeof(pde_pattern) * (size_t)cap);
-    out[k++].kind = PDE_PATTERN_WHITE;
-    out[k++].kind = PDE_PATTERN_BLACK;
-    for (int b = top; b >= 0; b--) {
-        for (int inv = 0; inv < 2; inv++) {
-            out[k].kind = PDE_PATTERN_GRAY;
-            out[k].axis = PDE_AXIS_X;
-            out[k].bit = b;
-            out[k].inverted = inv != 0;
-            k++;
-        }
-    }
-    return k;
 }
 
 /* shrinks (or enlarges) the camera: size, focal lengths and principal point */
@@ -382,11 +390,11 @@ static int load_scene_arg(const char *arg, sim_scene *sc, const char *cmd, FILE 
 
 static int cmd_render(int argc, char **argv, FILE *out, FILE *errs)
 {
-    const char *scene_arg = NULL, *dir = NULL, *captured_at = NULL, *patset = "standard";
+    const char *scene_arg = NULL, *dir = NULL, *captured_at = NULL, *patset = "standard", *rig = NULL;
     uint64_t seed = 1, scene_seed = 0;
     bool have_scene_seed = false, have_seed = false, quiet = false, photo = true;
     long noise = 2, truth_res = SIM_TRUTH_RES_DEFAULT;
-    double jitter = 0, cam_scale = 1.0;
+    double jitter = 0, cam_scale = 1.0, fps = 60.0;
     /* overrides, kept in order */
     const optdef *ov[128];
     const char *ovv[128];
@@ -420,18 +428,26 @@ static int cmd_render(int argc, char **argv, FILE *out, FILE *errs)
             }
             have_scene_seed = true;
         } else if (strcmp(a, "--noise") == 0) {
-            if (!parse_int(v, 0, 3, &noise)) {
-                return usage_err(errs, "render", "--noise %s: expected a level 0 to 3%s", v, "");
+            noise = sim_level_parse(v);
+            if (noise < 0) {
+                return usage_err(errs, "render", "--noise %s: expected a level 0 to 4 or real%s", v, "");
             }
         } else if (strcmp(a, "--trace-jitter") == 0) {
             if (!parse_double(v, 0, 20, &jitter)) {
                 return usage_err(errs, "render", "--trace-jitter %s: expected millimetres in [0, 20]%s", v, "");
             }
         } else if (strcmp(a, "--patterns") == 0) {
-            if (strcmp(v, "standard") != 0 && strcmp(v, "gray-full") != 0) {
-                return usage_err(errs, "render", "--patterns %s: expected standard or gray-full%s", v, "");
-            }
             patset = v;
+        } else if (strcmp(a, "--rig") == 0) {
+            sim_scene probe;
+            if (strcmp(v, "scene") != 0 && sim_rig_named(v, &probe) != 0) {
+                return usage_err(errs, "render", "--rig %s: expected default, opencv46, real-gray or scene%s", v, "");
+            }
+            rig = v;
+        } else if (strcmp(a, "--fps") == 0) {
+            if (!parse_double(v, 1, 10000, &fps)) {
+                return usage_err(errs, "render", "--fps %s: expected frames per second in [1, 10000]%s", v, "");
+            }
         } else if (strcmp(a, "--camera-scale") == 0) {
             if (!parse_double(v, 0.05, 4, &cam_scale)) {
                 return usage_err(errs, "render", "--camera-scale %s: expected a factor in [0.05, 4]%s", v, "");
@@ -478,6 +494,12 @@ static int cmd_render(int argc, char **argv, FILE *out, FILE *errs)
     } else if (have_seed) {
         sc.seed = seed;
     }
+    if (rig == NULL) {
+        rig = sim_rig_for(patset, (int)noise);
+    }
+    if (rig != NULL && strcmp(rig, "scene") != 0) {
+        sim_rig_named(rig, &sc);
+    }
     if (cam_scale != 1.0) {
         scale_camera(&sc, cam_scale);
     }
@@ -500,16 +522,15 @@ static int cmd_render(int argc, char **argv, FILE *out, FILE *errs)
     x.truth_resolution = (int)truth_res;
     x.photo = photo;
     x.captured_at = captured_at;
-    pde_pattern full[64];
-    if (strcmp(patset, "gray-full") == 0) {
-        int n = gray_full_set(sc.rig.projector.width, full, 64);
-        if (n < 0) {
-            fprintf(errs, "woundsim render: the projector is too wide for gray-full\n");
-            return 1;
-        }
-        x.patterns = full;
-        x.npatterns = n;
+    x.frame_period_us = (int64_t)floor(1e6 / fps + 0.5);
+    static pde_pattern pats[HAL_CAPTURE_MAX_FRAMES];
+    int np = 0;
+    if (sim_patterns_resolve(patset, &sc.rig, pats, HAL_CAPTURE_MAX_FRAMES, &np, err, sizeof err) != 0) {
+        fprintf(errs, "woundsim render: --patterns %s\n", err);
+        return strchr(patset, '.') != NULL || strchr(patset, '/') != NULL ? 1 : EXIT_USAGE;
     }
+    x.patterns = pats;
+    x.npatterns = np;
     sim_export_result res;
     if (sim_export_capture(&sc, &o, &x, dir, &res, err, sizeof err) != 0) {
         fprintf(errs, "woundsim render: %s\n", err);

@@ -79,6 +79,23 @@ static cJSON *optics_json(const sim_optics *o)
     cJSON_AddNumberToObject(j, "exposure", o->exposure);
     cJSON_AddNumberToObject(j, "tremor_mm", o->tremor_mm);
     cJSON_AddNumberToObject(j, "tremor_deg", o->tremor_deg);
+    /* the real level's knobs, only when on (so that level 0-3 files stay as they were) */
+    const struct {
+        const char *key;
+        double v;
+    } real[] = {{"background", o->background},
+                {"background_albedo", o->background_albedo},
+                {"focus_mm", o->focus_mm},
+                {"defocus_gain_px", o->defocus_gain_px},
+                {"camera_defocus_gain_px", o->camera_defocus_gain_px},
+                {"interreflect", o->interreflect},
+                {"tremor_rms_mm", o->tremor_rms_mm},
+                {"drift_mm_s", o->drift_mm_s}};
+    for (size_t i = 0; i < sizeof real / sizeof real[0]; i++) {
+        if (real[i].v != 0) {
+            cJSON_AddNumberToObject(j, real[i].key, real[i].v);
+        }
+    }
     return j;
 }
 
@@ -278,6 +295,17 @@ int sim_export_capture(const sim_scene *sc, const sim_optics *optics, const sim_
         sim_motion m;
         sim_motion_init(&m, sim_rng_derive(x->seed, 7), optics->tremor_mm, optics->tremor_deg);
         sim_motion_sequence(&m, t_us, np, optics->tremor_mm, optics->tremor_deg, poses);
+    }
+    if (optics->tremor_rms_mm > 0 || optics->drift_mm_s > 0) {
+        /* motion per unit time at the frames' times, about the sequence's mean */
+        sim_hand h;
+        double mean[3];
+        sim_hand_init(&h, sim_rng_derive(x->seed, 8), optics->tremor_rms_mm, optics->drift_mm_s);
+        sim_hand_mean(&h, 0.0, 1e-6 * (double)x->frame_period_us, np, mean);
+        for (int k = 0; k < np; k++) {
+            sim_hand_apply(&h, 1e-6 * t_us[k], mean, &poses[k]);
+        }
+        moving = true;
     }
     if (sim_export_describe(sc, x, &res->truth, pats, np, cap) != 0) {
         sim_fail(err, errlen, "out of memory");

@@ -34,7 +34,7 @@ static double now_s(void)
 int sim_optics_level(int level, sim_optics *o)
 {
     memset(o, 0, sizeof *o);
-    if (level < 0 || level > 3) {
+    if (level < 0 || level > SIM_LEVEL_REAL) {
         return -1;
     }
     o->level = level;
@@ -55,12 +55,98 @@ int sim_optics_level(int level, sim_optics *o)
         o->specular = 0.5;
         o->texture = true;
     }
-    if (level >= 3) {
+    if (level == 3) {
         o->tremor_mm = 0.3;
         o->tremor_deg = 0.1;
         o->gamma = 1.1;
     }
+    if (level == SIM_LEVEL_REAL) {
+        o->ambient = 0.05;
+        o->background = 3.0;
+        o->background_albedo = 0.5;
+        o->focus_mm = 150.0;
+        o->defocus_gain_px = 6.0;
+        o->camera_defocus_gain_px = 3.0;
+        o->specular = 1.5;
+        o->shininess = 60.0;
+        o->gamma = 1.15;
+        o->interreflect = 0.5;
+        o->tremor_rms_mm = 0.2;
+        o->drift_mm_s = 1.0;
+    }
     return 0;
+}
+
+int sim_level_parse(const char *s)
+{
+    if (strcmp(s, "real") == 0) {
+        return SIM_LEVEL_REAL;
+    }
+    if (s[0] >= '0' && s[0] <= '0' + SIM_LEVEL_REAL && s[1] == '\0') {
+        return s[0] - '0';
+    }
+    return -1;
+}
+
+/* ---- hand motion per unit time -------------------------------------------------------------- */
+
+void sim_hand_init(sim_hand *h, uint64_t seed, double rms_mm, double drift_mm_s)
+{
+    sim_rng r;
+    sim_rng_seed(&r, seed);
+    memset(h, 0, sizeof *h);
+    for (int a = 0; a < 3; a++) {
+        double ss = 0;
+        for (int k = 0; k < 3; k++) {
+            h->freq[a][k] = 8.0 + 4.0 * sim_rng_uniform(&r);
+            h->phase[a][k] = 2.0 * M_PI * sim_rng_uniform(&r);
+            h->amp[a][k] = 0.5 + sim_rng_uniform(&r);
+            ss += 0.5 * h->amp[a][k] * h->amp[a][k];
+        }
+        double scale = rms_mm / sqrt(3.0) / sqrt(ss);
+        for (int k = 0; k < 3; k++) {
+            h->amp[a][k] *= scale;
+        }
+    }
+    /* a uniform direction on the sphere */
+    double zc = 2.0 * sim_rng_uniform(&r) - 1.0, ph = 2.0 * M_PI * sim_rng_uniform(&r);
+    double rr = sqrt(fmax(0.0, 1.0 - zc * zc));
+    h->dir[0] = rr * cos(ph);
+    h->dir[1] = rr * sin(ph);
+    h->dir[2] = zc;
+    h->drift_mm_s = drift_mm_s;
+}
+
+void sim_hand_at(const sim_hand *h, double t, double v[3])
+{
+    for (int a = 0; a < 3; a++) {
+        double x = h->drift_mm_s * h->dir[a] * t;
+        for (int k = 0; k < 3; k++) {
+            x += h->amp[a][k] * sin(2.0 * M_PI * h->freq[a][k] * t + h->phase[a][k]);
+        }
+        v[a] = x;
+    }
+}
+
+void sim_hand_mean(const sim_hand *h, double t0, double period, int n, double mean[3])
+{
+    mean[0] = mean[1] = mean[2] = 0;
+    for (int k = 0; k < n; k++) {
+        double v[3];
+        sim_hand_at(h, t0 + k * period, v);
+        for (int a = 0; a < 3; a++) {
+            mean[a] += v[a] / n;
+        }
+    }
+}
+
+void sim_hand_apply(const sim_hand *h, double t, const double mean[3], sim_rigid *m)
+{
+    double v[3];
+    sim_hand_at(h, t, v);
+    for (int a = 0; a < 3; a++) {
+        m->t[a] += v[a] - mean[a];
+    }
 }
 
 /* ---- rigid motion --------------------------------------------------------------------------- */
@@ -198,7 +284,7 @@ static int geom_alloc(sim_geom *g, int W, int H)
     g->width = W;
     g->height = H;
     g->flags = calloc(n, 1);
-    g->z = sim_big_alloc(sizeof(float) * n * 13);
+    g->z = sim_big_alloc(sizeof(float) * n * 14);
     if (g->flags == NULL || g->z == NULL) {
         geom_free(g);
         return -1;
@@ -215,6 +301,7 @@ static int geom_alloc(sim_geom *g, int W, int H)
     g->ts = g->spec + n;
     g->tt = g->ts + n;
     g->ndv = g->tt + n;
+    g->cav = g->ndv + n;
     return 0;
 }
 
@@ -373,6 +460,24 @@ static inline int sigma_bin(double s)
     return j > SIGMA_BINS - 2 ? SIGMA_BINS - 2 : j;
 }
 
+/* True when the tissue blocks the projector's light to the background point Xc (camera
+ * frame; Cp the projector centre, dist their distance): a ray from the point towards the
+ * projector, in the skin frame of the current pose, that meets the tissue first. */
+static bool bg_shadowed(const sim_renderer *r, const double *Rk, const double *Tk, const double Xc[3],
+                        const double Cp[3], double dist)
+{
+    double Os[3], ds[3], dcam[3];
+    for (int a = 0; a < 3; a++) {
+        dcam[a] = (Cp[a] - Xc[a]) / dist;
+    }
+    for (int a = 0; a < 3; a++) {
+        Os[a] = Rk[a] * (Xc[0] - Tk[0]) + Rk[3 + a] * (Xc[1] - Tk[1]) + Rk[6 + a] * (Xc[2] - Tk[2]);
+        ds[a] = Rk[a] * dcam[0] + Rk[3 + a] * dcam[1] + Rk[6 + a] * dcam[2];
+    }
+    sim_hit h;
+    return sim_cast(r->caster, Os, ds, &h) && h.lambda < dist;
+}
+
 int sim_renderer_set_pose(sim_renderer *r, const sim_rigid *motion)
 {
     sim_rigid id;
@@ -412,6 +517,9 @@ int sim_renderer_set_pose(sim_renderer *r, const sim_rigid *motion)
     const double def2 = o->defocus_px * o->defocus_px;
     const double skin = o->skin_albedo, bedal = o->bed_albedo;
     const uint64_t tex = sc->d.tex_seed;
+    const double bg_z = o->background > 0 ? o->background * sc->pose.distance_mm : 0.0;
+    const double cav_r = 0.5 * (sc->d.r_max + sc->d.r_min);
+    const bool depth_defocus = o->focus_mm > 0 && (o->defocus_gain_px > 0 || o->camera_defocus_gain_px > 0);
     sim_geom *g = &r->g;
     for (int j = 0; j < H; j++) {
         for (int i = 0; i < W; i++) {
@@ -429,35 +537,57 @@ int sim_renderer_set_pose(sim_renderer *r, const sim_rigid *motion)
             g->su[p] = g->sv[p] = g->su0[p] = g->sv0[p] = 0;
             g->u[p] = g->v[p] = -1e6f;
             g->ndv[p] = 0;
+            g->cav[p] = 0;
+            bool bg = false;
+            double Xc[3], nc[3], bf = 0, lam;
             if (!sim_cast(r->caster, Os, ds, &hit)) {
                 g->z[p] = NAN;
                 g->ts[p] = g->tt[p] = NAN;
-                continue;
-            }
-            double Xc[3] = {hit.lambda * dc[0], hit.lambda * dc[1], hit.lambda * dc[2]};
-            double nc[3];
-            for (int a = 0; a < 3; a++) {
-                nc[a] = Rk[3 * a] * hit.n[0] + Rk[3 * a + 1] * hit.n[1] + Rk[3 * a + 2] * hit.n[2];
-            }
-            bool wound = hit.rho < 1.0;
-            g->flags[p] = SIM_PX_HIT | (wound ? SIM_PX_WOUND : 0);
-            g->ndv[p] = (float)fmax(0.0, -sim_dot3(nc, dc));
-            g->z[p] = (float)Xc[2];
-            g->ts[p] = (float)hit.s;
-            g->tt[p] = (float)hit.t;
-            /* albedo: bed darker, blended over ~2% of the radius at the margin */
-            double bf = (1.0 - hit.rho) / 0.02 + 0.5;
-            bf = bf < 0 ? 0 : (bf > 1 ? 1 : bf);
-            double as = skin, ab = bedal;
-            if (o->texture) {
-                as *= 1.0 + 0.06 * vnoise(tex, hit.s / 0.6, hit.t / 0.6) +
-                      0.05 * vnoise(tex ^ 1u, hit.s / 2.5, hit.t / 2.5);
-                if (bf > 0) {
-                    ab *= 1.0 + 0.22 * vnoise(tex ^ 2u, hit.s / 0.35, hit.t / 0.35) +
-                          0.15 * vnoise(tex ^ 3u, hit.s / 1.5, hit.t / 1.5);
+                if (!(bg_z > 0) || !(dc[2] > 1e-6)) {
+                    continue;
+                }
+                /* the background sheet (camera frame, facing the camera) */
+                bg = true;
+                lam = bg_z / dc[2];
+                for (int a = 0; a < 3; a++) {
+                    Xc[a] = lam * dc[a];
+                }
+                nc[0] = nc[1] = 0.0;
+                nc[2] = -1.0;
+                g->flags[p] = SIM_PX_BACKGROUND;
+                g->ndv[p] = (float)dc[2];
+                g->alb[p] = (float)o->background_albedo;
+            } else {
+                lam = hit.lambda;
+                for (int a = 0; a < 3; a++) {
+                    Xc[a] = hit.lambda * dc[a];
+                }
+                for (int a = 0; a < 3; a++) {
+                    nc[a] = Rk[3 * a] * hit.n[0] + Rk[3 * a + 1] * hit.n[1] + Rk[3 * a + 2] * hit.n[2];
+                }
+                bool wound = hit.rho < 1.0;
+                g->flags[p] = SIM_PX_HIT | (wound ? SIM_PX_WOUND : 0);
+                g->ndv[p] = (float)fmax(0.0, -sim_dot3(nc, dc));
+                g->z[p] = (float)Xc[2];
+                g->ts[p] = (float)hit.s;
+                g->tt[p] = (float)hit.t;
+                /* albedo: bed darker, blended over ~2% of the radius at the margin */
+                bf = (1.0 - hit.rho) / 0.02 + 0.5;
+                bf = bf < 0 ? 0 : (bf > 1 ? 1 : bf);
+                double as = skin, ab = bedal;
+                if (o->texture) {
+                    as *= 1.0 + 0.06 * vnoise(tex, hit.s / 0.6, hit.t / 0.6) +
+                          0.05 * vnoise(tex ^ 1u, hit.s / 2.5, hit.t / 2.5);
+                    if (bf > 0) {
+                        ab *= 1.0 + 0.22 * vnoise(tex ^ 2u, hit.s / 0.35, hit.t / 0.35) +
+                              0.15 * vnoise(tex ^ 3u, hit.s / 1.5, hit.t / 1.5);
+                    }
+                }
+                g->alb[p] = (float)(as + (ab - as) * bf);
+                if (o->interreflect > 0 && wound && hit.D > 0) {
+                    g->cav[p] = (float)(o->interreflect * hit.D / (hit.D + cav_r));
                 }
             }
-            g->alb[p] = (float)(as + (ab - as) * bf);
             /* the projector */
             double u, v, zp, Ju[3], Jv[3];
             if (!project_jac(rig, Xc, &u, &v, &zp, Ju, Jv) || !isfinite(u) || !isfinite(v) ||
@@ -472,7 +602,7 @@ int sim_renderer_set_pose(sim_renderer *r, const sim_rigid *motion)
                 L[a] /= dist;
             }
             double ndl = sim_dot3(nc, L);
-            bool lit = ndl > 1e-3 && !sim_shadowed(r->caster, &hit, Cps);
+            bool lit = ndl > 1e-3 && (bg ? !bg_shadowed(r, Rk, Tk, Xc, Cp, dist) : !sim_shadowed(r->caster, &hit, Cps));
             if (lit) {
                 double cos_a = zp / dist;
                 double fall = (Z_REF / zp) * (Z_REF / zp) / cos_a;
@@ -505,9 +635,10 @@ int sim_renderer_set_pose(sim_renderer *r, const sim_rigid *motion)
             }
             sim_cross3(nc, T1, T2);
             double J00 = sim_dot3(Ju, T1), J01 = sim_dot3(Ju, T2), J10 = sim_dot3(Jv, T1), J11 = sim_dot3(Jv, T2);
-            double ssu2 = ss_mm * ss_mm * (J00 * J00 + J01 * J01);
-            double ssv2 = ss_mm * ss_mm * (J10 * J10 + J11 * J11);
-            double pu2 = 0, pv2 = 0;
+            const double ssx = bg ? 0.0 : ss_mm; /* the sheet scatters no light under its surface */
+            double ssu2 = ssx * ssx * (J00 * J00 + J01 * J01);
+            double ssv2 = ssx * ssx * (J10 * J10 + J11 * J11);
+            double pu2 = 0, pv2 = 0, ex_u = 0, ex_v = 0;
             if (!o->point_sample) {
                 int ip = i + 1 < W ? i + 1 : i, im = i > 0 ? i - 1 : i;
                 int jp = j + 1 < H ? j + 1 : j, jm = j > 0 ? j - 1 : j;
@@ -525,14 +656,27 @@ int sim_renderer_set_pose(sim_renderer *r, const sim_rigid *motion)
                 double kx = sim_dot3(nc, ddx) / nd, ky = sim_dot3(nc, ddy) / nd;
                 double dXx[3], dXy[3];
                 for (int a = 0; a < 3; a++) {
-                    dXx[a] = hit.lambda * (ddx[a] - kx * dc[a]);
-                    dXy[a] = hit.lambda * (ddy[a] - ky * dc[a]);
+                    dXx[a] = lam * (ddx[a] - kx * dc[a]);
+                    dXy[a] = lam * (ddy[a] - ky * dc[a]);
                 }
                 double x1 = sim_dot3(T1, dXx), x2 = sim_dot3(T2, dXx), y1 = sim_dot3(T1, dXy), y2 = sim_dot3(T2, dXy);
                 double dux = J00 * x1 + J01 * x2, duy = J00 * y1 + J01 * y2;
                 double dvx = J10 * x1 + J11 * x2, dvy = J10 * y1 + J11 * y2;
                 pu2 = (dux * dux + duy * duy) / 12.0;
                 pv2 = (dvx * dvx + dvy * dvy) / 12.0;
+                if (depth_defocus) {
+                    /* camera defocus: its image-space sigma through the pixel's footprint */
+                    double cs = o->camera_defocus_gain_px * fabs(1.0 - o->focus_mm / Xc[2]);
+                    ex_u = cs * cs * (dux * dux + duy * duy);
+                    ex_v = cs * cs * (dvx * dvx + dvy * dvy);
+                }
+            }
+            if (depth_defocus) {
+                double ps = o->defocus_gain_px * fabs(1.0 - o->focus_mm / zp);
+                ex_u += ps * ps;
+                ex_v += ps * ps;
+                pu2 += ex_u;
+                pv2 += ex_v;
             }
             g->su[p] = (float)sqrt(ssu2 + pu2);
             g->sv[p] = (float)sqrt(ssv2 + pv2);
@@ -853,9 +997,24 @@ int sim_renderer_frame(sim_renderer *r, const pde_pattern *pat, double exposure_
         double v_ = black + S_ + 0.5; \
         (dst) = (uint16_t)(v_ <= 0 ? 0 : (v_ >= maxv ? maxv : (int)v_)); \
     } while (0)
+    /* interreflection: the mean direct light of the wound's lit pixels in this frame */
+    float inter = 0;
+    if (o->interreflect > 0 && !blank) {
+        double acc = 0;
+        size_t cnt = 0;
+        for (size_t p = 0; p < n; p++) {
+            int32_t q = r->lq[p];
+            if ((g->flags[p] & SIM_PX_WOUND) && q >= 0) {
+                float pv = exact ? r->pat[q] : table_read(tab, len, q, r->lf[p], r->lw[p]);
+                acc += (double)g->alb[p] * (double)g->irr[p] * (double)pv;
+                cnt++;
+            }
+        }
+        inter = cnt > 0 ? (float)(acc / (double)cnt) : 0.0f;
+    }
     for (size_t p = 0; p < n; p++) {
         float rv = 0;
-        if (g->flags[p] & SIM_PX_HIT) {
+        if (g->flags[p] & (SIM_PX_HIT | SIM_PX_BACKGROUND)) {
             float e = amb, sp = 0;
             int32_t q = blank ? -1 : r->lq[p];
             if (q >= 0) {
@@ -866,6 +1025,9 @@ int sim_renderer_frame(sim_renderer *r, const pde_pattern *pat, double exposure_
                 } else if (r->sq[p] >= 0) {
                     sp = table_read(tab, len, r->sq[p], r->sf[p], r->sw[p]);
                 }
+            }
+            if (inter > 0) {
+                e += g->cav[p] * inter;
             }
             rv = g->alb[p] * e + g->spec[p] * sp;
         }

@@ -39,6 +39,49 @@ void sim_rig_default(pde_rig *rig)
     }
 }
 
+int sim_rig_named(const char *name, sim_scene *sc)
+{
+    if (strcmp(name, "default") == 0 || strcmp(name, "opencv46") == 0) {
+        sim_rig_default(&sc->rig);
+        sc->sensor.bit_depth = 10;
+        sc->sensor.black_level = 16;
+        if (name[0] == 'o') {
+            const double kc[5] = {-0.08, 0.05, 0.0005, -0.0003, 0}, kp[5] = {0.03, -0.01, 0, 0, 0};
+            for (int i = 0; i < 5; i++) {
+                sc->rig.camera.dist[i] = kc[i];
+                sc->rig.projector.dist[i] = kp[i];
+            }
+        }
+        return 0;
+    }
+    if (strcmp(name, "real-gray") == 0) {
+        sim_rig_default(&sc->rig);
+        pde_lens *c = &sc->rig.camera, *p = &sc->rig.projector;
+        c->width = 1688;
+        c->height = 1352;
+        c->fx = c->fy = 1400.0;
+        c->cx = 843.5;
+        c->cy = 675.5;
+        p->width = 1824;
+        p->height = 1140;
+        p->fx = p->fy = 2800.0;
+        p->cx = 911.5;
+        p->cy = 569.5;
+        sc->sensor.bit_depth = 8;
+        sc->sensor.black_level = 2;
+        return 0;
+    }
+    return -1;
+}
+
+const char *sim_rig_for(const char *patterns, int level)
+{
+    if (patterns != NULL && (strcmp(patterns, "real-gray") == 0 || strcmp(patterns, "opencv46") == 0)) {
+        return patterns;
+    }
+    return level == 4 ? "opencv46" : NULL;
+}
+
 void sim_scene_default(sim_scene *sc)
 {
     memset(sc, 0, sizeof *sc);

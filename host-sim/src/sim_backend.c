@@ -3,7 +3,11 @@
  * so that woundscan measures a simulated wound through the same HAL as the device.
  *   SCENE        a built-in scene name or a scene file (*.json)
  *   seed=S       noise, tremor and fault seed (default 1)
- *   noise=L      realism level 0..3 (default 2)
+ *   noise=L      realism level 0..4 or real (default 2)
+ *   patterns=SET a named pattern set or a pattern list file (sim_patterns_resolve); the
+ *                device's set, which the scan then uses
+ *   rig=NAME     default, opencv46, real-gray or scene (default: sim_rig_for)
+ *   tremor_rms=MM, drift_speed=MM_S, fps=F   motion per unit time and the frame rate
  *   latency=N    projector latency in frames (sync off by N)
  *   pgamma=G     the projector emits v^G (gamma error at the source)
  *   expo=F       exposure multiplier (saturation)
@@ -31,6 +35,8 @@ typedef struct sim_backend_state {
     sim_fault fault;
     bool faulty;
     hal_capture cap;    /* the device's description: sensor, calibration, outline, truth */
+    pde_pattern patterns[SIM_MAX_PATTERNS]; /* patterns=: the device's set */
+    int npatterns;
 } sim_backend_state;
 
 static int parse_num(const char *key, const char *v, double lo, double hi, double *out, char *err,
@@ -74,7 +80,10 @@ static int sim_open(const char *arg, hal_device *dev, char *err, size_t errlen)
     }
     uint64_t seed = 1;
     int noise = 2;
-    double jitter = 0;
+    double jitter = 0, tremor_rms = -1, drift_speed = -1, fps = 0;
+    const char *patset = NULL, *rig = NULL;
+    char patbuf[1024], rigbuf[64];
+    int64_t xo_period = 0;
     sim_device_knobs knobs;
     memset(&knobs, 0, sizeof knobs);
     sim_fault_config fc;
@@ -90,8 +99,26 @@ static int sim_open(const char *arg, hal_device *dev, char *err, size_t errlen)
             rc = parse_num("seed", eq + 1, 0, 9007199254740992.0, &d, err, errlen);
             seed = (uint64_t)d;
         } else if (strncmp(tok, "noise=", 6) == 0) {
-            rc = parse_num("noise", eq + 1, 0, 3, &d, err, errlen);
-            noise = (int)d;
+            noise = sim_level_parse(eq + 1);
+            if (noise < 0) {
+                rc = sim_fail(err, errlen, "sim: noise=%s: expected a level 0 to 4 or real", eq + 1);
+            }
+        } else if (strncmp(tok, "patterns=", 9) == 0) {
+            snprintf(patbuf, sizeof patbuf, "%s", eq + 1);
+            patset = patbuf;
+        } else if (strncmp(tok, "rig=", 4) == 0) {
+            sim_scene probe;
+            snprintf(rigbuf, sizeof rigbuf, "%s", eq + 1);
+            rig = rigbuf;
+            if (strcmp(rig, "scene") != 0 && sim_rig_named(rig, &probe) != 0) {
+                rc = sim_fail(err, errlen, "sim: rig=%s: expected default, opencv46, real-gray or scene", eq + 1);
+            }
+        } else if (strncmp(tok, "tremor_rms=", 11) == 0) {
+            rc = parse_num("tremor_rms", eq + 1, 0, 10, &tremor_rms, err, errlen);
+        } else if (strncmp(tok, "drift_speed=", 12) == 0) {
+            rc = parse_num("drift_speed", eq + 1, 0, 100, &drift_speed, err, errlen);
+        } else if (strncmp(tok, "fps=", 4) == 0) {
+            rc = parse_num("fps", eq + 1, 1, 10000, &fps, err, errlen);
         } else if (strncmp(tok, "jitter=", 7) == 0) {
             rc = parse_num("jitter", eq + 1, 0, 10, &jitter, err, errlen);
         } else if (strncmp(tok, "latency=", 8) == 0) {
@@ -120,6 +147,12 @@ static int sim_open(const char *arg, hal_device *dev, char *err, size_t errlen)
         }
     }
     st->scene.seed = seed;
+    if (rig == NULL) {
+        rig = sim_rig_for(patset, noise);
+    }
+    if (rig != NULL && strcmp(rig, "scene") != 0) {
+        sim_rig_named(rig, &st->scene);
+    }
     if (sim_scene_prepare(&st->scene, inner, sizeof inner) != 0) {
         free(st);
         sim_fail(err, errlen, "sim: %s", inner);
@@ -133,22 +166,47 @@ static int sim_open(const char *arg, hal_device *dev, char *err, size_t errlen)
     }
     sim_optics o;
     sim_optics_level(noise, &o);
+    if (tremor_rms >= 0) {
+        o.tremor_rms_mm = tremor_rms;
+    }
+    if (drift_speed >= 0) {
+        o.drift_mm_s = drift_speed;
+    }
+    if (patset != NULL &&
+        sim_patterns_resolve(patset, &st->scene.rig, st->patterns, SIM_MAX_PATTERNS, &st->npatterns, inner,
+                             sizeof inner) != 0) {
+        free(st);
+        sim_fail(err, errlen, "sim: patterns=%s", inner);
+        return HAL_EINVAL;
+    }
     if (sim_device_init(&st->dev, &st->scene, &o, seed, inner, sizeof inner) != 0) {
         free(st);
         sim_fail(err, errlen, "sim: %s", inner);
         return HAL_ENOMEM;
     }
     sim_device_set_knobs(&st->dev, &knobs);
+    if (fps > 0) {
+        st->dev.frame_period_us = (int64_t)floor(1e6 / fps + 0.5);
+        xo_period = st->dev.frame_period_us;
+    }
     sim_export_opts xo;
     sim_export_defaults(&xo);
     xo.seed = seed;
     xo.trace_jitter_mm = jitter;
+    if (xo_period > 0) {
+        xo.frame_period_us = xo_period;
+    }
     pde_pattern std[64];
     int np = 0;
     sim_truth truth;
-    if (pde_pattern_standard_set(st->scene.rig.projector.width, std, 64, &np) != 0 ||
+    const pde_pattern *pats = std;
+    if (st->npatterns > 0) {
+        pats = st->patterns;
+        np = st->npatterns;
+    }
+    if ((st->npatterns == 0 && pde_pattern_standard_set(st->scene.rig.projector.width, std, 64, &np) != 0) ||
         sim_truth_compute(&st->scene, xo.truth_resolution, 0, &truth) != 0 ||
-        sim_export_describe(&st->scene, &xo, &truth, std, np, &st->cap) != 0) {
+        sim_export_describe(&st->scene, &xo, &truth, pats, np, &st->cap) != 0) {
         sim_device_free(&st->dev);
         free(st);
         sim_fail(err, errlen, "sim: the scene could not be described");
@@ -163,8 +221,8 @@ static int sim_open(const char *arg, hal_device *dev, char *err, size_t errlen)
     }
     dev->projector = sim_device_projector(&st->dev);
     dev->clock = sim_device_clock(&st->dev);
-    dev->patterns = NULL;
-    dev->npatterns = 0;
+    dev->patterns = st->npatterns > 0 ? st->patterns : NULL;
+    dev->npatterns = st->npatterns;
     dev->rig = &st->scene.rig;
     dev->black_level = st->scene.sensor.black_level;
     dev->capture = &st->cap;
@@ -188,7 +246,7 @@ static void sim_close(hal_device *dev)
 }
 
 static const hal_backend g_sim_backend = {
-    "sim", "sim:SCENE[,seed=S][,noise=0..3][,jitter=MM][,latency=N][,pgamma=G][,expo=F][,drift=X/Y/Z][,drop=P|@K|%N,...]",
+    "sim", "sim:SCENE[,seed=S][,noise=0..4|real][,patterns=SET][,rig=NAME][,tremor_rms=MM][,drift_speed=MM_S][,fps=F][,jitter=MM][,latency=N][,pgamma=G][,expo=F][,drift=X/Y/Z][,drop=P|@K|%N,...]",
     sim_open, sim_close};
 
 __attribute__((constructor)) static void sim_backend_register(void)

@@ -25,6 +25,9 @@ int sim_device_init(sim_device *d, const sim_scene *sc, const sim_optics *optics
     d->commanded = -2;
     d->knobs.exposure_gain = 1.0;
     sim_motion_init(&d->motion, sim_rng_derive(seed, 7), optics->tremor_mm, optics->tremor_deg);
+    d->hand_on = optics->tremor_rms_mm > 0 || optics->drift_mm_s > 0;
+    sim_hand_init(&d->hand, sim_rng_derive(seed, 8), optics->tremor_rms_mm, optics->drift_mm_s);
+    d->hand_t0 = -1;
     d->rend = sim_renderer_create(sc, optics, err, errlen);
     if (d->rend == NULL) {
         return -1;
@@ -156,6 +159,7 @@ static int proj_load(void *ctx, const pde_pattern *patterns, int count)
     }
     memcpy(d->patterns, patterns, sizeof(pde_pattern) * (size_t)count);
     d->npatterns = count;
+    d->hand_t0 = -1;
     d->commanded = -2;
     d->nhistory = 0;
     for (int k = 0; k < SIM_MAX_PATTERNS; k++) {
@@ -323,6 +327,14 @@ static int cam_dequeue(void *ctx, hal_frame *frame, int timeout_ms)
         sim_rigid_from6(v, &m);
     } else {
         sim_rigid_identity(&m);
+    }
+    if (d->hand_on) {
+        if (d->hand_t0 < 0) {
+            d->hand_t0 = d->npatterns > 0 && d->shown_at[0] >= 0 ? d->shown_at[0] : start;
+            sim_hand_mean(&d->hand, 0.0, 1e-6 * (double)d->frame_period_us,
+                          d->npatterns > 0 ? d->npatterns : 1, d->hand_mean);
+        }
+        sim_hand_apply(&d->hand, 1e-6 * (double)(start - d->hand_t0), d->hand_mean, &m);
     }
     if (sim_renderer_set_pose(d->rend, &m) != 0) {
         return HAL_ENOMEM;

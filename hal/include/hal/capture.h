@@ -147,6 +147,15 @@ void hal_capture_free(hal_capture *cap);
 /* The manifest's name of a pattern kind ("white", "black", "gray", "phase"), or NULL. */
 const char *hal_pattern_kind_name(pde_pattern_kind kind);
 
+/* A pattern list file: a JSON array of 1..cap pattern objects in capture order, each
+ * exactly as a frame's "pattern" in capture.json (this page's table), e.g.
+ * [{"kind": "white"}, {"kind": "phase", "axis": "x", "period": 64, "steps": 3, "step": 0}].
+ * Writes them to out[0..*count). The ranges against a projector are the caller's
+ * (pde_pattern_check). Returns 0, or HAL_EIO / HAL_EFORMAT with a one-line reason naming
+ * the file and the entry. */
+int hal_patterns_read(const char *path, pde_pattern *out, int cap, int *count, char *err,
+                      size_t errlen);
+
 /* ---- netpbm ------------------------------------------------------------------------ *
  * Our own PGM (P5), PPM (P6) and PFM ("Pf") I/O, as Netpbm and the PFM definition
  * describe them. Header tokens are separated by white space (space, tab, CR, LF, VT,

@@ -43,6 +43,14 @@ typedef struct sim_export_result {
 
 void sim_export_defaults(sim_export_opts *o);
 
+/* The pattern set arg names for this rig: a set of pde_pattern_named_set ("standard",
+ * "fine-cue", ...) or a pattern list file (hal_patterns_read: a JSON array of the capture
+ * format's pattern objects); every pattern is checked against the rig's projector
+ * (pde_pattern_check). Writes up to cap patterns and the count. Returns 0, or -1 with a
+ * one-line reason starting with arg in err. */
+int sim_patterns_resolve(const char *arg, const pde_rig *rig, pde_pattern *out, int cap, int *count,
+                         char *err, size_t errlen);
+
 /* Fills cap (after hal_capture_init) with what a capture of this prepared scene says
  * beyond its frames: sensor, calibration, the frame list for patterns pats[0..np) (file
  * names, exposure, times; no pixels), aim point and body axis, the outline (the true

@@ -52,9 +52,28 @@ typedef struct sim_optics {
                                of the range above black */
     double tremor_mm;       /* RMS hand tremor over the sequence (translation) */
     double tremor_deg;      /* RMS hand rotation */
+    /* the real-camera level (4); every field 0 = off, as at levels 0-3 */
+    double background;      /* a matte sheet facing the camera at this multiple of the pose's
+                               distance (3: a wall three times further away), lit by the
+                               projector through the tissue's shadow; 0 = none (rays that miss
+                               the tissue see black) */
+    double background_albedo;
+    double focus_mm;        /* focal distance of camera and projector: depth-dependent
+                               defocus on (0 = off) */
+    double defocus_gain_px; /* projector defocus sigma (projector px) added, in variance, per
+                               unit |1 - focus / z_p| (z_p the point's projector depth) */
+    double camera_defocus_gain_px; /* camera defocus sigma (camera px) per unit |1 - focus / z|,
+                               applied to the pattern through the pixel's projector footprint */
+    double interreflect;    /* light re-reflected inside the bed: a bed pixel gets this times
+                               its cavity factor D / (D + r) (D its depth, r the mean margin
+                               radius) times its albedo times the mean direct light of the
+                               wound's lit pixels in the same frame */
+    double tremor_rms_mm;   /* hand tremor per unit time: RMS translation of 8-12 Hz sinusoids
+                               (not rescaled per sequence: a shorter one sees less motion) */
+    double drift_mm_s;      /* hand drift per unit time: speed in mm/s, seeded direction */
 } sim_optics;
 
-/* Levels of DESIGN.md ("What realistic means"):
+/* Levels ("What realistic means"):
  *   0 ideal      no noise, blur, gamma error or motion; point-sampled pixels
  *   1 bench      read noise 2 DN at 10 bits, shot noise at 8 e-/DN, ambient 3%,
  *                projector defocus sigma 0.7 projector pixels
@@ -62,8 +81,21 @@ typedef struct sim_optics {
  *                bed, albedo texture
  *   3 hand-held  level 2 plus hand tremor 0.3 mm RMS (and 0.1 degree) over the
  *                sequence and a projector gamma error of 10%
- * Returns 0, or -1 for a level outside 0..3. */
+ *   4 real       a real camera in a nurse's hand: level 2's skin with ambient 5%, a
+ *                dim wall at 3x the distance (albedo 0.5) catching the patterns, depth-
+ *                dependent defocus (focus 150 mm; projector +6 px, camera +3 px sigma per
+ *                unit |1 - focus/z|), a moist bed (specular 1.5, exponent 60) that
+ *                saturates, a projector gamma error of 15%, interreflection 0.5 in the
+ *                bed, and hand motion per unit time: tremor 0.2 mm RMS at 8-12 Hz plus a
+ *                drift of 1 mm/s (no per-sequence rescaling). Lens distortion comes with
+ *                the rig (sim_rig_named "opencv46", which woundsim and the sim backend
+ *                select at this level unless told otherwise).
+ * Returns 0, or -1 for a level outside 0..4. */
+#define SIM_LEVEL_REAL 4
 int sim_optics_level(int level, sim_optics *o);
+
+/* "0".."4" or "real" to the level; -1 when neither. */
+int sim_level_parse(const char *s);
 
 /* ---- rigid motion of the scene relative to the rig (hand motion) --------------------- */
 
@@ -93,11 +125,30 @@ void sim_motion_at(const sim_motion *m, double t_s, double v[6]);
 void sim_motion_sequence(const sim_motion *m, const double *t_us, int n, double tremor_mm,
                          double tremor_deg, sim_rigid *out);
 
+/* Hand motion per unit time (the real level): per axis three sinusoids at 8-12 Hz with
+ * seeded amplitudes and phases, scaled so that the vector RMS over long times is
+ * rms_mm, plus a drift at drift_mm_s along a seeded unit direction. Translation only. */
+typedef struct sim_hand {
+    double amp[3][3], freq[3][3], phase[3][3];
+    double dir[3];
+    double drift_mm_s;
+} sim_hand;
+
+void sim_hand_init(sim_hand *h, uint64_t seed, double rms_mm, double drift_mm_s);
+/* The translation (mm) at time t (seconds). */
+void sim_hand_at(const sim_hand *h, double t_s, double v[3]);
+/* The mean translation over n frames at t0 + k period (seconds), k = 0..n-1. */
+void sim_hand_mean(const sim_hand *h, double t0_s, double period_s, int n, double mean[3]);
+/* Composes the hand's translation at t minus `mean` onto m (m.t += v - mean). */
+void sim_hand_apply(const sim_hand *h, double t_s, const double mean[3], sim_rigid *m);
+
 /* ---- per-pixel geometry of one pose ---------------------------------------------------- */
 
 #define SIM_PX_HIT 1u     /* the ray hits the tissue */
 #define SIM_PX_WOUND 2u   /* ... inside the margin */
 #define SIM_PX_LIT 4u     /* the projector's light reaches the point */
+#define SIM_PX_BACKGROUND 8u /* the ray misses the tissue and meets the background sheet
+                                (never with SIM_PX_HIT; z stays NaN: not tissue) */
 
 typedef struct sim_geom {
     int width, height;
@@ -111,6 +162,7 @@ typedef struct sim_geom {
     float *spec;      /* specular factor */
     float *ts, *tt;   /* (s, t) of the hit (material coordinates) */
     float *ndv;       /* cosine between the surface normal and the view direction */
+    float *cav;       /* interreflection factor (optics.interreflect x cavity), 0 off the bed */
 } sim_geom;
 
 typedef struct sim_renderer sim_renderer;

@@ -144,6 +144,22 @@ void sim_scene_default(sim_scene *sc);
 /* The capture-format example's rig. */
 void sim_rig_default(pde_rig *rig);
 
+/* Named rigs (camera, projector and sensor; the scene's shape and pose stay):
+ *   default    sim_rig_default, 10-bit sensor with black level 16
+ *   opencv46   the default with lens distortion on both: camera dist [-0.08, 0.05,
+ *              0.0005, -0.0003, 0], projector [0.03, -0.01, 0, 0, 0] (a common
+ *              calibrated rig; the 46-frame capture of issue 11)
+ *   real-gray  a 1688x1352 8-bit camera (fx = fy = 1400, black level 2) and a projector
+ *              1824x1140 with fx = fy = 2800, 60 mm to the right, toed in 20 degrees: Gray
+ *              bit 1's 4-column stripes are about 2 camera pixels at 150 mm
+ * Returns 0, or -1 for an unknown name. */
+int sim_rig_named(const char *name, sim_scene *sc);
+
+/* The rig a render takes when none is named: the pattern set's ("real-gray" and
+ * "opencv46" name their rigs), else "opencv46" at the real level (4), else NULL (keep
+ * the scene's). */
+const char *sim_rig_for(const char *patterns, int level);
+
 /* Built-in scenes. sim_scene_builtin returns 0, or -1 for an unknown name. */
 int sim_scene_builtin(const char *name, sim_scene *sc);
 int sim_scene_builtin_count(void);

@@ -18,7 +18,11 @@
  *   gamma           the projector's light is v^gamma (1.1: a 10% gamma error)
  *   exposure_gain   signal multiplier (2: overexposed, saturating)
  *   drift_mm_s      scene drift, mm/s in camera x, y, z (scene motion)
- * plus the optics' tremor (sim_optics.tremor_mm), sampled at each frame's time.
+ * plus the optics' tremor (sim_optics.tremor_mm), sampled at each frame's time, and the
+ * optics' motion per unit time (tremor_rms_mm, drift_mm_s): its time runs from when
+ * pattern 0 of the loaded set is first shown, and its mean over the set's frames at the
+ * frame period (consecutive frames) is taken away, so that the truth, at the nominal
+ * pose, is the sequence's mean pose.
  *
  * Formats: Y16 (the sensor's bit depth), Y8 (the top 8 bits), Y10P at 10 bits, Y12P at
  * 12 bits; a request the sensor cannot give gets Y16. The frame size is the sensor's.
@@ -51,6 +55,10 @@ typedef struct sim_device {
     sim_optics optics;
     sim_renderer *rend;
     sim_motion motion;
+    sim_hand hand;           /* motion per unit time (optics.tremor_rms_mm, drift_mm_s) */
+    bool hand_on;
+    int64_t hand_t0;         /* when pattern 0 of the loaded set was first shown (-1: not yet) */
+    double hand_mean[3];     /* the hand's mean over the set's frames from hand_t0 */
     sim_device_knobs knobs;
     uint64_t seed;
     int64_t now_us;          /* the simulated clock */
