@@ -62,7 +62,7 @@ int sim_optics_level(int level, sim_optics *o)
     }
     if (level == SIM_LEVEL_REAL) {
         o->ambient = 0.05;
-        o->background = 3.0;
+        o->background = 2.0;
         o->background_albedo = 0.5;
         o->focus_mm = 150.0;
         o->defocus_gain_px = 6.0;
@@ -70,7 +70,7 @@ int sim_optics_level(int level, sim_optics *o)
         o->specular = 1.5;
         o->shininess = 60.0;
         o->gamma = 1.15;
-        o->interreflect = 0.5;
+        o->interreflect = 1.0;
         o->tremor_rms_mm = 0.2;
         o->drift_mm_s = 1.0;
     }

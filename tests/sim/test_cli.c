@@ -82,7 +82,7 @@ static void test_usage_errors_exit_2(void **state)
     expect(run("render", "--out", "/tmp/x", NULL), 2, "--scene is required");
     expect(run("render", "--scene", "plane", NULL), 2, "--out is required");
     expect(run("render", "--scene", "nowhere", "--out", "/tmp/x", NULL), 2, "not a built-in scene");
-    expect(run("render", "--scene", "plane", "--out", "/tmp/x", "--noise", "4", NULL), 2, "--noise 4");
+    expect(run("render", "--scene", "plane", "--out", "/tmp/x", "--noise", "5", NULL), 2, "--noise 5");
     expect(run("render", "--scene", "plane", "--out", "/tmp/x", "--noise", NULL), 2, "missing value");
     expect(run("render", "--scene", "plane", "--out", "/tmp/x", "--seed", "-3", NULL), 2, "--seed");
     expect(run("render", "--scene", "plane", "--out", "/tmp/x", "--radius", "abc", NULL), 2, "--radius abc");

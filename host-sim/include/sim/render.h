@@ -82,11 +82,13 @@ typedef struct sim_optics {
  *   3 hand-held  level 2 plus hand tremor 0.3 mm RMS (and 0.1 degree) over the
  *                sequence and a projector gamma error of 10%
  *   4 real       a real camera in a nurse's hand: level 2's skin with ambient 5%, a
- *                dim wall at 3x the distance (albedo 0.5) catching the patterns, depth-
+ *                dim wall at 2x the distance (albedo 0.5) catching the patterns (at 3x,
+ *                with this rig's 20-degree toe-in, the wall beside a limb or heel is all
+ *                in its shadow or outside the projector's field), depth-
  *                dependent defocus (focus 150 mm; projector +6 px, camera +3 px sigma per
  *                unit |1 - focus/z|), a moist bed (specular 1.5, exponent 60) that
- *                saturates, a projector gamma error of 15%, interreflection 0.5 in the
- *                bed, and hand motion per unit time: tremor 0.2 mm RMS at 8-12 Hz plus a
+ *                saturates, a projector gamma error of 15%, interreflection 1 (the
+ *                cavity factor as the bed's view factor of itself), and hand motion per unit time: tremor 0.2 mm RMS at 8-12 Hz plus a
  *                drift of 1 mm/s (no per-sequence rescaling). Lens distortion comes with
  *                the rig (sim_rig_named "opencv46", which woundsim and the sim backend
  *                select at this level unless told otherwise).
