@@ -203,9 +203,14 @@ bench: $(BENCH_BINS) $(PROGRAMS)
 demo: all
 	@scripts/demo.sh
 
-# a report, not a timed test (a few minutes); ACCURACY_FLAGS=--quick for the short form
-accuracy: $(B)/bin/accuracy
+# a report, not a timed test (a few minutes); ACCURACY_FLAGS=--quick for the short form.
+# Then the operating envelope under hand motion at the real-camera level and the short
+# sequences' table (tens of minutes: every frame of a moving capture is its own pose);
+# ENVELOPE_FLAGS, SEQTABLE_FLAGS (e.g. --all-scenes) pass options to them
+accuracy: $(B)/bin/accuracy $(B)/bin/envelope $(B)/bin/seqtable
 	@$(B)/bin/accuracy --jobs 2 --markdown $(B)/accuracy.md $(ACCURACY_FLAGS)
+	@$(B)/bin/envelope --jobs 2 --markdown $(B)/envelope.md $(ENVELOPE_FLAGS)
+	@$(B)/bin/seqtable --jobs 2 --markdown $(B)/sequences.md $(SEQTABLE_FLAGS)
 
 clean:
 	rm -rf $(B)
@@ -220,4 +225,5 @@ help:
 	@echo "make test-cortex-m  pdecore tests on QEMU mps2-an386 (M4F) and fixed-point on mps2-an385 (M0+ code)"
 	@echo "make test-aarch64   pdecore tests (float) under qemu-aarch64"
 	@echo "make bench      benchmarks (JSON lines; a report, not a test)"
-	@echo "make accuracy   the accuracy tables over host-sim's suite (also build/accuracy.md)"
+	@echo "make accuracy   the accuracy tables over host-sim's suite, the operating envelope and the"
+	@echo "                short sequences' table (build/accuracy.md, envelope.md, sequences.md)"
