@@ -16,7 +16,9 @@
 #include "hal/capture.h"
 #include "sim/cli.h"
 #include "sim/render.h"
+#include "sim/rng.h"
 #include "sim/scene.h"
+#include "sim/simhal.h"
 
 static char g_err[1 << 12];
 
@@ -612,6 +614,66 @@ static void test_render_moves_per_unit_time(void **state)
 }
 
 
+/* the simulated device moves per unit time from pattern 0's showing, about the set's mean:
+ * each frame equals a direct render at the pose the hand had at that frame's time */
+static void test_device_moves_per_unit_time_about_the_sets_mean(void **state)
+{
+    sim_scene sc;
+    scene_of("bowl-plane", 0.125, &sc);
+    sim_optics o;
+    quiet_optics(0, &o);
+    o.tremor_rms_mm = 0.4;
+    o.drift_mm_s = 20.0;
+    sim_device d;
+    assert_int_equal(sim_device_init(&d, &sc, &o, 9, NULL, 0), 0);
+    hal_camera cam = sim_device_camera(&d);
+    hal_projector proj = sim_device_projector(&d);
+    pde_pattern p[8];
+    int np = 0;
+    assert_int_equal(pde_pattern_named_set("fine-cue", 1024, 768, p, 8, &np), 0);
+    assert_int_equal(proj.ops->load(proj.ctx, p, np), 0);
+    hal_camera_format f = {0, 0, HAL_PIX_Y16, 10};
+    assert_int_equal(cam.ops->open(cam.ctx, &f), 0);
+    assert_int_equal(cam.ops->start(cam.ctx, 2), 0);
+    /* a frame before the set starts: the clock runs, the hand's time does not yet */
+    d.now_us += 5 * d.frame_period_us;
+    sim_hand h;
+    sim_hand_init(&h, sim_rng_derive(9, 8), 0.4, 20.0);
+    double mean[3];
+    sim_hand_mean(&h, 0.0, 1e-6 * (double)d.frame_period_us, np, mean);
+    sim_renderer *ren = sim_renderer_create(&sc, &o, NULL, 0);
+    assert_non_null(ren);
+    size_t n = (size_t)f.width * (size_t)f.height;
+    uint16_t *want = malloc(n * sizeof *want);
+    int64_t t0 = -1;
+    for (int k = 0; k < np; k++) {
+        assert_int_equal(proj.ops->show(proj.ctx, k), 0);
+        hal_frame fr;
+        assert_int_equal(cam.ops->dequeue(cam.ctx, &fr, 1000), 0);
+        if (k == 0) {
+            t0 = fr.timestamp_us;
+        }
+        sim_rigid m;
+        sim_rigid_identity(&m);
+        sim_hand_apply(&h, 1e-6 * (double)(fr.timestamp_us - t0), mean, &m);
+        assert_int_equal(sim_renderer_set_pose(ren, &m), 0);
+        assert_int_equal(sim_renderer_frame(ren, &p[k], 1.0, 0, 0, want), 0);
+        int diff = 0;
+        for (int y = 0; y < fr.height; y++) {
+            for (int x = 0; x < fr.width; x++) {
+                diff += hal_frame_pixel(&fr, x, y) != want[(size_t)y * fr.width + x];
+            }
+        }
+        assert_int_equal(diff, 0);
+        assert_int_equal(cam.ops->requeue(cam.ctx, &fr), 0);
+    }
+    free(want);
+    sim_renderer_destroy(ren);
+    cam.ops->close(cam.ctx);
+    proj.ops->close(proj.ctx);
+    sim_device_free(&d);
+}
+
 /* ---- pattern sets and rigs on the command line and in the sim backend ------------------- */
 
 static void read_cap(const char *dir, hal_capture *cap)
@@ -765,6 +827,7 @@ int main(void)
         cmocka_unit_test(test_hand_tremor_has_its_rms_and_band),
         cmocka_unit_test(test_drift_per_unit_time_and_shorter_sequences_see_less),
         cmocka_unit_test(test_render_moves_per_unit_time),
+        cmocka_unit_test(test_device_moves_per_unit_time_about_the_sets_mean),
         cmocka_unit_test(test_render_takes_named_sets_pattern_files_and_rigs),
         cmocka_unit_test(test_sim_backend_takes_patterns_rig_and_motion),
     };
