@@ -274,9 +274,11 @@ int pde_pattern_named_set(const char *name, int proj_width, int proj_height, pde
         if (proj_width < 48) {
             return PDE_EINVAL;
         }
+        /* W/16, 5W/64, 25W/256: 64, 80 and 100 px at 1024 columns, exact in binary, so
+         * that the beats are the same in float and double */
         put_phase(&b, W / PDE_R(16), 3);
-        put_phase(&b, W / PDE_R(15), 3);
-        put_phase(&b, W / PDE_R(12), 3);
+        put_phase(&b, W * PDE_R(5) / PDE_R(64), 3);
+        put_phase(&b, W * PDE_R(25) / PDE_R(256), 3);
         break;
     case 9: /* short-gray */
         if (proj_width < 128) {

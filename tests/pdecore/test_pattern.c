@@ -3,6 +3,7 @@
 #include "testkit.h"
 #include "pdecore/pattern.h"
 #include "pdecore/pdmath.h"
+#include "pdecore/sl.h"
 
 #if defined(PDE_REAL_FLOAT)
 #define VTOL 2e-6
@@ -276,11 +277,11 @@ static void test_named_sets_have_their_layouts(void **state)
     assert_true(s[2].period == PDE_R(64) && s[2].steps == 3);
     check_set("wb-fine-cue4", 1024, 768, 10, s, 64);
     assert_true(s[9].period == PDE_R(1024) && s[9].steps == 4 && s[9].step == 3);
-    /* tri-freq: 16, 15 and 12 periods over the projector */
+    /* tri-freq: periods 64, 80 and 100 at 1024 columns (beats 320 and 400, their beat 1600) */
     check_set("tri-freq", 1024, 768, 9, s, 64);
     for (int k = 0; k < 9; k++) {
-        const double periods[3] = {16, 15, 12};
-        assert_true(fabs((double)(1024 / s[k].period) - periods[k / 3]) < 1e-4);
+        const double periods[3] = {64, 80, 100};
+        assert_true(s[k].period == (pde_real)periods[k / 3]);
         assert_int_equal(s[k].steps, 3);
     }
     check_set("short-gray", 1024, 768, 10, s, 64);
@@ -313,6 +314,33 @@ static void test_unknown_named_sets_are_refused(void **state)
     assert_int_equal(pde_pattern_named_set("fine-cue", 1024, 768, NULL, 8, &n), PDE_ENOSPC);
 }
 
+/* every named set is one the decoder takes (pde_sl_workspace_size accepts it) */
+static void test_the_decoder_takes_every_named_set(void **state)
+{
+    pde_pattern p[64];
+    for (int i = 0; i < pde_pattern_named_set_count(); i++) {
+        const char *nm = pde_pattern_named_set_name(i);
+        bool wide = strcmp(nm, "real-gray") == 0;
+        int pw = wide ? 1824 : 1024, ph = wide ? 1140 : 768, n = 0;
+        assert_ok(pde_pattern_named_set(nm, pw, ph, p, 64, &n));
+        pde_sl_config c;
+        memset(&c, 0, sizeof c);
+        c.width = 64;
+        c.height = 48;
+        c.bit_depth = 10;
+        c.proj_width = pw;
+        c.proj_height = ph;
+        c.patterns = p;
+        c.count = n;
+        size_t bytes = 0;
+        int rc = pde_sl_workspace_size(&c, &bytes);
+        if (rc != 0) {
+            fail_msg("%s: the decoder refuses it (%d)", nm, rc);
+        }
+        assert_true(bytes > 0);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -324,6 +352,7 @@ int main(void)
         cmocka_unit_test(test_gray_top_bit_covers_the_width),
         cmocka_unit_test(test_named_sets_have_their_layouts),
         cmocka_unit_test(test_unknown_named_sets_are_refused),
+        cmocka_unit_test(test_the_decoder_takes_every_named_set),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -698,7 +698,7 @@ static void test_render_takes_named_sets_pattern_files_and_rigs(void **state)
     read_cap(out, cap);
     assert_int_equal(cap->nframes, 9);
     assert_int_equal(cap->frames[8].pattern.kind, PDE_PATTERN_PHASE);
-    assert_near(cap->frames[8].pattern.period, 1024.0 / 12.0, 1e-9);
+    assert_near(cap->frames[8].pattern.period, 100.0, 0);
     hal_capture_free(cap);
     /* a file: the capture format's pattern objects, in capture order */
     snprintf(file, sizeof file, "%s/set.json", g_dir);

@@ -112,9 +112,10 @@ int pde_pattern_standard_set(int proj_width, pde_pattern *out, int cap, int *cou
  *   fine-cue4     the same with 4 steps each (8)
  *   wb-fine-cue   white, black, then fine-cue (8)
  *   wb-fine-cue4  white, black, then fine-cue4 (10)
- *   tri-freq      3-step phases of W/16, W/15 and W/12 (16, 15 and 12 periods over the
- *                 projector: the optimum three-frequency heterodyne, whose beats have 1
- *                 and 4 periods) (9)
+ *   tri-freq      3-step phases of periods W/16, 5W/64 and 25W/256 (64, 80 and 100 px at
+ *                 1024 columns: a three-frequency heterodyne whose beats, 320 and 400 px,
+ *                 beat at 1600 px, beyond the projector; the ratios 5, 5 and 4 keep each
+ *                 unwrapping step modest) (9)
  *   short-gray    white, black, Gray bits top..5 without inverses, 3-step phase of
  *                 period 64 (10 at 1024 columns)
  * The sets of at most 10 frames are the short candidates for hand-held use
