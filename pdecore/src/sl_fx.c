@@ -812,7 +812,7 @@ static inline void fx_tally(sl_tally *t, const uint8_t *st, const int32_t *x, co
 {
     uint32_t h[4][PDE_SL_NSTATUS + 1] = {{0}};
     int64_t din = 0, dcr = 0;
-    uint32_t nin = 0, ncr = 0, ju = 0, jd = 0;
+    uint32_t nin = 0, ncr = 0;
     bool pv = *prev;
     int32_t px = *xp;
     uint32_t pk = *kp;
@@ -826,8 +826,6 @@ static inline void fx_tally(sl_tally *t, const uint8_t *st, const int32_t *x, co
         nin += both && same && moved;
         dcr += both && !same ? sk : 0;
         ncr += both && !same;
-        ju += both && k[i] >= pk + 3u;
-        jd += both && pk >= k[i] + 3u;
         pv = ok;
         px = x[i];
         pk = k[i];
@@ -839,8 +837,6 @@ static inline void fx_tally(sl_tally *t, const uint8_t *st, const int32_t *x, co
     t->dir_cross += dcr;
     t->n_in += nin;
     t->n_cross += ncr;
-    t->n_jump[0] += ju;
-    t->n_jump[1] += jd;
     *prev = pv;
     *xp = px;
     *kp = pk;
@@ -963,7 +959,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     xs[3] = *xp;
     ks[3] = (int32_t)*kp;
     ss[3] = *prev ? PDE_SL_VALID : PDE_SL_SHADOW;
-    sl_v4 pending = {0}, m_lo = {0}, lowm = {0};
+    sl_v4 pending = {0}, m_lo = {0}, dark = {0};
     for (int i = 0; i < SL_BLK; i += 4) {
         sl_h4 h;
         sl_s4 q;
@@ -1029,7 +1025,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         st = sel(c2, splat(PDE_SL_SHADOW), st);
         st = sel(c1, splat(PDE_SL_SATURATED), st);
         pending |= st == SL_PENDING;
-        lowm -= c4 & ~(c1 | c2 | c3);
+        dark -= c2; /* the shadow by white - black; the rest of the shadow is by modulation */
         const sl_v4 mod = sel(c1 | c2 | c3, sel(c1, (sl_v4){0}, ref >> 1), amp);
         __builtin_memcpy(xs + 4 + i, &x, 16);
         __builtin_memcpy(ks + 4 + i, &k, 16);
@@ -1094,7 +1090,8 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     for (int j = 0; j < PDE_SL_NSTATUS; j++) {
         t->counts[j] += (uint32_t)(n[j][0] + n[j][1] + n[j][2] + n[j][3]);
     }
-    t->n_lowmod += (uint32_t)(lowm[0] + lowm[1] + lowm[2] + lowm[3]);
+    t->n_lowmod += (uint32_t)(n[1][0] + n[1][1] + n[1][2] + n[1][3]) -
+                   (uint32_t)(dark[0] + dark[1] + dark[2] + dark[3]);
     t->dir_in += din[0] + din[1] + din[2] + din[3];
     t->n_in += (uint32_t)(nin[0] + nin[1] + nin[2] + nin[3]);
     t->dir_cross += dcr[0] + dcr[1] + dcr[2] + dcr[3];
@@ -1127,7 +1124,7 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     bool prev = false;
     int32_t xp = 0;
     uint32_t kp = 0;
-    int lvp = 0;
+    sl_order ord = {false, 0, 0};
     size_t i = i0;
 #if SL_SIMD
     if (fx_std(f)) {
@@ -1167,11 +1164,8 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
             t->n_lowmod++;
         }
         t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, i, m);
-        if (has_gray && !has_phase) {
-            /* Gray alone: the direction check between pixels of one level only (a coarse
-             * block's centre may lie behind its finer neighbour's) */
-            prev = prev && lv == lvp;
-            lvp = lv;
+        if (!has_phase || f->nstage > 1) {
+            sl_order_update(f, t, &ord, i, ok, lv, k);
         }
         uint8_t s8 = (uint8_t)st;
         fx_tally(t, &s8, &x, &k, 1, &prev, &xp, &kp);
