@@ -97,13 +97,11 @@ int main(int argc, char **argv)
                 return usage_error("--level: expected 0 to 4 or real: ", v);
             }
         } else if (strcmp(a, "--seed") == 0) {
-            seed = strtoull(v, &end, 10);
-            if (*v == '\0' || *v == '-' || *end != '\0' || errno != 0) {
+            if (!sr_parse_seed(v, &seed)) {
                 return usage_error("--seed: expected an integer >= 0: ", v);
             }
         } else if (strcmp(a, "--jobs") == 0) {
-            jobs = strtol(v, &end, 10);
-            if (*v == '\0' || *end != '\0' || errno != 0 || jobs < 1 || jobs > 16) {
+            if (!sr_parse_jobs(v, &jobs)) {
                 return usage_error("--jobs: expected 1 to 16: ", v);
             }
         } else if (strcmp(a, "--markdown") == 0) {

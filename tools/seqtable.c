@@ -90,8 +90,6 @@ int main(int argc, char **argv)
             return usage_error("missing value after ", a);
         }
         const char *v = argv[++i];
-        char *end;
-        errno = 0;
         if (strcmp(a, "--set") == 0) {
             int n;
             if (pde_pattern_named_set(v, 1024, 768, NULL, 0, &n) != 0) {
@@ -102,13 +100,11 @@ int main(int argc, char **argv)
             }
             sets[nsets++] = v;
         } else if (strcmp(a, "--seed") == 0) {
-            seed = strtoull(v, &end, 10);
-            if (*v == '\0' || *v == '-' || *end != '\0' || errno != 0) {
+            if (!sr_parse_seed(v, &seed)) {
                 return usage_error("--seed: expected an integer >= 0: ", v);
             }
         } else if (strcmp(a, "--jobs") == 0) {
-            jobs = strtol(v, &end, 10);
-            if (*v == '\0' || *end != '\0' || errno != 0 || jobs < 1 || jobs > 16) {
+            if (!sr_parse_jobs(v, &jobs)) {
                 return usage_error("--jobs: expected 1 to 16: ", v);
             }
         } else if (strcmp(a, "--markdown") == 0) {

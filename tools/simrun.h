@@ -20,6 +20,7 @@
 #include "sim/simhal.h"
 #include "sim/truth.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -327,6 +328,23 @@ static void sr_short_why(char *buf, size_t len, const char *why)
             *p = '/';
         }
     }
+}
+
+/* --seed and --jobs values: true when v is an integer >= 0 (seed) or 1..16 (jobs) */
+static bool sr_parse_seed(const char *v, unsigned long long *seed)
+{
+    char *end;
+    errno = 0;
+    *seed = strtoull(v, &end, 10);
+    return *v != '\0' && *v != '-' && *end == '\0' && errno == 0;
+}
+
+static bool sr_parse_jobs(const char *v, long *jobs)
+{
+    char *end;
+    errno = 0;
+    *jobs = strtol(v, &end, 10);
+    return *v != '\0' && *end == '\0' && errno == 0 && *jobs >= 1 && *jobs <= 16;
 }
 
 #endif

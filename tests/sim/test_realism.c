@@ -22,27 +22,27 @@
 
 static char g_err[1 << 12];
 
+/* woundsim in-process; its error line lands in g_err (standard output is discarded) */
 static int run(const char *first, ...)
 {
-    char *argv[64];
-    int argc = 0;
-    argv[argc++] = (char *)"woundsim";
+    const char *args[64] = {"woundsim"};
+    int n = 1;
     va_list ap;
     va_start(ap, first);
-    for (const char *a = first; a != NULL && argc < 63; a = va_arg(ap, const char *)) {
-        argv[argc++] = (char *)a;
+    for (const char *a = first; a != NULL && n < 63; a = va_arg(ap, const char *)) {
+        args[n++] = a;
     }
     va_end(ap);
-    argv[argc] = NULL;
-    char *ob = NULL, *eb = NULL;
-    size_t on = 0, en = 0;
-    FILE *o = open_memstream(&ob, &on), *e = open_memstream(&eb, &en);
-    int rc = woundsim_main(argc, argv, o, e);
-    fclose(o);
-    fclose(e);
-    snprintf(g_err, sizeof g_err, "%s", eb ? eb : "");
-    free(ob);
-    free(eb);
+    args[n] = NULL;
+    FILE *sink = fopen("/dev/null", "w"), *errs = tmpfile();
+    assert_non_null(sink);
+    assert_non_null(errs);
+    int rc = woundsim_main(n, (char **)args, sink, errs);
+    rewind(errs);
+    size_t got = fread(g_err, 1, sizeof g_err - 1, errs);
+    g_err[got] = '\0';
+    fclose(sink);
+    fclose(errs);
     return rc;
 }
 
