@@ -35,7 +35,7 @@ static const char *const g_usage =
 
 static const char *const g_render_help =
     "usage: woundsim render --scene NAME|FILE.json --out DIR [OPTIONS]\n"
-    "Renders the standard pattern set on a scene and writes a capture directory:\n"
+    "Renders a pattern set (the standard one by default) on a scene and writes a capture directory:\n"
     "frames, capture.json with the true metrics, truth_depth.pfm, truth_mask.pgm,\n"
     "photo.ppm and woundsim.json (scene, optics, stated error of each true metric).\n"
     "  --scene NAME|FILE   a built-in scene (woundsim scenes) or a scene file (JSON)\n"
