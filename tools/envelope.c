@@ -96,18 +96,14 @@ int main(int argc, char **argv)
             if (level < 0) {
                 return usage_error("--level: expected 0 to 4 or real: ", v);
             }
-        } else if (strcmp(a, "--seed") == 0) {
-            if (!sr_parse_seed(v, &seed)) {
-                return usage_error("--seed: expected an integer >= 0: ", v);
-            }
-        } else if (strcmp(a, "--jobs") == 0) {
-            if (!sr_parse_jobs(v, &jobs)) {
-                return usage_error("--jobs: expected 1 to 16: ", v);
-            }
-        } else if (strcmp(a, "--markdown") == 0) {
-            md_path = v;
         } else {
-            return usage_error("unknown option ", a);
+            int c = sr_common_option("envelope", a, v, &seed, &jobs, &md_path);
+            if (c == 0) {
+                return usage_error("unknown option ", a);
+            }
+            if (c == 2) {
+                return 2;
+            }
         }
     }
     FILE *md = NULL;

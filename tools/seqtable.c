@@ -99,18 +99,14 @@ int main(int argc, char **argv)
                 return usage_error("--set: at most 16 sets", "");
             }
             sets[nsets++] = v;
-        } else if (strcmp(a, "--seed") == 0) {
-            if (!sr_parse_seed(v, &seed)) {
-                return usage_error("--seed: expected an integer >= 0: ", v);
-            }
-        } else if (strcmp(a, "--jobs") == 0) {
-            if (!sr_parse_jobs(v, &jobs)) {
-                return usage_error("--jobs: expected 1 to 16: ", v);
-            }
-        } else if (strcmp(a, "--markdown") == 0) {
-            md_path = v;
         } else {
-            return usage_error("unknown option ", a);
+            int c = sr_common_option("seqtable", a, v, &seed, &jobs, &md_path);
+            if (c == 0) {
+                return usage_error("unknown option ", a);
+            }
+            if (c == 2) {
+                return 2;
+            }
         }
     }
     if (nsets == 0) {

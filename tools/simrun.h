@@ -347,4 +347,31 @@ static bool sr_parse_jobs(const char *v, long *jobs)
     return *v != '\0' && *end == '\0' && errno == 0 && *jobs >= 1 && *jobs <= 16;
 }
 
+/* The options both tools take: --seed S, --jobs N, --markdown FILE, with value v.
+ * Returns 1 when a is one of them (its value stored), 0 when it is not, 2 after a
+ * one-line usage error on stderr (the exit status). */
+static int sr_common_option(const char *prog, const char *a, const char *v, unsigned long long *seed, long *jobs,
+                            const char **md)
+{
+    if (strcmp(a, "--seed") == 0) {
+        if (!sr_parse_seed(v, seed)) {
+            fprintf(stderr, "%s: --seed: expected an integer >= 0: %s (%s --help)\n", prog, v, prog);
+            return 2;
+        }
+        return 1;
+    }
+    if (strcmp(a, "--jobs") == 0) {
+        if (!sr_parse_jobs(v, jobs)) {
+            fprintf(stderr, "%s: --jobs: expected 1 to 16: %s (%s --help)\n", prog, v, prog);
+            return 2;
+        }
+        return 1;
+    }
+    if (strcmp(a, "--markdown") == 0) {
+        *md = v;
+        return 1;
+    }
+    return 0;
+}
+
 #endif
