@@ -206,7 +206,7 @@ demo: all
 # a report, not a timed test (a few minutes); ACCURACY_FLAGS=--quick for the short form.
 # Then the operating envelope under hand motion at the real-camera level and the short
 # sequences' table (tens of minutes: every frame of a moving capture is its own pose);
-# ENVELOPE_FLAGS, SEQTABLE_FLAGS (e.g. --all-scenes) pass options to them
+# ENVELOPE_FLAGS, SEQTABLE_FLAGS (e.g. --quick) pass options to them
 accuracy: $(B)/bin/accuracy $(B)/bin/envelope $(B)/bin/seqtable
 	@$(B)/bin/accuracy --jobs 2 --markdown $(B)/accuracy.md $(ACCURACY_FLAGS)
 	@$(B)/bin/envelope --jobs 2 --markdown $(B)/envelope.md $(ENVELOPE_FLAGS)

@@ -4,8 +4,8 @@
  *
  * Each candidate set of at most 10 frames (pde_pattern_named_set: fine-cue, fine-cue4,
  * wb-fine-cue, wb-fine-cue4, tri-freq, short-gray) and today's 18-frame standard set is
- * rendered through the simulated HAL device on host-sim's wound scenes (facing pose;
- * bowl-plane, limb-ulcer and heel-ulcer unless --all-scenes) in
+ * rendered through the simulated HAL device on host-sim's six wound scenes (facing pose;
+ * bowl-plane, limb-ulcer and heel-ulcer with --quick) in
  * three conditions: level 2 (skin, still), level 3 with hand motion per unit time instead
  * of its per-sequence tremor (tremor 0.3 mm RMS at 8-12 Hz plus 1 mm/s drift, 60 fps: a
  * shorter sequence sees less motion), and the real-camera level 4. The firmware scans and
@@ -14,7 +14,7 @@
  * the tissue, the worst area and volume errors, and the refusals with their reasons (a
  * set the decoder does not take is refused, with the decoder's message).
  *
- *   seqtable [--all-scenes] [--set NAME]... [--seed S] [--jobs N] [--markdown FILE]
+ *   seqtable [--quick] [--set NAME]... [--seed S] [--jobs N] [--markdown FILE]
  * Exit status: 0 the report was made (whatever it says), 1 failure, 2 usage error.
  */
 #include "simrun.h"
@@ -22,8 +22,8 @@
 #include <errno.h>
 
 static const char *const usage_text =
-    "usage: seqtable [--all-scenes] [--set NAME]... [--seed S] [--jobs N] [--markdown FILE]\n"
-    "  --all-scenes     the six wound scenes (default: bowl-plane, limb-ulcer, heel-ulcer)\n"
+    "usage: seqtable [--quick] [--set NAME]... [--seed S] [--jobs N] [--markdown FILE]\n"
+    "  --quick          bowl-plane, limb-ulcer and heel-ulcer only (default: the six wound scenes)\n"
     "  --set NAME       only this pattern set (repeatable; default: standard and every short\n"
     "                   candidate)\n"
     "  --seed S         noise and motion seed (default 1)\n"
@@ -73,7 +73,7 @@ int main(int argc, char **argv)
 {
     const char *sets[16], *md_path = NULL;
     int nsets = 0;
-    bool all_scenes = false;
+    bool quick = false;
     long jobs = 1;
     unsigned long long seed = 1;
     for (int i = 1; i < argc; i++) {
@@ -82,8 +82,8 @@ int main(int argc, char **argv)
             fputs(usage_text, stdout);
             return 0;
         }
-        if (strcmp(a, "--all-scenes") == 0) {
-            all_scenes = true;
+        if (strcmp(a, "--quick") == 0) {
+            quick = true;
             continue;
         }
         if (i + 1 >= argc) {
@@ -114,7 +114,7 @@ int main(int argc, char **argv)
             sets[nsets++] = g_default_sets[k];
         }
     }
-    const int nscenes = !all_scenes ? 3 : (int)(sizeof g_scenes / sizeof g_scenes[0]);
+    const int nscenes = quick ? 3 : (int)(sizeof g_scenes / sizeof g_scenes[0]);
     FILE *md = NULL;
     if (md_path != NULL && (md = fopen(md_path, "w")) == NULL) {
         fprintf(stderr, "seqtable: %s: cannot create\n", md_path);
