@@ -401,9 +401,14 @@ bench: $(BENCH_BINS) $(PROGRAMS)
 demo: all
 	@scripts/demo.sh
 
-# a report, not a timed test (a few minutes); ACCURACY_FLAGS=--quick for the short form
-accuracy: $(B)/bin/accuracy
+# a report, not a timed test (a few minutes); ACCURACY_FLAGS=--quick for the short form.
+# Then the operating envelope under hand motion at the real-camera level and the short
+# sequences' table (tens of minutes: every frame of a moving capture is its own pose);
+# ENVELOPE_FLAGS, SEQTABLE_FLAGS (e.g. --quick) pass options to them
+accuracy: $(B)/bin/accuracy $(B)/bin/envelope $(B)/bin/seqtable
 	@$(B)/bin/accuracy --jobs 2 --markdown $(B)/accuracy.md $(ACCURACY_FLAGS)
+	@$(B)/bin/envelope --jobs 2 --markdown $(B)/envelope.md $(ENVELOPE_FLAGS)
+	@$(B)/bin/seqtable --jobs 2 --markdown $(B)/sequences.md $(SEQTABLE_FLAGS)
 
 # the record store's crash test at full length (make test runs a short form of it)
 store-kills: $(B)/hosted/tests/firmware/test_store
@@ -425,7 +430,8 @@ help:
 	@echo "make test-aarch64   pdecore tests (float) under qemu-aarch64; the whole firmware built for"
 	@echo "                    aarch64 Linux (build/a64/bin/) and its end-to-end test under qemu-aarch64"
 	@echo "make bench      benchmarks (JSON lines; a report, not a test)"
-	@echo "make accuracy   the accuracy tables over host-sim's suite (also build/accuracy.md)"
+	@echo "make accuracy   the accuracy tables over host-sim's suite, the operating envelope and the"
+	@echo "                short sequences' table (build/accuracy.md, envelope.md, sequences.md)"
 	@echo "make install    PREFIX=/usr/local DESTDIR=: libpdecore.a, headers, pdecore.pc (one per"
 	@echo "                built target under lib/TARGET/), woundscan, woundsim and their man pages"
 	@echo "make fuzz       every libFuzzer target for FUZZ_S seconds (default 600; CI: 60)"
