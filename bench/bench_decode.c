@@ -96,7 +96,8 @@ static void setup(pipeline *p, capture *c)
 {
     pde_sl_config cfg = scene_config(&c->s, c->pats, c->n);
     size_t ws;
-    if (pde_sl_workspace_size(&cfg, &ws) != 0) {
+    ws = pde_sl_workspace_size(&cfg);
+    if (ws == 0) {
         fprintf(stderr, "bench_decode: bad config\n");
         exit(1);
     }
@@ -104,7 +105,7 @@ static void setup(pipeline *p, capture *c)
     pde_sl_init(&p->dec, &cfg, p->sl_work, ws);
     pde_rig rig;
     scene_to_rig(&c->s, &rig);
-    pde_tri_workspace_size(&rig, &ws);
+    ws = pde_tri_workspace_size(&rig);
     p->tri_work = aligned_alloc(64, (ws + 63) / 64 * 64);
     if (pde_tri_init(&p->tri, &rig, p->tri_work, ws) != 0) {
         fprintf(stderr, "bench_decode: tri init failed\n");
@@ -233,7 +234,7 @@ static void report_tri_init(const char *name, const capture *c)
     pde_rig rig;
     scene_to_rig(&c->s, &rig);
     size_t ws;
-    pde_tri_workspace_size(&rig, &ws);
+    ws = pde_tri_workspace_size(&rig);
     void *work = aligned_alloc(64, (ws + 63) / 64 * 64);
     pde_tri tri;
     double t[RUNS];

@@ -215,7 +215,8 @@ static int bench_decode(const char *dir)
     cfg.count = n;
     size_t need = 0;
     if (rc == 0) {
-        rc = pde_sl_workspace_size(&cfg, &need);
+        rc = pde_sl_check(&cfg);
+        need = pde_sl_workspace_size(&cfg);
     }
     void *work = rc == 0 ? aligned_alloc(64, (need + 63) / 64 * 64) : NULL;
     pde_sl_decoder *dec = malloc(sizeof *dec);

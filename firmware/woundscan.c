@@ -119,7 +119,8 @@ static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errl
     cfg.count = n;
     size_t need = 0;
     if (rc == 0) {
-        rc = pde_sl_workspace_size(&cfg, &need);
+        rc = pde_sl_check(&cfg);
+        need = pde_sl_workspace_size(&cfg);
     }
     void *work = rc == 0 ? malloc(need) : NULL;
     double td[16], tt[16];

@@ -311,11 +311,11 @@ static int scan(const job *j, pde_real *x, pde_real *y, pde_real *z, pde_real *s
     cfg.proj_height = j->rig.projector.height;
     cfg.patterns = j->pattern;
     cfg.count = j->nframes;
-    size_t wbytes = 0;
-    int rc = pde_sl_workspace_size(&cfg, &wbytes);
+    int rc = pde_sl_check(&cfg);
     if (rc) {
         return refused("the pattern sequence", rc);
     }
+    size_t wbytes = pde_sl_workspace_size(&cfg);
     static pde_sl_decoder dec; /* about 5 KiB: not on the stack */
     int32_t *xq = take(n * sizeof *xq);
     uint16_t *mod = take(n * sizeof *mod);
@@ -343,11 +343,11 @@ static int scan(const job *j, pde_real *x, pde_real *y, pde_real *z, pde_real *s
     }
     /* the triangulator after the decoder's state is no longer needed: its tables take
      * the frame buffer's and the state's place */
-    size_t tbytes = 0;
-    rc = pde_tri_workspace_size(&j->rig, &tbytes);
+    rc = pde_rig_check(&j->rig);
     if (rc) {
         return refused("the calibration", rc);
     }
+    size_t tbytes = pde_tri_workspace_size(&j->rig);
     static pde_tri tri;
     arena_top = decoded;
     void *twork = take(tbytes);

@@ -156,11 +156,11 @@ int fw_ctx_tri(fw_ctx *c, const pde_rig *rig, const pde_tri **tri)
         return 0;
     }
     c->tri_ready = false;
-    size_t need = 0;
-    int rc = pde_tri_workspace_size(rig, &need);
+    int rc = pde_rig_check(rig);
     if (rc) {
         return rc;
     }
+    size_t need = pde_tri_workspace_size(rig);
     if (need > c->tri_bytes) {
         free(c->tri_work);
         size_t got = 0;

@@ -27,11 +27,11 @@ static int sink_begin(void *ctx, const pde_pattern *patterns, int n)
     s->cfg.count = n;
     s->patterns = patterns;
     s->npatterns = n;
-    size_t need = 0;
-    int rc = pde_sl_workspace_size(&s->cfg, &need);
+    int rc = pde_sl_check(&s->cfg);
     if (rc) {
         return rc;
     }
+    size_t need = pde_sl_workspace_size(&s->cfg);
     if (s->ctx != NULL) {
         s->work = fw_ctx_scratch(s->ctx, FW_STAGE_SCAN, FW_CTX_DECODER, need);
         s->work_size = s->work != NULL ? need : 0;

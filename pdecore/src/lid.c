@@ -307,11 +307,11 @@ static void ring_planes(const pde_lid_scan *s, const pde_lid_masks *m, int r, pd
 /* ---- the solve ----------------------------------------------------------------------------- */
 
 static int inpaint(pde_real *data, int w, int h, int stride, uint8_t *label, int label_stride,
-                   const pde_grid_inpaint_params *p, void *ws, size_t ws_bytes, pde_lid_info *info)
+                   const pde_grid_inpaint_params *p, void *work, size_t work_bytes, pde_lid_info *info)
 {
     pde_grid g = {data, w, h, stride, 1, label, label_stride};
     pde_grid_report rep;
-    int rc = pde_grid_inpaint(&g, p, ws, ws_bytes, &rep);
+    int rc = pde_grid_inpaint(&g, p, work, work_bytes, &rep);
     info->cycles = rep.cycles;
     info->rel_residual = rep.rel_residual;
     return rc == PDE_ECONV ? 0 : rc; /* the last iterate is written; a plate that close is the lid */

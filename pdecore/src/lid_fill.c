@@ -181,7 +181,7 @@ int pde_lid_fill_holes(pde_lid_scan *s, int max_px, const uint8_t *within, void 
         return PDE_ENOSPC;
     }
     void *ws = after;
-    size_t ws_bytes = work_bytes - (size_t)(after - (uint8_t *)work);
+    size_t work2_bytes = work_bytes - (size_t)(after - (uint8_t *)work);
     /* pass 2: each patch solved in its own window (a neighbour partly in the window is
      * solved again, properly, in its own) and then held as known */
     int rc = 0;
@@ -191,7 +191,7 @@ int pde_lid_fill_holes(pde_lid_scan *s, int max_px, const uint8_t *within, void 
         patch_window(queue, st, cnt, w, h, &b);
         pde_grid g = patch_grid(s, label, &b);
         pde_grid_report rep;
-        rc = pde_grid_inpaint(&g, &gp, ws, ws_bytes, &rep);
+        rc = pde_grid_inpaint(&g, &gp, ws, work2_bytes, &rep);
         rc = rc == PDE_ECONV ? 0 : rc; /* the last iterate is written; good enough to fill */
         for (size_t i = st; i < st + cnt && rc == 0; i++) {
             size_t k = (size_t)(queue[i] < 0 ? -queue[i] - 1 : queue[i]);

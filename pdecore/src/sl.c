@@ -663,21 +663,22 @@ static size_t layout(const sl_summary *s, size_t npix, pde_sl_decoder *d, uint8_
     return off;
 }
 
-int pde_sl_workspace_size(const pde_sl_config *cfg, size_t *bytes)
+int pde_sl_check(const pde_sl_config *cfg)
 {
     sl_summary s;
-    if (bytes == NULL) {
-        return PDE_EINVAL;
-    }
-    int err = plan(cfg, NULL, &s);
-    if (err) {
-        return err;
-    }
-    *bytes = layout(&s, (size_t)cfg->width * (size_t)cfg->height, NULL, NULL);
-    return 0;
+    return plan(cfg, NULL, &s);
 }
 
-int pde_sl_init(pde_sl_decoder *dec, const pde_sl_config *cfg, void *work, size_t work_size)
+size_t pde_sl_workspace_size(const pde_sl_config *cfg)
+{
+    sl_summary s;
+    if (plan(cfg, NULL, &s) != 0) {
+        return 0;
+    }
+    return layout(&s, (size_t)cfg->width * (size_t)cfg->height, NULL, NULL);
+}
+
+int pde_sl_init(pde_sl_decoder *dec, const pde_sl_config *cfg, void *work, size_t work_bytes)
 {
     sl_summary s;
     if (dec == NULL) {
@@ -688,7 +689,7 @@ int pde_sl_init(pde_sl_decoder *dec, const pde_sl_config *cfg, void *work, size_
         return err;
     }
     size_t need = layout(&s, (size_t)cfg->width * (size_t)cfg->height, NULL, NULL);
-    if (work == NULL || work_size < need) {
+    if (work == NULL || work_bytes < need) {
         return PDE_ENOSPC;
     }
     if (((uintptr_t)work & (PDE_ALIGN - 1u)) != 0u) {

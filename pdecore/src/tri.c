@@ -234,17 +234,12 @@ static void build_rays(const pde_lens *cam, pde_real *rx, pde_real *ry, void *me
     }
 }
 
-int pde_tri_workspace_size(const pde_rig *rig, size_t *bytes)
+size_t pde_tri_workspace_size(const pde_rig *rig)
 {
-    if (bytes == NULL) {
-        return PDE_EINVAL;
+    if (pde_rig_check(rig) != 0) {
+        return 0;
     }
-    int err = pde_rig_check(rig);
-    if (err) {
-        return err;
-    }
-    *bytes = ray_bytes(rig) + node_bytes(rig) + col_bytes(rig);
-    return 0;
+    return ray_bytes(rig) + node_bytes(rig) + col_bytes(rig);
 }
 
 /* The normalised projector a with fx Dx(a, b) + cx = u, b fixed (1D Newton). */
@@ -268,17 +263,17 @@ static int column_at(const pde_lens *p, pde_real u, pde_real b, pde_real *a_out)
     return PDE_ECONV;
 }
 
-int pde_tri_init(pde_tri *t, const pde_rig *rig, void *work, size_t work_size)
+int pde_tri_init(pde_tri *t, const pde_rig *rig, void *work, size_t work_bytes)
 {
-    size_t need;
     if (t == NULL) {
         return PDE_EINVAL;
     }
-    int err = pde_tri_workspace_size(rig, &need);
+    int err = pde_rig_check(rig);
     if (err) {
         return err;
     }
-    if (work == NULL || work_size < need) {
+    const size_t need = pde_tri_workspace_size(rig);
+    if (work == NULL || work_bytes < need) {
         return PDE_ENOSPC;
     }
     if (((uintptr_t)work & (PDE_ALIGN - 1u)) != 0u) {

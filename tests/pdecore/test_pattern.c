@@ -332,8 +332,8 @@ static void test_the_decoder_takes_every_named_set(void **state)
         c.proj_height = ph;
         c.patterns = p;
         c.count = n;
-        size_t bytes = 0;
-        int rc = pde_sl_workspace_size(&c, &bytes);
+        int rc = pde_sl_check(&c);
+        size_t bytes = pde_sl_workspace_size(&c);
         if (rc != 0) {
             fail_msg("%s: the decoder refuses it (%d)", nm, rc);
         }

@@ -269,7 +269,8 @@ static void test_state_bytes_per_pixel_are_as_documented(void **state)
         assert_int_equal(pde_sl_state_bytes(&cfg), 2 + 4 * 2);
     }
     size_t ws;
-    assert_ok(pde_sl_workspace_size(&cfg, &ws));
+    assert_ok(pde_sl_check(&cfg));
+    ws = pde_sl_workspace_size(&cfg);
     assert_true(ws >= (size_t)CW * CH * 10);
 }
 
@@ -287,7 +288,8 @@ static void test_undecodable_sets_are_refused(void **state)
         int k = n;                                          \
         edit;                                               \
         cfg = scene_config(&s, m, k);                       \
-        assert_int_equal(pde_sl_workspace_size(&cfg, &ws), code); \
+        assert_int_equal(pde_sl_check(&cfg), code); \
+        assert_int_equal(pde_sl_workspace_size(&cfg), 0); \
     } while (0)
     /* no references */
     REFUSE(PDE_EUNSUP, { memmove(m, m + 2, (size_t)(k - 2) * sizeof m[0]); k -= 2; });
@@ -318,12 +320,16 @@ static void test_undecodable_sets_are_refused(void **state)
     REFUSE(PDE_EORDER, { pde_pattern t = m[3]; m[3] = m[14]; m[14] = t; });
 #undef REFUSE
     cfg = scene_config(&s, pats, n);
-    assert_ok(pde_sl_workspace_size(&cfg, &ws));
+    assert_ok(pde_sl_check(&cfg));
+    ws = pde_sl_workspace_size(&cfg);
+    assert_true(ws > 0);
     cfg.bit_depth = 17;
-    assert_int_equal(pde_sl_workspace_size(&cfg, &ws), PDE_EINVAL);
+    assert_int_equal(pde_sl_check(&cfg), PDE_EINVAL);
+    assert_int_equal(pde_sl_workspace_size(&cfg), 0);
     cfg = scene_config(&s, pats, n);
     cfg.weak_shift = 9;
-    assert_int_equal(pde_sl_workspace_size(&cfg, &ws), PDE_EINVAL);
+    assert_int_equal(pde_sl_check(&cfg), PDE_EINVAL);
+    assert_int_equal(pde_sl_workspace_size(&cfg), 0);
 }
 
 static void test_reordered_but_streamable_sequences_decode(void **state)
@@ -360,7 +366,8 @@ static void test_feed_refuses_wrong_patterns_and_frames(void **state)
     scene s = make_scene(1.0, 10);
     pde_sl_config cfg = scene_config(&s, pats, n);
     size_t ws;
-    assert_ok(pde_sl_workspace_size(&cfg, &ws));
+    assert_ok(pde_sl_check(&cfg));
+    ws = pde_sl_workspace_size(&cfg);
     void *work = malloc(ws);
     pde_sl_decoder *dec = malloc(sizeof *dec);
     assert_int_equal(pde_sl_init(dec, &cfg, work, ws - 1), PDE_ENOSPC);
@@ -437,7 +444,8 @@ static void test_streaming_batch_and_banded_decoding_agree_bit_for_bit(void **st
     size_t np = (size_t)s.cw * s.ch;
     pde_sl_config cfg = scene_config(&s, pats, n);
     size_t ws;
-    assert_ok(pde_sl_workspace_size(&cfg, &ws));
+    assert_ok(pde_sl_check(&cfg));
+    ws = pde_sl_workspace_size(&cfg);
     void *work = malloc(ws);
     pde_sl_decoder *dec = malloc(sizeof *dec);
     uint16_t *val = malloc(np * 2);
@@ -529,7 +537,8 @@ static int silently_wrong(const scene *s, const prerendered *p, const int *order
 {
     pde_sl_config cfg = scene_config(s, p->pats, p->n);
     size_t ws, np = (size_t)s->cw * s->ch;
-    assert_ok(pde_sl_workspace_size(&cfg, &ws));
+    assert_ok(pde_sl_check(&cfg));
+    ws = pde_sl_workspace_size(&cfg);
     void *work = malloc(ws);
     pde_sl_decoder *dec = malloc(sizeof *dec);
     assert_ok(pde_sl_init(dec, &cfg, work, ws));
@@ -1006,7 +1015,8 @@ static void test_sigma_model_follows_phase_noise_theory(void **state)
     scene_rig(&s, CW, CH, 1.0);
     pde_sl_config cfg = scene_config(&s, pats, n);
     size_t ws;
-    assert_ok(pde_sl_workspace_size(&cfg, &ws));
+    assert_ok(pde_sl_check(&cfg));
+    ws = pde_sl_workspace_size(&cfg);
     void *work = malloc(ws);
     pde_sl_decoder *dec = malloc(sizeof *dec);
     assert_ok(pde_sl_init(dec, &cfg, work, ws));
@@ -1049,7 +1059,8 @@ static void test_yuyv_luma_decodes_like_y8(void **state)
     assert_int_equal((int)pde_sl_row_bytes(PDE_SL_YUYV, 640), 1280);
     pde_sl_config cfg = scene_config(&s, pats, n);
     size_t ws = 0;
-    assert_ok(pde_sl_workspace_size(&cfg, &ws));
+    assert_ok(pde_sl_check(&cfg));
+    ws = pde_sl_workspace_size(&cfg);
     void *work = malloc(ws);
     pde_sl_decoder *dec = malloc(sizeof *dec);
     assert_ok(pde_sl_init(dec, &cfg, work, ws));

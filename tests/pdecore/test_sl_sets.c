@@ -108,7 +108,8 @@ static run decode_order(const scene *s, const pde_sl_config *cfg, const rendered
     memset(&o, 0, sizeof o);
     o.n = (size_t)s->cw * s->ch;
     size_t ws;
-    assert_ok(pde_sl_workspace_size(cfg, &ws));
+    assert_ok(pde_sl_check(cfg));
+    ws = pde_sl_workspace_size(cfg);
     void *work = malloc(ws);
     pde_sl_decoder *dec = malloc(sizeof *dec);
     assert_ok(pde_sl_init(dec, cfg, work, ws));
@@ -252,7 +253,8 @@ static double model_sd(const scene *s, const pde_pattern *pats, int n)
     rendered r;
     render_all(s, pats, n, 77, &r);
     size_t ws;
-    assert_ok(pde_sl_workspace_size(&cfg, &ws));
+    assert_ok(pde_sl_check(&cfg));
+    ws = pde_sl_workspace_size(&cfg);
     void *work = malloc(ws);
     pde_sl_decoder *dec = malloc(sizeof *dec);
     assert_ok(pde_sl_init(dec, &cfg, work, ws));
@@ -381,7 +383,8 @@ static void test_temporal_sets_that_cannot_unwrap_are_refused(void **state)
     int k = add_phase(p, 0, 16, 3);
     k = add_phase(p, k, 64, 3);
     cfg = scene_config(&s, p, k);
-    assert_int_equal(pde_sl_workspace_size(&cfg, &ws), PDE_EUNSUP);
+    assert_int_equal(pde_sl_check(&cfg), PDE_EUNSUP);
+    assert_int_equal(pde_sl_workspace_size(&cfg), 0);
     /* Gray with two phase sequences */
     k = add_ref(p, 0, PDE_PATTERN_WHITE);
     k = add_ref(p, k, PDE_PATTERN_BLACK);
@@ -389,29 +392,35 @@ static void test_temporal_sets_that_cannot_unwrap_are_refused(void **state)
     k = add_phase(p, k, 32, 4);
     k = add_phase(p, k, 1024, 3);
     cfg = scene_config(&s, p, k);
-    assert_int_equal(pde_sl_workspace_size(&cfg, &ws), PDE_EUNSUP);
+    assert_int_equal(pde_sl_check(&cfg), PDE_EUNSUP);
+    assert_int_equal(pde_sl_workspace_size(&cfg), 0);
     /* four sequences */
     k = add_phase(p, 0, 16, 3);
     k = add_phase(p, k, 64, 3);
     k = add_phase(p, k, 256, 3);
     k = add_phase(p, k, 1024, 3);
     cfg = scene_config(&s, p, k);
-    assert_int_equal(pde_sl_workspace_size(&cfg, &ws), PDE_EUNSUP);
+    assert_int_equal(pde_sl_check(&cfg), PDE_EUNSUP);
+    assert_int_equal(pde_sl_workspace_size(&cfg), 0);
     /* a Gray code without references; one reference alone */
     k = add_gray(p, 0, 1024, 0, 1);
     cfg = scene_config(&s, p, k);
-    assert_int_equal(pde_sl_workspace_size(&cfg, &ws), PDE_EUNSUP);
+    assert_int_equal(pde_sl_check(&cfg), PDE_EUNSUP);
+    assert_int_equal(pde_sl_workspace_size(&cfg), 0);
     k = add_ref(p, 0, PDE_PATTERN_WHITE);
     k = set_fine_cue(p + k, 1024, 0) + k;
     cfg = scene_config(&s, p, k);
-    assert_int_equal(pde_sl_workspace_size(&cfg, &ws), PDE_EUNSUP);
+    assert_int_equal(pde_sl_check(&cfg), PDE_EUNSUP);
+    assert_int_equal(pde_sl_workspace_size(&cfg), 0);
     /* the fine + cue set is accepted, in any order */
     k = set_fine_cue(p, 1024, 0);
     pde_pattern t = p[0];
     p[0] = p[4];
     p[4] = t;
     cfg = scene_config(&s, p, k);
-    assert_ok(pde_sl_workspace_size(&cfg, &ws));
+    assert_ok(pde_sl_check(&cfg));
+    ws = pde_sl_workspace_size(&cfg);
+    assert_true(ws > 0);
 }
 
 /* ---- graceful Gray decoding --------------------------------------------------------------- */
@@ -510,7 +519,8 @@ static void test_real_like_gray_alone_decodes_gracefully(void **state)
         pde_rig rig;
         scene_to_rig(&s, &rig);
         size_t tws;
-        assert_ok(pde_tri_workspace_size(&rig, &tws));
+        tws = pde_tri_workspace_size(&rig);
+        assert_true(tws > 0);
         void *tw = malloc(tws);
         pde_tri tri;
         assert_ok(pde_tri_init(&tri, &rig, tw, tws));

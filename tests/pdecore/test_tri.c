@@ -35,7 +35,8 @@ static void tri_setup(trictx *c, const scene *s)
 {
     scene_to_rig(s, &c->rig);
     size_t ws;
-    assert_ok(pde_tri_workspace_size(&c->rig, &ws));
+    ws = pde_tri_workspace_size(&c->rig);
+    assert_true(ws > 0);
     c->work = malloc(ws);
     assert_ok(pde_tri_init(&c->tri, &c->rig, c->work, ws));
 }
@@ -356,7 +357,8 @@ static fit decode_and_fit(scene *s, uint64_t seed, double noise_dn, double *sigm
     assert_ok(pde_pattern_standard_set(1024, pats, 32, &n));
     pde_sl_config cfg = scene_config(s, pats, n);
     size_t np = (size_t)s->cw * s->ch, ws;
-    assert_ok(pde_sl_workspace_size(&cfg, &ws));
+    assert_ok(pde_sl_check(&cfg));
+    ws = pde_sl_workspace_size(&cfg);
     void *work = malloc(ws);
     pde_sl_decoder *dec = malloc(sizeof *dec);
     assert_ok(pde_sl_init(dec, &cfg, work, ws));
@@ -447,17 +449,20 @@ static void test_invalid_inputs_and_rigs_are_refused(void **state)
     pde_rig rig;
     scene_to_rig(&s, &rig);
     size_t ws;
-    assert_ok(pde_tri_workspace_size(&rig, &ws));
+    ws = pde_tri_workspace_size(&rig);
+    assert_true(ws > 0);
     void *work = malloc(ws);
     pde_tri t;
     assert_int_equal(pde_tri_init(&t, &rig, work, ws - 1), PDE_ENOSPC);
     pde_rig bad = rig;
     bad.camera.fx = 0;
-    assert_int_equal(pde_tri_workspace_size(&bad, &ws), PDE_EINVAL);
+    assert_int_equal(pde_tri_workspace_size(&bad), 0);
+    assert_int_equal(pde_tri_init(&t, &bad, work, ws), PDE_EINVAL);
     bad = rig;
     bad.R[0] = 2;
-    assert_int_equal(pde_tri_workspace_size(&bad, &ws), PDE_EINVAL);
-    assert_ok(pde_tri_workspace_size(&rig, &ws));
+    assert_int_equal(pde_tri_workspace_size(&bad), 0);
+    assert_int_equal(pde_tri_init(&t, &bad, work, ws), PDE_EINVAL);
+    assert_int_equal(pde_tri_workspace_size(&rig), ws);
     assert_ok(pde_tri_init(&t, &rig, work, ws));
     pde_real X[3];
     assert_int_equal(pde_tri_point(&t, pde_nan(), 1, 1, X, NULL), PDE_EDOM);

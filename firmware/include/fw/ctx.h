@@ -129,7 +129,7 @@ size_t fw_ctx_bytes(const fw_ctx *c, int slot);
 void *fw_ctx_take(fw_ctx *c, int slot);
 
 /* The triangulator for rig: the cached one when the rig is the same as last time, else
- * built now (pde_tri_init). Returns 0 or the codes of pde_tri_workspace_size /
+ * built now (pde_tri_init). Returns 0 or the codes of pde_rig_check /
  * pde_tri_init, or FW_ENOMEM (fw/status.h). */
 int fw_ctx_tri(fw_ctx *c, const pde_rig *rig, const pde_tri **tri);
 

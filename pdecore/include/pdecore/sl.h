@@ -8,7 +8,7 @@
  * firmware can hand every camera buffer back as soon as pde_sl_feed returns.
  *
  *   pde_sl_config cfg = {...};            sequence, sizes, bit depth (thresholds 0 = default)
- *   size_t n; pde_sl_workspace_size(&cfg, &n);          refuses undecodable sequences
+ *   pde_sl_check(&cfg);  size_t n = pde_sl_workspace_size(&cfg);   refuses undecodable sequences
  *   pde_sl_decoder dec; pde_sl_init(&dec, &cfg, work, n);
  *   for each frame k: pde_sl_feed(&dec, &frame_k, &pattern_k);
  *   pde_sl_fx_finish(&dec, x_q16, modulation, status);  integer path (the fast one), or
@@ -46,7 +46,7 @@
  * Anything else (a Gray code without references, one reference alone, Gray bits
  * missing at the top or with gaps, Gray with two phase periods, four periods, periods
  * no cue or beat spans the projector with, a repeated pattern, 2^L > P/2, phase alone
- * with P < proj_width) is refused by pde_sl_workspace_size and pde_sl_init with
+ * with P < proj_width) is refused by pde_sl_check and pde_sl_init with
  * PDE_EUNSUP; invalid patterns with the code of pde_pattern_check.
  *
  * ---- Order (checked on the whole sequence at init, PDE_EORDER if broken) ------------
@@ -285,21 +285,23 @@ typedef struct pde_sl_decoder {
     uint32_t n_level[16];             /* valid pixels per Gray level (Gray alone) */
 } pde_sl_decoder;
 
-/* Workspace bytes for a configuration, into *bytes. Validates everything init does, so
- * an undecodable sequence is refused here already: PDE_EINVAL (sizes, bit depth, an
- * invalid pattern), PDE_EDOM (a non-finite period), PDE_EUNSUP (a set this decoder
- * does not decode, see the top of this file), PDE_EORDER (a decodable set in an order
- * it cannot stream). */
-int pde_sl_workspace_size(const pde_sl_config *cfg, size_t *bytes);
+/* Checks a configuration as init does, so an undecodable sequence is refused before any
+ * memory is found for it. Returns 0, PDE_EINVAL (sizes, bit depth, an invalid pattern),
+ * PDE_EDOM (a non-finite period), PDE_EUNSUP (a set this decoder does not decode, see
+ * the top of this file) or PDE_EORDER (a decodable set in an order it cannot stream). */
+int pde_sl_check(const pde_sl_config *cfg);
+
+/* Workspace bytes for a configuration, or 0 when pde_sl_check refuses it. */
+size_t pde_sl_workspace_size(const pde_sl_config *cfg);
 
 /* State bytes per pixel for a configuration (the figure of the header's table), or a
- * negative code as pde_sl_workspace_size. */
+ * negative code as pde_sl_check. */
 int pde_sl_state_bytes(const pde_sl_config *cfg);
 
-/* Prepares dec for one sequence. work: work_size bytes, aligned to PDE_ALIGN, owned by
+/* Prepares dec for one sequence. work: work_bytes bytes, aligned to PDE_ALIGN, owned by
  * the caller until the decoder is no longer used; no need to clear it. Returns 0, the
- * codes of pde_sl_workspace_size, or PDE_ENOSPC when work_size is too small. */
-int pde_sl_init(pde_sl_decoder *dec, const pde_sl_config *cfg, void *work, size_t work_size);
+ * codes of pde_sl_check, or PDE_ENOSPC when work_bytes is too small. */
+int pde_sl_init(pde_sl_decoder *dec, const pde_sl_config *cfg, void *work, size_t work_bytes);
 
 /* Starts the same sequence over (the state is overwritten by the first frames). */
 void pde_sl_reset(pde_sl_decoder *dec);

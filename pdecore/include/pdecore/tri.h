@@ -77,15 +77,16 @@ typedef struct pde_tri {
     size_t ray_fallback_px;
 } pde_tri;
 
-/* Workspace bytes for a rig. Returns 0, or the codes of pde_rig_check. */
-int pde_tri_workspace_size(const pde_rig *rig, size_t *bytes);
+/* Workspace bytes for a rig, or 0 when pde_rig_check refuses it (pde_tri_init then
+ * returns its code). */
+size_t pde_tri_workspace_size(const pde_rig *rig);
 
 /* Precomputes rays and column surfaces for a rig (3-10 ms for 1280 x 800). work:
- * work_size bytes aligned to PDE_ALIGN, owned by the caller while t is used.
- * Returns 0; the codes of pde_rig_check; PDE_ENOSPC when work_size is too small;
+ * work_bytes bytes aligned to PDE_ALIGN, owned by the caller while t is used.
+ * Returns 0; the codes of pde_rig_check; PDE_ENOSPC when work_bytes is too small;
  * PDE_ECONV when the projector's distortion cannot be inverted over its image. Camera
  * pixels whose distortion cannot be inverted get no ray (their points are invalid). */
-int pde_tri_init(pde_tri *t, const pde_rig *rig, void *work, size_t work_size);
+int pde_tri_init(pde_tri *t, const pde_rig *rig, void *work, size_t work_bytes);
 
 /* One point, exactly: the camera image point (cu, cv) (pixels, any sub-pixel position)
  * lit by projector column u (projector px). Writes X[3] (camera mm) and, when not
