@@ -219,7 +219,8 @@ $(B)/fuzz/seeds/.stamp: $(B)/bin/woundsim $(B)/bin/fuzz-seeds
 
 # ---- targets ----------------------------------------------------------------------------
 .PHONY: all deps test sanitize cross size test-cortex-m test-aarch64 check-symbols check-stack bench \
-        demo accuracy reliability clean help install install-check fuzz valgrind fault-matrix store-kills
+        demo accuracy reliability clean help install install-check fuzz valgrind fault-matrix store-kills \
+        check-template-table
 
 # every fuzzer for FUZZ_S seconds (default 600): "fuzz TARGET: E execs, C crashes"
 fuzz: $(FUZZ_BINS) $(B)/fuzz/seeds/.stamp
@@ -410,6 +411,11 @@ accuracy: $(B)/bin/accuracy $(B)/bin/envelope $(B)/bin/seqtable
 	@$(B)/bin/envelope --jobs 2 --markdown $(B)/envelope.md $(ENVELOPE_FLAGS)
 	@$(B)/bin/seqtable --jobs 2 --markdown $(B)/sequences.md $(SEQTABLE_FLAGS)
 
+# the PDE templates' table in the tree (pdecore/src/template_table.h) against the one
+# tools/templatefit derives from host-sim's template library now (about a minute)
+check-template-table: $(B)/bin/templatefit
+	@$(B)/bin/templatefit --quiet --check pdecore/src/template_table.h
+
 # the record store's crash test at full length (make test runs a short form of it)
 store-kills: $(B)/hosted/tests/firmware/test_store
 	@STORE_KILLS=$${STORE_KILLS:-250} scripts/run-tests.sh "reliability" $<
@@ -432,6 +438,7 @@ help:
 	@echo "make bench      benchmarks (JSON lines; a report, not a test)"
 	@echo "make accuracy   the accuracy tables over host-sim's suite, the operating envelope and the"
 	@echo "                short sequences' table (build/accuracy.md, envelope.md, sequences.md)"
+	@echo "make check-template-table  the templates' fitted table in the tree against tools/templatefit's"
 	@echo "make install    PREFIX=/usr/local DESTDIR=: libpdecore.a, headers, pdecore.pc (one per"
 	@echo "                built target under lib/TARGET/), woundscan, woundsim and their man pages"
 	@echo "make fuzz       every libFuzzer target for FUZZ_S seconds (default 600; CI: 60)"

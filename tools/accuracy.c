@@ -19,7 +19,11 @@
  * Output: plain-text tables on stdout, and the same as markdown with --markdown FILE.
  *
  *   accuracy [--quick] [--suite DIR] [--markdown FILE] [--scene NAME]... [--repeat N]
- *            [--repeat-scene NAME] [--jitter MM] [--seed S]
+ *            [--repeat-scene NAME] [--jitter MM] [--seed S] [--templates] [--template-test N]
+ * The templates' table (issue 16): pdecore/template's figures from the true L, W, D of
+ * host-sim's template library's test set (sim/library.h, never used in the fit) against
+ * their truth, beside the ellipse formula, Kundin's and Kundin's form refitted on the
+ * training set (tools/templatefit's 24 wounds per class).
  * Exit status: 0 the report was made (whatever it says), 1 failure, 2 usage error.
  */
 #include "bench.h"
@@ -29,7 +33,9 @@
 #include "hal/backend.h"
 #include "hal/capture.h"
 #include "pdecore/wound.h"
+#include "pdecore/template.h"
 #include "sim/export.h"
+#include "sim/library.h"
 #include "sim/render.h"
 #include "sim/rng.h"
 #include "sim/scene.h"
@@ -61,7 +67,10 @@ static const char *const usage_text =
     "  --seed S         the suite's seed (noise seeds 1000 S + i, as woundsim suite)\n"
     "  --ring-px N      the lid's skin ring width passed to fw_measure (0: its default)\n"
     "  --jobs N         captures measured in N processes at once (default 1)\n"
-    "  --dump DIR       write each measurement's lid error map (PFM) and mask (PGM) to DIR\n";
+    "  --dump DIR       write each measurement's lid error map (PFM) and mask (PGM) to DIR\n"
+    "  --templates      only the PDE templates' table (issue 16) on the template library's\n"
+    "                   test set (no captures); the full run ends with it too\n"
+    "  --template-test N  test wounds per template class (default 12)\n";
 
 /* ---- small helpers ------------------------------------------------------------------------ */
 
@@ -1337,6 +1346,166 @@ static int usage_error(const char *what, const char *arg)
     return 2;
 }
 
+
+/* ---- PDE templates (issue 16) on the template library's test set ---------------------- */
+
+#define TM_FIG 6 /* template area, ellipse, template volume, Kundin, Kundin refit, perimeter */
+
+static double worst_abs(const double *v, int n)
+{
+    double w = 0;
+    for (int i = 0; i < n; i++) {
+        w = fabs(v[i]) > w ? fabs(v[i]) : w;
+    }
+    return n ? w : NAN;
+}
+
+static double median_abs(const double *v, int n)
+{
+    double *a = malloc((size_t)(n > 0 ? n : 1) * sizeof *a);
+    if (a == NULL) {
+        return NAN;
+    }
+    for (int i = 0; i < n; i++) {
+        a[i] = fabs(v[i]);
+    }
+    double m = bench_median(a, n);
+    free(a);
+    return m;
+}
+
+/* Kundin's constant refitted on the training set: the geometric mean of V / (L W D) */
+static int kundin_refit(int ntrain, double *c)
+{
+    double s = 0;
+    int m = 0;
+    for (int mg = 0; mg < SIM_LIB_MARGINS; mg++) {
+        for (int b = 0; b < SIM_LIB_BEDS; b++) {
+            for (int i = 0; i < ntrain; i++) {
+                sim_scene sc;
+                sim_truth t;
+                if (sim_lib_truth(SIM_LIB_TRAIN, mg, b, i, 2, &sc, NULL, &t) != 0) {
+                    return -1;
+                }
+                s += log(t.m.volume_mm3 / (t.m.length_mm * t.m.width_mm * t.m.max_depth_mm));
+                m++;
+            }
+        }
+    }
+    *c = exp(s / m);
+    return 0;
+}
+
+static int template_rows(int ntest, FILE *md)
+{
+    static const char *const heads[] = {"class", "n", "tmpl area %", "worst", "ellipse %", "worst",
+                                        "tmpl vol %", "worst", "Kundin %", "worst", "refit %",
+                                        "worst", "tmpl perim %", "in 2 sd %", NULL};
+    const int ntrain = 24; /* what tools/templatefit fits on (its default) */
+    double kc;
+    if (kundin_refit(ntrain, &kc) != 0) {
+        fprintf(stderr, "accuracy: the template library's training set has no truth\n");
+        return -1;
+    }
+    int nall = ntest * SIM_LIB_MARGINS * SIM_LIB_BEDS;
+    double *e = malloc((size_t)nall * TM_FIG * sizeof *e);
+    int *in2 = calloc((size_t)nall, sizeof *in2);
+    size_t bytes = pde_template_workspace_size();
+    void *work = malloc(bytes);
+    if (e == NULL || in2 == NULL || work == NULL) {
+        free(e);
+        free(in2);
+        free(work);
+        return -1;
+    }
+    table t;
+    tab_init(&t, "Templates (issue 16): figures from the true L, W, D on the template library's test set", heads);
+    int k = 0, rc = 0;
+    for (int mg = 0; mg < SIM_LIB_MARGINS && rc == 0; mg++) {
+        for (int b = 0; b < SIM_LIB_BEDS && rc == 0; b++) {
+            int k0 = k;
+            for (int i = 0; i < ntest; i++) {
+                sim_scene sc;
+                sim_lib_wound w;
+                sim_truth tr;
+                pde_template_input in;
+                pde_template tp;
+                if (sim_lib_truth(SIM_LIB_TEST, mg, b, i, 2, &sc, &w, &tr) != 0) {
+                    rc = -1;
+                    break;
+                }
+                sim_lib_template_input(&w, &tr, &in);
+                int err = pde_template_build(&in, NULL, work, bytes, &tp);
+                if (err != 0) {
+                    fprintf(stderr, "accuracy: template of %s: %s\n", sc.name, pde_strerror(err));
+                    rc = -1;
+                    break;
+                }
+                const pde_metrics *m = &tr.m;
+                double lwd = m->length_mm * m->width_mm * m->max_depth_mm;
+                double *r = e + (size_t)k * TM_FIG;
+                r[0] = 100 * (tp.area_mm2 - m->area_mm2) / m->area_mm2;
+                r[1] = 100 * (0.25 * M_PI * m->length_mm * m->width_mm - m->area_mm2) / m->area_mm2;
+                r[2] = 100 * (tp.volume_mm3 - m->volume_mm3) / m->volume_mm3;
+                r[3] = 100 * (0.327 * lwd - m->volume_mm3) / m->volume_mm3;
+                r[4] = 100 * (kc * lwd - m->volume_mm3) / m->volume_mm3;
+                r[5] = 100 * (tp.perimeter_mm - m->perimeter_mm) / m->perimeter_mm;
+                in2[k] = fabs(tp.area_mm2 - m->area_mm2) <= 2 * tp.area_sd_mm2 &&
+                         fabs(tp.volume_mm3 - m->volume_mm3) <= 2 * tp.volume_sd_mm3;
+                k++;
+            }
+            if (rc != 0) {
+                break;
+            }
+            for (int pass = 0; pass < 2; pass++) {
+                int from = pass == 0 ? k0 : 0, cnt = pass == 0 ? k - k0 : k;
+                if (pass == 1 && (mg != SIM_LIB_MARGINS - 1 || b != SIM_LIB_BEDS - 1)) {
+                    continue;
+                }
+                double col[TM_FIG][512];
+                int ok2 = 0;
+                for (int i = 0; i < cnt && i < 512; i++) {
+                    for (int f = 0; f < TM_FIG; f++) {
+                        col[f][i] = e[(size_t)(from + i) * TM_FIG + f];
+                    }
+                    ok2 += in2[from + i];
+                }
+                cnt = cnt < 512 ? cnt : 512;
+                char(*row)[CELL] = tab_row(&t);
+                if (pass == 0) {
+                    cellf(row[0], "%s %s", sim_lib_margin_name(mg), sim_lib_bed_name(b));
+                } else {
+                    cellf(row[0], "all");
+                }
+                cellf(row[1], "%d", cnt);
+                static const int at[TM_FIG] = {2, 4, 6, 8, 10, 12};
+                for (int f = 0; f < TM_FIG; f++) {
+                    cell_num(row[at[f]], median_abs(col[f], cnt), 1, false);
+                    if (f < 5) {
+                        cell_num(row[at[f] + 1], worst_abs(col[f], cnt), 1, false);
+                    }
+                }
+                cellf(row[13], "%.0f", 100.0 * ok2 / (cnt ? cnt : 1));
+            }
+        }
+    }
+    if (rc == 0) {
+        tab_note(&t, "Median and worst |error| in %% against host-sim's truth. %d test wounds per class "
+                     "(seeds apart from the %d training wounds per class tools/templatefit fits on). tmpl = "
+                     "pdecore/template from the true length, width, max depth, class, roughness and limb "
+                     "radius; ellipse = pi/4 L W; Kundin = 0.327 L W D; refit = Kundin's form with its "
+                     "constant refitted on the training set (%.4f, the geometric mean of V / (L W D)); "
+                     "in 2 sd = share of wounds whose true area and volume are both within 2 sd of the "
+                     "template's.",
+                 ntest, ntrain, kc);
+        tab_emit(&t, md);
+    }
+    free(e);
+    free(in2);
+    free(work);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
     bool quick = false;
@@ -1345,6 +1514,8 @@ int main(int argc, char **argv)
     int nonly = 0, repeat = -1, jobs = 1;
     double jitter = 0.2;
     uint64_t seed = 1;
+    bool templates_only = false;
+    int template_test = 12;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         bool has = i + 1 < argc;
@@ -1393,6 +1564,15 @@ int main(int argc, char **argv)
                 return usage_error("--ring-px: expected 0..100, got", argv[i]);
             }
             g_ring_px = (int)v;
+        } else if (strcmp(a, "--templates") == 0) {
+            templates_only = true;
+        } else if (strcmp(a, "--template-test") == 0 && has) {
+            char *end;
+            long v = strtol(argv[++i], &end, 10);
+            if (*end || end == argv[i] || v < 1 || v > 64) {
+                return usage_error("--template-test: expected 1..64, got", argv[i]);
+            }
+            template_test = (int)v;
         } else if (strcmp(a, "--seed") == 0 && has) {
             char *end;
             unsigned long long v = strtoull(argv[++i], &end, 10);
@@ -1406,6 +1586,21 @@ int main(int argc, char **argv)
     }
     if (repeat < 0) {
         repeat = quick ? 5 : 20;
+    }
+    if (templates_only) {
+        FILE *tmd = mdpath != NULL ? fopen(mdpath, "w") : NULL;
+        if (mdpath != NULL && tmd == NULL) {
+            fprintf(stderr, "accuracy: %s: cannot create\n", mdpath);
+            return 1;
+        }
+        if (tmd != NULL) {
+            fprintf(tmd, "## Templates (issue 16)\n\nMade by `build/bin/accuracy --templates`.\n");
+        }
+        int trc = template_rows(template_test, tmd);
+        if (tmd != NULL && fclose(tmd) != 0) {
+            trc = -1;
+        }
+        return trc != 0;
     }
     item *all = calloc(256 + 64, sizeof *all);
     if (all == NULL) {
@@ -1488,8 +1683,8 @@ int main(int argc, char **argv)
     lid_table(irs, n, md);
     depth_table(irs, n, md);
     timing_table(irs, n, md);
+    int rc = template_rows(template_test, md) != 0;
     printf("\naccuracy: %d captures%s in %.0f s\n", n, repeat > 0 ? " and the repeatability run" : "", total);
-    int rc = 0;
     if (md != NULL && fclose(md) != 0) {
         fprintf(stderr, "accuracy: %s: write error\n", mdpath);
         rc = 1;
