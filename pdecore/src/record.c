@@ -220,6 +220,7 @@ static int check_record(const pde_record *rec)
 {
     if (rec->n_patches < 0 || rec->n_patches > PDE_RECORD_MAX_PATCHES ||
         (rec->margin_source != 0 && rec->margin_source != 1) ||
+        (rec->from_template != 0 && rec->from_template != 1) ||
         (rec->present >> PDE_REC_NKEYS) != 0u) {
         return PDE_EINVAL;
     }
@@ -327,8 +328,10 @@ static size_t emit(const pde_record *rec, const quant *Q, uint8_t *buf, const fl
     size_t pos = HEADER_BYTES;
     if (buf != NULL) {
         pde_memcpy(buf, MAGIC, 4);
-        buf[4] = PDE_RECORD_VERSION;
-        buf[5] = (uint8_t)(rec->margin_source & 1);
+        /* the lowest version that holds the record: 1 unless it is a template */
+        buf[4] = rec->from_template ? PDE_RECORD_VERSION : PDE_RECORD_VERSION_1;
+        buf[5] = (uint8_t)((rec->margin_source & 1) |
+                           (rec->from_template ? PDE_RECORD_FLAG_TEMPLATE : 0u));
         buf[10] = (uint8_t)rec->n_patches;
         buf[11] = 0;
         put_u32(buf + 12, rec->present);
@@ -451,7 +454,7 @@ static int check_header(const uint8_t *buf, size_t avail, size_t *len)
             return PDE_ECORRUPT;
         }
     }
-    if (buf[4] != PDE_RECORD_VERSION) {
+    if (buf[4] != PDE_RECORD_VERSION_1 && buf[4] != PDE_RECORD_VERSION) {
         return PDE_ECORRUPT;
     }
     uint32_t L = get_u16(buf + 6);
@@ -563,7 +566,9 @@ int pde_record_decode(const uint8_t *buf, size_t len, pde_record *rec, pde_real 
     }
     int K = buf[10];
     uint32_t present = get_u32(buf + 12);
-    if ((buf[5] & 0xFEu) != 0 || buf[11] != 0 || K > PDE_RECORD_MAX_PATCHES ||
+    /* version 1 knows flag bit 0, version 2 bits 0 and 1 */
+    unsigned known = buf[4] == PDE_RECORD_VERSION_1 ? 1u : 1u | PDE_RECORD_FLAG_TEMPLATE;
+    if ((buf[5] & ~known & 0xFFu) != 0 || buf[11] != 0 || K > PDE_RECORD_MAX_PATCHES ||
         (present >> PDE_REC_NKEYS) != 0u) {
         return PDE_ECORRUPT;
     }
@@ -599,6 +604,8 @@ int pde_record_decode(const uint8_t *buf, size_t len, pde_record *rec, pde_real 
     uint32_t lo = get_u32(buf + 16), hi = get_u32(buf + 20);
     r.captured_at = (int64_t)(((uint64_t)hi << 32) | (uint64_t)lo);
     r.margin_source = buf[5] & 1;
+    r.from_template = (buf[5] & PDE_RECORD_FLAG_TEMPLATE) != 0;
+    r.version = buf[4];
     r.quantum_mm = Q.q;
     for (int d = 0; d < 3; d++) {
         r.origin[d] = Q.o[d];

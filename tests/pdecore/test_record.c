@@ -97,6 +97,7 @@ static void check_round_trip(const pde_record *r, const pde_record *d)
     assert_int_equal(d->n_patches, r->n_patches);
     assert_int_equal(d->captured_at, r->captured_at);
     assert_int_equal(d->margin_source, r->margin_source);
+    assert_int_equal(d->from_template, r->from_template);
     assert_int_equal(d->present, r->present);
     double q = (double)d->quantum_mm;
     double slack = PDE_REAL_IS_FLOAT ? 2e-5 : 1e-9;  /* pde_real arithmetic on decode */
@@ -233,10 +234,11 @@ static void test_unknown_versions_and_bad_layouts_are_refused_despite_a_good_crc
     make_record(&r, store, 1, 5, 8.0, 1.5);
     size_t len = encode(&r, orig, sizeof(orig));
     struct { size_t at; uint8_t value; const char *what; } edits[] = {
-        {4, 2, "version 2"},
+        {4, 3, "version 3"},
         {4, 0, "version 0"},
         {0, 'X', "magic"},
-        {5, 0x02, "unknown flag"},
+        {5, 0x02, "version 2's template flag in a version-1 record"},
+        {5, 0x04, "unknown flag"},
         {10, 5, "five patches"},
         {10, 2, "a patch that is not there"},
         {11, 1, "reserved byte"},
@@ -494,6 +496,58 @@ static void test_the_encoder_terminates_on_any_step_and_stays_in_range(void **st
     }
 }
 
+/* Version 2: the template flag. A scanned record is still written as version 1 (what a
+ * version-1 reader reads); a template is version 2; both round-trip; version 2 refuses
+ * its own unknown bits; a version-1 record made byte by byte from its layout decodes. */
+static void test_version_2_holds_the_template_flag_and_version_1_still_decodes(void **state)
+{
+    static pde_real store[MAXC], back[MAXC];
+    static uint8_t buf[4096];
+    rng_state = 9;
+    pde_record r, d;
+    make_record(&r, store, 2, 8, 8.0, 1.5);
+    size_t len = encode(&r, buf, sizeof(buf));
+    assert_int_equal(buf[4], PDE_RECORD_VERSION_1);
+    assert_ok(pde_record_decode(buf, len, &d, back, MAXC, NULL));
+    assert_int_equal(d.version, 1);
+    assert_int_equal(d.from_template, 0);
+    check_round_trip(&r, &d);
+
+    r.from_template = 1;
+    len = encode(&r, buf, sizeof(buf));
+    assert_int_equal(buf[4], PDE_RECORD_VERSION);
+    assert_int_equal(buf[5], 1u | PDE_RECORD_FLAG_TEMPLATE);
+    assert_ok(pde_record_decode(buf, len, &d, back, MAXC, NULL));
+    assert_int_equal(d.version, 2);
+    assert_int_equal(d.from_template, 1);
+    assert_int_equal(d.margin_source, 1);
+    check_round_trip(&r, &d);
+    size_t L = 0;
+    assert_ok(pde_record_peek(buf, len, &L));
+    assert_int_equal(L, len);
+    /* version 2's unknown bits, and the flag read back as version 1: refused */
+    buf[5] |= 0x04;
+    reseal(buf, len);
+    assert_int_equal(pde_record_decode(buf, len, &d, back, MAXC, NULL), PDE_ECORRUPT);
+    buf[5] &= 0x03;
+    buf[4] = PDE_RECORD_VERSION_1;
+    reseal(buf, len);
+    assert_int_equal(pde_record_decode(buf, len, &d, back, MAXC, NULL), PDE_ECORRUPT);
+    r.from_template = 2;
+    assert_int_equal(pde_record_encode(&r, buf, sizeof(buf), &len), PDE_EINVAL);
+
+    /* a version-1 record as the version-1 layout spells it */
+    const int32_t k[12] = {100, -200, 300, 0, 5, -5, 7, 0, 0, 1, 2, 3};
+    len = craft(buf, 0.01f, 150.0f, 1u, k);
+    buf[4] = PDE_RECORD_VERSION_1;
+    reseal(buf, len);
+    assert_ok(pde_record_decode(buf, len, &d, back, MAXC, NULL));
+    assert_int_equal(d.version, 1);
+    assert_int_equal(d.from_template, 0);
+    assert_int_equal(d.n_patches, 1);
+    assert_near(d.patch[0].coef[0], 150.0 + 100 * 0.01, 1e-4);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -505,6 +559,7 @@ int main(void)
         cmocka_unit_test(test_encode_and_decode_refuse_what_they_cannot_hold),
         cmocka_unit_test(test_the_decoder_accepts_only_what_the_encoder_writes),
         cmocka_unit_test(test_the_encoder_terminates_on_any_step_and_stays_in_range),
+        cmocka_unit_test(test_version_2_holds_the_template_flag_and_version_1_still_decodes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

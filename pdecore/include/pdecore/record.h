@@ -31,10 +31,12 @@
  * measurements: 671 bytes. Two patches (bed and lid) of N = 10 fit 1 KiB when the
  * high modes are small, as they are for wounds (the size query says exactly).
  *
- * Binary layout, version 1 (all fields little-endian):
+ * Binary layout, versions 1 and 2 (all fields little-endian):
  *   0   4  magic "WSRC"
- *   4   1  version (1)
- *   5   1  flags: bit 0 = margin proposed automatically; other bits 0
+ *   4   1  version (1 or 2)
+ *   5   1  flags: bit 0 = margin proposed automatically; bit 1 (version 2 only) =
+ *          a template, not scanned (pdecore/template: the patches were built from
+ *          manual measurements); other bits 0
  *   6   2  total length L in bytes, CRC included
  *   8   2  L xor 0xFFFF
  *   10  1  K, patches (0..4)
@@ -49,6 +51,11 @@
  *       block's width, packed least significant bit first, the patch padded to a byte
  *   ..  the present measurements as float32, in key order
  *   L-4 4  CRC-32 (IEEE 802.3, reflected, as zlib's crc32) of bytes 0 .. L-5
+ * Versions: version 2 adds flag bit 1 and nothing else. The encoder writes the lowest
+ * version that holds the record (1 unless from_template is set), so scanned visits stay
+ * readable by version-1 decoders; the decoder reads both and reports which
+ * (pde_record.version). A version-1 record with bit 1 set is refused, as version 1
+ * always refused unknown bits.
  * Decoding refuses (PDE_ECORRUPT) a wrong magic, an unknown version, a length that
  * disagrees with its complement or with the buffer, a CRC mismatch, nonzero reserved
  * bits, out-of-range counts or widths, a layout that does not end at L - 4,
@@ -73,7 +80,12 @@
 extern "C" {
 #endif
 
-#define PDE_RECORD_VERSION 1
+/* the newest version this code writes and reads, and the first (still read, and still
+ * written when a record needs nothing newer) */
+#define PDE_RECORD_VERSION 2
+#define PDE_RECORD_VERSION_1 1
+/* flag bit 1 of version 2: a template, not scanned */
+#define PDE_RECORD_FLAG_TEMPLATE 2u
 #define PDE_RECORD_MAX_PATCHES 4
 #define PDE_RECORD_MAX_MODES 16
 /* reals per patch of n modes: (4 + 8 n) 3-vectors */
@@ -140,6 +152,11 @@ typedef struct pde_record {
     pde_record_patch patch[PDE_RECORD_MAX_PATCHES];
     uint32_t present;        /* bit k: value[k] holds measurement k */
     pde_real value[PDE_REC_NKEYS];
+    /* 1: a template built from manual measurements, not a scan (version 2's flag);
+     * 0: scanned. Zero-initialised callers of version 1 get a scan. */
+    int from_template;
+    int version;             /* decode: the version the record was read from (1 or 2);
+                              * encode ignores it */
 } pde_record;
 
 /* Copies a measurement's figures into rec->value and sets their present bits (area,
