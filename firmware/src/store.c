@@ -239,6 +239,11 @@ static const char *const g_migrations[FW_STORE_SCHEMA_VERSION] = {
     "  FOREIGN KEY (patient, wound) REFERENCES wounds(patient, id)"
     ");"
     "CREATE INDEX visits_by_wound ON visits(patient, wound, taken_at);",
+    /* 1 -> 2: the visit's source (issue 16): a scan, or a PDE template built from manual
+     * measurements (woundscan visit --manual). Every visit stored before was a scan;
+     * nothing else changes (record blobs of version 1 still decode). */
+    "ALTER TABLE visits ADD COLUMN source TEXT NOT NULL DEFAULT 'scan'"
+    "  CHECK (source IN ('scan', 'template'));",
 };
 
 /* Brings the store to FW_STORE_SCHEMA_VERSION (one transaction). */
@@ -648,9 +653,9 @@ static int insert_visit(fw_store *s, const fw_visit *v, int64_t *id, char *err, 
         " mean_depth_mm, perimeter_mm, length_mm, width_mm, area_sd, volume_sd, max_depth_sd,"
         " perimeter_sd, length_sd, width_sd, margin_source, valid_fraction,"
         " valid_fraction_in_margin, warnings, record, capture_path, note, calibration_id,"
-        " projected_area_mm2, bed_area_mm2, raised_volume_mm3)"
+        " projected_area_mm2, bed_area_mm2, raised_volume_mm3, source)"
         " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17,"
-        " ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27)",
+        " ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28)",
         -1, &st, NULL);
     if (rc == SQLITE_OK) {
         sqlite3_bind_text(st, 1, v->patient, -1, SQLITE_TRANSIENT);
@@ -677,6 +682,7 @@ static int insert_visit(fw_store *s, const fw_visit *v, int64_t *id, char *err, 
         bind_num(st, 25, v->projected_area_mm2);
         bind_num(st, 26, v->bed_area_mm2);
         bind_num(st, 27, v->raised_volume_mm3);
+        sqlite3_bind_text(st, 28, v->from_template ? "template" : "scan", -1, SQLITE_STATIC);
         rc = sqlite3_step(st);
     }
     sqlite3_finalize(st);
@@ -879,7 +885,7 @@ int fw_store_visits(fw_store *s, const char *patient, const char *wound, fw_visi
         " perimeter_mm, length_mm, width_mm, area_sd, volume_sd, max_depth_sd, perimeter_sd,"
         " length_sd, width_sd, margin_source, valid_fraction, valid_fraction_in_margin, warnings,"
         " record, capture_path, note, calibration_id, projected_area_mm2, bed_area_mm2,"
-        " raised_volume_mm3 FROM visits WHERE patient = ?1 AND wound = ?2"
+        " raised_volume_mm3, source FROM visits WHERE patient = ?1 AND wound = ?2"
         " ORDER BY taken_at, id",
         -1, &st, NULL);
     if (rc != SQLITE_OK) {
@@ -922,6 +928,8 @@ int fw_store_visits(fw_store *s, const char *patient, const char *wound, fw_visi
         v->projected_area_mm2 = col_num(st, 25);
         v->bed_area_mm2 = col_num(st, 26);
         v->raised_volume_mm3 = col_num(st, 27);
+        const char *kind = (const char *)sqlite3_column_text(st, 28);
+        v->from_template = kind != NULL && strcmp(kind, "template") == 0;
         (*n)++;
     }
     return end_list(s, st, rc, r, (void **)list, n, err, errlen);

@@ -14,6 +14,7 @@
  */
 #include "testkit.h"
 #include "fw/store.h"
+#include "pdecore/record.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -653,6 +654,81 @@ static void test_migrations(void **state)
     assert_non_null(strstr(err, "newer WoundScan"));
 }
 
+/* A store of schema 1 (the first release's: made here by taking schema 2's one addition
+ * away again, DROP COLUMN, and setting its version back) with visits whose records are
+ * pde_record version 1: opening it migrates to the current schema, every visit reads
+ * back as it was, as a scan, its record still decodes, and template visits can then be
+ * added beside them. */
+static void test_schema_1_store_migrates_keeping_every_visit(void **state)
+{
+    (void)state;
+    char path[128], err[256];
+    path_in(path, sizeof path, "v1.db");
+    fill_store(path, 6);
+    fw_store *s = NULL;
+    assert_int_equal(fw_store_open(path, NULL, &s, err, sizeof err), 0);
+    /* one visit with a real version-1 record */
+    pde_record rec;
+    memset(&rec, 0, sizeof rec);
+    rec.captured_at = 1797238200;
+    rec.present = 1u << PDE_REC_AREA;
+    rec.value[PDE_REC_AREA] = (pde_real)123.5;
+    fw_visit v;
+    make_visit(7, "P-0001", "W1", &v);
+    assert_int_equal(pde_record_encode(&rec, v.record, sizeof v.record, &v.record_bytes), 0);
+    assert_int_equal(v.record[4], PDE_RECORD_VERSION_1);
+    assert_int_equal(fw_store_add_visit(s, &v, NULL, NULL, err, sizeof err), 0);
+    fw_visit *before = NULL, *after = NULL;
+    int nb = 0, na = 0;
+    assert_int_equal(fw_store_visits(s, "P-0001", "W1", &before, &nb, err, sizeof err), 0);
+    fw_store_close(s);
+    sqlite3 *db;
+    assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+    assert_int_equal(sqlite3_exec(db, "ALTER TABLE visits DROP COLUMN source; PRAGMA user_version = 1",
+                                  NULL, NULL, NULL), SQLITE_OK);
+    sqlite3_close(db);
+    assert_int_equal(schema_of(path), 1000 + 6);
+    assert_int_equal(fw_store_open(path, NULL, &s, err, sizeof err), 0);
+    assert_int_equal(fw_store_schema_version(s), FW_STORE_SCHEMA_VERSION);
+    assert_int_equal(fw_store_visits(s, "P-0001", "W1", &after, &na, err, sizeof err), 0);
+    assert_int_equal(na, nb);
+    assert_int_equal(na, 4);
+    for (int i = 0; i < na; i++) {
+        assert_false(after[i].from_template);
+        assert_memory_equal(&after[i], &before[i], sizeof after[i]);
+    }
+    int found = 0;
+    for (int i = 0; i < na; i++) {
+        pde_record d;
+        if (after[i].record_bytes > 0 &&
+            pde_record_decode(after[i].record, after[i].record_bytes, &d, NULL, 0, NULL) == 0) {
+            assert_int_equal(d.version, 1);
+            assert_true(d.value[PDE_REC_AREA] == (pde_real)123.5);
+            found++;
+        }
+    }
+    assert_int_equal(found, 1);
+    free(before);
+    free(after);
+    make_visit(9, "P-0001", "W1", &v);
+    v.from_template = true;
+    assert_int_equal(fw_store_add_visit(s, &v, NULL, NULL, err, sizeof err), 0);
+    assert_int_equal(fw_store_visits(s, "P-0001", "W1", &after, &na, err, sizeof err), 0);
+    assert_int_equal(na, 5);
+    int templates = 0;
+    for (int i = 0; i < na; i++) {
+        templates += after[i].from_template;
+    }
+    assert_int_equal(templates, 1);
+    free(after);
+    fw_store_close(s);
+    /* the column refuses what is neither */
+    assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+    assert_int_not_equal(sqlite3_exec(db, "UPDATE visits SET source = 'guess'", NULL, NULL, NULL),
+                         SQLITE_OK);
+    sqlite3_close(db);
+}
+
 /* ---- the crash test ------------------------------------------------------------------------- */
 
 /* the writer: visits first..; every third opens a new wound (patient, wound and visit in
@@ -820,6 +896,7 @@ int main(void)
         cmocka_unit_test(test_locked),
         cmocka_unit_test(test_corrupt),
         cmocka_unit_test(test_migrations),
+        cmocka_unit_test(test_schema_1_store_migrates_keeping_every_visit),
         cmocka_unit_test(test_kill_writer),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

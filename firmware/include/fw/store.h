@@ -9,7 +9,12 @@
  *             SNOMED CT code, the aetiology and the first-seen date;
  *   visits    per wound: date and time, every metric with its sd, margin source,
  *             quality, the compact pde_record blob, the capture's path when kept, a
- *             free-text note and the calibration's id.
+ *             free-text note, the calibration's id and the source (a scan, or a
+ *             template from manual measurements: schema 2).
+ *
+ * Schemas: 1 the first; 2 adds visits.source ('scan' | 'template', default 'scan'),
+ * so a store of schema 1 migrates on open with every visit a scan and nothing else
+ * changed.
  *
  * Safety: the schema carries a version (PRAGMA user_version) and is migrated from every
  * earlier version on open, in one transaction; a file written by a newer WoundScan, a
@@ -34,7 +39,7 @@
 #include "fw/status.h"
 #include <stdint.h>
 
-#define FW_STORE_SCHEMA_VERSION 1
+#define FW_STORE_SCHEMA_VERSION 2
 #define FW_STORE_APPLICATION_ID 0x57534e44 /* "WSND" in the SQLite header */
 
 #define FW_STORE_ID_MAX 64        /* patient and wound ids: 1..63 bytes */
@@ -108,6 +113,8 @@ typedef struct fw_visit {
     char capture_path[FW_STORE_PATH_MAX]; /* empty: not kept */
     char note[FW_STORE_NOTE_MAX];
     char calibration_id[FW_STORE_TEXT_MAX];
+    bool from_template;                 /* a PDE template from manual measurements
+                                         * (visit --manual), not a scan (schema 2) */
 } fw_visit;
 
 /* Opens (creating it, mode 0600, when missing) and migrates the store at path. opts may
