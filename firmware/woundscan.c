@@ -4,7 +4,7 @@
  *   woundscan depth CAPTURE --ply OUT.ply [--pfm OUT.pfm] [--time]
  *   woundscan measure CAPTURE [--json] [--outline FILE] [--auto-margin] [--ply MESH.ply]
  *                     [--png OVERLAY.png] [--report-dir DIR] [--time]
- *   woundscan visit | history | export ...   (firmware/src/cmd_*.c, fw/cmd.h)
+ *   woundscan visit | history | export | template ...   (firmware/src/cmd_*.c, fw/cmd.h)
  *
  * CAPTURE is a capture directory (replayed through the HAL) or a device, NAME:ARG
  * ("sim:limb-ulcer,seed=3" renders a simulated wound on the fly). Exit status: 0
@@ -20,6 +20,7 @@
 #include "fw/report.h"
 #include "fw/scan.h"
 #include "fw/status.h"
+#include "fw/template.h"
 #include "hal/backend.h"
 #include "hal/capture.h"
 
@@ -40,6 +41,7 @@ static void usage(FILE *f)
     fputs(usage_text, f);
     fputs(fw_cmd_hw_usage, f);
     fputs(fw_cmd_usage, f);
+    fputs(fw_template_usage, f);
     fputs("CAPTURE: a capture directory, or a device NAME:ARG, one of:\n", f);
     for (int i = 0; hal_backend_at(i) != NULL; i++) {
         fprintf(f, "  %s\n", hal_backend_at(i)->usage);
@@ -375,6 +377,9 @@ int main(int argc, char **argv)
     }
     if (strcmp(argv[1], "export") == 0) {
         return fw_cmd_export(argc, argv);
+    }
+    if (strcmp(argv[1], "template") == 0) {
+        return fw_cmd_template(argc, argv);
     }
     return usage_error("unknown command '%s'", argv[1]);
 }

@@ -18,6 +18,10 @@ const char *const fw_cmd_usage =
     "       woundscan visit CAPTURE --db FILE --patient ID --wound ID [--date YYYY-MM-DD]\n"
     "                 [--site TEXT] [--snomed CODE] [--aetiology venous|diabetic-foot|pressure|\n"
     "                 arterial|surgical|other] [--outline FILE] [--auto-margin] [--note TEXT] [--json]\n"
+    "       woundscan visit --manual L,W,D --db FILE --patient ID --wound ID [--class [MARGIN-]BED]\n"
+    "                 [--roughness R] [--limb-radius MM] [--ruler-sd MM] [--date ...] [--json] ...\n"
+    "         a visit measured by hand: the PDE template of L, W, D (mm; see template below),\n"
+    "         stored as source 'template' beside the scanned visits\n"
     "       woundscan history --db FILE --patient ID [--wound ID] [--json] [--png OUT.png]\n"
     "       woundscan export --db FILE --patient ID --fhir OUT.json\n";
 

@@ -101,7 +101,8 @@ cJSON *fw_history_wound_json(const fw_history *h)
         num(e, "width_mm", v->width_mm);
         num(e, "area_sd_mm2", v->area_sd);
         num(e, "volume_sd_mm3", v->volume_sd);
-        cJSON_AddStringToObject(e, "margin", v->auto_margin ? "auto" : "outline");
+        cJSON_AddStringToObject(e, "margin", v->from_template ? "manual" : v->auto_margin ? "auto" : "outline");
+        cJSON_AddStringToObject(e, "source", v->from_template ? "template" : "scan");
         cJSON_AddItemToArray(va, e);
     }
     num(o, "par_percent", g->par_percent);
@@ -195,7 +196,8 @@ int fw_history_write_text(const fw_history *h, FILE *out)
         fprintf(out, "  %s  %4.0f  %6.2f ± %-5.2f  %6.2f ± %-5.3f  %6.2f        %6.2f        %s\n", d,
                 h->points[i].day, v->area_mm2 / 100, isfinite(v->area_sd) ? v->area_sd / 100 : 0,
                 v->volume_mm3 / 1000, isfinite(v->volume_sd) ? v->volume_sd / 1000 : 0,
-                v->max_depth_mm / 10, v->perimeter_mm / 10, v->auto_margin ? "auto" : "outline");
+                v->max_depth_mm / 10, v->perimeter_mm / 10,
+                v->from_template ? "manual (template)" : v->auto_margin ? "auto" : "outline");
     }
     if (h->n < 2) {
         fprintf(out, "  one visit: the trend starts at the next\n");

@@ -22,6 +22,8 @@ int fw_cmd_visit(int argc, char **argv);
 int fw_cmd_history(int argc, char **argv);
 /* woundscan export --db FILE --patient ID --fhir OUT.json */
 int fw_cmd_export(int argc, char **argv);
+/* woundscan template --length L --width W --depth D [...] (fw/template.h) */
+int fw_cmd_template(int argc, char **argv);
 
 /* The usage lines of these commands (for woundscan --help). */
 extern const char *const fw_cmd_usage;
