@@ -66,9 +66,18 @@ static void test_elliptic_template_has_the_ellipse_area_and_perimeter(void **sta
 
 /* the volume between the flat lid z = 0 and the bed, integrated over the bed patch's
  * parameters as the projected column height: V = int -z (x_u y_v - x_v y_u) du dv */
+#ifdef TESTKIT_MINI
+#define PV_NU 50 /* the emulated targets: fewer evaluations */
+#define PV_NV 48
+#define PV_TOL 1e-3 /* measured: 2.8e-4 at worst (the crater) */
+#else
+#define PV_NU 200
+#define PV_NV 128
+#define PV_TOL 2e-4
+#endif
 static double projected_volume(const pde_bw_patch *bed)
 {
-    const int nu = 200, nv = 128;
+    const int nu = PV_NU, nv = PV_NV;
     double V = 0;
     for (int i = 0; i < nu; i++) {
         double u = (i + 0.5) / nu;
@@ -91,8 +100,8 @@ static void test_volume_agrees_with_the_projected_depth_integral(void **state)
                                       PDE_TEMPLATE_IRREGULAR, bed);
         in.roughness = (pde_real)0.1;
         build(&in, &g_t);
-        /* midpoint rule in u (second order, 200 steps), trapezoid in v */
-        assert_rel(g_t.volume_mm3, projected_volume(&g_t.bed), 2e-4, 1);
+        /* midpoint rule in u (second order), trapezoid in v */
+        assert_rel(g_t.volume_mm3, projected_volume(&g_t.bed), PV_TOL, 1);
     }
 }
 
