@@ -1396,6 +1396,70 @@ static int kundin_refit(int ntrain, double *c)
     return 0;
 }
 
+/* the named scenes (the ruler table's), each as its template class */
+static int template_named_rows(double kc, void *work, size_t bytes, FILE *md)
+{
+    static const char *const heads[] = {"scene", "class", "area mm2", "tmpl area %", "ellipse %",
+                                        "volume mm3", "tmpl vol %", "Kundin %", "refit %", NULL};
+    table t;
+    tab_init(&t, "Templates (issue 16) on the named scenes, from their true L, W, D", heads);
+    double e[5][16];
+    int m = 0;
+    for (int i = 0; i < sim_scene_builtin_count() && m < 16; i++) {
+        sim_scene sc;
+        sim_lib_wound w;
+        sim_truth tr;
+        char err[160];
+        if (sim_scene_builtin(sim_scene_builtin_name(i), &sc) != 0 || sim_scene_prepare(&sc, err, sizeof err) != 0 ||
+            sim_lib_classify(&sc, &w) != 0) {
+            continue;
+        }
+        if (sim_truth_compute(&sc, SIM_TRUTH_RES_DEFAULT, 0, &tr) != 0) {
+            return -1;
+        }
+        pde_template_input in;
+        pde_template tp;
+        sim_lib_template_input(&w, &tr, &in);
+        int err2 = pde_template_build(&in, NULL, work, bytes, &tp);
+        if (err2 != 0) {
+            fprintf(stderr, "accuracy: template of %s: %s\n", sc.name, pde_strerror(err2));
+            return -1;
+        }
+        const pde_metrics *q = &tr.m;
+        double lwd = q->length_mm * q->width_mm * q->max_depth_mm;
+        e[0][m] = 100 * (tp.area_mm2 - q->area_mm2) / q->area_mm2;
+        e[1][m] = 100 * (0.25 * M_PI * q->length_mm * q->width_mm - q->area_mm2) / q->area_mm2;
+        e[2][m] = 100 * (tp.volume_mm3 - q->volume_mm3) / q->volume_mm3;
+        e[3][m] = 100 * (0.327 * lwd - q->volume_mm3) / q->volume_mm3;
+        e[4][m] = 100 * (kc * lwd - q->volume_mm3) / q->volume_mm3;
+        char(*row)[CELL] = tab_row(&t);
+        cellf(row[0], "%s", sc.name);
+        cellf(row[1], "%s %s%s", sim_lib_margin_name(w.margin), sim_lib_bed_name(w.bed),
+              w.limb_radius_mm > 0 ? " limb" : "");
+        cellf(row[2], "%.1f", q->area_mm2);
+        cellf(row[3], "%+.1f", e[0][m]);
+        cellf(row[4], "%+.1f", e[1][m]);
+        cellf(row[5], "%.1f", q->volume_mm3);
+        cellf(row[6], "%+.1f", e[2][m]);
+        cellf(row[7], "%+.1f", e[3][m]);
+        cellf(row[8], "%+.1f", e[4][m]);
+        m++;
+    }
+    static const int at[5] = {3, 4, 6, 7, 8};
+    for (int pass = 0; pass < 2; pass++) {
+        char(*row)[CELL] = tab_row(&t);
+        cellf(row[0], pass ? "worst |err|" : "median |err|");
+        for (int f = 0; f < 5; f++) {
+            cell_num(row[at[f]], pass ? worst_abs(e[f], m) : median_abs(e[f], m), 1, false);
+        }
+    }
+    tab_note(&t, "The named scenes are not in the library (neither set); granulation and the heel's double "
+                 "curvature are outside the template classes (granulating: an abrasion here; the heel: a "
+                 "limb of its radius across). Truth at host-sim's default resolution.");
+    tab_emit(&t, md);
+    return 0;
+}
+
 static int template_rows(int ntest, FILE *md)
 {
     static const char *const heads[] = {"class", "n", "tmpl area %", "worst", "ellipse %", "worst",
@@ -1499,6 +1563,7 @@ static int template_rows(int ntest, FILE *md)
                      "template's.",
                  ntest, ntrain, kc);
         tab_emit(&t, md);
+        rc = template_named_rows(kc, work, bytes, md);
     }
     free(e);
     free(in2);

@@ -105,6 +105,30 @@ int sim_lib_truth(sim_lib_set set, int margin, int bed, int i, int resolution, s
     return sim_truth_compute(sc, resolution, 0, truth);
 }
 
+int sim_lib_classify(const sim_scene *sc, sim_lib_wound *w)
+{
+    if (sc->margin.kind == SIM_MARGIN_NONE) {
+        return -1;
+    }
+    memset(w, 0, sizeof *w);
+    w->margin = sc->margin.kind == SIM_MARGIN_IRREGULAR;
+    w->roughness = w->margin ? (sc->margin.irregularity < 0.4 ? sc->margin.irregularity : 0.4) : 0;
+    switch (sc->profile.kind) {
+    case SIM_PROFILE_BOWL:
+        w->bed = 0;
+        break;
+    case SIM_PROFILE_CRATER:
+        w->bed = sc->profile.depth_mm <= 1.5 ? 2 : 1;
+        break;
+    default:
+        w->bed = 3;
+    }
+    w->limb_radius_mm = sc->surface.kind == SIM_SURFACE_CYLINDER ? sc->surface.radius_mm
+                        : sc->surface.kind == SIM_SURFACE_HEEL   ? sc->surface.across_mm
+                                                                 : 0;
+    return 0;
+}
+
 void sim_lib_template_input(const sim_lib_wound *w, const struct sim_truth *truth,
                             pde_template_input *in)
 {

@@ -54,6 +54,13 @@ struct sim_truth;
 int sim_lib_truth(sim_lib_set set, int margin, int bed, int i, int resolution, sim_scene *sc,
                   sim_lib_wound *w, struct sim_truth *truth);
 
+/* The template class of any scene (a named one too): margin ellipse or irregular (its
+ * irregularity as the roughness, at most 0.4), bed bowl, slope, crater (abrasion when at
+ * most 1.5 mm deep), skin a limb of the cylinder's radius or, on a heel, of its radius
+ * around the body axis (an approximation: the template's skin is a cylinder). Returns 0,
+ * or -1 for a scene without a wound. */
+int sim_lib_classify(const sim_scene *sc, sim_lib_wound *w);
+
 /* What the template builder is given for a library wound: the truth's length, width and
  * maximum depth, the wound's class, roughness and limb radius (no ruler error). */
 void sim_lib_template_input(const sim_lib_wound *w, const struct sim_truth *truth,
