@@ -17,7 +17,8 @@ static uint8_t b2[65536], b3[65536];
 static void same_but_coefs(const pde_record *a, const pde_record *b)
 {
     fk_check(a->n_patches == b->n_patches && a->present == b->present &&
-             a->captured_at == b->captured_at && a->margin_source == b->margin_source,
+             a->captured_at == b->captured_at && a->margin_source == b->margin_source &&
+                 a->from_template == b->from_template,
              "the record's header changed in a round trip");
     for (int k = 0; k < PDE_REC_NKEYS; k++) {
         fk_check(a->value[k] == b->value[k], "measurement %d changed", k);
