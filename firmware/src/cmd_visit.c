@@ -309,6 +309,7 @@ int fw_cmd_visit(int argc, char **argv)
         if (strcmp(argv[i], "--help") == 0) {
             fputs("usage:\n", stdout);
             fputs(fw_cmd_usage, stdout);
+            fputs(fw_template_usage, stdout);
             return 0;
         }
     }
