@@ -77,38 +77,27 @@ static int load(lib_item *it, int margin, int bed, int i)
     return 0;
 }
 
-/* sum of squared log ratios of a figure (0 area, 1 volume, 2 perimeter / sqrt(area)) over
- * the items of one class (margin < 0 or bed < 0: any) */
-static double objective(const lib_item *its, int n, int margin, int bed, int what,
-                        const pde_template_table *tab, void *work, size_t bytes)
+/* template / truth of a figure: 0 area, 1 volume, 2 perimeter, 3 perimeter / sqrt(area) */
+static double ratio_of(const lib_item *it, const pde_template *t, int what)
 {
-    double s = 0;
-    for (int i = 0; i < n; i++) {
-        const lib_item *it = &its[i];
-        if ((margin >= 0 && it->w.margin != margin) || (bed >= 0 && it->w.bed != bed)) {
-            continue;
-        }
-        pde_template t;
-        if (build(it, tab, work, bytes, &t) != 0) {
-            return INFINITY;
-        }
-        double r;
-        if (what == 0) {
-            r = t.area_mm2 / it->t.m.area_mm2;
-        } else if (what == 1) {
-            r = t.volume_mm3 / it->t.m.volume_mm3;
-        } else {
-            r = (t.perimeter_mm / sqrt(t.area_mm2)) /
-                (it->t.m.perimeter_mm / sqrt(it->t.m.area_mm2));
-        }
-        s += r > 0 ? log(r) * log(r) : 1e3;
+    const pde_metrics *m = &it->t.m;
+    switch (what) {
+    case 0:
+        return t->area_mm2 / m->area_mm2;
+    case 1:
+        return t->volume_mm3 / m->volume_mm3;
+    case 2:
+        return t->perimeter_mm / m->perimeter_mm;
+    default:
+        return (t->perimeter_mm / sqrt(t->area_mm2)) / (m->perimeter_mm / sqrt(m->area_mm2));
     }
-    return s;
 }
 
-/* RMS relative error of a figure (0 area, 1 volume, 2 perimeter) over a class */
-static double rms_rel(const lib_item *its, int n, int margin, int bed, int what,
-                      const pde_template_table *tab, void *work, size_t bytes)
+/* Over the items of one class (margin < 0 or bed < 0: any): rms 0, the sum of squared
+ * log ratios of a figure (INFINITY when a template fails); rms 1, the RMS relative error
+ * (NaN when one fails or none is in the class). */
+static double over_class(const lib_item *its, int n, int margin, int bed, int what, int rms,
+                         const pde_template_table *tab, void *work, size_t bytes)
 {
     double s = 0;
     int m = 0;
@@ -119,19 +108,30 @@ static double rms_rel(const lib_item *its, int n, int margin, int bed, int what,
         }
         pde_template t;
         if (build(it, tab, work, bytes, &t) != 0) {
-            return NAN;
+            return rms ? NAN : INFINITY;
         }
-        double tv = what == 0 ? it->t.m.area_mm2 : what == 1 ? it->t.m.volume_mm3 : it->t.m.perimeter_mm;
-        double v = what == 0 ? t.area_mm2 : what == 1 ? t.volume_mm3 : t.perimeter_mm;
-        if (getenv("TEMPLATEFIT_DEBUG") != NULL) {
-            fprintf(stderr, "m%d b%d what %d: L %.2f W %.2f D %.2f r %.3f R %.1f: %.2f vs true %.2f (%+.2f%%)\n",
+        double r = ratio_of(it, &t, what);
+        if (rms && getenv("TEMPLATEFIT_DEBUG") != NULL) {
+            fprintf(stderr, "m%d b%d what %d: L %.2f W %.2f D %.2f r %.3f R %.1f: %+.2f%%\n",
                     it->w.margin, it->w.bed, what, it->t.m.length_mm, it->t.m.width_mm,
-                    it->t.m.max_depth_mm, it->w.roughness, it->w.limb_radius_mm, v, tv, 100 * (v - tv) / tv);
+                    it->t.m.max_depth_mm, it->w.roughness, it->w.limb_radius_mm, 100 * (r - 1));
         }
-        s += (v - tv) * (v - tv) / (tv * tv);
+        s += rms ? (r - 1) * (r - 1) : r > 0 ? log(r) * log(r) : 1e3;
         m++;
     }
-    return m ? sqrt(s / m) : NAN;
+    return !rms ? s : m ? sqrt(s / m) : NAN;
+}
+
+static double objective(const lib_item *its, int n, int margin, int bed, int what,
+                        const pde_template_table *tab, void *work, size_t bytes)
+{
+    return over_class(its, n, margin, bed, what, 0, tab, work, bytes);
+}
+
+static double rms_rel(const lib_item *its, int n, int margin, int bed, int what,
+                      const pde_template_table *tab, void *work, size_t bytes)
+{
+    return over_class(its, n, margin, bed, what, 1, tab, work, bytes);
 }
 
 static void fit_margin(const lib_item *its, int n, int mg, pde_template_table *tab, void *work,
@@ -146,9 +146,9 @@ static void fit_margin(const lib_item *its, int n, int mg, pde_template_table *t
         double lo = 0, hi = 4, g = 0.5 * (sqrt(5.0) - 1);
         double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo), f1, f2;
         mc->e = (pde_real)x1;
-        f1 = objective(its, n, mg, -1, 2, tab, work, bytes);
+        f1 = objective(its, n, mg, -1, 3, tab, work, bytes);
         mc->e = (pde_real)x2;
-        f2 = objective(its, n, mg, -1, 2, tab, work, bytes);
+        f2 = objective(its, n, mg, -1, 3, tab, work, bytes);
         for (int it = 0; it < 40; it++) {
             if (f1 < f2) {
                 hi = x2;
@@ -156,14 +156,14 @@ static void fit_margin(const lib_item *its, int n, int mg, pde_template_table *t
                 f2 = f1;
                 x1 = hi - g * (hi - lo);
                 mc->e = (pde_real)x1;
-                f1 = objective(its, n, mg, -1, 2, tab, work, bytes);
+                f1 = objective(its, n, mg, -1, 3, tab, work, bytes);
             } else {
                 lo = x1;
                 x1 = x2;
                 f1 = f2;
                 x2 = lo + g * (hi - lo);
                 mc->e = (pde_real)x2;
-                f2 = objective(its, n, mg, -1, 2, tab, work, bytes);
+                f2 = objective(its, n, mg, -1, 3, tab, work, bytes);
             }
         }
         mc->e = (pde_real)(0.5 * (lo + hi));

@@ -144,12 +144,13 @@ void sim_lib_template_input(const sim_lib_wound *w, const struct sim_truth *trut
 
 const char *sim_lib_margin_name(int margin)
 {
-    static const char *const n[SIM_LIB_MARGINS] = {"ellipse", "irregular"};
-    return margin >= 0 && margin < SIM_LIB_MARGINS ? n[margin] : NULL;
+    return pde_template_margin_name(margin);
 }
 
 const char *sim_lib_bed_name(int bed)
 {
-    static const char *const n[SIM_LIB_BEDS] = {"bowl", "crater", "abrasion", "slope"};
-    return bed >= 0 && bed < SIM_LIB_BEDS ? n[bed] : NULL;
+    return pde_template_bed_name(bed);
 }
+
+_Static_assert(SIM_LIB_MARGINS == PDE_TEMPLATE_MARGINS && SIM_LIB_BEDS == PDE_TEMPLATE_BEDS,
+               "the library's classes are the template's");

@@ -66,7 +66,8 @@ int sim_lib_classify(const sim_scene *sc, sim_lib_wound *w);
 void sim_lib_template_input(const sim_lib_wound *w, const struct sim_truth *truth,
                             pde_template_input *in);
 
-/* Names of the classes ("ellipse", "irregular"; "bowl", "crater", "abrasion", "slope"). */
+/* Names of the classes ("ellipse", "irregular"; "bowl", "crater", "abrasion", "slope"):
+ * pdecore/template's (the library's class numbers are the template's). */
 const char *sim_lib_margin_name(int margin);
 const char *sim_lib_bed_name(int bed);
 

@@ -21,7 +21,9 @@
  * depth h along its normal: (x, y, h) -> (x, (R - h) sin(y/R), (R - h) cos(y/R) - R)):
  *   margin   (x, y) = k (L/2 cos v, W/2 sin v) exp(e r g(v)), h = 0, where
  *            k^2 = k0 + k1 r and e are the margin class's constants and g is a fixed
- *            unit-RMS pattern of harmonics 2..7 (amplitude 1/j, phases 1.3 j radians)
+ *            unit-RMS pattern of harmonics 2..7 (amplitude 1/j, phases 1.3 j radians);
+ *            on a limb W/2 is replaced by the arc R asin(W / 2R) (W is the chord across,
+ *            as the measured width in the margin's plane)
  *   bed      the rings at u = s, t: (x, y) = c_i m(v) + (1 - c_i) o, h = d_i D; the point
  *            at u = 1: (x, y) = o, h = D, with o = (f L/2, 0) the deepest point's offset;
  *            c_i, d_i, f are the bed class's constants
