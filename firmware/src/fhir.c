@@ -115,6 +115,9 @@ cJSON *fw_fhir_bundle(const char *patient, const fw_history *h, int n, const cha
     /* the devices: one per calibration id */
     for (int i = 0; i < n; i++) {
         for (int j = 0; j < h[i].n; j++) {
+            if (h[i].visits[j].from_template) {
+                continue; /* measured by hand: no scanner took part */
+            }
             const char *cal = h[i].visits[j].calibration_id[0] ? h[i].visits[j].calibration_id : "unknown";
             char durl[46];
             uuid("Device", cal, NULL, durl);
@@ -188,7 +191,13 @@ cJSON *fw_fhir_bundle(const char *patient, const fw_history *h, int n, const cha
             cJSON_AddStringToObject(fr, "reference", curl);
             cJSON_AddItemToArray(focus, fr);
             cJSON_AddStringToObject(o, "effectiveDateTime", v->taken_at);
-            ref(o, "device", durl);
+            if (v->from_template) {
+                cJSON_AddStringToObject(cJSON_AddObjectToObject(o, "method"), "text",
+                                        "measured by hand; area and volume from a PDE wound template "
+                                        "(not scanned)");
+            } else {
+                ref(o, "device", durl);
+            }
             cJSON *comps = cJSON_AddArrayToObject(o, "component");
             component(comps, LOINC, "39126-8", "Length of Wound", v->length_mm / 10.0, "cm");
             component(comps, LOINC, "39125-0", "Width of Wound", v->width_mm / 10.0, "cm");

@@ -6,6 +6,7 @@
  */
 #include "testkit.h"
 #include "fw/cmd.h"
+#include "fw/fhir.h"
 #include "fw/history.h"
 #include "fw/status.h"
 #include "fw/store.h"
@@ -231,6 +232,28 @@ static void test_a_wound_mixes_scanned_and_manual_visits(void **state)
     assert_non_null(strstr(text, "\"source\":\"scan\""));
     free(text);
     cJSON_Delete(j);
+    /* the FHIR export: the manual visit says how it was measured and names no scanner */
+    cJSON *b = fw_fhir_bundle("P-1", &h, 1, "2026-11-10T00:00:00Z");
+    assert_non_null(b);
+    int nobs = 0, ndev = 0, nmethod = 0, nref = 0;
+    const cJSON *e;
+    cJSON_ArrayForEach(e, cJSON_GetObjectItem(b, "entry"))
+    {
+        const cJSON *res = cJSON_GetObjectItem(e, "resource");
+        const char *type = cJSON_GetObjectItem(res, "resourceType")->valuestring;
+        ndev += strcmp(type, "Device") == 0;
+        if (strcmp(type, "Observation") == 0) {
+            nobs++;
+            const cJSON *m = cJSON_GetObjectItem(res, "method");
+            nmethod += m != NULL && strstr(cJSON_GetObjectItem(m, "text")->valuestring, "template") != NULL;
+            nref += cJSON_GetObjectItem(res, "device") != NULL;
+        }
+    }
+    assert_int_equal(nobs, 2);
+    assert_int_equal(nmethod, 1);
+    assert_int_equal(nref, 1);
+    assert_int_equal(ndev, 1); /* the scanned visit's */
+    cJSON_Delete(b);
     fw_history_free(&h);
     fw_store_close(s);
     char cmd[256];
