@@ -597,36 +597,77 @@ static void fit_depth(const ctx *x, pde_forecast_fit *f)
                             : PDE_R(0);
 }
 
-/* the band's rates from the one-visit-ahead errors of p */
-static int band_rates(const ctx *x, const pde_real *p, int pairs, pde_forecast_fit *f)
+/* the error of p's forecast from visit i to the next (dt > 0): its radius RMS per day
+ * (*q), ln(area) ratio per day (*la) and sum of squares (*s2) */
+static int pair_error(const ctx *x, const pde_real *p, int i, pde_real *q, pde_real *la,
+                      pde_real *s2)
 {
     int m = x->c->m;
-    pde_real sr = 0, sa = 0, s2 = 0;
-    for (int i = 0; i + 1 < x->s->n; i++) {
-        pde_real dt = x->s->day[i + 1] - x->s->day[i];
-        if (!(dt > PDE_R(0))) {
+    pde_real dt = x->s->day[i + 1] - x->s->day[i];
+    int e = evolve(x->c, x->basis, p, x->sm + (size_t)i * (size_t)m, dt, x->pred, x->buf);
+    if (e != 0) {
+        return e;
+    }
+    const pde_real *obs = x->sm + (size_t)(i + 1) * (size_t)m;
+    pde_real ss = 0;
+    for (int j = 0; j < m; j++) {
+        pde_real d = x->pred[j] - obs[j];
+        ss += d * d;
+    }
+    *s2 = ss;
+    *q = pde_sqrt(ss / (pde_real)m) / dt;
+    *la = pde_log(pde_forecast_polar_area(x->pred, m) / pde_forecast_polar_area(obs, m)) / dt;
+    return 0;
+}
+
+/* The band's rates: the in-sample one-visit-ahead errors of p (times sqrt(pairs /
+ * (pairs - 1))), pooled with the out-of-sample ones of the collocation fit of every
+ * prefix of at least PDE_FORECAST_MIN_VISITS days forecasting its next visit. */
+static int band_rates(ctx *x, const pde_real *p, int pairs, pde_forecast_fit *f)
+{
+    const pde_forecast_series *s = x->s;
+    pde_real sr = 0, sa = 0, s2 = 0, q, la, ss;
+    for (int i = 0; i + 1 < s->n; i++) {
+        if (!(s->day[i + 1] > s->day[i])) {
             continue;
         }
-        int e = evolve(x->c, x->basis, p, x->sm + (size_t)i * (size_t)m, dt, x->pred, x->buf);
+        int e = pair_error(x, p, i, &q, &la, &ss);
         if (e != 0) {
             return e;
         }
-        const pde_real *obs = x->sm + (size_t)(i + 1) * (size_t)m;
-        pde_real q = 0;
-        for (int j = 0; j < m; j++) {
-            pde_real d = x->pred[j] - obs[j];
-            q += d * d;
-        }
-        s2 += q;
-        q = pde_sqrt(q / (pde_real)m) / dt;
+        s2 += ss;
         sr += q * q;
-        pde_real la = pde_log(pde_forecast_polar_area(x->pred, m) / pde_forecast_polar_area(obs, m)) / dt;
         sa += la * la;
     }
-    pde_real pp = (pde_real)pairs, infl = pp > PDE_R(1) ? pde_sqrt(pp / (pp - PDE_R(1))) : PDE_R(2);
-    f->rms_mm = pde_sqrt(s2 / (pp * (pde_real)m));
-    f->radius_rate_sd = infl * pde_sqrt(sr / pp);
-    f->log_area_rate_sd = infl * pde_sqrt(sa / pp);
+    pde_real pp = (pde_real)pairs, infl2 = pp / (pp - PDE_R(1));
+    f->rms_mm = pde_sqrt(s2 / (pp * (pde_real)x->c->m));
+    sr *= infl2;
+    sa *= infl2;
+    int count = pairs, days = 1;
+    pde_forecast_series prefix = *s;
+    x->s = &prefix;
+    for (int i = 1; i + 1 < s->n; i++) {
+        days += s->day[i] > s->day[i - 1];
+        if (days < PDE_FORECAST_MIN_VISITS || !(s->day[i + 1] > s->day[i])) {
+            continue;
+        }
+        pde_real pq[PDE_FORECAST_MAX_PARAMS];
+        prefix.n = i + 1;
+        int e = collocation(x, days - 1, pq);
+        prefix.n = s->n;
+        if (e == 0) {
+            e = pair_error(x, pq, i, &q, &la, &ss);
+        }
+        if (e != 0) {
+            continue; /* a prefix that cannot be fitted says nothing about the band */
+        }
+        sr += q * q;
+        sa += la * la;
+        count++;
+    }
+    x->s = s;
+    f->radius_rate_sd = pde_sqrt(sr / (pde_real)count);
+    f->log_area_rate_sd = pde_sqrt(sa / (pde_real)count);
     return 0;
 }
 
@@ -836,7 +877,7 @@ int pde_forecast_polygon_centroid(const pde_real *xy, int n, pde_real *cx, pde_r
 int pde_forecast_polar_from_polygon(const pde_real *xy, int n, pde_real cx, pde_real cy,
                                     int samples, pde_real *r)
 {
-    if (xy == NULL || r == NULL || n < 3 || samples < 3 || samples > PDE_FORECAST_MAX_SAMPLES) {
+    if (xy == NULL || r == NULL || n < 3 || samples < 3 || samples > 65536) {
         return PDE_EINVAL;
     }
     if (!pde_isfinite(cx) || !pde_isfinite(cy)) {
@@ -861,7 +902,9 @@ int pde_forecast_polar_from_polygon(const pde_real *xy, int n, pde_real cx, pde_
                 continue;
             }
             pde_real t = (ax * ey - ay * ex) / den, u = (ax * dy - ay * dx) / den;
-            if (u >= PDE_R(0) && u <= PDE_R(1) && t > best) {
+            /* a ray through a vertex meets both its edges at u = 1 and 0 to round-off */
+            pde_real tol = PDE_R(64) * PDE_REAL_EPS;
+            if (u >= -tol && u <= PDE_R(1) + tol && t > best) {
                 best = t;
             }
         }

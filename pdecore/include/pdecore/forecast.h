@@ -158,8 +158,8 @@ int pde_forecast_evolve(const pde_real *r0, int samples, int harmonics, const pd
 /* The area of the polygon through the radii at theta_j, mm^2. */
 pde_real pde_forecast_polar_area(const pde_real *r, int samples);
 
-/* The radii at theta_j = 2 pi j / M about (cx, cy) of the closed polygon xy (n vertices,
- * x y pairs): on each ray the farthest crossing. Returns 0, PDE_EINVAL, PDE_EDOM, or
+/* The radii at theta_j = 2 pi j / M (M = samples, 3..65536) about (cx, cy) of the closed
+ * polygon xy (n vertices, x y pairs): on each ray the farthest crossing. Returns 0, PDE_EINVAL, PDE_EDOM, or
  * PDE_EDEGEN (a ray without a crossing: the centre is outside). */
 int pde_forecast_polar_from_polygon(const pde_real *xy, int n, pde_real cx, pde_real cy,
                                     int samples, pde_real *r);
