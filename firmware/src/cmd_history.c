@@ -1,6 +1,7 @@
 /*
  * woundscan history: a patient's wounds, their visits and the healing trend, as text,
- * JSON (docs/measurements.md) or a picture (fw/chart.h).
+ * JSON (docs/measurements.md) or a picture (fw/chart.h); with --forecast DATE the shape
+ * forecast at that date too (fw/forecast.h).
  */
 #include "fw/chart.h"
 #include "fw/cmd.h"
@@ -36,17 +37,21 @@ static fw_cmd_shot *latest_shot(const fw_history *h, fw_cmd_shot *shot, char *no
 
 int fw_cmd_history(int argc, char **argv)
 {
-    const char *db = NULL, *patient = NULL, *wound = NULL, *png = NULL;
-    static const char *const names[] = {"--db", "--patient", "--wound", "--png", "--json"};
-    const char **slots[] = {&db, &patient, &wound, &png, NULL};
-    bool flags[5] = {false, false, false, false, false};
-    int u = fw_cmd_options(argc, argv, names, slots, flags, 5);
+    const char *db = NULL, *patient = NULL, *wound = NULL, *png = NULL, *fdate = NULL;
+    static const char *const names[] = {"--db", "--patient", "--wound", "--png", "--forecast", "--json"};
+    const char **slots[] = {&db, &patient, &wound, &png, &fdate, NULL};
+    bool flags[6] = {false, false, false, false, false, false};
+    int u = fw_cmd_options(argc, argv, names, slots, flags, 6);
     if (u != 0) {
         return u < 0 ? 0 : u;
     }
-    bool json = flags[4];
+    bool json = flags[5];
     if (db == NULL || patient == NULL) {
         return fw_cmd_usage_error("history", "give --db and --patient", NULL);
+    }
+    int64_t forecast_day = 0;
+    if (fdate != NULL && (fw_date_parse(fdate, &forecast_day) != 0 || strlen(fdate) != 10)) {
+        return fw_cmd_usage_error("history", "--forecast takes a date YYYY-MM-DD, not", fdate);
     }
     char err[512];
     struct stat st;
@@ -65,6 +70,19 @@ int fw_cmd_history(int argc, char **argv)
         return fw_cmd_fail(db, err);
     }
     int rc = 0;
+    /* the forecast of every wound shown; one that cannot be forecast refuses the command */
+    for (int i = 0; fdate != NULL && i < n && rc == 0; i++) {
+        if (fw_history_forecast(&h[i], forecast_day, err, sizeof err) != 0) {
+            rc = fw_cmd_fail("--forecast", err);
+        }
+    }
+    if (rc != 0) {
+        for (int i = 0; i < n; i++) {
+            fw_history_free(&h[i]);
+        }
+        free(h);
+        return rc;
+    }
     if (json) {
         cJSON *j = fw_history_json(patient, h, n);
         char *text = cJSON_Print(j);

@@ -19,6 +19,8 @@ const char *const fw_cmd_usage =
     "                 [--site TEXT] [--snomed CODE] [--aetiology venous|diabetic-foot|pressure|\n"
     "                 arterial|surgical|other] [--outline FILE] [--auto-margin] [--note TEXT] [--json]\n"
     "       woundscan history --db FILE --patient ID [--wound ID] [--json] [--png OUT.png]\n"
+    "                 [--forecast YYYY-MM-DD]  (the margin, area and volume forecast at that date,\n"
+    "                 from 3 or more visits' margins; drawn dashed in the picture)\n"
     "       woundscan export --db FILE --patient ID --fhir OUT.json\n";
 
 int fw_cmd_fail(const char *what, const char *why)

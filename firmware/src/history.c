@@ -2,6 +2,7 @@
  * One wound's history: figures, JSON and text (fw/history.h).
  */
 #include "fw/history.h"
+#include "fw/status.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -50,12 +51,30 @@ int fw_history_load(fw_store *s, const fw_wound *w, fw_history *h, char *err, si
     return 0;
 }
 
+int fw_history_forecast(fw_history *h, int64_t date, char *err, size_t errlen)
+{
+    fw_forecast *f = malloc(sizeof *f);
+    if (f == NULL) {
+        return fw_fail(err, errlen, FW_ENOMEM, "out of memory");
+    }
+    int rc = fw_forecast_compute(h, date, f, err, errlen);
+    if (rc != 0) {
+        free(f);
+        return rc;
+    }
+    free(h->forecast);
+    h->forecast = f;
+    return 0;
+}
+
 void fw_history_free(fw_history *h)
 {
     free(h->visits);
     free(h->points);
+    free(h->forecast);
     h->visits = NULL;
     h->points = NULL;
+    h->forecast = NULL;
     h->n = 0;
 }
 
@@ -150,6 +169,9 @@ cJSON *fw_history_wound_json(const fw_history *h)
     const fw_heal_fit *fv = &g->volume_fit;
     num(vt, "k_per_day", fv->ok ? fv->k : NAN);
     pair(vt, "k_ci", fv->ok, fv->k_lo, fv->k_hi);
+    if (h->forecast != NULL) {
+        cJSON_AddItemToObject(o, "forecast", fw_forecast_json(h, h->forecast));
+    }
     return o;
 }
 
@@ -241,6 +263,9 @@ int fw_history_write_text(const fw_history *h, FILE *out)
                 g->volume_fit.k_hi);
     }
     fputc('\n', out);
+    if (h->forecast != NULL && fw_forecast_write_text(h, h->forecast, out) != 0) {
+        return -1;
+    }
     return ferror(out) ? -1 : 0;
 }
 

@@ -10,6 +10,7 @@
 #include <cjson/cJSON.h>
 #include <stdio.h>
 
+#include "fw/forecast.h"
 #include "fw/healing.h"
 #include "fw/store.h"
 
@@ -20,12 +21,18 @@ typedef struct fw_history {
     int64_t first_day;        /* the first visit's date, days since 1970-01-01 */
     fw_heal_point *points;    /* per visit; day = days since the first visit */
     fw_healing heal;
+    fw_forecast *forecast;    /* the shape forecast when asked for (fw_history_forecast), else NULL; owned */
 } fw_history;
 
 /* Loads one wound's visits and computes its figures. Returns 0 or a FW_STORE_E* code
  * with a reason in err. */
 int fw_history_load(fw_store *s, const fw_wound *w, fw_history *h, char *err, size_t errlen);
 void fw_history_free(fw_history *h);
+
+/* Adds the shape forecast at date (days since 1970-01-01) to h (fw/forecast.h): its JSON
+ * gains "forecast", its text the forecast's lines, its picture the forecast. Returns 0 or
+ * fw_forecast_compute's code with err. */
+int fw_history_forecast(fw_history *h, int64_t date, char *err, size_t errlen);
 
 /* A visit's date (the first 10 bytes of taken_at) as days since 1970-01-01. */
 int64_t fw_history_visit_day(const fw_visit *v);
