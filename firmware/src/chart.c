@@ -13,7 +13,8 @@
 static const uint8_t k_white[3] = {255, 255, 255}, k_black[3] = {20, 20, 20},
                      k_grey[3] = {120, 120, 120}, k_light[3] = {235, 235, 235},
                      k_yellow[3] = {255, 230, 0}, k_cyan[3] = {0, 230, 255},
-                     k_blue[3] = {30, 90, 200}, k_green[3] = {20, 150, 60}, k_red[3] = {205, 30, 30};
+                     k_blue[3] = {30, 90, 200}, k_green[3] = {20, 150, 60}, k_red[3] = {205, 30, 30},
+                     k_magenta[3] = {230, 0, 200};
 
 int fw_chart_overlay(fw_image *im, const fw_scan *s, const fw_measurement *m)
 {
@@ -49,6 +50,75 @@ int fw_chart_overlay(fw_image *im, const fw_scan *s, const fw_measurement *m)
     if (m->has_aim) {
         fw_image_line(im, m->aim[0] - 12, m->aim[1], m->aim[0] + 12, m->aim[1], 2.5, k_cyan, 0);
         fw_image_line(im, m->aim[0], m->aim[1] - 12, m->aim[0], m->aim[1] + 12, 2.5, k_cyan, 0);
+    }
+    return 0;
+}
+
+/* the forecast margin on the latest overlay: the latest margin's pixels paired with their
+ * lid points in the forecast's frame give an affine map frame -> pixels (least squares;
+ * the wound is small against its distance from the camera), which draws the forecast
+ * margin dashed. Returns 0, or -1 when the margin's points do not give the map. */
+static int draw_forecast_margin(fw_image *im, const fw_scan *s, const fw_measurement *m,
+                                const fw_forecast *f)
+{
+    double n[9] = {0}, bu[3] = {0}, bv[3] = {0};
+    int got = 0;
+    const pde_real *X = m->lid_X != NULL ? m->lid_X : s->X, *Y = m->lid_Y != NULL ? m->lid_Y : s->Y,
+                   *Z = m->lid_Z != NULL ? m->lid_Z : s->Z;
+    for (int i = 0; i < m->margin_n; i++) {
+        double u = m->margin[2 * i], v = m->margin[2 * i + 1];
+        long px = lround(u), py = lround(v);
+        if (px < 0 || py < 0 || px >= s->width || py >= s->height) {
+            continue;
+        }
+        size_t k = (size_t)py * (size_t)s->width + (size_t)px;
+        if (!isfinite(X[k]) || !isfinite(Y[k]) || !isfinite(Z[k])) {
+            continue;
+        }
+        double d[3] = {X[k] - f->centre[0], Y[k] - f->centre[1], Z[k] - f->centre[2]};
+        double q[3] = {d[0] * f->e1[0] + d[1] * f->e1[1] + d[2] * f->e1[2],
+                       d[0] * f->e2[0] + d[1] * f->e2[1] + d[2] * f->e2[2], 1};
+        for (int a = 0; a < 3; a++) {
+            for (int b = 0; b < 3; b++) {
+                n[3 * a + b] += q[a] * q[b];
+            }
+            bu[a] += q[a] * u;
+            bv[a] += q[a] * v;
+        }
+        got++;
+    }
+    /* Cramer's rule on the 3 x 3 normal equations */
+    double det = n[0] * (n[4] * n[8] - n[5] * n[7]) - n[1] * (n[3] * n[8] - n[5] * n[6]) +
+                 n[2] * (n[3] * n[7] - n[4] * n[6]);
+    if (got < 6 || !(fabs(det) > 1e-12)) {
+        return -1;
+    }
+    double cu[3], cv[3];
+    for (int c = 0; c < 3; c++) {
+        double t[9];
+        memcpy(t, n, sizeof t);
+        for (int r = 0; r < 3; r++) {
+            t[3 * r + c] = bu[r];
+        }
+        cu[c] = (t[0] * (t[4] * t[8] - t[5] * t[7]) - t[1] * (t[3] * t[8] - t[5] * t[6]) +
+                 t[2] * (t[3] * t[7] - t[4] * t[6])) / det;
+        memcpy(t, n, sizeof t);
+        for (int r = 0; r < 3; r++) {
+            t[3 * r + c] = bv[r];
+        }
+        cv[c] = (t[0] * (t[4] * t[8] - t[5] * t[7]) - t[1] * (t[3] * t[8] - t[5] * t[6]) +
+                 t[2] * (t[3] * t[7] - t[4] * t[6])) / det;
+    }
+    double u0 = 0, v0 = 0;
+    for (int j = 0; j <= FW_FORECAST_SAMPLES; j++) {
+        int jj = j % FW_FORECAST_SAMPLES;
+        double th = 2 * M_PI * jj / FW_FORECAST_SAMPLES, x = f->r[jj] * cos(th), y = f->r[jj] * sin(th);
+        double u = cu[0] * x + cu[1] * y + cu[2], v = cv[0] * x + cv[1] * y + cv[2];
+        if (j > 0) {
+            fw_image_line(im, u0, v0, u, v, 2.5, k_magenta, 7);
+        }
+        u0 = u;
+        v0 = v;
     }
     return 0;
 }
@@ -230,6 +300,17 @@ static void draw_chart(fw_image *im, fw_font *f, const fw_history *h, const axes
         fw_image_disc(im, x, y, 6.5, k_black);
         fw_image_disc(im, x, y, 4, k_white);
     }
+    /* the forecast: dashed from the latest visit to its area, with its band */
+    const fw_forecast *fc = h->forecast;
+    if (fc != NULL) {
+        double x0 = ax_x(a, h->points[h->n - 1].day), y0 = ax_y(a, fmin(h->visits[h->n - 1].area_mm2 / 100.0, a->amax));
+        double x = ax_x(a, fc->day), y = ax_y(a, fmin(fc->area_mm2 / 100.0, a->amax));
+        fw_image_line(im, x0, y0, x, y, 2, k_magenta, 6);
+        fw_image_line(im, x, ax_y(a, fc->area_lo / 100.0), x, ax_y(a, fmin(fc->area_hi / 100.0, a->amax)), 2,
+                      k_magenta, 0);
+        fw_image_disc(im, x, y, 6.5, k_magenta);
+        fw_image_disc(im, x, y, 3.5, k_white);
+    }
     /* the key */
     int ky = a->y1 + 80;
     fw_image_disc(im, a->x0 + 6, ky - 5, 6.5, k_black);
@@ -246,6 +327,15 @@ static void draw_chart(fw_image *im, fw_font *f, const fw_history *h, const axes
     const uint8_t band[3] = {150, 180, 235};
     fw_image_shade(im, a->x0 + 520, ky - 12, 24, 14, band, 0.6);
     fw_text(im, f, a->x0 + 550, ky, 15, 0, k_black, "95% band");
+    if (fc != NULL) {
+        char d[11];
+        fw_date_format(fc->date, d);
+        fw_image_disc(im, a->x0 + 6, ky + 21, 6.5, k_magenta);
+        fw_image_disc(im, a->x0 + 6, ky + 21, 3.5, k_white);
+        snprintf(kt, sizeof kt, "forecast %s from the margins' PDE model: %.2f cm² (95%%: %.2f–%.2f)", d,
+                 fc->area_mm2 / 100, fc->area_lo / 100, fc->area_hi / 100);
+        fw_text(im, f, a->x0 + 18, ky + 26, 15, 0, k_magenta, kt);
+    }
 }
 
 int fw_chart_history_png(const char *path, const fw_history *h, const fw_scan *s,
@@ -299,6 +389,7 @@ int fw_chart_history_png(const char *path, const fw_history *h, const fw_scan *s
     int px0 = 24, py0 = 160, side = 560;
     fw_image ov;
     if (s != NULL && m != NULL && m->margin_n >= 3 && fw_chart_overlay(&ov, s, m) == 0) {
+        bool drawn = h->forecast != NULL && draw_forecast_margin(&ov, s, m, h->forecast) == 0;
         double x0 = 1e9, x1 = -1e9, y0 = 1e9, y1 = -1e9;
         for (int i = 0; i < m->margin_n; i++) {
             x0 = fmin(x0, m->margin[2 * i]);
@@ -319,16 +410,25 @@ int fw_chart_history_png(const char *path, const fw_history *h, const fw_scan *s
         }
         fw_text(&im, f, px0, py0 + side + 24, 15, 0, k_grey,
                 "latest capture; yellow: margin, colour: depth below the skin line");
+        if (drawn) {
+            char fd[11], t[96];
+            fw_date_format(h->forecast->date, fd);
+            snprintf(t, sizeof t, "dashed magenta: the forecast margin on %s", fd);
+            fw_text(&im, f, px0, py0 + side + 46, 15, 0, k_magenta, t);
+        }
     } else {
         fw_image_rect(&im, px0, py0, side, side, k_light);
         fw_text(&im, f, px0 + 20, py0 + side / 2, 17, 0, k_grey, note != NULL && note[0] ? note : "no overlay");
     }
     axes a = {700, 200, W - 40, H - 150, 0, 0};
-    a.tmax = fmax(h->points[h->n - 1].day, 28.0) + 7.0;
+    a.tmax = fmax(fmax(h->points[h->n - 1].day, h->forecast != NULL ? h->forecast->day : 0), 28.0) + 7.0;
     double amax = 0;
     for (int i = 0; i < h->n; i++) {
         double v = (h->visits[i].area_mm2 + 2 * (isfinite(h->visits[i].area_sd) ? h->visits[i].area_sd : 0)) / 100;
         amax = fmax(amax, v);
+    }
+    if (h->forecast != NULL && isfinite(h->forecast->area_hi)) {
+        amax = fmax(amax, h->forecast->area_hi / 100);
     }
     a.amax = amax > 0 ? amax * 1.12 : 1;
     draw_chart(&im, f, h, &a);

@@ -135,17 +135,17 @@ int fw_forecast_compute(const fw_history *h, int64_t date, fw_forecast *out, cha
 {
     memset(out, 0, sizeof *out);
     if (h->n < 1) {
-        return fw_fail(err, errlen, FW_EINVAL, "wound '%s': no visits to forecast from", h->wound.wound);
+        return fw_fail(err, errlen, FW_ENOFORECAST, "wound '%s': no visits to forecast from", h->wound.wound);
     }
     int64_t last = fw_history_visit_day(&h->visits[h->n - 1]);
     char d[11];
     fw_date_format(last, d);
     if (date < last) {
-        return fw_fail(err, errlen, FW_EINVAL, "wound '%s': the forecast date is before the latest visit (%s)",
+        return fw_fail(err, errlen, FW_EUSAGE, "wound '%s': the forecast date is before the latest visit (%s)",
                        h->wound.wound, d);
     }
     if (date - last > FW_FORECAST_MAX_DAYS) {
-        return fw_fail(err, errlen, FW_EINVAL,
+        return fw_fail(err, errlen, FW_EUSAGE,
                        "wound '%s': the forecast date is more than %d days after the latest visit (%s)",
                        h->wound.wound, FW_FORECAST_MAX_DAYS, d);
     }
@@ -178,7 +178,7 @@ int fw_forecast_compute(const fw_history *h, int64_t date, fw_forecast *out, cha
     out->visits_used = used;
     int rc = 0;
     if (days < FW_FORECAST_MIN_VISITS) {
-        rc = fw_fail(err, errlen, FW_EINVAL,
+        rc = fw_fail(err, errlen, FW_ENOFORECAST,
                      "wound '%s': a forecast needs %d visits on different days with a stored margin; "
                      "it has %d",
                      h->wound.wound, FW_FORECAST_MIN_VISITS, days);
@@ -207,7 +207,7 @@ int fw_forecast_compute(const fw_history *h, int64_t date, fw_forecast *out, cha
             e = pde_forecast_predict(&s, &out->fit, (pde_real)out->day, work, wb, &o);
         }
         if (e != 0) {
-            rc = fw_fail(err, errlen, FW_EINVAL, "wound '%s': the visits' margins cannot be forecast (%s)",
+            rc = fw_fail(err, errlen, FW_ENOFORECAST, "wound '%s': the margins' model failed (%s)",
                          h->wound.wound, pde_strerror(e));
         } else {
             for (int j = 0; j < M; j++) {

@@ -47,10 +47,10 @@ typedef struct fw_forecast {
     pde_forecast_fit fit;
 } fw_forecast;
 
-/* Forecasts wound h at date (days since 1970-01-01). Returns 0, or FW_EINVAL with a
- * one-line reason in err (too few visits with a margin, naming how many are needed; a
- * date before the latest visit or more than FW_FORECAST_MAX_DAYS after it), FW_ENOMEM,
- * or the fit's refusal as FW_EINVAL with pdecore's reason. */
+/* Forecasts wound h at date (days since 1970-01-01). Returns 0, or with a one-line reason
+ * in err: FW_ENOFORECAST (too few visits with a margin, naming how many are needed; the
+ * fit's refusal, with pdecore's reason), FW_EUSAGE (a date before the latest visit or
+ * more than FW_FORECAST_MAX_DAYS after it), FW_ENOMEM. */
 int fw_forecast_compute(const struct fw_history *h, int64_t date, fw_forecast *out, char *err,
                         size_t errlen);
 
