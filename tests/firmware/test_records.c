@@ -231,6 +231,89 @@ static void test_healing_targets(void **state)
     cJSON_Delete(h);
 }
 
+/* The first n visits of the round copied into a store of their own (no measuring again) */
+static void copy_visits(const char *dst, int n)
+{
+    char err[512];
+    fw_store *a = NULL, *b = NULL;
+    assert_int_equal(fw_store_open(g_db, NULL, &a, err, sizeof err), 0);
+    unlink(dst);
+    assert_int_equal(fw_store_open(dst, NULL, &b, err, sizeof err), 0);
+    fw_wound w;
+    assert_int_equal(fw_store_wound(a, "P-0001", "W1", &w, err, sizeof err), 0);
+    fw_visit *v = NULL;
+    int nv = 0;
+    assert_int_equal(fw_store_visits(a, "P-0001", "W1", &v, &nv, err, sizeof err), 0);
+    assert_true(nv >= n);
+    for (int i = 0; i < n; i++) {
+        assert_int_equal(fw_store_add_visit(b, &v[i], &w, NULL, err, sizeof err), 0);
+    }
+    free(v);
+    fw_store_close(a);
+    fw_store_close(b);
+}
+
+/* The shape forecast one visit ahead (issue 16): from visits 1..5 at visit 6's date, the
+ * area within 10% of visit 6's truth, and its band holding it; the volume within 25%;
+ * the picture draws it; two visits are refused, saying three are needed. */
+static void test_forecast_one_visit_ahead(void **state)
+{
+    (void)state;
+    char db[160], args[1024], err[512], *out;
+    snprintf(db, sizeof db, "%s/five.db", g_dir);
+    copy_visits(db, NVISITS - 1);
+    const cJSON *t6 = cJSON_GetArrayItem(cJSON_GetObjectItem(g_series, "visits"), NVISITS - 1);
+    snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --json --forecast %s --png '%s/fc.png'",
+             db, cJSON_GetObjectItem(t6, "date")->valuestring, g_dir);
+    int rc = woundscan(args, &out, err, sizeof err);
+    if (rc != 0) {
+        fail_msg("history --forecast: exit %d: %s", rc, err);
+    }
+    cJSON *h = cJSON_Parse(out);
+    free(out);
+    assert_non_null(h);
+    const cJSON *f = cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(h, "wounds"), 0), "forecast");
+    assert_non_null(f);
+    double a = num(f, "area_mm2"), ta = num(t6, "area_mm2"), ae = num(f, "exponential_area_mm2");
+    double v = num(f, "volume_mm3"), tv = num(t6, "volume_mm3");
+    const cJSON *band = cJSON_GetObjectItem(f, "area_band_mm2");
+    double lo = cJSON_GetArrayItem(band, 0)->valuedouble, hi = cJSON_GetArrayItem(band, 1)->valuedouble;
+    print_message("forecast at visit 6: area %.1f (truth %.1f, %+.2f%%; 95%% %.1f..%.1f), exponential "
+                  "%.1f (%+.2f%%); volume %.1f (truth %.1f, %+.2f%%)\n",
+                  a, ta, 100 * (a / ta - 1), lo, hi, ae, 100 * (ae / ta - 1), v, tv, 100 * (v / tv - 1));
+    assert_rel(a, ta, 0.10, 0);
+    assert_true(lo <= ta && ta <= hi);
+    assert_rel(v, tv, 0.25, 0);
+    assert_int_equal((int)num(f, "visits_used"), NVISITS - 1);
+    assert_int_equal(cJSON_GetArraySize(cJSON_GetObjectItem(cJSON_GetObjectItem(f, "margin"), "radius_mm")), 64);
+    cJSON_Delete(h);
+    char png[160];
+    struct stat st;
+    snprintf(png, sizeof png, "%s/fc.png", g_dir);
+    assert_int_equal(stat(png, &st), 0);
+    /* text: the forecast's lines */
+    snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --forecast %s", db,
+             cJSON_GetObjectItem(t6, "date")->valuestring);
+    assert_int_equal(woundscan(args, &out, err, sizeof err), 0);
+    assert_non_null(strstr(out, "forecast "));
+    free(out);
+    /* two visits: refused, one line naming the three needed; a date before the latest visit */
+    copy_visits(db, 2);
+    snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --forecast %s", db,
+             cJSON_GetObjectItem(t6, "date")->valuestring);
+    assert_int_equal(woundscan(args, &out, err, sizeof err), 1);
+    free(out);
+    assert_non_null(strstr(err, "needs 3 visits"));
+    copy_visits(db, NVISITS - 1);
+    snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --forecast 2025-01-01", db);
+    assert_int_equal(woundscan(args, &out, err, sizeof err), 1);
+    free(out);
+    assert_non_null(strstr(err, "before the latest visit"));
+    snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --forecast tomorrow", db);
+    assert_int_equal(woundscan(args, &out, err, sizeof err), 2);
+    free(out);
+}
+
 static void test_history_json_keys(void **state)
 {
     (void)state;
@@ -530,6 +613,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_visits_within_single_capture_targets),
         cmocka_unit_test(test_healing_targets),
+        cmocka_unit_test(test_forecast_one_visit_ahead),
         cmocka_unit_test(test_history_json_keys),
         cmocka_unit_test(test_fhir_export),
         cmocka_unit_test(test_pictures),
