@@ -402,11 +402,13 @@ demo: all
 	@scripts/demo.sh
 
 # a report, not a timed test (a few minutes); ACCURACY_FLAGS=--quick for the short form.
+# Then the shape forecast one visit ahead on host-sim's healing series (FORECAST_FLAGS).
 # Then the operating envelope under hand motion at the real-camera level and the short
 # sequences' table (tens of minutes: every frame of a moving capture is its own pose);
 # ENVELOPE_FLAGS, SEQTABLE_FLAGS (e.g. --quick) pass options to them
-accuracy: $(B)/bin/accuracy $(B)/bin/envelope $(B)/bin/seqtable
+accuracy: $(B)/bin/accuracy $(B)/bin/envelope $(B)/bin/seqtable $(B)/bin/forecast_eval
 	@$(B)/bin/accuracy --jobs 2 --markdown $(B)/accuracy.md $(ACCURACY_FLAGS)
+	@$(B)/bin/forecast_eval --markdown $(B)/forecast.md $(FORECAST_FLAGS)
 	@$(B)/bin/envelope --jobs 2 --markdown $(B)/envelope.md $(ENVELOPE_FLAGS)
 	@$(B)/bin/seqtable --jobs 2 --markdown $(B)/sequences.md $(SEQTABLE_FLAGS)
 

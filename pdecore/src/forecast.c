@@ -643,7 +643,8 @@ static int band_rates(ctx *x, const pde_real *p, int pairs, pde_forecast_fit *f)
     f->rms_mm = pde_sqrt(s2 / (pp * (pde_real)x->c->m));
     sr *= infl2;
     sa *= infl2;
-    int count = pairs, days = 1;
+    int outs = 0, days = 1;
+    pde_real so = 0, sao = 0;
     pde_forecast_series prefix = *s;
     x->s = &prefix;
     for (int i = 1; i + 1 < s->n; i++) {
@@ -661,13 +662,16 @@ static int band_rates(ctx *x, const pde_real *p, int pairs, pde_forecast_fit *f)
         if (e != 0) {
             continue; /* a prefix that cannot be fitted says nothing about the band */
         }
-        sr += q * q;
-        sa += la * la;
-        count++;
+        so += q * q;
+        sao += la * la;
+        outs++;
     }
     x->s = s;
-    f->radius_rate_sd = pde_sqrt(sr / (pde_real)count);
-    f->log_area_rate_sd = pde_sqrt(sa / (pde_real)count);
+    /* the larger of the in-sample and the out-of-sample figure, each per pair */
+    pde_real ri = sr / (pde_real)pairs, ai = sa / (pde_real)pairs;
+    pde_real ro = outs > 0 ? so / (pde_real)outs : PDE_R(0), ao = outs > 0 ? sao / (pde_real)outs : PDE_R(0);
+    f->radius_rate_sd = pde_sqrt(pde_fmax(ri, ro));
+    f->log_area_rate_sd = pde_sqrt(pde_fmax(ai, ao));
     return 0;
 }
 

@@ -133,7 +133,12 @@ static void test_fit_recovers_known_parameters(void **state)
     assert_ok(pde_forecast_predict(&s, &f, g_day[NV - 1], g_work, sizeof g_work, &o));
     double worst = 0;
     for (int j = 0; j < M; j++) {
-        worst = fmax(worst, fabs(g_out[j] - g_r[(NV - 1) * M + j]));
+        /* a compare, not fmax: aarch64 gcc 12's vectoriser fails on the float build's fmax
+         * reduction here (an internal compiler error) */
+        double e = fabs((double)g_out[j] - (double)g_r[(NV - 1) * M + j]);
+        if (e > worst) {
+            worst = e;
+        }
     }
     print_message("  one week ahead: worst radius error %.3e mm\n", worst);
     assert_true(worst < TOL_P * 10);

@@ -37,13 +37,16 @@
  *     squares (at most `iterations` steps).
  * beta is kept >= 0 (a negative one would make the equation ill-posed).
  *
- * The band. From the fitted model's own one-visit-ahead errors on the series (in
- * sample): their RMS per day of horizon, for the radius (mm/day) and for ln(area)
- * (1/day), times sqrt(pairs / (pairs - 1)) (1.5 with one pair... see below), growing
- * linearly with the horizon; the area's band adds the latest visit's own relative sd
- * in quadrature. It is about a 95% band (z = 1.96), not a guarantee: with few visits the
- * in-sample errors understate the true ones (docs/healing.md gives the measured
- * coverage).
+ * The band. From the model's one-visit-ahead errors on the series itself, per day of
+ * horizon, for the radius (RMS over the angles, mm/day) and for ln(area) (1/day): the
+ * larger of (a) the fitted model's in-sample errors times sqrt(pairs / (pairs - 1)) and
+ * (b) the out-of-sample errors of the collocation fit of every prefix of at least
+ * PDE_FORECAST_MIN_VISITS days forecasting the visit after it. The band grows linearly
+ * with the horizon, is +-1.96 of those (ln(area): multiplicative), and the area's adds
+ * the latest visit's own relative sd in quadrature. It is meant as a 95% band and is not
+ * one: the model's parameters are constant in time, a healing rate that drifts between
+ * visits is outside it, and few visits show little of that (docs/healing.md gives the
+ * coverage measured on host-sim's series).
  *
  * Depth and volume. ln(depth) against ln(mean radius) by least squares over the visits
  * (the slope gamma, 1 when the radius hardly changed or fewer than 2 depths are
@@ -62,7 +65,7 @@
  * Memory: pde_forecast_workspace_size(n, M, params) bytes of the caller's; nothing
  * kept between calls. pde_forecast_fit writes only *fit.
  *
- * Stack bound: 1536 bytes for any function declared here, on Cortex-M0+ and M4F: its
+ * Stack bound: 1024 bytes for any function declared here, on Cortex-M0+ and M4F: its
  * worst call chain with a margin (`make size` lists each chain; make test checks the
  * bound, scripts/stack.py).
  */
@@ -147,9 +150,10 @@ int pde_forecast_fit_series(const pde_forecast_series *s, const pde_forecast_par
 int pde_forecast_predict(const pde_forecast_series *s, const pde_forecast_fit *fit, pde_real day,
                          void *work, size_t work_bytes, pde_forecast_out *out);
 
-/* Integrates the PDE with parameters p (c, beta, w...) from radii r0 over dt days into
- * r1 (M each; r1 may be r0); work: 4 M reals plus 2 H + 1 ... use
- * pde_forecast_workspace_size(1, M, params) bytes. Returns 0, PDE_EINVAL, PDE_ENOSPC,
+/* Integrates the PDE with parameters p (c, beta, w0, w_1c, w_1s, .. for `harmonics` H,
+ * 1..4) from radii r0 over dt >= 0 days into r1 (M = samples each, r1 may be r0), steps at
+ * most max_step_days (0: 0.25); work: pde_forecast_workspace_size(1, M, params with that
+ * H) bytes. Returns 0, PDE_EINVAL (sizes, a radius <= 0, a non-finite input), PDE_ENOSPC,
  * PDE_ECONV. For tests and for making series with known parameters. */
 int pde_forecast_evolve(const pde_real *r0, int samples, int harmonics, const pde_real *p,
                         pde_real dt, pde_real max_step_days, pde_real *r1, void *work,
