@@ -353,19 +353,25 @@ static int residuals(const ctx *x, const pde_real *p, pde_real *res, pde_real *r
     return 0;
 }
 
-/* the ridge rows' weights: RIDGE x the column norms of c and beta in a (rows x np) */
-static void ridge_weights(const cfg *c, const pde_real *a, int rows, pde_real lam[2])
+/* Appends the ridge rows below the rows x np system a, b: RIDGE x the column norms of c
+ * and beta, pulling p + x (p NULL: x) towards 0. */
+static void append_ridge(const cfg *c, pde_real *a, pde_real *b, int rows, const pde_real *p)
 {
     for (int k = 0; k < 2; k++) {
-        pde_real s = PDE_R(0);
+        pde_real sq = PDE_R(0);
         for (int i = 0; i < rows; i++) {
             pde_real v = a[(size_t)i * (size_t)c->np + (size_t)k];
-            s += v * v;
+            sq += v * v;
         }
-        lam[k] = RIDGE * pde_sqrt(s);
-        if (!(lam[k] > PDE_R(0))) {
-            lam[k] = PDE_R(1e-6);
+        pde_real lam = RIDGE * pde_sqrt(sq);
+        if (!(lam > PDE_R(0))) {
+            lam = PDE_R(1e-6);
         }
+        pde_real *row = a + (size_t)(rows + k) * (size_t)c->np;
+        for (int t = 0; t < c->np; t++) {
+            row[t] = t == k ? lam : PDE_R(0);
+        }
+        b[rows + k] = p != NULL ? -lam * p[k] : PDE_R(0);
     }
 }
 
@@ -399,15 +405,7 @@ static int collocation(const ctx *x, int pairs, pde_real *p)
         q++;
     }
     int rows = pairs * m;
-    pde_real lam[2];
-    ridge_weights(c, a, rows, lam);
-    for (int k = 0; k < 2; k++) {
-        pde_real *row = a + (size_t)(rows + k) * (size_t)np;
-        for (int t = 0; t < np; t++) {
-            row[t] = t == k ? lam[k] : PDE_R(0);
-        }
-        b[rows + k] = PDE_R(0);
-    }
+    append_ridge(c, a, b, rows, NULL);
     int e = pde_linalg_lstsq(rows + 2, np, a, np, b, 1, 1, p, 1, NULL,
                              AT(void, x->work, x->l->ls), x->l->total - x->l->ls);
     if (e == 0) {
@@ -461,15 +459,7 @@ static int refine(ctx *x, int pairs, pde_real *p, pde_real *rss_out, int *steps)
         for (int i = 0; i < rows; i++) {
             b[i] = -r0[i];
         }
-        pde_real lam[2];
-        ridge_weights(c, a, rows, lam);
-        for (int k = 0; k < 2; k++) {
-            pde_real *row = a + (size_t)(rows + k) * (size_t)np;
-            for (int t = 0; t < np; t++) {
-                row[t] = t == k ? lam[k] : PDE_R(0);
-            }
-            b[rows + k] = -lam[k] * p[k];
-        }
+        append_ridge(c, a, b, rows, p);
         e = pde_linalg_lstsq(rows + 2, np, a, np, b, 1, 1, dp, 1, NULL,
                              AT(void, x->work, x->l->ls), x->l->total - x->l->ls);
         if (e != 0) {
