@@ -47,8 +47,10 @@ static int record_margin(const fw_visit *v, double *xyz)
         rc = 0;
         for (int j = 0; j < RING && rc == 0; j++) {
             pde_bw_point pt;
-            if (pde_bw_eval_grid(patch, 0, j, RING, &pt) != 0 && !isfinite(pt.X[0])) {
+            int e = pde_bw_eval_grid(patch, 0, j, RING, &pt);
+            if (e != 0 && e != PDE_EDEGEN) { /* EDEGEN: no normal there, X is valid */
                 rc = -1;
+                break;
             }
             for (int k = 0; k < 3; k++) {
                 xyz[3 * j + k] = pt.X[k];
