@@ -10,6 +10,9 @@
  * history's values within rounding; the pictures are written and carry text, legend
  * and chart. Bad input (unknown patient, new wound without aetiology, future date,
  * damaged or locked store) exits non-zero with one line and leaves the store as it was.
+ * The shape forecast (issue 16): from visits 1-5, visit 6's area within 10% and inside
+ * the band, the volume within 25%, drawn on the picture; a visit without a record left
+ * out; two visits and a date before the latest visit refused.
  */
 #include "testkit.h"
 #include "fw/store.h"
@@ -231,8 +234,13 @@ static void test_healing_targets(void **state)
     cJSON_Delete(h);
 }
 
-/* The first n visits of the round copied into a store of their own (no measuring again) */
-static void copy_visits(const char *dst, int n)
+static unsigned char *read_png(const char *path, int *w, int *h);
+static int count_near(const unsigned char *p, int w, int x0, int y0, int x1, int y1, int r, int g, int b,
+                      int tol);
+
+/* The first n visits of the round copied into a store of their own (no measuring again);
+ * visit `bare` (-1: none) without its record, as a ruler visit typed in would be */
+static void copy_visits(const char *dst, int n, int bare)
 {
     char err[512];
     fw_store *a = NULL, *b = NULL;
@@ -246,6 +254,9 @@ static void copy_visits(const char *dst, int n)
     assert_int_equal(fw_store_visits(a, "P-0001", "W1", &v, &nv, err, sizeof err), 0);
     assert_true(nv >= n);
     for (int i = 0; i < n; i++) {
+        if (i == bare) {
+            v[i].record_bytes = 0;
+        }
         assert_int_equal(fw_store_add_visit(b, &v[i], &w, NULL, err, sizeof err), 0);
     }
     free(v);
@@ -261,7 +272,7 @@ static void test_forecast_one_visit_ahead(void **state)
     (void)state;
     char db[160], args[1024], err[512], *out;
     snprintf(db, sizeof db, "%s/five.db", g_dir);
-    copy_visits(db, NVISITS - 1);
+    copy_visits(db, NVISITS - 1, -1);
     const cJSON *t6 = cJSON_GetArrayItem(cJSON_GetObjectItem(g_series, "visits"), NVISITS - 1);
     snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --json --forecast %s --png '%s/fc.png'",
              db, cJSON_GetObjectItem(t6, "date")->valuestring, g_dir);
@@ -291,20 +302,41 @@ static void test_forecast_one_visit_ahead(void **state)
     struct stat st;
     snprintf(png, sizeof png, "%s/fc.png", g_dir);
     assert_int_equal(stat(png, &st), 0);
+    /* the dashed magenta margin on the overlay, the forecast's point on the chart */
+    int pw, ph;
+    unsigned char *pix = read_png(png, &pw, &ph);
+    int on_overlay = count_near(pix, pw, 24, 160, 584, 720, 230, 0, 200, 40);
+    int on_chart = count_near(pix, pw, 700, 180, 1380, 640, 230, 0, 200, 40);
+    free(pix);
+    print_message("forecast picture: %d magenta pixels on the overlay, %d on the chart\n", on_overlay,
+                  on_chart);
+    assert_true(on_overlay > 150);
+    assert_true(on_chart > 30);
     /* text: the forecast's lines */
     snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --forecast %s", db,
              cJSON_GetObjectItem(t6, "date")->valuestring);
     assert_int_equal(woundscan(args, &out, err, sizeof err), 0);
     assert_non_null(strstr(out, "forecast "));
     free(out);
+    /* a visit without its record is left out of the forecast, not of the trend */
+    copy_visits(db, NVISITS - 1, 1);
+    snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --json --forecast %s", db,
+             cJSON_GetObjectItem(t6, "date")->valuestring);
+    assert_int_equal(woundscan(args, &out, err, sizeof err), 0);
+    h = cJSON_Parse(out);
+    free(out);
+    f = cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(h, "wounds"), 0), "forecast");
+    assert_int_equal((int)num(f, "visits_used"), NVISITS - 2);
+    assert_rel(num(f, "area_mm2"), ta, 0.10, 0);
+    cJSON_Delete(h);
     /* two visits: refused, one line naming the three needed; a date before the latest visit */
-    copy_visits(db, 2);
+    copy_visits(db, 2, -1);
     snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --forecast %s", db,
              cJSON_GetObjectItem(t6, "date")->valuestring);
     assert_int_equal(woundscan(args, &out, err, sizeof err), 1);
     free(out);
     assert_non_null(strstr(err, "needs 3 visits"));
-    copy_visits(db, NVISITS - 1);
+    copy_visits(db, NVISITS - 1, -1);
     snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --forecast 2025-01-01", db);
     assert_int_equal(woundscan(args, &out, err, sizeof err), 1);
     free(out);
