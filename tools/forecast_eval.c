@@ -6,7 +6,8 @@
  * contraction, not exponential) on a built-in scene, for a seed and a rate K, with weekly
  * visits. A visit's "measurement" is its true margin (256 vertices in the skin's plane)
  * with seeded radial noise of --noise mm RMS per vertex (a clinician-like trace), its
- * area the polygon's, its depth the true depth with 3% noise. The forecast sees only
+ * area the polygon's, its depth and volume the true ones (sim/truth.h on the visit's
+ * scene) with 3% noise. The forecast sees only
  * those: fitted on visits 1..k (k >= 3), it forecasts visit k + 1, which is compared with
  * that visit's true margin (IoU), area and depth. Against it:
  *   - exponential: the firmware's robust exponential fit of the areas alone
@@ -22,6 +23,7 @@
 #include "sim/rng.h"
 #include "sim/scene.h"
 #include "sim/series.h"
+#include "sim/truth.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -100,17 +102,17 @@ static double poly_area(const pde_real *xy, int n)
 
 typedef struct group {
     char name[64];
-    stats iou_pde, iou_exp, iou_same, err_pde, err_exp, err_same, depth_pde, cover, horizon;
+    stats iou_pde, iou_exp, iou_same, err_pde, err_exp, err_same, depth_pde, cover, vol_pde, vol_exp;
     int pde_better, forecasts, refused;
 } group;
 
 static void group_add(group *g, const group *x)
 {
     const stats *src[] = {&x->iou_pde, &x->iou_exp, &x->iou_same, &x->err_pde, &x->err_exp,
-                          &x->err_same, &x->depth_pde, &x->cover};
+                          &x->err_same, &x->depth_pde, &x->cover, &x->vol_pde, &x->vol_exp};
     stats *dst[] = {&g->iou_pde, &g->iou_exp, &g->iou_same, &g->err_pde, &g->err_exp,
-                    &g->err_same, &g->depth_pde, &g->cover};
-    for (int k = 0; k < 8; k++) {
+                    &g->err_same, &g->depth_pde, &g->cover, &g->vol_pde, &g->vol_exp};
+    for (int k = 0; k < 10; k++) {
         for (int i = 0; i < src[k]->n; i++) {
             push(dst[k], src[k]->v[i]);
         }
@@ -139,8 +141,8 @@ static int run_series(const char *scene, uint64_t seed, double k, int nv, double
         return 0;
     }
     static pde_real truth[MAXV][2 * NT], meas[MAXV][2 * NT], radii[MAXV * M];
-    pde_real day[MAXV], area[MAXV], depth[MAXV], cxs[MAXV], cys[MAXV];
-    double tarea[MAXV], tdepth[MAXV];
+    pde_real day[MAXV], area[MAXV], depth[MAXV], vol[MAXV], cxs[MAXV], cys[MAXV];
+    double tarea[MAXV], tdepth[MAXV], tvol[MAXV];
     sim_rng rng;
     sim_rng_seed(&rng, sim_rng_derive(seed, 1600 + (uint64_t)llround(k * 1000)));
     for (int i = 0; i < nv; i++) {
@@ -159,6 +161,15 @@ static int run_series(const char *scene, uint64_t seed, double k, int nv, double
         area[i] = (pde_real)poly_area(meas[i], NT);
         tdepth[i] = base.profile.depth_mm * mean / mdl.mean_r0;
         depth[i] = (pde_real)(tdepth[i] * (1 + 0.03 * sim_rng_normal(&rng)));
+        sim_scene sc;
+        sim_truth tt;
+        if (sim_series_scene(&base, &mdl, t, &sc, err, sizeof err) != 0 ||
+            sim_truth_compute(&sc, 1, 0, &tt) != 0) {
+            fprintf(stderr, "forecast_eval: %s day %g: no truth (%s)\n", scene, t, err);
+            return -1;
+        }
+        tvol[i] = tt.m.volume_mm3;
+        vol[i] = (pde_real)(tvol[i] * (1 + 0.03 * sim_rng_normal(&rng)));
         pde_real a;
         if (pde_forecast_polygon_centroid(meas[i], NT, &cxs[i], &cys[i], &a) != 0 ||
             pde_forecast_polar_from_polygon(meas[i], NT, cxs[i], cys[i], M, radii + i * M) != 0) {
@@ -173,7 +184,7 @@ static int run_series(const char *scene, uint64_t seed, double k, int nv, double
     }
     for (int kk = PDE_FORECAST_MIN_VISITS - 1; kk + 1 < nv; kk++) {
         int n = kk + 1; /* visits 0..kk */
-        pde_forecast_series s = {n, M, day, radii, area, NULL, depth, NULL};
+        pde_forecast_series s = {n, M, day, radii, area, NULL, depth, vol};
         pde_forecast_fit f;
         pde_real r[M];
         pde_forecast_out o;
@@ -204,8 +215,14 @@ static int run_series(const char *scene, uint64_t seed, double k, int nv, double
             y[i] = area[i];
             sd[i] = NAN;
         }
-        fw_heal_fit fit;
+        fw_heal_fit fit, vfit;
         fw_heal_fit_log(t, y, sd, n, &fit);
+        double yv[MAXV];
+        for (int i = 0; i < n; i++) {
+            yv[i] = vol[i];
+        }
+        fw_heal_fit_log(t, yv, sd, n, &vfit);
+        double vexp = vfit.ok ? exp(vfit.ln_mid - vfit.k * (day[kk + 1] - vfit.t_mid)) : vol[kk];
         double aexp = fit.ok ? exp(fit.ln_mid - fit.k * (day[kk + 1] - fit.t_mid)) : area[kk];
         double q = sqrt(aexp / area[kk]);
         for (int j = 0; j < NT; j++) {
@@ -225,6 +242,8 @@ static int run_series(const char *scene, uint64_t seed, double k, int nv, double
         push(&g->err_same, 100 * fabs(area[kk] - at) / at);
         push(&g->depth_pde, 100 * fabs(o.depth_mm - tdepth[kk + 1]) / tdepth[kk + 1]);
         push(&g->cover, at >= o.area_lo && at <= o.area_hi ? 1 : 0);
+        push(&g->vol_pde, 100 * fabs(o.volume_mm3 - tvol[kk + 1]) / tvol[kk + 1]);
+        push(&g->vol_exp, 100 * fabs(vexp - tvol[kk + 1]) / tvol[kk + 1]);
         g->pde_better += ep < ee;
     }
     free(work);
@@ -240,12 +259,12 @@ static void row(FILE *f, bool md, const group *g)
         cov += x->cover.v[i];
     }
     cov = x->cover.n ? 100 * cov / x->cover.n : NAN;
-    const char *fmt = md ? "| %s | %d | %.3f | %.3f | %.3f | %.3f | %.1f | %.1f | %.1f | %.1f | %.1f | %d/%d | %.0f%% | %.1f |\n"
-                         : "%-22s %4d  %.3f %.3f %.3f  min %.3f  %5.1f %5.1f %5.1f  max %5.1f %5.1f  %3d/%-3d  %3.0f%%  %5.1f\n";
+    const char *fmt = md ? "| %s | %d | %.3f | %.3f | %.3f | %.3f | %.1f | %.1f | %.1f | %.1f | %.1f | %d/%d | %.0f%% | %.1f | %.1f | %.1f |\n"
+                         : "%-22s %4d  %.3f %.3f %.3f  min %.3f  %5.1f %5.1f %5.1f  max %5.1f %5.1f  %3d/%-3d  %3.0f%%  %5.1f  %5.1f %5.1f\n";
     fprintf(f, fmt, x->name, n, quant(&x->iou_pde, 0.5), quant(&x->iou_exp, 0.5), quant(&x->iou_same, 0.5),
             quant(&x->iou_pde, 0), quant(&x->err_pde, 0.5), quant(&x->err_exp, 0.5),
             quant(&x->err_same, 0.5), quant(&x->err_pde, 1), quant(&x->err_exp, 1), x->pde_better, n,
-            cov, quant(&x->depth_pde, 0.5));
+            cov, quant(&x->depth_pde, 0.5), quant(&x->vol_pde, 0.5), quant(&x->vol_exp, 0.5));
 }
 
 static void header(FILE *f, bool md)
@@ -253,12 +272,12 @@ static void header(FILE *f, bool md)
     if (md) {
         fputs("| series | forecasts | IoU PDE | IoU exp | IoU unchanged | IoU PDE worst | area err PDE % | "
               "area err exp % | area err unchanged % | worst PDE % | worst exp % | PDE closer | "
-              "band holds truth | depth err PDE % |\n", f);
-        fprintf(f, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+              "band holds truth | depth err PDE % | volume err PDE % | volume err exp % |\n", f);
+        fprintf(f, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     } else {
-        fprintf(f, "%-22s %4s  %-17s  %-9s  %-17s  %-15s  %-7s  %-4s  %s\n", "series", "n",
+        fprintf(f, "%-22s %4s  %-17s  %-9s  %-17s  %-15s  %-7s  %-4s  %s  %s\n", "series", "n",
                 "IoU pde/exp/same", "", "area err % pde/exp/same", "worst pde/exp", "pde<exp",
-                "band", "depth %");
+                "band", "depth %", "volume % pde/exp");
     }
 }
 
@@ -315,7 +334,7 @@ int main(int argc, char **argv)
     snprintf(note, sizeof note,
              "One visit ahead (7 days), fitted on visits 1..k for every k >= 3; %d weekly visits, "
              "seeds 1..%d, K %s per day; traced margins with %.2f mm radial noise per vertex, "
-             "depth with 3%% noise. IoU and errors are medians unless marked; \"PDE closer\": "
+             "depth and volume with 3%% noise. IoU and errors are medians unless marked; \"PDE closer\": "
              "forecasts whose area error is below the exponential's.",
              nv, nseeds, quick ? "0.02" : "0.02 and 0.04", noise);
     printf("%s\n\n", note);
