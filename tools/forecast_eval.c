@@ -29,6 +29,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #define NT 256   /* the true margin's vertices */
 #define M 64     /* the forecast's samples */
@@ -103,6 +104,7 @@ static double poly_area(const pde_real *xy, int n)
 typedef struct group {
     char name[64];
     stats iou_pde, iou_exp, iou_same, err_pde, err_exp, err_same, depth_pde, cover, vol_pde, vol_exp;
+    stats cpu_ms;
     int pde_better, forecasts, refused;
 } group;
 
@@ -116,6 +118,9 @@ static void group_add(group *g, const group *x)
         for (int i = 0; i < src[k]->n; i++) {
             push(dst[k], src[k]->v[i]);
         }
+    }
+    for (int i = 0; i < x->cpu_ms.n; i++) {
+        push(&g->cpu_ms, x->cpu_ms.v[i]);
     }
     g->pde_better += x->pde_better;
     g->forecasts += x->forecasts;
@@ -190,10 +195,14 @@ static int run_series(const char *scene, uint64_t seed, double k, int nv, double
         pde_forecast_out o;
         memset(&o, 0, sizeof o);
         o.r = r;
+        struct timespec c0, c1;
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
         int e = pde_forecast_fit_series(&s, NULL, work, wb, &f);
         if (e == 0) {
             e = pde_forecast_predict(&s, &f, day[kk + 1], work, wb, &o);
         }
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
+        push(&g->cpu_ms, 1e3 * (double)(c1.tv_sec - c0.tv_sec) + 1e-6 * (double)(c1.tv_nsec - c0.tv_nsec));
         g->forecasts++;
         if (e != 0) {
             g->refused++;
@@ -344,6 +353,10 @@ int main(int argc, char **argv)
     }
     int refused = all->refused + rec->refused;
     printf("refused: %d of %d forecasts\n", refused, all->forecasts + rec->forecasts);
+    char cpu[160];
+    snprintf(cpu, sizeof cpu, "fit + forecast, CPU time (pdecore double, this machine): median %.1f ms, "
+             "largest %.1f ms", quant(&all->cpu_ms, 0.5), quant(&all->cpu_ms, 1));
+    printf("%s\n", cpu);
     if (md_path != NULL) {
         FILE *f = fopen(md_path, "w");
         if (f == NULL) {
@@ -355,7 +368,7 @@ int main(int argc, char **argv)
         for (int s = 0; s < nsc + 2; s++) {
             row(f, true, &gs[s]);
         }
-        fprintf(f, "\nRefused: %d of %d forecasts.\n", refused, all->forecasts + rec->forecasts);
+        fprintf(f, "\nRefused: %d of %d forecasts. %s.\n", refused, all->forecasts + rec->forecasts, cpu);
         fclose(f);
     }
     return 0;
