@@ -104,7 +104,7 @@ static double poly_area(const pde_real *xy, int n)
 typedef struct group {
     char name[64];
     stats iou_pde, iou_exp, iou_same, err_pde, err_exp, err_same, depth_pde, cover, vol_pde, vol_exp;
-    stats cpu_ms;
+    stats cpu_ms, halfwidth;
     int pde_better, forecasts, refused;
 } group;
 
@@ -121,6 +121,9 @@ static void group_add(group *g, const group *x)
     }
     for (int i = 0; i < x->cpu_ms.n; i++) {
         push(&g->cpu_ms, x->cpu_ms.v[i]);
+    }
+    for (int i = 0; i < x->halfwidth.n; i++) {
+        push(&g->halfwidth, x->halfwidth.v[i]);
     }
     g->pde_better += x->pde_better;
     g->forecasts += x->forecasts;
@@ -251,6 +254,7 @@ static int run_series(const char *scene, uint64_t seed, double k, int nv, double
         push(&g->err_same, 100 * fabs(area[kk] - at) / at);
         push(&g->depth_pde, 100 * fabs(o.depth_mm - tdepth[kk + 1]) / tdepth[kk + 1]);
         push(&g->cover, at >= o.area_lo && at <= o.area_hi ? 1 : 0);
+        push(&g->halfwidth, 50 * (o.area_hi - o.area_lo) / o.area_mm2);
         push(&g->vol_pde, 100 * fabs(o.volume_mm3 - tvol[kk + 1]) / tvol[kk + 1]);
         push(&g->vol_exp, 100 * fabs(vexp - tvol[kk + 1]) / tvol[kk + 1]);
         g->pde_better += ep < ee;
@@ -268,12 +272,12 @@ static void row(FILE *f, bool md, const group *g)
         cov += x->cover.v[i];
     }
     cov = x->cover.n ? 100 * cov / x->cover.n : NAN;
-    const char *fmt = md ? "| %s | %d | %.3f | %.3f | %.3f | %.3f | %.1f | %.1f | %.1f | %.1f | %.1f | %d/%d | %.0f%% | %.1f | %.1f | %.1f |\n"
-                         : "%-22s %4d  %.3f %.3f %.3f  min %.3f  %5.1f %5.1f %5.1f  max %5.1f %5.1f  %3d/%-3d  %3.0f%%  %5.1f  %5.1f %5.1f\n";
+    const char *fmt = md ? "| %s | %d | %.3f | %.3f | %.3f | %.3f | %.1f | %.1f | %.1f | %.1f | %.1f | %d/%d | %.0f%% (±%.1f%%) | %.1f | %.1f | %.1f |\n"
+                         : "%-22s %4d  %.3f %.3f %.3f  min %.3f  %5.1f %5.1f %5.1f  max %5.1f %5.1f  %3d/%-3d  %3.0f%% ±%4.1f%%  %5.1f  %5.1f %5.1f\n";
     fprintf(f, fmt, x->name, n, quant(&x->iou_pde, 0.5), quant(&x->iou_exp, 0.5), quant(&x->iou_same, 0.5),
             quant(&x->iou_pde, 0), quant(&x->err_pde, 0.5), quant(&x->err_exp, 0.5),
             quant(&x->err_same, 0.5), quant(&x->err_pde, 1), quant(&x->err_exp, 1), x->pde_better, n,
-            cov, quant(&x->depth_pde, 0.5), quant(&x->vol_pde, 0.5), quant(&x->vol_exp, 0.5));
+            cov, quant(&x->halfwidth, 0.5), quant(&x->depth_pde, 0.5), quant(&x->vol_pde, 0.5), quant(&x->vol_exp, 0.5));
 }
 
 static void header(FILE *f, bool md)
@@ -281,7 +285,7 @@ static void header(FILE *f, bool md)
     if (md) {
         fputs("| series | forecasts | IoU PDE | IoU exp | IoU unchanged | IoU PDE worst | area err PDE % | "
               "area err exp % | area err unchanged % | worst PDE % | worst exp % | PDE closer | "
-              "band holds truth | depth err PDE % | volume err PDE % | volume err exp % |\n", f);
+              "band holds truth (median half-width) | depth err PDE % | volume err PDE % | volume err exp % |\n", f);
         fprintf(f, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     } else {
         fprintf(f, "%-22s %4s  %-17s  %-9s  %-17s  %-15s  %-7s  %-4s  %s  %s\n", "series", "n",

@@ -12,7 +12,19 @@
 #define RIDGE PDE_R(0.002)
 #define FLOOR_FRACTION PDE_R(0.01)
 #define MAX_STEPS 200000
-#define Z95 PDE_R(1.96)
+
+/* two-sided 95% Student t quantile for dof >= 1 degrees of freedom */
+static pde_real t95(int dof)
+{
+    static const float t[30] = {12.706f, 4.303f, 3.182f, 2.776f, 2.571f, 2.447f, 2.365f, 2.306f,
+                                2.262f, 2.228f, 2.201f, 2.179f, 2.160f, 2.145f, 2.131f, 2.120f,
+                                2.110f, 2.101f, 2.093f, 2.086f, 2.080f, 2.074f, 2.069f, 2.064f,
+                                2.060f, 2.056f, 2.052f, 2.048f, 2.045f, 2.042f};
+    if (dof < 1) {
+        dof = 1;
+    }
+    return dof <= 30 ? (pde_real)t[dof - 1] : PDE_R(1.96) + PDE_R(2.4) / (pde_real)dof;
+}
 #define MAX_HORIZON_DAYS PDE_R(3650)
 
 typedef struct cfg {
@@ -662,6 +674,7 @@ static int band_rates(ctx *x, const pde_real *p, int pairs, pde_forecast_fit *f)
     pde_real ro = outs > 0 ? so / (pde_real)outs : PDE_R(0), ao = outs > 0 ? sao / (pde_real)outs : PDE_R(0);
     f->radius_rate_sd = pde_sqrt(pde_fmax(ri, ro));
     f->log_area_rate_sd = pde_sqrt(pde_fmax(ai, ao));
+    f->band_dof = pairs + outs - 1;
     return 0;
 }
 
@@ -798,7 +811,8 @@ int pde_forecast_predict(const pde_forecast_series *s, const pde_forecast_fit *f
     pde_real a_last = known(s->area, last) ? s->area[last] : p_last;
     pde_real rel_sd = known(s->area_sd, last) ? s->area_sd[last] / a_last : PDE_R(0);
     pde_real sa = pde_sqrt(fit->log_area_rate_sd * hz * fit->log_area_rate_sd * hz + rel_sd * rel_sd);
-    pde_real dr = Z95 * fit->radius_rate_sd * hz;
+    pde_real z = t95(fit->band_dof);
+    pde_real dr = z * fit->radius_rate_sd * hz;
     for (int j = 0; j < m; j++) {
         if (out->r_lo != NULL) {
             out->r_lo[j] = pde_fmax(out->r[j] - dr, PDE_R(0));
@@ -812,8 +826,8 @@ int pde_forecast_predict(const pde_forecast_series *s, const pde_forecast_fit *f
     out->planar_area_mm2 = p_fc;
     pde_real ratio = p_fc / p_last;
     out->area_mm2 = a_last * ratio;
-    out->area_lo = out->area_mm2 * pde_exp(-Z95 * sa);
-    out->area_hi = out->area_mm2 * pde_exp(Z95 * sa);
+    out->area_lo = out->area_mm2 * pde_exp(-z * sa);
+    out->area_hi = out->area_mm2 * pde_exp(z * sa);
     pde_real g = fit->depth_gamma, nan = pde_nan();
     pde_real depth_ratio = pde_exp(PDE_R(0.5) * g * pde_log(ratio));
     pde_real sd_d = pde_sqrt(fit->depth_log_sd * fit->depth_log_sd + PDE_R(0.25) * g * g * sa * sa);
@@ -821,16 +835,16 @@ int pde_forecast_predict(const pde_forecast_series *s, const pde_forecast_fit *f
     out->volume_mm3 = out->volume_lo = out->volume_hi = nan;
     if (known(s->depth, last)) {
         out->depth_mm = s->depth[last] * depth_ratio;
-        out->depth_lo = out->depth_mm * pde_exp(-Z95 * sd_d);
-        out->depth_hi = out->depth_mm * pde_exp(Z95 * sd_d);
+        out->depth_lo = out->depth_mm * pde_exp(-z * sd_d);
+        out->depth_hi = out->depth_mm * pde_exp(z * sd_d);
     }
     if (known(s->volume, last)) {
         pde_real k = PDE_R(1) + PDE_R(0.5) * g;
         pde_real sv = pde_sqrt(k * k * sa * sa + fit->depth_log_sd * fit->depth_log_sd +
                                fit->shape_log_sd * fit->shape_log_sd);
         out->volume_mm3 = s->volume[last] * ratio * depth_ratio;
-        out->volume_lo = out->volume_mm3 * pde_exp(-Z95 * sv);
-        out->volume_hi = out->volume_mm3 * pde_exp(Z95 * sv);
+        out->volume_lo = out->volume_mm3 * pde_exp(-z * sv);
+        out->volume_hi = out->volume_mm3 * pde_exp(z * sv);
     }
     return 0;
 }

@@ -42,8 +42,10 @@
  * larger of (a) the fitted model's in-sample errors times sqrt(pairs / (pairs - 1)) and
  * (b) the out-of-sample errors of the collocation fit of every prefix of at least
  * PDE_FORECAST_MIN_VISITS days forecasting the visit after it. The band grows linearly
- * with the horizon, is +-1.96 of those (ln(area): multiplicative), and the area's adds
- * the latest visit's own relative sd in quadrature. It is meant as a 95% band and is not
+ * with the horizon, is +-t of those (ln(area): multiplicative), t the two-sided 95%
+ * Student quantile for (pairs + prefixes - 1) degrees of freedom (12.7 with 3 visits,
+ * 2.3 with 7 weekly ones), and the area's adds the latest visit's own relative sd in
+ * quadrature. It is meant as a 95% band and is not
  * one: the model's parameters are constant in time, a healing rate that drifts between
  * visits is outside it, and few visits show little of that (docs/healing.md gives the
  * coverage measured on host-sim's series).
@@ -112,6 +114,7 @@ typedef struct pde_forecast_fit {
     pde_real rms_mm;                /* the one-visit-ahead radius error in the series, RMS, mm */
     pde_real radius_rate_sd;        /* the band's radius sd per day of horizon, mm/day */
     pde_real log_area_rate_sd;      /* the band's ln(area) sd per day of horizon, 1/day */
+    int band_dof;                   /* the errors behind them, less one: the band's Student t */
     pde_real collocation_rms_mm;    /* the same RMS after step 1 alone (how much 2 helped) */
     int iterations;                 /* Gauss-Newton steps taken */
     pde_real max_step_days;
