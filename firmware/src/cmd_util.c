@@ -23,6 +23,8 @@ const char *const fw_cmd_usage =
     "         a visit measured by hand: the PDE template of L, W, D (mm; see template below),\n"
     "         stored as source 'template' beside the scanned visits\n"
     "       woundscan history --db FILE --patient ID [--wound ID] [--json] [--png OUT.png]\n"
+    "                 [--forecast YYYY-MM-DD]  (the margin, area and volume forecast at that date,\n"
+    "                 from 3 or more visits' margins; drawn dashed in the picture)\n"
     "       woundscan export --db FILE --patient ID --fhir OUT.json\n";
 
 int fw_cmd_fail(const char *what, const char *why)
