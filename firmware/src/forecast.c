@@ -42,7 +42,7 @@ static int record_margin(const fw_visit *v, double *xyz)
     int rc = -1;
     if (coef != NULL && patch != NULL &&
         pde_record_decode(v->record, v->record_bytes, &rec, coef, need, NULL) == 0 &&
-        rec.n_patches >= 1 &&
+        rec.n_patches >= 1 && !rec.from_template && /* a template's margin is no observation */
         pde_model_patch_import(patch, rec.patch[0].a, rec.patch[0].n_modes, rec.patch[0].coef) == 0) {
         rc = 0;
         for (int j = 0; j < RING && rc == 0; j++) {

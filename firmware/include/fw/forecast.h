@@ -11,8 +11,9 @@
  * compared between visits, only shapes. The camera's roll about the wound is assumed
  * the same at every visit (nothing in a visit fixes it).
  *
- * Visits whose record holds no model (or does not decode) are left out of the forecast
- * (they stay in the area trend). Needs FW_FORECAST_MIN_VISITS visits with a margin, on
+ * Visits whose record holds no model (or does not decode), and manual visits (a
+ * template's margin, record flag from_template, is no observation of the wound's shape),
+ * are left out of the forecast (they stay in the area trend). Needs FW_FORECAST_MIN_VISITS visits with a margin, on
  * as many different days.
  */
 #ifndef WOUNDSCAN_FW_FORECAST_H
