@@ -78,34 +78,24 @@ static int cmp_double(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
-/* `depth --time`: decode and triangulate the capture's frames, loaded once, several
- * times; the medians say what the decoder and triangulation cost on this capture. */
+/* `depth --time`: decode and triangulate the capture's frames, loaded once (those the
+ * decoder reads: a passed-over frame is neither loaded nor given), several times; the
+ * medians say what the decoder and triangulation cost on this capture. */
 static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errlen)
 {
     const int runs = 7;
     int n = cap->nframes;
     size_t px = (size_t)cap->width * (size_t)cap->height;
-    uint16_t *frames = malloc(px * (size_t)n * sizeof *frames);
     pde_sl_frame *views = calloc((size_t)n, sizeof *views);
     pde_pattern *pats = calloc((size_t)n, sizeof *pats);
-    if (frames == NULL || views == NULL || pats == NULL) {
-        free(frames);
+    pde_sl_decoder *dec = malloc(sizeof *dec);
+    if (views == NULL || pats == NULL || dec == NULL) {
         free(views);
         free(pats);
+        free(dec);
         return fw_fail(err, errlen, FW_ENOMEM, "%d frames", n);
     }
-    int rc = 0;
-    for (int k = 0; k < n && rc == 0; k++) {
-        rc = hal_capture_load_frame(cap, k, frames + px * (size_t)k, err, errlen);
-        /* hal_capture_load_frame gives host-order 16-bit samples: Y16 is little-endian
-         * on every host we build for */
-        views[k].data = (const uint8_t *)(frames + px * (size_t)k);
-        views[k].size = px * 2;
-        views[k].width = cap->width;
-        views[k].height = cap->height;
-        views[k].stride = cap->width * 2;
-        views[k].format = PDE_SL_Y16;
-        views[k].bit_depth = cap->bit_depth;
+    for (int k = 0; k < n; k++) {
         pats[k] = cap->frames[k].pattern;
     }
     pde_sl_config cfg;
@@ -117,14 +107,40 @@ static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errl
     cfg.proj_height = cap->rig.projector.height;
     cfg.patterns = pats;
     cfg.count = n;
-    size_t need = 0;
-    if (rc == 0) {
-        rc = pde_sl_check(&cfg);
-        need = pde_sl_workspace_size(&cfg);
-    }
+    int rc = pde_sl_check(&cfg);
+    size_t need = rc == 0 ? pde_sl_workspace_size(&cfg) : 0;
     void *work = rc == 0 ? malloc(need) : NULL;
+    if (rc == 0 && work == NULL) {
+        rc = fw_fail(err, errlen, FW_ENOMEM, "the decoder's workspace");
+    }
+    if (rc == 0) {
+        rc = pde_sl_init(dec, &cfg, work, need);
+    }
+    int nread = 0;
+    for (int k = 0; rc == 0 && k < n; k++) {
+        nread += pde_sl_reads(dec, k);
+    }
+    uint16_t *frames = rc == 0 ? malloc(px * (size_t)(nread > 0 ? nread : 1) * sizeof *frames) : NULL;
+    if (rc == 0 && frames == NULL) {
+        rc = fw_fail(err, errlen, FW_ENOMEM, "%d frames", nread);
+    }
+    for (int k = 0, j = 0; k < n && rc == 0; k++) {
+        if (!pde_sl_reads(dec, k)) {
+            continue; /* views[k].data stays NULL: never read */
+        }
+        rc = hal_capture_load_frame(cap, k, frames + px * (size_t)j, err, errlen);
+        /* hal_capture_load_frame gives host-order 16-bit samples: Y16 is little-endian
+         * on every host we build for */
+        views[k].data = (const uint8_t *)(frames + px * (size_t)j);
+        views[k].size = px * 2;
+        views[k].width = cap->width;
+        views[k].height = cap->height;
+        views[k].stride = cap->width * 2;
+        views[k].format = PDE_SL_Y16;
+        views[k].bit_depth = cap->bit_depth;
+        j++;
+    }
     double td[16], tt[16];
-    pde_sl_decoder *dec = malloc(sizeof *dec);
     for (int r = 0; rc == 0 && r < runs; r++) {
         double t0 = fw_now_ms();
         rc = pde_sl_init(dec, &cfg, work, need);
@@ -140,9 +156,10 @@ static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errl
     if (rc == 0) {
         qsort(td, runs, sizeof td[0], cmp_double);
         qsort(tt, runs, sizeof tt[0], cmp_double);
-        printf("time: decode %.2f ms, triangulate %.2f ms (medians of %d runs over %d loaded frames, "
-               "%.2f ns per pixel per frame for the decode)\n",
-               td[runs / 2], tt[runs / 2], runs, n, 1e6 * td[runs / 2] / ((double)px * n));
+        printf("time: decode %.2f ms, triangulate %.2f ms (medians of %d runs over %d loaded frames "
+               "of %d, %.2f ns per pixel per frame read for the decode)\n",
+               td[runs / 2], tt[runs / 2], runs, nread, n,
+               1e6 * td[runs / 2] / ((double)px * (nread > 0 ? nread : 1)));
     } else if (err[0] == '\0') {
         fw_fail(err, errlen, rc, "timing run failed");
     }

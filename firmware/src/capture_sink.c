@@ -70,7 +70,7 @@ static int cs_feed(void *ctx, const hal_frame *f, int k)
 
 fw_sink fw_capture_sink_ops(fw_capture_sink *c)
 {
-    fw_sink s = {cs_begin, cs_feed, c};
+    fw_sink s = {cs_begin, cs_feed, c, NULL};
     return s;
 }
 
@@ -137,6 +137,6 @@ fw_sink fw_sink_tee(fw_tee *t, fw_sink a, fw_sink b)
 {
     t->a = a;
     t->b = b;
-    fw_sink s = {tee_begin, tee_feed, t};
+    fw_sink s = {tee_begin, tee_feed, t, NULL};
     return s;
 }

@@ -86,9 +86,14 @@ static int sink_feed(void *ctx, const hal_frame *f, int k)
     return rc;
 }
 
+static bool sink_reads(void *ctx, int k)
+{
+    return pde_sl_reads(&((fw_decode_sink *)ctx)->dec, k);
+}
+
 fw_sink fw_decode_sink_ops(fw_decode_sink *s)
 {
-    fw_sink k = {sink_begin, sink_feed, s};
+    fw_sink k = {sink_begin, sink_feed, s, sink_reads};
     return k;
 }
 

@@ -102,6 +102,9 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
     bool have_seq = false;
     for (int k = 0; k < n; k++) {
         int tries = 0;
+        if (cam->ops->set_unread != NULL && sink->reads != NULL) {
+            cam->ops->set_unread(cam->ctx, !sink->reads(sink->ctx, k));
+        }
         for (;;) {
             rc = proj->ops->show(proj->ctx, k);
             if (rc) {

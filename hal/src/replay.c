@@ -165,9 +165,12 @@ static int rp_start(void *ctx, int nbuffers)
     r->nbuffers = nbuffers;
     r->lent = 0;
     r->next = 0;
+    r->unread = false;
     r->started = true;
     return 0;
 }
+
+static void lend(hal_replay *r, hal_frame *frame, int b, int k, const uint8_t *data, size_t size);
 
 static int rp_dequeue(void *ctx, hal_frame *frame, int timeout_ms)
 {
@@ -190,6 +193,10 @@ static int rp_dequeue(void *ctx, hal_frame *frame, int timeout_ms)
     int b = 0;
     while (r->busy[b]) {
         b++;
+    }
+    if (r->unread) {
+        lend(r, frame, b, r->next++, NULL, 0);
+        return 0;
     }
     if (r->buf[b] == NULL) {
         /* uint16_t-aligned: a Y16 frame on a little-endian host is loaded in place */
@@ -225,10 +232,28 @@ static int rp_dequeue(void *ctx, hal_frame *frame, int timeout_ms)
             return HAL_EFORMAT;
         }
     }
+    lend(r, frame, b, k, r->buf[b], r->frame_bytes);
+    return 0;
+}
+
+static int rp_set_unread(void *ctx, bool unread)
+{
+    hal_replay *r = ctx;
+    if (r == NULL || !r->opened) {
+        return HAL_ESTATE;
+    }
+    r->unread = unread;
+    return 0;
+}
+
+/* Lends buffer b as frame k (data NULL: without samples). */
+static void lend(hal_replay *r, hal_frame *frame, int b, int k, const uint8_t *data, size_t size)
+{
+    const hal_capture *c = r->cap;
     double t = c->frames[k].t_us;
     memset(frame, 0, sizeof *frame);
-    frame->data = r->buf[b];
-    frame->size = r->frame_bytes;
+    frame->data = data;
+    frame->size = size;
     frame->width = c->width;
     frame->height = c->height;
     frame->stride = r->stride;
@@ -242,7 +267,6 @@ static int rp_dequeue(void *ctx, hal_frame *frame, int timeout_ms)
     frame->buffer_index = b;
     r->busy[b] = true;
     r->lent++;
-    return 0;
 }
 
 static int rp_requeue(void *ctx, const hal_frame *frame)
@@ -252,7 +276,8 @@ static int rp_requeue(void *ctx, const hal_frame *frame)
         return HAL_ESTATE;
     }
     if (frame == NULL || frame->buffer_index < 0 || frame->buffer_index >= r->nbuffers ||
-        !r->busy[frame->buffer_index] || frame->data != r->buf[frame->buffer_index]) {
+        !r->busy[frame->buffer_index] ||
+        (frame->data != NULL && frame->data != r->buf[frame->buffer_index])) {
         return HAL_EINVAL;
     }
     r->busy[frame->buffer_index] = false;
@@ -287,4 +312,5 @@ static const char *rp_why(void *ctx)
 
 const hal_camera_ops hal_replay_ops = {
     rp_open, rp_set_exposure, rp_start, rp_dequeue, rp_requeue, rp_stop, rp_close, rp_why,
+    rp_set_unread,
 };

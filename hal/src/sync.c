@@ -79,8 +79,14 @@ static const char *c_why(void *ctx)
     return s->camera.ops->why != NULL ? s->camera.ops->why(s->camera.ctx) : NULL;
 }
 
+static int c_set_unread(void *ctx, bool unread)
+{
+    hal_sync *s = ctx;
+    return s->camera.ops->set_unread != NULL ? s->camera.ops->set_unread(s->camera.ctx, unread) : 0;
+}
+
 const hal_camera_ops hal_sync_camera_ops = {c_open, c_set_exposure, c_start, c_dequeue,
-                                            c_requeue, c_stop, c_close, c_why};
+                                            c_requeue, c_stop, c_close, c_why, c_set_unread};
 
 /* ---- projector ------------------------------------------------------------------------- */
 

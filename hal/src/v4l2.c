@@ -552,5 +552,5 @@ static void v4_close(void *ctx)
 }
 
 const hal_camera_ops hal_v4l2_ops = {
-    v4_open, v4_set_exposure, v4_start, v4_dequeue, v4_requeue, v4_stop, v4_close, NULL,
+    v4_open, v4_set_exposure, v4_start, v4_dequeue, v4_requeue, v4_stop, v4_close, NULL, NULL,
 };

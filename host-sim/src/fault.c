@@ -381,7 +381,7 @@ static const char *fault_why(void *ctx)
 }
 
 const hal_camera_ops sim_fault_ops = {fault_open, fault_set_exposure, fault_start, fault_dequeue,
-                                      fault_requeue, fault_stop, fault_close, fault_why};
+                                      fault_requeue, fault_stop, fault_close, fault_why, NULL};
 
 /* ---- parsing ---------------------------------------------------------------------------------- */
 

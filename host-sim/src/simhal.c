@@ -410,4 +410,4 @@ static void cam_close(void *ctx)
 }
 
 const hal_camera_ops sim_camera_ops = {cam_open, cam_set_exposure, cam_start, cam_dequeue,
-                                       cam_requeue, cam_stop, cam_close, NULL};
+                                       cam_requeue, cam_stop, cam_close, NULL, NULL};

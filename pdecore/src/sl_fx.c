@@ -584,6 +584,30 @@ static int check_pattern(const pde_sl_decoder *d, int k, const pde_pattern *p)
     return 0;
 }
 
+int pde_sl_set_vector(pde_sl_decoder *dec, bool on)
+{
+    if (dec == NULL) {
+        return PDE_EINVAL;
+    }
+    dec->scalar = on ? 0 : 1;
+    return 0;
+}
+
+bool pde_sl_reads(const pde_sl_decoder *dec, int k)
+{
+    return dec != NULL && k >= 0 && k < dec->count && dec->op[k] != SL_OP_SKIP;
+}
+
+/* A frame the decoder passes over may come without samples (sl.h, pde_sl_reads); one
+ * given with samples is checked as any other. */
+static int check_frame_k(const pde_sl_decoder *d, int k, const pde_sl_frame *f)
+{
+    if (k < d->count && d->op[k] == SL_OP_SKIP && (f == NULL || f->data == NULL)) {
+        return 0;
+    }
+    return check_frame(d, f);
+}
+
 int pde_sl_feed(pde_sl_decoder *dec, const pde_sl_frame *frame, const pde_pattern *pattern)
 {
     if (dec == NULL) {
@@ -593,7 +617,7 @@ int pde_sl_feed(pde_sl_decoder *dec, const pde_sl_frame *frame, const pde_patter
     if (err) {
         return err;
     }
-    err = check_frame(dec, frame);
+    err = check_frame_k(dec, dec->next, frame);
     if (err) {
         return err;
     }
@@ -613,7 +637,7 @@ static int check_all(const pde_sl_decoder *d, const pde_sl_frame *frames, const 
         if (err) {
             return err;
         }
-        err = check_frame(d, &frames[i]);
+        err = check_frame_k(d, d->next + i, &frames[i]);
         if (err) {
             return err;
         }
@@ -884,13 +908,27 @@ SL_INLINE sl_b16 narrow8(sl_v8 a, sl_v8 b)
 }
 #define SL_PENDING 255
 
-/* The standard layout, where the finish vectorises: 4 steps in 16-bit sums, a 16-bit
- * Gray word, and a period of exactly two Gray blocks, so that the unwrapping is shifts
- * and one correction. The same arithmetic as fx_pixel, bit for bit. */
+/* The period as a power of two of Gray blocks: P = 2^(L + p) px with p >= 1 (the
+ * decoder requires 2^L <= P / 2) and L + p <= 14, else 0. */
+static int fx_period_shift(const sl_fin *f)
+{
+    for (int p = 1; f->low_bit + p <= 14; p++) {
+        if (f->period_q16 == (int32_t)1 << (f->low_bit + 16 + p)) {
+            return p;
+        }
+    }
+    return 0;
+}
+
+/* The layouts where the finish vectorises: Gray code (pairs or singles, 16- or 32-bit
+ * words, any lowest bit L) with a 4-step phase in 16-bit sums whose period is 2^p Gray
+ * blocks, so that the unwrapping is shifts and one correction. The same arithmetic as
+ * fx_pixel, bit for bit. The standard set is p = 1, L = 4; opencv46 p = 4, L = 0. */
 static bool fx_std(const sl_fin *f)
 {
-    return f->has_gray && f->has_phase && f->compact && f->even && f->code16 != NULL &&
-           f->steps == 4 && f->low_bit <= 13 && f->period_q16 == (int32_t)1 << (f->low_bit + 17) &&
+    return f->has_gray && f->has_phase && f->nstage <= 1 && f->compact && f->even &&
+           f->steps == 4 && fx_period_shift(f) > 0 &&
+           (f->code16 != NULL || f->gray_bits <= SL_C32_WS) &&
            f->residual_q8 <= 4096u && f->min_contrast < 16384u && f->min_modulation < 16384u;
 }
 
@@ -904,13 +942,15 @@ SL_INLINE sl_v4 splat(int32_t v)
     return (sl_v4){v, v, v, v};
 }
 
-/* Pixels i0..i0+SL_BLK-1 of the standard layout: x, modulation and status written, the
- * counts and the direction check added to t; prev, xp, kp carry the row's last pixel
- * (as fx_tally). L (the lowest Gray bit) and rsh (the residual's shift, -1: multiply) are
- * constants where the caller can make them so. */
+/* Pixels i0..i0+SL_BLK-1 of a vector layout (fx_std): x, modulation and status written,
+ * the counts and the direction check added to t; prev, xp, kp carry the row's last pixel
+ * (as fx_tally). L (the lowest Gray bit), rsh (the residual's shift, -1: multiply), p
+ * (the period is 2^p blocks) and c32 (32-bit Gray words) are constants where the
+ * caller can make them so. */
 SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
                               uint16_t *restrict mo, uint8_t *restrict so, sl_tally *t,
-                              bool *prev, int32_t *xp, uint32_t *kp, const int L, const int rsh)
+                              bool *prev, int32_t *xp, uint32_t *kp, const int L, const int rsh,
+                              const int p, const bool c32)
 {
     /* fx_atan2 in three steps, the same arithmetic: the octant reduction and the
      * division in vectors, the tables in scalar code, the octant's reconstruction in
@@ -957,13 +997,14 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         __builtin_memcpy(ap + 2 * i, sl_atan_tab + ((tt >> 8) - (tt >> 16)), 8);
         mg[i] = sl_mag_tab[(tt + 128u) >> 8];
     }
-    const int32_t P = (int32_t)1 << (L + 17), half = P >> 1, gm = (int32_t)f->gmask;
+    const int e = L + 16 + p; /* P = 2^e in Q16.16 */
+    const int32_t P = (int32_t)1 << e, half = P >> 1, gm = (int32_t)f->gmask;
     const int32_t minc = (int32_t)f->min_contrast, minm = (int32_t)f->min_modulation;
     const int32_t res = (int32_t)f->residual_q8, slack = 2 * minm; /* N min_mod / 2 */
     const int32_t cmid = (int32_t)((((1u << L) - 1u) << 15));
     const int32_t xhi = (f->proj_width << 16) - 32768;
     const int32_t last = ((int32_t)1 << (L + f->gray_bits)) - 1;
-    const uint32_t rnd = 1u << (14 - L);
+    const uint32_t rnd = 1u << (31 - e);
     /* x, Gray block and status of each pixel, behind the row's previous pixel */
     int32_t xs[SL_BLK + 4], ks[SL_BLK + 4], ss[SL_BLK + 4];
     xs[3] = *xp;
@@ -975,8 +1016,13 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         sl_s4 q;
         __builtin_memcpy(&h, f->ref + i0 + (size_t)i, 8);
         const sl_v4 ref = __builtin_convertvector(h, sl_v4);
-        __builtin_memcpy(&h, f->code16 + i0 + (size_t)i, 8);
-        const sl_v4 w = __builtin_convertvector(h, sl_v4);
+        sl_v4 w;
+        if (c32) {
+            __builtin_memcpy(&w, f->code32 + i0 + (size_t)i, 16); /* < 2^31 */
+        } else {
+            __builtin_memcpy(&h, f->code16 + i0 + (size_t)i, 8);
+            w = __builtin_convertvector(h, sl_v4);
+        }
         __builtin_memcpy(&q, f->r16 + i0 + (size_t)i, 8);
         const sl_v4 r = __builtin_convertvector(q, sl_v4);
         sl_u4 tv, p0, p1, mv;
@@ -1002,7 +1048,8 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         au = (au ^ (sl_u4)m4) - (sl_u4)m4;
         a = (sl_v4)au & ~zero;
         csv &= ~zero;
-        const sl_v4 g = w & gm, weak = (w >> SL_C16_WS) & gm, flag = (w >> SL_C16_FLAG) & 1;
+        const int wsh = c32 ? SL_C32_WS : SL_C16_WS, fsh = c32 ? SL_C32_FLAG : SL_C16_FLAG;
+        const sl_v4 g = w & gm, weak = (w >> wsh) & gm, flag = (w >> fsh) & 1;
         const sl_v4 amp = (csv + 1) >> 1;
         const sl_v4 ra = sel(r < 0, -r, r);
         const sl_v4 c1 = ref == 0xFFFF, c2 = ref < minc, c3 = flag != 0, c4 = amp < minm;
@@ -1010,13 +1057,16 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         const sl_v4 rhs = rsh >= 0 ? csv >> rsh : (csv * res) >> 8;
         const sl_v4 c6 = ra > rhs + slack;
         /* the phase in Q16.16 px, the Gray block, the period nearest to its centre */
-        sl_v4 x = (sl_v4)(((sl_u4)a + rnd) >> (15 - L)) - 32768;
+        sl_v4 x = (sl_v4)(((sl_u4)a + rnd) >> (32 - e)) - 32768;
         sl_v4 k = g;
         k ^= k >> 1;
         k ^= k >> 2;
         k ^= k >> 4;
+        if (c32) {
+            k ^= k >> 8;
+        }
         const sl_v4 centre = (k << (L + 16)) + cmid;
-        x += (k >> 1) << (L + 17);
+        x += (k >> p) << e;
         const sl_v4 d = x - centre;
         x -= (d > half) & P;
         x += (d <= -half) & P;
@@ -1050,8 +1100,9 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     if ((pending[0] | pending[1] | pending[2] | pending[3]) != 0) {
         for (int i = 0; i < SL_BLK; i++) {
             if (ss[4 + i] == SL_PENDING) {
-                uint32_t w = f->code16[i0 + (size_t)i];
-                int st = sl_check_bits(f, w & f->gmask, (w >> SL_C16_WS) & f->gmask, xs[4 + i]);
+                const uint32_t w = c32 ? f->code32[i0 + (size_t)i] : f->code16[i0 + (size_t)i];
+                const int wsh = c32 ? SL_C32_WS : SL_C16_WS;
+                int st = sl_check_bits(f, w & f->gmask, (w >> wsh) & f->gmask, xs[4 + i]);
                 if (st == PDE_SL_VALID && !sl_inside(f, xs[4 + i])) {
                     st = PDE_SL_OUTSIDE;
                 }
@@ -1111,24 +1162,31 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     *kp = (uint32_t)ks[3 + SL_BLK];
 }
 
-/* fx_block_std_k with the standard set's constants (L = 4, residual 1/4) folded in */
+/* fx_block_std_k with the constants of the standard set (L = 4, residual 1/4, P = 2
+ * blocks) and of opencv46 (L = 0, P = 16 blocks, 32-bit words) folded in */
 static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint16_t *restrict mo,
                          uint8_t *restrict so, sl_tally *t, bool *prev, int32_t *xp, uint32_t *kp)
 {
     const int32_t res = (int32_t)f->residual_q8;
     const bool pow2 = (res & (res - 1)) == 0 && res <= 256 && res > 0;
     const int rsh = pow2 ? 8 - __builtin_ctz((unsigned)res) : -1;
-    if (f->low_bit == 4 && rsh == 2) {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 4, 2);
+    const int p = fx_period_shift(f);
+    const bool c32 = f->code16 == NULL;
+    if (f->low_bit == 4 && rsh == 2 && p == 1 && !c32) {
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 4, 2, 1, false);
+    } else if (f->low_bit == 0 && rsh == 2 && p == 4 && c32) {
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 0, 2, 4, true);
+    } else if (c32) {
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, true);
     } else {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, false);
     }
 }
 #endif
 
 SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x_q16,
                       uint16_t *restrict modulation, uint8_t *restrict status,
-                      uint8_t *restrict level, sl_tally *t, const bool has_gray,
+                      uint8_t *restrict level, sl_tally *t, const bool vec, const bool has_gray,
                       const bool has_phase, const bool compact, const bool even, const bool c16)
 {
     bool prev = false;
@@ -1137,7 +1195,7 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     sl_order ord = {false, 0, 0};
     size_t i = i0;
 #if SL_SIMD
-    if (fx_std(f)) {
+    if (vec) {
         uint16_t m[SL_BLK];
         uint8_t st[SL_BLK];
         for (; i + SL_BLK <= i1; i += SL_BLK) {
@@ -1192,15 +1250,20 @@ static void fx_finish_rows(pde_sl_decoder *d, int y0, int y1, int32_t *restrict 
     /* the standard set's layout gets its own instance of the loop */
     const bool standard = fin.has_gray && fin.has_phase && fin.compact && fin.even &&
                           fin.code16 != NULL;
+#if SL_SIMD
+    const bool vec = !d->scalar && fx_std(&fin);
+#else
+    const bool vec = false;
+#endif
     sl_tally t;
     sl_tally_clear(&t);
     for (size_t y = (size_t)y0; y < (size_t)y1; y++) {
         if (standard) {
-            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, level, &t, true, true,
+            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, level, &t, vec, true, true,
                    true, true, true);
         } else {
-            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, level, &t, fin.has_gray,
-                   fin.has_phase, fin.compact, fin.even, fin.code16 != NULL);
+            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, level, &t, vec,
+                   fin.has_gray, fin.has_phase, fin.compact, fin.even, fin.code16 != NULL);
         }
     }
     sl_tally_add(d, &t);

@@ -194,7 +194,7 @@ static void cam_close(void *ctx)
 }
 
 static const hal_camera_ops mem_camera = {cam_open, cam_exposure, cam_start, cam_dequeue,
-                                          cam_requeue, cam_stop, cam_close, NULL};
+                                          cam_requeue, cam_stop, cam_close, NULL, NULL};
 
 static int proj_load(void *ctx, const pde_pattern *p, int count)
 {

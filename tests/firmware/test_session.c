@@ -101,7 +101,7 @@ static int f_dequeue(void *c, hal_frame *fr, int t)
     f->have_held = 1;
     return 0;
 }
-static const hal_camera_ops faulty_ops = {f_open, f_exp, f_start, f_dequeue, f_requeue, f_stop, f_close, NULL};
+static const hal_camera_ops faulty_ops = {f_open, f_exp, f_start, f_dequeue, f_requeue, f_stop, f_close, NULL, NULL};
 
 typedef struct fixture {
     char *dir;
@@ -150,7 +150,7 @@ static int run(fixture *fx, enum fault fault, int at, counting_sink *cs, fw_sess
     hal_camera cam = {&faulty_ops, &f};
     memset(cs, 0, sizeof *cs);
     cs->order_ok = 1;
-    fw_sink sink = {cs_begin, cs_feed, cs};
+    fw_sink sink = {cs_begin, cs_feed, cs, NULL};
     fw_session_opts o = fw_session_defaults();
     o.nbuffers = 2;
     return fw_session_run(&cam, &fx->dev.projector, fx->dev.patterns, fx->dev.npatterns, &o,

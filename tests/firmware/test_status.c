@@ -195,7 +195,7 @@ static void test_a_decoder_refusal_is_worded_not_numbered(void **s)
     int np = fx_patterns(pats);
     char err[256] = "";
 
-    fw_sink sink = {refusing_begin, refusing_feed, NULL};
+    fw_sink sink = {refusing_begin, refusing_feed, NULL, NULL};
     int rc = fw_session_run(&dev.camera, &dev.projector, pats, np, NULL, &sink, NULL, err, sizeof err);
     assert_int_equal(rc, PDE_EUNSUP);
     char want[256];
@@ -203,7 +203,7 @@ static void test_a_decoder_refusal_is_worded_not_numbered(void **s)
     assert_true(strncmp(err, "the decoder does not decode this set of patterns (", 50) == 0);
     assert_false(has_digit(err));
 
-    fw_sink sink2 = {accepting_begin, refusing_feed, NULL};
+    fw_sink sink2 = {accepting_begin, refusing_feed, NULL, NULL};
     rc = fw_session_run(&dev.camera, &dev.projector, pats, np, NULL, &sink2, NULL, err, sizeof err);
     assert_int_equal(rc, PDE_EORDER);
     snprintf(want, sizeof want, "frame 2 was refused by the decoder: %s", fw_status_message(PDE_EORDER));

@@ -223,6 +223,52 @@ static void test_replay_reports_a_frame_file_that_went_bad(void **state)
     done(dir, c);
 }
 
+static void test_replay_lends_unread_frames_without_opening_their_files(void **state)
+{
+    (void)state;
+    hal_capture *c;
+    char *dir = make_at_depth(10, 5, &c);
+    char p[4400];
+    snprintf(p, sizeof p, "%s/frame_002.pgm", dir);
+    unlink(p); /* an unread frame's file is never opened: its loss goes unnoticed */
+    hal_replay r;
+    hal_replay_init(&r, c);
+    hal_camera_format want = {0, 0, HAL_PIX_Y16, 10};
+    assert_int_equal(hal_replay_ops.set_unread(&r, true), HAL_ESTATE); /* not open */
+    assert_ok(hal_replay_ops.open(&r, &want));
+    assert_ok(hal_replay_ops.start(&r, 2));
+    hal_frame f;
+    for (int k = 0; k < 5; k++) {
+        assert_ok(hal_replay_ops.set_unread(&r, k == 2 || k == 3));
+        int rc = hal_replay_ops.dequeue(&r, &f, 0);
+        if (rc) fail_msg("frame %d: dequeue returned %d (%s)", k, rc, r.err);
+        assert_int_equal(f.pattern_index, k);
+        assert_int_equal(f.sequence, (uint32_t)k);
+        assert_int_equal(f.width, FX_W);
+        assert_int_equal(f.height, FX_H);
+        assert_int_equal(f.timestamp_us, llround(c->frames[k].t_us));
+        if (k == 2 || k == 3) {
+            assert_null(f.data);
+            assert_int_equal(f.size, 0);
+        } else {
+            expect_pixels(&f, k, 10);
+        }
+        assert_ok(hal_replay_ops.requeue(&r, &f));
+    }
+    /* start reads every frame again: the missing file is reported */
+    assert_ok(hal_replay_ops.set_unread(&r, true));
+    assert_ok(hal_replay_ops.stop(&r));
+    assert_ok(hal_replay_ops.start(&r, 2));
+    for (int k = 0; k < 2; k++) {
+        assert_ok(hal_replay_ops.dequeue(&r, &f, 0));
+        assert_non_null(f.data);
+        assert_ok(hal_replay_ops.requeue(&r, &f));
+    }
+    assert_int_equal(hal_replay_ops.dequeue(&r, &f, 0), HAL_EIO);
+    hal_replay_ops.close(&r);
+    done(dir, c);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -231,6 +277,7 @@ int main(void)
         cmocka_unit_test(test_replay_packs_frames_in_the_requested_format),
         cmocka_unit_test(test_replay_refuses_operations_out_of_order),
         cmocka_unit_test(test_replay_reports_a_frame_file_that_went_bad),
+        cmocka_unit_test(test_replay_lends_unread_frames_without_opening_their_files),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -111,7 +111,7 @@ static void c_close(void *ctx)
 {
     (void)ctx;
 }
-static const hal_camera_ops counter_ops = {c_open, c_exp, c_start, c_dequeue, c_requeue, c_stop, c_close, NULL};
+static const hal_camera_ops counter_ops = {c_open, c_exp, c_start, c_dequeue, c_requeue, c_stop, c_close, NULL, NULL};
 
 static counter g_counter;
 

@@ -319,7 +319,7 @@ static void test_v4l2_frames_reach_the_decoder_in_the_drivers_buffers(void **sta
     fw_decode_sink_init(&ds, meta->width, meta->height, 10, meta->rig.projector.width,
                         meta->rig.projector.height, NULL);
     checking_sink cs = {fw_decode_sink_ops(&ds), sim_v4l2emu_of(h.backend, &h.dev), 0, 0};
-    fw_sink sink = {cs_begin, cs_feed, &cs};
+    fw_sink sink = {cs_begin, cs_feed, &cs, NULL};
     pde_pattern pats[32];
     int n;
     assert_ok(pde_pattern_standard_set(meta->rig.projector.width, pats, 32, &n));

@@ -15,6 +15,7 @@
 #ifndef WOUNDSCAN_FW_SESSION_H
 #define WOUNDSCAN_FW_SESSION_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -28,6 +29,10 @@ typedef struct fw_sink {
      * call. Returns 0 or a negative code (which fails the session). */
     int (*feed)(void *ctx, const hal_frame *frame, int k);
     void *ctx;
+    /* Optional (NULL: every frame is read): false when feed will not read frame k's
+     * samples (the decoder passes over its pattern); the session then asks the camera
+     * for it without samples (hal_camera_ops.set_unread), and feed may get data NULL. */
+    bool (*reads)(void *ctx, int k);
 } fw_sink;
 
 typedef struct fw_session_opts {

@@ -226,6 +226,9 @@ int hal_pfm_read(const char *path, int *width, int *height, float **values, char
  *   lent (requeue one first), HAL_EEND after the last frame, HAL_EFORMAT/HAL_EIO when a
  *   file went bad since hal_capture_read (reason in err; that frame is skipped and the
  *   next dequeue goes on with the following one). The timeout is not used.
+ * set_unread(true): the following frames are lent without their samples (data NULL,
+ *   size 0), their files not opened: a one-shot run of a capture whose other axis the
+ *   decoder passes over reads only the frames it decodes.
  * requeue: HAL_EINVAL for a buffer that is not lent.
  * stop: releases the buffers (lent frames become invalid); close: everything.
  * Operations out of order return HAL_ESTATE. */
@@ -246,6 +249,7 @@ typedef struct hal_replay {
     uint32_t exposure_us;    /* last set_exposure */
     float gain;
     char err[256];           /* the reason of the last failure */
+    bool unread;             /* set_unread: frames are lent without loading their file */
 } hal_replay;
 
 extern const hal_camera_ops hal_replay_ops;

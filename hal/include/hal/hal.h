@@ -103,6 +103,11 @@ typedef struct hal_camera_ops {
      * failed call, one line naming the file or device and what was wrong ("" when there
      * is none); valid until the next call. */
     const char *(*why)(void *ctx);
+    /* Optional (NULL: every frame comes with its samples): unread true says the frames
+     * dequeued from now on will not be read (the decoder passes over their pattern), so
+     * the backend may lend them without samples (data NULL, size 0; all other fields as
+     * usual), false that they will be read again; start resets it to false. Returns 0. */
+    int (*set_unread)(void *ctx, bool unread);
 } hal_camera_ops;
 
 typedef struct hal_camera {

@@ -396,7 +396,7 @@ void lc_close(void *ctx)
 extern "C" {
 
 const hal_camera_ops hal_libcamera_ops = {lc_open, lc_set_exposure, lc_start, lc_dequeue,
-                                          lc_requeue, lc_stop, lc_close, nullptr};
+                                          lc_requeue, lc_stop, lc_close, nullptr, nullptr};
 
 bool hal_libcamera_available(void)
 {

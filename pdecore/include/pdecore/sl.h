@@ -283,6 +283,7 @@ typedef struct pde_sl_decoder {
     uint32_t n2;
     uint32_t n_jump[2];               /* Gray alone: neighbours 3+ blocks apart, up, down */
     uint32_t n_level[16];             /* valid pixels per Gray level (Gray alone) */
+    int scalar;                       /* pde_sl_set_vector(dec, false) */
 } pde_sl_decoder;
 
 /* Checks a configuration as init does, so an undecodable sequence is refused before any
@@ -308,15 +309,29 @@ void pde_sl_reset(pde_sl_decoder *dec);
 
 /* Feeds the next frame of the sequence. pattern: what the frame shows, checked against
  * the configured next pattern (NULL: take it as that one). Integer only.
+ * A frame the decoder passes over (pde_sl_reads false) is never read: frame may be NULL
+ * or have NULL data (its pattern is still checked; a frame given with data is checked
+ * as any other).
  * Returns 0; PDE_EORDER when the pattern is not the next configured one or the
  * sequence is complete (the state is unchanged: the caller may feed the right frame);
  * PDE_EINVAL when the frame's size, format, bit depth, stride or byte count is wrong. */
 int pde_sl_feed(pde_sl_decoder *dec, const pde_sl_frame *frame, const pde_pattern *pattern);
 
+/* Whether the integer finish may use its vector kernels (true, the default after
+ * pde_sl_init, on targets that have them: SSE2, NEON) or must take the scalar path,
+ * the reference the kernels match bit for bit (false; tests/pdecore/test_sl_layouts.c
+ * compares the two on every named pattern set). Returns 0, PDE_EINVAL for NULL. */
+int pde_sl_set_vector(pde_sl_decoder *dec, bool on);
+
+/* True when feeding frame k (0 <= k < the sequence's count) reads its samples; false for
+ * the frames the decoder passes over (axis-y patterns) and for k out of range, so that
+ * a caller need not load, copy or unpack them. */
+bool pde_sl_reads(const pde_sl_decoder *dec, int k);
+
 /* Feeds count frames at once (frames[k] shows patterns[k]; patterns may be NULL),
  * processing the image in bands of rows so that a band's state stays in cache: the
- * result equals count calls of pde_sl_feed. Every frame is checked before any is
- * used; on error nothing is fed. */
+ * result equals count calls of pde_sl_feed (a passed-over frame's data may be NULL).
+ * Every frame is checked before any is used; on error nothing is fed. */
 int pde_sl_feed_all(pde_sl_decoder *dec, const pde_sl_frame *frames,
                     const pde_pattern *patterns, int count);
 

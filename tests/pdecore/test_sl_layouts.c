@@ -1,0 +1,203 @@
+/* The integer finish on every named pattern set (pattern.h): the vector kernels give the
+ * scalar path's outputs bit for bit (x, modulation, status, counts, the verdict), by the
+ * streaming feed and by the banded pde_sl_fx_decode, with default and with non-default
+ * thresholds; and a frame the decoder passes over (the other axis) is never read: fed
+ * without samples it gives the same outputs. Frames from slscene.h (a tilted plane,
+ * skin-like blur, noise, a saturated disc), small enough for the emulated targets. */
+#include "testkit.h"
+#include "slscene.h"
+
+#define CW 136 /* two 64-pixel blocks and a tail of 8 */
+#define CH 40
+#define NPX ((size_t)CW * CH)
+#define MAXF 64
+
+typedef struct outputs {
+    int32_t x[NPX];
+    uint16_t mod[NPX];
+    uint8_t st[NPX];
+    uint32_t counts[PDE_SL_NSTATUS];
+    int rc;
+    pde_sl_verdict v;
+} outputs;
+
+typedef struct capture {
+    scene s;
+    pde_pattern pats[MAXF];
+    int n;
+    uint8_t *buf;                 /* n frames, Y16 */
+    pde_sl_frame frames[MAXF];
+} capture;
+
+static void render(capture *c, const char *name)
+{
+    scene_rig(&c->s, CW, CH, 1280.0 / CW);
+    scene_plane(&c->s, 0.25, -0.15, 150);
+    c->s.continuous = 1;
+    c->s.blur = 1.2;
+    c->s.noise = 2;
+    c->s.sat_x = CW * 0.7;
+    c->s.sat_y = CH * 0.5;
+    c->s.sat_r = 4;
+    scene_truth(&c->s);
+    assert_ok(pde_pattern_named_set(name, c->s.pw, c->s.ph, c->pats, MAXF, &c->n));
+    const int stride = (int)pde_sl_row_bytes(PDE_SL_Y16, CW);
+    c->buf = malloc((size_t)c->n * CH * (size_t)stride);
+    uint16_t *val = malloc(NPX * sizeof *val);
+    assert_non_null(c->buf);
+    assert_non_null(val);
+    for (int k = 0; k < c->n; k++) {
+        scene_render(&c->s, &c->pats[k], val, 7u + (uint64_t)k);
+        scene_pack(&c->s, val, PDE_SL_Y16, stride, c->buf + (size_t)k * CH * (size_t)stride,
+                   &c->frames[k]);
+    }
+    free(val);
+}
+
+static void release(capture *c)
+{
+    free(c->buf);
+    scene_free(&c->s);
+}
+
+/* decodes c: vector kernels on or off, streaming or banded, the passed-over frames
+ * given with their samples or without */
+static void decode(const capture *c, const pde_sl_config *cfg, bool vector, bool banded,
+                   bool unread_skips, outputs *o)
+{
+    size_t ws = pde_sl_workspace_size(cfg);
+    assert_true(ws > 0);
+    void *work = malloc(ws);
+    pde_sl_decoder *dec = malloc(sizeof *dec);
+    assert_non_null(work);
+    assert_non_null(dec);
+    assert_ok(pde_sl_init(dec, cfg, work, ws));
+    assert_ok(pde_sl_set_vector(dec, vector));
+    pde_sl_frame fr[MAXF];
+    int skipped = 0;
+    for (int k = 0; k < c->n; k++) {
+        fr[k] = c->frames[k];
+        if (unread_skips && !pde_sl_reads(dec, k)) {
+            fr[k].data = NULL; /* nothing to read: a read would crash */
+            fr[k].size = 0;
+            skipped++;
+        }
+        /* the passed-over frames are exactly the other axis's */
+        assert_int_equal(pde_sl_reads(dec, k), c->pats[k].kind == PDE_PATTERN_WHITE ||
+                                                   c->pats[k].kind == PDE_PATTERN_BLACK ||
+                                                   c->pats[k].axis == PDE_AXIS_X);
+    }
+    assert_false(pde_sl_reads(dec, -1));
+    assert_false(pde_sl_reads(dec, c->n));
+    memset(o, 0, sizeof *o);
+    if (banded) {
+        o->rc = pde_sl_fx_decode(dec, fr, c->pats, c->n, o->x, o->mod, o->st);
+    } else {
+        for (int k = 0; k < c->n; k++) {
+            /* a passed-over frame may also come as no frame at all */
+            assert_ok(pde_sl_feed(dec, fr[k].data == NULL && k % 2 ? NULL : &fr[k], &c->pats[k]));
+        }
+        o->rc = pde_sl_fx_finish(dec, o->x, o->mod, o->st);
+    }
+    assert_true(o->rc == 0 || o->rc == PDE_ECORRUPT);
+    memcpy(o->counts, dec->counts, sizeof o->counts);
+    assert_ok(pde_sl_judge(dec, 0, &o->v));
+    free(dec);
+    free(work);
+}
+
+static void assert_same(const outputs *a, const outputs *b, const char *name, const char *what)
+{
+    for (size_t i = 0; i < NPX; i++) {
+        if (a->x[i] != b->x[i] || a->mod[i] != b->mod[i] || a->st[i] != b->st[i]) {
+            fail_msg("%s, %s: pixel %zu differs: x %d / %d, modulation %u / %u, status %u / %u",
+                     name, what, i, a->x[i], b->x[i], a->mod[i], b->mod[i], a->st[i], b->st[i]);
+        }
+    }
+    assert_memory_equal(a->counts, b->counts, sizeof a->counts);
+    assert_int_equal(a->rc, b->rc);
+    assert_memory_equal(&a->v, &b->v, sizeof a->v);
+}
+
+static void test_vector_finish_equals_scalar_on_every_named_set(void **state)
+{
+    (void)state;
+    static outputs ref, got;
+    int with_valid = 0;
+    for (int i = 0; i < pde_pattern_named_set_count(); i++) {
+        const char *name = pde_pattern_named_set_name(i);
+        capture c;
+        render(&c, name);
+        for (int variant = 0; variant < 2; variant++) {
+            pde_sl_config cfg = scene_config(&c.s, c.pats, c.n);
+            if (variant == 1) {
+                /* thresholds that take the kernels' general arithmetic (a residual
+                 * bound that is no power of two, a window and a strong window) */
+                cfg.residual_q8 = 77;
+                cfg.window_q4 = 12; /* 3/4 px */
+                cfg.strong_window_q4 = 4;
+                cfg.min_contrast = 40;
+            }
+            assert_ok(pde_sl_check(&cfg));
+            decode(&c, &cfg, false, false, false, &ref);
+            decode(&c, &cfg, true, false, false, &got);
+            assert_same(&ref, &got, name, "vector streaming");
+            decode(&c, &cfg, true, true, false, &got);
+            assert_same(&ref, &got, name, "vector banded");
+            decode(&c, &cfg, false, true, false, &got);
+            assert_same(&ref, &got, name, "scalar banded");
+            decode(&c, &cfg, true, false, true, &got);
+            assert_same(&ref, &got, name, "other axis unread, streaming");
+            decode(&c, &cfg, true, true, true, &got);
+            assert_same(&ref, &got, name, "other axis unread, banded");
+            with_valid += ref.counts[PDE_SL_VALID] > NPX / 2;
+        }
+        release(&c);
+    }
+    /* the comparison means something: most sets decode most of the view */
+    assert_true(with_valid >= 2 * pde_pattern_named_set_count() - 4);
+}
+
+static void test_a_passed_over_frame_without_samples_is_still_checked(void **state)
+{
+    (void)state;
+    capture c;
+    render(&c, "opencv46");
+    pde_sl_config cfg = scene_config(&c.s, c.pats, c.n);
+    size_t ws = pde_sl_workspace_size(&cfg);
+    void *work = malloc(ws);
+    pde_sl_decoder *dec = malloc(sizeof *dec);
+    assert_ok(pde_sl_init(dec, &cfg, work, ws));
+    int k = 0;
+    for (; pde_sl_reads(dec, k); k++) {
+        assert_ok(pde_sl_feed(dec, &c.frames[k], &c.pats[k]));
+    }
+    /* the first passed-over frame: its pattern is checked, its samples are not needed */
+    assert_int_equal(pde_sl_feed(dec, NULL, &c.pats[k - 1]), PDE_EORDER);
+    pde_sl_frame bad = c.frames[k];
+    bad.width = CW + 1; /* a frame given with samples is checked as any other */
+    assert_int_equal(pde_sl_feed(dec, &bad, &c.pats[k]), PDE_EINVAL);
+    assert_ok(pde_sl_feed(dec, NULL, &c.pats[k]));
+    /* a frame the decoder reads cannot come without samples */
+    pde_sl_decoder *d2 = malloc(sizeof *d2);
+    void *w2 = malloc(ws);
+    assert_ok(pde_sl_init(d2, &cfg, w2, ws));
+    assert_int_equal(pde_sl_feed(d2, NULL, &c.pats[0]), PDE_EINVAL);
+    pde_sl_frame none = c.frames[0];
+    none.data = NULL;
+    assert_int_equal(pde_sl_feed(d2, &none, &c.pats[0]), PDE_EINVAL);
+    free(w2);
+    free(d2);
+    free(dec);
+    free(work);
+    release(&c);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_vector_finish_equals_scalar_on_every_named_set),
+        cmocka_unit_test(test_a_passed_over_frame_without_samples_is_still_checked),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
