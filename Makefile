@@ -395,6 +395,13 @@ $(B)/bench/bench_decode_float: bench/bench_decode.c $(B)/host-float/libpdecore.a
 	$(call say,BENCH $@)$(HOSTCC) -O2 -g -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE -DPDE_REAL_FLOAT $(HOSTED_INC) -Ibench -Itests/fixtures $< -o $@ \
 	  $(B)/host-float/libpdecore.a -lm
 
+# bench_speed again in the device's precision
+BENCH_BINS += $(B)/bench/bench_speed_float
+$(B)/bench/bench_speed_float: bench/bench_speed.c $(B)/host-float/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,BENCH $@)$(HOSTCC) -O2 -g -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE -DPDE_REAL_FLOAT $(HOSTED_INC) -Ibench -Itests/fixtures $< -o $@ \
+	  $(B)/host-float/libpdecore.a -lm
+
 bench: $(BENCH_BINS) $(PROGRAMS)
 	@for b in $(BENCH_BINS); do $$b || exit 1; done
 

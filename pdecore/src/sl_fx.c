@@ -362,6 +362,42 @@ static void v_gray(const uint8_t *restrict src, int kind, uint32_t mask,
     }
 }
 
+/* k_gray_wide into 32-bit code words on a full block, for inputs of at most 14 bits
+ * (the comparisons in 16-bit lanes, exact there; the words widened to 32 bits) */
+typedef int16_t sl_g4 __attribute__((vector_size(8)));
+typedef int32_t sl_w4 __attribute__((vector_size(16)));
+
+static void v_gray32(const uint8_t *restrict src, int kind, uint32_t mask,
+                     const uint16_t *restrict other, const uint16_t *restrict ref,
+                     uint32_t *restrict code, const sl_gray_op *g)
+{
+    const int16_t m16 = (int16_t)mask, neg = (int16_t)g->neg, slack = (int16_t)g->slack;
+    const int16_t margin = (int16_t)g->margin;
+    const int wsh = (int)g->wsh, o1 = (int)g->o1, o2 = (int)g->o2;
+    const int j = (int)g->j;
+    for (int i = 0; i < SL_BLK; i += 8) {
+        sl_v8 dv = vpx(src, i, kind, m16) - vload(other + i);
+        dv = (dv ^ neg) - neg;
+        sl_v8 sg = dv >> 15;
+        sl_v8 ad = (dv ^ sg) - sg;
+        sl_v8 r = vload(ref + i);
+        r &= ~(r == -1); /* the saturation mark reads as 0, as in k_gray_wide */
+        sl_v8 wl = (r >> wsh) + margin, ol = (r >> o1) + (r >> o2) + slack;
+        const sl_v8 t3 = ((dv > 0) & 1) | ((ad < wl) & 2) | ((ad > ol) & 4);
+        for (int h = 0; h < 2; h++) {
+            sl_g4 q;
+            __builtin_memcpy(&q, (const int16_t *)&t3 + 4 * h, 8);
+            const sl_w4 t = __builtin_convertvector(q, sl_w4);
+            const sl_w4 w = ((t & 1) << j) | (((t >> 1) & 1) << (j + SL_C32_WS)) |
+                            (((t >> 2) & 1) << SL_C32_FLAG);
+            sl_w4 o;
+            __builtin_memcpy(&o, code + i + 4 * h, 16);
+            o = g->first ? w : (o | w);
+            __builtin_memcpy(code + i + 4 * h, &o, 16);
+        }
+    }
+}
+
 /* phase_loop on a full block */
 static void v_phase(const uint8_t *restrict src, int kind, uint32_t mask, int16_t *restrict acc,
                     int16_t *restrict r, int16_t sa, int16_t sr, bool fa, bool fr)
@@ -441,13 +477,20 @@ SL_INLINE void apply(const pde_sl_decoder *d, int k, const uint8_t *restrict src
         const uint16_t *other = (op == SL_OP_SINGLE ? d->mid : d->pend) + base;
         if (d->code16 != NULL && d->bits <= 14) {
 #if SL_SIMD
-            if (n == SL_BLK) {
+            if (n == SL_BLK && !d->scalar) {
                 v_gray(src, kind, mask, other, d->ref + base, d->code16 + base, &g);
                 break;
             }
 #endif
             k_gray_narrow(src, kind, mask, other, d->ref + base, d->code16 + base, n, &g);
         } else {
+#if SL_SIMD
+            if (n == SL_BLK && !d->scalar && d->code16 == NULL && d->bits <= 14 &&
+                g.margin >= -8192 && g.margin <= 8192) {
+                v_gray32(src, kind, mask, other, d->ref + base, d->code32 + base, &g);
+                break;
+            }
+#endif
             k_gray_wide(src, kind, mask, other, d->ref + base,
                         d->code16 != NULL ? d->code16 + base : NULL,
                         d->code32 != NULL ? d->code32 + base : NULL, n, &g);
@@ -465,7 +508,7 @@ SL_INLINE void apply(const pde_sl_decoder *d, int k, const uint8_t *restrict src
             int16_t sa = (int16_t)(s < 2 ? 0 : -1), sr = (int16_t)(s % 2 == 0 ? 0 : -1);
             bool first_acc = (fl & (s % 2 == 0 ? SL_F_C : SL_F_S)) != 0u;
 #if SL_SIMD
-            if (n == SL_BLK) {
+            if (n == SL_BLK && !d->scalar) {
                 v_phase(src, kind, mask, acc, sq->r16 + base, sa, sr, first_acc, (fl & SL_F_R) != 0u);
                 break;
             }

@@ -317,10 +317,11 @@ void pde_sl_reset(pde_sl_decoder *dec);
  * PDE_EINVAL when the frame's size, format, bit depth, stride or byte count is wrong. */
 int pde_sl_feed(pde_sl_decoder *dec, const pde_sl_frame *frame, const pde_pattern *pattern);
 
-/* Whether the integer finish may use its vector kernels (true, the default after
- * pde_sl_init, on targets that have them: SSE2, NEON) or must take the scalar path,
- * the reference the kernels match bit for bit (false; tests/pdecore/test_sl_layouts.c
- * compares the two on every named pattern set). Returns 0, PDE_EINVAL for NULL. */
+/* Whether the feed and the integer finish may use their vector kernels (true, the
+ * default after pde_sl_init, on targets that have them: SSE2, NEON) or must take the
+ * scalar path, the reference the kernels match bit for bit (false;
+ * tests/pdecore/test_sl_layouts.c compares the two on every named pattern set).
+ * Returns 0, PDE_EINVAL for NULL. */
 int pde_sl_set_vector(pde_sl_decoder *dec, bool on);
 
 /* True when feeding frame k (0 <= k < the sequence's count) reads its samples; false for
