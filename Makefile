@@ -53,6 +53,9 @@ TOOL_SRC := $(sort $(wildcard tools/*.c))
 PROGRAMS := $(if $(wildcard firmware/woundscan.c),$(B)/bin/woundscan) \
             $(if $(wildcard host-sim/woundsim.c),$(B)/bin/woundsim) \
             $(patsubst tools/%.c,$(B)/bin/%,$(TOOL_SRC))
+# the OpenCV peer harness (tools/opencv_peer.cpp, C++), only when pkg-config finds opencv4
+OPENCV_LIBS := $(shell pkg-config --libs opencv4 2>/dev/null)
+PROGRAMS += $(if $(OPENCV_LIBS),$(B)/bin/opencv_peer)
 
 # ---- configurations of pdecore -------------------------------------------------------
 # name, compiler, flags
@@ -394,6 +397,13 @@ $(B)/bench/bench_decode_float: bench/bench_decode.c $(B)/host-float/libpdecore.a
 	@mkdir -p $(@D)
 	$(call say,BENCH $@)$(HOSTCC) -O2 -g -std=c11 -Wall -Wextra -D_DEFAULT_SOURCE -DPDE_REAL_FLOAT $(HOSTED_INC) -Ibench -Itests/fixtures $< -o $@ \
 	  $(B)/host-float/libpdecore.a -lm
+
+ifneq ($(OPENCV_LIBS),)
+$(B)/bin/opencv_peer: tools/opencv_peer.cpp $(HOSTED_OBJS) $(B)/host-double/libpdecore.a
+	@mkdir -p $(@D)
+	$(call say,CXX $@)$(HOSTCXX) -O2 -g -std=c++17 -Wall -Wextra $(HOSTED_INC) $(shell pkg-config --cflags opencv4) $< -o $@ \
+	  $(HOSTED_OBJS) $(B)/host-double/libpdecore.a $(OPENCV_LIBS) $(HOSTED_LIBS) -lstdc++
+endif
 
 # bench_speed again in the device's precision
 BENCH_BINS += $(B)/bench/bench_speed_float

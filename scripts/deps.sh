@@ -14,6 +14,12 @@ pkgs=(
   # hosted modules' libraries from Debian's multiarch (arm64 beside the host's)
   libcjson-dev:arm64 libpng-dev:arm64 libsqlite3-dev:arm64 zlib1g-dev:arm64 libfreetype-dev:arm64
 )
+# optional, not installed by default (CI need not have it): OpenCV's contrib modules for
+# tools/opencv_peer.cpp, make bench's side-by-side peer (built only when pkg-config finds
+# opencv4). DEPS_OPENCV=1 scripts/deps.sh installs it.
+if [ "${DEPS_OPENCV:-0}" = 1 ]; then
+  pkgs+=(libopencv-contrib-dev)
+fi
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")

@@ -1237,6 +1237,7 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     uint32_t kp = 0;
     sl_order ord = {false, 0, 0};
     size_t i = i0;
+    (void)vec;
 #if SL_SIMD
     if (vec) {
         uint16_t m[SL_BLK];
@@ -1283,10 +1284,25 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     }
 }
 
+/* rows y0..y1-1, their tallies added to *t */
+static void fx_finish_band(const pde_sl_decoder *d, int y0, int y1, int32_t *restrict x_q16,
+                           uint16_t *restrict modulation, uint8_t *restrict status,
+                           uint8_t *restrict level, sl_tally *t);
+
 /* rows y0..y1-1 */
 static void fx_finish_rows(pde_sl_decoder *d, int y0, int y1, int32_t *restrict x_q16,
                            uint16_t *restrict modulation, uint8_t *restrict status,
                            uint8_t *restrict level)
+{
+    sl_tally t;
+    sl_tally_clear(&t);
+    fx_finish_band(d, y0, y1, x_q16, modulation, status, level, &t);
+    sl_tally_add(d, &t);
+}
+
+static void fx_finish_band(const pde_sl_decoder *d, int y0, int y1, int32_t *restrict x_q16,
+                           uint16_t *restrict modulation, uint8_t *restrict status,
+                           uint8_t *restrict level, sl_tally *t)
 {
     const sl_fin fin = sl_fin_of(d);
     const size_t w = (size_t)d->width;
@@ -1298,18 +1314,15 @@ static void fx_finish_rows(pde_sl_decoder *d, int y0, int y1, int32_t *restrict 
 #else
     const bool vec = false;
 #endif
-    sl_tally t;
-    sl_tally_clear(&t);
     for (size_t y = (size_t)y0; y < (size_t)y1; y++) {
         if (standard) {
-            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, level, &t, vec, true, true,
+            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, level, t, vec, true, true,
                    true, true, true);
         } else {
-            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, level, &t, vec,
+            fx_row(&fin, y * w, y * w + w, x_q16, modulation, status, level, t, vec,
                    fin.has_gray, fin.has_phase, fin.compact, fin.even, fin.code16 != NULL);
         }
     }
-    sl_tally_add(d, &t);
 }
 
 int pde_sl_fx_finish_levels(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modulation,
@@ -1354,5 +1367,77 @@ int pde_sl_fx_decode(pde_sl_decoder *dec, const pde_sl_frame *frames, const pde_
         fx_finish_rows(dec, y0, y1, x_q16, modulation, status, NULL);
     }
     dec->next += count;
+    return sl_verdict(dec);
+}
+
+/* ---- bands ------------------------------------------------------------------------------ */
+
+int pde_sl_band_init(const pde_sl_decoder *dec, int index, int nbands, pde_sl_band *band)
+{
+    if (dec == NULL || band == NULL || nbands < 1 || nbands > dec->height || index < 0 ||
+        index >= nbands) {
+        return PDE_EINVAL;
+    }
+    pde_memset(band, 0, sizeof *band);
+    band->index = index;
+    band->nbands = nbands;
+    band->y0 = (int)((int64_t)index * dec->height / nbands);
+    band->y1 = (int)((int64_t)(index + 1) * dec->height / nbands);
+    return 0;
+}
+
+int pde_sl_band_feed(const pde_sl_decoder *dec, pde_sl_band *band, const pde_sl_frame *frame,
+                     const pde_pattern *pattern)
+{
+    if (dec == NULL || band == NULL) {
+        return PDE_EINVAL;
+    }
+    const int k = dec->next + band->next;
+    int err = check_pattern(dec, k, pattern);
+    if (err) {
+        return err;
+    }
+    err = check_frame_k(dec, k, frame);
+    if (err) {
+        return err;
+    }
+    feed_rows(dec, k, frame, band->y0, band->y1);
+    band->next++;
+    return 0;
+}
+
+int pde_sl_band_fx_finish(const pde_sl_decoder *dec, pde_sl_band *band, int32_t *x_q16,
+                          uint16_t *modulation, uint8_t *status, uint8_t *level)
+{
+    if (dec == NULL || band == NULL || x_q16 == NULL) {
+        return PDE_EINVAL;
+    }
+    if (dec->next + band->next != dec->count) {
+        return PDE_EORDER;
+    }
+    sl_tally_clear(&band->tally);
+    fx_finish_band(dec, band->y0, band->y1, x_q16, modulation, status, level, &band->tally);
+    band->finished = 1;
+    return 0;
+}
+
+int pde_sl_band_merge(pde_sl_decoder *dec, const pde_sl_band *bands, int nbands)
+{
+    if (dec == NULL || bands == NULL || nbands < 1) {
+        return PDE_EINVAL;
+    }
+    for (int i = 0; i < nbands; i++) {
+        const pde_sl_band *b = &bands[i];
+        if (!b->finished || b->index != i || b->nbands != nbands ||
+            b->y0 != (i == 0 ? 0 : bands[i - 1].y1) || (i == nbands - 1 && b->y1 != dec->height) ||
+            dec->next + b->next != dec->count) {
+            return PDE_EINVAL;
+        }
+    }
+    dec->next = dec->count;
+    sl_counts_clear(dec);
+    for (int i = 0; i < nbands; i++) {
+        sl_tally_add(dec, &bands[i].tally);
+    }
     return sl_verdict(dec);
 }

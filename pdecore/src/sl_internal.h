@@ -135,16 +135,8 @@ static inline sl_fin sl_fin_of(const pde_sl_decoder *d)
 }
 
 /* A finish's counts and direction sums, kept locally and added to the decoder after. */
-typedef struct sl_tally {
-    uint32_t counts[PDE_SL_NSTATUS];
-    int64_t dir_in, dir_cross;
-    uint32_t n_in, n_cross;
-    uint32_t n_lowmod, n_amb_lit;
-    int64_t dir2;                  /* sl_order_update's sums */
-    uint32_t n2;
-    uint32_t n_jump[2];            /* neighbours 3+ blocks apart, up and down */
-    uint32_t n_level[16];
-} sl_tally;
+/* a band's tallies (sl.h's pde_sl_tally) */
+typedef pde_sl_tally sl_tally;
 
 static inline void sl_tally_clear(sl_tally *t)
 {

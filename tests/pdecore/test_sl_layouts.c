@@ -1,7 +1,7 @@
 /* The integer finish on every named pattern set (pattern.h): the vector kernels give the
  * scalar path's outputs bit for bit (x, modulation, status, counts, the verdict), by the
- * streaming feed and by the banded pde_sl_fx_decode, with default and with non-default
- * thresholds; and a frame the decoder passes over (the other axis) is never read: fed
+ * streaming feed, by the banded pde_sl_fx_decode and by the band API in 1, 2, 3 and 7
+ * bands, with default and with non-default thresholds; and a frame the decoder passes over (the other axis) is never read: fed
  * without samples it gives the same outputs. Frames from slscene.h (a tilted plane,
  * skin-like blur, noise, a saturated disc), small enough for the emulated targets. */
 #include "testkit.h"
@@ -60,10 +60,14 @@ static void release(capture *c)
     scene_free(&c->s);
 }
 
-/* decodes c: vector kernels on or off, streaming or banded, the passed-over frames
- * given with their samples or without */
-static void decode(const capture *c, const pde_sl_config *cfg, bool vector, bool banded,
-                   bool unread_skips, outputs *o)
+#define MAXB 8
+
+/* decodes c: vector kernels on or off, streaming or banded (pde_sl_fx_decode), the
+ * passed-over frames given with their samples or without; nbands > 0: by the band API
+ * instead, frame by frame over the bands (the bands in reverse order, as threads may
+ * take them) */
+static void decode_bands(const capture *c, const pde_sl_config *cfg, bool vector, bool banded,
+                         bool unread_skips, int nbands, outputs *o)
 {
     size_t ws = pde_sl_workspace_size(cfg);
     assert_true(ws > 0);
@@ -90,7 +94,21 @@ static void decode(const capture *c, const pde_sl_config *cfg, bool vector, bool
     assert_false(pde_sl_reads(dec, -1));
     assert_false(pde_sl_reads(dec, c->n));
     memset(o, 0, sizeof *o);
-    if (banded) {
+    if (nbands > 0) {
+        pde_sl_band b[MAXB];
+        for (int i = 0; i < nbands; i++) {
+            assert_ok(pde_sl_band_init(dec, i, nbands, &b[i]));
+        }
+        for (int k = 0; k < c->n; k++) {
+            for (int i = nbands - 1; i >= 0; i--) {
+                assert_ok(pde_sl_band_feed(dec, &b[i], &fr[k], &c->pats[k]));
+            }
+        }
+        for (int i = nbands - 1; i >= 0; i--) {
+            assert_ok(pde_sl_band_fx_finish(dec, &b[i], o->x, o->mod, o->st, NULL));
+        }
+        o->rc = pde_sl_band_merge(dec, b, nbands);
+    } else if (banded) {
         o->rc = pde_sl_fx_decode(dec, fr, c->pats, c->n, o->x, o->mod, o->st);
     } else {
         for (int k = 0; k < c->n; k++) {
@@ -104,6 +122,12 @@ static void decode(const capture *c, const pde_sl_config *cfg, bool vector, bool
     assert_ok(pde_sl_judge(dec, 0, &o->v));
     free(dec);
     free(work);
+}
+
+static void decode(const capture *c, const pde_sl_config *cfg, bool vector, bool banded,
+                   bool unread_skips, outputs *o)
+{
+    decode_bands(c, cfg, vector, banded, unread_skips, 0, o);
 }
 
 static void assert_same(const outputs *a, const outputs *b, const char *name, const char *what)
@@ -150,6 +174,13 @@ static void test_vector_finish_equals_scalar_on_every_named_set(void **state)
             assert_same(&ref, &got, name, "other axis unread, streaming");
             decode(&c, &cfg, true, true, true, &got);
             assert_same(&ref, &got, name, "other axis unread, banded");
+            static const int nb[4] = {1, 2, 3, 7};
+            for (int j = 0; j < 4; j++) {
+                char what[64];
+                snprintf(what, sizeof what, "%d bands", nb[j]);
+                decode_bands(&c, &cfg, true, false, j % 2 == 1, nb[j], &got);
+                assert_same(&ref, &got, name, what);
+            }
             with_valid += ref.counts[PDE_SL_VALID] > NPX / 2;
         }
         release(&c);
@@ -193,11 +224,60 @@ static void test_a_passed_over_frame_without_samples_is_still_checked(void **sta
     release(&c);
 }
 
+static void test_bands_are_checked(void **state)
+{
+    (void)state;
+    capture c;
+    render(&c, "standard");
+    pde_sl_config cfg = scene_config(&c.s, c.pats, c.n);
+    size_t ws = pde_sl_workspace_size(&cfg);
+    void *work = malloc(ws);
+    pde_sl_decoder *dec = malloc(sizeof *dec);
+    assert_ok(pde_sl_init(dec, &cfg, work, ws));
+    pde_sl_band b[3];
+    assert_int_equal(pde_sl_band_init(dec, 0, 0, &b[0]), PDE_EINVAL);
+    assert_int_equal(pde_sl_band_init(dec, 2, 2, &b[0]), PDE_EINVAL);
+    assert_int_equal(pde_sl_band_init(dec, 0, CH + 1, &b[0]), PDE_EINVAL);
+    static int32_t x[NPX];
+    for (int i = 0; i < 2; i++) {
+        assert_ok(pde_sl_band_init(dec, i, 2, &b[i]));
+        assert_int_equal(pde_sl_band_feed(dec, &b[i], &c.frames[1], &c.pats[1]), PDE_EORDER);
+    }
+    assert_int_equal(b[0].y1, b[1].y0);
+    assert_int_equal(b[1].y1, CH);
+    for (int k = 0; k < c.n; k++) {
+        assert_ok(pde_sl_band_feed(dec, &b[0], &c.frames[k], &c.pats[k]));
+    }
+    /* band 1 incomplete: its finish and the merge refuse */
+    assert_int_equal(pde_sl_band_fx_finish(dec, &b[1], x, NULL, NULL, NULL), PDE_EORDER);
+    assert_int_equal(pde_sl_band_feed(dec, &b[0], &c.frames[0], &c.pats[0]), PDE_EORDER);
+    assert_ok(pde_sl_band_fx_finish(dec, &b[0], x, NULL, NULL, NULL));
+    assert_int_equal(pde_sl_band_merge(dec, b, 2), PDE_EINVAL);
+    assert_int_equal(pde_sl_band_merge(dec, b, 1), PDE_EINVAL); /* band 0 of 2 alone */
+    for (int k = 0; k < c.n; k++) {
+        assert_ok(pde_sl_band_feed(dec, &b[1], &c.frames[k], &c.pats[k]));
+    }
+    assert_ok(pde_sl_band_fx_finish(dec, &b[1], x, NULL, NULL, NULL));
+    b[2] = b[0];
+    b[0] = b[1];
+    b[1] = b[2];
+    assert_int_equal(pde_sl_band_merge(dec, b, 2), PDE_EINVAL); /* out of order */
+    b[1] = b[0];
+    b[0] = b[2];
+    assert_ok(pde_sl_band_merge(dec, b, 2));
+    assert_true(pde_sl_complete(dec));
+    assert_true(dec->counts[PDE_SL_VALID] > NPX / 2);
+    free(dec);
+    free(work);
+    release(&c);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_vector_finish_equals_scalar_on_every_named_set),
         cmocka_unit_test(test_a_passed_over_frame_without_samples_is_still_checked),
+        cmocka_unit_test(test_bands_are_checked),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -376,6 +376,66 @@ int pde_sl_fx_decode(pde_sl_decoder *dec, const pde_sl_frame *frames,
                      const pde_pattern *patterns, int count,
                      int32_t *x_q16, uint16_t *modulation, uint8_t *status);
 
+/* ---- bands: one capture on several cores ---------------------------------------------- */
+
+/* A band's tallies: what a finish counts over its rows (private to sl_fx.c; merged by
+ * pde_sl_band_merge into the decoder's counts and checks). */
+typedef struct pde_sl_tally {
+    uint32_t counts[PDE_SL_NSTATUS];
+    int64_t dir_in, dir_cross;
+    uint32_t n_in, n_cross;
+    uint32_t n_lowmod, n_amb_lit;
+    int64_t dir2;                  /* the order check's sums */
+    uint32_t n2;
+    uint32_t n_jump[2];            /* neighbours 3+ blocks apart, up and down */
+    uint32_t n_level[16];
+} pde_sl_tally;
+
+/* Rows y0..y1-1 of a capture, fed and finished on their own: every check of the decoder
+ * looks along rows only, so bands are independent and one merge of their tallies gives
+ * the whole capture's counts and verdict, the same as one decoder's (bit for bit: x,
+ * modulation, status, counts, verdict; tests/pdecore/test_sl_layouts.c). The caller
+ * owns it; the fields are private to sl_fx.c. */
+typedef struct pde_sl_band {
+    int index, nbands, y0, y1;
+    int next;                      /* frames fed to this band since the decoder's next */
+    int finished;
+    pde_sl_tally tally;
+} pde_sl_band;
+
+/* Band index of nbands (1 <= nbands <= height): rows index * height / nbands up to
+ * (index + 1) * height / nbands. Returns 0, PDE_EINVAL for NULL arguments or indices out
+ * of range.
+ *
+ * The band functions read the decoder without changing it and write only their band's
+ * rows of its state and of the outputs, so different bands of one decoder may run at
+ * the same time on different threads (pdecore itself starts none); pde_sl_band_merge
+ * then runs alone. Usage, from a reset (or fresh) decoder, for each frame k in order:
+ * pde_sl_band_feed on every band (any thread; the frame's buffer is free once every
+ * band has returned); then pde_sl_band_fx_finish on every band; then one
+ * pde_sl_band_merge. */
+int pde_sl_band_init(const pde_sl_decoder *dec, int index, int nbands, pde_sl_band *band);
+
+/* Feeds the band's rows of the next frame of the band (the decoder's next frame plus the
+ * frames this band has taken). Checks and returns as pde_sl_feed (a passed-over frame
+ * may come without samples); on error the band is unchanged. */
+int pde_sl_band_feed(const pde_sl_decoder *dec, pde_sl_band *band, const pde_sl_frame *frame,
+                     const pde_pattern *pattern);
+
+/* The integer finish of the band's rows into the whole-image arrays x_q16, modulation,
+ * status, level (each dense width * height; modulation, status and level may be NULL),
+ * its tallies kept in the band. Returns 0; PDE_EORDER when the band has not taken every
+ * frame; PDE_EINVAL for a NULL x_q16. */
+int pde_sl_band_fx_finish(const pde_sl_decoder *dec, pde_sl_band *band, int32_t *x_q16,
+                          uint16_t *modulation, uint8_t *status, uint8_t *level);
+
+/* Merges nbands finished bands that tile the image (band i of nbands, in order) into the
+ * decoder: its counts and checks as one finish of the whole capture would leave them,
+ * its sequence complete. Returns as pde_sl_fx_finish (0, or PDE_ECORRUPT when the capture
+ * carries a sequence error's signature; pde_sl_judge then says why); PDE_EINVAL when the
+ * bands do not tile the image or one is not finished. */
+int pde_sl_band_merge(pde_sl_decoder *dec, const pde_sl_band *bands, int nbands);
+
 /* ---- the whole capture's verdict ----------------------------------------------------- */
 
 /* Why a capture cannot be measured, or what it lost most. */
