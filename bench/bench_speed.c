@@ -21,7 +21,8 @@
  * make bench): woundsim renders bowl-plane with --rig opencv46 (the same lenses) and
  * --noise 1 for both sets into a scratch directory; `woundscan depth CAPTURE --pfm OUT`
  * runs PROC_RUNS times per capture (CPU = user + sys of the child, and wall), the first
- * run reported as cold. When build/bin/opencv_peer exists (tools/opencv_peer.cpp, built
+ * run reported as cold, and as often with --threads 2 (the decoder's bands on two
+ * cores: its wall time is the scaling figure). When build/bin/opencv_peer exists (tools/opencv_peer.cpp, built
  * when pkg-config finds opencv4), it decodes the same 46 frames by OpenCV's
  * GrayCodePattern::getProjPixel, alternating with woundscan in the same loop, and
  * ratio_to_opencv is woundscan's whole-process CPU median over OpenCV's in-process
@@ -293,11 +294,13 @@ static void whole_process(void)
     }
     const bool peer = access("build/bin/opencv_peer", X_OK) == 0;
     double ws[2][PROC_RUNS], ww[2][PROC_RUNS], oc[PROC_RUNS], ow[PROC_RUNS], ocv[PROC_RUNS];
+    double ts[2][PROC_RUNS], tw[2][PROC_RUNS];
     double cold[2][2];
     for (int r = 0; r < PROC_RUNS; r++) {
         for (int i = 0; i < 2; i++) {
             char *argv[] = {"build/bin/woundscan", "depth", cap[i], "--pfm", out, NULL};
-            if (run_child(argv, &ws[i][r], &ww[i][r]) != 0) {
+            char *argv2[] = {"build/bin/woundscan", "depth", cap[i], "--pfm", out, "--threads", "2", NULL};
+            if (run_child(argv, &ws[i][r], &ww[i][r]) != 0 || run_child(argv2, &ts[i][r], &tw[i][r]) != 0) {
                 fprintf(stderr, "bench_speed: woundscan depth %s failed\n", cap[i]);
                 return;
             }
@@ -333,8 +336,10 @@ static void whole_process(void)
         wwm[i] = bench_median(ww[i], PROC_RUNS);
         printf("{\"bench\": \"speed_whole_process_%s\", \"command\": \"woundscan depth CAPTURE --pfm OUT\", "
                "\"cpu_median_ms\": %.1f, \"wall_median_ms\": %.1f, \"cold_cpu_ms\": %.1f, "
-               "\"cold_wall_ms\": %.1f, \"runs\": %d, \"load\": %.2f",
-               sets[i], wsm[i], wwm[i], cold[i][0], cold[i][1], PROC_RUNS, la[0]);
+               "\"cold_wall_ms\": %.1f, \"threads2_cpu_median_ms\": %.1f, \"threads2_wall_median_ms\": %.1f, "
+               "\"runs\": %d, \"load\": %.2f",
+               sets[i], wsm[i], wwm[i], cold[i][0], cold[i][1], bench_median(ts[i], PROC_RUNS),
+               bench_median(tw[i], PROC_RUNS), PROC_RUNS, la[0]);
         if (peer && i == 0) {
             double decode = bench_median(ocv, PROC_RUNS);
             printf(", \"opencv_decode_cpu_median_ms\": %.1f, \"opencv_process_cpu_median_ms\": %.1f, "

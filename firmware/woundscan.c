@@ -1,7 +1,7 @@
 /*
  * woundscan: the device application's command line (host build).
  *
- *   woundscan depth CAPTURE --ply OUT.ply [--pfm OUT.pfm] [--time]
+ *   woundscan depth CAPTURE --ply OUT.ply [--pfm OUT.pfm] [--time] [--threads N]
  *   woundscan measure CAPTURE [--json] [--outline FILE] [--auto-margin] [--ply MESH.ply]
  *                     [--png OVERLAY.png] [--report-dir DIR] [--time]
  *   woundscan visit | history | export ...   (firmware/src/cmd_*.c, fw/cmd.h)
@@ -31,7 +31,7 @@
 #include <time.h>
 
 static const char *const usage_text =
-    "usage: woundscan depth CAPTURE --ply OUT.ply [--pfm OUT.pfm] [--time]\n"
+    "usage: woundscan depth CAPTURE --ply OUT.ply [--pfm OUT.pfm] [--time] [--threads N]\n"
     "       woundscan measure CAPTURE [--json] [--outline FILE] [--auto-margin]\n"
     "                 [--ply MESH.ply] [--png OVERLAY.png] [--report-dir DIR] [--time]\n";
 
@@ -189,9 +189,17 @@ static int cmd_depth(int argc, char **argv)
 {
     const char *capture = NULL, *ply = NULL, *pfm = NULL;
     bool timing = false;
+    int threads = 0;
     for (int i = 2; i < argc; i++) {
         if (strcmp(argv[i], "--ply") == 0 && i + 1 < argc) {
             ply = argv[++i];
+        } else if (strcmp(argv[i], "--threads") == 0 && i + 1 < argc) {
+            char *end = NULL;
+            long n = strtol(argv[++i], &end, 10);
+            if (end == argv[i] || *end != '\0' || n < 1 || n > FW_POOL_MAX_THREADS) {
+                return usage_error("depth: --threads %s: expected 1 to 16", argv[i]);
+            }
+            threads = (int)n;
         } else if (strcmp(argv[i], "--pfm") == 0 && i + 1 < argc) {
             pfm = argv[++i];
         } else if (strcmp(argv[i], "--time") == 0) {
@@ -221,6 +229,7 @@ static int cmd_depth(int argc, char **argv)
     fw_scan s;
     fw_scan_opts so = fw_scan_defaults();
     so.keep_white = false;
+    so.threads = threads;
     int rc = fw_scan_run(&dev, &so, &s, err, sizeof err);
     if (rc == 0) {
         print_counts(&s);

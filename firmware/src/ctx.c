@@ -58,8 +58,22 @@ void fw_ctx_init(fw_ctx *c)
     memset(c, 0, sizeof *c);
 }
 
+int fw_ctx_threads(fw_ctx *c, int n)
+{
+    n = n < 1 ? 1 : n;
+    if (n > FW_POOL_MAX_THREADS) {
+        return FW_EINVAL;
+    }
+    if ((c->pool.nthreads == 0 ? 1 : c->pool.nthreads) == n) {
+        return 0;
+    }
+    fw_pool_stop(&c->pool);
+    return n > 1 ? fw_pool_start(&c->pool, n) : 0;
+}
+
 void fw_ctx_release(fw_ctx *c)
 {
+    fw_pool_stop(&c->pool);
     for (int k = 0; k < FW_CTX_NSLOTS; k++) {
         free(c->buf[k].p);
     }

@@ -47,7 +47,61 @@ static int sink_begin(void *ctx, const pde_pattern *patterns, int n)
         }
     }
     s->white_index = -1;
-    return pde_sl_init(&s->dec, &s->cfg, s->work, s->work_size);
+    rc = pde_sl_init(&s->dec, &s->cfg, s->work, s->work_size);
+    const int nt = s->ctx != NULL ? s->ctx->pool.nthreads : 0;
+    s->nbands = rc == 0 && nt > 1 && nt <= s->cfg.height ? nt : 0;
+    for (int i = 0; i < s->nbands && rc == 0; i++) {
+        rc = pde_sl_band_init(&s->dec, i, s->nbands, &s->bands[i]);
+    }
+    return rc;
+}
+
+/* one frame (or the finish) over the bands, on the pool */
+typedef struct band_job {
+    fw_decode_sink *s;
+    const pde_sl_frame *frame;
+    const pde_pattern *pattern;
+    int32_t *x;
+    uint16_t *mod;
+    uint8_t *st, *level;
+    int rc[FW_POOL_MAX_THREADS];
+} band_job;
+
+static void band_feed(void *arg, int i)
+{
+    band_job *j = arg;
+    j->rc[i] = pde_sl_band_feed(&j->s->dec, &j->s->bands[i], j->frame, j->pattern);
+}
+
+static void band_finish(void *arg, int i)
+{
+    band_job *j = arg;
+    j->rc[i] = pde_sl_band_fx_finish(&j->s->dec, &j->s->bands[i], j->x, j->mod, j->st, j->level);
+}
+
+static int first_error(const band_job *j, int n)
+{
+    for (int i = 0; i < n; i++) {
+        if (j->rc[i]) {
+            return j->rc[i];
+        }
+    }
+    return 0;
+}
+
+int fw_decode_sink_finish(fw_decode_sink *s, int32_t *x_q16, uint16_t *modulation,
+                          uint8_t *status, uint8_t *level)
+{
+    if (s->nbands == 0) {
+        return pde_sl_fx_finish_levels(&s->dec, x_q16, modulation, status, level);
+    }
+    if (x_q16 == NULL) {
+        return PDE_EINVAL;
+    }
+    band_job j = {s, NULL, NULL, x_q16, modulation, status, level, {0}};
+    fw_pool_run(&s->ctx->pool, band_finish, &j, s->nbands);
+    int rc = first_error(&j, s->nbands);
+    return rc ? rc : pde_sl_band_merge(&s->dec, s->bands, s->nbands);
 }
 
 static void keep_white(fw_decode_sink *s, const hal_frame *f)
@@ -77,7 +131,14 @@ static int sink_feed(void *ctx, const hal_frame *f, int k)
         .data = f->data, .size = f->size, .width = f->width, .height = f->height,
         .stride = f->stride, .format = (pde_sl_pixfmt)f->format, .bit_depth = f->bit_depth,
     };
-    int rc = pde_sl_feed(&s->dec, &sf, &s->patterns[k]);
+    int rc;
+    if (s->nbands > 0) {
+        band_job j = {s, &sf, &s->patterns[k], NULL, NULL, NULL, NULL, {0}};
+        fw_pool_run(&s->ctx->pool, band_feed, &j, s->nbands);
+        rc = first_error(&j, s->nbands); /* the checks are the same for every band */
+    } else {
+        rc = pde_sl_feed(&s->dec, &sf, &s->patterns[k]);
+    }
     if (rc == 0 && s->white != NULL && s->patterns[k].kind == PDE_PATTERN_WHITE &&
         f->width == s->cfg.width && f->height == s->cfg.height) {
         keep_white(s, f);

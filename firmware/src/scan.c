@@ -238,6 +238,9 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
         return fw_fail(err, errlen, FW_ENOMEM, "a %dx%d scan", meta->width, meta->height);
     }
     s->bit_depth = want.bit_depth;
+    if (o.threads > 0 && (rc = fw_ctx_threads(c, o.threads)) != 0) {
+        return fw_fail(err, errlen, rc, "%d decoder threads", o.threads);
+    }
     fw_decode_sink ds;
     fw_decode_sink_init(&ds, s->width, s->height, s->bit_depth, s->rig.projector.width,
                         s->rig.projector.height, s->white);
@@ -256,7 +259,7 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
         rc = fw_session_run(&dev->camera, &dev->projector, patterns, n, &o.session, &sink,
                             &s->session, err, errlen);
         if (rc == 0) {
-            rc = pde_sl_fx_finish_levels(&ds.dec, s->x_q16, s->modulation, s->status, s->level);
+            rc = fw_decode_sink_finish(&ds, s->x_q16, s->modulation, s->status, s->level);
             int jr = rc == 0 || rc == PDE_ECORRUPT ? pde_sl_judge(&ds.dec, 0, &s->verdict) : rc;
             if (rc == PDE_ECORRUPT && jr == 0) {
                 char why[200];

@@ -36,6 +36,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#include "fw/pool.h"
 #include "pdecore/camera.h"
 #include "pdecore/tri.h"
 
@@ -90,7 +91,16 @@ typedef struct fw_ctx {
      * they hold NaN (valid when lid_box_valid) */
     int lid_box[4];
     bool lid_box_valid;
+    /* the worker threads of the scan's decoder (fw_ctx_threads; pool.nthreads 0: none) */
+    fw_pool pool;
 } fw_ctx;
+
+/* The context's pool with n threads (the caller's included; n <= 1: none): started on
+ * the first call, restarted only when n changes, stopped by fw_ctx_release. The scan
+ * decodes its capture in n bands of rows on it (pdecore/sl.h's band API); the outputs
+ * are the same for any n. Returns 0, FW_EINVAL for n above FW_POOL_MAX_THREADS,
+ * FW_ENOMEM when a thread cannot be created (the context then has none). */
+int fw_ctx_threads(fw_ctx *c, int n);
 
 /* A new, empty context (nothing is allocated until it is used), or NULL. */
 fw_ctx *fw_ctx_new(void);

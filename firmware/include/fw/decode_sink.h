@@ -26,6 +26,10 @@ typedef struct fw_decode_sink {
     /* when not NULL, the workspace is this context's (slot FW_CTX_DECODER), kept after
      * fw_decode_sink_free; set after fw_decode_sink_init */
     fw_ctx *ctx;
+    /* with a context whose pool has n > 1 threads: the capture in n bands of rows, each
+     * frame fed to them on the pool (0: one decoder, this thread) */
+    int nbands;
+    pde_sl_band bands[FW_POOL_MAX_THREADS];
 } fw_decode_sink;
 
 /* Prepares a sink for frames of width x height at bit_depth, for a projector of
@@ -36,6 +40,12 @@ void fw_decode_sink_init(fw_decode_sink *s, int width, int height, int bit_depth
 
 /* The fw_sink that feeds this decoder. */
 fw_sink fw_decode_sink_ops(fw_decode_sink *s);
+
+/* The decoder's integer finish with levels (pde_sl_fx_finish_levels), over the bands on
+ * the context's pool when the sink decodes in bands (then merged: the same outputs,
+ * counts and verdict). Returns as pde_sl_fx_finish_levels. */
+int fw_decode_sink_finish(fw_decode_sink *s, int32_t *x_q16, uint16_t *modulation,
+                          uint8_t *status, uint8_t *level);
 
 void fw_decode_sink_free(fw_decode_sink *s);
 

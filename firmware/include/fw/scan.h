@@ -29,6 +29,9 @@ typedef struct fw_scan_opts {
                                10 bits, scaled with bit depth */
     const fw_sink *tee;     /* also gets every frame the decoder takes (--save-capture);
                                NULL: none */
+    int threads;            /* decode on this many threads (fw_ctx_threads: the context
+                               keeps its pool); 0: as the context is (a one-shot scan:
+                               one). The outputs are the same for any count */
 } fw_scan_opts;
 
 typedef struct fw_scan {

@@ -1,5 +1,8 @@
 /*
- * The frames the decoder passes over are not loaded: a replayed 46-frame capture
+ * The scan's speed paths give the results of the plain one. Decoding on 1, 2 or 4
+ * threads (the context's pool, the decoder's bands) gives identical outputs, in a
+ * persistent context as in one-shot scans. The frames the decoder passes over are not
+ * loaded: a replayed 46-frame capture
  * (opencv46: its 20 row Gray frames are the other axis) scans to the same depth and
  * counts with those frames' samples spoilt as without, and the session asks the
  * camera for them without samples only when its sink does not read them (a tee with a
@@ -8,6 +11,7 @@
  */
 #include "testkit.h"
 #include "fw/capture_sink.h"
+#include "fw/ctx.h"
 #include "fw/scan.h"
 #include "hal/backend.h"
 #include "hal/capture.h"
@@ -29,7 +33,7 @@ static int g_n;
 static int setup_group(void **state)
 {
     (void)state;
-    snprintf(g_dir, sizeof g_dir, "/tmp/test_scan_unread.XXXXXX");
+    snprintf(g_dir, sizeof g_dir, "/tmp/test_scan_speed.XXXXXX");
     if (mkdtemp(g_dir) == NULL) {
         return -1;
     }
@@ -48,7 +52,7 @@ static int setup_group(void **state)
     if (sim_scene_prepare(&sc, err, sizeof err) != 0 ||
         sim_patterns_resolve("opencv46", &sc.rig, g_pats, HAL_CAPTURE_MAX_FRAMES, &g_n, err,
                              sizeof err) != 0) {
-        fprintf(stderr, "test_scan_unread: %s\n", err);
+        fprintf(stderr, "test_scan_speed: %s\n", err);
         return -1;
     }
     sim_optics o;
@@ -60,7 +64,7 @@ static int setup_group(void **state)
     x.npatterns = g_n;
     snprintf(g_cap, sizeof g_cap, "%s/o46", g_dir);
     if (sim_export_capture(&sc, &o, &x, g_cap, NULL, err, sizeof err) != 0) {
-        fprintf(stderr, "test_scan_unread: %s\n", err);
+        fprintf(stderr, "test_scan_speed: %s\n", err);
         return -1;
     }
     return 0;
@@ -170,9 +174,98 @@ static void test_passed_over_frames_are_not_loaded(void **state)
     free(all.Z);
 }
 
+typedef struct full {
+    int rc;
+    size_t n;
+    int32_t *x;
+    uint8_t *st;
+    pde_real *Z;
+    uint32_t counts[PDE_SL_NSTATUS];
+    pde_sl_verdict v;
+} full;
+
+/* Scans the capture on `threads` threads, in c (NULL: one-shot), keeping every output. */
+static void scan_threads(fw_ctx *c, int threads, full *o)
+{
+    char spec[200], err[512] = "";
+    snprintf(spec, sizeof spec, "replay:%s", g_cap);
+    hal_device dev;
+    const hal_backend *be = NULL;
+    if (hal_device_open(spec, &dev, &be, err, sizeof err) != 0) {
+        fail_msg("hal_device_open(%s): %s", spec, err);
+    }
+    fw_scan_opts so = fw_scan_defaults();
+    so.threads = threads;
+    fw_scan s;
+    o->rc = c != NULL ? fw_scan_run_in(c, &dev, &so, &s, err, sizeof err)
+                      : fw_scan_run(&dev, &so, &s, err, sizeof err);
+    if (o->rc != 0) {
+        fail_msg("scan on %d threads: %s", threads, err);
+    }
+    o->n = (size_t)s.width * (size_t)s.height;
+    o->x = malloc(o->n * sizeof *o->x);
+    o->st = malloc(o->n);
+    o->Z = malloc(o->n * sizeof *o->Z);
+    memcpy(o->x, s.x_q16, o->n * sizeof *o->x);
+    memcpy(o->st, s.status, o->n);
+    memcpy(o->Z, s.Z, o->n * sizeof *o->Z);
+    memcpy(o->counts, s.counts, sizeof o->counts);
+    o->v = s.verdict;
+    if (c != NULL) {
+        assert_int_equal(c->pool.nthreads, threads > 1 ? threads : 0);
+    }
+    fw_scan_free(&s);
+    be->close(&dev);
+}
+
+static void assert_same_full(const full *a, const full *b, const char *what)
+{
+    assert_int_equal(a->n, b->n);
+    for (size_t i = 0; i < a->n; i++) {
+        if (a->x[i] != b->x[i] || a->st[i] != b->st[i] ||
+            memcmp(&a->Z[i], &b->Z[i], sizeof a->Z[i]) != 0) {
+            fail_msg("%s: pixel %zu differs: x %d / %d, status %u / %u, Z %.17g / %.17g", what, i,
+                     a->x[i], b->x[i], a->st[i], b->st[i], (double)a->Z[i], (double)b->Z[i]);
+        }
+    }
+    assert_memory_equal(a->counts, b->counts, sizeof a->counts);
+    assert_memory_equal(&a->v, &b->v, sizeof a->v);
+}
+
+static void free_full(full *o)
+{
+    free(o->x);
+    free(o->st);
+    free(o->Z);
+}
+
+static void test_one_two_and_four_threads_give_identical_outputs(void **state)
+{
+    (void)state;
+    full ref, got;
+    scan_threads(NULL, 1, &ref);
+    assert_true(ref.counts[PDE_SL_VALID] > ref.n / 2);
+    static const int order[] = {2, 4, 1, 4, 2};
+    fw_ctx *c = fw_ctx_new();
+    assert_non_null(c);
+    for (size_t i = 0; i < sizeof order / sizeof order[0]; i++) {
+        char what[64];
+        snprintf(what, sizeof what, "%d threads in a context, run %zu", order[i], i);
+        scan_threads(c, order[i], &got);
+        assert_same_full(&ref, &got, what);
+        free_full(&got);
+    }
+    fw_ctx_delete(c);
+    scan_threads(NULL, 4, &got); /* one-shot: the pool is the scan's own */
+    assert_same_full(&ref, &got, "4 threads, one-shot");
+    free_full(&got);
+    free_full(&ref);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_one_two_and_four_threads_give_identical_outputs),
         cmocka_unit_test(test_passed_over_frames_are_not_loaded),
     };
     return cmocka_run_group_tests(tests, setup_group, teardown_group);
