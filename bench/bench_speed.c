@@ -14,7 +14,9 @@
  *   banded     pde_sl_fx_decode + tri (the frames held in memory)
  * "cold": the first measurement of a fresh process-like state: new (untouched)
  * buffers, the triangulator built, page faults included; "warm": the median of RUNS
- * measurements with the state kept (a device's steady state). state_bytes_per_px is
+ * measurements with the state kept (a device's steady state); "warm_scalar": the same,
+ * alternating with them, with the vector kernels off (pde_sl_set_vector: the scalar
+ * feed and finish, the reference they match bit for bit). state_bytes_per_px is
  * pde_sl_state_bytes (targets: 12 default, 14 opencv46).
  *
  * Whole process (when build/bin/woundscan and build/bin/woundsim exist, as under
@@ -198,28 +200,35 @@ static void in_process(const char *set, const char *label)
     capture c;
     synthesise(&c, set);
     state z;
-    double cold[NSTAGE], warm[NSTAGE], runs[NSTAGE][RUNS];
+    double cold[NSTAGE], warm[NSTAGE], scalar[NSTAGE], runs[NSTAGE][RUNS], sruns[NSTAGE][RUNS];
     open_state(&z, &c, &cold[S_INIT]);
     size_t valid = measure(&z, &c, cold);
     for (int r = 0; r < RUNS; r++) {
+        /* alternating: the vector kernels, then the scalar path (pde_sl_set_vector) */
+        pde_sl_set_vector(&z.dec, true);
         measure(&z, &c, warm);
+        pde_sl_set_vector(&z.dec, false);
+        measure(&z, &c, scalar);
         for (int s = S_FEED; s < NSTAGE; s++) {
             runs[s][r] = warm[s];
+            sruns[s][r] = scalar[s];
         }
     }
     for (int s = S_FEED; s < NSTAGE; s++) {
         warm[s] = bench_median(runs[s], RUNS);
+        scalar[s] = bench_median(sruns[s], RUNS);
     }
-    warm[S_INIT] = 0;
+    warm[S_INIT] = scalar[S_INIT] = 0;
     int reads = 0;
     for (int k = 0; k < c.n; k++) {
         reads += pde_sl_reads(&z.dec, k);
     }
-    for (int w = 0; w < 2; w++) {
-        const double *t = w ? warm : cold;
+    static const char *const kind[3] = {"cold", "warm", "warm_scalar"};
+    for (int w = 0; w < 3; w++) {
+        const double *t = w == 2 ? scalar : w ? warm : cold;
         printf("{\"bench\": \"speed_%s_%s%s\", \"frames\": %d, \"frames_read\": %d, "
                "\"state_bytes_per_px\": %d, \"valid\": %zu",
-               label, w ? "warm" : "cold", SUFFIX, c.n, reads, pde_sl_state_bytes(&z.cfg), valid);
+               label, kind[w], SUFFIX, c.n, reads, pde_sl_state_bytes(&z.cfg), valid);
         for (int s = 0; s < NSTAGE; s++) {
             if (w == 0 || s != S_INIT) {
                 printf(", \"%s_cpu_ms\": %.3f", k_stage[s], t[s]);
