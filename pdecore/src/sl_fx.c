@@ -1,8 +1,8 @@
 /*
  * Structured-light decoder, integer path: the streaming feed (frames read in place, a
  * few bytes of state per pixel) and the fixed-point finish (table atan2, Q16.16
- * positions). No floating point, except that where the standard layout's finish runs in
- * vectors (SSE2/NEON only) the atan2's one division is an IEEE double division, exact
+ * positions). No floating point, except that where a vector layout's finish runs in
+ * vectors (SSE2/NEON only; fx_std) the atan2's one division is an IEEE double division, exact
  * for its operands (see fx_block_std_k). The Cortex-M0+ object is checked for
  * soft-float calls by `make check-symbols`.
  *
