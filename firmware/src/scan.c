@@ -130,17 +130,50 @@ int fw_scan_x_direction(const pde_rig *rig)
     return num > 0 ? 1 : num < 0 ? -1 : 0;
 }
 
-/* The points from a ready triangulator; t0 is when triangulation started. */
+/* one band of rows of the triangulation, on the context's pool */
+typedef struct tri_job {
+    const pde_tri *t;
+    fw_scan *s;
+    pde_real k, floor_px;
+    int n;
+    int rc[FW_POOL_MAX_THREADS];
+    size_t valid[FW_POOL_MAX_THREADS];
+} tri_job;
+
+static void tri_band(void *arg, int i)
+{
+    tri_job *j = arg;
+    fw_scan *s = j->s;
+    const int y0 = (int)((int64_t)i * s->height / j->n), y1 = (int)((int64_t)(i + 1) * s->height / j->n);
+    j->rc[i] = pde_tri_points_fx_rows(j->t, y0, y1, s->x_q16, s->modulation, s->level, j->k,
+                                      j->floor_px, s->X, s->Y, s->Z, s->sigma, &j->valid[i]);
+}
+
+/* The points from a ready triangulator, in bands on pool when it has threads (NULL:
+ * none); t0 is when triangulation started. */
 static int triangulate_with(fw_scan *s, const pde_tri *t, const pde_sl_decoder *dec,
-                            double noise_dn, double t0, char *err, size_t errlen)
+                            double noise_dn, double t0, fw_pool *pool, char *err, size_t errlen)
 {
     pde_real k = 0, floor_px = 0;
     if (noise_dn <= 0) {
         noise_dn = 3.0 * pow(2.0, s->bit_depth - 10);
     }
     pde_sl_sigma_model(dec, (pde_real)noise_dn, &k, &floor_px);
-    int rc = pde_tri_points_fx_levels(t, s->x_q16, s->modulation, s->level, k, floor_px, s->X,
+    int rc;
+    if (pool != NULL && pool->nthreads > 1 && pool->nthreads <= s->height) {
+        /* one band of rows per thread (pdecore/tri.h: the same bits as one call) */
+        tri_job j = {t, s, k, floor_px, pool->nthreads, {0}, {0}};
+        fw_pool_run(pool, tri_band, &j, j.n);
+        rc = 0;
+        s->valid = 0;
+        for (int i = 0; i < j.n; i++) {
+            rc = rc ? rc : j.rc[i];
+            s->valid += j.valid[i];
+        }
+    } else {
+        rc = pde_tri_points_fx_levels(t, s->x_q16, s->modulation, s->level, k, floor_px, s->X,
                                       s->Y, s->Z, s->sigma, &s->valid);
+    }
     s->triangulate_ms = fw_now_ms() - t0;
     if (rc) {
         return fw_fail(err, errlen, rc, "triangulation failed");
@@ -162,7 +195,7 @@ int fw_scan_triangulate_in(fw_ctx *c, fw_scan *s, const pde_sl_decoder *dec, dou
         return fw_fail(err, errlen, rc, rc == FW_ENOMEM ? "triangulation"
                                                         : "the calibration was refused by triangulation");
     }
-    return triangulate_with(s, t, dec, noise_dn, t0, err, errlen);
+    return triangulate_with(s, t, dec, noise_dn, t0, &c->pool, err, errlen);
 }
 
 int fw_scan_triangulate(fw_scan *s, const pde_sl_decoder *dec, double noise_dn, char *err,

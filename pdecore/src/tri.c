@@ -695,7 +695,7 @@ static size_t general_block(const pde_tri *t, size_t i0, int n, const int32_t *x
                             const uint16_t *mq, const pde_real *mr, pde_real k, pde_real floor_px,
                             pde_real *Z, pde_real *X, pde_real *Y, pde_real *S);
 
-static size_t pin_fx(const pde_tri *t, size_t n, const int32_t *restrict xq,
+static size_t pin_fx(const pde_tri *t, size_t i_begin, size_t n, const int32_t *restrict xq,
                      const uint16_t *restrict mq, pde_real k, pde_real floor_px, pde_real *restrict Z,
                      pde_real *restrict X, pde_real *restrict Y, pde_real *restrict S)
 {
@@ -706,7 +706,7 @@ static size_t pin_fx(const pde_tri *t, size_t n, const int32_t *restrict xq,
     const pde_real q16 = PDE_R(1) / PDE_R(65536);
     const bool use_m = mq != NULL && k > PDE_R(0);
     const tri_v vnan = pde_nan() - (tri_v){0};
-    size_t i = 0;
+    size_t i = i_begin;
     tri_m nvalid = {0};
     for (; i + TRI_VL <= n; i += TRI_VL) {
         tri_iv xi;
@@ -886,21 +886,22 @@ static size_t general_block(const pde_tri *t, size_t i0, int n, const int32_t *x
     return valid;
 }
 
-/* The grid, from either decoder's x (xq or xr) and modulation (mq or mr), block by
- * block through small buffers that are copied to the outputs the caller asked for. */
-static size_t points(const pde_tri *t, const int32_t *xq, const pde_real *xr, const uint16_t *mq,
-                     const pde_real *mr, pde_real k, pde_real floor_px, pde_real *X, pde_real *Y,
-                     pde_real *Z, pde_real *S)
+/* The grid's pixels i_begin..n-1, from either decoder's x (xq or xr) and modulation (mq
+ * or mr), block by block through small buffers that are copied to the outputs the
+ * caller asked for. Every pixel's arithmetic is its own: any range gives the same bits
+ * as the whole grid (the lanes and the scalar tail compute alike). */
+static size_t points(const pde_tri *t, size_t i_begin, size_t n, const int32_t *xq,
+                     const pde_real *xr, const uint16_t *mq, const pde_real *mr, pde_real k,
+                     pde_real floor_px, pde_real *X, pde_real *Y, pde_real *Z, pde_real *S)
 {
-    const size_t n = (size_t)t->width * (size_t)t->height;
     pde_real zb[TRI_BLK], xb[TRI_BLK], yb[TRI_BLK], sb[TRI_BLK], ub[TRI_BLK], sub[TRI_BLK];
     size_t valid = 0;
 #if TRI_SIMD
     if (xq != NULL) {
-        return pin_fx(t, n, xq, mq, k, floor_px, Z, X, Y, S);
+        return pin_fx(t, i_begin, n, xq, mq, k, floor_px, Z, X, Y, S);
     }
 #endif
-    for (size_t i0 = 0; i0 < n; i0 += TRI_BLK) {
+    for (size_t i0 = i_begin; i0 < n; i0 += TRI_BLK) {
         int m = n - i0 < TRI_BLK ? (int)(n - i0) : TRI_BLK;
         if (!t->pinhole) {
             valid += general_block(t, i0, m, xq, xr, mq, mr, k, floor_px, zb, xb, yb, sb);
@@ -930,7 +931,8 @@ int pde_tri_points_fx(const pde_tri *t, const int32_t *x_q16, const uint16_t *mo
     if (t == NULL || x_q16 == NULL || Z == NULL) {
         return PDE_EINVAL;
     }
-    size_t v = points(t, x_q16, NULL, modulation, NULL, k, floor_px, X, Y, Z, sigma_z);
+    size_t v = points(t, 0, (size_t)t->width * (size_t)t->height, x_q16, NULL, modulation, NULL, k,
+                      floor_px, X, Y, Z, sigma_z);
     if (valid != NULL) {
         *valid = v;
     }
@@ -944,7 +946,8 @@ int pde_tri_points(const pde_tri *t, const pde_real *x, const pde_real *modulati
     if (t == NULL || x == NULL || Z == NULL) {
         return PDE_EINVAL;
     }
-    size_t v = points(t, NULL, x, NULL, modulation, k, floor_px, X, Y, Z, sigma_z);
+    size_t v = points(t, 0, (size_t)t->width * (size_t)t->height, NULL, x, NULL, modulation, k,
+                      floor_px, X, Y, Z, sigma_z);
     if (valid != NULL) {
         *valid = v;
     }
@@ -955,17 +958,30 @@ int pde_tri_points_fx_levels(const pde_tri *t, const int32_t *x_q16, const uint1
                              const uint8_t *level, pde_real k, pde_real floor_px, pde_real *X,
                              pde_real *Y, pde_real *Z, pde_real *sigma_z, size_t *valid)
 {
-    if (t == NULL || x_q16 == NULL || Z == NULL) {
+    if (t == NULL) {
         return PDE_EINVAL;
     }
+    return pde_tri_points_fx_rows(t, 0, t->height, x_q16, modulation, level, k, floor_px, X, Y, Z,
+                                  sigma_z, valid);
+}
+
+int pde_tri_points_fx_rows(const pde_tri *t, int y0, int y1, const int32_t *x_q16,
+                           const uint16_t *modulation, const uint8_t *level, pde_real k,
+                           pde_real floor_px, pde_real *X, pde_real *Y, pde_real *Z,
+                           pde_real *sigma_z, size_t *valid)
+{
+    if (t == NULL || x_q16 == NULL || Z == NULL || y0 < 0 || y1 < y0 || y1 > t->height) {
+        return PDE_EINVAL;
+    }
+    const size_t i_begin = (size_t)y0 * (size_t)t->width, i_end = (size_t)y1 * (size_t)t->width;
     if (level != NULL) {
-        for (size_t i = 0; i < (size_t)t->width * (size_t)t->height; i++) {
+        for (size_t i = i_begin; i < i_end; i++) {
             if (level[i] > 15u) {
                 return PDE_EINVAL;
             }
         }
     }
-    size_t v = points(t, x_q16, NULL, modulation, NULL, k, floor_px, X, Y, Z, sigma_z);
+    size_t v = points(t, i_begin, i_end, x_q16, NULL, modulation, NULL, k, floor_px, X, Y, Z, sigma_z);
     if (valid != NULL) {
         *valid = v;
     }
@@ -974,7 +990,7 @@ int pde_tri_points_fx_levels(const pde_tri *t, const int32_t *x_q16, const uint1
     }
     /* sigma_z = |dZ/du| sigma_u: the level's sigma_u in place of the model's */
     const pde_real r12 = PDE_R(1) / pde_sqrt(PDE_R(12));
-    for (size_t i = 0; i < (size_t)t->width * (size_t)t->height; i++) {
+    for (size_t i = i_begin; i < i_end; i++) {
         if (level[i] == 0u || !pde_isfinite(sigma_z[i])) {
             continue;
         }

@@ -184,6 +184,74 @@ static void test_grid_recovers_the_points_of_every_pixel(void **state)
     }
 }
 
+/* Bands of rows (pde_tri_points_fx_rows) give the whole grid's bits: X, Y, Z, sigma and
+ * the valid count, on a pinhole and a distorting projector, with and without levels,
+ * for bands that start at any row (a width that is no multiple of the vector lanes). */
+static void test_bands_of_rows_give_the_whole_grid(void **state)
+{
+    (void)state;
+    for (int pin = 0; pin < 2; pin++) {
+        scene s;
+        scene_rig(&s, TW + 3, TH, 1.0); /* odd width: band starts fall inside the lanes */
+        if (!pin) {
+            scene_distort(&s);
+        }
+        scene_plane(&s, 0.3, -0.2, 160);
+        scene_truth(&s);
+        trictx c;
+        tri_setup(&c, &s);
+        const size_t n = (size_t)s.cw * s.ch;
+        int32_t *xq = malloc(n * 4);
+        uint16_t *mod = malloc(n * 2);
+        uint8_t *lv = malloc(n);
+        pde_real *out[2][4];
+        for (int a = 0; a < 2; a++) {
+            for (int b = 0; b < 4; b++) {
+                out[a][b] = malloc(n * sizeof(pde_real));
+            }
+        }
+        for (size_t i = 0; i < n; i++) {
+            xq[i] = s.lit[i] ? (int32_t)floor(s.u[i] * 65536 + 0.5) : PDE_SL_X_INVALID;
+            mod[i] = (uint16_t)(40 + i % 300);
+            lv[i] = (uint8_t)(i % 7 == 0 ? 0 : i % 5);
+        }
+        for (int with_levels = 0; with_levels < 2; with_levels++) {
+            const uint8_t *L = with_levels ? lv : NULL;
+            size_t whole;
+            assert_ok(pde_tri_points_fx_levels(&c.tri, xq, mod, L, PDE_R(0.05), PDE_R(0.01),
+                                               out[0][0], out[0][1], out[0][2], out[0][3], &whole));
+            static const int cuts[] = {0, 1, 7, 8, 13, TH / 2, TH - 1, TH};
+            size_t sum = 0;
+            for (size_t j = 0; j + 1 < sizeof cuts / sizeof cuts[0]; j++) {
+                size_t v;
+                assert_ok(pde_tri_points_fx_rows(&c.tri, cuts[j], cuts[j + 1], xq, mod, L,
+                                                 PDE_R(0.05), PDE_R(0.01), out[1][0], out[1][1],
+                                                 out[1][2], out[1][3], &v));
+                sum += v;
+            }
+            assert_int_equal(sum, whole);
+            for (int b = 0; b < 4; b++) {
+                assert_memory_equal(out[0][b], out[1][b], n * sizeof(pde_real));
+            }
+        }
+        size_t v;
+        assert_int_equal(pde_tri_points_fx_rows(&c.tri, 3, 2, xq, mod, NULL, 0, 0, NULL, NULL,
+                                                out[1][2], NULL, &v), PDE_EINVAL);
+        assert_int_equal(pde_tri_points_fx_rows(&c.tri, 0, TH + 1, xq, mod, NULL, 0, 0, NULL,
+                                                NULL, out[1][2], NULL, &v), PDE_EINVAL);
+        for (int a = 0; a < 2; a++) {
+            for (int b = 0; b < 4; b++) {
+                free(out[a][b]);
+            }
+        }
+        free(xq);
+        free(mod);
+        free(lv);
+        free(c.work);
+        scene_free(&s);
+    }
+}
+
 /* The ray table's bound (pdecore/tri.h): every pixel's ray within RAY_BOUND_PX of the
  * exact undistortion (slscene.h's own double Newton), on the example rig with the
  * distortion of a real camera, on slscene's strong distortion, and on a fisheye-like
@@ -493,6 +561,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_projected_points_are_recovered_with_distortion),
         cmocka_unit_test(test_grid_recovers_the_points_of_every_pixel),
+        cmocka_unit_test(test_bands_of_rows_give_the_whole_grid),
         cmocka_unit_test(test_ray_table_is_within_its_bound),
         cmocka_unit_test(test_depth_derivative_matches_finite_differences),
         cmocka_unit_test(test_tilted_planes_fit_within_the_depth_target),

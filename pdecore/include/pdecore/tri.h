@@ -115,6 +115,17 @@ int pde_tri_points_fx_levels(const pde_tri *t, const int32_t *x_q16, const uint1
                              const uint8_t *level, pde_real k, pde_real floor_px, pde_real *X,
                              pde_real *Y, pde_real *Z, pde_real *sigma_z, size_t *valid);
 
+/* pde_tri_points_fx_levels for camera rows y0..y1-1 only (0 <= y0 <= y1 <= height):
+ * the inputs and outputs are the whole-image arrays, of which only those rows are read
+ * and written; *valid counts the band's points. Bands of rows give the whole grid's
+ * bits, so threads may triangulate disjoint bands of one grid at the same time (the
+ * firmware's pool does). Returns as pde_tri_points_fx_levels, and PDE_EINVAL for rows
+ * out of range. */
+int pde_tri_points_fx_rows(const pde_tri *t, int y0, int y1, const int32_t *x_q16,
+                           const uint16_t *modulation, const uint8_t *level, pde_real k,
+                           pde_real floor_px, pde_real *X, pde_real *Y, pde_real *Z,
+                           pde_real *sigma_z, size_t *valid);
+
 /* The same from the pde_real decoder's output (pde_sl_finish): x NaN where invalid. */
 int pde_tri_points(const pde_tri *t, const pde_real *x, const pde_real *modulation,
                    pde_real k, pde_real floor_px, pde_real *X, pde_real *Y, pde_real *Z,
