@@ -230,6 +230,7 @@ static int cmd_depth(int argc, char **argv)
     fw_scan_opts so = fw_scan_defaults();
     so.keep_white = false;
     so.threads = threads;
+    so.depth_only = ply == NULL; /* the PFM is Z alone */
     int rc = fw_scan_run(&dev, &so, &s, err, sizeof err);
     if (rc == 0) {
         print_counts(&s);

@@ -209,23 +209,26 @@ int fw_scan_triangulate(fw_scan *s, const pde_sl_decoder *dec, double noise_dn, 
 }
 
 /* The per-pixel arrays of a width x height scan in c's slots. Returns 0 or FW_ENOMEM. */
-static int scan_arrays_in(fw_ctx *c, fw_scan *s, int width, int height, bool keep_white)
+static int scan_arrays_in(fw_ctx *c, fw_scan *s, int width, int height, bool keep_white,
+                          bool depth_only)
 {
     size_t n = (size_t)width * (size_t)height;
     s->width = width;
     s->height = height;
     s->borrowed = true;
-    s->X = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_X, n * sizeof *s->X);
-    s->Y = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_Y, n * sizeof *s->Y);
+    if (!depth_only) {
+        s->X = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_X, n * sizeof *s->X);
+        s->Y = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_Y, n * sizeof *s->Y);
+        s->sigma = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_SIGMA, n * sizeof *s->sigma);
+    }
     s->Z = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_Z, n * sizeof *s->Z);
-    s->sigma = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_SIGMA, n * sizeof *s->sigma);
     s->x_q16 = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_XQ16, n * sizeof *s->x_q16);
     s->modulation = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_MOD, n * sizeof *s->modulation);
     s->status = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_STATUS, n);
     s->level = fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_LEVEL, n);
     s->white = keep_white ? fw_ctx_scratch(c, FW_STAGE_SCAN, FW_CTX_SCAN_WHITE, n * sizeof *s->white) : NULL;
-    if (!s->X || !s->Y || !s->Z || !s->sigma || !s->x_q16 || !s->modulation || !s->status ||
-        !s->level || (keep_white && !s->white)) {
+    if ((!depth_only && (!s->X || !s->Y || !s->sigma)) || !s->Z || !s->x_q16 || !s->modulation ||
+        !s->status || !s->level || (keep_white && !s->white)) {
         fw_scan_free(s);
         return FW_ENOMEM;
     }
@@ -267,7 +270,7 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
         return fw_fail(err, errlen, FW_EDEVICE, "the camera gives %dx%d frames, the calibration is for %dx%d",
                        want.width, want.height, meta->width, meta->height);
     }
-    if (scan_arrays_in(c, s, meta->width, meta->height, o.keep_white) != 0) {
+    if (scan_arrays_in(c, s, meta->width, meta->height, o.keep_white, o.depth_only) != 0) {
         return fw_fail(err, errlen, FW_ENOMEM, "a %dx%d scan", meta->width, meta->height);
     }
     s->bit_depth = want.bit_depth;

@@ -1,7 +1,8 @@
 /*
- * The scan's speed paths give the results of the plain one. Decoding on 1, 2 or 4
- * threads (the context's pool, the decoder's bands) gives identical outputs, in a
- * persistent context as in one-shot scans. The frames the decoder passes over are not
+ * The scan's speed paths give the results of the plain one. Decoding and triangulating
+ * on 1, 2 or 4 threads (the context's pool, the decoder's and triangulation's bands)
+ * give identical outputs, in a persistent context as in one-shot scans, and so does a
+ * scan of the depth alone. The frames the decoder passes over are not
  * loaded: a replayed 46-frame capture
  * (opencv46: its 20 row Gray frames are the other axis) scans to the same depth and
  * counts with those frames' samples spoilt as without, and the session asks the
@@ -184,8 +185,9 @@ typedef struct full {
     pde_sl_verdict v;
 } full;
 
-/* Scans the capture on `threads` threads, in c (NULL: one-shot), keeping every output. */
-static void scan_threads(fw_ctx *c, int threads, full *o)
+/* Scans the capture on `threads` threads, in c (NULL: one-shot), keeping every output;
+ * depth_only: Z alone (fw_scan_opts.depth_only). */
+static void scan_opts(fw_ctx *c, int threads, bool depth_only, full *o)
 {
     char spec[200], err[512] = "";
     snprintf(spec, sizeof spec, "replay:%s", g_cap);
@@ -196,6 +198,7 @@ static void scan_threads(fw_ctx *c, int threads, full *o)
     }
     fw_scan_opts so = fw_scan_defaults();
     so.threads = threads;
+    so.depth_only = depth_only;
     fw_scan s;
     o->rc = c != NULL ? fw_scan_run_in(c, &dev, &so, &s, err, sizeof err)
                       : fw_scan_run(&dev, &so, &s, err, sizeof err);
@@ -211,11 +214,24 @@ static void scan_threads(fw_ctx *c, int threads, full *o)
     memcpy(o->Z, s.Z, o->n * sizeof *o->Z);
     memcpy(o->counts, s.counts, sizeof o->counts);
     o->v = s.verdict;
+    if (depth_only) {
+        assert_null(s.X);
+        assert_null(s.Y);
+        assert_null(s.sigma);
+    } else {
+        assert_non_null(s.X);
+        assert_non_null(s.sigma);
+    }
     if (c != NULL) {
         assert_int_equal(c->pool.nthreads, threads > 1 ? threads : 0);
     }
     fw_scan_free(&s);
     be->close(&dev);
+}
+
+static void scan_threads(fw_ctx *c, int threads, full *o)
+{
+    scan_opts(c, threads, false, o);
 }
 
 static void assert_same_full(const full *a, const full *b, const char *what)
@@ -259,6 +275,18 @@ static void test_one_two_and_four_threads_give_identical_outputs(void **state)
     scan_threads(NULL, 4, &got); /* one-shot: the pool is the scan's own */
     assert_same_full(&ref, &got, "4 threads, one-shot");
     free_full(&got);
+    /* the depth alone: the same Z, X, Y and sigma neither allocated nor written */
+    scan_opts(NULL, 2, true, &got);
+    assert_same_full(&ref, &got, "depth only, 2 threads, one-shot");
+    free_full(&got);
+    c = fw_ctx_new();
+    scan_opts(c, 1, true, &got);
+    assert_same_full(&ref, &got, "depth only, in a context");
+    free_full(&got);
+    scan_threads(c, 1, &got); /* and a full scan after it in the same context */
+    assert_same_full(&ref, &got, "full after depth only, in a context");
+    free_full(&got);
+    fw_ctx_delete(c);
     free_full(&ref);
 }
 

@@ -32,6 +32,9 @@ typedef struct fw_scan_opts {
     int threads;            /* decode on this many threads (fw_ctx_threads: the context
                                keeps its pool); 0: as the context is (a one-shot scan:
                                one). The outputs are the same for any count */
+    bool depth_only;        /* only Z of the points: X, Y and sigma are NULL, neither
+                               allocated nor written (a depth map's caller: `woundscan
+                               depth --pfm` without --ply); not for a measurement */
 } fw_scan_opts;
 
 typedef struct fw_scan {
