@@ -79,8 +79,9 @@ static int cmp_double(const void *a, const void *b)
 }
 
 /* `depth --time`: decode and triangulate the capture's frames, loaded once (those the
- * decoder reads: a passed-over frame is neither loaded nor given), several times; the
- * medians say what the decoder and triangulation cost on this capture. */
+ * decoder reads: a passed-over frame is neither loaded nor given), several times, the
+ * triangulator kept between runs (its first build is in the first run); the medians say
+ * what the decoder and triangulation cost on this capture. */
 static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errlen)
 {
     const int runs = 7;
@@ -141,6 +142,10 @@ static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errl
         j++;
     }
     double td[16], tt[16];
+    fw_ctx *tc = fw_ctx_new(); /* the triangulator built once, as a device keeps it */
+    if (rc == 0 && tc == NULL) {
+        rc = fw_fail(err, errlen, FW_ENOMEM, "a context");
+    }
     for (int r = 0; rc == 0 && r < runs; r++) {
         double t0 = fw_now_ms();
         rc = pde_sl_init(dec, &cfg, work, need);
@@ -149,7 +154,7 @@ static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errl
         }
         td[r] = fw_now_ms() - t0;
         if (rc == 0) {
-            rc = fw_scan_triangulate(s, dec, 0, err, errlen);
+            rc = fw_scan_triangulate_in(tc, s, dec, 0, err, errlen);
             tt[r] = s->triangulate_ms;
         }
     }
@@ -163,6 +168,7 @@ static int time_depth(const hal_capture *cap, fw_scan *s, char *err, size_t errl
     } else if (err[0] == '\0') {
         fw_fail(err, errlen, rc, "timing run failed");
     }
+    fw_ctx_delete(tc);
     free(dec);
     free(work);
     free(frames);
