@@ -4,7 +4,8 @@
  * host-sim capture preloaded once) to the finished report struct. malloc, calloc,
  * realloc, free and the aligned allocators are interposed here (forwarded to glibc's
  * __libc_* entry points) and counted over a second and a third measurement; any call
- * fails the test, with the sizes and callers of the first few.
+ * fails the test, with the sizes and callers of the first few. Again with the context's
+ * thread pool (2 threads: the scan's bands on it), which allocates nothing once started.
  *
  * And the context's stage scratch: two live stages never share a slot (the check
  * fires when they would).
@@ -380,6 +381,9 @@ static void test_steady_state_measurement_allocates_nothing(void **state)
     fw_measure_opts am = fw_measure_defaults();
     am.auto_margin = true;
     expect_no_allocation(c, &am, "auto margin", false);
+    /* with the context's pool (started once, here): the bands' runs allocate nothing */
+    assert_int_equal(fw_ctx_threads(c, 2), 0);
+    expect_no_allocation(c, &mo, "outline, 2 threads", false);
     fw_ctx_delete(c);
 }
 
