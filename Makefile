@@ -55,6 +55,7 @@ PROGRAMS := $(if $(wildcard firmware/woundscan.c),$(B)/bin/woundscan) \
             $(patsubst tools/%.c,$(B)/bin/%,$(TOOL_SRC))
 # the OpenCV peer harness (tools/opencv_peer.cpp, C++), only when pkg-config finds opencv4
 OPENCV_LIBS := $(shell pkg-config --libs opencv4 2>/dev/null)
+OPENCV_CFLAGS := $(shell pkg-config --cflags opencv4 2>/dev/null)
 PROGRAMS += $(if $(OPENCV_LIBS),$(B)/bin/opencv_peer)
 
 # ---- configurations of pdecore -------------------------------------------------------
@@ -401,7 +402,7 @@ $(B)/bench/bench_decode_float: bench/bench_decode.c $(B)/host-float/libpdecore.a
 ifneq ($(OPENCV_LIBS),)
 $(B)/bin/opencv_peer: tools/opencv_peer.cpp $(HOSTED_OBJS) $(B)/host-double/libpdecore.a
 	@mkdir -p $(@D)
-	$(call say,CXX $@)$(HOSTCXX) -O2 -g -std=c++17 -Wall -Wextra $(HOSTED_INC) $(shell pkg-config --cflags opencv4) $< -o $@ \
+	$(call say,CXX $@)$(HOSTCXX) -O2 -g -std=c++17 -Wall -Wextra $(HOSTED_INC) $(OPENCV_CFLAGS) $< -o $@ \
 	  $(HOSTED_OBJS) $(B)/host-double/libpdecore.a $(OPENCV_LIBS) $(HOSTED_LIBS) -lstdc++
 endif
 
