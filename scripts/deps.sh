@@ -18,7 +18,7 @@ pkgs=(
 # tools/opencv_peer.cpp, make bench's side-by-side peer (built only when pkg-config finds
 # opencv4). DEPS_OPENCV=1 scripts/deps.sh installs it.
 if [ "${DEPS_OPENCV:-0}" = 1 ]; then
-  pkgs+=(libopencv-contrib-dev)
+  pkgs+=(libopencv-dev libopencv-contrib-dev)
 fi
 missing=()
 for p in "${pkgs[@]}"; do
