@@ -31,11 +31,16 @@ void fw_measurement_free(fw_measurement *m)
         free(m->lid_Z);
         free(m->mask);
         free(m->margin);
+        free(m->proposed);
     }
     m->borrowed = false;
     m->lid_X = m->lid_Y = m->lid_Z = NULL;
     m->mask = NULL;
     m->margin = NULL;
+    m->proposed = NULL;
+    m->proposed_n = 0;
+    m->report.margin.proposed = NULL;
+    m->report.margin.proposed_n = 0;
 }
 
 /* pde_lid_fill_holes in the context's solver slot, grown once to what the scan needs
@@ -78,6 +83,55 @@ static int margin_error(int rc, int where, const char *what, char *err, size_t e
     return rc;
 }
 
+/* The edge the scan shows round image point (ax, ay): pde_wound_auto_margin's proposal
+ * over a 720 px window. *xy points into the FW_CTX_MARGIN_XY slot (free again: copy it
+ * before that slot is taken). Returns 0, FW_ENOMEM, or pdecore's refusal (info->reason). */
+static int auto_edge(fw_ctx *c, const fw_scan *s, const hal_capture *meta, double ax, double ay,
+                     pde_real **out, int *nv, pde_wound_auto_info *info)
+{
+    pde_wound_surface surf = {s->X, s->Y, s->Z, s->width, s->height, s->width, 1};
+    pde_wound_auto_params p;
+    memset(&p, 0, sizeof p);
+    memset(info, 0, sizeof *info);
+    p.aim_x = (pde_real)ax;
+    p.aim_y = (pde_real)ay;
+    p.window_half_px = 360;
+    /* the 720 px window spans a strongly curved limb or heel: a quadric skin leaves the
+     * dome's flanks "below the skin" and the region leaks (heel-ulcer: +97% area) */
+    p.skin_degree = 4;
+    size_t bytes = pde_wound_auto_workspace_size(&p);
+    if (bytes == 0) {
+        return PDE_EINVAL;
+    }
+    void *ws = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_SOLVER, bytes);
+    pde_real *white = NULL;
+    size_t n = (size_t)s->width * (size_t)s->height;
+    if (s->white != NULL) {
+        white = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_WINDOW, n * sizeof *white);
+    }
+    const int cap = 8192;
+    pde_real *xy = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_MARGIN_XY, 2 * (size_t)cap * sizeof *xy);
+    if (ws == NULL || xy == NULL || (s->white != NULL && white == NULL)) {
+        fw_ctx_end(c, FW_STAGE_MARGIN);
+        return FW_ENOMEM;
+    }
+    pde_cview wv = {NULL, 0, 0, 0};
+    if (white != NULL) {
+        int black = meta != NULL ? meta->black_level : 0;
+        for (size_t k = 0; k < n; k++) {
+            white[k] = (pde_real)((int)s->white[k] - black);
+        }
+        wv.data = white;
+        wv.width = s->width;
+        wv.height = s->height;
+        wv.stride = s->width;
+    }
+    int rc = pde_wound_auto_margin(&surf, &wv, &p, xy, cap, nv, info, ws, bytes);
+    fw_ctx_end(c, FW_STAGE_MARGIN); /* the polygon stays in its slot until copied */
+    *out = xy;
+    return rc;
+}
+
 /* the margin: the given or recorded outline, or a proposal from the aim point */
 static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measure_opts *o,
                        fw_measurement *m, char *err, size_t errlen)
@@ -88,47 +142,15 @@ static int take_margin(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_
         m->aim[1] = meta->aim[1];
     }
     if (o->auto_margin) {
-        pde_wound_surface surf = {s->X, s->Y, s->Z, s->width, s->height, s->width, 1};
-        pde_wound_auto_params p;
-        memset(&p, 0, sizeof p);
-        p.aim_x = (pde_real)(m->has_aim ? m->aim[0] : (s->width - 1) / 2.0);
-        p.aim_y = (pde_real)(m->has_aim ? m->aim[1] : (s->height - 1) / 2.0);
-        p.window_half_px = 360;
-        /* the 720 px window spans a strongly curved limb or heel: a quadric skin leaves the
-         * dome's flanks "below the skin" and the region leaks (heel-ulcer: +97% area) */
-        p.skin_degree = 4;
-        size_t bytes = pde_wound_auto_workspace_size(&p);
-        int rc = 0;
-        if (bytes == 0) {
-            return fw_fail(err, errlen, PDE_EINVAL, "automatic margin");
-        }
-        void *ws = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_SOLVER, bytes);
-        pde_real *white = NULL;
-        size_t n = (size_t)s->width * (size_t)s->height;
-        if (s->white != NULL) {
-            white = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_WINDOW, n * sizeof *white);
-        }
-        const int cap = 8192;
-        pde_real *xy = fw_ctx_scratch(c, FW_STAGE_MARGIN, FW_CTX_MARGIN_XY, 2 * (size_t)cap * sizeof *xy);
-        if (ws == NULL || xy == NULL || (s->white != NULL && white == NULL)) {
-            fw_ctx_end(c, FW_STAGE_MARGIN);
-            return fw_fail(err, errlen, FW_ENOMEM, "the automatic margin");
-        }
-        pde_cview wv = {NULL, 0, 0, 0};
-        if (white != NULL) {
-            int black = meta != NULL ? meta->black_level : 0;
-            for (size_t k = 0; k < n; k++) {
-                white[k] = (pde_real)((int)s->white[k] - black);
-            }
-            wv.data = white;
-            wv.width = s->width;
-            wv.height = s->height;
-            wv.stride = s->width;
-        }
-        pde_wound_auto_info info;
+        pde_real *xy = NULL;
         int nv = 0;
-        rc = pde_wound_auto_margin(&surf, &wv, &p, xy, cap, &nv, &info, ws, bytes);
-        fw_ctx_end(c, FW_STAGE_MARGIN); /* the polygon stays in its slot until copied */
+        pde_wound_auto_info info;
+        double ax = m->has_aim ? m->aim[0] : (s->width - 1) / 2.0;
+        double ay = m->has_aim ? m->aim[1] : (s->height - 1) / 2.0;
+        int rc = auto_edge(c, s, meta, ax, ay, &xy, &nv, &info);
+        if (rc == FW_ENOMEM || rc == PDE_EINVAL) {
+            return fw_fail(err, errlen, rc, "the automatic margin");
+        }
         if (rc) {
             snprintf(err, errlen, "no wound found at the aim point: %s",
                      pde_wound_auto_reason_str(info.reason));
@@ -249,6 +271,283 @@ static void append_cause(const pde_sl_verdict *v, char *err, size_t errlen)
     }
 }
 
+/* The masks, the fill within the margin, the bed's smoothing, the lid and the metrics
+ * for the margin xy (nv vertices, checked): what a measurement is for one margin. The
+ * bed (s's arrays) is filled and smoothed in place; m's lid and mask arrays are the
+ * margin's. ibox: the inside's box. */
+static int measure_with(fw_ctx *c, fw_scan *s, const fw_measure_opts *o, pde_lid_scan *ls,
+                        const uint8_t *raw, const pde_real *xy, int nv, fw_measurement *m,
+                        int ibox[4], pde_wound_metrics *wm, char *err, size_t errlen)
+{
+    int w = s->width, h = s->height;
+    size_t n = (size_t)w * (size_t)h;
+    /* the lid: Z of the skin ring, biharmonic across the inside */
+    double t0 = fw_now_ms();
+    pde_lid_params lp = {o->ring_px, o->gap_px, o->skin_px, o->lid_step, 0};
+    bool fresh[3];
+    m->mask = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MASK, n);
+    m->lid_X = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_X, n * sizeof *m->lid_X, &fresh[0]);
+    m->lid_Y = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_Y, n * sizeof *m->lid_Y, &fresh[1]);
+    m->lid_Z = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_Z, n * sizeof *m->lid_Z, &fresh[2]);
+    uint8_t *gap = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_GAP, n);
+    pde_lid_masks lm = {m->mask, gap, w, h, {0, 0, -1, -1}, {0, 0, -1, -1}, {0, 0, -1, -1}, 0, 0};
+    size_t mbytes = pde_lid_masks_workspace_size(xy, nv, w, h, &lp);
+    void *mwork = fw_ctx_scratch(c, FW_STAGE_MASKS, FW_CTX_SOLVER2, mbytes);
+    if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !gap || !mwork) {
+        return fw_fail(err, errlen, FW_ENOMEM, "the lid");
+    }
+    /* the skin just outside the margin is skipped (gap_px): its decoding is disturbed
+     * by the wound's wall (blur and shadow at the rim), and the lid, clamped to the
+     * ring's slope, would carry that across the wound */
+    int rc = pde_lid_masks_make(xy, nv, &lp, &lm, mwork, mbytes);
+    fw_ctx_end(c, FW_STAGE_MASKS);
+    if (rc) {
+        fw_fail(err, errlen, rc, "the margin's masks could not be made");
+        return rc;
+    }
+    /* everything below works in the masks' window: outside it the masks are OUTSIDE
+     * and the lid NaN (kept NaN from the context's last measurement, or filled now) */
+    const int box[4] = {lm.box.x0, lm.box.y0, lm.box.x1, lm.box.y1};
+    {
+        int all[4] = {0, 0, w - 1, h - 1};
+        const int *dirty = c->lid_box_valid && !fresh[0] && !fresh[1] && !fresh[2] ? c->lid_box : all;
+        nan_box(m->lid_X, w, dirty);
+        nan_box(m->lid_Y, w, dirty);
+        nan_box(m->lid_Z, w, dirty);
+        memcpy(c->lid_box, box, sizeof box);
+        c->lid_box_valid = true;
+    }
+    /* the inside's box: the bed's smoothing, the model */
+    ibox[0] = lm.inside.x0;
+    ibox[1] = lm.inside.y0;
+    ibox[2] = lm.inside.x1;
+    ibox[3] = lm.inside.y1;
+    pde_lid_coverage_info cov;
+    rc = pde_lid_coverage(raw, &lm, &cov);
+    if (rc) {
+        if (cov.shortfall == PDE_LID_SHORT_INSIDE) {
+            snprintf(err, errlen, "too little of the wound decoded (%.0f%%, at least 50%% needed): scan again",
+                     cov.inside ? 100.0 * (double)cov.inside_decoded / (double)cov.inside : 0.0);
+        } else if (cov.shortfall == PDE_LID_SHORT_RING) {
+            snprintf(err, errlen, "too little skin round the outline decoded (%.0f%%, at least 50%% needed): scan again",
+                     cov.ring ? 100.0 * (double)cov.ring_decoded / (double)cov.ring : 0.0);
+        } else {
+            snprintf(err, errlen, "no valid data along the outline (%.0f%% of it decoded, at least 25%% needed): scan again",
+                     cov.edge ? 100.0 * (double)cov.edge_decoded / (double)cov.edge : 0.0);
+        }
+        append_cause(&s->verdict, err, errlen);
+        return FW_ECOVERAGE;
+    }
+    int more = 0;
+    rc = fill_holes(c, ls, w * h, m->mask, &more);
+    m->filled_px += more;
+    if (rc) {
+        fw_fail(err, errlen, rc, "hole filling failed");
+    }
+    if (rc == 0 && o->smooth_steps > 0) {
+        size_t sbytes = pde_lid_smooth_workspace_size(&lm);
+        void *swork = fw_ctx_scratch(c, FW_STAGE_SMOOTH, FW_CTX_SOLVER, sbytes);
+        rc = swork == NULL ? FW_ENOMEM : pde_lid_smooth_bed(ls, &lm, o->smooth_steps, swork, sbytes);
+        fw_ctx_end(c, FW_STAGE_SMOOTH);
+        if (rc) {
+            fw_fail(err, errlen, rc, "the bed could not be smoothed");
+        }
+    }
+    pde_lid_info li;
+    memset(&li, 0, sizeof li);
+    if (rc == 0) {
+        size_t lbytes = pde_lid_workspace_size(&lm, &lp);
+        void *lwork = fw_ctx_scratch(c, FW_STAGE_LID, FW_CTX_SOLVER, lbytes);
+        rc = lwork == NULL ? FW_ENOMEM
+                           : pde_lid_build(ls, raw, &lm, &lp, m->lid_X, m->lid_Y, m->lid_Z, &li,
+                                           lwork, lbytes);
+        fw_ctx_end(c, FW_STAGE_LID);
+        if (rc == PDE_EEMPTY) {
+            snprintf(err, errlen, "too little valid skin round the outline (%d of %d samples): scan again",
+                     li.ring_valid, li.ring_total);
+            return FW_ECOVERAGE;
+        }
+        if (rc) {
+            fw_fail(err, errlen, rc, "the lid could not be built");
+        }
+    }
+    m->t_lid = fw_now_ms() - t0;
+    if (rc) {
+        return rc;
+    }
+
+    /* metrics */
+    t0 = fw_now_ms();
+    pde_wound_input in;
+    memset(&in, 0, sizeof in);
+    pde_wound_surface bed = {s->X, s->Y, s->Z, w, h, w, 1};
+    pde_wound_surface lid = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1};
+    pde_cview sig = {s->sigma, w, h, w};
+    in.bed = bed;
+    in.bed_sigma = sig;
+    in.lid = lid;
+    in.margin_xy = xy;
+    in.margin_n = nv;
+    in.margin_sd_mm = (pde_real)o->margin_sd_mm;
+    in.margin_corr_mm = (pde_real)(o->margin_corr_mm > 0 ? o->margin_corr_mm : 0);
+    /* the lid's offset error: the ring's noise averaged over its samples */
+    in.lid_sd_mm = li.lid_sd_mm;
+    in.noise_corr_px = 1;
+    /* the max depth averaged over about 0.4 mm (fw/measure.h) */
+    in.max_depth_smooth_px = 4;
+    size_t wbytes = pde_wound_workspace_size(&in); /* 0: refused, as the measurement says */
+    void *work = fw_ctx_scratch(c, FW_STAGE_METRICS, FW_CTX_MODEL, wbytes);
+    if (rc == 0 && work == NULL) {
+        rc = FW_ENOMEM;
+    }
+    if (rc == 0) {
+        rc = pde_wound_measure(&in, work, wbytes, wm);
+    }
+    fw_ctx_end(c, FW_STAGE_METRICS);
+    m->t_metrics = fw_now_ms() - t0;
+    if (rc) {
+        if (rc == PDE_EEMPTY) {
+            snprintf(err, errlen, "too few valid points inside or along the outline to measure: scan again");
+            return FW_ECOVERAGE;
+        }
+        return fw_fail(err, errlen, rc, "the measurement failed");
+    }
+    return 0;
+}
+
+/* The detected edge round the aim point (the outline's centroid without one), copied
+ * into m->proposed (doubles, the report's) and *edge (pde_real, room for the pulled
+ * outline after it). 0 with *edge NULL when no edge is found; FW_ENOMEM. */
+static int find_edge(fw_ctx *c, const fw_scan *s, const hal_capture *meta, fw_measurement *m,
+                     pde_real **edge, int *ne)
+{
+    double ax = 0, ay = 0;
+    if (m->has_aim) {
+        ax = m->aim[0];
+        ay = m->aim[1];
+    } else {
+        /* the area centroid of the outline */
+        double a2 = 0;
+        for (int k = 0; k < m->margin_n; k++) {
+            const double *p = m->margin + 2 * k, *q = m->margin + 2 * ((k + 1) % m->margin_n);
+            double cr = p[0] * q[1] - q[0] * p[1];
+            a2 += cr;
+            ax += (p[0] + q[0]) * cr;
+            ay += (p[1] + q[1]) * cr;
+        }
+        if (!(fabs(a2) > 0)) {
+            return 0;
+        }
+        ax /= 3 * a2;
+        ay /= 3 * a2;
+    }
+    pde_real *xy = NULL;
+    int nv = 0;
+    pde_wound_auto_info info;
+    int rc = auto_edge(c, s, meta, ax, ay, &xy, &nv, &info);
+    if (rc) {
+        return rc == FW_ENOMEM ? rc : 0;
+    }
+    size_t room = 2 * ((size_t)nv + (size_t)m->margin_n);
+    pde_real *e = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_PULLED, room * sizeof *e);
+    m->proposed = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_EDGE, 2 * (size_t)nv * sizeof *m->proposed);
+    if (e == NULL || m->proposed == NULL) {
+        m->proposed = NULL;
+        return FW_ENOMEM;
+    }
+    for (int i = 0; i < 2 * nv; i++) {
+        e[i] = xy[i];
+        m->proposed[i] = (double)xy[i];
+    }
+    m->proposed_n = nv;
+    *edge = e;
+    *ne = nv;
+    return 0;
+}
+
+/* The outline's offsets from the edge (*ti), and where it strays beyond the edge's
+ * tolerance the figures of the outline pulled onto the edge (*cwm; the edge itself when
+ * the pulled outline is not simple). Returns 0 with both, 1 when nothing was compared
+ * (the outline keeps to the edge, or the comparison could not be measured: ti->moved
+ * says which), FW_ENOMEM. The bed is as it was on return. */
+static int compare_trace(fw_ctx *c, fw_scan *s, const fw_measure_opts *o, pde_lid_scan *ls,
+                         const uint8_t *raw, const pde_real *xy, pde_real *edge, int ne,
+                         fw_measurement *m, pde_wound_trace_info *ti, pde_wound_metrics *cwm)
+{
+    int w = s->width, h = s->height, nv = m->margin_n;
+    pde_wound_surface bed = {s->X, s->Y, s->Z, w, h, w, 1};
+    pde_real *pulled = edge + 2 * (size_t)ne;
+    if (pde_wound_trace_offsets(&bed, xy, nv, edge, ne, (pde_real)o->edge_tol_mm, NULL, pulled, ti) != 0) {
+        memset(ti, 0, sizeof *ti);
+        return 1;
+    }
+    m->report.margin.checked = true;
+    m->report.margin.trace_mean_mm = ti->mean_mm;
+    m->report.margin.trace_rms_mm = ti->rms_mm;
+    m->report.margin.trace_max_mm = ti->max_mm;
+    m->report.margin.off_fraction = ti->off_fraction;
+    if (ti->moved == 0) {
+        return 1;
+    }
+    const pde_real *cmp = pulled;
+    int ncmp = nv;
+    if (pde_wound_margin_check(pulled, nv, w, h, NULL) != 0) {
+        cmp = edge;
+        ncmp = ne;
+    }
+    /* the bed, kept while the other margin fills and smooths it */
+    size_t n = (size_t)w * (size_t)h;
+    int planes = s->sigma != NULL ? 4 : 3;
+    pde_real *keep = fw_ctx_scratch(c, FW_STAGE_EDGE, FW_CTX_BED_SAVE, (size_t)planes * n * sizeof *keep);
+    if (keep == NULL) {
+        fw_ctx_end(c, FW_STAGE_EDGE);
+        return FW_ENOMEM;
+    }
+    pde_real *plane[4] = {s->X, s->Y, s->Z, s->sigma};
+    for (int p = 0; p < planes; p++) {
+        memcpy(keep + (size_t)p * n, plane[p], n * sizeof *keep);
+    }
+    int filled = m->filled_px;
+    int ibox[4];
+    char err[256];
+    int rc = measure_with(c, s, o, ls, raw, cmp, ncmp, m, ibox, cwm, err, sizeof err);
+    for (int p = 0; p < planes; p++) {
+        memcpy(plane[p], keep + (size_t)p * n, n * sizeof *keep);
+    }
+    m->filled_px = filled;
+    fw_ctx_end(c, FW_STAGE_EDGE);
+    return rc == FW_ENOMEM ? rc : rc != 0 ? 1 : 0;
+}
+
+/* The outline's sensitivity: every figure's sd gets, in quadrature, how much it changes
+ * when the outline follows the edge; a change over 5% of the area or the volume refuses
+ * the measurement (FW_EOFFEDGE), one over 1% or a trace off the edge on over a tenth of
+ * its length is a warning (*off_edge). */
+static int weigh_trace(const pde_wound_metrics *wm, const pde_wound_metrics *cwm,
+                       const pde_wound_trace_info *ti, fw_report *r, bool *off_edge, char *err,
+                       size_t errlen)
+{
+    pde_metrics sd = wm->sd;
+    for (int i = 0; i < PDE_METRIC_GEOMETRIC; i++) {
+        double d = (double)pde_metric_get(&wm->value, i) - (double)pde_metric_get(&cwm->value, i);
+        pde_real *v = pde_metric_at(&sd, i);
+        if (isfinite(d)) {
+            *v = (pde_real)hypot((double)*v, d);
+        }
+    }
+    double a = wm->value.area_mm2, v = wm->value.volume_mm3;
+    double da = (a - cwm->value.area_mm2) / a, dv = (v - cwm->value.volume_mm3) / (v > 0 ? v : 1);
+    r->sd = sd;
+    if (fabs(da) > 0.05 || fabs(dv) > 0.05) {
+        return fw_fail(err, errlen, FW_EOFFEDGE,
+                       "the outline lies up to %.1f mm off the wound's edge in the scan (RMS %.1f mm): "
+                       "along the edge the area would be %+.0f%% and the volume %+.0f%% different",
+                       (double)ti->max_mm, (double)ti->rms_mm, -100 * da, -100 * dv);
+    }
+    *off_edge = fabs(da) > 0.01 || fabs(dv) > 0.01 || ti->off_fraction > 0.1;
+    return 0;
+}
+
 int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
                   fw_measurement *m, char *err, size_t errlen)
 {
@@ -262,6 +561,8 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (o.smooth_steps < 0) o.smooth_steps = 0;
     else if (o.smooth_steps == 0) o.smooth_steps = 8;
     if (o.margin_sd_mm < 0) o.margin_sd_mm = 0.2;
+    if (o.margin_corr_mm == 0) o.margin_corr_mm = 0.5;
+    if (!(o.edge_tol_mm > 0)) o.edge_tol_mm = 0.75;
     if (o.density_g_cm3 <= 0) o.density_g_cm3 = 1.05;
     memset(m, 0, sizeof *m);
     m->borrowed = true; /* the lid, mask and margin arrays are c's */
@@ -308,6 +609,16 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (rc) {
         return rc;
     }
+    /* the edge the scan shows, to check a clinician's outline against (before the margin's
+     * own copy takes the slot the edge is traced in) */
+    pde_real *edge = NULL;
+    int ne = 0;
+    if (!r->margin.automatic && !o.no_edge_check) {
+        rc = find_edge(c, s, meta, m, &edge, &ne);
+        if (rc == FW_ENOMEM) {
+            return fw_fail(err, errlen, rc, "the outline's check");
+        }
+    }
     pde_real *xy = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MARGIN_XY, 2 * (size_t)m->margin_n * sizeof *xy);
     if (xy == NULL) {
         return fw_fail(err, errlen, FW_ENOMEM, "the measurement");
@@ -321,138 +632,50 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         return margin_error(rc, where, m->report.margin.automatic ? "proposed margin" : "outline",
                             err, errlen);
     }
+    /* the outline against that edge: where it strays beyond the edge's tolerance, the
+     * outline pulled onto the edge is measured too (the bed kept and put back), and the
+     * difference is the figures' sensitivity to the trace */
+    pde_wound_trace_info ti;
+    pde_wound_metrics cwm;
+    int cmp_rc = 1;
+    if (edge != NULL) {
+        cmp_rc = compare_trace(c, s, &o, &ls, raw, xy, edge, ne, m, &ti, &cwm);
+        if (cmp_rc == FW_ENOMEM) {
+            return fw_fail(err, errlen, cmp_rc, "the outline's check");
+        }
+    }
+    if (edge == NULL && !r->margin.automatic && !o.no_edge_check) {
+        fw_report_warn(r, "no wound edge was found in the scan round the aim point: the outline could "
+                          "not be checked against it");
+    }
 
-    /* the lid: Z of the skin ring, biharmonic across the inside */
-    t0 = fw_now_ms();
-    pde_lid_params lp = {o.ring_px, o.gap_px, o.skin_px, o.lid_step, 0};
-    bool fresh[3];
-    m->mask = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MASK, n);
-    m->lid_X = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_X, n * sizeof *m->lid_X, &fresh[0]);
-    m->lid_Y = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_Y, n * sizeof *m->lid_Y, &fresh[1]);
-    m->lid_Z = fw_ctx_scratch_fresh(c, FW_STAGE_MEASURE, FW_CTX_LID_Z, n * sizeof *m->lid_Z, &fresh[2]);
-    uint8_t *gap = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_GAP, n);
-    pde_lid_masks lm = {m->mask, gap, w, h, {0, 0, -1, -1}, {0, 0, -1, -1}, {0, 0, -1, -1}, 0, 0};
-    size_t mbytes = pde_lid_masks_workspace_size(xy, m->margin_n, w, h, &lp);
-    void *mwork = fw_ctx_scratch(c, FW_STAGE_MASKS, FW_CTX_SOLVER2, mbytes);
-    if (!m->mask || !m->lid_X || !m->lid_Y || !m->lid_Z || !gap || !mwork) {
-        return fw_fail(err, errlen, FW_ENOMEM, "the lid");
-    }
-    /* the skin just outside the margin is skipped (gap_px): its decoding is disturbed
-     * by the wound's wall (blur and shadow at the rim), and the lid, clamped to the
-     * ring's slope, would carry that across the wound */
-    rc = pde_lid_masks_make(xy, m->margin_n, &lp, &lm, mwork, mbytes);
-    fw_ctx_end(c, FW_STAGE_MASKS);
+    int ibox[4];
+    pde_wound_metrics wm;
+    rc = measure_with(c, s, &o, &ls, raw, xy, m->margin_n, m, ibox, &wm, err, errlen);
     if (rc) {
-        fw_fail(err, errlen, rc, "the margin's masks could not be made");
         return rc;
-    }
-    /* everything below works in the masks' window: outside it the masks are OUTSIDE
-     * and the lid NaN (kept NaN from the context's last measurement, or filled now) */
-    const int box[4] = {lm.box.x0, lm.box.y0, lm.box.x1, lm.box.y1};
-    {
-        int all[4] = {0, 0, w - 1, h - 1};
-        const int *dirty = c->lid_box_valid && !fresh[0] && !fresh[1] && !fresh[2] ? c->lid_box : all;
-        nan_box(m->lid_X, w, dirty);
-        nan_box(m->lid_Y, w, dirty);
-        nan_box(m->lid_Z, w, dirty);
-        memcpy(c->lid_box, box, sizeof box);
-        c->lid_box_valid = true;
-    }
-    /* the inside's box: the bed's smoothing, the model */
-    const int ibox[4] = {lm.inside.x0, lm.inside.y0, lm.inside.x1, lm.inside.y1};
-    pde_lid_coverage_info cov;
-    rc = pde_lid_coverage(raw, &lm, &cov);
-    if (rc) {
-        if (cov.shortfall == PDE_LID_SHORT_INSIDE) {
-            snprintf(err, errlen, "too little of the wound decoded (%.0f%%, at least 50%% needed): scan again",
-                     cov.inside ? 100.0 * (double)cov.inside_decoded / (double)cov.inside : 0.0);
-        } else if (cov.shortfall == PDE_LID_SHORT_RING) {
-            snprintf(err, errlen, "too little skin round the outline decoded (%.0f%%, at least 50%% needed): scan again",
-                     cov.ring ? 100.0 * (double)cov.ring_decoded / (double)cov.ring : 0.0);
-        } else {
-            snprintf(err, errlen, "no valid data along the outline (%.0f%% of it decoded, at least 25%% needed): scan again",
-                     cov.edge ? 100.0 * (double)cov.edge_decoded / (double)cov.edge : 0.0);
-        }
-        append_cause(&s->verdict, err, errlen);
-        return FW_ECOVERAGE;
-    }
-    int more = 0;
-    rc = fill_holes(c, &ls, w * h, m->mask, &more);
-    m->filled_px += more;
-    if (rc) {
-        fw_fail(err, errlen, rc, "hole filling failed");
-    }
-    if (rc == 0 && o.smooth_steps > 0) {
-        size_t sbytes = pde_lid_smooth_workspace_size(&lm);
-        void *swork = fw_ctx_scratch(c, FW_STAGE_SMOOTH, FW_CTX_SOLVER, sbytes);
-        rc = swork == NULL ? FW_ENOMEM : pde_lid_smooth_bed(&ls, &lm, o.smooth_steps, swork, sbytes);
-        fw_ctx_end(c, FW_STAGE_SMOOTH);
-        if (rc) {
-            fw_fail(err, errlen, rc, "the bed could not be smoothed");
-        }
-    }
-    pde_lid_info li;
-    memset(&li, 0, sizeof li);
-    if (rc == 0) {
-        size_t lbytes = pde_lid_workspace_size(&lm, &lp);
-        void *lwork = fw_ctx_scratch(c, FW_STAGE_LID, FW_CTX_SOLVER, lbytes);
-        rc = lwork == NULL ? FW_ENOMEM
-                           : pde_lid_build(&ls, raw, &lm, &lp, m->lid_X, m->lid_Y, m->lid_Z, &li,
-                                           lwork, lbytes);
-        fw_ctx_end(c, FW_STAGE_LID);
-        if (rc == PDE_EEMPTY) {
-            snprintf(err, errlen, "too little valid skin round the outline (%d of %d samples): scan again",
-                     li.ring_valid, li.ring_total);
-            return FW_ECOVERAGE;
-        }
-        if (rc) {
-            fw_fail(err, errlen, rc, "the lid could not be built");
-        }
     }
     raw = NULL;
-    m->t_lid = fw_now_ms() - t0;
-    if (rc) {
-        return rc;
-    }
-
-    /* metrics */
-    t0 = fw_now_ms();
-    pde_wound_input in;
-    memset(&in, 0, sizeof in);
-    pde_wound_surface bed = {s->X, s->Y, s->Z, w, h, w, 1};
-    pde_wound_surface lid = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1};
-    pde_cview sig = {s->sigma, w, h, w};
-    in.bed = bed;
-    in.bed_sigma = sig;
-    in.lid = lid;
-    in.margin_xy = xy;
-    in.margin_n = m->margin_n;
-    in.margin_sd_mm = (pde_real)o.margin_sd_mm;
-    /* the lid's offset error: the ring's noise averaged over its samples */
-    in.lid_sd_mm = li.lid_sd_mm;
-    in.noise_corr_px = 1;
-    /* the max depth averaged over about 0.4 mm (fw/measure.h) */
-    in.max_depth_smooth_px = 4;
-    size_t wbytes = pde_wound_workspace_size(&in); /* 0: refused, as the measurement says */
-    void *work = fw_ctx_scratch(c, FW_STAGE_METRICS, FW_CTX_MODEL, wbytes);
-    pde_wound_metrics wm;
-    if (rc == 0 && work == NULL) {
-        rc = FW_ENOMEM;
-    }
-    if (rc == 0) {
-        rc = pde_wound_measure(&in, work, wbytes, &wm);
-    }
-    fw_ctx_end(c, FW_STAGE_METRICS);
-    m->t_metrics = fw_now_ms() - t0;
-    if (rc) {
-        if (rc == PDE_EEMPTY) {
-            snprintf(err, errlen, "too few valid points inside or along the outline to measure: scan again");
-            return FW_ECOVERAGE;
+    bool off_edge = false;
+    if (cmp_rc == 0) {
+        rc = weigh_trace(&wm, &cwm, &ti, r, &off_edge, err, errlen);
+        if (rc) {
+            return rc;
         }
-        return fw_fail(err, errlen, rc, "the measurement failed");
     }
     r->m = wm.value;
-    r->sd = wm.sd;
+    if (cmp_rc != 0) {
+        r->sd = wm.sd;
+    }
+    if (off_edge) {
+        fw_report_warn(r, "the outline strays from the wound's edge in the scan; the edge found is "
+                          "proposed (margin.proposed_outline_px): check the outline");
+    } else {
+        m->proposed = NULL; /* kept only to be proposed */
+        m->proposed_n = 0;
+    }
+    r->margin.proposed = m->proposed;
+    r->margin.proposed_n = m->proposed_n;
     for (int i = PDE_METRIC_GEOMETRIC; i < PDE_METRIC_COUNT; i++) {
         *pde_metric_at(&r->sd, i) = NAN; /* the ruler figures: no sd */
     }
@@ -563,6 +786,8 @@ int fw_measure(fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
     if (m->lid_Z != NULL) m->lid_Z = fw_ctx_take(&c, FW_CTX_LID_Z);
     if (m->mask != NULL) m->mask = fw_ctx_take(&c, FW_CTX_MASK);
     if (m->margin != NULL) m->margin = fw_ctx_take(&c, FW_CTX_MARGIN);
+    if (m->proposed != NULL) m->proposed = fw_ctx_take(&c, FW_CTX_EDGE);
+    m->report.margin.proposed = m->proposed;
     m->borrowed = false;
     fw_ctx_release(&c);
     return rc;

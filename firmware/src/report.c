@@ -67,6 +67,23 @@ int fw_report_write_json(const fw_report *r, FILE *out)
     cJSON *jg = cJSON_AddObjectToObject(root, "margin");
     cJSON_AddStringToObject(jg, "source", r->margin.automatic ? "auto" : "outline");
     cJSON_AddNumberToObject(jg, "vertices", r->margin.vertices);
+    if (r->margin.checked) {
+        /* the outline against the edge the scan shows */
+        cJSON *jt = cJSON_AddObjectToObject(jg, "edge_offset");
+        add_num(jt, "mean_mm", r->margin.trace_mean_mm);
+        add_num(jt, "rms_mm", r->margin.trace_rms_mm);
+        add_num(jt, "max_mm", r->margin.trace_max_mm);
+        add_num(jt, "off_fraction", r->margin.off_fraction);
+    }
+    if (r->margin.proposed != NULL && r->margin.proposed_n >= 3) {
+        cJSON *jp = cJSON_AddArrayToObject(jg, "proposed_outline_px");
+        for (int k = 0; jp != NULL && k < r->margin.proposed_n; k++) {
+            cJSON *pt = cJSON_CreateArray();
+            cJSON_AddItemToArray(pt, cJSON_CreateNumber(r->margin.proposed[2 * k]));
+            cJSON_AddItemToArray(pt, cJSON_CreateNumber(r->margin.proposed[2 * k + 1]));
+            cJSON_AddItemToArray(jp, pt);
+        }
+    }
     cJSON *jo = cJSON_AddObjectToObject(root, "model");
     cJSON_AddNumberToObject(jo, "modes", r->model.modes);
     add_num(jo, "rms_mm", r->model.rms_mm);
@@ -106,6 +123,11 @@ int fw_report_write_text(const fw_report *r, FILE *out)
     fprintf(out, "  margin        %s (%d points)\n",
             r->margin.automatic ? "proposed automatically: confirm it" : "clinician's outline",
             r->margin.vertices);
+    if (r->margin.checked) {
+        fprintf(out, "                off the scanned edge by %.1f mm RMS, at most %.1f mm%s\n",
+                r->margin.trace_rms_mm, r->margin.trace_max_mm,
+                r->margin.proposed_n >= 3 ? "; an edge is proposed (see --json)" : "");
+    }
     fprintf(out, "  area          %7.2f cm²   ± %.2f\n", m->area_mm2 / 100.0, r->sd.area_mm2 / 100.0);
     fprintf(out, "  volume        %7.2f mL    ± %.3f\n", m->volume_mm3 / 1000.0, r->sd.volume_mm3 / 1000.0);
     if (m->raised_volume_mm3 > 0.5) {

@@ -56,6 +56,7 @@ const char *fw_status_message(int code)
     case FW_EDARK: return "too little projector light reached the camera";
     case FW_EBLURRED: return "the scan is out of focus or blurred";
     case FW_ESATURATED: return "the camera saturated: too bright";
+    case FW_EOFFEDGE: return "the outline misses the wound's edge, trace it again or confirm the proposed edge";
     default: return "an unexpected internal error occurred";
     }
 }

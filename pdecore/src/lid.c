@@ -496,6 +496,12 @@ int pde_lid_build(const pde_lid_scan *s, const uint8_t *raw, const pde_lid_masks
         info->skin_fit = true;
         info->skin_scale_mm = skin.f.scale;
         info->skin_samples = skin.f.used;
+        /* the skin fit's own offset error over the wound: its residual scale through its
+         * terms, the samples' noise taken as correlated over 4 samples */
+        if (skin.f.used > 0) {
+            pde_real fsd = skin.f.scale * pde_sqrt(PDE_R(4) * (pde_real)skin.f.terms / (pde_real)skin.f.used);
+            info->lid_sd_mm = pde_hypot(info->lid_sd_mm, fsd);
+        }
     } else {
         size_t a = pde_align_up((size_t)pl.plane_cap * sizeof(pde_real)) / sizeof(pde_real);
         pde_real *dx = (pde_real *)region;

@@ -1061,6 +1061,13 @@ int pde_wound_measure(const pde_wound_input *in, void *work, size_t work_bytes,
     M.value.max_depth_mm = maxd;
     pde_metrics_derive(&M.value);
 
+    /* the trace's errors correlated over margin_corr_mm: P / l independent stretches */
+    pde_real fc = PDE_R(1);
+    if (in->margin_corr_mm > PDE_R(0) && in->margin_corr_mm < M.value.perimeter_mm) {
+        fc = pde_sqrt(in->margin_corr_mm / M.value.perimeter_mm);
+    }
+    pde_real lw = fc < PDE_R(1) ? PDE_R(1.41421356237309504880) : PDE_R(2);
+    msd *= fc;
     M.sd.area_mm2 = msd * M.value.perimeter_mm;
     M.sd.projected_area_mm2 = msd * pperim;
     M.sd.bed_area_mm2 = msd * M.value.perimeter_mm;
@@ -1071,8 +1078,8 @@ int pde_wound_measure(const pde_wound_input *in, void *work, size_t work_bytes,
                              M.value.volume_mm3 * M.sd.area_mm2 / (S.area * S.area), PDE_R(0),
                              PDE_R(0));
     M.sd.perimeter_mm = PDE_TWO_PI * msd;
-    M.sd.length_mm = PDE_R(2) * msd;
-    M.sd.width_mm = PDE_R(2) * msd;
+    M.sd.length_mm = lw * msd / fc;
+    M.sd.width_mm = lw * msd / fc;
     M.valid_fraction = vf;
     M.coverage_px = S.cover;
     *out = M;

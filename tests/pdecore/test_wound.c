@@ -1157,6 +1157,84 @@ static void test_ruler_figures_follow_their_definitions(void **state)
     assert_near(r[2], 0.327 * 6000.0, 1e-3);
 }
 
+/* ---- the trace against a detected edge ---------------------------------------------------- */
+
+/* a plane facing the camera at z mm: every pixel step is z / f mm */
+static pde_real *facing_plane(int w, int h, double f, double z)
+{
+    pde_real *p = malloc(3 * (size_t)w * (size_t)h * sizeof *p);
+    assert_non_null(p);
+    for (int j = 0; j < h; j++) {
+        for (int i = 0; i < w; i++) {
+            size_t k = 3 * ((size_t)j * (size_t)w + (size_t)i);
+            p[k] = (pde_real)((i - 0.5 * w) * z / f);
+            p[k + 1] = (pde_real)((j - 0.5 * h) * z / f);
+            p[k + 2] = (pde_real)z;
+        }
+    }
+    return p;
+}
+
+static void circle_px(pde_real *xy, int n, double cx, double cy, double r)
+{
+    for (int k = 0; k < n; k++) {
+        double a = 2.0 * 3.14159265358979323846 * k / n;
+        xy[2 * k] = (pde_real)(cx + r * cos(a));
+        xy[2 * k + 1] = (pde_real)(cy + r * sin(a));
+    }
+}
+
+static void test_trace_offsets_measure_the_distance_to_the_edge_in_mm(void **state)
+{
+    (void)state;
+    enum { W = 64, H = 64, NT = 60, NE = 400 };
+    const double f = 500.0, z = 150.0, mmpx = z / f; /* 0.3 mm per pixel */
+    pde_real *xyz = facing_plane(W, H, f, z);
+    pde_wound_surface s = pde_wound_surface_xyz(xyz, W, H);
+    static pde_real trace[2 * NT], edge[2 * NE], pulled[2 * NT], off[NT];
+    circle_px(edge, NE, 32, 32, 20);
+    /* a trace 5 px outside the edge (on skin): +1.5 mm everywhere */
+    circle_px(trace, NT, 32, 32, 25);
+    pde_wound_trace_info ti;
+    assert_int_equal(pde_wound_trace_offsets(&s, trace, NT, edge, NE, PDE_R(0.3), off, pulled, &ti), 0);
+    double chord = 20.0 * (1 - cos(3.14159265358979323846 / NE)) * mmpx; /* the edge polygon's sag */
+    assert_near(ti.mm_per_px, mmpx, 1e-4);
+    assert_near(ti.mean_mm, 5 * mmpx, chord + 1e-4);
+    assert_near(ti.rms_mm, 5 * mmpx, chord + 1e-4);
+    assert_near(ti.max_mm, 5 * mmpx, chord + 1e-4);
+    assert_near(ti.off_fraction, 1.0, 1e-6);
+    assert_int_equal(ti.moved, NT);
+    for (int k = 0; k < NT; k++) {
+        assert_near(off[k], 5 * mmpx, chord + 1e-4);
+        /* pulled to the tolerance's distance from the edge: 1 px (0.3 mm) outside it */
+        double r = hypot((double)pulled[2 * k] - 32, (double)pulled[2 * k + 1] - 32);
+        assert_near(r, 21.0, 0.01);
+    }
+    /* a trace 4 px inside the edge (in the wound): negative offsets */
+    circle_px(trace, NT, 32, 32, 16);
+    assert_int_equal(pde_wound_trace_offsets(&s, trace, NT, edge, NE, PDE_R(0.3), off, pulled, &ti), 0);
+    assert_near(ti.mean_mm, -4 * mmpx, chord + 1e-4);
+    assert_near(ti.max_mm, 4 * mmpx, chord + 1e-4);
+    /* within the tolerance: nothing counts as off, nothing moves */
+    assert_int_equal(pde_wound_trace_offsets(&s, trace, NT, edge, NE, PDE_R(2.0), off, pulled, &ti), 0);
+    assert_int_equal(ti.moved, 0);
+    assert_near(ti.off_fraction, 0.0, 0.0);
+    for (int k = 0; k < 2 * NT; k++) {
+        assert_true(pulled[k] == trace[k]);
+    }
+    /* refusals */
+    assert_int_equal(pde_wound_trace_offsets(&s, trace, 2, edge, NE, PDE_R(0.3), NULL, NULL, &ti), PDE_EINVAL);
+    assert_int_equal(pde_wound_trace_offsets(&s, trace, NT, edge, NE, PDE_R(-1), NULL, NULL, &ti), PDE_EINVAL);
+    trace[7] = (pde_real)NAN;
+    assert_int_equal(pde_wound_trace_offsets(&s, trace, NT, edge, NE, PDE_R(0.3), NULL, NULL, &ti), PDE_EDOM);
+    circle_px(trace, NT, 32, 32, 16);
+    for (int k = 0; k < 3 * W * H; k++) {
+        xyz[k] = (pde_real)NAN;
+    }
+    assert_int_equal(pde_wound_trace_offsets(&s, trace, NT, edge, NE, PDE_R(0.3), NULL, NULL, &ti), PDE_EEMPTY);
+    free(xyz);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1176,6 +1254,7 @@ int main(void)
         cmocka_unit_test(test_auto_margin_finds_a_shallow_wound_by_its_reflectance),
         cmocka_unit_test(test_auto_margin_says_why_it_found_nothing),
         cmocka_unit_test(test_ruler_figures_follow_their_definitions),
+        cmocka_unit_test(test_trace_offsets_measure_the_distance_to_the_edge_in_mm),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

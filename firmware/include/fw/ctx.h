@@ -53,6 +53,10 @@ enum fw_ctx_slot {
     /* the stages' scratch: each stage's own while it runs */
     FW_CTX_SOLVER, FW_CTX_SOLVER2, FW_CTX_WINDOW, FW_CTX_MODEL, FW_CTX_MODEL_OBJ,
     FW_CTX_LIFT, FW_CTX_COEF,
+    /* the outline's check against the scanned edge (fw_measure_in): the edge and the
+     * outline pulled onto it (FW_STAGE_MEASURE), the bed kept while the pulled outline is
+     * measured (its own stage's) */
+    FW_CTX_EDGE, FW_CTX_PULLED, FW_CTX_BED_SAVE,
     FW_CTX_NSLOTS
 };
 
@@ -72,6 +76,7 @@ enum fw_stage {
     FW_STAGE_METRICS,   /* pde_wound_measure */
     FW_STAGE_MODEL,     /* the PDE model */
     FW_STAGE_RECORD,    /* the record and its check */
+    FW_STAGE_EDGE,      /* the outline's check: the bed kept while the pulled outline is measured */
     FW_STAGE_COUNT
 };
 

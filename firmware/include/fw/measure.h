@@ -50,6 +50,12 @@ typedef struct fw_measure_opts {
     bool auto_margin;        /* ignore any outline and propose one from the aim point */
     double density_g_cm3;    /* 0: 1.05 */
     double margin_sd_mm;     /* the trace's positional sd for the uncertainties; < 0: 0.2 */
+    double margin_corr_mm;   /* the length along the margin over which the trace's errors
+                                are correlated (pde_wound_input); 0: 0.5, < 0: the whole
+                                margin (a uniform offset) */
+    bool no_edge_check;      /* do not check the outline against the edge the scan shows */
+    double edge_tol_mm;      /* the detected edge's own uncertainty: offsets within it do not
+                                count as off the edge; 0: 0.75 */
     int ring_px;             /* width of the skin ring the lid is clamped on; 0: 4 */
     int gap_px;              /* pixels between the margin and that ring (the rim, left
                                 to the lid's interpolation); 0: 3, < 0: none */
@@ -72,6 +78,8 @@ typedef struct fw_measurement {
     uint8_t *mask;                     /* PDE_WOUND_INSIDE / RING / OUTSIDE per pixel */
     double *margin;                    /* the margin used, 2 per vertex */
     int margin_n;
+    double *proposed;                  /* the detected edge proposed instead, 2 per vertex */
+    int proposed_n;                    /* (NULL, 0: the outline keeps to the edge) */
     bool has_aim;
     double aim[2];
     int filled_px;                     /* invalid pixels filled before measuring */

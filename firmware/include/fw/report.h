@@ -23,7 +23,19 @@ typedef struct fw_report {
     fw_metrics m;
     fw_metrics sd;           /* one standard deviation of each figure where estimated (NaN
                                 where not; the ruler figures have none) */
-    struct { bool automatic; int vertices; } margin;
+    struct {
+        bool automatic;
+        int vertices;
+        /* the outline against the edge the scan shows (fw/measure.h): checked when an
+         * edge was found; the trace's offsets from it (mm: mean, + on skin, - in the
+         * wound; RMS; largest) and the share of its length beyond the edge's tolerance */
+        bool checked;
+        double trace_mean_mm, trace_rms_mm, trace_max_mm, off_fraction;
+        /* the detected edge proposed instead (image points, 2 per vertex), when the
+         * outline strays from it: borrowed from the fw_measurement, valid while it is */
+        const double *proposed;
+        int proposed_n;
+    } margin;
     struct { int modes; double rms_mm; int record_bytes; double area_mm2, volume_mm3, record_rms_mm; } model;
     struct { double density_g_cm3, mass_g, solid_mass_g; } mass;
     struct {

@@ -67,12 +67,13 @@ typedef enum fw_status {
     FW_EMOVED = -314,      /* the scanner or the patient moved during the sequence */
     FW_EDARK = -315,       /* too little projector light */
     FW_EBLURRED = -316,    /* out of focus or blurred */
-    FW_ESATURATED = -317   /* too bright: saturated */
+    FW_ESATURATED = -317,  /* too bright: saturated */
+    FW_EOFFEDGE = -318     /* the outline misses the wound's edge the scan shows */
 } fw_status;
 
 /* The first and last firmware code (FW_STATUS_FIRST >= code >= FW_STATUS_LAST). */
 #define FW_STATUS_FIRST FW_ENOMEM
-#define FW_STATUS_LAST FW_ESATURATED
+#define FW_STATUS_LAST FW_EOFFEDGE
 
 /* The user's words for any code: 0, a PDE_E*, HAL_E* or FW_E* code. A constant
  * sentence fragment in lower case without a final full stop and without any number,

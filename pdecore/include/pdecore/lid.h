@@ -203,7 +203,11 @@ typedef struct pde_lid_info {
     pde_real ring_sigma_mm; /* the mean sigma of those (0 without sigma) */
     pde_real lid_sd_mm;     /* the lid's offset sd for pde_wound_input.lid_sd_mm: the
                                ring's noise averaged over its samples, taken as correlated
-                               over 9 px: ring_sigma / sqrt(ring_valid / 9) */
+                               over 9 px: ring_sigma / sqrt(ring_valid / 9); on the skin
+                               fit also, in quadrature, the fit's own offset error,
+                               skin_scale_mm * sqrt(4 * terms / skin_samples) (the
+                               samples' noise taken as correlated over 4 samples; 4 is
+                               calibrated on the simulator: docs/measurements.md) */
     bool skin_fit;          /* clamped on the skin fit (else on local planes) */
     pde_real skin_scale_mm; /* the fit's robust scale (0 without a fit) */
     int skin_samples;       /* samples in the fit's last solve */

@@ -172,6 +172,13 @@ typedef struct pde_wound_input {
      * triangles of 4 r + 1 taps, renormalised over the valid pixels), times
      * noise_corr_px, with the lid term. */
     int max_depth_smooth_px;
+    /* The length along the margin (mm on the lid) over which the trace's position errors
+     * are correlated. 0: the whole margin, a uniform offset of margin_sd_mm (the bound).
+     * With a length l below the perimeter P, the margin terms of the areas, volumes and
+     * perimeter are scaled by sqrt(l / P) (the errors of P / l independent stretches add
+     * in quadrature) and length and width get sqrt(2) margin_sd_mm (their two ends
+     * independent) instead of 2 margin_sd_mm. */
+    pde_real margin_corr_mm;
 } pde_wound_input;
 
 /* ---- the figures ---------------------------------------------------------------------- */
@@ -358,6 +365,44 @@ size_t pde_wound_auto_workspace_size(const pde_wound_auto_params *p);
 int pde_wound_auto_margin(const pde_wound_surface *surf, const pde_cview *white,
                           const pde_wound_auto_params *p, pde_real *xy, int cap, int *n_out,
                           pde_wound_auto_info *info, void *work, size_t work_bytes);
+
+/* ---- the trace against the detected edge ---------------------------------------------- */
+
+/* How a clinician's trace lies against a detected edge (pde_wound_auto_margin's). */
+typedef struct pde_wound_trace_info {
+    pde_real mean_mm;       /* arc-length-weighted mean signed offset: + where the trace lies
+                             * outside the edge polygon (on skin), - inside it (in the wound) */
+    pde_real rms_mm;        /* its root mean square */
+    pde_real max_mm;        /* the largest |offset| */
+    pde_real off_fraction;  /* the fraction of the trace's length (by its vertices' share)
+                             * farther than tol_mm from the edge */
+    pde_real mm_per_px;     /* the surface's mean grid step at the trace, mm */
+    int moved;              /* vertices farther than tol_mm (the ones `pulled` moves) */
+} pde_wound_trace_info;
+
+/* The offset of every trace vertex from the edge polygon: its image distance to the
+ * nearest point of the edge (the polygon's boundary), times the surface's local grid
+ * step in mm (its length between the pixels 4 to either side of the nearest pixel where
+ * they are valid, within 3 px, across and down, averaged and divided by 8: over 8 px the
+ * samples' noise hardly lengthens it; the trace's mean step where there is none), signed
+ * + outside the edge polygon and - inside it (even-odd rule).
+ *   surf       the surface the trace was drawn on (the bed), for the scale only;
+ *   trace, n   the outline (n >= 3 vertices, as pde_wound_margin_check);
+ *   edge, ne   the detected edge (ne >= 3);
+ *   tol_mm     the edge's own uncertainty (>= 0): offsets within it are not counted as
+ *              off the edge;
+ *   offset_mm  optional (NULL or n reals): each vertex's signed offset;
+ *   pulled     optional (NULL or 2 n reals): the trace pulled onto the edge, each vertex
+ *              moved towards its nearest edge point by the part of its offset beyond
+ *              tol_mm (vertices within tol_mm are copied). It is not checked: the
+ *              caller checks it (pde_wound_margin_check) before measuring with it.
+ * Returns 0 and *info, or PDE_EINVAL (NULL, n or ne < 3, tol_mm negative or NaN, a bad
+ * surface), PDE_EDOM (a coordinate not finite), PDE_EEMPTY (no valid surface near any
+ * vertex), PDE_EDEGEN (the trace has no length). Needs no workspace.
+ * Cost: O(n x ne) segment distances (0.1 s at n = 1000, ne = 8000 on a desktop core). */
+int pde_wound_trace_offsets(const pde_wound_surface *surf, const pde_real *trace, int n,
+                            const pde_real *edge, int ne, pde_real tol_mm, pde_real *offset_mm,
+                            pde_real *pulled, pde_wound_trace_info *info);
 
 #ifdef __cplusplus
 }
