@@ -11,8 +11,16 @@
  * and their error against the simulator's truth in sd; then the seeds' scatter (the
  * sample sd), the mean reported sd and their ratio ("sharp" when within a factor of 2),
  * and the coverage: the fraction of measured seeds within 2 sd and within 3 sd of the
- * truth. Refused seeds are counted and their reasons printed. Exit status 0 (whatever
- * the figures), 1 when the tool itself fails, 2 on a usage error.
+ * truth. Refused seeds are counted and their reasons printed.
+ *
+ *   uncertainty --suite [--first S]
+ *
+ * instead measures the accuracy suite's wounds (bowl-plane, limb-ulcer, heel-ulcer,
+ * shallow-abrasion, deep-crater, granulating, bowl-limb) at noise levels 2 and 3 with the
+ * true outline and with a 0.2 mm trace, seed S (default 1), and prints each cell's area
+ * and volume error in reported sd and the coverage over all measured cells: the share
+ * within 2 sd and within 3 sd, per figure. Exit status 0 (whatever the figures), 1 when
+ * the tool itself fails, 2 on a usage error.
  */
 #include "fw/measure.h"
 #include "fw/scan.h"
@@ -94,12 +102,53 @@ static void summary(const char *what, const double *x, const double *sd, const d
            ratio >= 0.5 && ratio <= 2 ? "sharp" : "NOT sharp", in2, n, in3, n);
 }
 
+static int run_suite(uint64_t seed, const fw_measure_opts *mo)
+{
+    static const char *const scenes[] = {"bowl-plane", "limb-ulcer", "heel-ulcer", "shallow-abrasion",
+                                         "deep-crater", "granulating", "bowl-limb"};
+    static const int levels[] = {2, 3};
+    static const double jit[] = {0, 0.2};
+    int n = 0, refused = 0, a2 = 0, a3 = 0, v2 = 0, v3 = 0;
+    double worst_a = 0, worst_v = 0;
+    for (size_t i = 0; i < sizeof scenes / sizeof scenes[0]; i++) {
+        for (int l = 0; l < 2; l++) {
+            for (int j = 0; j < 2; j++) {
+                char spec[256];
+                snprintf(spec, sizeof spec, "sim:%s,noise=%d,seed=%llu%s", scenes[i], levels[l],
+                         (unsigned long long)seed, jit[j] > 0 ? ",jitter=0.2" : "");
+                res r;
+                run(spec, mo, &r);
+                if (!r.measured) {
+                    refused++;
+                    printf("| %s | refused: %s | |\n", spec, r.why);
+                    continue;
+                }
+                double za = fabs(r.a - r.ta) / r.sa, zv = fabs(r.v - r.tv) / r.sv;
+                printf("| %s | %+.2f%% (%.1f sd) | %+.2f%% (%.1f sd) |\n", spec, 100 * (r.a - r.ta) / r.ta, za,
+                       100 * (r.v - r.tv) / r.tv, zv);
+                fflush(stdout);
+                n++;
+                a2 += za <= 2;
+                a3 += za <= 3;
+                v2 += zv <= 2;
+                v3 += zv <= 3;
+                worst_a = fmax(worst_a, za);
+                worst_v = fmax(worst_v, zv);
+            }
+        }
+    }
+    printf("\n%d cells measured, %d refused; area within 2 sd %d/%d, within 3 sd %d/%d (worst %.1f sd); "
+           "volume within 2 sd %d/%d, within 3 sd %d/%d (worst %.1f sd)\n", n, refused, a2, n, a3, n, worst_a,
+           v2, n, v3, n, worst_v);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     const char *scene = "bowl-plane", *extra = NULL;
     double jitter = 0.2, msd = -1, tol = 0;
     uint64_t nseeds = 20, first = 1;
-    bool quiet = false;
+    bool quiet = false, suite = false;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         bool more = i + 1 < argc;
@@ -118,11 +167,13 @@ int main(int argc, char **argv)
             i++;
         } else if (strcmp(a, "--edge-tol") == 0 && more && hal_parse_number(argv[i + 1], 0, 10, &tol)) {
             i++;
+        } else if (strcmp(a, "--suite") == 0) {
+            suite = true;
         } else if (strcmp(a, "--quiet") == 0) {
             quiet = true;
         } else {
             fprintf(stderr, "usage: uncertainty [--scene NAME] [--seeds 2..%d] [--first S] [--jitter MM] "
-                            "[--extra OPTS] [--margin-sd MM] [--edge-tol MM] [--quiet]\n", MAX_SEEDS);
+                            "[--extra OPTS] [--margin-sd MM] [--edge-tol MM] [--quiet] [--suite]\n", MAX_SEEDS);
             return 2;
         }
     }
@@ -130,6 +181,9 @@ int main(int argc, char **argv)
     fw_measure_opts mo = fw_measure_defaults();
     mo.margin_sd_mm = msd;
     mo.edge_tol_mm = tol;
+    if (suite) {
+        return run_suite(first, &mo);
+    }
     int n = 0, refused = 0;
     for (uint64_t k = 0; k < nseeds; k++) {
         char spec[512];

@@ -415,11 +415,18 @@ static int measure_with(fw_ctx *c, fw_scan *s, const fw_measure_opts *o, pde_lid
     return 0;
 }
 
+/* the edge is traced where the bed lies this far under the skin fit at least (3 x the
+ * skin's robust scale, pde_wound_auto_params.trace_mm): beyond it, not trusted to check
+ * an outline by */
+#define FW_EDGE_MAX_TRACE_DEPTH_MM 0.3
+
 /* The detected edge round the aim point (the outline's centroid without one), copied
  * into m->proposed (doubles, the report's) and *edge (pde_real, room for the pulled
- * outline after it). 0 with *edge NULL when no edge is found; FW_ENOMEM. */
+ * outline after it). 0 with *edge NULL when no edge is found, or when the skin is so
+ * rough or noisy that the edge is traced deeper than FW_EDGE_MAX_TRACE_DEPTH_MM (*rough
+ * set then); FW_ENOMEM. */
 static int find_edge(fw_ctx *c, const fw_scan *s, const hal_capture *meta, fw_measurement *m,
-                     pde_real **edge, int *ne)
+                     pde_real **edge, int *ne, bool *rough)
 {
     double ax = 0, ay = 0;
     if (m->has_aim) {
@@ -447,6 +454,12 @@ static int find_edge(fw_ctx *c, const fw_scan *s, const hal_capture *meta, fw_me
     int rc = auto_edge(c, s, meta, ax, ay, &xy, &nv, &info);
     if (rc) {
         return rc == FW_ENOMEM ? rc : 0;
+    }
+    if (info.trace_depth_mm > FW_EDGE_MAX_TRACE_DEPTH_MM) {
+        /* a rough or noisy skin: the edge is traced where the bed is that deep already,
+         * too far inside the wound's rim to judge an outline by */
+        *rough = true;
+        return 0;
     }
     size_t room = 2 * ((size_t)nv + (size_t)m->margin_n);
     pde_real *e = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_PULLED, room * sizeof *e);
@@ -521,8 +534,8 @@ static int compare_trace(fw_ctx *c, fw_scan *s, const fw_measure_opts *o, pde_li
 
 /* The outline's sensitivity: every figure's sd gets, in quadrature, how much it changes
  * when the outline follows the edge; a change over 5% of the area or the volume refuses
- * the measurement (FW_EOFFEDGE), one over 1% or a trace off the edge on over a tenth of
- * its length is a warning (*off_edge). */
+ * the measurement (FW_EOFFEDGE); one over 1%, or a trace more than 2 mm off the edge
+ * anywhere, is a warning (*off_edge). */
 static int weigh_trace(const pde_wound_metrics *wm, const pde_wound_metrics *cwm,
                        const pde_wound_trace_info *ti, fw_report *r, bool *off_edge, char *err,
                        size_t errlen)
@@ -544,7 +557,7 @@ static int weigh_trace(const pde_wound_metrics *wm, const pde_wound_metrics *cwm
                        "along the edge the area would be %+.0f%% and the volume %+.0f%% different",
                        (double)ti->max_mm, (double)ti->rms_mm, -100 * da, -100 * dv);
     }
-    *off_edge = fabs(da) > 0.01 || fabs(dv) > 0.01 || ti->off_fraction > 0.1;
+    *off_edge = fabs(da) > 0.01 || fabs(dv) > 0.01 || ti->max_mm > 2.0;
     return 0;
 }
 
@@ -562,7 +575,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     else if (o.smooth_steps == 0) o.smooth_steps = 8;
     if (o.margin_sd_mm < 0) o.margin_sd_mm = 0.2;
     if (o.margin_corr_mm == 0) o.margin_corr_mm = 0.5;
-    if (!(o.edge_tol_mm > 0)) o.edge_tol_mm = 0.75;
+    if (!(o.edge_tol_mm > 0)) o.edge_tol_mm = 0.6;
     if (o.density_g_cm3 <= 0) o.density_g_cm3 = 1.05;
     memset(m, 0, sizeof *m);
     m->borrowed = true; /* the lid, mask and margin arrays are c's */
@@ -613,8 +626,9 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
      * own copy takes the slot the edge is traced in) */
     pde_real *edge = NULL;
     int ne = 0;
+    bool rough = false;
     if (!r->margin.automatic && !o.no_edge_check) {
-        rc = find_edge(c, s, meta, m, &edge, &ne);
+        rc = find_edge(c, s, meta, m, &edge, &ne, &rough);
         if (rc == FW_ENOMEM) {
             return fw_fail(err, errlen, rc, "the outline's check");
         }
@@ -645,8 +659,10 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         }
     }
     if (edge == NULL && !r->margin.automatic && !o.no_edge_check) {
-        fw_report_warn(r, "no wound edge was found in the scan round the aim point: the outline could "
-                          "not be checked against it");
+        fw_report_warn(r, rough ? "the skin round the wound is too uneven in the scan to check the "
+                                  "outline against the wound's edge"
+                                : "no wound edge was found in the scan round the aim point: the "
+                                  "outline could not be checked against it");
     }
 
     int ibox[4];

@@ -512,6 +512,27 @@ int pde_lid_build(const pde_lid_scan *s, const uint8_t *raw, const pde_lid_masks
     if (rc) {
         return rc;
     }
+    /* the lid's model uncertainty: the mean gap over the inside between the biharmonic lid
+     * and the skin fit continued across the wound, two lids that fit the same skin */
+    if (skin.ok) {
+        pde_real sum = PDE_R(0);
+        int cnt = 0;
+        for (int j = m->inside.y0; j <= m->inside.y1; j++) {
+            pde_real pa[PDE_FIT_MAX_DEGREE + 1];
+            pde_fit_row(&skin.f, ((pde_real)j - skin.jc) / skin.scale, pa);
+            for (int i = m->inside.x0; i <= m->inside.x1; i++) {
+                size_t k = (size_t)j * (size_t)w + (size_t)i;
+                if (m->mask[k] == PDE_WOUND_INSIDE && pde_isfinite(lid_z[k])) {
+                    sum += lid_z[k] - pde_fit_eval_row(&skin.f, pa, ((pde_real)i - skin.ic) / skin.scale);
+                    cnt++;
+                }
+            }
+        }
+        if (cnt > 0) {
+            info->lid_model_mm = pde_fabs(sum / (pde_real)cnt);
+            info->lid_sd_mm = pde_hypot(info->lid_sd_mm, info->lid_model_mm);
+        }
+    }
     /* X and Y along each pixel's ray */
     for (int j = b->y0; j <= b->y1; j++) {
         for (int i = b->x0; i <= b->x1; i++) {

@@ -390,7 +390,16 @@ static void lid_case(skin_fn skin, const pde_lid_params *p, double tol_max, bool
     assert_int_equal(li.coarse, want_coarse);
     assert_true(li.ring_total > 300 && li.ring_valid == li.ring_total);
     assert_near((double)li.ring_sigma_mm, 0.04, 1e-6);
-    assert_near((double)li.lid_sd_mm, 0.04 / sqrt(li.ring_valid / 9.0), 1e-6);
+    /* the ring's noise, and on the skin fit also the fit's offset error (a quartic: 15
+     * terms) and the gap between the lid and the fit continued (lid.h) */
+    double ring_sd = 0.04 / sqrt(li.ring_valid / 9.0), want = ring_sd;
+    if (li.skin_fit) {
+        double fit_sd = (double)li.skin_scale_mm * sqrt(4.0 * 15 / li.skin_samples);
+        want = sqrt(ring_sd * ring_sd + fit_sd * fit_sd + (double)li.lid_model_mm * (double)li.lid_model_mm);
+    } else {
+        assert_true(li.lid_model_mm == 0);
+    }
+    assert_near((double)li.lid_sd_mm, want, 1e-6 + 1e-4 * want);
     double maxe, rms;
     lid_error(&s, &m, &maxe, &rms);
     print_message("lid [%s]: max %.2e rms %.2e mm (fit %d, coarse %d, %d cycles)\n",

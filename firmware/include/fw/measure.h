@@ -55,7 +55,7 @@ typedef struct fw_measure_opts {
                                 margin (a uniform offset) */
     bool no_edge_check;      /* do not check the outline against the edge the scan shows */
     double edge_tol_mm;      /* the detected edge's own uncertainty: offsets within it do not
-                                count as off the edge; 0: 0.75 */
+                                count as off the edge; 0: 0.6 */
     int ring_px;             /* width of the skin ring the lid is clamped on; 0: 4 */
     int gap_px;              /* pixels between the margin and that ring (the rim, left
                                 to the lid's interpolation); 0: 3, < 0: none */

@@ -207,13 +207,17 @@ typedef struct pde_lid_info {
                                fit also, in quadrature, the fit's own offset error,
                                skin_scale_mm * sqrt(4 * terms / skin_samples) (the
                                samples' noise taken as correlated over 4 samples; 4 is
-                               calibrated on the simulator: docs/measurements.md) */
+                               calibrated on the simulator: docs/measurements.md), and
+                               lid_model_mm */
     bool skin_fit;          /* clamped on the skin fit (else on local planes) */
     pde_real skin_scale_mm; /* the fit's robust scale (0 without a fit) */
     int skin_samples;       /* samples in the fit's last solve */
     bool coarse;            /* solved on the coarse grid (else on every pixel) */
     int cycles;             /* the grid solver's cycles */
     pde_real rel_residual;  /* and its final relative residual */
+    pde_real lid_model_mm;  /* the lid's model uncertainty (on the skin fit, else 0): |the
+                               mean over the inside of the lid minus the skin fit continued
+                               across the wound|, two lids that fit the same skin */
 } pde_lid_info;
 
 /* Workspace for pde_lid_build on these masks: always enough, the fine solve's bound
