@@ -3,7 +3,7 @@
  * (docs/measurements.md, "The outline's uncertainty"; issue 15).
  *
  *   uncertainty [--scene NAME] [--seeds N] [--first S] [--jitter MM] [--extra OPTS]
- *               [--margin-sd MM] [--edge-tol MM] [--quiet]
+ *               [--margin-sd MM] [--edge-tol MM] [--smooth STEPS] [--quiet] [--suite]
  *
  * Measures "sim:SCENE,seed=S,jitter=MM[,OPTS]" for N seeds (default 20 from 1, jitter
  * 0.2 mm: a careful nurse's trace) through the whole pipeline (the sim device, the
@@ -146,7 +146,7 @@ static int run_suite(uint64_t seed, const fw_measure_opts *mo)
 int main(int argc, char **argv)
 {
     const char *scene = "bowl-plane", *extra = NULL;
-    double jitter = 0.2, msd = -1, tol = 0;
+    double jitter = 0.2, msd = -1, tol = 0, smooth = 0;
     uint64_t nseeds = 20, first = 1;
     bool quiet = false, suite = false;
     for (int i = 1; i < argc; i++) {
@@ -167,13 +167,15 @@ int main(int argc, char **argv)
             i++;
         } else if (strcmp(a, "--edge-tol") == 0 && more && hal_parse_number(argv[i + 1], 0, 10, &tol)) {
             i++;
+        } else if (strcmp(a, "--smooth") == 0 && more && hal_parse_number(argv[i + 1], -1, 100, &smooth)) {
+            i++;
         } else if (strcmp(a, "--suite") == 0) {
             suite = true;
         } else if (strcmp(a, "--quiet") == 0) {
             quiet = true;
         } else {
             fprintf(stderr, "usage: uncertainty [--scene NAME] [--seeds 2..%d] [--first S] [--jitter MM] "
-                            "[--extra OPTS] [--margin-sd MM] [--edge-tol MM] [--quiet] [--suite]\n", MAX_SEEDS);
+                            "[--extra OPTS] [--margin-sd MM] [--edge-tol MM] [--smooth STEPS] [--quiet] [--suite]\n", MAX_SEEDS);
             return 2;
         }
     }
@@ -181,6 +183,7 @@ int main(int argc, char **argv)
     fw_measure_opts mo = fw_measure_defaults();
     mo.margin_sd_mm = msd;
     mo.edge_tol_mm = tol;
+    mo.smooth_steps = (int)smooth;
     if (suite) {
         return run_suite(first, &mo);
     }
