@@ -12,6 +12,8 @@
 #define NMAX FW_HEAL_MAX_VISITS
 #define THEIL_SEN_MAX 64
 #define TUKEY_C 4.685
+/* the least relative sd of a visit's figure in the healing fit (fw_heal_fit_log) */
+#define HEAL_VISIT_VARIATION 0.01
 #define INTERP_REACH_DAYS 14.0
 
 double fw_heal_t95(double dof)
@@ -83,7 +85,9 @@ void fw_heal_fit_log(const double *tt, const double *yy, const double *sd, int n
             t[m] = tt[i];
             y[m] = log(yy[i]);
             double rel = sd != NULL && isfinite(sd[i]) && sd[i] > 0 ? sd[i] / yy[i] : 0.01;
-            s[m] = rel;
+            /* a wound's size varies between visits by more than a good measurement's sd
+             * (swelling, the limb's position, the week's own healing) */
+            s[m] = fmax(rel, HEAL_VISIT_VARIATION);
             m++;
         }
     }

@@ -627,12 +627,14 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     pde_real *edge = NULL;
     int ne = 0;
     bool rough = false;
+    t0 = fw_now_ms(); /* the outline's check counts as the margin's time */
     if (!r->margin.automatic && !o.no_edge_check) {
         rc = find_edge(c, s, meta, m, &edge, &ne, &rough);
         if (rc == FW_ENOMEM) {
             return fw_fail(err, errlen, rc, "the outline's check");
         }
     }
+    m->t_margin += fw_now_ms() - t0;
     pde_real *xy = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_MARGIN_XY, 2 * (size_t)m->margin_n * sizeof *xy);
     if (xy == NULL) {
         return fw_fail(err, errlen, FW_ENOMEM, "the measurement");
@@ -652,12 +654,14 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     pde_wound_trace_info ti;
     pde_wound_metrics cwm;
     int cmp_rc = 1;
+    t0 = fw_now_ms();
     if (edge != NULL) {
         cmp_rc = compare_trace(c, s, &o, &ls, raw, xy, edge, ne, m, &ti, &cwm);
         if (cmp_rc == FW_ENOMEM) {
             return fw_fail(err, errlen, cmp_rc, "the outline's check");
         }
     }
+    m->t_margin += fw_now_ms() - t0;
     if (edge == NULL && !r->margin.automatic && !o.no_edge_check) {
         fw_report_warn(r, rough ? "the skin round the wound is too uneven in the scan to check the "
                                   "outline against the wound's edge"
