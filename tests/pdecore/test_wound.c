@@ -820,6 +820,20 @@ static void test_volume_sd_matches_the_scatter_of_noisy_beds(void **state)
     in.margin_xy = grown;
     assert_ok(measure(&in, &m2));
     assert_rel((double)m2.value.area_mm2 - (double)m1.value.area_mm2, m1.sd.area_mm2, 0.05, 1e-9);
+    /* errors correlated over 2 mm of margin only: the margin terms scale by
+     * sqrt(2 mm / perimeter), length and width get sqrt(2) x 0.2 mm */
+    in.margin_xy = poly;
+    in.margin_corr_mm = (pde_real)2.0;
+    pde_wound_metrics m3;
+    assert_ok(measure(&in, &m3));
+    double fc = sqrt(2.0 / (double)m3.value.perimeter_mm);
+    assert_rel(m3.sd.area_mm2, fc * (double)m1.sd.area_mm2, 1e-5, 1e-9);
+    assert_rel(m3.sd.perimeter_mm, fc * 2 * M_PI * 0.2, 1e-5, 1e-9);
+    assert_rel(m3.sd.length_mm, sqrt(2.0) * 0.2, 1e-5, 1e-9);
+    in.margin_corr_mm = (pde_real)1e6; /* longer than the margin: a uniform offset */
+    assert_ok(measure(&in, &m3));
+    assert_rel(m3.sd.area_mm2, m1.sd.area_mm2, 1e-6, 1e-9);
+    assert_rel(m3.sd.length_mm, 0.4, 1e-6, 1e-9);
     release(&g);
 }
 

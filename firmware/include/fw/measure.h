@@ -28,11 +28,21 @@
  * a 2.2 mm wound at level 3); on a rounded bottom the average lowers the maximum by well
  * under 0.05 mm.
  *
+ * The outline's check (docs/measurements.md, "The outline's uncertainty"): a clinician's
+ * outline is compared with the edge the scan shows (pde_wound_auto_margin from the aim
+ * point, pde_wound_trace_offsets); where it strays beyond edge_tol_mm the outline pulled
+ * onto the edge is measured too (the bed kept and put back) and every figure's change
+ * goes into its sd in quadrature. Over 5% in area or volume: refused, FW_EOFFEDGE; over
+ * 1%, or more than 2 mm off anywhere: a warning, and the edge is proposed
+ * (fw_measurement.proposed, the report's margin.proposed). Not checked (a warning says
+ * so) when no wound is found round the aim point or the skin is too rough for the edge
+ * to be traced within 0.3 mm of depth of the rim.
+ *
  * Refusals (the caller prints err and exits 1): under half the lit image, of the inside
  * or of the skin ring round it decoded, or under a quarter along the outline ("scan
- * again"), no outline and no --auto-margin, an outline that crosses itself or leaves
- * the image, no valid data along the outline, an aim point not on skin, under half of
- * the inside with a valid bed.
+ * again"), no outline and no --auto-margin, an outline off the wound's edge (above), an
+ * outline that crosses itself or leaves the image, no valid data along the outline, an
+ * aim point not on skin, under half of the inside with a valid bed.
  */
 #ifndef WOUNDSCAN_FW_MEASURE_H
 #define WOUNDSCAN_FW_MEASURE_H
@@ -95,9 +105,11 @@ fw_measure_opts fw_measure_defaults(void);
 /* Measures a scan. meta gives the annotations (outline_px, aim_px) and the capture
  * name; scan is modified (holes filled). Returns 0, or a negative code of fw/status.h
  * with a one-line reason in err: FW_ECOVERAGE (too little decoded: scan again),
- * FW_ENOOUTLINE (no outline and no auto_margin), FW_ENOMEM, or the PDE_E* code of the
- * pdecore stage that refused (an outline that crosses itself or leaves the image: the
- * codes of pde_wound_margin_check; no wound at the aim point: pde_wound_auto_margin's). */
+ * FW_ENOOUTLINE (no outline and no auto_margin), FW_EOFFEDGE (the outline misses the
+ * wound's edge: the figures along the edge differ by over 5%), FW_ENOMEM, or the PDE_E*
+ * code of the pdecore stage that refused (an outline that crosses itself or leaves the
+ * image: the codes of pde_wound_margin_check; no wound at the aim point:
+ * pde_wound_auto_margin's). */
 int fw_measure(fw_scan *scan, const hal_capture *meta, const fw_measure_opts *opts,
                fw_measurement *out, char *err, size_t errlen);
 

@@ -17,7 +17,7 @@
  *    the capture unusable (its cause, pde_sl_judge), FW_ENOMEM.
  *  - fw_scan_alloc, fw_ctx_tri: FW_ENOMEM, and fw_ctx_tri pdecore/tri's PDE_E*.
  *  - fw_measure, fw_measure_in (fw/measure.h): PDE_E* from the pdecore stages,
- *    FW_ECOVERAGE ("scan again"), FW_ENOOUTLINE, FW_ENOMEM.
+ *    FW_ECOVERAGE ("scan again"), FW_ENOOUTLINE, FW_EOFFEDGE, FW_ENOMEM.
  *  - fw_report_write_json / _text (fw/report.h), fw_write_* (fw/output.h): FW_EIO,
  *    FW_ENOMEM.
  *  - fw_store_* (fw/store.h): FW_EINVAL, FW_ENOENT, FW_EBUSY, FW_EFULL, FW_ECORRUPT,
