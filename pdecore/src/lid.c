@@ -496,6 +496,12 @@ int pde_lid_build(const pde_lid_scan *s, const uint8_t *raw, const pde_lid_masks
         info->skin_fit = true;
         info->skin_scale_mm = skin.f.scale;
         info->skin_samples = skin.f.used;
+        /* the skin fit's own offset error over the wound: its residual scale through its
+         * terms, the samples' noise taken as correlated over 4 samples */
+        if (skin.f.used > 0) {
+            pde_real fsd = skin.f.scale * pde_sqrt(PDE_R(4) * (pde_real)skin.f.terms / (pde_real)skin.f.used);
+            info->lid_sd_mm = pde_hypot(info->lid_sd_mm, fsd);
+        }
     } else {
         size_t a = pde_align_up((size_t)pl.plane_cap * sizeof(pde_real)) / sizeof(pde_real);
         pde_real *dx = (pde_real *)region;
@@ -505,6 +511,27 @@ int pde_lid_build(const pde_lid_scan *s, const uint8_t *raw, const pde_lid_masks
     int rc = solve_lid(m, &pl, lid_z, lab, region, info);
     if (rc) {
         return rc;
+    }
+    /* the lid's model uncertainty: the mean gap over the inside between the biharmonic lid
+     * and the skin fit continued across the wound, two lids that fit the same skin */
+    if (skin.ok) {
+        pde_real sum = PDE_R(0);
+        int cnt = 0;
+        for (int j = m->inside.y0; j <= m->inside.y1; j++) {
+            pde_real pa[PDE_FIT_MAX_DEGREE + 1];
+            pde_fit_row(&skin.f, ((pde_real)j - skin.jc) / skin.scale, pa);
+            for (int i = m->inside.x0; i <= m->inside.x1; i++) {
+                size_t k = (size_t)j * (size_t)w + (size_t)i;
+                if (m->mask[k] == PDE_WOUND_INSIDE && pde_isfinite(lid_z[k])) {
+                    sum += lid_z[k] - pde_fit_eval_row(&skin.f, pa, ((pde_real)i - skin.ic) / skin.scale);
+                    cnt++;
+                }
+            }
+        }
+        if (cnt > 0) {
+            info->lid_model_mm = pde_fabs(sum / (pde_real)cnt);
+            info->lid_sd_mm = pde_hypot(info->lid_sd_mm, info->lid_model_mm);
+        }
     }
     /* X and Y along each pixel's ray */
     for (int j = b->y0; j <= b->y1; j++) {

@@ -28,11 +28,21 @@
  * a 2.2 mm wound at level 3); on a rounded bottom the average lowers the maximum by well
  * under 0.05 mm.
  *
+ * The outline's check (docs/measurements.md, "The outline's uncertainty"): a clinician's
+ * outline is compared with the edge the scan shows (pde_wound_auto_margin from the aim
+ * point, pde_wound_trace_offsets); where it strays beyond edge_tol_mm the outline pulled
+ * onto the edge is measured too (the bed kept and put back) and every figure's change
+ * goes into its sd in quadrature. Over 5% in area or volume: refused, FW_EOFFEDGE; over
+ * 1%, or more than 2 mm off anywhere: a warning, and the edge is proposed
+ * (fw_measurement.proposed, the report's margin.proposed). Not checked (a warning says
+ * so) when no wound is found round the aim point or the skin is too rough for the edge
+ * to be traced within 0.3 mm of depth of the rim.
+ *
  * Refusals (the caller prints err and exits 1): under half the lit image, of the inside
  * or of the skin ring round it decoded, or under a quarter along the outline ("scan
- * again"), no outline and no --auto-margin, an outline that crosses itself or leaves
- * the image, no valid data along the outline, an aim point not on skin, under half of
- * the inside with a valid bed.
+ * again"), no outline and no --auto-margin, an outline off the wound's edge (above), an
+ * outline that crosses itself or leaves the image, no valid data along the outline, an
+ * aim point not on skin, under half of the inside with a valid bed.
  */
 #ifndef WOUNDSCAN_FW_MEASURE_H
 #define WOUNDSCAN_FW_MEASURE_H
@@ -50,6 +60,12 @@ typedef struct fw_measure_opts {
     bool auto_margin;        /* ignore any outline and propose one from the aim point */
     double density_g_cm3;    /* 0: 1.05 */
     double margin_sd_mm;     /* the trace's positional sd for the uncertainties; < 0: 0.2 */
+    double margin_corr_mm;   /* the length along the margin over which the trace's errors
+                                are correlated (pde_wound_input); 0: 0.5, < 0: the whole
+                                margin (a uniform offset) */
+    bool no_edge_check;      /* do not check the outline against the edge the scan shows */
+    double edge_tol_mm;      /* the detected edge's own uncertainty: offsets within it do not
+                                count as off the edge; 0: 0.6 */
     int ring_px;             /* width of the skin ring the lid is clamped on; 0: 4 */
     int gap_px;              /* pixels between the margin and that ring (the rim, left
                                 to the lid's interpolation); 0: 3, < 0: none */
@@ -72,6 +88,8 @@ typedef struct fw_measurement {
     uint8_t *mask;                     /* PDE_WOUND_INSIDE / RING / OUTSIDE per pixel */
     double *margin;                    /* the margin used, 2 per vertex */
     int margin_n;
+    double *proposed;                  /* the detected edge proposed instead, 2 per vertex */
+    int proposed_n;                    /* (NULL, 0: the outline keeps to the edge) */
     bool has_aim;
     double aim[2];
     int filled_px;                     /* invalid pixels filled before measuring */
@@ -87,9 +105,11 @@ fw_measure_opts fw_measure_defaults(void);
 /* Measures a scan. meta gives the annotations (outline_px, aim_px) and the capture
  * name; scan is modified (holes filled). Returns 0, or a negative code of fw/status.h
  * with a one-line reason in err: FW_ECOVERAGE (too little decoded: scan again),
- * FW_ENOOUTLINE (no outline and no auto_margin), FW_ENOMEM, or the PDE_E* code of the
- * pdecore stage that refused (an outline that crosses itself or leaves the image: the
- * codes of pde_wound_margin_check; no wound at the aim point: pde_wound_auto_margin's). */
+ * FW_ENOOUTLINE (no outline and no auto_margin), FW_EOFFEDGE (the outline misses the
+ * wound's edge: the figures along the edge differ by over 5%), FW_ENOMEM, or the PDE_E*
+ * code of the pdecore stage that refused (an outline that crosses itself or leaves the
+ * image: the codes of pde_wound_margin_check; no wound at the aim point:
+ * pde_wound_auto_margin's). */
 int fw_measure(fw_scan *scan, const hal_capture *meta, const fw_measure_opts *opts,
                fw_measurement *out, char *err, size_t errlen);
 

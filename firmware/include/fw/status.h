@@ -17,7 +17,7 @@
  *    the capture unusable (its cause, pde_sl_judge), FW_ENOMEM.
  *  - fw_scan_alloc, fw_ctx_tri: FW_ENOMEM, and fw_ctx_tri pdecore/tri's PDE_E*.
  *  - fw_measure, fw_measure_in (fw/measure.h): PDE_E* from the pdecore stages,
- *    FW_ECOVERAGE ("scan again"), FW_ENOOUTLINE, FW_ENOMEM.
+ *    FW_ECOVERAGE ("scan again"), FW_ENOOUTLINE, FW_EOFFEDGE, FW_ENOMEM.
  *  - fw_report_write_json / _text (fw/report.h), fw_write_* (fw/output.h): FW_EIO,
  *    FW_ENOMEM.
  *  - fw_store_* (fw/store.h): FW_EINVAL, FW_ENOENT, FW_EBUSY, FW_EFULL, FW_ECORRUPT,
@@ -68,12 +68,13 @@ typedef enum fw_status {
     FW_EDARK = -315,       /* too little projector light */
     FW_EBLURRED = -316,    /* out of focus or blurred */
     FW_ESATURATED = -317,  /* too bright: saturated */
-    FW_ENOFORECAST = -318  /* the visits do not support a shape forecast (fw/forecast.h) */
+    FW_ENOFORECAST = -318, /* the visits do not support a shape forecast (fw/forecast.h) */
+    FW_EOFFEDGE = -319     /* the outline misses the wound's edge the scan shows */
 } fw_status;
 
 /* The first and last firmware code (FW_STATUS_FIRST >= code >= FW_STATUS_LAST). */
 #define FW_STATUS_FIRST FW_ENOMEM
-#define FW_STATUS_LAST FW_ENOFORECAST
+#define FW_STATUS_LAST FW_EOFFEDGE
 
 /* The user's words for any code: 0, a PDE_E*, HAL_E* or FW_E* code. A constant
  * sentence fragment in lower case without a final full stop and without any number,
