@@ -482,6 +482,37 @@ static double col_num(sqlite3_stmt *st, int i)
     return sqlite3_column_type(st, i) == SQLITE_NULL ? NAN : sqlite3_column_double(st, i);
 }
 
+/* ---- what a read-back row may hold: what this store writes ---------------------------------
+ * Another program, or a damaged disk, can leave any value of any type in a column that
+ * passes SQLite's own checks; a row that this store could not have written is refused as
+ * damaged (before any value is converted: sqlite3_column_type is only meaningful then). */
+
+/* a measurement (required) or an optional figure (NULL: unknown): a finite number >= 0 */
+static bool col_figure_ok(sqlite3_stmt *st, int i, bool optional)
+{
+    int t = sqlite3_column_type(st, i);
+    if (t == SQLITE_NULL) {
+        return optional;
+    }
+    double v = sqlite3_column_double(st, i);
+    return (t == SQLITE_INTEGER || t == SQLITE_FLOAT) && isfinite(v) && v >= 0;
+}
+
+/* text that fits cap bytes with its NUL and holds no NUL (NULL: allowed when optional) */
+static bool col_text_ok(sqlite3_stmt *st, int i, size_t cap, bool optional)
+{
+    int t = sqlite3_column_type(st, i);
+    if (t == SQLITE_NULL) {
+        return optional;
+    }
+    if (t != SQLITE_TEXT) {
+        return false;
+    }
+    const char *txt = (const char *)sqlite3_column_text(st, i);
+    size_t n = (size_t)sqlite3_column_bytes(st, i);
+    return txt != NULL && n < cap && strlen(txt) == n;
+}
+
 /* 1 found, 0 not, < 0 error */
 static int exists(fw_store *s, const char *sql, const char *a, const char *b, char *err,
                   size_t errlen)
@@ -766,8 +797,28 @@ int fw_store_add_visit(fw_store *s, const fw_visit *v, const fw_wound *w, int64_
 
 /* ---- reading -------------------------------------------------------------------------------- */
 
-static void read_wound(sqlite3_stmt *st, fw_wound *w)
+/* The first column of a wound's row that this store could not have written, or NULL. */
+static const char *damaged_wound(sqlite3_stmt *st)
 {
+    int64_t day;
+    const char *aet = col_text_ok(st, 4, 32, false) ? (const char *)sqlite3_column_text(st, 4) : NULL;
+    const char *first = col_text_ok(st, 5, 11, false) ? (const char *)sqlite3_column_text(st, 5) : NULL;
+    if (!col_text_ok(st, 2, FW_STORE_TEXT_MAX, false)) return "site";
+    if (!col_text_ok(st, 3, FW_STORE_TEXT_MAX, true)) return "SNOMED CT code";
+    if (fw_aetiology_parse(aet) < 0) return "aetiology";
+    if (first == NULL || fw_date_parse(first, &day) != 0) return "first-seen date";
+    return NULL;
+}
+
+/* Reads a wound's row (WOUND_COLS); FW_STORE_ECORRUPT when it is damaged. */
+static int read_wound(fw_store *s, sqlite3_stmt *st, fw_wound *w, char *err, size_t errlen)
+{
+    const char *bad = damaged_wound(st);
+    if (bad != NULL) {
+        return set_err(err, errlen, FW_STORE_ECORRUPT,
+                       "%s: a wound of patient '%.63s' is damaged (its %s is not one this store writes)",
+                       s->path, (const char *)sqlite3_column_text(st, 0), bad);
+    }
     memset(w, 0, sizeof *w);
     col_text(st, 0, w->patient, sizeof w->patient);
     col_text(st, 1, w->wound, sizeof w->wound);
@@ -775,6 +826,7 @@ static void read_wound(sqlite3_stmt *st, fw_wound *w)
     col_text(st, 3, w->site_snomed, sizeof w->site_snomed);
     w->aetiology = fw_aetiology_parse((const char *)sqlite3_column_text(st, 4));
     col_text(st, 5, w->first_seen, sizeof w->first_seen);
+    return 0;
 }
 
 #define WOUND_COLS "patient, id, site, site_snomed, aetiology, first_seen"
@@ -792,7 +844,7 @@ int fw_store_wound(fw_store *s, const char *patient, const char *wound, fw_wound
     }
     int r = 0;
     if (rc == SQLITE_ROW) {
-        read_wound(st, out);
+        r = read_wound(s, st, out, err, errlen);
     } else if (rc == SQLITE_DONE) {
         r = set_err(err, errlen, FW_STORE_ENOENT, "patient '%s' has no wound '%s'", patient, wound);
     } else {
@@ -861,10 +913,50 @@ int fw_store_wounds(fw_store *s, const char *patient, fw_wound **list, int *n, c
             r = set_err(err, errlen, FW_STORE_ENOMEM, "out of memory");
             break;
         }
-        read_wound(st, w);
+        r = read_wound(s, st, w, err, errlen);
+        if (r != 0) {
+            break;
+        }
         (*n)++;
     }
     return end_list(s, st, rc, r, (void **)list, n, err, errlen);
+}
+
+/* The first column of a visit's row (the SELECT of fw_store_visits) that this store could
+ * not have written, or NULL. */
+static const char *damaged_visit(sqlite3_stmt *st)
+{
+    static const char *const figures[] = {
+        "area", "volume", "max depth", "mean depth", "perimeter", "length", "width",
+        "area sd", "volume sd", "max depth sd", "perimeter sd", "length sd", "width sd"};
+    int64_t day;
+    if (!col_text_ok(st, 3, sizeof ((fw_visit *)0)->taken_at, false) ||
+        !valid_taken_at((const char *)sqlite3_column_text(st, 3), &day)) {
+        return "date";
+    }
+    for (int i = 0; i < 13; i++) {
+        if (!col_figure_ok(st, 4 + i, i >= 7)) {
+            return figures[i];
+        }
+    }
+    const char *src = col_text_ok(st, 17, 8, false) ? (const char *)sqlite3_column_text(st, 17) : "";
+    if (strcmp(src, "auto") != 0 && strcmp(src, "outline") != 0) return "margin source";
+    if (!col_figure_ok(st, 18, true) || !col_figure_ok(st, 19, true)) return "valid fraction";
+    if (sqlite3_column_type(st, 20) != SQLITE_INTEGER || sqlite3_column_int64(st, 20) < 0 ||
+        sqlite3_column_int64(st, 20) > INT32_MAX) {
+        return "warning count";
+    }
+    int rt = sqlite3_column_type(st, 21);
+    if (rt != SQLITE_NULL && (rt != SQLITE_BLOB || sqlite3_column_bytes(st, 21) > FW_STORE_RECORD_MAX)) {
+        return "record";
+    }
+    if (!col_text_ok(st, 22, FW_STORE_PATH_MAX, true)) return "capture path";
+    if (!col_text_ok(st, 23, FW_STORE_NOTE_MAX, true)) return "note";
+    if (!col_text_ok(st, 24, FW_STORE_TEXT_MAX, true)) return "calibration id";
+    for (int i = 25; i < 28; i++) {
+        if (!col_figure_ok(st, i, true)) return "projected, bed area or raised volume";
+    }
+    return NULL;
 }
 
 int fw_store_visits(fw_store *s, const char *patient, const char *wound, fw_visit **list, int *n,
@@ -892,6 +984,13 @@ int fw_store_visits(fw_store *s, const char *patient, const char *wound, fw_visi
         fw_visit *v = grow((void **)list, &cap, *n, sizeof **list);
         if (v == NULL) {
             r = set_err(err, errlen, FW_STORE_ENOMEM, "out of memory");
+            break;
+        }
+        const char *bad = damaged_visit(st);
+        if (bad != NULL) {
+            r = set_err(err, errlen, FW_STORE_ECORRUPT,
+                        "%s: visit %lld of wound '%s' is damaged (its %s is not one this store writes)",
+                        s->path, (long long)sqlite3_column_int64(st, 0), wound, bad);
             break;
         }
         memset(v, 0, sizeof *v);

@@ -499,7 +499,10 @@ static int do_ioctl(sim_v4l2emu *e, unsigned long req, void *arg)
             return -EAGAIN;
         }
         hal_frame meta;
-        for (;;) {
+        for (int dropped = 0;; dropped++) {
+            if (dropped == SIM_V4L2EMU_MAX_DROPS) {
+                return -EAGAIN; /* frames keep being dropped: none is ready */
+            }
             unsigned long k = e->frames;
             if (fault(e, SIM_V4L2EMU_UNPLUG, k)) {
                 e->unplugged = true;

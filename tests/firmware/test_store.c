@@ -575,6 +575,78 @@ static void test_corrupt(void **state)
     free(b1);
 }
 
+/* A row this store could not have written (another program's, a damaged disk's: values
+ * that pass SQLite's own checks) is refused as damaged when read, naming the visit or
+ * wound and the column; the other wounds read as before and nothing changes. Found by
+ * tests/fuzz/fuzz_store: a date stored as the integer 0 was read back as "0" and trended
+ * as 1970-01-01. */
+static void test_damaged_rows_refused_when_read(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *sql;   /* on P-0001's W1 (its first visit, id 1) */
+        const char *names; /* what the refusal names */
+        bool wound;        /* the wound's row: fw_store_wound refuses too */
+    } table[] = {
+        {"UPDATE visits SET taken_at = 0 WHERE id = 1", "its date", false},
+        {"UPDATE visits SET taken_at = '2026-02-30' WHERE id = 1", "its date", false},
+        {"UPDATE visits SET area_mm2 = 'x' WHERE id = 1", "its area", false},
+        {"UPDATE visits SET volume_sd = -1 WHERE id = 1", "its volume sd", false},
+        {"UPDATE visits SET warnings = 2.5 WHERE id = 1", "its warning count", false},
+        {"UPDATE visits SET record = zeroblob(2000) WHERE id = 1", "its record", false},
+        {"UPDATE visits SET record = 'text' WHERE id = 1", "its record", false},
+        {"UPDATE visits SET note = 'a' || char(0) || 'b' WHERE id = 1", "its note", false},
+        {"UPDATE visits SET bed_area_mm2 = -3 WHERE id = 1", "its projected, bed area", false},
+        {"UPDATE wounds SET first_seen = 'yesterday' WHERE patient = 'P-0001'", "first-seen date", true},
+        {"UPDATE wounds SET site = zeroblob(4) WHERE patient = 'P-0001'", "its site", true},
+    };
+    char path[128], err[256];
+    path_in(path, sizeof path, "rows.db");
+    for (size_t i = 0; i < sizeof table / sizeof table[0]; i++) {
+        fill_store(path, 4); /* P-0001: visits 1 and 3 of W1; P-0002: visits 2 and 4 */
+        sqlite3 *db;
+        assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+        assert_int_equal(sqlite3_exec(db, table[i].sql, NULL, NULL, NULL), SQLITE_OK);
+        sqlite3_close(db);
+        char *before = snapshot(path);
+        fw_store *s = NULL;
+        assert_int_equal(fw_store_open(path, NULL, &s, err, sizeof err), 0);
+        fw_visit *list = NULL;
+        int n = 0;
+        int rc = fw_store_visits(s, "P-0001", "W1", &list, &n, err, sizeof err);
+        if (!table[i].wound) {
+            if (rc != FW_STORE_ECORRUPT || strstr(err, table[i].names) == NULL || strstr(err, "visit 1") == NULL ||
+                strchr(err, '\n') != NULL) {
+                fail_msg("%s: read back with %d (%s)", table[i].sql, rc, err);
+            }
+            assert_null(list);
+            assert_int_equal(n, 0);
+        } else {
+            fw_wound w;
+            assert_int_equal(fw_store_wound(s, "P-0001", "W1", &w, err, sizeof err), FW_STORE_ECORRUPT);
+            if (strstr(err, table[i].names) == NULL) {
+                fail_msg("%s: refused with \"%s\"", table[i].sql, err);
+            }
+            fw_wound *wl = NULL;
+            assert_int_equal(fw_store_wounds(s, "P-0001", &wl, &n, err, sizeof err), FW_STORE_ECORRUPT);
+            assert_null(wl);
+        }
+        free(list);
+        /* the other patient's wound reads as stored */
+        assert_int_equal(fw_store_visits(s, "P-0002", "W1", &list, &n, err, sizeof err), 0);
+        assert_int_equal(n, 2);
+        fw_visit v;
+        make_visit(1, "P-0002", "W1", &v);
+        assert_true(same_visit(&list[0], &v));
+        free(list);
+        fw_store_close(s);
+        char *after = snapshot(path);
+        assert_string_equal(before, after);
+        free(before);
+        free(after);
+    }
+}
+
 /* ---- the schema: migrations ---------------------------------------------------------------- */
 
 static void make_fixture(const char *path, const char *sql)
@@ -819,6 +891,7 @@ int main(void)
         cmocka_unit_test(test_disk_full),
         cmocka_unit_test(test_locked),
         cmocka_unit_test(test_corrupt),
+        cmocka_unit_test(test_damaged_rows_refused_when_read),
         cmocka_unit_test(test_migrations),
         cmocka_unit_test(test_kill_writer),
     };

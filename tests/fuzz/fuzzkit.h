@@ -78,4 +78,23 @@ __attribute__((unused, format(printf, 2, 3))) static void fk_check(int ok, const
     }
 }
 
+/* The columns of the record store (fw/store.h) that fuzz_store overwrites, in the order
+ * its inputs number them: first a visit's (every one but its id, patient and wound), then
+ * its wound's (FK_STORE_VISIT_COLUMNS on). tests/fuzz/seeds.c writes a stored visit's
+ * columns as such an input. */
+#define FK_STORE_VISIT_COLUMNS 25
+#define FK_STORE_COLUMNS 29
+__attribute__((unused)) static const char *const fk_store_columns[FK_STORE_COLUMNS] = {
+    "taken_at", "area_mm2", "volume_mm3", "max_depth_mm", "mean_depth_mm", "perimeter_mm",
+    "length_mm", "width_mm", "area_sd", "volume_sd", "max_depth_sd", "perimeter_sd",
+    "length_sd", "width_sd", "projected_area_mm2", "bed_area_mm2", "raised_volume_mm3",
+    "margin_source", "valid_fraction", "valid_fraction_in_margin", "warnings", "record",
+    "capture_path", "note", "calibration_id",
+    /* the wound's */
+    "site", "site_snomed", "aetiology", "first_seen",
+};
+/* an input's entry: column index, then the value's type and bytes */
+enum { FK_NULL, FK_INT /* 8 bytes LE */, FK_REAL /* 8 bytes LE */, FK_TEXT /* 1-byte length */,
+       FK_BLOB /* 2-byte length LE */ };
+
 #endif

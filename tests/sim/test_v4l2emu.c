@@ -278,6 +278,39 @@ static void test_v4l2emu_ioctl_contract(void **state)
     b->close(&dev);
 }
 
+/* A driver that drops every frame starves its caller: DQBUF fails with EAGAIN after
+ * SIM_V4L2EMU_MAX_DROPS dropped frames (found by tests/fuzz/fuzz_v4l2: it looped for ever,
+ * rendering frame after frame). The alarm makes a hang a failure. */
+static void test_v4l2emu_dropping_every_frame_does_not_hang(void **state)
+{
+    hal_device dev;
+    const hal_backend *b;
+    char err[256];
+    assert_ok(hal_device_open(spec_of("v4l2emu", "drop=%1"), &dev, &b, err, sizeof err));
+    sim_v4l2emu *e = (sim_v4l2emu *)sim_v4l2emu_of(b, &dev);
+    assert_non_null(e);
+    hal_sys sys = sim_v4l2emu_sys(e);
+    int fd = sys.ops->open(e, SIM_V4L2EMU_PATH, O_RDWR);
+    assert_int_equal(fd, SIM_V4L2EMU_FD);
+    struct v4l2_requestbuffers rb = {.count = 2, .type = V4L2_BUF_TYPE_VIDEO_CAPTURE, .memory = V4L2_MEMORY_MMAP};
+    assert_ok(sys.ops->ioctl(e, fd, VIDIOC_REQBUFS, &rb));
+    int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    struct v4l2_buffer qb = {.index = 0, .type = type, .memory = V4L2_MEMORY_MMAP};
+    assert_ok(sys.ops->ioctl(e, fd, VIDIOC_QBUF, &qb));
+    assert_ok(sys.ops->ioctl(e, fd, VIDIOC_STREAMON, &type));
+    alarm(120);
+    for (int call = 1; call <= 2; call++) {
+        struct v4l2_buffer dq = {.type = type, .memory = V4L2_MEMORY_MMAP};
+        assert_int_equal(sys.ops->ioctl(e, fd, VIDIOC_DQBUF, &dq), -1);
+        assert_int_equal(errno, EAGAIN);
+        assert_int_equal(e->fired[SIM_V4L2EMU_DROP], (unsigned long)(call * SIM_V4L2EMU_MAX_DROPS));
+    }
+    alarm(0);
+    assert_ok(sys.ops->ioctl(e, fd, VIDIOC_STREAMOFF, &type));
+    assert_ok(sys.ops->close(e, fd));
+    b->close(&dev);
+}
+
 /* ---- zero copy --------------------------------------------------------------------------------- */
 
 typedef struct checking_sink {
@@ -467,6 +500,7 @@ int main(void)
         cmocka_unit_test(test_v4l2emu_8_bit_grey_and_yuyv_luma_agree),
         cmocka_unit_test(test_v4l2emu_buffer_negotiation_changes_nothing),
         cmocka_unit_test(test_v4l2emu_ioctl_contract),
+        cmocka_unit_test(test_v4l2emu_dropping_every_frame_does_not_hang),
         cmocka_unit_test(test_v4l2_frames_reach_the_decoder_in_the_drivers_buffers),
         cmocka_unit_test(test_v4l2emu_fault_table),
         cmocka_unit_test(test_calibrate_latency_finds_0_to_3_frames_and_the_session_uses_it),

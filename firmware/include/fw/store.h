@@ -146,7 +146,15 @@ int fw_store_wound(fw_store *s, const char *patient, const char *wound, fw_wound
                    size_t errlen);
 
 /* The visits of a wound, sorted by taken_at (then by id), malloc'ed into *list (free());
- * *n its length (0 allowed). */
+ * *n its length (0 allowed).
+ * Reading back (here, fw_store_wound and fw_store_wounds): a row this store could not
+ * have written, left by another program or a damaged disk (a date that is not a real
+ * date, a measurement that is not a finite number >= 0, a negative sd, an unknown margin
+ * source or aetiology, a warning count that is not a count, text too long for its field
+ * or holding a NUL, a value of another type, a record blob over FW_STORE_RECORD_MAX) is
+ * refused with FW_STORE_ECORRUPT, naming the visit (or wound) and the column; nothing
+ * is changed, and the other wounds read as before. The record blob's bytes are the
+ * caller's to check (pde_record_decode refuses a damaged one). */
 int fw_store_visits(fw_store *s, const char *patient, const char *wound, fw_visit **list, int *n,
                     char *err, size_t errlen);
 

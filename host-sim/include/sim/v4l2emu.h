@@ -28,7 +28,9 @@
  *   STREAMON/OFF start and stop the simulated sensor (OFF dequeues everything)
  *
  * Faults (each fires at one frame or call index @K, or every N-th %N, joined by +):
- *   drop      the sensor produces a frame that no buffer receives: a sequence gap
+ *   drop      the sensor produces a frame that no buffer receives: a sequence gap; a
+ *             DQBUF that meets SIM_V4L2EMU_MAX_DROPS dropped frames in a row fails with
+ *             EAGAIN (none is ready), so drop=%1 starves the caller instead of hanging it
  *   buferr    the buffer comes back with V4L2_BUF_FLAG_ERROR (its data damaged)
  *   short     bytesused is half the image
  *   eintr     DQBUF fails with EINTR (a signal), no frame taken
@@ -54,6 +56,7 @@
 #define SIM_V4L2EMU_MAX_BUFFERS 32
 #define SIM_V4L2EMU_OFFSET_STEP 0x100000u
 #define SIM_V4L2EMU_MAX_FORMATS 8
+#define SIM_V4L2EMU_MAX_DROPS 16  /* dropped frames a DQBUF call goes through */
 
 typedef struct sim_v4l2emu_knob {
     int at;      /* fires at this index, -1 never */
