@@ -479,7 +479,11 @@ static int v4_dequeue(void *ctx, hal_frame *frame, int timeout_ms)
     v->last_sequence = b.sequence;
 
     int64_t ts;
-    if ((b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
+    /* a driver's time that is no time (negative, microseconds out of range, or beyond
+     * what int64 microseconds hold) counts as none */
+    bool usable = b.timestamp.tv_sec >= 0 && b.timestamp.tv_sec < INT64_MAX / 1000000 - 1 &&
+                  b.timestamp.tv_usec >= 0 && b.timestamp.tv_usec < 1000000;
+    if (usable && (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
         ts = (int64_t)b.timestamp.tv_sec * 1000000 + (int64_t)b.timestamp.tv_usec;
         if ((b.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK) == V4L2_BUF_FLAG_TSTAMP_SRC_EOF) {
             ts -= (int64_t)v->exposure_us;

@@ -16,6 +16,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <time.h>
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
 #include <unistd.h>
@@ -49,6 +50,7 @@ static struct fake {
     bool error_next, short_next;
     int32_t exposure, exposure_auto, gain;
     int mmaps, munmaps;
+    bool bad_time_next;        /* the next buffer's timestamp is no time */
 } fk;
 
 #define FK_FD 1000          /* the descriptor the emulated driver hands out */
@@ -207,6 +209,10 @@ static int fake_ioctl(unsigned long req, void *arg)
         b->sequence = fk.seq;
         b->timestamp.tv_sec = 100;
         b->timestamp.tv_usec = (long)(fk.seq * 1000u);
+        if (fk.bad_time_next) {
+            b->timestamp.tv_sec = (time_t)0x7fffffff7fffffffll;
+        }
+        fk.bad_time_next = false;
         fk.seq++;
         fk.error_next = fk.short_next = false;
         return 0;
@@ -467,6 +473,30 @@ static void test_v4l2_flags_corrupt_and_dropped_frames(void **state)
     assert_false(fk.streaming);
 }
 
+/* A driver's timestamp that is no time (found by tests/fuzz/fuzz_v4l2: its seconds times
+ * a million overflowed int64) counts as none: the dequeue's time less the exposure. */
+static void test_v4l2_a_timestamp_out_of_range_is_no_time(void **state)
+{
+    fake_reset();
+    hal_camera_format want = {0, 0, HAL_PIX_Y8, 8};
+    hal_v4l2 *v = open_fake(&want);
+    assert_ok(hal_v4l2_ops.set_exposure(v, 4000, 1.0f));
+    assert_ok(hal_v4l2_ops.start(v, 2));
+    struct timespec t0, t1;
+    hal_frame f;
+    fk.bad_time_next = true;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    assert_ok(hal_v4l2_ops.dequeue(v, &f, 10));
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    int64_t lo = (int64_t)t0.tv_sec * 1000000 + t0.tv_nsec / 1000 - 4000;
+    int64_t hi = (int64_t)t1.tv_sec * 1000000 + t1.tv_nsec / 1000 - 4000;
+    assert_true(f.timestamp_us >= lo && f.timestamp_us <= hi);
+    assert_ok(hal_v4l2_ops.requeue(v, &f));
+    assert_ok(hal_v4l2_ops.dequeue(v, &f, 10)); /* the next is the driver's own again */
+    assert_int_equal(f.timestamp_us, 100000000 + (int64_t)f.sequence * 1000 - 4000);
+    hal_v4l2_ops.close(v);
+}
+
 static void test_v4l2_lends_at_most_n_buffers_and_times_out(void **state)
 {
     fake_reset();
@@ -542,6 +572,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_v4l2_missing_or_non_v4l2_devices_give_enodev, NULL, teardown),
         cmocka_unit_test_setup_teardown(test_v4l2_lends_driver_buffers_in_place, NULL, teardown),
         cmocka_unit_test_setup_teardown(test_v4l2_flags_corrupt_and_dropped_frames, NULL, teardown),
+        cmocka_unit_test_setup_teardown(test_v4l2_a_timestamp_out_of_range_is_no_time, NULL, teardown),
         cmocka_unit_test_setup_teardown(test_v4l2_lends_at_most_n_buffers_and_times_out, NULL, teardown),
         cmocka_unit_test_setup_teardown(test_v4l2_negotiates_the_listed_format_nearest_in_depth, NULL, teardown),
         cmocka_unit_test_setup_teardown(test_v4l2_sets_manual_exposure_and_gain_in_driver_units, NULL, teardown),

@@ -34,7 +34,10 @@
  *             HAL_FRAME_ERR_CORRUPT; a gap in the driver's sequence numbers ->
  *             HAL_FRAME_ERR_DROPPED. timestamp_us is the buffer's CLOCK_MONOTONIC time
  *             (the HAL clock) at start of exposure: an end-of-frame timestamp has the
- *             set exposure subtracted. pattern_index is HAL_PATTERN_UNKNOWN (the
+ *             set exposure subtracted; a buffer with no monotonic time, or with one
+ *             that is no time (negative, its microseconds outside 0..999999, or too
+ *             large for int64 microseconds), gets the time of the dequeue less the
+ *             exposure. pattern_index is HAL_PATTERN_UNKNOWN (the
  *             session's sync assigns it). All buffers lent: HAL_ESTATE.
  *   requeue   VIDIOC_QBUF of the frame's buffer; HAL_EINVAL if it was not lent.
  *   stop      VIDIOC_STREAMOFF, munmap, VIDIOC_REQBUFS 0 (lent frames become invalid).
