@@ -57,6 +57,8 @@ static uint32_t take32(stream *s)
 }
 
 static stream g_ans; /* the driver's answers */
+static size_t g_ans_total, g_ans_used;
+static bool g_trace; /* FUZZ_TRACE set: each call's outcome on stderr */
 
 /* ---- the hostile seam: the emulator's answers, some replaced ------------------------------- */
 
@@ -69,6 +71,7 @@ static const int g_errnos[16] = {EINTR, EAGAIN, EIO,    ENODEV, EBUSY, EINVAL, E
 /* One answer byte: 0 honest, 1 fail (errno set), 2 + k corrupt field k (*val) */
 static int verdict(uint32_t *val)
 {
+    g_ans_used = g_ans_total - g_ans.n;
     uint8_t t = take(&g_ans);
     if (t < 0x80) {
         return 0;
@@ -172,6 +175,9 @@ static void corrupt(unsigned long req, void *arg, int field, uint32_t v)
 
 static int h_ioctl(void *ctx, int fd, unsigned long req, void *arg)
 {
+    if (g_trace) {
+        fprintf(stderr, "  ioctl %s takes answer byte %zu\n", req == VIDIOC_DQBUF ? "DQBUF" : "", g_ans_used);
+    }
     uint32_t v = 0;
     int k = verdict(&v);
     if (k == 1) {
@@ -226,7 +232,6 @@ static const hal_sys_ops g_hostile = {h_open, h_close, h_fstat, h_ioctl, h_mmap,
 
 /* ---- the simulated sensors: bowl-plane at a twentieth of the camera's size ------------------- */
 
-static bool g_trace; /* FUZZ_TRACE set: each call's outcome on stderr */
 static const int g_bits[3] = {10, 12, 16};
 static sim_scene g_scene[3];
 static sim_device g_dev[3];
@@ -480,6 +485,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     stream prog = {in.p, plen};
     g_ans.p = in.p + plen;
     g_ans.n = in.n - plen;
+    g_ans_total = g_ans.n;
     run(&prog);
     return 0;
 }

@@ -324,6 +324,21 @@ static void v4l2_seeds(void)
      * ENUM_FMT list's first fourcc 0 */
     const uint8_t hostile[] = {0, 0, 0, 0xa3, 1, 0, 0, 0, 0xa0, 0, 0, 0, 0};
     v4l2_seed("hostile.bin", "", 0, 1, 10, hostile, sizeof hostile);
+    /* the first DQBUF of y10.bin's program is its 25th system call: each of its answer's
+     * fields replaced (index, length, offset, bytesused, sequence, flags, seconds,
+     * microseconds) */
+    static const uint32_t value[8] = {9, 1, 0x100000u, 3, 100, 0x40u, 0x7fffffffu, 0xffffffffu};
+    for (int field = 0; field < 8; field++) {
+        uint8_t a[24 + 5];
+        memset(a, 0, sizeof a);
+        a[24] = (uint8_t)(0xa0 + field);
+        for (int b = 0; b < 4; b++) {
+            a[25 + b] = (uint8_t)(value[field] >> (8 * b));
+        }
+        char name[64];
+        snprintf(name, sizeof name, "dqbuf-%d.bin", field);
+        v4l2_seed(name, "", 0, 1, 10, a, sizeof a);
+    }
 }
 
 static void record_seeds(void)
