@@ -591,6 +591,11 @@ static void test_damaged_rows_refused_when_read(void **state)
         {"UPDATE visits SET taken_at = 0 WHERE id = 1", "its date", false},
         {"UPDATE visits SET taken_at = '2026-02-30' WHERE id = 1", "its date", false},
         {"UPDATE visits SET area_mm2 = 'x' WHERE id = 1", "its area", false},
+        /* CHECK constraints off: refused at open already (integrity_check) */
+        {"PRAGMA ignore_check_constraints = 1; UPDATE visits SET volume_mm3 = -1 WHERE id = 1",
+         "CHECK constraint failed", false},
+        {"PRAGMA ignore_check_constraints = 1; UPDATE visits SET margin_source = 'x' WHERE id = 1",
+         "CHECK constraint failed", false},
         {"UPDATE visits SET volume_sd = -1 WHERE id = 1", "its volume sd", false},
         {"UPDATE visits SET warnings = 2.5 WHERE id = 1", "its warning count", false},
         {"UPDATE visits SET record = zeroblob(2000) WHERE id = 1", "its record", false},
@@ -610,7 +615,17 @@ static void test_damaged_rows_refused_when_read(void **state)
         sqlite3_close(db);
         char *before = snapshot(path);
         fw_store *s = NULL;
-        assert_int_equal(fw_store_open(path, NULL, &s, err, sizeof err), 0);
+        int orc = fw_store_open(path, NULL, &s, err, sizeof err);
+        if (strstr(table[i].names, "CHECK") != NULL) {
+            if (orc != FW_STORE_ECORRUPT || strstr(err, table[i].names) == NULL) {
+                fail_msg("%s: opened with %d (%s)", table[i].sql, orc, err);
+            }
+            free(before);
+            continue;
+        }
+        if (orc != 0) {
+            fail_msg("%s: the store does not open: %s", table[i].sql, err);
+        }
         fw_visit *list = NULL;
         int n = 0;
         int rc = fw_store_visits(s, "P-0001", "W1", &list, &n, err, sizeof err);
