@@ -213,7 +213,7 @@ $(B)/bin/fuzz-seeds: $(B)/hosted/obj/tests/fuzz/seeds.o $(HOSTED_OBJS) $(B)/host
 	@mkdir -p $(@D)
 	$(call say,LINK $@)$(HOSTCC) -o $@ $^ $(HOSTED_LIBS)
 $(B)/fuzz/seeds/.stamp: $(B)/bin/woundsim $(B)/bin/fuzz-seeds
-	@rm -rf $(B)/fuzz/capture $(B)/fuzz/seeds
+	@rm -rf $(B)/fuzz/capture $(B)/fuzz/seeds && mkdir -p $(B)/fuzz
 	$(call say,SEEDS $(B)/fuzz/seeds)$(B)/bin/woundsim render --scene bowl-plane --out $(B)/fuzz/capture \
 	  --camera-scale 0.1 --quiet && $(B)/bin/fuzz-seeds $(B)/fuzz/capture $(B)/fuzz/seeds && touch $@
 
