@@ -74,14 +74,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     one(data, size);
     if (size >= 44 && size <= 0xFFFFu) {
         memcpy(sealed, data, size);
-        sealed[6] = (uint8_t)size;
-        sealed[7] = (uint8_t)(size >> 8);
-        sealed[8] = (uint8_t)~size;
-        sealed[9] = (uint8_t)(~size >> 8);
-        uint32_t crc = pde_record_crc32(0, sealed, size - 4);
-        for (int k = 0; k < 4; k++) {
-            sealed[size - 4 + (size_t)k] = (uint8_t)(crc >> (8 * k));
-        }
+        fk_reseal_record(sealed, size);
         one(sealed, size);
     }
     return 0;

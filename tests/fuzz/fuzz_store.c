@@ -134,56 +134,18 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
 
 /* ---- the damage ------------------------------------------------------------------------------- */
 
-typedef struct stream {
-    const uint8_t *p;
-    size_t n;
-} stream;
-
-static uint8_t take(stream *s)
-{
-    if (s->n == 0) {
-        return 0;
-    }
-    s->n--;
-    return *s->p++;
-}
-
-static uint64_t take64(stream *s)
-{
-    uint64_t v = 0;
-    for (int i = 0; i < 8; i++) {
-        v |= (uint64_t)take(s) << (8 * i);
-    }
-    return v;
-}
-
 static uint8_t g_blob[65536];
-
-static void reseal(uint8_t *b, size_t n)
-{
-    if (n < 44 || n > 0xFFFFu) {
-        return;
-    }
-    b[6] = (uint8_t)n;
-    b[7] = (uint8_t)(n >> 8);
-    b[8] = (uint8_t)~n;
-    b[9] = (uint8_t)(~n >> 8);
-    uint32_t crc = pde_record_crc32(0, b, n - 4);
-    for (int k = 0; k < 4; k++) {
-        b[n - 4 + (size_t)k] = (uint8_t)(crc >> (8 * k));
-    }
-}
 
 static void damage(const char *path, const uint8_t *data, size_t size)
 {
     sqlite3 *db = NULL;
     fk_check(sqlite3_open_v2(path, &db, SQLITE_OPEN_READWRITE, NULL) == SQLITE_OK, "raw open");
     sqlite3_exec(db, "PRAGMA ignore_check_constraints = 1", NULL, NULL, NULL);
-    stream in = {data, size};
-    int flags = take(&in);
+    fk_stream in = {data, size};
+    int flags = fk_take(&in);
     for (int e = 0; e < 32 && in.n > 0; e++) {
-        int col = take(&in) % FK_STORE_COLUMNS;
-        int type = take(&in) % 5;
+        int col = fk_take(&in) % FK_STORE_COLUMNS;
+        int type = fk_take(&in) % 5;
         char sql[200];
         if (col < FK_STORE_VISIT_COLUMNS) {
             snprintf(sql, sizeof sql, "UPDATE visits SET %s = ?1 WHERE id = %lld", fk_store_columns[col],
@@ -202,27 +164,27 @@ static void damage(const char *path, const uint8_t *data, size_t size)
             sqlite3_bind_null(st, 1);
             break;
         case FK_INT:
-            sqlite3_bind_int64(st, 1, (sqlite3_int64)take64(&in));
+            sqlite3_bind_int64(st, 1, (sqlite3_int64)fk_take_le(&in, 8));
             break;
         case FK_REAL:
-            u = take64(&in);
+            u = fk_take_le(&in, 8);
             memcpy(&d, &u, sizeof d);
             sqlite3_bind_double(st, 1, d);
             break;
         case FK_TEXT:
-            len = take(&in);
+            len = fk_take(&in);
             len = len < in.n ? len : in.n;
             sqlite3_bind_text(st, 1, (const char *)in.p, (int)len, SQLITE_TRANSIENT);
             in.p += len;
             in.n -= len;
             break;
         default:
-            len = take(&in);
-            len |= (size_t)take(&in) << 8;
+            len = fk_take(&in);
+            len |= (size_t)fk_take(&in) << 8;
             len = len < in.n ? len : in.n;
             memcpy(g_blob, in.p, len);
             if ((flags & 1) && strcmp(fk_store_columns[col], "record") == 0) {
-                reseal(g_blob, len);
+                fk_reseal_record(g_blob, len);
             }
             sqlite3_bind_blob(st, 1, g_blob, (int)len, SQLITE_TRANSIENT);
             in.p += len;

@@ -33,30 +33,7 @@
 
 /* ---- the input as streams of bytes ---------------------------------------------------------- */
 
-typedef struct stream {
-    const uint8_t *p;
-    size_t n;
-} stream;
-
-static uint8_t take(stream *s)
-{
-    if (s->n == 0) {
-        return 0;
-    }
-    s->n--;
-    return *s->p++;
-}
-
-static uint32_t take32(stream *s)
-{
-    uint32_t v = 0;
-    for (int i = 0; i < 4; i++) {
-        v |= (uint32_t)take(s) << (8 * i);
-    }
-    return v;
-}
-
-static stream g_ans; /* the driver's answers */
+static fk_stream g_ans; /* the driver's answers */
 static size_t g_ans_total, g_ans_used;
 static bool g_trace; /* FUZZ_TRACE set: each call's outcome on stderr */
 
@@ -72,7 +49,7 @@ static const int g_errnos[16] = {EINTR, EAGAIN, EIO,    ENODEV, EBUSY, EINVAL, E
 static int verdict(uint32_t *val)
 {
     g_ans_used = g_ans_total - g_ans.n;
-    uint8_t t = take(&g_ans);
+    uint8_t t = fk_take(&g_ans);
     if (t < 0x80) {
         return 0;
     }
@@ -80,7 +57,7 @@ static int verdict(uint32_t *val)
         errno = g_errnos[t & 15];
         return 1;
     }
-    *val = take32(&g_ans);
+    *val = (uint32_t)fk_take_le(&g_ans, 4);
     return 2 + (t - 0xa0);
 }
 
@@ -366,16 +343,18 @@ static void do_requeue(uint8_t which)
 
 static const float g_gains[8] = {1.0f, 0.5f, 2.0f, 0.0f, -1.0f, 64.0f, 1e-3f, 1.0625f};
 
-static void run(stream *prog)
+static void run(fk_stream *prog)
 {
-    int sensor = take(prog) % 3;
+    int sensor = fk_take(prog) % 3;
     static const hal_pixfmt fmts[6] = {HAL_PIX_Y8, HAL_PIX_Y16, HAL_PIX_Y10P, HAL_PIX_Y12P, HAL_PIX_YUYV,
                                        (hal_pixfmt)0};
-    hal_camera_format want0 = {0, 0, fmts[take(prog) % 6], take(prog) % 20};
-    want0.width = take(prog);
-    want0.width |= take(prog) << 8;
-    want0.height = take(prog);
-    want0.height |= take(prog) << 8;
+    hal_camera_format want0;
+    want0.format = fmts[fk_take(prog) % 6];
+    want0.bit_depth = fk_take(prog) % 20;
+    want0.width = fk_take(prog);
+    want0.width |= fk_take(prog) << 8;
+    want0.height = fk_take(prog);
+    want0.height |= fk_take(prog) << 8;
     sim_v4l2emu_init(&g_emu, sim_device_camera(&g_dev[sensor]), g_scene[sensor].rig.camera.width,
                      g_scene[sensor].rig.camera.height, g_bits[sensor], &g_cfg);
     hal_v4l2_init(&g_v, SIM_V4L2EMU_PATH);
@@ -383,7 +362,7 @@ static void run(stream *prog)
     g_v.sys.ctx = &g_emu;
     forget_lent();
     for (int n = 0; n < 96 && prog->n > 0; n++) {
-        uint8_t op = take(prog);
+        uint8_t op = fk_take(prog);
         int rc = 0;
         g_v.err[0] = '\0';
         switch (op % 8) {
@@ -401,8 +380,9 @@ static void run(stream *prog)
             break;
         }
         case 1: {
-            uint32_t us = (uint32_t)take(prog) * 97u + (uint32_t)take(prog) * 25000u;
-            float gain = g_gains[take(prog) % 8];
+            uint32_t us = (uint32_t)fk_take(prog) * 97u;
+            us += (uint32_t)fk_take(prog) * 25000u;
+            float gain = g_gains[fk_take(prog) % 8];
             if (op & 0x80) {
                 gain = (op & 0x40) ? NAN : INFINITY;
             }
@@ -413,7 +393,7 @@ static void run(stream *prog)
             break;
         }
         case 2:
-            rc = hal_v4l2_ops.start(&g_v, take(prog) % 40);
+            rc = hal_v4l2_ops.start(&g_v, fk_take(prog) % 40);
             if (rc != 0) {
                 refusal("start", rc);
             }
@@ -422,7 +402,7 @@ static void run(stream *prog)
             do_dequeue((op >> 3) % 3 == 2 ? -1 : (op >> 3) % 3 * 10);
             break;
         case 4:
-            do_requeue(take(prog));
+            do_requeue(fk_take(prog));
             break;
         case 5:
             rc = hal_v4l2_ops.stop(&g_v);
@@ -477,12 +457,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             return 0;
         }
     }
-    stream in = {nl + 1, size - olen - 1};
-    size_t plen = take(&in);
+    fk_stream in = {nl + 1, size - olen - 1};
+    size_t plen = fk_take(&in);
     if (plen > in.n) {
         plen = in.n;
     }
-    stream prog = {in.p, plen};
+    fk_stream prog = {in.p, plen};
     g_ans.p = in.p + plen;
     g_ans.n = in.n - plen;
     g_ans_total = g_ans.n;

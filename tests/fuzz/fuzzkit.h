@@ -14,6 +14,8 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "pdecore/record.h"
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 /* the scratch directory, made on first use and kept for the process */
@@ -75,6 +77,50 @@ __attribute__((unused, format(printf, 2, 3))) static void fk_check(int ok, const
         fputc('\n', stderr);
         va_end(ap);
         abort();
+    }
+}
+
+/* An input read as a stream of bytes: past its end, zeros. */
+typedef struct fk_stream {
+    const uint8_t *p;
+    size_t n;
+} fk_stream;
+
+__attribute__((unused)) static uint8_t fk_take(fk_stream *s)
+{
+    if (s->n == 0) {
+        return 0;
+    }
+    s->n--;
+    return *s->p++;
+}
+
+/* n (<= 8) bytes, little-endian */
+__attribute__((unused)) static uint64_t fk_take_le(fk_stream *s, int n)
+{
+    uint64_t v = 0;
+    for (int i = 0; i < n; i++) {
+        v |= (uint64_t)fk_take(s) << (8 * i);
+    }
+    return v;
+}
+
+/* Rewrites a stored record's length fields and CRC (pdecore/record.h's layout: the
+ * length at bytes 6..7, its complement at 8..9, the CRC-32 of the rest in the last 4),
+ * so that a mutated record reaches the checks behind the CRC; records of 44 to 65535
+ * bytes (others are left alone). */
+__attribute__((unused)) static void fk_reseal_record(uint8_t *b, size_t n)
+{
+    if (n < 44 || n > 0xFFFFu) {
+        return;
+    }
+    b[6] = (uint8_t)n;
+    b[7] = (uint8_t)(n >> 8);
+    b[8] = (uint8_t)~n;
+    b[9] = (uint8_t)(~n >> 8);
+    uint32_t crc = pde_record_crc32(0, b, n - 4);
+    for (int k = 0; k < 4; k++) {
+        b[n - 4 + (size_t)k] = (uint8_t)(crc >> (8 * k));
     }
 }
 
