@@ -340,18 +340,6 @@ static bool apply_override(const optdef *d, const char *v, sim_scene *sc, sim_op
 }
 
 /* shrinks (or enlarges) the camera: size, focal lengths and principal point */
-static void scale_camera(sim_scene *sc, double f)
-{
-    pde_lens *c = &sc->rig.camera;
-    int w = (int)floor(c->width * f + 0.5), h = (int)floor(c->height * f + 0.5);
-    c->fx *= f;
-    c->fy *= f;
-    c->cx = (c->cx + 0.5) * f - 0.5;
-    c->cy = (c->cy + 0.5) * f - 0.5;
-    c->width = w < 1 ? 1 : w;
-    c->height = h < 1 ? 1 : h;
-}
-
 static int load_scene_arg(const char *arg, sim_scene *sc, const char *cmd, FILE *errs, int *status)
 {
     if (sim_scene_builtin(arg, sc) == 0) {
@@ -487,7 +475,7 @@ static int cmd_render(int argc, char **argv, FILE *out, FILE *errs)
         sim_rig_named(rig, &sc);
     }
     if (cam_scale != 1.0) {
-        scale_camera(&sc, cam_scale);
+        sim_scene_scale_camera(&sc, cam_scale);
     }
     sim_optics o;
     sim_optics_level((int)noise, &o);
@@ -700,7 +688,7 @@ static int cmd_suite(int argc, char **argv, FILE *out, FILE *errs)
         sim_scene_builtin(items[i].scene, &sc);
         sim_suite_pose(items[i].pose, &sc);
         if (cam_scale != 1.0) {
-            scale_camera(&sc, cam_scale);
+            sim_scene_scale_camera(&sc, cam_scale);
         }
         if (sim_scene_prepare(&sc, err, sizeof err) != 0) {
             fprintf(errs, "woundsim suite: %s: %s\n", items[i].scene, err);

@@ -915,3 +915,15 @@ void sim_suite_pose(char pose, sim_scene *sc)
         sc->pose.offset_mm[1] = -3;
     }
 }
+
+void sim_scene_scale_camera(sim_scene *sc, double f)
+{
+    pde_lens *c = &sc->rig.camera;
+    int w = (int)floor(c->width * f + 0.5), h = (int)floor(c->height * f + 0.5);
+    c->fx *= f;
+    c->fy *= f;
+    c->cx = (c->cx + 0.5) * f - 0.5;
+    c->cy = (c->cy + 0.5) * f - 0.5;
+    c->width = w < 1 ? 1 : w;
+    c->height = h < 1 ? 1 : h;
+}

@@ -222,15 +222,7 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
     for (int i = 0; i < 3; i++) {
         sim_scene *sc = &g_scene[i];
         fk_check(sim_scene_builtin("bowl-plane", sc) == 0, "no bowl-plane scene");
-        pde_lens *c = &sc->rig.camera;
-        const double f = 0.05;
-        int w = (int)floor(c->width * f + 0.5), h = (int)floor(c->height * f + 0.5);
-        c->fx *= f;
-        c->fy *= f;
-        c->cx = (c->cx + 0.5) * f - 0.5;
-        c->cy = (c->cy + 0.5) * f - 0.5;
-        c->width = w < 8 ? 8 : w;
-        c->height = h < 8 ? 8 : h;
+        sim_scene_scale_camera(sc, 0.05);
         sc->sensor.bit_depth = g_bits[i];
         if (sc->sensor.black_level >= (1 << g_bits[i])) {
             sc->sensor.black_level = 0;

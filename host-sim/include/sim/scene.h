@@ -239,4 +239,9 @@ double sim_param_speed(const sim_scene *sc, double h_lo, double h_hi, double s_e
  * 25 deg, offset 4/-3 mm). */
 void sim_suite_pose(char pose, sim_scene *sc);
 
+/* Scales the camera's size (rounded, at least 1 pixel) and its focal length and
+ * principal point by f: the same view at another resolution (woundsim's --camera-scale,
+ * fast previews, tests and the fuzzers). */
+void sim_scene_scale_camera(sim_scene *sc, double f);
+
 #endif
