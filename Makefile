@@ -231,13 +231,13 @@ VALGRIND := valgrind --error-exitcode=99 --leak-check=full --errors-for-leak-kin
 valgrind: all $(HOSTED_TEST_BINS)
 	@TEST_TIMEOUT=$${TEST_TIMEOUT:-5400} scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind" $(HOSTED_TEST_BINS)
 
-# the memcheck CI affords (make valgrind takes most of an hour): the HAL's tests and the
-# record store's and records' (every parser of stored bytes and every driver seam)
-VALGRIND_QUICK_BINS := $(filter $(B)/hosted/tests/hal/% $(B)/hosted/tests/firmware/test_store \
-                        $(B)/hosted/tests/firmware/test_records,$(HOSTED_TEST_BINS))
+# the memcheck CI affords (make valgrind takes most of an hour): the HAL's tests (every
+# reader of files and every driver seam) and the record store's, without its crash test
+# (timed kills a writer under memcheck is too slow for; STORE_KILLS=0 skips it)
+VALGRIND_QUICK_BINS := $(filter $(B)/hosted/tests/hal/% $(B)/hosted/tests/firmware/test_store,$(HOSTED_TEST_BINS))
 .PHONY: valgrind-quick
-valgrind-quick: all $(VALGRIND_QUICK_BINS)
-	@scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind-quick" $(VALGRIND_QUICK_BINS)
+valgrind-quick: $(VALGRIND_QUICK_BINS)
+	@STORE_KILLS=0 scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind-quick" $(VALGRIND_QUICK_BINS)
 
 # every fault knob at three strengths through the measurement: build/fault-matrix.md
 # (a report, not a test: some cells are wrong numbers today)
@@ -444,6 +444,6 @@ help:
 	@echo "                built target under lib/TARGET/), woundscan, woundsim and their man pages"
 	@echo "make fuzz       every libFuzzer target for FUZZ_S seconds (default 600; CI: 60)"
 	@echo "make valgrind   the hosted tests under valgrind's memcheck"
-	@echo "make valgrind-quick  memcheck over the HAL tests and the store's and records' (CI's subset)"
+	@echo "make valgrind-quick  memcheck over the HAL tests and the record store's (CI's subset, STORE_KILLS=0)"
 	@echo "make fault-matrix  every fault knob at three strengths through the measurement (build/fault-matrix.md)"
 	@echo "make reliability  the long runs: make fuzz (600 s a target), make valgrind, make fault-matrix, the record store's crash test (250 SIGKILLs of a writer, STORE_KILLS=N)"

@@ -10,7 +10,8 @@
  * (while it opens, migrates, writes or commits), then checks the store: integrity_check
  * passes, every reported visit is there and complete, no half visit (a wound without
  * its first visit, a visit with other values than written). STORE_KILLS=N sets the
- * number of kills (default 30; `make reliability` runs 250).
+ * number of kills (default 30; `make reliability` runs 250; 0 skips the test, as
+ * `make valgrind-quick` does).
  */
 #include "testkit.h"
 #include "fw/store.h"
@@ -777,6 +778,11 @@ static void test_kill_writer(void **state)
 {
     (void)state;
     const char *env = getenv("STORE_KILLS");
+    if (env != NULL && strcmp(env, "0") == 0) {
+        /* make valgrind-quick: the kills come within 40 ms, before a writer under
+         * memcheck has committed anything */
+        skip();
+    }
     int kills = env != NULL && atoi(env) > 0 ? atoi(env) : 30;
     char path[128], err[256];
     path_in(path, sizeof path, "kill.db");
