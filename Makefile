@@ -217,7 +217,7 @@ $(B)/bin/fuzz-seeds: $(B)/hosted/obj/tests/fuzz/seeds.o $(HOSTED_OBJS) $(B)/host
 	@mkdir -p $(@D)
 	$(call say,LINK $@)$(HOSTCC) -o $@ $^ $(HOSTED_LIBS)
 $(B)/fuzz/seeds/.stamp: $(B)/bin/woundsim $(B)/bin/fuzz-seeds
-	@rm -rf $(B)/fuzz/capture $(B)/fuzz/seeds
+	@rm -rf $(B)/fuzz/capture $(B)/fuzz/seeds && mkdir -p $(B)/fuzz
 	$(call say,SEEDS $(B)/fuzz/seeds)$(B)/bin/woundsim render --scene bowl-plane --out $(B)/fuzz/capture \
 	  --camera-scale 0.1 --quiet && $(B)/bin/fuzz-seeds $(B)/fuzz/capture $(B)/fuzz/seeds && touch $@
 
@@ -235,6 +235,14 @@ VALGRIND := valgrind --error-exitcode=99 --leak-check=full --errors-for-leak-kin
             --track-fds=no --quiet
 valgrind: all $(HOSTED_TEST_BINS)
 	@TEST_TIMEOUT=$${TEST_TIMEOUT:-5400} scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind" $(HOSTED_TEST_BINS)
+
+# the memcheck CI affords (make valgrind takes most of an hour): the HAL's tests (every
+# reader of files and every driver seam) and the record store's, without its crash test
+# (timed kills a writer under memcheck is too slow for; STORE_KILLS=0 skips it)
+VALGRIND_QUICK_BINS := $(filter $(B)/hosted/tests/hal/% $(B)/hosted/tests/firmware/test_store,$(HOSTED_TEST_BINS))
+.PHONY: valgrind-quick
+valgrind-quick: $(VALGRIND_QUICK_BINS)
+	@STORE_KILLS=0 scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind-quick" $(VALGRIND_QUICK_BINS)
 
 # every fault knob at three strengths through the measurement: build/fault-matrix.md
 # (a report, not a test: some cells are wrong numbers today)
@@ -463,5 +471,6 @@ help:
 	@echo "                built target under lib/TARGET/), woundscan, woundsim and their man pages"
 	@echo "make fuzz       every libFuzzer target for FUZZ_S seconds (default 600; CI: 60)"
 	@echo "make valgrind   the hosted tests under valgrind's memcheck"
+	@echo "make valgrind-quick  memcheck over the HAL tests and the record store's (CI's subset, STORE_KILLS=0)"
 	@echo "make fault-matrix  every fault knob at three strengths through the measurement (build/fault-matrix.md)"
 	@echo "make reliability  the long runs: make fuzz (600 s a target), make valgrind, make fault-matrix, the record store's crash test (250 SIGKILLs of a writer, STORE_KILLS=N)"
