@@ -810,7 +810,10 @@ int pde_forecast_predict(const pde_forecast_series *s, const pde_forecast_fit *f
     pde_real p_last = pde_forecast_polar_area(rl, m), p_fc = pde_forecast_polar_area(out->r, m);
     pde_real a_last = known(s->area, last) ? s->area[last] : p_last;
     pde_real rel_sd = known(s->area_sd, last) ? s->area_sd[last] / a_last : PDE_R(0);
-    pde_real sa = pde_sqrt(fit->log_area_rate_sd * hz * fit->log_area_rate_sd * hz + rel_sd * rel_sd);
+    /* the model's own error rate, at least the floor measured over host-sim's healing
+     * series (forecast.h): a few visits can fit each other far better than the future */
+    pde_real rate = pde_fmax(fit->log_area_rate_sd, PDE_R(PDE_FORECAST_LOG_AREA_FLOOR_PER_DAY));
+    pde_real sa = pde_sqrt(rate * hz * rate * hz + rel_sd * rel_sd);
     pde_real z = t95(fit->band_dof);
     pde_real dr = z * fit->radius_rate_sd * hz;
     for (int j = 0; j < m; j++) {

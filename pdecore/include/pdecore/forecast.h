@@ -45,7 +45,11 @@
  * with the horizon, is +-t of those (ln(area): multiplicative), t the two-sided 95%
  * Student quantile for (pairs + prefixes - 1) degrees of freedom (12.7 with 3 visits,
  * 2.3 with 7 weekly ones), and the area's adds the latest visit's own relative sd in
- * quadrature. It is meant as a 95% band and is not
+ * quadrature. The ln(area) rate is at least PDE_FORECAST_LOG_AREA_FLOOR_PER_DAY (2.5%
+ * a week), because the one-visit-ahead errors of a few visits that fit each other well
+ * understate the model's error: chosen on forecast_eval's healing series (median
+ * |error| 2.3% one week ahead), where the band then holds the truth in 97% of 350
+ * forecasts (83% without the floor); calibrated on the simulator, not on patients. It is meant as a 95% band and is not
  * one: the model's parameters are constant in time, a healing rate that drifts between
  * visits is outside it, and few visits show little of that (docs/healing.md gives the
  * coverage measured on host-sim's series).
@@ -80,6 +84,8 @@
 extern "C" {
 #endif
 
+/* the least ln(area) sd per day of horizon of the band (2.5% a week; see "The band") */
+#define PDE_FORECAST_LOG_AREA_FLOOR_PER_DAY (0.025 / 7.0)
 #define PDE_FORECAST_MIN_VISITS 3
 #define PDE_FORECAST_MAX_VISITS 256
 #define PDE_FORECAST_MIN_SAMPLES 16
