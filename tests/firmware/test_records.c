@@ -329,6 +329,22 @@ static void test_forecast_one_visit_ahead(void **state)
     assert_int_equal((int)num(f, "visits_used"), NVISITS - 2);
     assert_rel(num(f, "area_mm2"), ta, 0.10, 0);
     cJSON_Delete(h);
+    /* a manual visit (a PDE template, not scanned) on visit 6's date is left out of the
+     * forecast too: its margin is an ellipse from a ruler, not an observation */
+    copy_visits(db, NVISITS - 1, -1);
+    snprintf(args, sizeof args,
+             "visit --manual 24,17,4 --db '%s' --patient P-0001 --wound W1 --date %s", db,
+             cJSON_GetObjectItem(t6, "date")->valuestring);
+    assert_int_equal(woundscan(args, &out, err, sizeof err), 0);
+    free(out);
+    snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --json --forecast %s", db,
+             cJSON_GetObjectItem(t6, "date")->valuestring);
+    assert_int_equal(woundscan(args, &out, err, sizeof err), 0);
+    h = cJSON_Parse(out);
+    free(out);
+    f = cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(h, "wounds"), 0), "forecast");
+    assert_int_equal((int)num(f, "visits_used"), NVISITS - 1);
+    cJSON_Delete(h);
     /* two visits: refused, one line naming the three needed; a date before the latest visit */
     copy_visits(db, 2, -1);
     snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --forecast %s", db,
