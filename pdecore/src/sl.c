@@ -136,6 +136,7 @@ static int plan(const pde_sl_config *cfg, pde_sl_decoder *d, sl_summary *sum)
         cfg->weak_shift < 0 || cfg->weak_shift > 8 || cfg->window_q4 < 0 ||
         cfg->strong_window_q4 < 0 || cfg->residual_q8 < 0 || cfg->max_bad_q8 < 0 || cfg->window_q4 > 65535 ||
         cfg->noise_q4 < 0 || cfg->noise_q4 > (1 << 20) || cfg->x_direction < -1 || cfg->x_direction > 1 ||
+        cfg->hand_held < 0 || cfg->hand_held > 1 ||
         cfg->strong_window_q4 > 65535) {
         return PDE_EINVAL;
     }
@@ -417,6 +418,7 @@ static int plan(const pde_sl_config *cfg, pde_sl_decoder *d, sl_summary *sum)
     d->residual_q8 = cfg->residual_q8 > 0 ? cfg->residual_q8 : 64;
     d->max_bad_q8 = cfg->max_bad_q8 > 0 ? cfg->max_bad_q8 : 51;
     d->x_direction = cfg->x_direction;
+    d->hand_held = cfg->hand_held;
     d->period = phase ? period : PDE_R(0);
     d->nseq = ngroup;
     for (int i = 0; i < ngroup; i++) {

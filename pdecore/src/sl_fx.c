@@ -164,7 +164,7 @@ static void gray_op_of(const pde_sl_decoder *d, int k, sl_gray_op *g)
     g->wsh = (unsigned)d->weak_shift + (single ? 3u : 0u);
     g->margin = single ? d->single_margin : 0;
     g->o1 = single ? 1u : 0u;
-    g->o2 = single ? 3u : 2u;
+    g->o2 = (single ? 3u : 2u) - (d->hand_held ? 1u : 0u); /* hand-held: +50% (sl.h) */
     g->first = (fl & SL_F_CODE) != 0u;
 }
 

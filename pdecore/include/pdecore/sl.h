@@ -211,6 +211,11 @@ typedef struct pde_sl_config {
                               When known, codes running the other way along camera rows
                               are a sequence error (a Gray bit's frames swapped mirrors
                               the columns, which no per-pixel check can see) */
+    int hand_held;         /* 1: the scanner is held in a hand (pdecore/sl_motion.h): a
+                              Gray frame's contrast may exceed white - black by 50%, not
+                              25% (between the references and a later frame the skin's
+                              texture moves under the pixel) before the pixel is
+                              inconsistent; 0: a fixed rig */
 } pde_sl_config;
 
 /* ---- the decoder --------------------------------------------------------------------- */
@@ -283,6 +288,7 @@ typedef struct pde_sl_decoder {
     uint32_t n2;
     uint32_t n_jump[2];               /* Gray alone: neighbours 3+ blocks apart, up, down */
     uint32_t n_level[16];             /* valid pixels per Gray level (Gray alone) */
+    int hand_held;                    /* pde_sl_config.hand_held */
 } pde_sl_decoder;
 
 /* Checks a configuration as init does, so an undecodable sequence is refused before any

@@ -1,0 +1,320 @@
+/* Hand motion around the structured-light decoder (pdecore/sl_motion.h) on synthetic
+ * captures (slscene.h): the even-step residual's motion part compensated while a gamma
+ * error and a repeated frame stay inconsistent, the hand-held Gray tolerance, and the
+ * islands of another period rejected. Motion is rendered as a shift of the projector
+ * column under every pixel, frame by frame (the pattern moves on the skin). */
+#include "testkit.h"
+#include "slscene.h"
+#include "pdecore/sl_motion.h"
+
+typedef struct mrun {
+    int rc;                      /* the finish's verdict */
+    int32_t *x;
+    uint8_t *st;
+    uint32_t counts[PDE_SL_NSTATUS];
+    pde_sl_motion_stats ms;
+    double rms;                  /* valid pixels against the truth plus the mean shift */
+    double valid;                /* valid / lit */
+} mrun;
+
+static scene motion_scene(void)
+{
+    scene s;
+    scene_rig(&s, 96, 64, 8.0);
+    s.continuous = 1;
+    s.noise = 1;
+    s.blur = 1.5;
+    scene_plane(&s, 0.2, -0.3, 150);
+    scene_truth(&s);
+    return s;
+}
+
+/* Renders pats on s with frame k's column shifted by shift[k] (NULL: none), frame k
+ * showing shown[k] (NULL: pats[k]), albedo times gain[k] (NULL: 1); feeds, compensates
+ * when comp, finishes. */
+static void run(scene *s, const pde_sl_config *cfg, const double *shift, const pde_pattern *const *shown,
+                const double *gain, bool comp, mrun *out)
+{
+    memset(out, 0, sizeof *out);
+    size_t n = (size_t)s->cw * (size_t)s->ch;
+    size_t ws = pde_sl_workspace_size(cfg);
+    assert_true(ws > 0);
+    void *work = malloc(ws);
+    pde_sl_decoder *dec = malloc(sizeof *dec);
+    assert_int_equal(pde_sl_init(dec, cfg, work, ws), 0);
+    uint16_t *val = malloc(n * sizeof *val);
+    int stride = (int)pde_sl_row_bytes(PDE_SL_Y16, s->cw);
+    uint8_t *buf = malloc((size_t)s->ch * (size_t)stride);
+    double mean = 0;
+    int nphase = 0;
+    const double albedo = s->albedo;
+    for (int k = 0; k < cfg->count; k++) {
+        double d = shift != NULL ? shift[k] : 0;
+        if (cfg->patterns[k].kind == PDE_PATTERN_PHASE) {
+            mean += d;
+            nphase++;
+        }
+        for (size_t i = 0; i < n; i++) {
+            s->u[i] += d;
+        }
+        s->albedo = albedo * (gain != NULL ? gain[k] : 1.0);
+        scene_render(s, shown != NULL && shown[k] != NULL ? shown[k] : &cfg->patterns[k], val, 77u + (uint64_t)k);
+        s->albedo = albedo;
+        for (size_t i = 0; i < n; i++) {
+            s->u[i] -= d;
+        }
+        pde_sl_frame f;
+        scene_pack(s, val, PDE_SL_Y16, stride, buf, &f);
+        assert_int_equal(pde_sl_feed(dec, &f, &cfg->patterns[k]), 0);
+    }
+    mean = nphase ? mean / nphase : 0;
+    if (comp) {
+        size_t mw = pde_sl_motion_workspace_size(dec, NULL);
+        assert_true(mw > 0);
+        void *mwork = malloc(mw);
+        assert_int_equal(pde_sl_motion_compensate(dec, NULL, mwork, mw, &out->ms), 0);
+        free(mwork);
+    }
+    out->x = malloc(n * sizeof *out->x);
+    out->st = malloc(n);
+    out->rc = pde_sl_fx_finish(dec, out->x, NULL, out->st);
+    memcpy(out->counts, dec->counts, sizeof out->counts);
+    double se = 0;
+    size_t lit = 0, valid = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (!s->lit[i]) {
+            continue;
+        }
+        lit++;
+        if (out->x[i] != PDE_SL_X_INVALID) {
+            double e = out->x[i] / 65536.0 - (s->u[i] + mean);
+            se += e * e;
+            valid++;
+        }
+    }
+    out->valid = lit ? (double)valid / (double)lit : 0;
+    out->rms = valid ? sqrt(se / (double)valid) : 0;
+    free(buf);
+    free(val);
+    free(dec);
+    free(work);
+}
+
+static void mrun_free(mrun *r)
+{
+    free(r->x);
+    free(r->st);
+}
+
+static double frac(const mrun *r, int status, const scene *s)
+{
+    size_t lit = 0, k = 0, n = (size_t)s->cw * (size_t)s->ch;
+    for (size_t i = 0; i < n; i++) {
+        lit += s->lit[i];
+        k += s->lit[i] && r->st[i] == status;
+    }
+    return lit ? (double)k / (double)lit : 0;
+}
+
+/* the standard set's phase steps seen 0, +2.5, +0.5, -2.0 projector px off (a tremor of
+ * about 0.25 mm between 60 fps frames, as the opposite steps differ by the same mean
+ * that the phase does not see): inconsistent by the residual without the compensation,
+ * valid with it, and x at the mean shift within the noise */
+static void test_motion_residual_is_compensated(void **state)
+{
+    (void)state;
+    scene s = motion_scene();
+    pde_pattern p[32];
+    int n = scene_sequence(p, s.pw, 4, 1, 32, 4);
+    double shift[32] = {0};
+    const double d[4] = {0, 2.5, 0.5, -2.0};
+    for (int k = 0; k < 4; k++) {
+        shift[n - 4 + k] = d[k];
+    }
+    pde_sl_config cfg = scene_config(&s, p, n);
+    mrun a, b;
+    run(&s, &cfg, shift, NULL, NULL, false, &a);
+    run(&s, &cfg, shift, NULL, NULL, true, &b);
+    print_message("  without: %.1f%% valid, %.1f%% inconsistent (rc %d); with: %.1f%% valid, "
+                  "%.1f%% inconsistent, x rms %.3f px, %u/%u tiles, max coef %.3f\n",
+                  100 * a.valid, 100 * frac(&a, PDE_SL_INCONSISTENT, &s), a.rc, 100 * b.valid,
+                  100 * frac(&b, PDE_SL_INCONSISTENT, &s), b.rms, b.ms.corrected, b.ms.tiles,
+                  b.ms.max_coef_q12 / 4096.0);
+    assert_true(frac(&a, PDE_SL_INCONSISTENT, &s) > 0.3); /* the motion is seen */
+    assert_int_equal(b.rc, 0);
+    assert_true(b.ms.corrected > 0 && b.ms.refused == 0);
+    assert_true(b.valid > 0.97);
+    assert_true(b.rms < 0.3);
+    mrun_free(&a);
+    mrun_free(&b);
+    /* still: nothing to correct, the same statuses */
+    run(&s, &cfg, NULL, NULL, NULL, false, &a);
+    run(&s, &cfg, NULL, NULL, NULL, true, &b);
+    assert_true(b.ms.max_coef_q12 < 120); /* |a|, |b| < 0.03 */
+    assert_memory_equal(a.counts, b.counts, sizeof a.counts);
+    mrun_free(&a);
+    mrun_free(&b);
+    scene_free(&s);
+}
+
+/* what the residual is for stays seen: a repeated phase frame (step 2 shown as step 1)
+ * and an uncorrected projector gamma of 2.2 refuse the capture with the compensation */
+static void test_repeated_frame_and_gamma_stay_inconsistent(void **state)
+{
+    (void)state;
+    scene s = motion_scene();
+    pde_pattern p[32];
+    int n = scene_sequence(p, s.pw, 4, 1, 32, 4);
+    pde_sl_config cfg = scene_config(&s, p, n);
+    const pde_pattern *shown[32] = {0};
+    shown[n - 2] = &p[n - 3]; /* step 2 is a repeat of step 1 */
+    mrun r;
+    run(&s, &cfg, NULL, shown, NULL, true, &r);
+    print_message("  repeated step: rc %d, %.1f%% inconsistent, %u refused of %u tiles\n", r.rc,
+                  100 * frac(&r, PDE_SL_INCONSISTENT, &s), r.ms.refused, r.ms.tiles);
+    assert_int_equal(r.rc, PDE_ECORRUPT);
+    assert_true(r.ms.refused > 0);
+    mrun_free(&r);
+    s.gamma = 2.2;
+    run(&s, &cfg, NULL, NULL, NULL, true, &r);
+    print_message("  gamma 2.2: rc %d, %.1f%% inconsistent\n", r.rc, 100 * frac(&r, PDE_SL_INCONSISTENT, &s));
+    assert_int_equal(r.rc, PDE_ECORRUPT);
+    mrun_free(&r);
+    scene_free(&s);
+}
+
+/* hand_held: the Gray frames 40% brighter than the references (the skin's texture moved
+ * under the pixels) are inconsistent on a fixed rig and decode when hand-held; twice as
+ * bright stays inconsistent either way */
+static void test_hand_held_gray_tolerance(void **state)
+{
+    (void)state;
+    scene s = motion_scene();
+    s.albedo = 400; /* twice as bright still below saturation */
+    pde_pattern p[32];
+    int n = scene_sequence(p, s.pw, 4, 1, 32, 4);
+    double gain[32];
+    for (int k = 0; k < n; k++) {
+        gain[k] = p[k].kind == PDE_PATTERN_GRAY ? 1.4 : 1.0;
+    }
+    pde_sl_config cfg = scene_config(&s, p, n);
+    mrun a, b;
+    run(&s, &cfg, NULL, NULL, gain, false, &a);
+    cfg.hand_held = 1;
+    run(&s, &cfg, NULL, NULL, gain, false, &b);
+    print_message("  Gray x1.4: fixed %.1f%% inconsistent, hand-held %.1f%% valid\n",
+                  100 * frac(&a, PDE_SL_INCONSISTENT, &s), 100 * b.valid);
+    assert_true(frac(&a, PDE_SL_INCONSISTENT, &s) > 0.5);
+    assert_true(b.valid > 0.97);
+    mrun_free(&a);
+    mrun_free(&b);
+    for (int k = 0; k < n; k++) {
+        gain[k] = p[k].kind == PDE_PATTERN_GRAY ? 2.0 : 1.0;
+    }
+    run(&s, &cfg, NULL, NULL, gain, false, &b);
+    assert_true(frac(&b, PDE_SL_INCONSISTENT, &s) > 0.5);
+    mrun_free(&b);
+    cfg.hand_held = 2;
+    assert_int_equal(pde_sl_check(&cfg), PDE_EINVAL);
+    scene_free(&s);
+}
+
+/* a plane's columns with a 5 x 5 patch one period (32 px) off, a single pixel two
+ * periods off and a 3-pixel line 8 px off: exactly those 25 + 1 + 3 pixels go */
+static void test_islands_of_another_period_are_rejected(void **state)
+{
+    (void)state;
+    const int w = 60, h = 40;
+    size_t n = (size_t)w * h;
+    int32_t *x = malloc(n * sizeof *x);
+    uint8_t *st = malloc(n);
+    for (int j = 0; j < h; j++) {
+        for (int i = 0; i < w; i++) {
+            size_t k = (size_t)j * w + i;
+            x[k] = (int32_t)((200.0 + 0.9 * i + 0.1 * j) * 65536.0);
+            st[k] = PDE_SL_VALID;
+        }
+    }
+    for (int j = 10; j < 15; j++) {
+        for (int i = 20; i < 25; i++) {
+            x[(size_t)j * w + i] += 32 << 16;
+        }
+    }
+    x[(size_t)30 * w + 40] += 64 << 16;
+    for (int i = 50; i < 53; i++) {
+        x[(size_t)5 * w + i] += 8 << 16;
+    }
+    /* a shadow hole: not valid, not counted, not touched */
+    x[(size_t)35 * w + 5] = PDE_SL_X_INVALID;
+    st[(size_t)35 * w + 5] = PDE_SL_SHADOW;
+    size_t need = pde_sl_islands_workspace_size(w, h);
+    assert_true(need >= n * 4);
+    void *work = malloc(need);
+    uint32_t rej = 0, reg = 0;
+    assert_int_equal(pde_sl_islands(w, h, x, st, 4 << 16, 64, work, need - 1, &rej, &reg), PDE_ENOSPC);
+    assert_int_equal(pde_sl_islands(w, h, x, st, 0, 64, work, need, &rej, &reg), PDE_EINVAL);
+    assert_int_equal(pde_sl_islands(w, h, x, st, 4 << 16, 64, work, need, &rej, &reg), 0);
+    assert_int_equal(rej, 25 + 1 + 3);
+    assert_int_equal(reg, 1);
+    size_t bad = 0, valid = 0;
+    for (size_t k = 0; k < n; k++) {
+        assert_true(st[k] < 0x80);
+        bad += st[k] == PDE_SL_MISMATCH;
+        valid += st[k] == PDE_SL_VALID && x[k] != PDE_SL_X_INVALID;
+    }
+    assert_int_equal(bad, 29);
+    assert_int_equal(valid, n - 29 - 1);
+    assert_int_equal(st[(size_t)12 * w + 22], PDE_SL_MISMATCH);
+    assert_int_equal(x[(size_t)12 * w + 22], PDE_SL_X_INVALID);
+    assert_int_equal(st[(size_t)35 * w + 5], PDE_SL_SHADOW);
+    /* again: nothing more to reject */
+    assert_int_equal(pde_sl_islands(w, h, x, st, 4 << 16, 64, work, need, &rej, &reg), 0);
+    assert_int_equal(rej, 0);
+    assert_int_equal(pde_sl_islands_workspace_size(0, 5), 0);
+    free(work);
+    free(x);
+    free(st);
+}
+
+/* the compensation's own refusals */
+static void test_motion_arguments(void **state)
+{
+    (void)state;
+    scene s = motion_scene();
+    pde_pattern p[32];
+    int n = scene_sequence(p, s.pw, 4, 1, 32, 4);
+    pde_sl_config cfg = scene_config(&s, p, n);
+    size_t ws = pde_sl_workspace_size(&cfg);
+    void *work = malloc(ws);
+    pde_sl_decoder *dec = malloc(sizeof *dec);
+    assert_int_equal(pde_sl_init(dec, &cfg, work, ws), 0);
+    size_t mw = pde_sl_motion_workspace_size(dec, NULL);
+    assert_true(mw > 0);
+    void *m = malloc(mw);
+    assert_int_equal(pde_sl_motion_compensate(dec, NULL, m, mw, NULL), PDE_EORDER);
+    dec->next = dec->count; /* as if fed: the arguments are checked first */
+    assert_int_equal(pde_sl_motion_compensate(dec, NULL, m, mw - 1, NULL), PDE_ENOSPC);
+    assert_int_equal(pde_sl_motion_compensate(NULL, NULL, m, mw, NULL), PDE_EINVAL);
+    assert_int_equal(pde_sl_motion_compensate(dec, NULL, NULL, mw, NULL), PDE_EINVAL);
+    pde_sl_motion_config bad = {4, 0};
+    assert_int_equal(pde_sl_motion_workspace_size(dec, &bad), 0);
+    assert_int_equal(pde_sl_motion_compensate(dec, &bad, m, mw, NULL), PDE_EINVAL);
+    pde_sl_motion_config big = {64, 0};
+    assert_true(pde_sl_motion_workspace_size(dec, &big) < mw);
+    free(m);
+    free(dec);
+    free(work);
+    scene_free(&s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_motion_residual_is_compensated),
+        cmocka_unit_test(test_repeated_frame_and_gamma_stay_inconsistent),
+        cmocka_unit_test(test_hand_held_gray_tolerance),
+        cmocka_unit_test(test_islands_of_another_period_are_rejected),
+        cmocka_unit_test(test_motion_arguments),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
