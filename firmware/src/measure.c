@@ -236,9 +236,18 @@ static void nan_box(pde_real *a, int w, const int box[4])
 
 
 /* Appends the decoder's own reason, when it has one, to a "...: scan again" refusal:
- * "...; too dark: 97% of the image saw too little projector light: scan again" */
-static void append_cause(const pde_sl_verdict *v, char *err, size_t errlen)
+ * "...; too dark: 97% of the image saw too little projector light: scan again"; when it
+ * has none but at least FW_MEASURE_MOTION_Q16 of the decoded image carries motion's
+ * signature (fw_scan.motion_q16), motion with that fraction. */
+#define FW_MEASURE_MOTION_Q16 3277 /* 5% */
+static void append_cause(const pde_sl_verdict *sv, uint32_t motion_q16, char *err, size_t errlen)
 {
+    pde_sl_verdict mv = *sv;
+    if (mv.cause == PDE_SL_CAUSE_NONE && motion_q16 >= FW_MEASURE_MOTION_Q16) {
+        mv.cause = PDE_SL_CAUSE_MOVED;
+        mv.fraction_q16 = motion_q16;
+    }
+    const pde_sl_verdict *v = &mv;
     char why[200];
     const char *tail = ": scan again";
     size_t len = strlen(err), tl = strlen(tail);
@@ -281,7 +290,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (s->valid_fraction < 0.5) {
         snprintf(err, errlen, "only %.0f%% of the lit image could be decoded (at least 50%% needed): scan again",
                  100.0 * s->valid_fraction);
-        append_cause(&s->verdict, err, errlen);
+        append_cause(&s->verdict, s->motion_q16, err, errlen);
         return FW_ECOVERAGE;
     }
     int w = s->width, h = s->height;
@@ -373,7 +382,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
             snprintf(err, errlen, "no valid data along the outline (%.0f%% of it decoded, at least 25%% needed): scan again",
                      cov.edge ? 100.0 * (double)cov.edge_decoded / (double)cov.edge : 0.0);
         }
-        append_cause(&s->verdict, err, errlen);
+        append_cause(&s->verdict, s->motion_q16, err, errlen);
         return FW_ECOVERAGE;
     }
     int more = 0;

@@ -7,6 +7,7 @@
 #include "fw/status.h"
 #include "fw/decode_sink.h"
 #include "hal/capture.h"
+#include "pdecore/sl_motion.h"
 #include "pdecore/tri.h"
 
 #include <math.h>
@@ -202,6 +203,54 @@ static int scan_arrays_in(fw_ctx *c, fw_scan *s, int width, int height, bool kee
     return 0;
 }
 
+/* Hand motion (pdecore/sl_motion.h), before the finish: the even-step residual's motion
+ * part taken out. s->X, written only by the triangulation, is the scratch. */
+static void motion_compensate(fw_scan *s, pde_sl_decoder *dec)
+{
+    size_t bytes = (size_t)s->width * (size_t)s->height * sizeof *s->X;
+    size_t need = pde_sl_motion_workspace_size(dec, NULL);
+    if (need > 0 && need <= bytes) {
+        (void)pde_sl_motion_compensate(dec, NULL, s->X, bytes, NULL);
+    }
+}
+
+/* After the finish (phase sets): the islands of another period rejected, a neighbour's
+ * jump of 4 projector px or a quarter period breaking a region (a surface's neighbours
+ * differ by about 1 px), regions below FW_SCAN_ISLAND_PX pixels dropped. Fills
+ * s->motion_q16 and the counts; returns FW_SCAN_EMOVED with the reason when more than
+ * an eighth of the decoded pixels were islands and the decoder named no other cause,
+ * else 0. */
+#define FW_SCAN_ISLAND_PX 64
+static int motion_islands(fw_scan *s, const pde_sl_decoder *dec, char *err, size_t errlen)
+{
+    uint32_t rejected = 0, regions = 0;
+    size_t bytes = (size_t)s->width * (size_t)s->height * sizeof *s->X;
+    size_t need = pde_sl_islands_workspace_size(s->width, s->height);
+    s->motion_q16 = s->verdict.sequence_q16;
+    if (!dec->has_phase || need == 0 || need > bytes) {
+        return 0;
+    }
+    int32_t jump = dec->period_q16 / 4 < 4 * 65536 ? dec->period_q16 / 4 : 4 * 65536;
+    (void)pde_sl_islands(s->width, s->height, s->x_q16, s->status, jump, FW_SCAN_ISLAND_PX, s->X,
+                         bytes, &rejected, &regions);
+    rejected = rejected < s->counts[PDE_SL_VALID] ? rejected : s->counts[PDE_SL_VALID];
+    uint32_t decoded = s->counts[PDE_SL_VALID];
+    s->counts[PDE_SL_VALID] -= rejected;
+    s->counts[PDE_SL_MISMATCH] += rejected;
+    uint32_t isl_q16 = decoded ? (uint32_t)(((uint64_t)rejected << 16) / decoded) : 0;
+    s->motion_q16 += isl_q16;
+    /* a dark or blurred capture falls apart into islands of noise: its own cause stands */
+    if (s->verdict.cause == PDE_SL_CAUSE_NONE && rejected > 0 && (uint64_t)rejected * 8u > decoded) {
+        pde_sl_verdict v = s->verdict;
+        v.cause = PDE_SL_CAUSE_MOVED;
+        v.fraction_q16 = s->motion_q16;
+        char why[200];
+        snprintf(err, errlen, "%s: scan again", fw_scan_cause_text(&v, why, sizeof why));
+        return FW_SCAN_EMOVED;
+    }
+    return 0;
+}
+
 int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan *s,
                    char *err, size_t errlen)
 {
@@ -243,6 +292,7 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
                         s->rig.projector.height, s->white);
     ds.ctx = c;
     ds.cfg.x_direction = fw_scan_x_direction(&s->rig);
+    ds.cfg.hand_held = 1; /* the device is held in a hand (pdecore/sl_motion.h) */
     if (o.noise_dn > 0) {
         ds.cfg.noise_q4 = (int)(o.noise_dn * 16.0 + 0.5) > 1 ? (int)(o.noise_dn * 16.0 + 0.5) : 1;
     }
@@ -256,6 +306,7 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
         rc = fw_session_run(&dev->camera, &dev->projector, patterns, n, &o.session, &sink,
                             &s->session, err, errlen);
         if (rc == 0) {
+            motion_compensate(s, &ds.dec);
             rc = pde_sl_fx_finish_levels(&ds.dec, s->x_q16, s->modulation, s->status, s->level);
             int jr = rc == 0 || rc == PDE_ECORRUPT ? pde_sl_judge(&ds.dec, 0, &s->verdict) : rc;
             if (rc == PDE_ECORRUPT && jr == 0) {
@@ -269,6 +320,9 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
         }
         s->decode_ms = fw_now_ms() - t0;
         memcpy(s->counts, ds.dec.counts, sizeof s->counts);
+        if (rc == 0) {
+            rc = motion_islands(s, &ds.dec, err, errlen);
+        }
         if (rc == 0) {
             rc = fw_scan_triangulate_in(c, s, &ds.dec, o.noise_dn, err, errlen);
         }

@@ -50,6 +50,9 @@ typedef struct fw_scan {
     fw_session_stats session;
     double decode_ms, triangulate_ms;  /* in-process, this scan */
     bool borrowed;           /* the arrays belong to a context (fw_scan_run_in) */
+    uint32_t motion_q16;     /* the motion's signature (Q16 of the decoded image): the
+                                decoder's sequence signature plus the islands of another
+                                period rejected after it (pdecore/sl_motion.h) */
 } fw_scan;
 
 /* fw_scan_run's refusals of a capture, one code per cause (pde_sl_judge), each with a
