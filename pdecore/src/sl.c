@@ -121,6 +121,13 @@ static pde_real beat(pde_real a, pde_real b)
     return a * b / (b - a);
 }
 
+/* A beat spans a projector pw columns wide: within 2^-12 (a quarter column at 1024),
+ * as a beat of exactly pw rounds a hair below it in float (test_sl_motion). */
+static bool beat_spans(pde_real b, pde_real pw)
+{
+    return b >= pw - pw / PDE_R(4096);
+}
+
 /* Classifies the sequence, checks that it is decodable and streamable, and when d is
  * not NULL fills d's plan (everything but the state pointers). */
 static int plan(const pde_sl_config *cfg, pde_sl_decoder *d, sl_summary *sum)
@@ -298,7 +305,7 @@ static int plan(const pde_sl_config *cfg, pde_sl_decoder *d, sl_summary *sum)
             speriod[1] = p0;
         } else if (ngroup == 2) {
             /* two-frequency heterodyne: the beat spans the projector */
-            if (!(p1 > p0) || !(beat(p0, p1) >= pw)) {
+            if (!(p1 > p0) || !beat_spans(beat(p0, p1), pw)) {
                 return PDE_EUNSUP;
             }
             nstage = 2;
@@ -322,7 +329,7 @@ static int plan(const pde_sl_config *cfg, pde_sl_decoder *d, sl_summary *sum)
                 return PDE_EUNSUP;
             }
             pde_real b01 = beat(p0, p1), b12 = beat(p1, p2);
-            if (!(b12 > b01) || !(beat(b01, b12) >= pw) || !(beat(b01, b12) < PDE_R(1e7))) {
+            if (!(b12 > b01) || !beat_spans(beat(b01, b12), pw) || !(beat(b01, b12) < PDE_R(1e7))) {
                 return PDE_EUNSUP;
             }
             nstage = 3;
@@ -955,6 +962,7 @@ int pde_sl_finish_levels(pde_sl_decoder *dec, pde_real *x, pde_real *modulation,
     }
     sl_counts_clear(dec);
     sl_tally_add(dec, &t);
+    dec->degenerate = pde_sl__degenerate(dec);
     return sl_verdict(dec);
 }
 

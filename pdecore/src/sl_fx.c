@@ -1217,6 +1217,7 @@ int pde_sl_fx_finish_levels(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modul
     }
     sl_counts_clear(dec);
     fx_finish_rows(dec, 0, dec->height, x_q16, modulation, status, level);
+    dec->degenerate = pde_sl__degenerate(dec);
     return sl_verdict(dec);
 }
 
@@ -1248,5 +1249,6 @@ int pde_sl_fx_decode(pde_sl_decoder *dec, const pde_sl_frame *frames, const pde_
         fx_finish_rows(dec, y0, y1, x_q16, modulation, status, NULL);
     }
     dec->next += count;
+    dec->degenerate = pde_sl__degenerate(dec);
     return sl_verdict(dec);
 }

@@ -390,8 +390,16 @@ static inline uint64_t sl_adequate(const uint32_t *c)
            c[PDE_SL_MISMATCH] + c[PDE_SL_OUTSIDE];
 }
 
+/* A fine 3-step sequence whose sums (C', S') lie on one line through the origin over
+ * the image: two of its frames showed the same pattern (a repeated frame), which no
+ * pixel's three values can show (sl_motion.c). */
+bool pde_sl__degenerate(const pde_sl_decoder *d);
+
 static inline bool sl_reversed(const pde_sl_decoder *d)
 {
+    if (d->degenerate) {
+        return true;
+    }
     int64_t ain = d->dir_in < 0 ? -d->dir_in : d->dir_in;
     int64_t acr = d->dir_cross < 0 ? -d->dir_cross : d->dir_cross;
     if (d->n_in >= 32u && d->n_cross >= 4u && 2 * ain >= (int64_t)d->n_in &&

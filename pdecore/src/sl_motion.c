@@ -5,6 +5,7 @@
  */
 #include "pdecore/sl_motion.h"
 #include "pdecore/pdmath.h"
+#include "sl_internal.h"
 
 #define SLM_MIN_FIT 64 /* pixels a tile's fit needs */
 
@@ -310,4 +311,56 @@ int pde_sl_islands(int width, int height, int32_t *x_q16, uint8_t *status, int32
         *regions = nreg;
     }
     return 0;
+}
+
+/* ---- a repeated frame in a 3-step sequence (called by the finishes, sl_internal.h) ---- */
+
+/* Three steps fit any three values, so no pixel shows a repeated frame; but the image
+ * does: with steps j and k showing the same pattern the sums C' = 2 v0 - v1 - v2 and
+ * S' = v1 - v2 (3 B cos, sqrt 3 B sin) lie on one line through the origin at every
+ * pixel. So over the pixels in good light with a strong phase (|C'| + |S'| >= 8
+ * min_modulation), the smaller eigenvalue of the second moments of (C', sqrt 3 S') must
+ * exceed 16 min_modulation^2 (noise alone gives 6 sigma^2, about a sixth of it; a
+ * phase seen over a quarter of its period gives 30 times more). Checked on the fine
+ * sequences (P <= W / 4), whose phases the view covers; the one-period cue's repeated
+ * frame breaks the stage below it (MISMATCH). Integer only. */
+bool pde_sl__degenerate(const pde_sl_decoder *d)
+{
+    const int64_t m = d->min_modulation > 0 ? d->min_modulation : 1;
+    const size_t n = (size_t)d->width * (size_t)d->height;
+    for (int q = 0; q < d->nseq && q < 3; q++) {
+        const pde_sl_seq *sq = &d->seq[q];
+        if (sq->compact != 3 || sq->c16 == NULL || sq->s16 == NULL || d->ref == NULL ||
+            (int64_t)sq->period_q16 * 4 > ((int64_t)d->proj_width << 16)) {
+            continue;
+        }
+        int64_t scc = 0, scs = 0, sss = 0, cnt = 0;
+        for (size_t i = 0; i < n; i++) {
+            const uint16_t ref = d->ref[i];
+            if (ref == 0xFFFFu || ref < 4u * (uint32_t)d->min_contrast) {
+                continue;
+            }
+            const int32_t c = sq->c16[i], s = sq->s16[i];
+            if ((c < 0 ? -c : c) + (s < 0 ? -s : s) < 8 * m) {
+                continue;
+            }
+            scc += (int64_t)c * c;
+            scs += (int64_t)c * s;
+            sss += (int64_t)s * s;
+            cnt++;
+        }
+        if (cnt < 256) {
+            continue;
+        }
+        /* means of C'^2, C' S', 3 S'^2 (each below 2^34 for 14-bit input) */
+        const int64_t a = scc / cnt, b = scs / cnt, c = 3 * (sss / cnt), t = 16 * m * m;
+        if (a + c < 4 * t) {
+            continue; /* too faint to judge */
+        }
+        /* lambda_min < t: a < t, c < t, or (a - t)(c - t) < 3 b^2 */
+        if (a < t || c < t || (a - t) * (c - t) < 3 * b * b) {
+            return true;
+        }
+    }
+    return false;
 }

@@ -13,6 +13,7 @@ typedef struct mrun {
     uint8_t *st;
     uint32_t counts[PDE_SL_NSTATUS];
     pde_sl_motion_stats ms;
+    pde_sl_verdict v;            /* pde_sl_judge of the finish */
     double rms;                  /* valid pixels against the truth plus the mean shift */
     double valid;                /* valid / lit */
 } mrun;
@@ -79,6 +80,7 @@ static void run(scene *s, const pde_sl_config *cfg, const double *shift, const p
     out->st = malloc(n);
     out->rc = pde_sl_fx_finish(dec, out->x, NULL, out->st);
     memcpy(out->counts, dec->counts, sizeof out->counts);
+    assert_int_equal(pde_sl_judge(dec, 0, &out->v), 0);
     double se = 0;
     size_t lit = 0, valid = 0;
     for (size_t i = 0; i < n; i++) {
@@ -276,6 +278,110 @@ static void test_islands_of_another_period_are_rejected(void **state)
     free(st);
 }
 
+static int add_phase3(pde_pattern *p, int k, double period)
+{
+    for (int st = 0; st < 3; st++) {
+        memset(&p[k], 0, sizeof p[k]);
+        p[k].kind = PDE_PATTERN_PHASE;
+        p[k].axis = PDE_AXIS_X;
+        p[k].period = (pde_real)period;
+        p[k].steps = 3;
+        p[k].step = st;
+        k++;
+    }
+    return k;
+}
+
+/* A repeated frame in a 3-step sequence: no pixel's three values show it (three steps
+ * fit any three values), the image's sums on one line do (pde_sl__degenerate). On the
+ * fine + cue set without references and the three-frequency heterodyne, each fine
+ * sequence's step j shown again in place of step k: refused, out of sync; the clean
+ * captures are not. */
+static void test_a_repeated_frame_in_three_steps_is_out_of_sync(void **state)
+{
+    (void)state;
+    scene s = motion_scene();
+    pde_pattern p[16];
+    const double sets[2][3] = {{64, 1024, 0}, {64, 80, 100}};
+    for (int set = 0; set < 2; set++) {
+        int n = 0;
+        for (int q = 0; q < 3 && sets[set][q] > 0; q++) {
+            n = add_phase3(p, n, sets[set][q]);
+        }
+        pde_sl_config cfg = scene_config(&s, p, n);
+        mrun r;
+        run(&s, &cfg, NULL, NULL, NULL, false, &r);
+        assert_int_equal(r.rc, 0);
+        assert_true(r.valid > 0.9);
+        mrun_free(&r);
+        int faults = 0;
+        for (int q = 0; q * 3 < n; q++) {
+            if (sets[set][q] >= 1024) {
+                continue; /* the cue: its stage below says MISMATCH (test_sl_sets) */
+            }
+            for (int j = 0; j < 3; j++) {
+                for (int k = 0; k < 3; k++) {
+                    if (j == k) {
+                        continue;
+                    }
+                    const pde_pattern *shown[16] = {0};
+                    shown[3 * q + k] = &p[3 * q + j];
+                    run(&s, &cfg, NULL, shown, NULL, false, &r);
+                    if (r.rc != PDE_ECORRUPT || r.v.cause != PDE_SL_CAUSE_OUT_OF_SYNC) {
+                        fail_msg("set %d, period %.0f: step %d shown for step %d: rc %d, cause %s, "
+                                 "%.1f%% valid", set, sets[set][q], j, k, r.rc,
+                                 pde_sl_cause_name(r.v.cause), 100 * r.valid);
+                    }
+                    mrun_free(&r);
+                    faults++;
+                }
+            }
+        }
+        assert_true(faults >= 6);
+    }
+    scene_free(&s);
+}
+
+/* Heterodynes whose beat spans the projector exactly (in exact arithmetic): accepted in
+ * double and in float, where the beats' rounding may land a hair below the width; a
+ * beat a column short is refused. */
+static void test_an_exact_beat_is_accepted_in_every_precision(void **state)
+{
+    (void)state;
+    const double w = 1024;
+    /* two frequencies: p0 p1 / (p1 - p0) = w */
+    const double two[2] = {64, 64 * w / (w - 64)};
+    /* three: beats 256 and w / 3, their beat w */
+    const double three[3] = {64, 256.0 / 3.0, w / 9.0};
+    const double *sets[2] = {two, three};
+    const int counts[2] = {2, 3};
+    for (int t = 0; t < 2; t++) {
+        for (int scale = 0; scale < 2; scale++) {
+            pde_pattern p[16];
+            int n = 0;
+            for (int q = 0; q < counts[t]; q++) {
+                /* scale 1: every period 1/1024 smaller, so every beat is w (1 - 1/1024):
+                 * a column short */
+                n = add_phase3(p, n, sets[t][q] * (scale ? 1.0 - 1.0 / 1024.0 : 1.0));
+            }
+            pde_sl_config cfg;
+            memset(&cfg, 0, sizeof cfg);
+            cfg.width = 64;
+            cfg.height = 32;
+            cfg.bit_depth = 10;
+            cfg.proj_width = (int)w;
+            cfg.proj_height = 768;
+            cfg.patterns = p;
+            cfg.count = n;
+            int rc = pde_sl_check(&cfg);
+            if (rc != (scale ? PDE_EUNSUP : 0)) {
+                fail_msg("%d frequencies, %s: pde_sl_check %d (pde_real of %d bytes)", counts[t],
+                         scale ? "a column short" : "exact", rc, (int)sizeof(pde_real));
+            }
+        }
+    }
+}
+
 /* the compensation's own refusals */
 static void test_motion_arguments(void **state)
 {
@@ -315,6 +421,8 @@ int main(void)
         cmocka_unit_test(test_hand_held_gray_tolerance),
         cmocka_unit_test(test_islands_of_another_period_are_rejected),
         cmocka_unit_test(test_motion_arguments),
+        cmocka_unit_test(test_a_repeated_frame_in_three_steps_is_out_of_sync),
+        cmocka_unit_test(test_an_exact_beat_is_accepted_in_every_precision),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

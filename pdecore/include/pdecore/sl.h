@@ -289,6 +289,7 @@ typedef struct pde_sl_decoder {
     uint32_t n_jump[2];               /* Gray alone: neighbours 3+ blocks apart, up, down */
     uint32_t n_level[16];             /* valid pixels per Gray level (Gray alone) */
     int hand_held;                    /* pde_sl_config.hand_held */
+    int degenerate;                   /* a 3-step sequence's sums on one line (sl_motion.c) */
 } pde_sl_decoder;
 
 /* Checks a configuration as init does, so an undecodable sequence is refused before any
