@@ -215,8 +215,10 @@ static void motion_compensate(fw_scan *s, pde_sl_decoder *dec)
 }
 
 /* After the finish (phase sets): the islands of another period rejected, a neighbour's
- * jump of 4 projector px or a quarter period breaking a region (a surface's neighbours
- * differ by about 1 px), regions below FW_SCAN_ISLAND_PX pixels dropped. Fills
+ * jump of 4 projector px (or a quarter of the finest period when smaller) breaking a
+ * region (a wrong period jumps by a whole one; a surface's neighbours differ by about
+ * 1 px; a steep wall's strips stay joined down the columns), regions below
+ * FW_SCAN_ISLAND_PX pixels dropped. Fills
  * s->motion_q16 and the counts; returns FW_SCAN_EMOVED with the reason when more than
  * an eighth of the decoded pixels were islands and the decoder named no other cause,
  * else 0. */
