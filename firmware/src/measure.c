@@ -237,25 +237,68 @@ static void nan_box(pde_real *a, int w, const int box[4])
 
 /* Appends the decoder's own reason, when it has one, to a "...: scan again" refusal:
  * "...; too dark: 97% of the image saw too little projector light: scan again"; when it
- * has none but at least FW_MEASURE_MOTION_Q16 of the decoded image carries motion's
- * signature (fw_scan.motion_q16), motion with that fraction. */
+ * has none, motion: with the decoded image's signature (fw_scan.motion_q16) when at
+ * least FW_MEASURE_MOTION_Q16, else with local_q16, the signature where the coverage
+ * fell short, when at least a quarter. */
 #define FW_MEASURE_MOTION_Q16 3277 /* 5% */
-static void append_cause(const pde_sl_verdict *sv, uint32_t motion_q16, char *err, size_t errlen)
+static void append_cause(const pde_sl_verdict *sv, uint32_t motion_q16, uint32_t local_q16, char *err,
+                         size_t errlen)
 {
-    pde_sl_verdict mv = *sv;
-    if (mv.cause == PDE_SL_CAUSE_NONE && motion_q16 >= FW_MEASURE_MOTION_Q16) {
+    char why[200];
+    why[0] = '\0';
+    if (sv->cause != PDE_SL_CAUSE_NONE) {
+        fw_scan_cause_text(sv, why, sizeof why);
+    } else if (motion_q16 >= FW_MEASURE_MOTION_Q16) {
+        pde_sl_verdict mv = *sv;
         mv.cause = PDE_SL_CAUSE_MOVED;
         mv.fraction_q16 = motion_q16;
+        fw_scan_cause_text(&mv, why, sizeof why);
+    } else if (local_q16 >= 16384u) {
+        snprintf(why, sizeof why, "the scanner or the patient moved during the scan (%.0f%% of the "
+                 "well-lit pixels there disagree between frames)", 100.0 * local_q16 / 65536.0);
     }
-    const pde_sl_verdict *v = &mv;
-    char why[200];
     const char *tail = ": scan again";
     size_t len = strlen(err), tl = strlen(tail);
-    if (fw_scan_cause_text(v, why, sizeof why)[0] != '\0' && len > tl && strcmp(err + len - tl, tail) == 0) {
+    if (why[0] != '\0' && len > tl && strcmp(err + len - tl, tail) == 0) {
         err[len - tl] = '\0';
         size_t used = strlen(err);
         snprintf(err + used, errlen - used, "; %s: scan again", why);
     }
+}
+
+/* Motion's signature where the coverage fell short (the region of shortfall: the
+ * inside, the ring, or the outline's two sides as pde_lid_coverage counts them): the
+ * inconsistent and mismatched pixels over the lit, unsaturated ones there, Q16. The
+ * rim is where motion costs most (a steep wall turns a small shift into a large one),
+ * so the whole image's signature can stay low while the outline's is high. */
+static uint32_t shortfall_motion_q16(const fw_scan *s, const pde_lid_masks *lm, int shortfall)
+{
+    const int w = lm->width, h = lm->height;
+    uint64_t lit = 0, bad = 0;
+    for (int j = lm->box.y0; j <= lm->box.y1; j++) {
+        for (int i = lm->box.x0; i <= lm->box.x1; i++) {
+            size_t k = (size_t)j * (size_t)w + (size_t)i;
+            bool in = lm->mask[k] == PDE_WOUND_INSIDE, ring = lm->mask[k] == PDE_WOUND_RING;
+            bool member;
+            if (shortfall == PDE_LID_SHORT_INSIDE) {
+                member = in;
+            } else if (shortfall == PDE_LID_SHORT_RING) {
+                member = ring;
+            } else {
+                member = (ring && lm->gap[k] == PDE_WOUND_RING) ||
+                         (in && (i == 0 || j == 0 || i == w - 1 || j == h - 1 ||
+                                 lm->mask[k - 1] != PDE_WOUND_INSIDE || lm->mask[k + 1] != PDE_WOUND_INSIDE ||
+                                 lm->mask[k - (size_t)w] != PDE_WOUND_INSIDE ||
+                                 lm->mask[k + (size_t)w] != PDE_WOUND_INSIDE));
+            }
+            if (!member || s->status[k] == PDE_SL_SHADOW || s->status[k] == PDE_SL_SATURATED) {
+                continue;
+            }
+            lit++;
+            bad += s->status[k] == PDE_SL_INCONSISTENT || s->status[k] == PDE_SL_MISMATCH;
+        }
+    }
+    return lit ? (uint32_t)((bad << 16) / lit) : 0u;
 }
 
 int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measure_opts *opts,
@@ -290,7 +333,7 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (s->valid_fraction < 0.5) {
         snprintf(err, errlen, "only %.0f%% of the lit image could be decoded (at least 50%% needed): scan again",
                  100.0 * s->valid_fraction);
-        append_cause(&s->verdict, s->motion_q16, err, errlen);
+        append_cause(&s->verdict, s->motion_q16, 0, err, errlen);
         return FW_ECOVERAGE;
     }
     int w = s->width, h = s->height;
@@ -382,7 +425,8 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
             snprintf(err, errlen, "no valid data along the outline (%.0f%% of it decoded, at least 25%% needed): scan again",
                      cov.edge ? 100.0 * (double)cov.edge_decoded / (double)cov.edge : 0.0);
         }
-        append_cause(&s->verdict, s->motion_q16, err, errlen);
+        append_cause(&s->verdict, s->motion_q16, shortfall_motion_q16(s, &lm, cov.shortfall), err,
+                     errlen);
         return FW_ECOVERAGE;
     }
     int more = 0;
