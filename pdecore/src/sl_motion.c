@@ -264,6 +264,7 @@ int pde_sl_islands(int width, int height, int32_t *x_q16, uint8_t *status, int32
         }
         /* breadth-first over the region of s; queue[0..len) holds it */
         size_t len = 0, head = 0;
+        bool contact = false; /* a valid neighbour across a jump: another period's */
         queue[len++] = (uint32_t)s;
         status[s] |= SLM_MARK;
         while (head < len) {
@@ -284,13 +285,18 @@ int pde_sl_islands(int width, int height, int32_t *x_q16, uint8_t *status, int32
             }
             for (int j = 0; j < k; j++) {
                 const size_t m = nb[j];
-                if ((status[m] & SLM_MARK) == 0u && slm_joins(x_q16, i, m, jump_q16)) {
+                if (x_q16[m] == PDE_SL_X_INVALID) {
+                    continue;
+                }
+                if (!slm_joins(x_q16, i, m, jump_q16)) {
+                    contact = true;
+                } else if ((status[m] & SLM_MARK) == 0u) {
                     status[m] |= SLM_MARK;
                     queue[len++] = (uint32_t)m;
                 }
             }
         }
-        if (len < (size_t)min_px) {
+        if (len < (size_t)min_px && (contact || 4u * len < (size_t)min_px)) {
             for (size_t t = 0; t < len; t++) {
                 /* still marked (visited): the mark is cleared below */
                 status[queue[t]] = (uint8_t)(SLM_MARK | PDE_SL_MISMATCH);

@@ -222,7 +222,8 @@ static void test_hand_held_gray_tolerance(void **state)
 }
 
 /* a plane's columns with a 5 x 5 patch one period (32 px) off, a single pixel two
- * periods off and a 3-pixel line 8 px off: exactly those 25 + 1 + 3 pixels go */
+ * periods off and a 3-pixel line 8 px off: exactly those 25 + 1 + 3 pixels go; a 5 x 5
+ * patch off by a period but ringed by shadow stays, a single pixel so ringed goes */
 static void test_islands_of_another_period_are_rejected(void **state)
 {
     (void)state;
@@ -249,6 +250,32 @@ static void test_islands_of_another_period_are_rejected(void **state)
     /* a shadow hole: not valid, not counted, not touched */
     x[(size_t)35 * w + 5] = PDE_SL_X_INVALID;
     st[(size_t)35 * w + 5] = PDE_SL_SHADOW;
+    /* a 5 x 5 patch 32 px off inside a ring of shadow: nothing says it is wrong, kept;
+     * a single pixel 32 px off in its own ring: below a quarter of min_px, dropped */
+    for (int j = 26; j < 35; j++) {
+        for (int i = 6; i < 15; i++) {
+            size_t k = (size_t)j * w + i;
+            bool ring = j < 28 || j > 32 || i < 8 || i > 12;
+            if (ring) {
+                x[k] = PDE_SL_X_INVALID;
+                st[k] = PDE_SL_SHADOW;
+            } else {
+                x[k] += 32 << 16;
+            }
+        }
+    }
+    for (int j = 20; j < 23; j++) {
+        for (int i = 40; i < 43; i++) {
+            size_t k = (size_t)j * w + i;
+            if (j == 21 && i == 41) {
+                x[k] += 32 << 16;
+            } else {
+                x[k] = PDE_SL_X_INVALID;
+                st[k] = PDE_SL_SHADOW;
+            }
+        }
+    }
+    const size_t holes = 1 + (9 * 9 - 5 * 5) + 8;
     size_t need = pde_sl_islands_workspace_size(w, h);
     assert_true(need >= n * 4);
     void *work = malloc(need);
@@ -256,16 +283,18 @@ static void test_islands_of_another_period_are_rejected(void **state)
     assert_int_equal(pde_sl_islands(w, h, x, st, 4 << 16, 64, work, need - 1, &rej, &reg), PDE_ENOSPC);
     assert_int_equal(pde_sl_islands(w, h, x, st, 0, 64, work, need, &rej, &reg), PDE_EINVAL);
     assert_int_equal(pde_sl_islands(w, h, x, st, 4 << 16, 64, work, need, &rej, &reg), 0);
-    assert_int_equal(rej, 25 + 1 + 3);
-    assert_int_equal(reg, 1);
+    assert_int_equal(rej, 25 + 1 + 3 + 1);
+    assert_int_equal(reg, 2);
     size_t bad = 0, valid = 0;
     for (size_t k = 0; k < n; k++) {
         assert_true(st[k] < 0x80);
         bad += st[k] == PDE_SL_MISMATCH;
         valid += st[k] == PDE_SL_VALID && x[k] != PDE_SL_X_INVALID;
     }
-    assert_int_equal(bad, 29);
-    assert_int_equal(valid, n - 29 - 1);
+    assert_int_equal(bad, 30);
+    assert_int_equal(valid, n - 30 - holes);
+    assert_int_equal(st[(size_t)30 * w + 10], PDE_SL_VALID);
+    assert_int_equal(st[(size_t)21 * w + 41], PDE_SL_MISMATCH);
     assert_int_equal(st[(size_t)12 * w + 22], PDE_SL_MISMATCH);
     assert_int_equal(x[(size_t)12 * w + 22], PDE_SL_X_INVALID);
     assert_int_equal(st[(size_t)35 * w + 5], PDE_SL_SHADOW);

@@ -34,8 +34,11 @@
  * of millimetres off are enough to make a volume wrong by orders of magnitude. On a
  * surface the decoded column changes by about one projector px per camera px. So the
  * valid pixels are joined into 4-connected regions where neighbours differ by less than
- * jump_q16 (Q16.16 projector px), and every region smaller than min_px pixels is
- * rejected (status PDE_SL_MISMATCH, x PDE_SL_X_INVALID). *rejected counts them and
+ * jump_q16 (Q16.16 projector px), and every region smaller than min_px pixels that
+ * touches a valid pixel across such a jump is rejected (status PDE_SL_MISMATCH, x
+ * PDE_SL_X_INVALID), and so is one below min_px / 4 with only invalid pixels round it;
+ * a region of min_px / 4 or more ringed by invalid pixels is kept: nothing says it is
+ * wrong (a fragmented but correct decode on a bowl's wall). *rejected counts them and
  * *regions the regions kept; the caller judges a large rejected fraction as motion.
  *
  * Both are integer only, allocate nothing and keep no state.
