@@ -41,7 +41,8 @@
  * wrong (a fragmented but correct decode on a bowl's wall). *rejected counts them and
  * *regions the regions kept; the caller judges a large rejected fraction as motion.
  *
- * Both are integer only, allocate nothing and keep no state.
+ * Both allocate nothing and keep no state; the islands are integer only, the
+ * compensation solves each tile's 2 x 2 least squares in pde_real (double or float).
  *
  * Stack bound: 512 bytes for any function declared here, on Cortex-M0+ and M4F (`make
  * size` lists each chain; make test checks the bound, scripts/stack.py).
