@@ -164,7 +164,7 @@ static void gray_op_of(const pde_sl_decoder *d, int k, sl_gray_op *g)
     g->wsh = (unsigned)d->weak_shift + (single ? 3u : 0u);
     g->margin = single ? d->single_margin : 0;
     g->o1 = single ? 1u : 0u;
-    g->o2 = single ? 3u : 2u;
+    g->o2 = (single ? 3u : 2u) - (d->hand_held ? 1u : 0u); /* hand-held: +50% (sl.h) */
     g->first = (fl & SL_F_CODE) != 0u;
 }
 
@@ -1336,6 +1336,7 @@ int pde_sl_fx_finish_levels(pde_sl_decoder *dec, int32_t *x_q16, uint16_t *modul
     }
     sl_counts_clear(dec);
     fx_finish_rows(dec, 0, dec->height, x_q16, modulation, status, level);
+    dec->degenerate = pde_sl__degenerate(dec);
     return sl_verdict(dec);
 }
 
@@ -1367,6 +1368,7 @@ int pde_sl_fx_decode(pde_sl_decoder *dec, const pde_sl_frame *frames, const pde_
         fx_finish_rows(dec, y0, y1, x_q16, modulation, status, NULL);
     }
     dec->next += count;
+    dec->degenerate = pde_sl__degenerate(dec);
     return sl_verdict(dec);
 }
 
@@ -1439,5 +1441,6 @@ int pde_sl_band_merge(pde_sl_decoder *dec, const pde_sl_band *bands, int nbands)
     for (int i = 0; i < nbands; i++) {
         sl_tally_add(dec, &bands[i].tally);
     }
+    dec->degenerate = pde_sl__degenerate(dec);
     return sl_verdict(dec);
 }

@@ -6,6 +6,7 @@
  * skin-like blur, noise, a saturated disc), small enough for the emulated targets. */
 #include "testkit.h"
 #include "slscene.h"
+#include "pdecore/sl_motion.h"
 
 #define CW 136 /* two 64-pixel blocks and a tail of 8 */
 #define CH 40
@@ -19,7 +20,11 @@ typedef struct outputs {
     uint32_t counts[PDE_SL_NSTATUS];
     int rc;
     pde_sl_verdict v;
+    pde_sl_motion_stats ms; /* the motion pass's, when asked for (g_motion) */
 } outputs;
+
+/* decode_bands runs the motion pass (pdecore/sl_motion.h) before the finish */
+static bool g_motion;
 
 typedef struct capture {
     scene s;
@@ -104,6 +109,13 @@ static void decode_bands(const capture *c, const pde_sl_config *cfg, bool vector
                 assert_ok(pde_sl_band_feed(dec, &b[i], &fr[k], &c->pats[k]));
             }
         }
+        if (g_motion) {
+            size_t mw = pde_sl_motion_workspace_size(dec, NULL);
+            void *m = malloc(mw);
+            assert_non_null(m);
+            assert_ok(pde_sl_band_motion_compensate(dec, b, nbands, NULL, m, mw, &o->ms));
+            free(m);
+        }
         for (int i = nbands - 1; i >= 0; i--) {
             assert_ok(pde_sl_band_fx_finish(dec, &b[i], o->x, o->mod, o->st, NULL));
         }
@@ -114,6 +126,13 @@ static void decode_bands(const capture *c, const pde_sl_config *cfg, bool vector
         for (int k = 0; k < c->n; k++) {
             /* a passed-over frame may also come as no frame at all */
             assert_ok(pde_sl_feed(dec, fr[k].data == NULL && k % 2 ? NULL : &fr[k], &c->pats[k]));
+        }
+        if (g_motion) {
+            size_t mw = pde_sl_motion_workspace_size(dec, NULL);
+            void *m = malloc(mw);
+            assert_non_null(m);
+            assert_ok(pde_sl_motion_compensate(dec, NULL, m, mw, &o->ms));
+            free(m);
         }
         o->rc = pde_sl_fx_finish(dec, o->x, o->mod, o->st);
     }
@@ -147,7 +166,7 @@ static void test_vector_finish_equals_scalar_on_every_named_set(void **state)
 {
     (void)state;
     static outputs ref, got;
-    int with_valid = 0;
+    int with_valid = 0, with_motion = 0;
     for (int i = 0; i < pde_pattern_named_set_count(); i++) {
         const char *name = pde_pattern_named_set_name(i);
         capture c;
@@ -181,12 +200,22 @@ static void test_vector_finish_equals_scalar_on_every_named_set(void **state)
                 decode_bands(&c, &cfg, true, false, j % 2 == 1, nb[j], &got);
                 assert_same(&ref, &got, name, what);
             }
+            /* the motion pass over bands is the one decoder's, bit for bit */
+            g_motion = true;
+            decode(&c, &cfg, true, false, false, &ref);
+            decode_bands(&c, &cfg, true, false, false, 3, &got);
+            g_motion = false;
+            assert_same(&ref, &got, name, "motion pass, 3 bands");
+            assert_memory_equal(&ref.ms, &got.ms, sizeof ref.ms);
+            with_motion += ref.ms.tiles > 0;
             with_valid += ref.counts[PDE_SL_VALID] > NPX / 2;
         }
         release(&c);
     }
     /* the comparison means something: most sets decode most of the view */
     assert_true(with_valid >= 2 * pde_pattern_named_set_count() - 4);
+    /* and the motion pass had tiles to fit on the even-step sets */
+    assert_true(with_motion >= 2);
 }
 
 static void test_a_passed_over_frame_without_samples_is_still_checked(void **state)
