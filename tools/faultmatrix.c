@@ -1,128 +1,100 @@
 /*
- * faultmatrix: every HAL and simulator fault knob at three strengths through the whole
- * measurement (the sim device, the capture session, decoding, fw_measure), against the
- * simulated wound's true area and volume. A report, not a test.
+ * faultmatrix: the fault matrix (tools/fmatrix.h) as a report.
  *
- *   faultmatrix [--scene NAME] [--seed S] [--markdown FILE] [--quick]
+ *   faultmatrix [--scene NAME] [--seed S] [--markdown FILE] [--results FILE] [--quick]
  *
- * Each cell is "sim:SCENE,seed=S,KNOB=VALUE". Its outcome is either measured (area and
- * volume error against the truth, in % and in reported sd) or refused (the reason, as
- * woundscan would print it). A measured cell more than 5% off in area or volume, or more
- * than 3 sd off, is marked WRONG: the rule is a right number or a refusal. --quick runs
- * the middle strength only. Prints the table (markdown) on stdout and, with --markdown,
- * also into FILE. Exit status 0 (whatever the cells say), 1 on a failure of the tool
- * itself, 2 on a usage error.
+ * Each cell is "DEVICE:SCENE,seed=S,KNOB=VALUE" (DEVICE sim or v4l2emu). Its outcome is
+ * measured (area and volume error against the truth, in % and in reported sd), WRONG (a
+ * measured cell more than 5% or 3 sd off), refused (the reason, as woundscan prints
+ * it), "refused, cause not named" (a refusal whose code is not one of the knob's
+ * causes), or known (an open case owned elsewhere, not judged). The image motion and
+ * projector gamma the capture's checks saw are shown where measured. --quick runs the
+ * middle strength only. Prints the table (markdown) on stdout, with --markdown also
+ * into FILE, and with --results replaces the section between the markers
+ * "<!-- fault-matrix:begin -->" and "<!-- fault-matrix:end -->" of FILE with it
+ * (appends the section when FILE has none). Exit status 0 when every judged cell keeps
+ * the rule, 3 when some do not, 1 on a failure of the tool itself, 2 on a usage error.
  */
-#include "fw/measure.h"
-#include "fw/scan.h"
-#include "hal/backend.h"
-#include "hal/capture.h"
+#include "fmatrix.h"
+
 #include "hal/text.h"
 
-#include <math.h>
-#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
-typedef struct knob {
-    const char *name;     /* as the sim device takes it */
-    const char *what;     /* for the table */
-    const char *value[3]; /* mild, medium, strong */
-} knob;
+#define BEGIN_MARK "<!-- fault-matrix:begin -->"
+#define END_MARK "<!-- fault-matrix:end -->"
 
-static const knob g_knobs[] = {
-    {"drop", "frames dropped (probability, or every N)", {"0.05", "0.2", "%3"}},
-    {"latency", "projector latency (frames)", {"1", "2", "4"}},
-    {"late", "frames flagged late", {"0.05", "0.2", "%3"}},
-    {"drift", "hand drift (mm/s)", {"1/0/0", "5/0/0", "20/0/0"}},
-    {"shift", "image shift (px per frame)", {"0.1/0", "0.5/0", "2/0"}},
-    {"jitter", "outline trace jitter (mm RMS)", {"0.5", "2", "3"}},
-    {"dup", "frames delivered twice", {"0.05", "0.2", "%3"}},
-    {"sync", "frame-to-pattern offset (frames)", {"-1", "1", "2"}},
-    {"corrupt", "frames flagged corrupt", {"0.05", "0.2", "%3"}},
-    {"eio", "device I/O errors", {"0.02", "0.1", "@5"}},
-    {"buferr", "buffer errors", {"0.05", "0.2", "%3"}},
-    {"gain", "camera gain error", {"0.8", "1.2", "2"}},
-    {"pgamma", "uncorrected projector gamma", {"1.5", "2.2", "3"}},
-    {"expo", "exposure factor", {"0.5", "2", "5"}},
-};
-
-typedef struct cell {
-    bool measured;
-    double area_err, vol_err;    /* relative */
-    double area_z, vol_z;        /* error / reported sd */
-    char why[512];
-} cell;
-
-static void run_cell(const char *spec, cell *c)
+static char *slurp(const char *path, size_t *len)
 {
-    memset(c, 0, sizeof *c);
-    hal_device dev;
-    const hal_backend *b = NULL;
-    char err[512] = "";
-    if (hal_device_open(spec, &dev, &b, err, sizeof err) != 0) {
-        snprintf(c->why, sizeof c->why, "%s", err);
-        return;
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        return NULL;
     }
-    const hal_capture *cap = dev.capture;
-    fw_scan s;
-    int rc = fw_scan_run(&dev, NULL, &s, err, sizeof err);
-    if (rc == 0) {
-        static fw_measurement m;
-        fw_measure_opts mo = fw_measure_defaults();
-        memset(&m, 0, sizeof m);
-        rc = fw_measure(&s, cap, &mo, &m, err, sizeof err);
-        if (rc == 0 && cap != NULL && cap->has_truth_metrics) {
-            const fw_report *r = &m.report;
-            double ta = cap->truth.area_mm2, tv = cap->truth.volume_mm3;
-            c->measured = true;
-            c->area_err = (r->m.area_mm2 - ta) / ta;
-            c->vol_err = (r->m.volume_mm3 - tv) / tv;
-            c->area_z = r->sd.area_mm2 > 0 ? fabs(r->m.area_mm2 - ta) / r->sd.area_mm2 : INFINITY;
-            c->vol_z = r->sd.volume_mm3 > 0 ? fabs(r->m.volume_mm3 - tv) / r->sd.volume_mm3 : INFINITY;
-        } else if (rc == 0) {
-            snprintf(c->why, sizeof c->why, "measured, but the device gives no truth");
+    size_t cap = 1 << 16, n = 0;
+    char *buf = malloc(cap + 1);
+    size_t got;
+    while (buf != NULL && (got = fread(buf + n, 1, cap - n, f)) > 0) {
+        n += got;
+        if (n == cap) {
+            char *nb = realloc(buf, 2 * cap + 1);
+            if (nb == NULL) {
+                free(buf);
+                buf = NULL;
+                break;
+            }
+            buf = nb;
+            cap *= 2;
         }
-        fw_measurement_free(&m);
-        fw_scan_free(&s);
     }
-    if (rc != 0) {
-        snprintf(c->why, sizeof c->why, "%s", err);
+    fclose(f);
+    if (buf != NULL) {
+        buf[n] = '\0';
+        *len = n;
     }
-    b->close(&dev);
+    return buf;
 }
 
-static bool wrong(const cell *c)
+/* results: FILE's marked section replaced by table (written to FILE.tmp, renamed) */
+static int replace_section(const char *path, const char *table)
 {
-    return c->measured && (fabs(c->area_err) > 0.05 || fabs(c->vol_err) > 0.05 || c->area_z > 3 ||
-                           c->vol_z > 3);
-}
-
-/* a reason fit for a table cell (no '|', no line breaks) */
-static void cell_text(const char *s, FILE *f)
-{
-    for (; *s; s++) {
-        fputc(*s == '|' ? '/' : (*s == '\n' ? ' ' : *s), f);
+    size_t n = 0;
+    char *doc = slurp(path, &n);
+    if (doc == NULL) {
+        fprintf(stderr, "faultmatrix: %s: cannot be read\n", path);
+        return 1;
     }
-}
-
-static void row(FILE *f, const knob *k, const char *v, const cell *c)
-{
-    fprintf(f, "| %s=%s | %s | ", k->name, v, k->what);
-    if (c->measured) {
-        fprintf(f, "%s | %+.1f%% (%.1f sd) | %+.1f%% (%.1f sd) |\n", wrong(c) ? "**WRONG**" : "measured",
-                100 * c->area_err, c->area_z, 100 * c->vol_err, c->vol_z);
+    char tmp[4096];
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    FILE *f = fopen(tmp, "w");
+    if (f == NULL) {
+        fprintf(stderr, "faultmatrix: %s: cannot be written\n", tmp);
+        free(doc);
+        return 1;
+    }
+    char *b = strstr(doc, BEGIN_MARK), *e = b != NULL ? strstr(b, END_MARK) : NULL;
+    if (b != NULL && e != NULL) {
+        fwrite(doc, 1, (size_t)(b - doc), f);
+        fprintf(f, "%s\n%s%s", BEGIN_MARK, table, END_MARK);
+        fputs(e + strlen(END_MARK), f);
     } else {
-        fputs("refused | ", f);
-        cell_text(c->why, f);
-        fputs(" | |\n", f);
+        fputs(doc, f);
+        fprintf(f, "%s%s\n%s%s\n", n > 0 && doc[n - 1] != '\n' ? "\n" : "", BEGIN_MARK, table, END_MARK);
     }
+    free(doc);
+    if (fclose(f) != 0 || rename(tmp, path) != 0) {
+        fprintf(stderr, "faultmatrix: %s: write error\n", path);
+        remove(tmp);
+        return 1;
+    }
+    return 0;
 }
 
 int main(int argc, char **argv)
 {
-    const char *scene = "bowl-plane", *md = NULL;
+    const char *scene = "bowl-plane", *md = NULL, *results = NULL;
     uint64_t seed = 1;
     bool quick = false;
     for (int i = 1; i < argc; i++) {
@@ -135,59 +107,83 @@ int main(int argc, char **argv)
             }
         } else if (strcmp(argv[i], "--markdown") == 0 && i + 1 < argc) {
             md = argv[++i];
+        } else if (strcmp(argv[i], "--results") == 0 && i + 1 < argc) {
+            results = argv[++i];
         } else if (strcmp(argv[i], "--quick") == 0) {
             quick = true;
         } else {
-            fprintf(stderr, "usage: faultmatrix [--scene NAME] [--seed S] [--markdown FILE] [--quick]\n");
+            fprintf(stderr, "usage: faultmatrix [--scene NAME] [--seed S] [--markdown FILE] "
+                            "[--results FILE] [--quick]\n");
             return 2;
         }
     }
-    FILE *out[2] = {stdout, NULL};
-    if (md != NULL && (out[1] = fopen(md, "w")) == NULL) {
-        fprintf(stderr, "faultmatrix: %s: cannot be written\n", md);
+    /* the table goes to stdout as it grows and into memory for the files */
+    char *table = NULL;
+    size_t table_len = 0;
+    FILE *mem = open_memstream(&table, &table_len);
+    if (mem == NULL) {
+        fprintf(stderr, "faultmatrix: out of memory\n");
         return 1;
     }
-    char spec[256];
-    snprintf(spec, sizeof spec, "sim:%s,seed=%llu", scene, (unsigned long long)seed);
-    cell base;
-    run_cell(spec, &base);
+    FILE *out[2] = {stdout, mem};
+    char spec[320];
+    fm_spec(spec, sizeof spec, scene, (unsigned long long)seed, NULL, NULL);
+    fm_cell base;
+    fm_run(spec, &base);
     if (!base.measured) {
         fprintf(stderr, "faultmatrix: %s without a fault: %s\n", spec, base.why);
         return 1;
     }
-    for (int o = 0; o < 2 && out[o] != NULL; o++) {
-        fprintf(out[o], "# Fault matrix: %s\n\n", spec);
-        fprintf(out[o], "Each knob through `woundscan measure`'s pipeline (faultmatrix%s). Errors against "
+    time_t now = time(NULL);
+    char date[32];
+    strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", gmtime(&now));
+    for (int o = 0; o < 2; o++) {
+        fprintf(out[o], "### Fault matrix: %s (faultmatrix%s, %s)\n\n", spec, quick ? " --quick" : "", date);
+        fprintf(out[o], "Each knob through `woundscan measure`'s pipeline (tools/fmatrix.h). Errors against "
                         "the simulator's truth; sd as reported. WRONG: a measured cell more than 5%% or "
-                        "3 sd off.\n\n", quick ? " --quick" : "");
-        fprintf(out[o], "| knob | fault | outcome | area error | volume error |\n|---|---|---|---|---|\n");
-        fprintf(out[o], "| (none) | no fault | measured | %+.1f%% (%.1f sd) | %+.1f%% (%.1f sd) |\n",
-                100 * base.area_err, base.area_z, 100 * base.vol_err, base.vol_z);
+                        "3 sd off; \"cause not named\": a refusal whose code is not one of the knob's "
+                        "causes. Image motion and gamma: what the capture's checks saw "
+                        "(fw/framecheck.h).\n\n");
+        fm_header(out[o]);
+        fm_row(out[o], NULL, NULL, &base);
         fflush(out[o]);
     }
-    int n = 0, nwrong = 0, nrefused = 0;
-    for (size_t k = 0; k < sizeof g_knobs / sizeof g_knobs[0]; k++) {
+    int n = 0, nbad = 0, nright = 0, nrefused = 0, nknown = 0;
+    for (int k = 0; k < FM_NKNOBS; k++) {
         for (int s = quick ? 1 : 0; s < (quick ? 2 : 3); s++) {
-            char cs[320];
-            snprintf(cs, sizeof cs, "%s,%s=%s", spec, g_knobs[k].name, g_knobs[k].value[s]);
-            cell c;
-            run_cell(cs, &c);
+            const fm_knob *kb = &g_fm_knobs[k];
+            fm_spec(spec, sizeof spec, scene, (unsigned long long)seed, kb, kb->value[s]);
+            fm_cell c;
+            fm_run(spec, &c);
+            enum fm_verdict v = fm_judge(kb, &c);
             n++;
-            nwrong += wrong(&c);
-            nrefused += !c.measured;
-            for (int o = 0; o < 2 && out[o] != NULL; o++) {
-                row(out[o], &g_knobs[k], g_knobs[k].value[s], &c);
+            nbad += v == FM_WRONG || v == FM_UNNAMED;
+            nright += v == FM_RIGHT;
+            nrefused += v == FM_NAMED;
+            nknown += v == FM_KNOWN;
+            for (int o = 0; o < 2; o++) {
+                fm_row(out[o], kb, kb->value[s], &c);
                 fflush(out[o]);
             }
         }
     }
-    for (int o = 0; o < 2 && out[o] != NULL; o++) {
-        fprintf(out[o], "\n%d cells: %d measured right, %d WRONG, %d refused.\n", n, n - nwrong - nrefused,
-                nwrong, nrefused);
+    for (int o = 0; o < 2; o++) {
+        fprintf(out[o], "\n%d cells: %d measured right, %d refused naming the cause, %d WRONG or "
+                        "refused without naming it, %d known (not judged).\n", n, nright, nrefused,
+                nbad, nknown);
     }
-    if (out[1] != NULL && fclose(out[1]) != 0) {
-        fprintf(stderr, "faultmatrix: %s: write error\n", md);
-        return 1;
+    fclose(mem);
+    int rc = 0;
+    if (md != NULL) {
+        FILE *f = fopen(md, "w");
+        if (f == NULL || fputs(table, f) < 0 || fclose(f) != 0) {
+            fprintf(stderr, "faultmatrix: %s: cannot be written\n", md);
+            rc = 1;
+        }
     }
-    return 0;
+    if (rc == 0 && results != NULL) {
+        rc = replace_section(results, table);
+    }
+    free(table);
+    return rc != 0 ? rc : nbad > 0 ? 3 : 0;
 }

@@ -47,6 +47,13 @@ static int sink_begin(void *ctx, const pde_pattern *patterns, int n)
         }
     }
     s->white_index = -1;
+    s->damaged = 0;
+    s->check.ctx = s->ctx;
+    rc = fw_framecheck_begin(&s->check, patterns, n, s->cfg.width, s->cfg.height, s->cfg.bit_depth,
+                             s->cfg.proj_width, s->cfg.proj_height);
+    if (rc) {
+        return rc;
+    }
     return pde_sl_init(&s->dec, &s->cfg, s->work, s->work_size);
 }
 
@@ -77,7 +84,14 @@ static int sink_feed(void *ctx, const hal_frame *f, int k)
         .data = f->data, .size = f->size, .width = f->width, .height = f->height,
         .stride = f->stride, .format = (pde_sl_pixfmt)f->format, .bit_depth = f->bit_depth,
     };
+    if (fw_frame_damaged(f, NULL, NULL)) {
+        s->damaged++;
+        return FW_EDAMAGED; /* not fed: the session shows pattern k again */
+    }
     int rc = pde_sl_feed(&s->dec, &sf, &s->patterns[k]);
+    if (rc == 0) {
+        fw_framecheck_add(&s->check, f, k);
+    }
     if (rc == 0 && s->white != NULL && s->patterns[k].kind == PDE_PATTERN_WHITE &&
         f->width == s->cfg.width && f->height == s->cfg.height) {
         keep_white(s, f);
@@ -99,4 +113,5 @@ void fw_decode_sink_free(fw_decode_sink *s)
     }
     s->work = NULL;
     s->work_size = 0;
+    fw_framecheck_free(&s->check);
 }

@@ -202,11 +202,40 @@ static int scan_arrays_in(fw_ctx *c, fw_scan *s, int width, int height, bool kee
     return 0;
 }
 
+/* The capture's own checks after a complete sequence (fw/framecheck.h): a lag between
+ * projector and camera, image motion beyond o->max_motion_px; records the gamma and the
+ * motion in s. Returns 0 or the cause's code with its line in err. */
+static int check_sequence(const fw_framecheck *fc, const fw_scan_opts *o, fw_scan *s, char *err,
+                          size_t errlen)
+{
+    int lag = fw_framecheck_step(fc);
+    if (lag != 0) {
+        return fw_fail(err, errlen, FW_ESTEP, "projector out of step by %d frame%s (its image "
+                       "comes %s; woundscan calibrate-latency measures a latency)", lag,
+                       lag == 1 || lag == -1 ? "" : "s", lag > 0 ? "late" : "early");
+    }
+    double g = 0;
+    s->gamma = fw_framecheck_gamma(fc, &g) == 0 ? g : 0;
+    double dx = 0, dy = 0;
+    s->motion_px = -1;
+    if (fw_framecheck_motion(fc, &dx, &dy) == 0) {
+        s->motion_px = sqrt(dx * dx + dy * dy);
+        double lim = o->max_motion_px > 0 ? o->max_motion_px : FW_SCAN_MAX_MOTION_PX;
+        if (s->motion_px > lim) {
+            return fw_fail(err, errlen, FW_EMOVED, "the image moved by %.1f px (%+.1f, %+.1f) "
+                           "between the first and the last patterns, at most %.1f px can be "
+                           "measured", s->motion_px, dx, dy, lim);
+        }
+    }
+    return 0;
+}
+
 int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan *s,
                    char *err, size_t errlen)
 {
     fw_scan_opts o = opts != NULL ? *opts : fw_scan_defaults();
     memset(s, 0, sizeof *s);
+    s->motion_px = -1;
     const hal_capture *meta = dev->capture;
     if (meta == NULL) {
         return fw_fail(err, errlen, FW_EDEVICE, "the device gives no sensor size or calibration");
@@ -256,9 +285,18 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
         rc = fw_session_run(&dev->camera, &dev->projector, patterns, n, &o.session, &sink,
                             &s->session, err, errlen);
         if (rc == 0) {
+            rc = check_sequence(&ds.check, &o, s, err, errlen);
+        }
+        if (rc == 0) {
             rc = pde_sl_fx_finish_levels(&ds.dec, s->x_q16, s->modulation, s->status, s->level);
             int jr = rc == 0 || rc == PDE_ECORRUPT ? pde_sl_judge(&ds.dec, 0, &s->verdict) : rc;
-            if (rc == PDE_ECORRUPT && jr == 0) {
+            if (rc == PDE_ECORRUPT && jr == 0 && s->gamma > 0 &&
+                (s->gamma > FW_SCAN_GAMMA_OFF || s->gamma < 1.0 / FW_SCAN_GAMMA_OFF)) {
+                /* the sequence error's cause: a projector gamma the phase cannot take */
+                rc = fw_fail(err, errlen, FW_EGAMMA, "the phase frames show a projector gamma of "
+                             "%.1f where 1 is needed (%.0f%% of the well-lit image disagrees with "
+                             "the patterns)", s->gamma, 100.0 * s->verdict.fraction_q16 / 65536.0);
+            } else if (rc == PDE_ECORRUPT && jr == 0) {
                 char why[200];
                 snprintf(err, errlen, "%s: scan again", fw_scan_cause_text(&s->verdict, why, sizeof why));
                 rc = fw_scan_cause_code(s->verdict.cause);

@@ -19,13 +19,14 @@ fw_session_opts fw_session_defaults(void)
     return o;
 }
 
-enum outcome { GOT_FRAME, RETRY_PATTERN, RESTART, FAIL };
+enum outcome { GOT_FRAME, RETRY_PATTERN, RESTART, FAIL, STEP };
 
 /* Waits for the frame that shows pattern k. On GOT_FRAME *f is lent (caller requeues). */
 static enum outcome take_frame(const hal_camera *cam, int k, const fw_session_opts *o,
                                uint32_t *last_seq, bool *have_seq, hal_frame *f,
                                fw_session_stats *st, int *rc)
 {
+    int stale = 0;
     for (int spins = 0; spins < 64; spins++) {
         *rc = cam->ops->dequeue(cam->ctx, f, o->timeout_ms);
         if (*rc == HAL_EAGAIN || *rc == HAL_EINTR) {
@@ -57,9 +58,14 @@ static enum outcome take_frame(const hal_camera *cam, int k, const fw_session_op
             return RETRY_PATTERN;
         }
         if (f->pattern_index != HAL_PATTERN_UNKNOWN && f->pattern_index != k) {
-            /* a frame of an earlier pattern still in the queue: take the next one */
-            st->stale_skipped++;
+            /* a frame of an earlier pattern still in the queue: take the next one. A
+             * pattern not shown yet, or more stale frames than the queue can hold, is a
+             * sync out of step (f is handed back; its pattern_index stays readable) */
             cam->ops->requeue(cam->ctx, f);
+            if (f->pattern_index > k || f->pattern_index < 0 || ++stale > o->nbuffers + 1) {
+                return STEP;
+            }
+            st->stale_skipped++;
             continue;
         }
         if ((f->flags & HAL_FRAME_ERR_DROPPED) || gap) {
@@ -102,21 +108,36 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
     bool have_seq = false;
     for (int k = 0; k < n; k++) {
         int tries = 0;
+        bool damaged = false;
         for (;;) {
             rc = proj->ops->show(proj->ctx, k);
             if (rc) {
                 return fw_fail(err, errlen, rc, "the projector failed to show pattern %d", k);
             }
             hal_frame f;
+            int flagged = st->corrupt_retried;
             enum outcome out = take_frame(cam, k, o, &last_seq, &have_seq, &f, st, &rc);
+            damaged = st->corrupt_retried > flagged; /* this try: a frame flagged corrupt */
             if (out == GOT_FRAME) {
                 int frc = sink->feed(sink->ctx, &f, k);
                 cam->ops->requeue(cam->ctx, &f);
-                if (frc) {
+                if (frc == FW_EDAMAGED) {
+                    /* the sink found the frame's data damaged: show the pattern again */
+                    st->damaged_retried++;
+                    damaged = true;
+                    out = RETRY_PATTERN;
+                    rc = 0;
+                } else if (frc) {
                     return fw_fail(err, errlen, frc, "frame %d was refused by the decoder", k);
+                } else {
+                    st->frames_fed++;
+                    break;
                 }
-                st->frames_fed++;
-                break;
+            }
+            if (out == STEP) {
+                return fw_fail(err, errlen, FW_ESTEP, "the projector's sync names pattern %d while "
+                               "pattern %d is shown (out of step by %+d frames)", f.pattern_index, k,
+                               f.pattern_index - k);
             }
             if (out == RESTART) {
                 *restart = true;
@@ -133,8 +154,12 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
                 return fw_fail(err, errlen, rc, "camera error at pattern %d", k);
             }
             if (++tries > o->max_retries) {
+                if (rc == 0 && damaged) {
+                    return fw_fail(err, errlen, FW_EDAMAGED, "the frames of pattern %d came damaged "
+                                   "%d times (flagged by the driver, or a band of noise)", k, tries);
+                }
                 snprintf(err, errlen, "the camera stopped delivering frames at pattern %d (%s): scan again",
-                         k, rc ? fw_status_message(rc) : "its frames came flagged corrupt or late");
+                         k, rc ? fw_status_message(rc) : "its frames came late");
                 return rc ? rc : HAL_EIO;
             }
         }

@@ -46,6 +46,7 @@ enum fw_ctx_slot {
     FW_CTX_SCAN_X, FW_CTX_SCAN_Y, FW_CTX_SCAN_Z, FW_CTX_SCAN_SIGMA, FW_CTX_SCAN_XQ16,
     FW_CTX_SCAN_MOD, FW_CTX_SCAN_STATUS, FW_CTX_SCAN_WHITE, FW_CTX_DECODER,
     FW_CTX_SCAN_LEVEL,
+    FW_CTX_SCAN_CHECK,   /* the decode sink's frame checks (fw/framecheck.h) */
     /* the measurement's outputs and what its stages hand on (fw_measure_in): stage
      * FW_STAGE_MEASURE, until the next measurement */
     FW_CTX_LID_X, FW_CTX_LID_Y, FW_CTX_LID_Z, FW_CTX_MASK, FW_CTX_GAP, FW_CTX_RAW,

@@ -8,6 +8,7 @@
 #define WOUNDSCAN_FW_DECODE_SINK_H
 
 #include "fw/ctx.h"
+#include "fw/framecheck.h"
 #include "fw/session.h"
 #include "pdecore/sl.h"
 
@@ -26,6 +27,11 @@ typedef struct fw_decode_sink {
     /* when not NULL, the workspace is this context's (slot FW_CTX_DECODER), kept after
      * fw_decode_sink_free; set after fw_decode_sink_init */
     fw_ctx *ctx;
+    /* the capture's own checks (fw/framecheck.h): a frame with a damaged band is refused
+     * with FW_EDAMAGED before the decoder sees it (the session shows its pattern again);
+     * every accepted frame is recorded for fw_scan_run's diagnosis */
+    fw_framecheck check;
+    int damaged;            /* frames refused as damaged, this sequence */
 } fw_decode_sink;
 
 /* Prepares a sink for frames of width x height at bit_depth, for a projector of

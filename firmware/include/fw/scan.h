@@ -29,7 +29,15 @@ typedef struct fw_scan_opts {
                                10 bits, scaled with bit depth */
     const fw_sink *tee;     /* also gets every frame the decoder takes (--save-capture);
                                NULL: none */
+    double max_motion_px;   /* image motion between the first and the last pattern-free
+                               images beyond which the scan is refused as moved
+                               (fw/framecheck.h); 0: FW_SCAN_MAX_MOTION_PX */
 } fw_scan_opts;
+
+/* The default of fw_scan_opts.max_motion_px (camera px), and how far from 1 a projector
+ * gamma (either way, as a factor) is named as the cause of a sequence error. */
+#define FW_SCAN_MAX_MOTION_PX 4.0
+#define FW_SCAN_GAMMA_OFF 1.3
 
 typedef struct fw_scan {
     int width, height, bit_depth;
@@ -48,6 +56,8 @@ typedef struct fw_scan {
     double valid_fraction;   /* valid / lit: how much of what was lit decoded (0 when
                                 nothing was lit) */
     fw_session_stats session;
+    double gamma;            /* the projector gamma the frames show (fw/framecheck.h), 0 unknown */
+    double motion_px;        /* image motion over the sequence (fw/framecheck.h), -1 unknown */
     double decode_ms, triangulate_ms;  /* in-process, this scan */
     bool borrowed;           /* the arrays belong to a context (fw_scan_run_in) */
 } fw_scan;

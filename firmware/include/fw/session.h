@@ -11,6 +11,12 @@
  * or a dropped-frame gap restarts the whole sequence (the sink is reset), up to
  * max_restarts times. Anything beyond that fails the session with a reason a nurse can
  * act on ("the camera stopped delivering frames: scan again").
+ * A sink that returns FW_EDAMAGED from feed (the decode sink's damaged-band check,
+ * fw/framecheck.h) has the pattern shown again like a corrupt frame; when every try
+ * came damaged the session fails with FW_EDAMAGED. A frame whose sync names a pattern
+ * not shown yet (or a negative one), or more frames of an earlier pattern than the
+ * camera's queue can hold (nbuffers + 1), fails it with FW_ESTEP: the projector and
+ * camera out of step, by how many frames.
  */
 #ifndef WOUNDSCAN_FW_SESSION_H
 #define WOUNDSCAN_FW_SESSION_H
@@ -48,14 +54,16 @@ typedef struct fw_session_stats {
     int again;             /* EAGAIN / EINTR */
     int restarts;
     int late_retried;
+    int damaged_retried;   /* the sink found the frame's data damaged (FW_EDAMAGED) */
 } fw_session_stats;
 
 /* Default options. */
 fw_session_opts fw_session_defaults(void);
 
 /* Runs one capture sequence. cam and proj must be opened (cam->ops->open done); the
- * session starts and stops streaming. Returns 0, or a negative HAL_E* code (or the
- * sink's code: PDE_E* or FW_ENOMEM for the decode sink) with a one-line reason in err,
+ * session starts and stops streaming. Returns 0, or a negative HAL_E* code, FW_ESTEP or
+ * FW_EDAMAGED (above), or the sink's code (PDE_E* or FW_ENOMEM for the decode sink),
+ * with a one-line reason in err,
  * worded by fw_fail (fw/status.h). */
 int fw_session_run(const hal_camera *cam, const hal_projector *proj, const pde_pattern *patterns,
                    int n, const fw_session_opts *opts, const fw_sink *sink,

@@ -9,12 +9,14 @@
  * and is worded once. 0 is success in every family.
  *
  * Who returns what (every int-returning fw_* function returns 0 or one of these):
- *  - fw_session_run (fw/session.h): HAL_E*, or its sink's code (the decode sink gives
- *    PDE_E* and FW_ENOMEM).
+ *  - fw_session_run (fw/session.h): HAL_E*, FW_ESTEP (a sync out of step), FW_EDAMAGED
+ *    (damaged frames at every try), or its sink's code (the decode sink gives PDE_E*
+ *    and FW_ENOMEM).
  *  - fw_scan_run, fw_scan_run_in (fw/scan.h): all three families; FW_EDEVICE when the
  *    device does not describe itself or its frames do not match its calibration,
  *    FW_ESYNC, FW_EMOVED, FW_EDARK, FW_EBLURRED or FW_ESATURATED when the decoder judges
- *    the capture unusable (its cause, pde_sl_judge), FW_ENOMEM.
+ *    the capture unusable (its cause, pde_sl_judge), FW_ESTEP, FW_EGAMMA or FW_EMOVED
+ *    when the capture's own checks find the cause (fw/framecheck.h), FW_ENOMEM.
  *  - fw_scan_alloc, fw_ctx_tri: FW_ENOMEM, and fw_ctx_tri pdecore/tri's PDE_E*.
  *  - fw_measure, fw_measure_in (fw/measure.h): PDE_E* from the pdecore stages,
  *    FW_ECOVERAGE ("scan again"), FW_ENOOUTLINE, FW_ENOMEM.
@@ -67,12 +69,19 @@ typedef enum fw_status {
     FW_EMOVED = -314,      /* the scanner or the patient moved during the sequence */
     FW_EDARK = -315,       /* too little projector light */
     FW_EBLURRED = -316,    /* out of focus or blurred */
-    FW_ESATURATED = -317   /* too bright: saturated */
+    FW_ESATURATED = -317,  /* too bright: saturated */
+    /* causes the capture's own checks name (fw/framecheck.h, fw/session.h) */
+    FW_ESTEP = -318,       /* the projector and camera are out of step by whole frames
+                              (a projector latency, or a sync that names another pattern) */
+    FW_EGAMMA = -319,      /* the projector's light is not linear in its input (an
+                              uncorrected gamma) where the patterns need it linear */
+    FW_EDAMAGED = -320     /* a frame's data came damaged from the camera (flagged by the
+                              driver, or a band of rows that reads as noise), again and again */
 } fw_status;
 
 /* The first and last firmware code (FW_STATUS_FIRST >= code >= FW_STATUS_LAST). */
 #define FW_STATUS_FIRST FW_ENOMEM
-#define FW_STATUS_LAST FW_ESATURATED
+#define FW_STATUS_LAST FW_EDAMAGED
 
 /* The user's words for any code: 0, a PDE_E*, HAL_E* or FW_E* code. A constant
  * sentence fragment in lower case without a final full stop and without any number,

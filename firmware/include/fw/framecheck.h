@@ -1,0 +1,93 @@
+/*
+ * The capture's own checks, beside the decoder: what a frame or the whole sequence shows
+ * about a fault before (or instead of) the decoder's per-pixel judgement. The decode sink
+ * (fw/decode_sink.h) runs them on every frame it takes; fw_scan_run (fw/scan.h) asks for
+ * the sequence's diagnosis and refuses with the cause's own code.
+ *
+ *  - A damaged frame (fw_frame_damaged): a band of at least FW_FC_BAND_ROWS rows whose
+ *    samples differ from their right and their lower neighbours by more than 1/8 of the
+ *    signal range on average, both ways: noise, not an image (a pattern's stripes run
+ *    one way, so one of the two differences stays small even for the finest Gray bit;
+ *    the camera's noise is far below it). The sink refuses such a frame with
+ *    FW_EDAMAGED before the decoder sees it, and the session shows the pattern again
+ *    (fw/session.h). Damage that looks like an image (zeros, a stale buffer) is not
+ *    found here: zeros read as shadow, and a stale buffer as a sequence error.
+ *  - Out of step (fw_framecheck_step): the mean of a grid of samples per frame against
+ *    each pattern's mean light (pde_pattern_value over the projector), fitted as
+ *    a + b light(pattern[k - s]) for a lag s of -2..8 frames, a blank projector before
+ *    the first pattern. A lag s != 0 that fits at least 4 times better than s = 0 is a
+ *    projector whose image comes s frames late (a latency), or early.
+ *  - Projector gamma (fw_framecheck_gamma): with white and black references and a phase
+ *    sequence, the phase frames' mean over (white - black), on the well-lit unsaturated
+ *    samples, is 1/2 for a linear projector and mean(((1 + cos)/2)^g) for a gamma g;
+ *    inverted for g. Gray codes with inverses are immune to a gamma (a pair is
+ *    compared); phase shifting is not (the sinusoid's harmonics move its phase).
+ *  - Image motion (fw_framecheck_motion): the translation between the first
+ *    pattern-free image (white + black) and the last (the last phase sequence's mean,
+ *    times 2), at half resolution: an integer search, then Lucas-Kanade. It needs white,
+ *    black and a phase sequence; otherwise it is not measured.
+ * Memory: one buffer (fw_ctx slot FW_CTX_SCAN_CHECK when a context is given, else
+ * malloc'd once), a 48 x 36 sample grid per frame and two half-resolution images.
+ */
+#ifndef WOUNDSCAN_FW_FRAMECHECK_H
+#define WOUNDSCAN_FW_FRAMECHECK_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "fw/ctx.h"
+#include "hal/hal.h"
+#include "pdecore/pattern.h"
+
+#define FW_FC_BAND_ROWS 4
+#define FW_FC_GX 48
+#define FW_FC_GY 36
+#define FW_FC_MAX_FRAMES 64
+
+typedef struct fw_framecheck {
+    int width, height, bit_depth;
+    int proj_width, proj_height;
+    const pde_pattern *patterns;
+    int npatterns;
+    bool fed[FW_FC_MAX_FRAMES];
+    double mean[FW_FC_MAX_FRAMES];   /* per frame: the sample grid's mean (DN) */
+    uint16_t *samples;               /* npatterns x FW_FC_GX x FW_FC_GY */
+    int hw, hh;                      /* half-resolution size */
+    float *first, *last;             /* white + black; the last phase sequence x 2 / N */
+    int white, black;                /* their pattern indices, -1 none */
+    int nphase;                      /* frames of the last phase sequence, -1: no motion check */
+    pde_pattern last_phase;
+    void *buf;
+    size_t buf_bytes;
+    fw_ctx *ctx;                     /* NULL: buf is malloc'd */
+} fw_framecheck;
+
+/* True when frame f holds a damaged band (see above); *row0 and *rows say where (may be
+ * NULL). Reads every pixel once. */
+bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows);
+
+/* Prepares fc for a sequence of n patterns of frames width x height (fc->ctx may be set
+ * before). Returns 0 or FW_ENOMEM. */
+int fw_framecheck_begin(fw_framecheck *fc, const pde_pattern *patterns, int n, int width,
+                        int height, int bit_depth, int proj_width, int proj_height);
+
+/* Records frame k (after it was accepted). */
+void fw_framecheck_add(fw_framecheck *fc, const hal_frame *f, int k);
+
+/* The sequence's lag in frames: 0 in step, s != 0 when the frames show pattern k - s
+ * (a projector latency of s frames). Needs every frame recorded; 0 otherwise. */
+int fw_framecheck_step(const fw_framecheck *fc);
+
+/* The projector's gamma as the frames show it (1 linear). Returns 0, or -1 when the set
+ * or the light cannot tell (no references or no phase, too few well-lit samples). */
+int fw_framecheck_gamma(const fw_framecheck *fc, double *gamma);
+
+/* The image's translation from the first to the last pattern-free image, camera px.
+ * Returns 0, or -1 when not measured (see above). */
+int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy);
+
+
+void fw_framecheck_free(fw_framecheck *fc);
+
+#endif
