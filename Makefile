@@ -232,11 +232,14 @@ valgrind: all $(HOSTED_TEST_BINS)
 	@TEST_TIMEOUT=$${TEST_TIMEOUT:-5400} scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind" $(HOSTED_TEST_BINS)
 
 # every fault knob at three strengths through the measurement: build/fault-matrix.md
-# (a report, not a test: some cells are wrong numbers today)
+# (tools/fmatrix.h); fails on a wrong number or a refusal that does not name its cause.
+# make test runs its middle strength (tests/firmware/test_faults.c)
 fault-matrix: $(B)/bin/faultmatrix
 	@$(B)/bin/faultmatrix --markdown $(B)/fault-matrix.md $(FAULTMATRIX_FLAGS)
 
-# the long runs: fuzzing at full length, valgrind, the fault matrix, the store's kill test
+# the long runs: fuzzing at full length, valgrind, the fault matrix (its table replaces
+# the marked section of docs/results.md), the store's kill test
+reliability: FAULTMATRIX_FLAGS += --results docs/results.md
 reliability: fuzz valgrind fault-matrix store-kills
 
 all: $(B)/host-double/libpdecore.a $(B)/host-float/libpdecore.a $(PROGRAMS)
@@ -436,5 +439,5 @@ help:
 	@echo "                built target under lib/TARGET/), woundscan, woundsim and their man pages"
 	@echo "make fuzz       every libFuzzer target for FUZZ_S seconds (default 600; CI: 60)"
 	@echo "make valgrind   the hosted tests under valgrind's memcheck"
-	@echo "make fault-matrix  every fault knob at three strengths through the measurement (build/fault-matrix.md)"
-	@echo "make reliability  the long runs: make fuzz (600 s a target), make valgrind, make fault-matrix, the record store's crash test (250 SIGKILLs of a writer, STORE_KILLS=N)"
+	@echo "make fault-matrix  every fault knob at three strengths through the measurement (build/fault-matrix.md); fails on a wrong number or an unnamed cause"
+	@echo "make reliability  the long runs: make fuzz (600 s a target), make valgrind, make fault-matrix (its table into docs/results.md), the record store's crash test (250 SIGKILLs of a writer, STORE_KILLS=N)"

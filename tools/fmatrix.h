@@ -11,8 +11,10 @@
  *  - refused: with a status code that names the fault's cause, one of the codes listed
  *    for the knob below (fw/status.h: FW_ESTEP for a projector out of step, FW_EDAMAGED
  *    for damaged frames, FW_EGAMMA, FW_EMOVED, FW_ESATURATED, FW_EDARK; the HAL's
- *    HAL_EIO for lost frames and I/O errors, HAL_ENODEV for a camera gone). A generic
- *    failure, a timeout or a coverage refusal for a fault that has a cause of its own
+ *    HAL_EIO for lost frames and I/O errors, HAL_ENODEV for a camera gone). A coverage
+ *    refusal (FW_ECOVERAGE, "too little decoded") counts as the decoder's cause that
+ *    fw_measure appends to it (pde_sl_judge's, as fw_scan_cause_code gives it), when
+ *    there is one. A generic failure, a timeout or a coverage refusal without a cause
  *    does not name it.
  * A knob marked known is an open case owned elsewhere: it is run and shown but not
  * judged (the outline trace jitter, whose honest uncertainty is issue 15's uncertainty
@@ -124,6 +126,11 @@ static void fm_run(const char *spec, fm_cell *c)
         fw_measurement_free(&m);
         fw_scan_free(&s);
     }
+    if (rc == FW_ECOVERAGE && fw_scan_cause_code(s.verdict.cause) != 0) {
+        /* too little decoded, with the decoder's cause appended to the line (measure.c):
+         * the cause is that one */
+        rc = fw_scan_cause_code(s.verdict.cause);
+    }
     if (rc != 0) {
         c->rc = rc;
         snprintf(c->why, sizeof c->why, "%s", err);
@@ -161,14 +168,14 @@ static void fm_spec(char *out, size_t len, const char *scene, unsigned long long
 }
 
 /* a reason fit for a table cell (no '|', no line breaks) */
-static void fm_text(const char *s, FILE *f)
+__attribute__((unused)) static void fm_text(const char *s, FILE *f)
 {
     for (; *s; s++) {
         fputc(*s == '|' ? '/' : (*s == '\n' ? ' ' : *s), f);
     }
 }
 
-static const char *fm_verdict_word(enum fm_verdict v)
+__attribute__((unused)) static const char *fm_verdict_word(enum fm_verdict v)
 {
     switch (v) {
     case FM_RIGHT: return "measured";
@@ -179,13 +186,13 @@ static const char *fm_verdict_word(enum fm_verdict v)
     }
 }
 
-static void fm_header(FILE *f)
+__attribute__((unused)) static void fm_header(FILE *f)
 {
     fprintf(f, "| knob | fault | outcome | area error | volume error | image motion, gamma |\n"
                "|---|---|---|---|---|---|\n");
 }
 
-static void fm_row(FILE *f, const fm_knob *k, const char *v, const fm_cell *c)
+__attribute__((unused)) static void fm_row(FILE *f, const fm_knob *k, const char *v, const fm_cell *c)
 {
     if (k == NULL) {
         fprintf(f, "| (none) | no fault | ");

@@ -62,7 +62,7 @@ static enum outcome take_frame(const hal_camera *cam, int k, const fw_session_op
              * pattern not shown yet, or more stale frames than the queue can hold, is a
              * sync out of step (f is handed back; its pattern_index stays readable) */
             cam->ops->requeue(cam->ctx, f);
-            if (f->pattern_index > k || f->pattern_index < 0 || ++stale > o->nbuffers + 1) {
+            if (f->pattern_index > k || ++stale > o->nbuffers + 1) {
                 return STEP;
             }
             st->stale_skipped++;
@@ -108,7 +108,7 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
     bool have_seq = false;
     for (int k = 0; k < n; k++) {
         int tries = 0;
-        bool damaged = false;
+        bool damaged = false, noise = false; /* the last try's frame: flagged, or noise */
         for (;;) {
             rc = proj->ops->show(proj->ctx, k);
             if (rc) {
@@ -117,14 +117,17 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
             hal_frame f;
             int flagged = st->corrupt_retried;
             enum outcome out = take_frame(cam, k, o, &last_seq, &have_seq, &f, st, &rc);
-            damaged = st->corrupt_retried > flagged; /* this try: a frame flagged corrupt */
+            if (out == RETRY_PATTERN || out == GOT_FRAME) {
+                damaged = st->corrupt_retried > flagged; /* this try: a frame flagged corrupt */
+                noise = false;
+            }
             if (out == GOT_FRAME) {
                 int frc = sink->feed(sink->ctx, &f, k);
                 cam->ops->requeue(cam->ctx, &f);
                 if (frc == FW_EDAMAGED) {
                     /* the sink found the frame's data damaged: show the pattern again */
                     st->damaged_retried++;
-                    damaged = true;
+                    damaged = noise = true;
                     out = RETRY_PATTERN;
                     rc = 0;
                 } else if (frc) {
@@ -133,6 +136,16 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
                     st->frames_fed++;
                     break;
                 }
+            }
+            if (out == STEP && damaged) {
+                /* the camera went on to the next pattern (a recording): it has no other */
+                return fw_fail(err, errlen, FW_EDAMAGED, "the frame of pattern %d came %s, and the "
+                               "camera has no other", k, noise ? "damaged (a band of rows reads as noise)"
+                                                                : "flagged corrupt");
+            }
+            if (out == STEP && f.pattern_index < 0) {
+                return fw_fail(err, errlen, FW_ESTEP, "the projector's sync names no pattern shown "
+                               "while pattern %d is shown, frame after frame", k);
             }
             if (out == STEP) {
                 return fw_fail(err, errlen, FW_ESTEP, "the projector's sync names pattern %d while "
@@ -155,8 +168,9 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
             }
             if (++tries > o->max_retries) {
                 if (rc == 0 && damaged) {
-                    return fw_fail(err, errlen, FW_EDAMAGED, "the frames of pattern %d came damaged "
-                                   "%d times (flagged by the driver, or a band of noise)", k, tries);
+                    return fw_fail(err, errlen, FW_EDAMAGED, "the frames of pattern %d came %s %d "
+                                   "times", k, noise ? "damaged (a band of rows reads as noise)"
+                                                     : "flagged corrupt", tries);
                 }
                 snprintf(err, errlen, "the camera stopped delivering frames at pattern %d (%s): scan again",
                          k, rc ? fw_status_message(rc) : "its frames came late");

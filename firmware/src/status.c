@@ -56,8 +56,8 @@ const char *fw_status_message(int code)
     case FW_EDARK: return "too little projector light reached the camera";
     case FW_EBLURRED: return "the scan is out of focus or blurred";
     case FW_ESATURATED: return "the camera saturated: too bright";
-    case FW_ESTEP: return "the projector and camera are out of step, check the projector's sync and latency";
-    case FW_EGAMMA: return "the projector's light is not linear (an uncorrected gamma), calibrate the projector";
+    case FW_ESTEP: return "the projector and camera are out of step, check the projector's sync and latency and scan again";
+    case FW_EGAMMA: return "the projector's light is not linear (an uncorrected gamma), calibrate the projector and scan again";
     case FW_EDAMAGED: return "the camera's frames came damaged, check the camera's connection and scan again";
     default: return "an unexpected internal error occurred";
     }

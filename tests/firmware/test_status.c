@@ -218,7 +218,8 @@ static void test_a_measurement_refusal_gives_a_firmware_code_and_its_words(void 
 {
     (void)s;
     /* the fixture's frames are seeded noise, not patterns on a surface: the scan is
-     * refused (frames that do not fit the patterns) or decodes too little to measure */
+     * refused (frames that read as noise, or do not fit the patterns) or decodes too
+     * little to measure */
     hal_device dev;
     const hal_backend *backend = NULL;
     char *dir = fx_make(12, NULL);
@@ -239,7 +240,7 @@ static void test_a_measurement_refusal_gives_a_firmware_code_and_its_words(void 
             fail_msg("seeded noise was measured");
         }
     }
-    if (rc != FW_ESYNC && rc != FW_ECOVERAGE && rc != FW_ENOOUTLINE) {
+    if (rc != FW_ESYNC && rc != FW_ECOVERAGE && rc != FW_ENOOUTLINE && rc != FW_EDAMAGED) {
         fail_msg("expected a firmware refusal, got %d: %s", rc, err);
     }
     assert_non_null(strstr(err, rc == FW_ENOOUTLINE ? fw_status_message(rc) : "scan again"));

@@ -1,0 +1,237 @@
+/*
+ * Faults: the capture's own checks (fw/framecheck.h) on frames made here from analytic
+ * patterns, the fault matrix's rule (tools/fmatrix.h) on made-up cells, and the fault
+ * matrix itself at its quick size: every knob at its middle strength through the whole
+ * measurement of sim:bowl-plane, each cell measured within 5% and 3 sd of the truth or
+ * refused with a code that names its cause.
+ */
+#include "testkit.h"
+#include "../../tools/fmatrix.h"
+
+#include "fw/framecheck.h"
+#include "pdecore/pattern.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#if defined(__has_include)
+#if __has_include(<valgrind/valgrind.h>)
+#include <valgrind/valgrind.h>
+#endif
+#endif
+#ifndef RUNNING_ON_VALGRIND
+#define RUNNING_ON_VALGRIND 0
+#endif
+
+enum { W = 256, H = 160, PW = 512, PH = 320, BITS = 10, BLACK = 40, WHITE = 900 };
+
+static uint16_t g_px[W * H];
+
+static hal_frame frame_of(uint16_t *px)
+{
+    hal_frame f;
+    memset(&f, 0, sizeof f);
+    f.data = (const uint8_t *)px;
+    f.width = W;
+    f.height = H;
+    f.stride = 2 * W;
+    f.size = (size_t)f.stride * H;
+    f.format = HAL_PIX_Y16;
+    f.bit_depth = BITS;
+    f.black_level = 0;
+    return f;
+}
+
+/* pattern p seen by a camera that maps projector column c = 2 x (+ lag of the light),
+ * with the projector's light raised to gamma; p NULL: a blank projector */
+static void render(const pde_pattern *p, double gamma, uint16_t *px)
+{
+    for (int y = 0; y < H; y++) {
+        for (int x = 0; x < W; x++) {
+            double v = p == NULL ? 0.0 : (double)pde_pattern_value(p, 2 * x);
+            double albedo = 0.8 + 0.2 * sin(0.05 * x) * cos(0.07 * y);
+            px[y * W + x] = (uint16_t)(BLACK + (WHITE - BLACK) * albedo * pow(v, gamma) + 0.5);
+        }
+    }
+}
+
+static void test_a_band_of_noise_is_damage_and_the_finest_stripes_are_not(void **st)
+{
+    (void)st;
+    /* the finest Gray stripes this camera can see (bit 1 at 2 projector px a camera px):
+     * one pixel on, one off */
+    pde_pattern g = {PDE_PATTERN_GRAY, PDE_AXIS_X, 1, false, PDE_R(0), 0, 0};
+    render(&g, 1.0, g_px);
+    hal_frame f = frame_of(g_px);
+    assert_false(fw_frame_damaged(&f, NULL, NULL));
+    pde_pattern ph = {PDE_PATTERN_PHASE, PDE_AXIS_X, 0, false, PDE_R(32), 4, 1};
+    render(&ph, 1.0, g_px);
+    assert_false(fw_frame_damaged(&f, NULL, NULL));
+    /* three rows of noise: too few to tell from an image */
+    uint64_t r = 12345;
+    for (int y = 50; y < 53; y++) {
+        for (int x = 0; x < W; x++) {
+            r = r * 6364136223846793005ull + 1442695040888963407ull;
+            g_px[y * W + x] = (uint16_t)((r >> 33) % 1024);
+        }
+    }
+    assert_false(fw_frame_damaged(&f, NULL, NULL));
+    for (int y = 53; y < 70; y++) {
+        for (int x = 0; x < W; x++) {
+            r = r * 6364136223846793005ull + 1442695040888963407ull;
+            g_px[y * W + x] = (uint16_t)((r >> 33) % 1024);
+        }
+    }
+    int row0 = -1, rows = 0;
+    assert_true(fw_frame_damaged(&f, &row0, &rows));
+    assert_int_equal(row0, 50);
+    assert_int_equal(rows, FW_FC_BAND_ROWS);
+}
+
+/* the standard set through a projector whose image comes lag frames late */
+static void feed_set(fw_framecheck *fc, int lag, double gamma)
+{
+    pde_pattern set[64];
+    int n = 0;
+    assert_int_equal(pde_pattern_standard_set(PW, set, 64, &n), 0);
+    static pde_pattern keep[64];
+    memcpy(keep, set, sizeof set);
+    fc->ctx = NULL;
+    assert_int_equal(fw_framecheck_begin(fc, keep, n, W, H, BITS, PW, PH), 0);
+    for (int k = 0; k < n; k++) {
+        render(k - lag >= 0 ? &keep[k - lag] : NULL, gamma, g_px);
+        hal_frame f = frame_of(g_px);
+        fw_framecheck_add(fc, &f, k);
+    }
+}
+
+static void test_a_projector_late_by_k_frames_is_found(void **st)
+{
+    (void)st;
+    fw_framecheck fc;
+    memset(&fc, 0, sizeof fc);
+    for (int lag = 0; lag <= 4; lag++) {
+        feed_set(&fc, lag, 1.0);
+        assert_int_equal(fw_framecheck_step(&fc), lag);
+    }
+    fw_framecheck_free(&fc);
+}
+
+static void test_the_projector_gamma_is_read_from_the_phase_frames(void **st)
+{
+    (void)st;
+    fw_framecheck fc;
+    memset(&fc, 0, sizeof fc);
+    const double gammas[] = {1.0, 1.5, 2.2};
+    for (int i = 0; i < 3; i++) {
+        feed_set(&fc, 0, gammas[i]);
+        double g = 0;
+        assert_int_equal(fw_framecheck_gamma(&fc, &g), 0);
+        assert_near(g, gammas[i], 0.05);
+        /* the same scene in every pattern-free image: no motion */
+        double dx = 9, dy = 9;
+        assert_int_equal(fw_framecheck_motion(&fc, &dx, &dy), 0);
+        assert_near(dx, 0.0, 0.05);
+        assert_near(dy, 0.0, 0.05);
+    }
+    fw_framecheck_free(&fc);
+}
+
+/* the rule can fail: cells made up here */
+static void test_the_rule_fails_wrong_numbers_and_unnamed_causes(void **st)
+{
+    (void)st;
+    const fm_knob *latency = NULL;
+    for (int k = 0; k < FM_NKNOBS; k++) {
+        if (strcmp(g_fm_knobs[k].name, "latency") == 0) {
+            latency = &g_fm_knobs[k];
+        }
+    }
+    assert_non_null(latency);
+    fm_cell c;
+    memset(&c, 0, sizeof c);
+    c.measured = true;
+    c.area_err = 0.01;
+    c.vol_err = -0.02;
+    c.area_z = 1;
+    c.vol_z = 2.9;
+    assert_int_equal(fm_judge(latency, &c), FM_RIGHT);
+    c.vol_err = -0.051;
+    assert_int_equal(fm_judge(latency, &c), FM_WRONG);
+    c.vol_err = 0.0;
+    c.vol_z = 3.1;
+    assert_int_equal(fm_judge(latency, &c), FM_WRONG);
+    memset(&c, 0, sizeof c);
+    c.rc = FW_ECOVERAGE; /* "only 0% could be decoded": true, but not the cause */
+    assert_int_equal(fm_judge(latency, &c), FM_UNNAMED);
+    c.rc = HAL_ETIMEDOUT;
+    assert_int_equal(fm_judge(latency, &c), FM_UNNAMED);
+    c.rc = FW_ESTEP;
+    assert_int_equal(fm_judge(latency, &c), FM_NAMED);
+}
+
+static void test_the_quick_fault_matrix_keeps_the_rule(void **st)
+{
+    (void)st;
+    /* under valgrind (make valgrind) a few cells only: the whole matrix would take hours */
+    const char *few[] = {"corrupt", "latency", "sync", "pgamma"};
+    bool under_valgrind = RUNNING_ON_VALGRIND != 0;
+    char spec[320];
+    fm_cell c;
+    fm_spec(spec, sizeof spec, "bowl-plane", 1, NULL, NULL);
+    fm_run(spec, &c);
+    assert_true(c.measured);
+    assert_int_equal(fm_judge(NULL, &c), FM_RIGHT);
+    char bad[4096] = "";
+    size_t used = 0;
+    int run = 0;
+    for (int k = 0; k < FM_NKNOBS; k++) {
+        const fm_knob *kb = &g_fm_knobs[k];
+        /* known open cases are not judged. The outline trace jitter: its honest outcome,
+         * once issue 15's uncertainty work lands, is within 5% and 3 sd (the sd then
+         * carries the outline's uncertainty) or a refusal or warning that the outline
+         * does not follow the wound's edge; until then it is excluded here. */
+        if (kb->known != NULL) {
+            continue;
+        }
+        bool pick = !under_valgrind;
+        for (size_t i = 0; under_valgrind && i < sizeof few / sizeof few[0]; i++) {
+            pick |= strcmp(kb->device, "sim") == 0 && strcmp(kb->name, few[i]) == 0;
+        }
+        if (!pick) {
+            continue;
+        }
+        fm_spec(spec, sizeof spec, "bowl-plane", 1, kb, kb->value[1]);
+        fm_run(spec, &c);
+        run++;
+        enum fm_verdict v = fm_judge(kb, &c);
+        if (v == FM_WRONG || v == FM_UNNAMED) {
+            int m = snprintf(bad + used, sizeof bad - used, "\n  %s: %s", spec,
+                             v == FM_WRONG ? "" : "refused without naming the cause: ");
+            used += m > 0 && (size_t)m < sizeof bad - used ? (size_t)m : 0;
+            if (v == FM_WRONG) {
+                m = snprintf(bad + used, sizeof bad - used, "measured %+.1f%% (%.1f sd) area, %+.1f%% (%.1f sd) volume",
+                             100 * c.area_err, c.area_z, 100 * c.vol_err, c.vol_z);
+            } else {
+                m = snprintf(bad + used, sizeof bad - used, "%s", c.why);
+            }
+            used += m > 0 && (size_t)m < sizeof bad - used ? (size_t)m : 0;
+        }
+    }
+    assert_true(run >= (under_valgrind ? 4 : FM_NKNOBS - 1));
+    if (bad[0] != '\0') {
+        fail_msg("fault-matrix cells that break the rule (a right number or a named cause):%s", bad);
+    }
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_a_band_of_noise_is_damage_and_the_finest_stripes_are_not),
+        cmocka_unit_test(test_a_projector_late_by_k_frames_is_found),
+        cmocka_unit_test(test_the_projector_gamma_is_read_from_the_phase_frames),
+        cmocka_unit_test(test_the_rule_fails_wrong_numbers_and_unnamed_causes),
+        cmocka_unit_test(test_the_quick_fault_matrix_keeps_the_rule),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
