@@ -39,7 +39,7 @@ bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows)
     uint16_t *prev = a, *cur = b;
     double range = (double)((1u << f->bit_depth) - 1u) - (double)f->black_level;
     double limit = (range > 8 ? range : 8) / 8.0 * (double)(f->width - 1);
-    int run = 0, start = 0;
+    int run = 0, start = 0, noisy = 0, band0 = -1, band = 0;
     read_row(f, 0, prev);
     for (int y = 1; y < f->height; y++) {
         read_row(f, y, cur);
@@ -49,17 +49,13 @@ bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows)
             sy += labs((long)cur[x] - (long)prev[x]);
         }
         if ((double)sx > limit && (double)sy > limit) {
+            noisy++;
             if (run++ == 0) {
                 start = y;
             }
-            if (run >= FW_FC_BAND_ROWS) {
-                if (row0 != NULL) {
-                    *row0 = start;
-                }
-                if (rows != NULL) {
-                    *rows = run;
-                }
-                return true;
+            if (run >= FW_FC_BAND_ROWS && band0 < 0) {
+                band0 = start;
+                band = run;
             }
         } else {
             run = 0;
@@ -68,7 +64,18 @@ bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows)
         prev = cur;
         cur = t;
     }
-    return false;
+    /* a band among rows that read as an image; a frame of noise throughout is not a
+     * damaged transfer but no image at all, which the decoder's judgement refuses */
+    if (band0 < 0 || 2 * noisy >= f->height) {
+        return false;
+    }
+    if (row0 != NULL) {
+        *row0 = band0;
+    }
+    if (rows != NULL) {
+        *rows = band;
+    }
+    return true;
 }
 
 static bool same_sequence(const pde_pattern *a, const pde_pattern *b)
@@ -250,8 +257,18 @@ int fw_framecheck_step(const fw_framecheck *fc)
             best_s = s;
         }
     }
-    /* noise floor: a tenth of a DN in the means */
-    return best_s != 0 && (at0 > 4.0 * best + 0.01) ? best_s : 0;
+    /* the lag must explain the frames (at least 90% of their variance) and fit 4 times
+     * better than none; noise floor: a tenth of a DN in the means */
+    double mu = 0, var = 0;
+    for (int k = 0; k < n; k++) {
+        mu += fc->mean[k];
+    }
+    mu /= n;
+    for (int k = 0; k < n; k++) {
+        var += (fc->mean[k] - mu) * (fc->mean[k] - mu);
+    }
+    var /= n;
+    return best_s != 0 && best <= 0.1 * var && at0 > 4.0 * best + 0.01 ? best_s : 0;
 }
 
 static double gamma_mean(double g)

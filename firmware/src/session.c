@@ -58,14 +58,16 @@ static enum outcome take_frame(const hal_camera *cam, int k, const fw_session_op
             return RETRY_PATTERN;
         }
         if (f->pattern_index != HAL_PATTERN_UNKNOWN && f->pattern_index != k) {
-            /* a frame of an earlier pattern still in the queue: take the next one. A
-             * pattern not shown yet, or more stale frames than the queue can hold, is a
-             * sync out of step (f is handed back; its pattern_index stays readable) */
+            /* a frame of an earlier pattern still in the queue (or one the light of
+             * pattern k had not reached yet: hal/sync.h): take the next one. A pattern
+             * not shown yet is a sync out of step (f is handed back; its pattern_index
+             * stays readable), and so are earlier patterns frame after frame (below) */
             cam->ops->requeue(cam->ctx, f);
-            if (f->pattern_index > k || ++stale > o->nbuffers + 1) {
+            if (f->pattern_index > k) {
                 return STEP;
             }
             st->stale_skipped++;
+            stale++;
             continue;
         }
         if ((f->flags & HAL_FRAME_ERR_DROPPED) || gap) {
@@ -79,6 +81,9 @@ static enum outcome take_frame(const hal_camera *cam, int k, const fw_session_op
             return RETRY_PATTERN;
         }
         return GOT_FRAME;
+    }
+    if (stale > 32) {
+        return STEP; /* f: the last of them */
     }
     *rc = HAL_ETIMEDOUT;
     return FAIL;

@@ -86,6 +86,12 @@ static void test_a_band_of_noise_is_damage_and_the_finest_stripes_are_not(void *
     assert_true(fw_frame_damaged(&f, &row0, &rows));
     assert_int_equal(row0, 50);
     assert_int_equal(rows, FW_FC_BAND_ROWS);
+    /* noise throughout: no image at all, left to the decoder's judgement */
+    for (int i = 0; i < W * H; i++) {
+        r = r * 6364136223846793005ull + 1442695040888963407ull;
+        g_px[i] = (uint16_t)((r >> 33) % 1024);
+    }
+    assert_false(fw_frame_damaged(&f, NULL, NULL));
 }
 
 /* the standard set through a projector whose image comes lag frames late */

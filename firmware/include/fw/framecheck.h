@@ -8,15 +8,18 @@
  *    samples differ from their right and their lower neighbours by more than 1/8 of the
  *    signal range on average, both ways: noise, not an image (a pattern's stripes run
  *    one way, so one of the two differences stays small even for the finest Gray bit;
- *    the camera's noise is far below it). The sink refuses such a frame with
+ *    the camera's noise is far below it), among rows that read as an image (a frame
+ *    with noise in half of its rows or more is no image at all: the decoder's judgement
+ *    refuses it as not fitting the patterns). The sink refuses such a frame with
  *    FW_EDAMAGED before the decoder sees it, and the session shows the pattern again
  *    (fw/session.h). Damage that looks like an image (zeros, a stale buffer) is not
  *    found here: zeros read as shadow, and a stale buffer as a sequence error.
  *  - Out of step (fw_framecheck_step): the mean of a grid of samples per frame against
  *    each pattern's mean light (pde_pattern_value over the projector), fitted as
  *    a + b light(pattern[k - s]) for a lag s of -2..8 frames, a blank projector before
- *    the first pattern. A lag s != 0 that fits at least 4 times better than s = 0 is a
- *    projector whose image comes s frames late (a latency), or early.
+ *    the first pattern. A lag s != 0 that explains 90% of the means' variance and fits
+ *    at least 4 times better than s = 0 is a projector whose image comes s frames late
+ *    (a latency), or early.
  *  - Projector gamma (fw_framecheck_gamma): with white and black references and a phase
  *    sequence, the phase frames' mean over (white - black), on the well-lit unsaturated
  *    samples, is 1/2 for a linear projector and mean(((1 + cos)/2)^g) for a gamma g;
@@ -63,8 +66,9 @@ typedef struct fw_framecheck {
     fw_ctx *ctx;                     /* NULL: buf is malloc'd */
 } fw_framecheck;
 
-/* True when frame f holds a damaged band (see above); *row0 and *rows say where (may be
- * NULL). Reads every pixel once. */
+/* True when frame f holds a damaged band (see above); *row0 and *rows say where the first
+ * one starts and that FW_FC_BAND_ROWS of it were seen (may be NULL). Reads every pixel
+ * once. */
 bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows);
 
 /* Prepares fc for a sequence of n patterns of frames width x height (fc->ctx may be set

@@ -88,7 +88,11 @@ fw_scan_opts fw_scan_defaults(void);
  * triangulates. Returns 0, or a negative code of fw/status.h with a one-line reason in err:
  * HAL_E* (the camera or projector failed), PDE_E* (decoding or triangulation refused),
  * FW_EDEVICE (the device does not say what it is, or its frames do not match its
- * calibration), FW_ESYNC (the frames do not fit the patterns: scan again), FW_ENOMEM. */
+ * calibration), FW_ESYNC (the frames do not fit the patterns: scan again), the causes
+ * the capture's own checks find (fw/framecheck.h: FW_ESTEP, a projector out of step;
+ * FW_EGAMMA, when the decoder refused the capture and the phase frames show a gamma off
+ * by more than FW_SCAN_GAMMA_OFF; FW_EMOVED, image motion beyond max_motion_px), the
+ * session's FW_ESTEP and FW_EDAMAGED (fw/session.h), FW_ENOMEM. */
 int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *scan, char *err, size_t errlen);
 
 /* fw_scan_run in a persistent context (fw/ctx.h): the per-pixel arrays, the decoder's

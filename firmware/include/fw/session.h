@@ -14,9 +14,9 @@
  * A sink that returns FW_EDAMAGED from feed (the decode sink's damaged-band check,
  * fw/framecheck.h) has the pattern shown again like a corrupt frame; when every try
  * came damaged the session fails with FW_EDAMAGED. A frame whose sync names a pattern
- * not shown yet (or a negative one), or more frames of an earlier pattern than the
- * camera's queue can hold (nbuffers + 1), fails it with FW_ESTEP: the projector and
- * camera out of step, by how many frames.
+ * not shown yet, or more than 32 frames of earlier patterns in 64 dequeues (where a
+ * timeout was reported before), fails it with FW_ESTEP: the projector and camera out of
+ * step, by how many frames.
  */
 #ifndef WOUNDSCAN_FW_SESSION_H
 #define WOUNDSCAN_FW_SESSION_H
