@@ -2,11 +2,13 @@
  * The capture session over the replay device: every frame reaches the sink in order
  * with its pattern, buffers go back, and each field fault is handled by its policy
  * (skipped, retried, restarted or failed with a reason). The faults come from a small
- * camera wrapper in this file that misbehaves at chosen frames.
+ * camera wrapper in this file that misbehaves at chosen frames, and from a sink that
+ * finds a frame damaged.
  */
 #include "testkit.h"
 #include "capfix.h"
 #include "fw/session.h"
+#include "fw/status.h"
 #include "hal/backend.h"
 
 #include <string.h>
@@ -40,7 +42,7 @@ static int cs_feed(void *ctx, const hal_frame *f, int k)
 }
 
 /* a wrapper camera: at dequeue number `at`, does `fault` once */
-enum fault { NONE, TIMEOUT, AGAIN, CORRUPT, STALE, DUPLICATE, EIO_ONCE, TIMEOUT_ALWAYS };
+enum fault { NONE, TIMEOUT, AGAIN, CORRUPT, STALE, DUPLICATE, EIO_ONCE, TIMEOUT_ALWAYS, AHEAD };
 typedef struct faulty {
     hal_camera inner;
     enum fault fault;
@@ -96,6 +98,9 @@ static int f_dequeue(void *c, hal_frame *fr, int t)
     if (n == f->at && f->fault == STALE && f->fired == 1) {
         f->fired = 2;
         fr->pattern_index = fr->pattern_index > 0 ? fr->pattern_index - 1 : 5;
+    }
+    if (f->fault == AHEAD && fr->pattern_index >= 0) {
+        fr->pattern_index += 1; /* a sync off by one frame, every frame */
     }
     f->held = *fr;
     f->have_held = 1;
@@ -243,6 +248,51 @@ static void test_dead_camera_fails_with_a_reason(void **state)
     assert_true(strstr(err, "scan again") != NULL);
 }
 
+static void test_a_sync_ahead_of_the_projector_is_named_out_of_step(void **state)
+{
+    fixture *fx = *state;
+    counting_sink cs;
+    fw_session_stats st;
+    char err[256] = "";
+    int rc = run(fx, AHEAD, -1, &cs, &st, err, sizeof err);
+    assert_int_equal(rc, FW_ESTEP);
+    assert_int_equal(cs.fed, 0);
+    if (strstr(err, "out of step by +1 frames") == NULL || strstr(err, fw_status_message(FW_ESTEP)) == NULL) {
+        fail_msg("reason '%s' does not name the sync's offset", err);
+    }
+}
+
+/* a sink that finds frame 2's data damaged (as the decode sink's check does) */
+static int damaged_feed(void *ctx, const hal_frame *f, int k)
+{
+    counting_sink *c = ctx;
+    if (k == 2) {
+        return FW_EDAMAGED;
+    }
+    return cs_feed(c, f, k);
+}
+
+static void test_a_damaged_frame_is_taken_again_or_refused_naming_the_damage(void **state)
+{
+    fixture *fx = *state;
+    counting_sink cs;
+    memset(&cs, 0, sizeof cs);
+    cs.order_ok = 1;
+    fw_sink sink = {cs_begin, damaged_feed, &cs};
+    fw_session_stats st;
+    char err[256] = "";
+    /* a recording cannot show pattern 2 again: its next frame is pattern 3's */
+    int rc = fw_session_run(&fx->dev.camera, &fx->dev.projector, fx->dev.patterns, fx->dev.npatterns,
+                            NULL, &sink, &st, err, sizeof err);
+    assert_int_equal(rc, FW_EDAMAGED);
+    assert_int_equal(st.damaged_retried, 1);
+    assert_int_equal(cs.fed, 2);
+    assert_true(cs.order_ok);
+    if (strstr(err, "pattern 2") == NULL || strstr(err, "noise") == NULL) {
+        fail_msg("reason '%s' does not name the damaged frame", err);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -252,6 +302,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_frame_of_another_pattern_is_never_fed, setup, teardown),
         cmocka_unit_test_setup_teardown(test_io_error_restarts_the_sequence, setup, teardown),
         cmocka_unit_test_setup_teardown(test_dead_camera_fails_with_a_reason, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_a_sync_ahead_of_the_projector_is_named_out_of_step, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_a_damaged_frame_is_taken_again_or_refused_naming_the_damage, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
