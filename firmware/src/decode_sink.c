@@ -47,6 +47,13 @@ static int sink_begin(void *ctx, const pde_pattern *patterns, int n)
         }
     }
     s->white_index = -1;
+    s->damaged = 0;
+    s->check.ctx = s->ctx;
+    rc = fw_framecheck_begin(&s->check, patterns, n, s->cfg.width, s->cfg.height, s->cfg.bit_depth,
+                             s->cfg.proj_width, s->cfg.proj_height);
+    if (rc) {
+        return rc;
+    }
     rc = pde_sl_init(&s->dec, &s->cfg, s->work, s->work_size);
     const int nt = s->ctx != NULL ? s->ctx->pool.nthreads : 0;
     s->nbands = rc == 0 && nt > 1 && nt <= s->cfg.height ? nt : 0;
@@ -131,6 +138,12 @@ static int sink_feed(void *ctx, const hal_frame *f, int k)
         .data = f->data, .size = f->size, .width = f->width, .height = f->height,
         .stride = f->stride, .format = (pde_sl_pixfmt)f->format, .bit_depth = f->bit_depth,
     };
+    /* a frame the decoder passes over may come without samples: nothing to check */
+    const bool reads = f->data != NULL && pde_sl_reads(&s->dec, k);
+    if (reads && fw_frame_damaged(f, NULL, NULL)) {
+        s->damaged++;
+        return FW_EDAMAGED; /* not fed: the session shows pattern k again */
+    }
     int rc;
     if (s->nbands > 0) {
         band_job j = {s, &sf, &s->patterns[k], NULL, NULL, NULL, NULL, {0}};
@@ -138,6 +151,9 @@ static int sink_feed(void *ctx, const hal_frame *f, int k)
         rc = first_error(&j, s->nbands); /* the checks are the same for every band */
     } else {
         rc = pde_sl_feed(&s->dec, &sf, &s->patterns[k]);
+    }
+    if (rc == 0 && reads) {
+        fw_framecheck_add(&s->check, f, k);
     }
     if (rc == 0 && s->white != NULL && s->patterns[k].kind == PDE_PATTERN_WHITE &&
         f->width == s->cfg.width && f->height == s->cfg.height) {
@@ -165,4 +181,5 @@ void fw_decode_sink_free(fw_decode_sink *s)
     }
     s->work = NULL;
     s->work_size = 0;
+    fw_framecheck_free(&s->check);
 }

@@ -58,6 +58,9 @@ const char *fw_status_message(int code)
     case FW_ESATURATED: return "the camera saturated: too bright";
     case FW_ENOFORECAST: return "the visits do not support a forecast of the wound's shape";
     case FW_EOFFEDGE: return "the outline misses the wound's edge, trace it again or confirm the proposed edge";
+    case FW_ESTEP: return "the projector and camera are out of step, check the projector's sync and latency and scan again";
+    case FW_EGAMMA: return "the projector's light is not linear (an uncorrected gamma), calibrate the projector and scan again";
+    case FW_EDAMAGED: return "the camera's frames came damaged, check the camera's connection and scan again";
     default: return "an unexpected internal error occurred";
     }
 }

@@ -8,6 +8,7 @@
 #define WOUNDSCAN_FW_DECODE_SINK_H
 
 #include "fw/ctx.h"
+#include "fw/framecheck.h"
 #include "fw/session.h"
 #include "pdecore/sl.h"
 
@@ -30,6 +31,11 @@ typedef struct fw_decode_sink {
      * frame fed to them on the pool (0: one decoder, this thread) */
     int nbands;
     pde_sl_band bands[FW_POOL_MAX_THREADS];
+    /* the capture's own checks (fw/framecheck.h): a frame with a damaged band is refused
+     * with FW_EDAMAGED before the decoder sees it (the session shows its pattern again);
+     * every accepted frame is recorded for fw_scan_run's diagnosis */
+    fw_framecheck check;
+    int damaged;            /* frames refused as damaged, this sequence */
 } fw_decode_sink;
 
 /* Prepares a sink for frames of width x height at bit_depth, for a projector of

@@ -35,7 +35,15 @@ typedef struct fw_scan_opts {
     bool depth_only;        /* only Z of the points: X, Y and sigma are NULL, neither
                                allocated nor written (a depth map's caller: `woundscan
                                depth --pfm` without --ply); not for a measurement */
+    double max_motion_px;   /* image motion between the first and the last pattern-free
+                               images beyond which the scan is refused as moved
+                               (fw/framecheck.h); 0: FW_SCAN_MAX_MOTION_PX */
 } fw_scan_opts;
+
+/* The default of fw_scan_opts.max_motion_px (camera px), and how far from 1 a projector
+ * gamma (either way, as a factor) is named as the cause of a sequence error. */
+#define FW_SCAN_MAX_MOTION_PX 6.0
+#define FW_SCAN_GAMMA_OFF 1.3
 
 typedef struct fw_scan {
     int width, height, bit_depth;
@@ -54,6 +62,8 @@ typedef struct fw_scan {
     double valid_fraction;   /* valid / lit: how much of what was lit decoded (0 when
                                 nothing was lit) */
     fw_session_stats session;
+    double gamma;            /* the projector gamma the frames show (fw/framecheck.h), 0 unknown */
+    double motion_px;        /* image motion over the sequence (fw/framecheck.h), -1 unknown */
     double decode_ms, triangulate_ms;  /* in-process, this scan */
     bool borrowed;           /* the arrays belong to a context (fw_scan_run_in) */
     uint32_t motion_q16;     /* the motion's signature (Q16 of the decoded image): the
@@ -87,7 +97,11 @@ fw_scan_opts fw_scan_defaults(void);
  * triangulates. Returns 0, or a negative code of fw/status.h with a one-line reason in err:
  * HAL_E* (the camera or projector failed), PDE_E* (decoding or triangulation refused),
  * FW_EDEVICE (the device does not say what it is, or its frames do not match its
- * calibration), FW_ESYNC (the frames do not fit the patterns: scan again), FW_ENOMEM. */
+ * calibration), FW_ESYNC (the frames do not fit the patterns: scan again), the causes
+ * the capture's own checks find (fw/framecheck.h: FW_ESTEP, a projector out of step;
+ * FW_EGAMMA, when the decoder refused the capture and the phase frames show a gamma off
+ * by more than FW_SCAN_GAMMA_OFF; FW_EMOVED, image motion beyond max_motion_px), the
+ * session's FW_ESTEP and FW_EDAMAGED (fw/session.h), FW_ENOMEM. */
 int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *scan, char *err, size_t errlen);
 
 /* fw_scan_run in a persistent context (fw/ctx.h): the per-pixel arrays, the decoder's
