@@ -278,7 +278,7 @@ static void test_a_damaged_frame_is_taken_again_or_refused_naming_the_damage(voi
     counting_sink cs;
     memset(&cs, 0, sizeof cs);
     cs.order_ok = 1;
-    fw_sink sink = {cs_begin, damaged_feed, &cs};
+    fw_sink sink = {cs_begin, damaged_feed, &cs, NULL};
     fw_session_stats st;
     char err[256] = "";
     /* a recording cannot show pattern 2 again: its next frame is pattern 3's */
