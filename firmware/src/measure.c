@@ -740,6 +740,12 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
     if (cmp_rc != 0) {
         r->sd = wm.sd;
     }
+    if (s->motion_px >= 0.2) { /* fw/measure.h, "Image motion" */
+        r->sd.area_mm2 = (pde_real)hypot((double)r->sd.area_mm2,
+                                         FW_MEASURE_MOTION_AREA * s->motion_px * (double)wm.value.area_mm2);
+        r->sd.volume_mm3 = (pde_real)hypot((double)r->sd.volume_mm3,
+                                           FW_MEASURE_MOTION_VOLUME * s->motion_px * (double)wm.value.volume_mm3);
+    }
     if (off_edge) {
         fw_report_warn(r, "the outline strays from the wound's edge in the scan; the edge found is "
                           "proposed (margin.proposed_outline_px): check the outline");

@@ -164,6 +164,32 @@ static void test_a_stray_trace_warns_proposes_the_edge_and_widens_the_sd(void **
 }
 
 /* a 3 mm RMS trace and an outline moved 40 px: refused, naming the outline */
+/* Image motion the frames show (an image shift of 0.1 px a frame, 1.5 px over the
+ * sequence; fw/measure.h, "Image motion") widens the area's and the volume's sd so the
+ * error stays within 3 sd; without the motion term the volume was 27 sd off */
+static void test_image_motion_widens_the_sd(void **state)
+{
+    (void)state;
+    shot still, moved;
+    measure("sim:bowl-plane,seed=1", 0, &still);
+    assert_int_equal(still.rc, 0);
+    measure("sim:bowl-plane,seed=1,shift=0.1/0", 0, &moved);
+    if (moved.rc != 0) {
+        fail_msg("refused: %s", moved.err);
+    }
+    const fw_report *r = &moved.m.report;
+    double ev = fabs(r->m.volume_mm3 - moved.truth.volume_mm3), ea = fabs(r->m.area_mm2 - moved.truth.area_mm2);
+    print_message("image shift 0.1 px a frame: area off %.2f (sd %.2f), volume off %.1f (sd %.1f); "
+                  "still: volume sd %.1f\n", ea, r->sd.area_mm2, ev, r->sd.volume_mm3,
+                  still.m.report.sd.volume_mm3);
+    if (!(ev <= 3 * r->sd.volume_mm3 && ea <= 3 * r->sd.area_mm2)) {
+        fail_msg("volume off by %.1f (sd %.1f), area off by %.1f (sd %.1f)", ev, r->sd.volume_mm3, ea,
+                 r->sd.area_mm2);
+    }
+    /* the motion term is there only when the frames moved */
+    assert_true(r->sd.volume_mm3 > 3 * still.m.report.sd.volume_mm3);
+}
+
 static void test_a_trace_far_off_the_edge_is_refused(void **state)
 {
     (void)state;
@@ -200,6 +226,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_a_trace_far_off_the_edge_is_refused),
+        cmocka_unit_test(test_image_motion_widens_the_sd),
         cmocka_unit_test(test_a_stray_trace_warns_proposes_the_edge_and_widens_the_sd),
         cmocka_unit_test(test_a_careful_trace_gets_a_sharp_sd),
     };

@@ -38,6 +38,16 @@
  * so) when no wound is found round the aim point or the skin is too rough for the edge
  * to be traced within 0.3 mm of depth of the rim.
  *
+ * Image motion (fw_scan.motion_px, the capture's own estimate between the first and the
+ * last pattern-free images, fw/framecheck.h): the frames do not all see the wound where
+ * the outline and the mean pose put it, so the area's sd gets FW_MEASURE_MOTION_AREA and
+ * the volume's FW_MEASURE_MOTION_VOLUME of the figure per px of that motion, in
+ * quadrature. The factors are measured, not derived: the fault matrix's image shift of
+ * 0.1 px a frame (1.5 px over the sequence) moved the area by -0.6% and the volume by
+ * -1.3%, a drift of 1 mm/s (2.4 px) the volume by -0.2%, hand tremor of 0.3 mm RMS
+ * (1.1 px) by +0.3% (docs/results.md, "Reliability: the fault matrix"). A still capture
+ * (under 0.2 px) gets no motion term.
+ *
  * Refusals (the caller prints err and exits 1): under half the lit image, of the inside
  * or of the skin ring round it decoded, or under a quarter along the outline ("scan
  * again"), no outline and no --auto-margin, an outline off the wound's edge (above), an
@@ -53,6 +63,10 @@
 #include "fw/report.h"
 #include "fw/scan.h"
 #include "hal/capture.h"
+
+/* the sd's motion terms: relative sd per px of image motion (above) */
+#define FW_MEASURE_MOTION_AREA 0.002
+#define FW_MEASURE_MOTION_VOLUME 0.005
 
 typedef struct fw_measure_opts {
     const double *outline;   /* x0, y0, x1, y1, ... image coordinates; NULL: the capture's */
