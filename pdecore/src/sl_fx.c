@@ -985,6 +985,65 @@ SL_INLINE sl_v4 splat(int32_t v)
     return (sl_v4){v, v, v, v};
 }
 
+/* A vector block's outputs, counts and direction check (fx_tally's arithmetic) from its
+ * x, Gray block and status in xs, ks, ss at 4.. (3: the row's previous pixel): x and the
+ * status bytes written, the counts and the direction sums added to t; prev, xp, kp
+ * carried. Returns the block's shadow count. */
+SL_INLINE uint32_t fx_block_out(const int32_t *xs, const int32_t *ks, const int32_t *ss,
+                                int32_t *restrict xo, uint8_t *restrict so, sl_tally *t,
+                                bool *prev, int32_t *xp, uint32_t *kp)
+{
+    /* the outputs, the counts and the direction check (neighbour against neighbour
+     * through the arrays shifted by one) */
+    sl_v4 din = {0}, nin = {0}, dcr = {0}, ncr = {0}, n[7] = {{0}};
+    _Static_assert(PDE_SL_NSTATUS == 7, "one count per status");
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_v4 x, xq, k, kq, s, sq;
+        __builtin_memcpy(&x, xs + 4 + i, 16);
+        __builtin_memcpy(&xq, xs + 3 + i, 16);
+        __builtin_memcpy(&k, ks + 4 + i, 16);
+        __builtin_memcpy(&kq, ks + 3 + i, 16);
+        __builtin_memcpy(&s, ss + 4 + i, 16);
+        __builtin_memcpy(&sq, ss + 3 + i, 16);
+        const sl_v4 va = s == PDE_SL_VALID, both = va & (sq == PDE_SL_VALID), same = k == kq;
+        din += both & same & ((x < xq) - (x > xq));
+        nin -= both & same & (x != xq);
+        dcr += both & ~same & ((k < kq) - (k > kq));
+        ncr -= both & ~same;
+        n[0] -= s == 0; /* written out: the counts stay in registers */
+        n[1] -= s == 1;
+        n[2] -= s == 2;
+        n[3] -= s == 3;
+        n[4] -= s == 4;
+        n[5] -= s == 5;
+        n[6] -= s == 6;
+        const sl_v4 xv = sel(va, x, splat(PDE_SL_X_INVALID));
+        __builtin_memcpy(xo + i, &xv, 16);
+    }
+    /* the status bytes 16 at a time */
+    for (int i = 0; i < SL_BLK; i += 16) {
+        sl_v4 s0, s1, s2, s3;
+        __builtin_memcpy(&s0, ss + 4 + i, 16);
+        __builtin_memcpy(&s1, ss + 8 + i, 16);
+        __builtin_memcpy(&s2, ss + 12 + i, 16);
+        __builtin_memcpy(&s3, ss + 16 + i, 16);
+        const sl_b16 s8 = narrow8(narrow16(s0, s1), narrow16(s2, s3));
+        __builtin_memcpy(so + i, &s8, 16);
+    }
+    for (int j = 0; j < PDE_SL_NSTATUS; j++) {
+        t->counts[j] += (uint32_t)(n[j][0] + n[j][1] + n[j][2] + n[j][3]);
+    }
+    t->dir_in += din[0] + din[1] + din[2] + din[3];
+    t->n_in += (uint32_t)(nin[0] + nin[1] + nin[2] + nin[3]);
+    t->dir_cross += dcr[0] + dcr[1] + dcr[2] + dcr[3];
+    t->n_cross += (uint32_t)(ncr[0] + ncr[1] + ncr[2] + ncr[3]);
+    *prev = ss[3 + SL_BLK] == PDE_SL_VALID;
+    *xp = xs[3 + SL_BLK];
+    *kp = (uint32_t)ks[3 + SL_BLK];
+    return (uint32_t)(n[1][0] + n[1][1] + n[1][2] + n[1][3]);
+}
+
+
 /* Pixels i0..i0+SL_BLK-1 of a vector layout (fx_std): x, modulation and status written,
  * the counts and the direction check added to t; prev, xp, kp carry the row's last pixel
  * (as fx_tally). L (the lowest Gray bit), rsh (the residual's shift, -1: multiply), p
@@ -1154,55 +1213,8 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
             }
         }
     }
-    /* the outputs, the counts and the direction check (neighbour against neighbour
-     * through the arrays shifted by one) */
-    sl_v4 din = {0}, nin = {0}, dcr = {0}, ncr = {0}, n[7] = {{0}};
-    _Static_assert(PDE_SL_NSTATUS == 7, "one count per status");
-    for (int i = 0; i < SL_BLK; i += 4) {
-        sl_v4 x, xq, k, kq, s, sq;
-        __builtin_memcpy(&x, xs + 4 + i, 16);
-        __builtin_memcpy(&xq, xs + 3 + i, 16);
-        __builtin_memcpy(&k, ks + 4 + i, 16);
-        __builtin_memcpy(&kq, ks + 3 + i, 16);
-        __builtin_memcpy(&s, ss + 4 + i, 16);
-        __builtin_memcpy(&sq, ss + 3 + i, 16);
-        const sl_v4 va = s == PDE_SL_VALID, both = va & (sq == PDE_SL_VALID), same = k == kq;
-        din += both & same & ((x < xq) - (x > xq));
-        nin -= both & same & (x != xq);
-        dcr += both & ~same & ((k < kq) - (k > kq));
-        ncr -= both & ~same;
-        n[0] -= s == 0; /* written out: the counts stay in registers */
-        n[1] -= s == 1;
-        n[2] -= s == 2;
-        n[3] -= s == 3;
-        n[4] -= s == 4;
-        n[5] -= s == 5;
-        n[6] -= s == 6;
-        const sl_v4 xv = sel(va, x, splat(PDE_SL_X_INVALID));
-        __builtin_memcpy(xo + i, &xv, 16);
-    }
-    /* the status bytes 16 at a time */
-    for (int i = 0; i < SL_BLK; i += 16) {
-        sl_v4 s0, s1, s2, s3;
-        __builtin_memcpy(&s0, ss + 4 + i, 16);
-        __builtin_memcpy(&s1, ss + 8 + i, 16);
-        __builtin_memcpy(&s2, ss + 12 + i, 16);
-        __builtin_memcpy(&s3, ss + 16 + i, 16);
-        const sl_b16 s8 = narrow8(narrow16(s0, s1), narrow16(s2, s3));
-        __builtin_memcpy(so + i, &s8, 16);
-    }
-    for (int j = 0; j < PDE_SL_NSTATUS; j++) {
-        t->counts[j] += (uint32_t)(n[j][0] + n[j][1] + n[j][2] + n[j][3]);
-    }
-    t->n_lowmod += (uint32_t)(n[1][0] + n[1][1] + n[1][2] + n[1][3]) -
-                   (uint32_t)(dark[0] + dark[1] + dark[2] + dark[3]);
-    t->dir_in += din[0] + din[1] + din[2] + din[3];
-    t->n_in += (uint32_t)(nin[0] + nin[1] + nin[2] + nin[3]);
-    t->dir_cross += dcr[0] + dcr[1] + dcr[2] + dcr[3];
-    t->n_cross += (uint32_t)(ncr[0] + ncr[1] + ncr[2] + ncr[3]);
-    *prev = ss[3 + SL_BLK] == PDE_SL_VALID;
-    *xp = xs[3 + SL_BLK];
-    *kp = (uint32_t)ks[3 + SL_BLK];
+    const uint32_t shadow = fx_block_out(xs, ks, ss, xo, so, t, prev, xp, kp);
+    t->n_lowmod += shadow - (uint32_t)(dark[0] + dark[1] + dark[2] + dark[3]);
 }
 
 /* fx_block_std_k with the constants of the standard set (L = 4, residual 1/4, P = 2
@@ -1225,6 +1237,150 @@ static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint1
         fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, false);
     }
 }
+
+/* Gray alone (no phase) in vectors: pairs or singles, 16- or 32-bit words, any lowest
+ * bit L, with L + gray_bits <= 14 and thresholds below 2^14. */
+static bool fx_gray_vec(const sl_fin *f)
+{
+    return f->has_gray && !f->has_phase && f->low_bit + f->gray_bits <= 14 &&
+           f->proj_width < 16384 && f->min_contrast < 16384u;
+}
+
+/* Pixels i0..i0+SL_BLK-1 of a Gray-alone layout (fx_gray_vec), fx_pixel's and fx_row's
+ * arithmetic bit for bit: a pixel without weak bits is decoded at the finest level in
+ * vectors (sl_gray_level's j = 0, where no fallback is counted); one with weak bits
+ * goes through sl_gray_level itself. The level bytes (lo, may be NULL), the level
+ * histogram, the order check (ord carried as in sl_order_update) and the direction
+ * check in vectors through the arrays shifted by one. */
+static void fx_block_gray(const sl_fin *f, size_t i0, int32_t *restrict xo, uint16_t *restrict mo,
+                          uint8_t *restrict so, uint8_t *restrict lo, sl_tally *t, bool *prev,
+                          int32_t *xp, uint32_t *kp, sl_order *ord)
+{
+    const bool c32 = f->code16 == NULL;
+    const int L = f->low_bit, wsh = c32 ? SL_C32_WS : SL_C16_WS, fsh = c32 ? SL_C32_FLAG : SL_C16_FLAG;
+    const int32_t gm = (int32_t)f->gmask, minc = (int32_t)f->min_contrast;
+    const int32_t cmid = (int32_t)(((1u << L) - 1u) << 15);
+    const int32_t xhi = (f->proj_width << 16) - 32768;
+    /* x, block, status, level and the order check's good light, behind the previous pixel */
+    int32_t xs[SL_BLK + 4], ks[SL_BLK + 4], ss[SL_BLK + 4], ls[SL_BLK + 4], gs[SL_BLK + 4];
+    xs[3] = *xp;
+    ks[3] = (int32_t)*kp;
+    ss[3] = *prev ? PDE_SL_VALID : PDE_SL_SHADOW;
+    /* the order check's carry: its block and level, and whether it counts */
+    sl_v4 pending = {0};
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_h4 h;
+        __builtin_memcpy(&h, f->ref + i0 + (size_t)i, 8);
+        const sl_v4 ref = __builtin_convertvector(h, sl_v4);
+        sl_v4 w;
+        if (c32) {
+            __builtin_memcpy(&w, f->code32 + i0 + (size_t)i, 16); /* < 2^31 */
+        } else {
+            __builtin_memcpy(&h, f->code16 + i0 + (size_t)i, 8);
+            w = __builtin_convertvector(h, sl_v4);
+        }
+        const sl_v4 g = w & gm, weak = (w >> wsh) & gm, flag = (w >> fsh) & 1;
+        sl_v4 k = g;
+        k ^= k >> 1;
+        k ^= k >> 2;
+        k ^= k >> 4;
+        k ^= k >> 8;
+        const sl_v4 x = (k << (L + 16)) + cmid;
+        const sl_v4 c1 = ref == 0xFFFF, c2 = ref < minc, c3 = flag != 0;
+        const sl_v4 outside = (x < -32768) | (x >= xhi);
+        sl_v4 st = outside & PDE_SL_OUTSIDE;
+        st = sel(weak != 0, splat(SL_PENDING), st);
+        st = sel(c3, splat(PDE_SL_INCONSISTENT), st);
+        st = sel(c2, splat(PDE_SL_SHADOW), st);
+        st = sel(c1, splat(PDE_SL_SATURATED), st);
+        pending |= st == SL_PENDING;
+        const sl_v4 mod = sel(c1, (sl_v4){0}, ref >> 1);
+        const sl_v4 good = ~c1 & (ref >= 4 * minc);
+        __builtin_memcpy(xs + 4 + i, &x, 16);
+        __builtin_memcpy(ks + 4 + i, &k, 16);
+        __builtin_memcpy(ss + 4 + i, &st, 16);
+        __builtin_memcpy(gs + 4 + i, &good, 16);
+        const sl_v4 lv = splat(L);
+        __builtin_memcpy(ls + 4 + i, &lv, 16);
+        sl_h4 m4 = __builtin_convertvector(mod, sl_h4);
+        __builtin_memcpy(mo + i, &m4, 8);
+    }
+    uint32_t moved = 0; /* valid pixels decoded at a coarser level than L */
+    if ((pending[0] | pending[1] | pending[2] | pending[3]) != 0) {
+        for (int i = 0; i < SL_BLK; i++) {
+            if (ss[4 + i] == SL_PENDING) {
+                const size_t j = i0 + (size_t)i;
+                uint32_t g, weak;
+                bool flag;
+                sl_code_of(f, j, &g, &weak, &flag);
+                int32_t x = 0;
+                int lv = L;
+                int st = sl_gray_level(f, g, weak, &x, &lv);
+                if (st == PDE_SL_VALID && !sl_inside(f, x)) {
+                    st = PDE_SL_OUTSIDE;
+                }
+                if (st == PDE_SL_VALID) {
+                    xs[4 + i] = x;
+                    ks[4 + i] = ks[4 + i] >> (lv - L);
+                    ls[4 + i] = lv;
+                    if (lv != L) {
+                        t->n_level[lv & 15]++;
+                        moved++;
+                        t->n_amb_lit += sl_fallback_counts(f, j, lv);
+                    }
+                }
+                t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, j, mo[i]);
+                ss[4 + i] = st;
+            }
+        }
+    }
+    /* the order check (sl_order_update) and the level bytes */
+    gs[3] = ord->prev ? -1 : 0;
+    ls[3] = ord->level;
+    const int32_t k3 = ks[3];
+    ks[3] = (int32_t)ord->k;
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_v4 g, s;
+        __builtin_memcpy(&g, gs + 4 + i, 16);
+        __builtin_memcpy(&s, ss + 4 + i, 16);
+        g &= s == PDE_SL_VALID;
+        __builtin_memcpy(gs + 4 + i, &g, 16);
+    }
+    sl_v4 d2 = {0}, n2 = {0}, j0 = {0}, j1 = {0};
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_v4 k, kq, l, lq, g, gq, s;
+        __builtin_memcpy(&k, ks + 4 + i, 16);
+        __builtin_memcpy(&kq, ks + 3 + i, 16);
+        __builtin_memcpy(&l, ls + 4 + i, 16);
+        __builtin_memcpy(&lq, ls + 3 + i, 16);
+        __builtin_memcpy(&g, gs + 4 + i, 16);
+        __builtin_memcpy(&gq, gs + 3 + i, 16);
+        __builtin_memcpy(&s, ss + 4 + i, 16);
+        const sl_v4 va = s == PDE_SL_VALID;
+        const sl_v4 c = g & gq & (l == lq) & (k != kq);
+        d2 += c & ((k < kq) - (k > kq));
+        n2 -= c;
+        j0 -= c & (k >= kq + 3);
+        j1 -= c & (kq >= k + 3);
+        if (lo != NULL) {
+            const sl_v4 lb = l & va;
+            for (int h2 = 0; h2 < 4; h2++) {
+                lo[i + h2] = (uint8_t)lb[h2];
+            }
+        }
+    }
+    ord->prev = gs[3 + SL_BLK] != 0;
+    ord->level = ls[3 + SL_BLK];
+    ord->k = (uint32_t)ks[3 + SL_BLK];
+    ks[3] = k3;
+    t->dir2 += d2[0] + d2[1] + d2[2] + d2[3];
+    t->n2 += (uint32_t)(n2[0] + n2[1] + n2[2] + n2[3]);
+    t->n_jump[0] += (uint32_t)(j0[0] + j0[1] + j0[2] + j0[3]);
+    t->n_jump[1] += (uint32_t)(j1[0] + j1[1] + j1[2] + j1[3]);
+    const uint32_t n0 = t->counts[PDE_SL_VALID];
+    (void)fx_block_out(xs, ks, ss, xo, so, t, prev, xp, kp);
+    t->n_level[L & 15] += t->counts[PDE_SL_VALID] - n0 - moved;
+}
 #endif
 
 SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x_q16,
@@ -1243,6 +1399,12 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
         uint16_t m[SL_BLK];
         uint8_t st[SL_BLK];
         for (; i + SL_BLK <= i1; i += SL_BLK) {
+            if (!has_phase) {
+                fx_block_gray(f, i, x_q16 + i, modulation != NULL ? modulation + i : m,
+                              status != NULL ? status + i : st, level != NULL ? level + i : NULL,
+                              t, &prev, &xp, &kp, &ord);
+                continue;
+            }
             fx_block_std(f, i, x_q16 + i, modulation != NULL ? modulation + i : m,
                          status != NULL ? status + i : st, t, &prev, &xp, &kp);
             if (level != NULL) {
@@ -1310,7 +1472,7 @@ static void fx_finish_band(const pde_sl_decoder *d, int y0, int y1, int32_t *res
     const bool standard = fin.has_gray && fin.has_phase && fin.compact && fin.even &&
                           fin.code16 != NULL;
 #if SL_SIMD
-    const bool vec = !d->scalar && fx_std(&fin);
+    const bool vec = !d->scalar && (fx_std(&fin) || fx_gray_vec(&fin));
 #else
     const bool vec = false;
 #endif

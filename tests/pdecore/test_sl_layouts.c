@@ -16,7 +16,10 @@ typedef struct outputs {
     int32_t x[NPX];
     uint16_t mod[NPX];
     uint8_t st[NPX];
+    uint8_t lv[NPX];              /* the Gray levels (sl.h), where has_lv */
+    bool has_lv;
     uint32_t counts[PDE_SL_NSTATUS];
+    pde_sl_tally tally;           /* every count and check sum behind the verdict */
     int rc;
     pde_sl_verdict v;
 } outputs;
@@ -105,9 +108,10 @@ static void decode_bands(const capture *c, const pde_sl_config *cfg, bool vector
             }
         }
         for (int i = nbands - 1; i >= 0; i--) {
-            assert_ok(pde_sl_band_fx_finish(dec, &b[i], o->x, o->mod, o->st, NULL));
+            assert_ok(pde_sl_band_fx_finish(dec, &b[i], o->x, o->mod, o->st, o->lv));
         }
         o->rc = pde_sl_band_merge(dec, b, nbands);
+        o->has_lv = true;
     } else if (banded) {
         o->rc = pde_sl_fx_decode(dec, fr, c->pats, c->n, o->x, o->mod, o->st);
     } else {
@@ -115,10 +119,22 @@ static void decode_bands(const capture *c, const pde_sl_config *cfg, bool vector
             /* a passed-over frame may also come as no frame at all */
             assert_ok(pde_sl_feed(dec, fr[k].data == NULL && k % 2 ? NULL : &fr[k], &c->pats[k]));
         }
-        o->rc = pde_sl_fx_finish(dec, o->x, o->mod, o->st);
+        o->rc = pde_sl_fx_finish_levels(dec, o->x, o->mod, o->st, o->lv);
+        o->has_lv = true;
     }
     assert_true(o->rc == 0 || o->rc == PDE_ECORRUPT);
     memcpy(o->counts, dec->counts, sizeof o->counts);
+    memcpy(o->tally.counts, dec->counts, sizeof o->tally.counts);
+    o->tally.dir_in = dec->dir_in;
+    o->tally.dir_cross = dec->dir_cross;
+    o->tally.n_in = dec->n_in;
+    o->tally.n_cross = dec->n_cross;
+    o->tally.n_lowmod = dec->n_lowmod;
+    o->tally.n_amb_lit = dec->n_amb_lit;
+    o->tally.dir2 = dec->dir2;
+    o->tally.n2 = dec->n2;
+    memcpy(o->tally.n_jump, dec->n_jump, sizeof o->tally.n_jump);
+    memcpy(o->tally.n_level, dec->n_level, sizeof o->tally.n_level);
     assert_ok(pde_sl_judge(dec, 0, &o->v));
     free(dec);
     free(work);
@@ -137,8 +153,23 @@ static void assert_same(const outputs *a, const outputs *b, const char *name, co
             fail_msg("%s, %s: pixel %zu differs: x %d / %d, modulation %u / %u, status %u / %u",
                      name, what, i, a->x[i], b->x[i], a->mod[i], b->mod[i], a->st[i], b->st[i]);
         }
+        if (a->has_lv && b->has_lv && a->lv[i] != b->lv[i]) {
+            fail_msg("%s, %s: pixel %zu's level differs: %u / %u", name, what, i, a->lv[i], b->lv[i]);
+        }
     }
     assert_memory_equal(a->counts, b->counts, sizeof a->counts);
+    const pde_sl_tally *p = &a->tally, *q = &b->tally;
+    if (p->dir_in != q->dir_in || p->dir_cross != q->dir_cross || p->n_in != q->n_in ||
+        p->n_cross != q->n_cross || p->n_lowmod != q->n_lowmod || p->n_amb_lit != q->n_amb_lit ||
+        p->dir2 != q->dir2 || p->n2 != q->n2 || p->n_jump[0] != q->n_jump[0] ||
+        p->n_jump[1] != q->n_jump[1] || memcmp(p->n_level, q->n_level, sizeof p->n_level) != 0) {
+        fail_msg("%s, %s: the tallies differ: direction %lld/%lld %u/%u, order %lld/%lld %u/%u, "
+                 "jumps %u,%u/%u,%u, lowmod %u/%u, amb %u/%u, level %u/%u",
+                 name, what, (long long)p->dir_in, (long long)q->dir_in, p->n_in, q->n_in,
+                 (long long)p->dir2, (long long)q->dir2, p->n2, q->n2, p->n_jump[0], p->n_jump[1],
+                 q->n_jump[0], q->n_jump[1], p->n_lowmod, q->n_lowmod, p->n_amb_lit, q->n_amb_lit,
+                 p->n_level[0], q->n_level[0]);
+    }
     assert_int_equal(a->rc, b->rc);
     assert_memory_equal(&a->v, &b->v, sizeof a->v);
 }
