@@ -30,6 +30,9 @@
  * ratio_to_opencv is woundscan's whole-process CPU median over OpenCV's in-process
  * decode median (issue 11's target: <= 0.10).
  *
+ * With set names as arguments (`bench_speed real-gray gray-full`), only those sets in
+ * process (label: the set's name), no whole processes.
+ *
  * Built a second time against the float pdecore (bench_speed_float, the device's
  * precision) it prints the in-process lines with the suffix _float.
  */
@@ -365,8 +368,15 @@ static void whole_process(void)
 }
 #endif
 
-int main(void)
+int main(int argc, char **argv)
 {
+    if (argc > 1) {
+        /* named sets only (pattern.h), in process: e.g. the finish's layouts */
+        for (int i = 1; i < argc; i++) {
+            in_process(argv[i], argv[i]);
+        }
+        return 0;
+    }
     in_process("opencv46", "opencv46_distorted");
     in_process("standard", "standard_distorted");
 #ifndef PDE_REAL_FLOAT

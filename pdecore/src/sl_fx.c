@@ -969,8 +969,9 @@ static int fx_period_shift(const sl_fin *f)
  * fx_pixel, bit for bit. The standard set is p = 1, L = 4; opencv46 p = 4, L = 0. */
 static bool fx_std(const sl_fin *f)
 {
-    return f->has_gray && f->has_phase && f->nstage <= 1 && f->compact && f->even &&
-           f->steps == 4 && fx_period_shift(f) > 0 &&
+    const bool four = f->compact && f->even && f->steps == 4;
+    const bool three = f->steps == 3 && f->seq[0].compact == 3 && f->seq[0].q >= 1;
+    return f->has_gray && f->has_phase && f->nstage <= 1 && (four || three) && fx_period_shift(f) > 0 &&
            (f->code16 != NULL || f->gray_bits <= SL_C32_WS) &&
            f->residual_q8 <= 4096u && f->min_contrast < 16384u && f->min_modulation < 16384u;
 }
@@ -1052,18 +1053,24 @@ SL_INLINE uint32_t fx_block_out(const int32_t *xs, const int32_t *ks, const int3
 SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
                               uint16_t *restrict mo, uint8_t *restrict so, sl_tally *t,
                               bool *prev, int32_t *xp, uint32_t *kp, const int L, const int rsh,
-                              const int p, const bool c32)
+                              const int p, const bool c32, const bool three)
 {
     /* fx_atan2 in three steps, the same arithmetic: the octant reduction and the
      * division in vectors, the tables in scalar code, the octant's reconstruction in
      * vectors (in the main loop) */
-    uint32_t ap[2 * SL_BLK], tq[SL_BLK], mg[SL_BLK];
+    uint32_t ap[2 * SL_BLK], tq[SL_BLK], mg[SL_BLK], am[SL_BLK];
     int32_t hi[SL_BLK], oct[SL_BLK], num[SL_BLK], den[SL_BLK];
+    /* 3-step: fx_sums' scale, C = C' 2^(q-1), S = S' ws[1] (|C|, |S| < 2^30) */
+    const int32_t wc3 = three ? (int32_t)1 << (f->seq[0].q - 1) : 1, ws3 = three ? f->seq[0].ws[1] : 1;
     for (int i = 0; i < SL_BLK; i += 4) {
         sl_s4 cq, sq;
         __builtin_memcpy(&cq, f->c16 + i0 + (size_t)i, 8);
         __builtin_memcpy(&sq, f->s16 + i0 + (size_t)i, 8);
-        const sl_v4 cx = __builtin_convertvector(cq, sl_v4), sy = __builtin_convertvector(sq, sl_v4);
+        sl_v4 cx = __builtin_convertvector(cq, sl_v4), sy = __builtin_convertvector(sq, sl_v4);
+        if (three) {
+            cx *= wc3;
+            sy *= ws3;
+        }
         const sl_v4 mx = cx >> 31, my = sy >> 31;
         const sl_v4 ax = (cx ^ mx) - mx, ay = (sy ^ my) - my;
         const sl_v4 swap = ay > ax;
@@ -1071,7 +1078,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         const sl_v4 zero = h == 0;
         /* the octant as masks: bit 0 swap, 1 x < 0, 2 y < 0, 3 hi = 0 */
         const sl_v4 o = (swap & 1) | (mx & 2) | (my & 4) | (zero & 8);
-        const sl_v4 d = h - zero, n = (l << 16) + (h >> 1);
+        const sl_v4 d = h - zero, n = three ? l : (l << 16) + (h >> 1);
         __builtin_memcpy(hi + i, &h, 16);
         __builtin_memcpy(oct + i, &o, 16);
         __builtin_memcpy(num + i, &n, 16);
@@ -1086,8 +1093,15 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         sl_i2 n2, d2;
         __builtin_memcpy(&n2, num + i, 8);
         __builtin_memcpy(&d2, den + i, 8);
-        const sl_i2 q2 = __builtin_convertvector(__builtin_convertvector(n2, sl_d2) /
-                                                 __builtin_convertvector(d2, sl_d2), sl_i2);
+        sl_d2 nd = __builtin_convertvector(n2, sl_d2);
+        if (three) {
+            /* (lo 2^16 + hi / 2) < 2^47, exact in a double; the quotient as above (the
+             * distance to the next integer is at least 1/hi > 2^-30, the error < 2^-35) */
+            sl_i2 h2;
+            __builtin_memcpy(&h2, hi + i, 8);
+            nd = nd * 65536.0 + __builtin_convertvector(h2 >> 1, sl_d2);
+        }
+        const sl_i2 q2 = __builtin_convertvector(nd / __builtin_convertvector(d2, sl_d2), sl_i2);
         __builtin_memcpy(tq + i, &q2, 8);
     }
     /* the tables' entries, the only scalar part: the atan's pair (idx, idx + 1) in one
@@ -1098,6 +1112,13 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         const uint32_t tt = tq[i];
         __builtin_memcpy(ap + 2 * i, sl_atan_tab + ((tt >> 8) - (tt >> 16)), 8);
         mg[i] = sl_mag_tab[(tt + 128u) >> 8];
+        if (three) {
+            /* fx_pixel's |C + iS| and amplitude in 64 bits (hi = 0: 0); above 2^30 (no
+             * 13-bit input reaches it) it is held there, where every check is decided */
+            const uint64_t cs = ((uint64_t)(uint32_t)hi[i] * mg[i] + 16384u) >> 15;
+            const uint64_t a = (cs * f->mod_scale_q32 + 0x80000000u) >> 32;
+            am[i] = a > (1u << 30) ? 1u << 30 : (uint32_t)a;
+        }
     }
     const int e = L + 16 + p; /* P = 2^e in Q16.16 */
     const int32_t P = (int32_t)1 << e, half = P >> 1, gm = (int32_t)f->gmask;
@@ -1125,8 +1146,11 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
             __builtin_memcpy(&h, f->code16 + i0 + (size_t)i, 8);
             w = __builtin_convertvector(h, sl_v4);
         }
-        __builtin_memcpy(&q, f->r16 + i0 + (size_t)i, 8);
-        const sl_v4 r = __builtin_convertvector(q, sl_v4);
+        sl_v4 r = {0};
+        if (!three) {
+            __builtin_memcpy(&q, f->r16 + i0 + (size_t)i, 8);
+            r = __builtin_convertvector(q, sl_v4);
+        }
         sl_u4 tv, p0, p1, mv;
         sl_v4 hv, o;
         __builtin_memcpy(&tv, tq + i, 16);
@@ -1152,12 +1176,16 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         csv &= ~zero;
         const int wsh = c32 ? SL_C32_WS : SL_C16_WS, fsh = c32 ? SL_C32_FLAG : SL_C16_FLAG;
         const sl_v4 g = w & gm, weak = (w >> wsh) & gm, flag = (w >> fsh) & 1;
-        const sl_v4 amp = (csv + 1) >> 1;
-        const sl_v4 ra = sel(r < 0, -r, r);
+        sl_v4 amp = (csv + 1) >> 1, c6 = {0};
+        if (three) {
+            __builtin_memcpy(&amp, am + i, 16); /* odd N: no residual */
+        } else {
+            const sl_v4 ra = sel(r < 0, -r, r);
+            const sl_v4 rhs = rsh >= 0 ? csv >> rsh : (csv * res) >> 8;
+            c6 = ra > rhs + slack;
+        }
         const sl_v4 c1 = ref == 0xFFFF, c2 = ref < minc, c3 = flag != 0, c4 = amp < minm;
         const sl_v4 c5 = amp > (ref >> 1) + (ref >> 3) + minc;
-        const sl_v4 rhs = rsh >= 0 ? csv >> rsh : (csv * res) >> 8;
-        const sl_v4 c6 = ra > rhs + slack;
         /* the phase in Q16.16 px, the Gray block, the period nearest to its centre */
         sl_v4 x = (sl_v4)(((sl_u4)a + rnd) >> (32 - e)) - 32768;
         sl_v4 k = g;
@@ -1192,7 +1220,11 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         __builtin_memcpy(xs + 4 + i, &x, 16);
         __builtin_memcpy(ks + 4 + i, &k, 16);
         __builtin_memcpy(ss + 4 + i, &st, 16);
-        if (i % 8 == 0) {
+        if (three) {
+            /* up to 2^30: held at 65535 as fx_row does */
+            const sl_h4 mq = __builtin_convertvector(sel(mod > 65535, splat(65535), mod), sl_h4);
+            __builtin_memcpy(mo + i, &mq, 8);
+        } else if (i % 8 == 0) {
             m_lo = mod;
         } else {
             const sl_v8 m16 = narrow16(m_lo, mod);
@@ -1227,14 +1259,16 @@ static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint1
     const int rsh = pow2 ? 8 - __builtin_ctz((unsigned)res) : -1;
     const int p = fx_period_shift(f);
     const bool c32 = f->code16 == NULL;
-    if (f->low_bit == 4 && rsh == 2 && p == 1 && !c32) {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 4, 2, 1, false);
+    if (f->steps == 3) {
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, 0, p, c32, true);
+    } else if (f->low_bit == 4 && rsh == 2 && p == 1 && !c32) {
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 4, 2, 1, false, false);
     } else if (f->low_bit == 0 && rsh == 2 && p == 4 && c32) {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 0, 2, 4, true);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 0, 2, 4, true, false);
     } else if (c32) {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, true);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, true, false);
     } else {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, false);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, false, false);
     }
 }
 
