@@ -30,8 +30,9 @@
  * ratio_to_opencv is woundscan's whole-process CPU median over OpenCV's in-process
  * decode median (issue 11's target: <= 0.10).
  *
- * With set names as arguments (`bench_speed real-gray gray-full`), only those sets in
- * process (label: the set's name), no whole processes.
+ * With set names as arguments (`bench_speed real-gray gray-full standard@48`), only
+ * those sets in process (label: the argument; SET@P: every phase pattern's period P),
+ * no whole processes.
  *
  * Built a second time against the float pdecore (bench_speed_float, the device's
  * precision) it prints the in-process lines with the suffix _float.
@@ -76,9 +77,20 @@ static void synthesise(capture *c, const char *set)
     c->s.continuous = 1;
     c->s.noise = 2;
     scene_truth(&c->s);
-    if (pde_pattern_named_set(set, c->s.pw, c->s.ph, c->pats, MAXF, &c->n) != 0) {
+    char name[64];
+    snprintf(name, sizeof name, "%s", set);
+    char *at = strchr(name, '@'); /* SET@P: every phase pattern's period P */
+    if (at != NULL) {
+        *at = '\0';
+    }
+    if (pde_pattern_named_set(name, c->s.pw, c->s.ph, c->pats, MAXF, &c->n) != 0) {
         fprintf(stderr, "bench_speed: no set %s\n", set);
         exit(1);
+    }
+    for (int k = 0; k < c->n && at != NULL; k++) {
+        if (c->pats[k].kind == PDE_PATTERN_PHASE) {
+            c->pats[k].period = (pde_real)atof(at + 1);
+        }
     }
     size_t np = (size_t)W * H, stride = pde_sl_row_bytes(PDE_SL_Y16, W);
     uint16_t *val = malloc(np * 2);

@@ -927,6 +927,8 @@ typedef int16_t sl_s4 __attribute__((vector_size(8)));
 typedef int32_t sl_i2 __attribute__((vector_size(8)));
 typedef double sl_d2 __attribute__((vector_size(16)));
 typedef uint8_t sl_b16 __attribute__((vector_size(16)));
+typedef int64_t sl_q2 __attribute__((vector_size(16)));
+typedef uint64_t sl_uq2 __attribute__((vector_size(16)));
 
 /* lanes of values in 0..32767 narrowed: a's then b's (SSE2: one pack instruction) */
 SL_INLINE sl_v8 narrow16(sl_v4 a, sl_v4 b)
@@ -971,7 +973,8 @@ static bool fx_std(const sl_fin *f)
 {
     const bool four = f->compact && f->even && f->steps == 4;
     const bool three = f->steps == 3 && f->seq[0].compact == 3 && f->seq[0].q >= 1;
-    return f->has_gray && f->has_phase && f->nstage <= 1 && (four || three) && fx_period_shift(f) > 0 &&
+    return f->has_gray && f->has_phase && f->nstage <= 1 && (four || three) &&
+           f->period_q16 >= ((int32_t)2 << (f->low_bit + 16)) &&
            (f->code16 != NULL || f->gray_bits <= SL_C32_WS) &&
            f->residual_q8 <= 4096u && f->min_contrast < 16384u && f->min_modulation < 16384u;
 }
@@ -1053,8 +1056,9 @@ SL_INLINE uint32_t fx_block_out(const int32_t *xs, const int32_t *ks, const int3
 SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
                               uint16_t *restrict mo, uint8_t *restrict so, sl_tally *t,
                               bool *prev, int32_t *xp, uint32_t *kp, const int L, const int rsh,
-                              const int p, const bool c32, const bool three)
+                              const int p, const bool c32, const bool three, const bool gen)
 {
+    const int64_t pq = f->period_q16; /* gen: any period (else P = 2^e below) */
     /* fx_atan2 in three steps, the same arithmetic: the octant reduction and the
      * division in vectors, the tables in scalar code, the octant's reconstruction in
      * vectors (in the main loop) */
@@ -1173,6 +1177,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
         au = ((au ^ (sl_u4)m2) - (sl_u4)m2) + ((sl_u4)m2 & (1u << 31));
         au = (au ^ (sl_u4)m4) - (sl_u4)m4;
         a = (sl_v4)au & ~zero;
+        au = (sl_u4)a;
         csv &= ~zero;
         const int wsh = c32 ? SL_C32_WS : SL_C16_WS, fsh = c32 ? SL_C32_FLAG : SL_C16_FLAG;
         const sl_v4 g = w & gm, weak = (w >> wsh) & gm, flag = (w >> fsh) & 1;
@@ -1196,10 +1201,22 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
             k ^= k >> 8;
         }
         const sl_v4 centre = (k << (L + 16)) + cmid;
-        x += (k >> p) << e;
-        const sl_v4 d = x - centre;
-        x -= (d > half) & P;
-        x += (d <= -half) & P;
+        if (gen) {
+            /* any period: fx_pixel's 64-bit position and unwrapping, two lanes at a time */
+            for (int j = 0; j < 4; j += 2) {
+                const sl_q2 a2 = {au[j], au[j + 1]}, cq = {centre[j], centre[j + 1]};
+                const sl_q2 x0 = (sl_q2)(((sl_uq2)a2 * (uint64_t)pq + 0x80000000u) >> 32) - 32768;
+                const sl_q2 n2 = ((cq - x0) * f->inv_period_q48 + ((int64_t)1 << 47)) >> 48;
+                const sl_q2 x2 = x0 + n2 * pq;
+                x[j] = (int32_t)x2[0];
+                x[j + 1] = (int32_t)x2[1];
+            }
+        } else {
+            x += (k >> p) << e;
+            const sl_v4 d = x - centre;
+            x -= (d > half) & P;
+            x += (d <= -half) & P;
+        }
         sl_v4 col = (x + 32768) >> 16;
         col &= ~(col < 0);
         col = sel(col > last, splat(last), col);
@@ -1259,16 +1276,17 @@ static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint1
     const int rsh = pow2 ? 8 - __builtin_ctz((unsigned)res) : -1;
     const int p = fx_period_shift(f);
     const bool c32 = f->code16 == NULL;
+    const bool gen = p == 0;
     if (f->steps == 3) {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, 0, p, c32, true);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, 0, p, c32, true, gen);
     } else if (f->low_bit == 4 && rsh == 2 && p == 1 && !c32) {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 4, 2, 1, false, false);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 4, 2, 1, false, false, false);
     } else if (f->low_bit == 0 && rsh == 2 && p == 4 && c32) {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 0, 2, 4, true, false);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 0, 2, 4, true, false, false);
     } else if (c32) {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, true, false);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, true, false, gen);
     } else {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, false, false);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, false, false, gen);
     }
 }
 

@@ -32,7 +32,8 @@ typedef struct capture {
     pde_sl_frame frames[MAXF];
 } capture;
 
-static void render(capture *c, const char *name)
+/* period > 0: every phase pattern's period replaced (a layout no named set has) */
+static void render_period(capture *c, const char *name, double period)
 {
     scene_rig(&c->s, CW, CH, 1280.0 / CW);
     scene_plane(&c->s, 0.25, -0.15, 150);
@@ -44,6 +45,11 @@ static void render(capture *c, const char *name)
     c->s.sat_r = 4;
     scene_truth(&c->s);
     assert_ok(pde_pattern_named_set(name, c->s.pw, c->s.ph, c->pats, MAXF, &c->n));
+    for (int k = 0; k < c->n && period > 0; k++) {
+        if (c->pats[k].kind == PDE_PATTERN_PHASE) {
+            c->pats[k].period = (pde_real)period;
+        }
+    }
     const int stride = (int)pde_sl_row_bytes(PDE_SL_Y16, CW);
     c->buf = malloc((size_t)c->n * CH * (size_t)stride);
     uint16_t *val = malloc(NPX * sizeof *val);
@@ -55,6 +61,11 @@ static void render(capture *c, const char *name)
                    &c->frames[k]);
     }
     free(val);
+}
+
+static void render(capture *c, const char *name)
+{
+    render_period(c, name, 0);
 }
 
 static void release(capture *c)
@@ -179,10 +190,17 @@ static void test_vector_finish_equals_scalar_on_every_named_set(void **state)
     (void)state;
     static outputs ref, got;
     int with_valid = 0;
-    for (int i = 0; i < pde_pattern_named_set_count(); i++) {
-        const char *name = pde_pattern_named_set_name(i);
+    /* and periods that are not a power of two (Gray blocks of 16, 32 and 1 px) */
+    static const char *const odd[3] = {"standard", "short-gray", "opencv46"};
+    static const double odd_period[3] = {48, 96, 24};
+    const int nsets = pde_pattern_named_set_count();
+    for (int i = 0; i < nsets + 3; i++) {
+        const char *set = i < nsets ? pde_pattern_named_set_name(i) : odd[i - nsets];
+        char name[64];
+        snprintf(name, sizeof name, i < nsets ? "%s" : "%s, period %g", set,
+                 i < nsets ? 0.0 : odd_period[i - nsets]);
         capture c;
-        render(&c, name);
+        render_period(&c, set, i < nsets ? 0 : odd_period[i - nsets]);
         for (int variant = 0; variant < 2; variant++) {
             pde_sl_config cfg = scene_config(&c.s, c.pats, c.n);
             if (variant == 1) {
@@ -217,7 +235,7 @@ static void test_vector_finish_equals_scalar_on_every_named_set(void **state)
         release(&c);
     }
     /* the comparison means something: most sets decode most of the view */
-    assert_true(with_valid >= 2 * pde_pattern_named_set_count() - 4);
+    assert_true(with_valid >= 2 * (nsets + 3) - 4);
 }
 
 static void test_a_passed_over_frame_without_samples_is_still_checked(void **state)
