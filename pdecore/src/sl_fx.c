@@ -750,7 +750,7 @@ static inline int64_t fx_pos(uint32_t a, int64_t p_q16)
  * modulation is the finest sequence's; k the period index of the finest sequence (for
  * the direction check). */
 static int fx_temporal(const sl_fin *f, size_t i, uint32_t ref, int32_t *x_out, uint32_t *mod_out,
-                       uint32_t *k_out)
+                       uint32_t *k_out, const uint32_t *pa, const uint32_t *pc)
 {
     uint32_t a[3] = {0, 0, 0}, amin = 0xFFFFFFFFu;
     for (int q = 0; q < f->nseq; q++) {
@@ -758,7 +758,13 @@ static int fx_temporal(const sl_fin *f, size_t i, uint32_t ref, int32_t *x_out, 
         int32_t c, s, r;
         fx_sums(sq, i, &c, &s, &r);
         uint32_t cs;
-        a[q] = fx_atan2(s, c, &cs);
+        if (pa != NULL) {
+            /* computed in vectors (fx_vat_seqs), sequence q at stride SL_BLK */
+            a[q] = pa[q * SL_BLK];
+            cs = pc[q * SL_BLK];
+        } else {
+            a[q] = fx_atan2(s, c, &cs);
+        }
         uint32_t amp = (uint32_t)(((uint64_t)cs * sq->mod_scale_q32 + 0x80000000u) >> 32);
         if (q == 0) {
             *mod_out = amp;
@@ -809,7 +815,8 @@ static int fx_temporal(const sl_fin *f, size_t i, uint32_t ref, int32_t *x_out, 
  * level of x (sl.h). */
 SL_INLINE int fx_pixel(const sl_fin *f, size_t i, int32_t *x_out, uint32_t *mod_out,
                        uint32_t *k_out, int *level, const bool has_gray, const bool has_phase,
-                       const bool compact, const bool even, const bool c16)
+                       const bool compact, const bool even, const bool c16, const uint32_t *pa,
+                       const uint32_t *pc)
 {
     uint32_t ref = f->ref[i], g = 0, weak = 0;
     bool flag = false;
@@ -827,7 +834,7 @@ SL_INLINE int fx_pixel(const sl_fin *f, size_t i, int32_t *x_out, uint32_t *mod_
     }
     int32_t x = 0;
     if (has_phase && f->nstage > 1) {
-        st = fx_temporal(f, i, ref, &x, mod_out, k_out);
+        st = fx_temporal(f, i, ref, &x, mod_out, k_out, pa, pc);
         if (st != PDE_SL_VALID) {
             return st;
         }
@@ -1048,6 +1055,121 @@ SL_INLINE uint32_t fx_block_out(const int32_t *xs, const int32_t *ks, const int3
 }
 
 
+/* fx_atan2 in vectors, in three steps with the same arithmetic (its tables' loads, the
+ * only scalar part, are the caller's): the octant reduction of 4 lanes at i into hi, oct
+ * and the division's operands (wide: |C|, |S| < 2^30, the numerator formed in doubles),
+ * the division, and the angle out of the tables' entries and the octant. */
+SL_INLINE void fx_vat_reduce(sl_v4 cx, sl_v4 sy, int i, int32_t *hi, int32_t *oct, int32_t *num,
+                             int32_t *den, const bool wide)
+{
+    const sl_v4 mx = cx >> 31, my = sy >> 31;
+    const sl_v4 ax = (cx ^ mx) - mx, ay = (sy ^ my) - my;
+    const sl_v4 swap = ay > ax;
+    const sl_v4 h = sel(swap, ay, ax), l = (ax ^ ay) ^ h;
+    const sl_v4 zero = h == 0;
+    /* the octant as masks: bit 0 swap, 1 x < 0, 2 y < 0, 3 hi = 0 */
+    const sl_v4 o = (swap & 1) | (mx & 2) | (my & 4) | (zero & 8);
+    const sl_v4 d = h - zero, n = wide ? l : (l << 16) + (h >> 1);
+    __builtin_memcpy(hi + i, &h, 16);
+    __builtin_memcpy(oct + i, &o, 16);
+    __builtin_memcpy(num + i, &n, 16);
+    __builtin_memcpy(den + i, &d, 16);
+}
+
+/* t = ((lo << 16) + hi / 2) / hi by IEEE double division, 2 lanes at a time: the
+ * numerator (< 2^31) and hi (< 2^15) are exact, the rounded quotient (< 2^17) is
+ * within 2^-36 of the exact one, and a quotient that is not an integer lies at
+ * least 1/hi > 2^-15 below the next integer, so truncation gives the integer
+ * quotient bit for bit (hi = 0: lo = 0, divided by 1) */
+SL_INLINE void fx_vat_divide(const int32_t *num, const int32_t *den, const int32_t *hi,
+                             uint32_t *tq, const bool wide)
+{
+    for (int i = 0; i < SL_BLK; i += 2) {
+        sl_i2 n2, d2;
+        __builtin_memcpy(&n2, num + i, 8);
+        __builtin_memcpy(&d2, den + i, 8);
+        sl_d2 nd = __builtin_convertvector(n2, sl_d2);
+        if (wide) {
+            /* (lo 2^16 + hi / 2) < 2^47, exact in a double; the quotient as above (the
+             * distance to the next integer is at least 1/hi > 2^-30, the error < 2^-35) */
+            sl_i2 h2;
+            __builtin_memcpy(&h2, hi + i, 8);
+            nd = nd * 65536.0 + __builtin_convertvector(h2 >> 1, sl_d2);
+        }
+        const sl_i2 q2 = __builtin_convertvector(nd / __builtin_convertvector(d2, sl_d2), sl_i2);
+        __builtin_memcpy(tq + i, &q2, 8);
+    }
+}
+
+/* the binary angle (2^32 = a turn) of the 4 lanes at i from the quotients tq, the atan
+ * table's pairs ap (idx, idx + 1 per lane) and the octants oct */
+SL_INLINE sl_v4 fx_vat_angle(const uint32_t *tq, const uint32_t *ap, const int32_t *oct, int i)
+{
+    sl_u4 tv, p0, p1;
+    sl_v4 o;
+    __builtin_memcpy(&tv, tq + i, 16);
+    __builtin_memcpy(&p0, ap + 2 * i, 16);
+    __builtin_memcpy(&p1, ap + 2 * i + 4, 16);
+    __builtin_memcpy(&o, oct + i, 16);
+    const sl_u4 a0 = __builtin_shuffle(p0, p1, (sl_u4){0, 2, 4, 6});
+    const sl_u4 a1 = __builtin_shuffle(p0, p1, (sl_u4){1, 3, 5, 7});
+    const sl_u4 fr = tv - (((tv >> 8) - (tv >> 16)) << 8);
+    const sl_u4 a = a0 + (((a1 - a0) * fr + 128u) >> 8);
+    /* the angle out of its octant: (a ^ m) - m is -a where m = -1; the same for
+     * 2^30 - a and 2^31 - a mod 2^32 */
+    const sl_v4 m1 = (o << 31) >> 31, m2 = (o << 30) >> 31, m4 = (o << 29) >> 31;
+    const sl_v4 zero = (o << 28) >> 31;
+    sl_u4 au = ((a ^ (sl_u4)m1) - (sl_u4)m1) + ((sl_u4)m1 & (1u << 30));
+    au = ((au ^ (sl_u4)m2) - (sl_u4)m2) + ((sl_u4)m2 & (1u << 31));
+    au = (au ^ (sl_u4)m4) - (sl_u4)m4;
+    return (sl_v4)au & ~zero;
+}
+
+/* The temporal sets' sequences (compact 3- or 4-step sums) at pixels i0..i0+SL_BLK-1:
+ * each sequence's fx_atan2 angle and |C + iS| into a[q SL_BLK + i], cs[q SL_BLK + i], for
+ * fx_temporal. */
+static void fx_vat_seqs(const sl_fin *f, size_t i0, uint32_t *a, uint32_t *cs)
+{
+    uint32_t ap[2 * SL_BLK], tq[SL_BLK];
+    int32_t hi[SL_BLK], oct[SL_BLK], num[SL_BLK], den[SL_BLK];
+    for (int q = 0; q < f->nseq; q++) {
+        const pde_sl_seq *sq = &f->seq[q];
+        const bool three = sq->compact == 3;
+        const int32_t wc = three ? (int32_t)1 << (sq->q - 1) : 1, ws = three ? sq->ws[1] : 1;
+        for (int i = 0; i < SL_BLK; i += 4) {
+            sl_s4 c4, s4;
+            __builtin_memcpy(&c4, sq->c16 + i0 + (size_t)i, 8);
+            __builtin_memcpy(&s4, sq->s16 + i0 + (size_t)i, 8);
+            fx_vat_reduce(__builtin_convertvector(c4, sl_v4) * wc,
+                          __builtin_convertvector(s4, sl_v4) * ws, i, hi, oct, num, den, true);
+        }
+        fx_vat_divide(num, den, hi, tq, true);
+        for (int i = 0; i < SL_BLK; i++) {
+            const uint32_t tt = tq[i];
+            __builtin_memcpy(ap + 2 * i, sl_atan_tab + ((tt >> 8) - (tt >> 16)), 8);
+            cs[q * SL_BLK + i] = (uint32_t)(((uint64_t)(uint32_t)hi[i] * sl_mag_tab[(tt + 128u) >> 8] + 16384u) >> 15);
+        }
+        for (int i = 0; i < SL_BLK; i += 4) {
+            const sl_v4 v = fx_vat_angle(tq, ap, oct, i);
+            __builtin_memcpy(a + q * SL_BLK + i, &v, 16);
+        }
+    }
+}
+
+/* fx_vat_seqs applies: every sequence in compact sums, no Gray code */
+static bool fx_temporal_vec(const sl_fin *f)
+{
+    if (!f->has_phase || f->has_gray || f->nstage <= 1 || f->nseq > 3) {
+        return false;
+    }
+    for (int q = 0; q < f->nseq; q++) {
+        if (f->seq[q].compact != 4 && !(f->seq[q].compact == 3 && f->seq[q].q >= 1)) {
+            return false;
+        }
+    }
+    return true;
+}
+
 /* Pixels i0..i0+SL_BLK-1 of a vector layout (fx_std): x, modulation and status written,
  * the counts and the direction check added to t; prev, xp, kp carry the row's last pixel
  * (as fx_tally). L (the lowest Gray bit), rsh (the residual's shift, -1: multiply), p
@@ -1075,39 +1197,14 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
             cx *= wc3;
             sy *= ws3;
         }
-        const sl_v4 mx = cx >> 31, my = sy >> 31;
-        const sl_v4 ax = (cx ^ mx) - mx, ay = (sy ^ my) - my;
-        const sl_v4 swap = ay > ax;
-        const sl_v4 h = sel(swap, ay, ax), l = (ax ^ ay) ^ h;
-        const sl_v4 zero = h == 0;
-        /* the octant as masks: bit 0 swap, 1 x < 0, 2 y < 0, 3 hi = 0 */
-        const sl_v4 o = (swap & 1) | (mx & 2) | (my & 4) | (zero & 8);
-        const sl_v4 d = h - zero, n = three ? l : (l << 16) + (h >> 1);
-        __builtin_memcpy(hi + i, &h, 16);
-        __builtin_memcpy(oct + i, &o, 16);
-        __builtin_memcpy(num + i, &n, 16);
-        __builtin_memcpy(den + i, &d, 16);
+        fx_vat_reduce(cx, sy, i, hi, oct, num, den, three);
     }
     /* t = ((lo << 16) + hi / 2) / hi by IEEE double division, 2 lanes at a time: the
      * numerator (< 2^31) and hi (< 2^15) are exact, the rounded quotient (< 2^17) is
      * within 2^-36 of the exact one, and a quotient that is not an integer lies at
      * least 1/hi > 2^-15 below the next integer, so truncation gives the integer
      * quotient bit for bit (hi = 0: lo = 0, divided by 1) */
-    for (int i = 0; i < SL_BLK; i += 2) {
-        sl_i2 n2, d2;
-        __builtin_memcpy(&n2, num + i, 8);
-        __builtin_memcpy(&d2, den + i, 8);
-        sl_d2 nd = __builtin_convertvector(n2, sl_d2);
-        if (three) {
-            /* (lo 2^16 + hi / 2) < 2^47, exact in a double; the quotient as above (the
-             * distance to the next integer is at least 1/hi > 2^-30, the error < 2^-35) */
-            sl_i2 h2;
-            __builtin_memcpy(&h2, hi + i, 8);
-            nd = nd * 65536.0 + __builtin_convertvector(h2 >> 1, sl_d2);
-        }
-        const sl_i2 q2 = __builtin_convertvector(nd / __builtin_convertvector(d2, sl_d2), sl_i2);
-        __builtin_memcpy(tq + i, &q2, 8);
-    }
+    fx_vat_divide(num, den, hi, tq, three);
     /* the tables' entries, the only scalar part: the atan's pair (idx, idx + 1) in one
      * 8-byte load, where idx = min(t >> 8, 255) (t = 65536 interpolates to the last
      * entry with a fraction of 256, the same value); the interpolation and the
@@ -1155,29 +1252,16 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
             __builtin_memcpy(&q, f->r16 + i0 + (size_t)i, 8);
             r = __builtin_convertvector(q, sl_v4);
         }
-        sl_u4 tv, p0, p1, mv;
+        sl_u4 mv;
         sl_v4 hv, o;
-        __builtin_memcpy(&tv, tq + i, 16);
-        __builtin_memcpy(&p0, ap + 2 * i, 16);
-        __builtin_memcpy(&p1, ap + 2 * i + 4, 16);
         __builtin_memcpy(&mv, mg + i, 16);
         __builtin_memcpy(&hv, hi + i, 16);
         __builtin_memcpy(&o, oct + i, 16);
-        /* fx_atan2's interpolation and magnitude */
-        const sl_u4 a0 = __builtin_shuffle(p0, p1, (sl_u4){0, 2, 4, 6});
-        const sl_u4 a1 = __builtin_shuffle(p0, p1, (sl_u4){1, 3, 5, 7});
-        const sl_u4 fr = tv - (((tv >> 8) - (tv >> 16)) << 8);
-        sl_v4 a = (sl_v4)(a0 + (((a1 - a0) * fr + 128u) >> 8));
-        sl_v4 csv = (sl_v4)(((sl_u4)hv * mv + 16384u) >> 15);
-        /* the angle out of its octant (binary angle, 2^32 = a turn) */
-        /* (a ^ m) - m is -a where m = -1; the same for 2^30 - a and 2^31 - a mod 2^32 */
-        const sl_v4 m1 = (o << 31) >> 31, m2 = (o << 30) >> 31, m4 = (o << 29) >> 31;
+        /* fx_atan2's angle and magnitude */
         const sl_v4 zero = (o << 28) >> 31;
-        sl_u4 au = (((sl_u4)a ^ (sl_u4)m1) - (sl_u4)m1) + ((sl_u4)m1 & (1u << 30));
-        au = ((au ^ (sl_u4)m2) - (sl_u4)m2) + ((sl_u4)m2 & (1u << 31));
-        au = (au ^ (sl_u4)m4) - (sl_u4)m4;
-        a = (sl_v4)au & ~zero;
-        au = (sl_u4)a;
+        const sl_v4 a = fx_vat_angle(tq, ap, oct, i);
+        const sl_u4 au = (sl_u4)a;
+        sl_v4 csv = (sl_v4)(((sl_u4)hv * mv + 16384u) >> 15);
         csv &= ~zero;
         const int wsh = c32 ? SL_C32_WS : SL_C16_WS, fsh = c32 ? SL_C32_FLAG : SL_C16_FLAG;
         const sl_v4 g = w & gm, weak = (w >> wsh) & gm, flag = (w >> fsh) & 1;
@@ -1446,8 +1530,13 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     sl_order ord = {false, 0, 0};
     size_t i = i0;
     (void)vec;
+    /* temporal sets: each block's angles in vectors first (fx_vat_seqs) */
+    const uint32_t *pa = NULL, *pc = NULL;
 #if SL_SIMD
-    if (vec) {
+    size_t pend = i0;
+    uint32_t ta[3 * SL_BLK], tc[3 * SL_BLK];
+    const bool tvec = vec && has_phase && f->nstage > 1;
+    if (vec && !tvec) {
         uint16_t m[SL_BLK];
         uint8_t st[SL_BLK];
         for (; i + SL_BLK <= i1; i += SL_BLK) {
@@ -1466,10 +1555,18 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     }
 #endif
     for (; i < i1; i++) {
+#if SL_SIMD
+        if (tvec && i == pend && i + SL_BLK <= i1) {
+            fx_vat_seqs(f, i, ta, tc);
+            pend = i + SL_BLK;
+        }
+        pa = i < pend ? ta + (i + SL_BLK - pend) : NULL;
+        pc = i < pend ? tc + (i + SL_BLK - pend) : NULL;
+#endif
         int32_t x = PDE_SL_X_INVALID;
         uint32_t m, k = 0;
         int lv = 0;
-        int st = fx_pixel(f, i, &x, &m, &k, &lv, has_gray, has_phase, compact, even, c16);
+        int st = fx_pixel(f, i, &x, &m, &k, &lv, has_gray, has_phase, compact, even, c16, pa, pc);
         bool ok = st == PDE_SL_VALID;
         x_q16[i] = ok ? x : PDE_SL_X_INVALID;
         if (modulation != NULL) {
@@ -1524,7 +1621,7 @@ static void fx_finish_band(const pde_sl_decoder *d, int y0, int y1, int32_t *res
     const bool standard = fin.has_gray && fin.has_phase && fin.compact && fin.even &&
                           fin.code16 != NULL;
 #if SL_SIMD
-    const bool vec = !d->scalar && (fx_std(&fin) || fx_gray_vec(&fin));
+    const bool vec = !d->scalar && (fx_std(&fin) || fx_gray_vec(&fin) || fx_temporal_vec(&fin));
 #else
     const bool vec = false;
 #endif
