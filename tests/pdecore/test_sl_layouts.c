@@ -189,7 +189,7 @@ static void test_vector_finish_equals_scalar_on_every_named_set(void **state)
 {
     (void)state;
     static outputs ref, got;
-    int with_valid = 0;
+    int with_valid = 0, corrupt = 0, jumps = 0;
     /* and periods that are not a power of two (Gray blocks of 16, 32 and 1 px) */
     static const char *const odd[3] = {"standard", "short-gray", "opencv46"};
     static const double odd_period[3] = {48, 96, 24};
@@ -201,8 +201,17 @@ static void test_vector_finish_equals_scalar_on_every_named_set(void **state)
                  i < nsets ? 0.0 : odd_period[i - nsets]);
         capture c;
         render_period(&c, set, i < nsets ? 0 : odd_period[i - nsets]);
-        for (int variant = 0; variant < 2; variant++) {
+        for (int variant = 0; variant < 3; variant++) {
             pde_sl_config cfg = scene_config(&c.s, c.pats, c.n);
+            if (variant == 2) {
+                /* a sequence error: frames 2, 3 and 4, 5 swapped (with refs, the top Gray
+                 * bit and the next: the verdicts and the order check's jumps) */
+                pde_sl_frame t2 = c.frames[2], t3 = c.frames[3];
+                c.frames[2] = c.frames[4];
+                c.frames[3] = c.frames[5];
+                c.frames[4] = t2;
+                c.frames[5] = t3;
+            }
             if (variant == 1) {
                 /* thresholds that take the kernels' general arithmetic (a residual
                  * bound that is no power of two, a window and a strong window) */
@@ -230,12 +239,19 @@ static void test_vector_finish_equals_scalar_on_every_named_set(void **state)
                 decode_bands(&c, &cfg, true, false, j % 2 == 1, nb[j], &got);
                 assert_same(&ref, &got, name, what);
             }
-            with_valid += ref.counts[PDE_SL_VALID] > NPX / 2;
+            with_valid += variant < 2 && ref.counts[PDE_SL_VALID] > NPX / 2;
+            if (variant == 2) {
+                corrupt += ref.rc == PDE_ECORRUPT;
+                jumps += ref.tally.n_jump[0] + ref.tally.n_jump[1] > 0;
+            }
         }
         release(&c);
     }
     /* the comparison means something: most sets decode most of the view */
     assert_true(with_valid >= 2 * (nsets + 3) - 4);
+    /* the sequence errors reach the checks that judge them */
+    assert_true(corrupt >= 4);
+    assert_true(jumps >= 1);
 }
 
 static void test_a_passed_over_frame_without_samples_is_still_checked(void **state)
