@@ -1535,6 +1535,9 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
 #if SL_SIMD
     size_t pend = i0;
     uint32_t ta[3 * SL_BLK], tc[3 * SL_BLK];
+    uint8_t bs[SL_BLK]; /* such a block's status, x and k, tallied at its end */
+    int32_t bx[SL_BLK];
+    uint32_t bk[SL_BLK];
     const bool tvec = vec && has_phase && f->nstage > 1;
     if (vec && !tvec) {
         uint16_t m[SL_BLK];
@@ -1591,6 +1594,18 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
             sl_order_update(f, t, &ord, i, ok, lv, k);
         }
         uint8_t s8 = (uint8_t)st;
+#if SL_SIMD
+        if (pa != NULL) {
+            const size_t j = i + SL_BLK - pend;
+            bs[j] = s8;
+            bx[j] = x;
+            bk[j] = k;
+            if (i + 1 == pend) {
+                fx_tally(t, bs, bx, bk, SL_BLK, &prev, &xp, &kp);
+            }
+            continue;
+        }
+#endif
         fx_tally(t, &s8, &x, &k, 1, &prev, &xp, &kp);
     }
 }
