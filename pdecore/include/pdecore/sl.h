@@ -87,12 +87,14 @@
  * Where both are valid they agree within 1e-4 projector px at P = 32 (measured 5e-5;
  * 3e-6 P in general; the tests allow 2e-3 px), and they give the same status except
  * where a threshold is met to the last bit (none in the tests' captures).
- * On SSE2/NEON targets the feed (16- and 32-bit Gray words, the 4-step sums) and, for
- * a Gray code (pairs or singles, any lowest bit L) with a 4-step phase whose period is
- * 2^p Gray blocks (the standard set, opencv46), the finish run in GCC vector extensions
- * (there the atan2's division is an IEEE double division, which is exact for its
- * operands); the other layouts' finish, and every target without vectors, run the
- * scalar code, which gives the same bits (pde_sl_set_vector; test_sl_layouts.c).
+ * On SSE2/NEON targets the feed (16- and 32-bit Gray words, the 4-step sums) and the
+ * finish run in GCC vector extensions for a Gray code (pairs or singles, any lowest bit
+ * L) with a 4- or 3-step phase of any period, for Gray alone and for the temporal sets
+ * (each sequence's atan2; the stages per pixel) - every named set (pattern.h); there
+ * the atan2's division is an IEEE double division, which is exact for its operands.
+ * The layouts left (sums of N >= 5 steps or of deep pixels, one phase without Gray,
+ * Gray with a temporal set), and every target without vectors, run the scalar code,
+ * which gives the same bits (pde_sl_set_vector; test_sl_layouts.c).
  *
  * Every function returns 0 or a negative PDE_E* code.
  *
