@@ -1057,7 +1057,7 @@ SL_INLINE uint32_t fx_block_out(const int32_t *xs, const int32_t *ks, const int3
 
 /* fx_atan2 in vectors, in three steps with the same arithmetic (its tables' loads, the
  * only scalar part, are the caller's): the octant reduction of 4 lanes at i into hi, oct
- * and the division's operands (wide: |C|, |S| < 2^30, the numerator formed in doubles),
+ * and the division's operands (wide: |C|, |S| < 2^31, the numerator formed in doubles),
  * the division, and the angle out of the tables' entries and the octant. */
 SL_INLINE void fx_vat_reduce(sl_v4 cx, sl_v4 sy, int i, int32_t *hi, int32_t *oct, int32_t *num,
                              int32_t *den, const bool wide)
@@ -1090,8 +1090,8 @@ SL_INLINE void fx_vat_divide(const int32_t *num, const int32_t *den, const int32
         __builtin_memcpy(&d2, den + i, 8);
         sl_d2 nd = __builtin_convertvector(n2, sl_d2);
         if (wide) {
-            /* (lo 2^16 + hi / 2) < 2^47, exact in a double; the quotient as above (the
-             * distance to the next integer is at least 1/hi > 2^-30, the error < 2^-35) */
+            /* (lo 2^16 + hi / 2) < 2^48, exact in a double; the quotient as above (the
+             * distance to the next integer is at least 1/hi > 2^-31, the error < 2^-35) */
             sl_i2 h2;
             __builtin_memcpy(&h2, hi + i, 8);
             nd = nd * 65536.0 + __builtin_convertvector(h2 >> 1, sl_d2);
@@ -1186,7 +1186,7 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
      * vectors (in the main loop) */
     uint32_t ap[2 * SL_BLK], tq[SL_BLK], mg[SL_BLK], am[SL_BLK];
     int32_t hi[SL_BLK], oct[SL_BLK], num[SL_BLK], den[SL_BLK];
-    /* 3-step: fx_sums' scale, C = C' 2^(q-1), S = S' ws[1] (|C|, |S| < 2^30) */
+    /* 3-step: fx_sums' scale, C = C' 2^(q-1), S = S' ws[1] (|C|, |S| < 2^31, sl.c's q) */
     const int32_t wc3 = three ? (int32_t)1 << (f->seq[0].q - 1) : 1, ws3 = three ? f->seq[0].ws[1] : 1;
     for (int i = 0; i < SL_BLK; i += 4) {
         sl_s4 cq, sq;
