@@ -1559,12 +1559,14 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
 #endif
     for (; i < i1; i++) {
 #if SL_SIMD
-        if (tvec && i == pend && i + SL_BLK <= i1) {
-            fx_vat_seqs(f, i, ta, tc);
-            pend = i + SL_BLK;
+        if (tvec) {
+            if (i == pend && i + SL_BLK <= i1) {
+                fx_vat_seqs(f, i, ta, tc);
+                pend = i + SL_BLK;
+            }
+            pa = i < pend ? ta + (i + SL_BLK - pend) : NULL;
+            pc = i < pend ? tc + (i + SL_BLK - pend) : NULL;
         }
-        pa = i < pend ? ta + (i + SL_BLK - pend) : NULL;
-        pc = i < pend ? tc + (i + SL_BLK - pend) : NULL;
 #endif
         int32_t x = PDE_SL_X_INVALID;
         uint32_t m, k = 0;
