@@ -750,7 +750,7 @@ static inline int64_t fx_pos(uint32_t a, int64_t p_q16)
  * modulation is the finest sequence's; k the period index of the finest sequence (for
  * the direction check). */
 static int fx_temporal(const sl_fin *f, size_t i, uint32_t ref, int32_t *x_out, uint32_t *mod_out,
-                       uint32_t *k_out)
+                       uint32_t *k_out, const uint32_t *pa, const uint32_t *pc)
 {
     uint32_t a[3] = {0, 0, 0}, amin = 0xFFFFFFFFu;
     for (int q = 0; q < f->nseq; q++) {
@@ -758,7 +758,13 @@ static int fx_temporal(const sl_fin *f, size_t i, uint32_t ref, int32_t *x_out, 
         int32_t c, s, r;
         fx_sums(sq, i, &c, &s, &r);
         uint32_t cs;
-        a[q] = fx_atan2(s, c, &cs);
+        if (pa != NULL) {
+            /* computed in vectors (fx_vat_seqs), sequence q at stride SL_BLK */
+            a[q] = pa[q * SL_BLK];
+            cs = pc[q * SL_BLK];
+        } else {
+            a[q] = fx_atan2(s, c, &cs);
+        }
         uint32_t amp = (uint32_t)(((uint64_t)cs * sq->mod_scale_q32 + 0x80000000u) >> 32);
         if (q == 0) {
             *mod_out = amp;
@@ -809,7 +815,8 @@ static int fx_temporal(const sl_fin *f, size_t i, uint32_t ref, int32_t *x_out, 
  * level of x (sl.h). */
 SL_INLINE int fx_pixel(const sl_fin *f, size_t i, int32_t *x_out, uint32_t *mod_out,
                        uint32_t *k_out, int *level, const bool has_gray, const bool has_phase,
-                       const bool compact, const bool even, const bool c16)
+                       const bool compact, const bool even, const bool c16, const uint32_t *pa,
+                       const uint32_t *pc)
 {
     uint32_t ref = f->ref[i], g = 0, weak = 0;
     bool flag = false;
@@ -827,7 +834,7 @@ SL_INLINE int fx_pixel(const sl_fin *f, size_t i, int32_t *x_out, uint32_t *mod_
     }
     int32_t x = 0;
     if (has_phase && f->nstage > 1) {
-        st = fx_temporal(f, i, ref, &x, mod_out, k_out);
+        st = fx_temporal(f, i, ref, &x, mod_out, k_out, pa, pc);
         if (st != PDE_SL_VALID) {
             return st;
         }
@@ -927,6 +934,8 @@ typedef int16_t sl_s4 __attribute__((vector_size(8)));
 typedef int32_t sl_i2 __attribute__((vector_size(8)));
 typedef double sl_d2 __attribute__((vector_size(16)));
 typedef uint8_t sl_b16 __attribute__((vector_size(16)));
+typedef int64_t sl_q2 __attribute__((vector_size(16)));
+typedef uint64_t sl_uq2 __attribute__((vector_size(16)));
 
 /* lanes of values in 0..32767 narrowed: a's then b's (SSE2: one pack instruction) */
 SL_INLINE sl_v8 narrow16(sl_v4 a, sl_v4 b)
@@ -969,8 +978,10 @@ static int fx_period_shift(const sl_fin *f)
  * fx_pixel, bit for bit. The standard set is p = 1, L = 4; opencv46 p = 4, L = 0. */
 static bool fx_std(const sl_fin *f)
 {
-    return f->has_gray && f->has_phase && f->nstage <= 1 && f->compact && f->even &&
-           f->steps == 4 && fx_period_shift(f) > 0 &&
+    const bool four = f->compact && f->even && f->steps == 4;
+    const bool three = f->steps == 3 && f->seq[0].compact == 3 && f->seq[0].q >= 1;
+    return f->has_gray && f->has_phase && f->nstage <= 1 && (four || three) &&
+           f->period_q16 >= ((int32_t)2 << (f->low_bit + 16)) &&
            (f->code16 != NULL || f->gray_bits <= SL_C32_WS) &&
            f->residual_q8 <= 4096u && f->min_contrast < 16384u && f->min_modulation < 16384u;
 }
@@ -985,175 +996,14 @@ SL_INLINE sl_v4 splat(int32_t v)
     return (sl_v4){v, v, v, v};
 }
 
-/* Pixels i0..i0+SL_BLK-1 of a vector layout (fx_std): x, modulation and status written,
- * the counts and the direction check added to t; prev, xp, kp carry the row's last pixel
- * (as fx_tally). L (the lowest Gray bit), rsh (the residual's shift, -1: multiply), p
- * (the period is 2^p blocks) and c32 (32-bit Gray words) are constants where the
- * caller can make them so. */
-SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
-                              uint16_t *restrict mo, uint8_t *restrict so, sl_tally *t,
-                              bool *prev, int32_t *xp, uint32_t *kp, const int L, const int rsh,
-                              const int p, const bool c32)
+/* A vector block's outputs, counts and direction check (fx_tally's arithmetic) from its
+ * x, Gray block and status in xs, ks, ss at 4.. (3: the row's previous pixel): x and the
+ * status bytes written, the counts and the direction sums added to t; prev, xp, kp
+ * carried. Returns the block's shadow count. */
+SL_INLINE uint32_t fx_block_out(const int32_t *xs, const int32_t *ks, const int32_t *ss,
+                                int32_t *restrict xo, uint8_t *restrict so, sl_tally *t,
+                                bool *prev, int32_t *xp, uint32_t *kp)
 {
-    /* fx_atan2 in three steps, the same arithmetic: the octant reduction and the
-     * division in vectors, the tables in scalar code, the octant's reconstruction in
-     * vectors (in the main loop) */
-    uint32_t ap[2 * SL_BLK], tq[SL_BLK], mg[SL_BLK];
-    int32_t hi[SL_BLK], oct[SL_BLK], num[SL_BLK], den[SL_BLK];
-    for (int i = 0; i < SL_BLK; i += 4) {
-        sl_s4 cq, sq;
-        __builtin_memcpy(&cq, f->c16 + i0 + (size_t)i, 8);
-        __builtin_memcpy(&sq, f->s16 + i0 + (size_t)i, 8);
-        const sl_v4 cx = __builtin_convertvector(cq, sl_v4), sy = __builtin_convertvector(sq, sl_v4);
-        const sl_v4 mx = cx >> 31, my = sy >> 31;
-        const sl_v4 ax = (cx ^ mx) - mx, ay = (sy ^ my) - my;
-        const sl_v4 swap = ay > ax;
-        const sl_v4 h = sel(swap, ay, ax), l = (ax ^ ay) ^ h;
-        const sl_v4 zero = h == 0;
-        /* the octant as masks: bit 0 swap, 1 x < 0, 2 y < 0, 3 hi = 0 */
-        const sl_v4 o = (swap & 1) | (mx & 2) | (my & 4) | (zero & 8);
-        const sl_v4 d = h - zero, n = (l << 16) + (h >> 1);
-        __builtin_memcpy(hi + i, &h, 16);
-        __builtin_memcpy(oct + i, &o, 16);
-        __builtin_memcpy(num + i, &n, 16);
-        __builtin_memcpy(den + i, &d, 16);
-    }
-    /* t = ((lo << 16) + hi / 2) / hi by IEEE double division, 2 lanes at a time: the
-     * numerator (< 2^31) and hi (< 2^15) are exact, the rounded quotient (< 2^17) is
-     * within 2^-36 of the exact one, and a quotient that is not an integer lies at
-     * least 1/hi > 2^-15 below the next integer, so truncation gives the integer
-     * quotient bit for bit (hi = 0: lo = 0, divided by 1) */
-    for (int i = 0; i < SL_BLK; i += 2) {
-        sl_i2 n2, d2;
-        __builtin_memcpy(&n2, num + i, 8);
-        __builtin_memcpy(&d2, den + i, 8);
-        const sl_i2 q2 = __builtin_convertvector(__builtin_convertvector(n2, sl_d2) /
-                                                 __builtin_convertvector(d2, sl_d2), sl_i2);
-        __builtin_memcpy(tq + i, &q2, 8);
-    }
-    /* the tables' entries, the only scalar part: the atan's pair (idx, idx + 1) in one
-     * 8-byte load, where idx = min(t >> 8, 255) (t = 65536 interpolates to the last
-     * entry with a fraction of 256, the same value); the interpolation and the
-     * magnitude's product in vectors below */
-    for (int i = 0; i < SL_BLK; i++) {
-        const uint32_t tt = tq[i];
-        __builtin_memcpy(ap + 2 * i, sl_atan_tab + ((tt >> 8) - (tt >> 16)), 8);
-        mg[i] = sl_mag_tab[(tt + 128u) >> 8];
-    }
-    const int e = L + 16 + p; /* P = 2^e in Q16.16 */
-    const int32_t P = (int32_t)1 << e, half = P >> 1, gm = (int32_t)f->gmask;
-    const int32_t minc = (int32_t)f->min_contrast, minm = (int32_t)f->min_modulation;
-    const int32_t res = (int32_t)f->residual_q8, slack = 2 * minm; /* N min_mod / 2 */
-    const int32_t cmid = (int32_t)((((1u << L) - 1u) << 15));
-    const int32_t xhi = (f->proj_width << 16) - 32768;
-    const int32_t last = ((int32_t)1 << (L + f->gray_bits)) - 1;
-    const uint32_t rnd = 1u << (31 - e);
-    /* x, Gray block and status of each pixel, behind the row's previous pixel */
-    int32_t xs[SL_BLK + 4], ks[SL_BLK + 4], ss[SL_BLK + 4];
-    xs[3] = *xp;
-    ks[3] = (int32_t)*kp;
-    ss[3] = *prev ? PDE_SL_VALID : PDE_SL_SHADOW;
-    sl_v4 pending = {0}, m_lo = {0}, dark = {0};
-    for (int i = 0; i < SL_BLK; i += 4) {
-        sl_h4 h;
-        sl_s4 q;
-        __builtin_memcpy(&h, f->ref + i0 + (size_t)i, 8);
-        const sl_v4 ref = __builtin_convertvector(h, sl_v4);
-        sl_v4 w;
-        if (c32) {
-            __builtin_memcpy(&w, f->code32 + i0 + (size_t)i, 16); /* < 2^31 */
-        } else {
-            __builtin_memcpy(&h, f->code16 + i0 + (size_t)i, 8);
-            w = __builtin_convertvector(h, sl_v4);
-        }
-        __builtin_memcpy(&q, f->r16 + i0 + (size_t)i, 8);
-        const sl_v4 r = __builtin_convertvector(q, sl_v4);
-        sl_u4 tv, p0, p1, mv;
-        sl_v4 hv, o;
-        __builtin_memcpy(&tv, tq + i, 16);
-        __builtin_memcpy(&p0, ap + 2 * i, 16);
-        __builtin_memcpy(&p1, ap + 2 * i + 4, 16);
-        __builtin_memcpy(&mv, mg + i, 16);
-        __builtin_memcpy(&hv, hi + i, 16);
-        __builtin_memcpy(&o, oct + i, 16);
-        /* fx_atan2's interpolation and magnitude */
-        const sl_u4 a0 = __builtin_shuffle(p0, p1, (sl_u4){0, 2, 4, 6});
-        const sl_u4 a1 = __builtin_shuffle(p0, p1, (sl_u4){1, 3, 5, 7});
-        const sl_u4 fr = tv - (((tv >> 8) - (tv >> 16)) << 8);
-        sl_v4 a = (sl_v4)(a0 + (((a1 - a0) * fr + 128u) >> 8));
-        sl_v4 csv = (sl_v4)(((sl_u4)hv * mv + 16384u) >> 15);
-        /* the angle out of its octant (binary angle, 2^32 = a turn) */
-        /* (a ^ m) - m is -a where m = -1; the same for 2^30 - a and 2^31 - a mod 2^32 */
-        const sl_v4 m1 = (o << 31) >> 31, m2 = (o << 30) >> 31, m4 = (o << 29) >> 31;
-        const sl_v4 zero = (o << 28) >> 31;
-        sl_u4 au = (((sl_u4)a ^ (sl_u4)m1) - (sl_u4)m1) + ((sl_u4)m1 & (1u << 30));
-        au = ((au ^ (sl_u4)m2) - (sl_u4)m2) + ((sl_u4)m2 & (1u << 31));
-        au = (au ^ (sl_u4)m4) - (sl_u4)m4;
-        a = (sl_v4)au & ~zero;
-        csv &= ~zero;
-        const int wsh = c32 ? SL_C32_WS : SL_C16_WS, fsh = c32 ? SL_C32_FLAG : SL_C16_FLAG;
-        const sl_v4 g = w & gm, weak = (w >> wsh) & gm, flag = (w >> fsh) & 1;
-        const sl_v4 amp = (csv + 1) >> 1;
-        const sl_v4 ra = sel(r < 0, -r, r);
-        const sl_v4 c1 = ref == 0xFFFF, c2 = ref < minc, c3 = flag != 0, c4 = amp < minm;
-        const sl_v4 c5 = amp > (ref >> 1) + (ref >> 3) + minc;
-        const sl_v4 rhs = rsh >= 0 ? csv >> rsh : (csv * res) >> 8;
-        const sl_v4 c6 = ra > rhs + slack;
-        /* the phase in Q16.16 px, the Gray block, the period nearest to its centre */
-        sl_v4 x = (sl_v4)(((sl_u4)a + rnd) >> (32 - e)) - 32768;
-        sl_v4 k = g;
-        k ^= k >> 1;
-        k ^= k >> 2;
-        k ^= k >> 4;
-        if (c32) {
-            k ^= k >> 8;
-        }
-        const sl_v4 centre = (k << (L + 16)) + cmid;
-        x += (k >> p) << e;
-        const sl_v4 d = x - centre;
-        x -= (d > half) & P;
-        x += (d <= -half) & P;
-        sl_v4 col = (x + 32768) >> 16;
-        col &= ~(col < 0);
-        col = sel(col > last, splat(last), col);
-        const sl_v4 expect = ((col >> L) ^ (col >> (L + 1))) & gm;
-        const sl_v4 need = ((expect ^ g) | weak) != 0;
-        const sl_v4 outside = (x < -32768) | (x >= xhi);
-        /* the first failed check (need: the Gray bits get the scalar check below) */
-        sl_v4 st = outside & PDE_SL_OUTSIDE;
-        st = sel(need, splat(SL_PENDING), st);
-        st = sel(c5 | c6, splat(PDE_SL_INCONSISTENT), st);
-        st = sel(c4, splat(PDE_SL_SHADOW), st);
-        st = sel(c3, splat(PDE_SL_INCONSISTENT), st);
-        st = sel(c2, splat(PDE_SL_SHADOW), st);
-        st = sel(c1, splat(PDE_SL_SATURATED), st);
-        pending |= st == SL_PENDING;
-        dark -= c2; /* the shadow by white - black; the rest of the shadow is by modulation */
-        const sl_v4 mod = sel(c1 | c2 | c3, sel(c1, (sl_v4){0}, ref >> 1), amp);
-        __builtin_memcpy(xs + 4 + i, &x, 16);
-        __builtin_memcpy(ks + 4 + i, &k, 16);
-        __builtin_memcpy(ss + 4 + i, &st, 16);
-        if (i % 8 == 0) {
-            m_lo = mod;
-        } else {
-            const sl_v8 m16 = narrow16(m_lo, mod);
-            __builtin_memcpy(mo + i - 4, &m16, 16);
-        }
-    }
-    if ((pending[0] | pending[1] | pending[2] | pending[3]) != 0) {
-        for (int i = 0; i < SL_BLK; i++) {
-            if (ss[4 + i] == SL_PENDING) {
-                const uint32_t w = c32 ? f->code32[i0 + (size_t)i] : f->code16[i0 + (size_t)i];
-                const int wsh = c32 ? SL_C32_WS : SL_C16_WS;
-                int st = sl_check_bits(f, w & f->gmask, (w >> wsh) & f->gmask, xs[4 + i]);
-                if (st == PDE_SL_VALID && !sl_inside(f, xs[4 + i])) {
-                    st = PDE_SL_OUTSIDE;
-                }
-                t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, i0 + (size_t)i, mo[i]);
-                ss[4 + i] = st;
-            }
-        }
-    }
     /* the outputs, the counts and the direction check (neighbour against neighbour
      * through the arrays shifted by one) */
     sl_v4 din = {0}, nin = {0}, dcr = {0}, ncr = {0}, n[7] = {{0}};
@@ -1194,8 +1044,6 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     for (int j = 0; j < PDE_SL_NSTATUS; j++) {
         t->counts[j] += (uint32_t)(n[j][0] + n[j][1] + n[j][2] + n[j][3]);
     }
-    t->n_lowmod += (uint32_t)(n[1][0] + n[1][1] + n[1][2] + n[1][3]) -
-                   (uint32_t)(dark[0] + dark[1] + dark[2] + dark[3]);
     t->dir_in += din[0] + din[1] + din[2] + din[3];
     t->n_in += (uint32_t)(nin[0] + nin[1] + nin[2] + nin[3]);
     t->dir_cross += dcr[0] + dcr[1] + dcr[2] + dcr[3];
@@ -1203,6 +1051,303 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     *prev = ss[3 + SL_BLK] == PDE_SL_VALID;
     *xp = xs[3 + SL_BLK];
     *kp = (uint32_t)ks[3 + SL_BLK];
+    return (uint32_t)(n[1][0] + n[1][1] + n[1][2] + n[1][3]);
+}
+
+
+/* fx_atan2 in vectors, in three steps with the same arithmetic (its tables' loads, the
+ * only scalar part, are the caller's): the octant reduction of 4 lanes at i into hi, oct
+ * and the division's operands (wide: |C|, |S| < 2^31, the numerator formed in doubles),
+ * the division, and the angle out of the tables' entries and the octant. */
+SL_INLINE void fx_vat_reduce(sl_v4 cx, sl_v4 sy, int i, int32_t *hi, int32_t *oct, int32_t *num,
+                             int32_t *den, const bool wide)
+{
+    const sl_v4 mx = cx >> 31, my = sy >> 31;
+    const sl_v4 ax = (cx ^ mx) - mx, ay = (sy ^ my) - my;
+    const sl_v4 swap = ay > ax;
+    const sl_v4 h = sel(swap, ay, ax), l = (ax ^ ay) ^ h;
+    const sl_v4 zero = h == 0;
+    /* the octant as masks: bit 0 swap, 1 x < 0, 2 y < 0, 3 hi = 0 */
+    const sl_v4 o = (swap & 1) | (mx & 2) | (my & 4) | (zero & 8);
+    const sl_v4 d = h - zero, n = wide ? l : (l << 16) + (h >> 1);
+    __builtin_memcpy(hi + i, &h, 16);
+    __builtin_memcpy(oct + i, &o, 16);
+    __builtin_memcpy(num + i, &n, 16);
+    __builtin_memcpy(den + i, &d, 16);
+}
+
+/* t = ((lo << 16) + hi / 2) / hi by IEEE double division, 2 lanes at a time: the
+ * numerator (< 2^31) and hi (< 2^15) are exact, the rounded quotient (< 2^17) is
+ * within 2^-36 of the exact one, and a quotient that is not an integer lies at
+ * least 1/hi > 2^-15 below the next integer, so truncation gives the integer
+ * quotient bit for bit (hi = 0: lo = 0, divided by 1) */
+SL_INLINE void fx_vat_divide(const int32_t *num, const int32_t *den, const int32_t *hi,
+                             uint32_t *tq, const bool wide)
+{
+    for (int i = 0; i < SL_BLK; i += 2) {
+        sl_i2 n2, d2;
+        __builtin_memcpy(&n2, num + i, 8);
+        __builtin_memcpy(&d2, den + i, 8);
+        sl_d2 nd = __builtin_convertvector(n2, sl_d2);
+        if (wide) {
+            /* (lo 2^16 + hi / 2) < 2^48, exact in a double; the quotient as above (the
+             * distance to the next integer is at least 1/hi > 2^-31, the error < 2^-35) */
+            sl_i2 h2;
+            __builtin_memcpy(&h2, hi + i, 8);
+            nd = nd * 65536.0 + __builtin_convertvector(h2 >> 1, sl_d2);
+        }
+        const sl_i2 q2 = __builtin_convertvector(nd / __builtin_convertvector(d2, sl_d2), sl_i2);
+        __builtin_memcpy(tq + i, &q2, 8);
+    }
+}
+
+/* the binary angle (2^32 = a turn) of the 4 lanes at i from the quotients tq, the atan
+ * table's pairs ap (idx, idx + 1 per lane) and the octants oct */
+SL_INLINE sl_v4 fx_vat_angle(const uint32_t *tq, const uint32_t *ap, const int32_t *oct, int i)
+{
+    sl_u4 tv, p0, p1;
+    sl_v4 o;
+    __builtin_memcpy(&tv, tq + i, 16);
+    __builtin_memcpy(&p0, ap + 2 * i, 16);
+    __builtin_memcpy(&p1, ap + 2 * i + 4, 16);
+    __builtin_memcpy(&o, oct + i, 16);
+    const sl_u4 a0 = __builtin_shuffle(p0, p1, (sl_u4){0, 2, 4, 6});
+    const sl_u4 a1 = __builtin_shuffle(p0, p1, (sl_u4){1, 3, 5, 7});
+    const sl_u4 fr = tv - (((tv >> 8) - (tv >> 16)) << 8);
+    const sl_u4 a = a0 + (((a1 - a0) * fr + 128u) >> 8);
+    /* the angle out of its octant: (a ^ m) - m is -a where m = -1; the same for
+     * 2^30 - a and 2^31 - a mod 2^32 */
+    const sl_v4 m1 = (o << 31) >> 31, m2 = (o << 30) >> 31, m4 = (o << 29) >> 31;
+    const sl_v4 zero = (o << 28) >> 31;
+    sl_u4 au = ((a ^ (sl_u4)m1) - (sl_u4)m1) + ((sl_u4)m1 & (1u << 30));
+    au = ((au ^ (sl_u4)m2) - (sl_u4)m2) + ((sl_u4)m2 & (1u << 31));
+    au = (au ^ (sl_u4)m4) - (sl_u4)m4;
+    return (sl_v4)au & ~zero;
+}
+
+/* The temporal sets' sequences (compact 3- or 4-step sums) at pixels i0..i0+SL_BLK-1:
+ * each sequence's fx_atan2 angle and |C + iS| into a[q SL_BLK + i], cs[q SL_BLK + i], for
+ * fx_temporal. */
+static void fx_vat_seqs(const sl_fin *f, size_t i0, uint32_t *a, uint32_t *cs)
+{
+    uint32_t ap[2 * SL_BLK], tq[SL_BLK];
+    int32_t hi[SL_BLK], oct[SL_BLK], num[SL_BLK], den[SL_BLK];
+    for (int q = 0; q < f->nseq; q++) {
+        const pde_sl_seq *sq = &f->seq[q];
+        const bool three = sq->compact == 3;
+        const int32_t wc = three ? (int32_t)1 << (sq->q - 1) : 1, ws = three ? sq->ws[1] : 1;
+        for (int i = 0; i < SL_BLK; i += 4) {
+            sl_s4 c4, s4;
+            __builtin_memcpy(&c4, sq->c16 + i0 + (size_t)i, 8);
+            __builtin_memcpy(&s4, sq->s16 + i0 + (size_t)i, 8);
+            fx_vat_reduce(__builtin_convertvector(c4, sl_v4) * wc,
+                          __builtin_convertvector(s4, sl_v4) * ws, i, hi, oct, num, den, true);
+        }
+        fx_vat_divide(num, den, hi, tq, true);
+        for (int i = 0; i < SL_BLK; i++) {
+            const uint32_t tt = tq[i];
+            __builtin_memcpy(ap + 2 * i, sl_atan_tab + ((tt >> 8) - (tt >> 16)), 8);
+            cs[q * SL_BLK + i] = (uint32_t)(((uint64_t)(uint32_t)hi[i] * sl_mag_tab[(tt + 128u) >> 8] + 16384u) >> 15);
+        }
+        for (int i = 0; i < SL_BLK; i += 4) {
+            const sl_v4 v = fx_vat_angle(tq, ap, oct, i);
+            __builtin_memcpy(a + q * SL_BLK + i, &v, 16);
+        }
+    }
+}
+
+/* fx_vat_seqs applies: every sequence in compact sums, no Gray code */
+static bool fx_temporal_vec(const sl_fin *f)
+{
+    if (!f->has_phase || f->has_gray || f->nstage <= 1 || f->nseq > 3) {
+        return false;
+    }
+    for (int q = 0; q < f->nseq; q++) {
+        if (f->seq[q].compact != 4 && !(f->seq[q].compact == 3 && f->seq[q].q >= 1)) {
+            return false;
+        }
+    }
+    return true;
+}
+
+/* Pixels i0..i0+SL_BLK-1 of a vector layout (fx_std): x, modulation and status written,
+ * the counts and the direction check added to t; prev, xp, kp carry the row's last pixel
+ * (as fx_tally). L (the lowest Gray bit), rsh (the residual's shift, -1: multiply), p
+ * (the period is 2^p blocks) and c32 (32-bit Gray words) are constants where the
+ * caller can make them so. */
+SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
+                              uint16_t *restrict mo, uint8_t *restrict so, sl_tally *t,
+                              bool *prev, int32_t *xp, uint32_t *kp, const int L, const int rsh,
+                              const int p, const bool c32, const bool three, const bool gen)
+{
+    const int64_t pq = f->period_q16; /* gen: any period (else P = 2^e below) */
+    /* fx_atan2 in three steps, the same arithmetic: the octant reduction and the
+     * division in vectors, the tables in scalar code, the octant's reconstruction in
+     * vectors (in the main loop) */
+    uint32_t ap[2 * SL_BLK], tq[SL_BLK], mg[SL_BLK], am[SL_BLK];
+    int32_t hi[SL_BLK], oct[SL_BLK], num[SL_BLK], den[SL_BLK];
+    /* 3-step: fx_sums' scale, C = C' 2^(q-1), S = S' ws[1] (|C|, |S| < 2^31, sl.c's q) */
+    const int32_t wc3 = three ? (int32_t)1 << (f->seq[0].q - 1) : 1, ws3 = three ? f->seq[0].ws[1] : 1;
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_s4 cq, sq;
+        __builtin_memcpy(&cq, f->c16 + i0 + (size_t)i, 8);
+        __builtin_memcpy(&sq, f->s16 + i0 + (size_t)i, 8);
+        sl_v4 cx = __builtin_convertvector(cq, sl_v4), sy = __builtin_convertvector(sq, sl_v4);
+        if (three) {
+            cx *= wc3;
+            sy *= ws3;
+        }
+        fx_vat_reduce(cx, sy, i, hi, oct, num, den, three);
+    }
+    /* t = ((lo << 16) + hi / 2) / hi by IEEE double division, 2 lanes at a time: the
+     * numerator (< 2^31) and hi (< 2^15) are exact, the rounded quotient (< 2^17) is
+     * within 2^-36 of the exact one, and a quotient that is not an integer lies at
+     * least 1/hi > 2^-15 below the next integer, so truncation gives the integer
+     * quotient bit for bit (hi = 0: lo = 0, divided by 1) */
+    fx_vat_divide(num, den, hi, tq, three);
+    /* the tables' entries, the only scalar part: the atan's pair (idx, idx + 1) in one
+     * 8-byte load, where idx = min(t >> 8, 255) (t = 65536 interpolates to the last
+     * entry with a fraction of 256, the same value); the interpolation and the
+     * magnitude's product in vectors below */
+    for (int i = 0; i < SL_BLK; i++) {
+        const uint32_t tt = tq[i];
+        __builtin_memcpy(ap + 2 * i, sl_atan_tab + ((tt >> 8) - (tt >> 16)), 8);
+        mg[i] = sl_mag_tab[(tt + 128u) >> 8];
+        if (three) {
+            /* fx_pixel's |C + iS| and amplitude in 64 bits (hi = 0: 0); above 2^30 (no
+             * 13-bit input reaches it) it is held there, where every check is decided */
+            const uint64_t cs = ((uint64_t)(uint32_t)hi[i] * mg[i] + 16384u) >> 15;
+            const uint64_t a = (cs * f->mod_scale_q32 + 0x80000000u) >> 32;
+            am[i] = a > (1u << 30) ? 1u << 30 : (uint32_t)a;
+        }
+    }
+    const int e = L + 16 + p; /* P = 2^e in Q16.16 */
+    const int32_t P = (int32_t)1 << e, half = P >> 1, gm = (int32_t)f->gmask;
+    const int32_t minc = (int32_t)f->min_contrast, minm = (int32_t)f->min_modulation;
+    const int32_t res = (int32_t)f->residual_q8, slack = 2 * minm; /* N min_mod / 2 */
+    const int32_t cmid = (int32_t)((((1u << L) - 1u) << 15));
+    const int32_t xhi = (f->proj_width << 16) - 32768;
+    const int32_t last = ((int32_t)1 << (L + f->gray_bits)) - 1;
+    const uint32_t rnd = 1u << (31 - e);
+    /* x, Gray block and status of each pixel, behind the row's previous pixel */
+    int32_t xs[SL_BLK + 4], ks[SL_BLK + 4], ss[SL_BLK + 4];
+    xs[3] = *xp;
+    ks[3] = (int32_t)*kp;
+    ss[3] = *prev ? PDE_SL_VALID : PDE_SL_SHADOW;
+    sl_v4 pending = {0}, m_lo = {0}, dark = {0};
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_h4 h;
+        sl_s4 q;
+        __builtin_memcpy(&h, f->ref + i0 + (size_t)i, 8);
+        const sl_v4 ref = __builtin_convertvector(h, sl_v4);
+        sl_v4 w;
+        if (c32) {
+            __builtin_memcpy(&w, f->code32 + i0 + (size_t)i, 16); /* < 2^31 */
+        } else {
+            __builtin_memcpy(&h, f->code16 + i0 + (size_t)i, 8);
+            w = __builtin_convertvector(h, sl_v4);
+        }
+        sl_v4 r = {0};
+        if (!three) {
+            __builtin_memcpy(&q, f->r16 + i0 + (size_t)i, 8);
+            r = __builtin_convertvector(q, sl_v4);
+        }
+        sl_u4 mv;
+        sl_v4 hv, o;
+        __builtin_memcpy(&mv, mg + i, 16);
+        __builtin_memcpy(&hv, hi + i, 16);
+        __builtin_memcpy(&o, oct + i, 16);
+        /* fx_atan2's angle and magnitude */
+        const sl_v4 zero = (o << 28) >> 31;
+        const sl_v4 a = fx_vat_angle(tq, ap, oct, i);
+        const sl_u4 au = (sl_u4)a;
+        sl_v4 csv = (sl_v4)(((sl_u4)hv * mv + 16384u) >> 15);
+        csv &= ~zero;
+        const int wsh = c32 ? SL_C32_WS : SL_C16_WS, fsh = c32 ? SL_C32_FLAG : SL_C16_FLAG;
+        const sl_v4 g = w & gm, weak = (w >> wsh) & gm, flag = (w >> fsh) & 1;
+        sl_v4 amp = (csv + 1) >> 1, c6 = {0};
+        if (three) {
+            __builtin_memcpy(&amp, am + i, 16); /* odd N: no residual */
+        } else {
+            const sl_v4 ra = sel(r < 0, -r, r);
+            const sl_v4 rhs = rsh >= 0 ? csv >> rsh : (csv * res) >> 8;
+            c6 = ra > rhs + slack;
+        }
+        const sl_v4 c1 = ref == 0xFFFF, c2 = ref < minc, c3 = flag != 0, c4 = amp < minm;
+        const sl_v4 c5 = amp > (ref >> 1) + (ref >> 3) + minc;
+        /* the phase in Q16.16 px, the Gray block, the period nearest to its centre */
+        sl_v4 x = (sl_v4)(((sl_u4)a + rnd) >> (32 - e)) - 32768;
+        sl_v4 k = g;
+        k ^= k >> 1;
+        k ^= k >> 2;
+        k ^= k >> 4;
+        if (c32) {
+            k ^= k >> 8;
+        }
+        const sl_v4 centre = (k << (L + 16)) + cmid;
+        if (gen) {
+            /* any period: fx_pixel's 64-bit position and unwrapping, two lanes at a time */
+            for (int j = 0; j < 4; j += 2) {
+                const sl_q2 a2 = {au[j], au[j + 1]}, cq = {centre[j], centre[j + 1]};
+                const sl_q2 x0 = (sl_q2)(((sl_uq2)a2 * (uint64_t)pq + 0x80000000u) >> 32) - 32768;
+                const sl_q2 n2 = ((cq - x0) * f->inv_period_q48 + ((int64_t)1 << 47)) >> 48;
+                const sl_q2 x2 = x0 + n2 * pq;
+                x[j] = (int32_t)x2[0];
+                x[j + 1] = (int32_t)x2[1];
+            }
+        } else {
+            x += (k >> p) << e;
+            const sl_v4 d = x - centre;
+            x -= (d > half) & P;
+            x += (d <= -half) & P;
+        }
+        sl_v4 col = (x + 32768) >> 16;
+        col &= ~(col < 0);
+        col = sel(col > last, splat(last), col);
+        const sl_v4 expect = ((col >> L) ^ (col >> (L + 1))) & gm;
+        const sl_v4 need = ((expect ^ g) | weak) != 0;
+        const sl_v4 outside = (x < -32768) | (x >= xhi);
+        /* the first failed check (need: the Gray bits get the scalar check below) */
+        sl_v4 st = outside & PDE_SL_OUTSIDE;
+        st = sel(need, splat(SL_PENDING), st);
+        st = sel(c5 | c6, splat(PDE_SL_INCONSISTENT), st);
+        st = sel(c4, splat(PDE_SL_SHADOW), st);
+        st = sel(c3, splat(PDE_SL_INCONSISTENT), st);
+        st = sel(c2, splat(PDE_SL_SHADOW), st);
+        st = sel(c1, splat(PDE_SL_SATURATED), st);
+        pending |= st == SL_PENDING;
+        dark -= c2; /* the shadow by white - black; the rest of the shadow is by modulation */
+        const sl_v4 mod = sel(c1 | c2 | c3, sel(c1, (sl_v4){0}, ref >> 1), amp);
+        __builtin_memcpy(xs + 4 + i, &x, 16);
+        __builtin_memcpy(ks + 4 + i, &k, 16);
+        __builtin_memcpy(ss + 4 + i, &st, 16);
+        if (three) {
+            /* up to 2^30: held at 65535 as fx_row does */
+            const sl_h4 mq = __builtin_convertvector(sel(mod > 65535, splat(65535), mod), sl_h4);
+            __builtin_memcpy(mo + i, &mq, 8);
+        } else if (i % 8 == 0) {
+            m_lo = mod;
+        } else {
+            const sl_v8 m16 = narrow16(m_lo, mod);
+            __builtin_memcpy(mo + i - 4, &m16, 16);
+        }
+    }
+    if ((pending[0] | pending[1] | pending[2] | pending[3]) != 0) {
+        for (int i = 0; i < SL_BLK; i++) {
+            if (ss[4 + i] == SL_PENDING) {
+                const uint32_t w = c32 ? f->code32[i0 + (size_t)i] : f->code16[i0 + (size_t)i];
+                const int wsh = c32 ? SL_C32_WS : SL_C16_WS;
+                int st = sl_check_bits(f, w & f->gmask, (w >> wsh) & f->gmask, xs[4 + i]);
+                if (st == PDE_SL_VALID && !sl_inside(f, xs[4 + i])) {
+                    st = PDE_SL_OUTSIDE;
+                }
+                t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, i0 + (size_t)i, mo[i]);
+                ss[4 + i] = st;
+            }
+        }
+    }
+    const uint32_t shadow = fx_block_out(xs, ks, ss, xo, so, t, prev, xp, kp);
+    t->n_lowmod += shadow - (uint32_t)(dark[0] + dark[1] + dark[2] + dark[3]);
 }
 
 /* fx_block_std_k with the constants of the standard set (L = 4, residual 1/4, P = 2
@@ -1215,15 +1360,162 @@ static void fx_block_std(const sl_fin *f, size_t i0, int32_t *restrict xo, uint1
     const int rsh = pow2 ? 8 - __builtin_ctz((unsigned)res) : -1;
     const int p = fx_period_shift(f);
     const bool c32 = f->code16 == NULL;
-    if (f->low_bit == 4 && rsh == 2 && p == 1 && !c32) {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 4, 2, 1, false);
+    const bool gen = p == 0;
+    if (f->steps == 3) {
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, 0, p, c32, true, gen);
+    } else if (f->low_bit == 4 && rsh == 2 && p == 1 && !c32) {
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 4, 2, 1, false, false, false);
     } else if (f->low_bit == 0 && rsh == 2 && p == 4 && c32) {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 0, 2, 4, true);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, 0, 2, 4, true, false, false);
     } else if (c32) {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, true);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, true, false, gen);
     } else {
-        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, false);
+        fx_block_std_k(f, i0, xo, mo, so, t, prev, xp, kp, f->low_bit, rsh, p, false, false, gen);
     }
+}
+
+/* Gray alone (no phase) in vectors: pairs or singles, 16- or 32-bit words, any lowest
+ * bit L, with L + gray_bits <= 14 and thresholds below 2^14. */
+static bool fx_gray_vec(const sl_fin *f)
+{
+    return f->has_gray && !f->has_phase && f->low_bit + f->gray_bits <= 14 &&
+           f->proj_width < 16384 && f->min_contrast < 16384u;
+}
+
+/* Pixels i0..i0+SL_BLK-1 of a Gray-alone layout (fx_gray_vec), fx_pixel's and fx_row's
+ * arithmetic bit for bit: a pixel without weak bits is decoded at the finest level in
+ * vectors (sl_gray_level's j = 0, where no fallback is counted); one with weak bits
+ * goes through sl_gray_level itself. The level bytes (lo, may be NULL), the level
+ * histogram, the order check (ord carried as in sl_order_update) and the direction
+ * check in vectors through the arrays shifted by one. */
+static void fx_block_gray(const sl_fin *f, size_t i0, int32_t *restrict xo, uint16_t *restrict mo,
+                          uint8_t *restrict so, uint8_t *restrict lo, sl_tally *t, bool *prev,
+                          int32_t *xp, uint32_t *kp, sl_order *ord)
+{
+    const bool c32 = f->code16 == NULL;
+    const int L = f->low_bit, wsh = c32 ? SL_C32_WS : SL_C16_WS, fsh = c32 ? SL_C32_FLAG : SL_C16_FLAG;
+    const int32_t gm = (int32_t)f->gmask, minc = (int32_t)f->min_contrast;
+    const int32_t cmid = (int32_t)(((1u << L) - 1u) << 15);
+    const int32_t xhi = (f->proj_width << 16) - 32768;
+    /* x, block, status, level and the order check's good light, behind the previous pixel */
+    int32_t xs[SL_BLK + 4], ks[SL_BLK + 4], ss[SL_BLK + 4], ls[SL_BLK + 4], gs[SL_BLK + 4];
+    xs[3] = *xp;
+    ks[3] = (int32_t)*kp;
+    ss[3] = *prev ? PDE_SL_VALID : PDE_SL_SHADOW;
+    /* the order check's carry: its block and level, and whether it counts */
+    sl_v4 pending = {0};
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_h4 h;
+        __builtin_memcpy(&h, f->ref + i0 + (size_t)i, 8);
+        const sl_v4 ref = __builtin_convertvector(h, sl_v4);
+        sl_v4 w;
+        if (c32) {
+            __builtin_memcpy(&w, f->code32 + i0 + (size_t)i, 16); /* < 2^31 */
+        } else {
+            __builtin_memcpy(&h, f->code16 + i0 + (size_t)i, 8);
+            w = __builtin_convertvector(h, sl_v4);
+        }
+        const sl_v4 g = w & gm, weak = (w >> wsh) & gm, flag = (w >> fsh) & 1;
+        sl_v4 k = g;
+        k ^= k >> 1;
+        k ^= k >> 2;
+        k ^= k >> 4;
+        k ^= k >> 8;
+        const sl_v4 x = (k << (L + 16)) + cmid;
+        const sl_v4 c1 = ref == 0xFFFF, c2 = ref < minc, c3 = flag != 0;
+        const sl_v4 outside = (x < -32768) | (x >= xhi);
+        sl_v4 st = outside & PDE_SL_OUTSIDE;
+        st = sel(weak != 0, splat(SL_PENDING), st);
+        st = sel(c3, splat(PDE_SL_INCONSISTENT), st);
+        st = sel(c2, splat(PDE_SL_SHADOW), st);
+        st = sel(c1, splat(PDE_SL_SATURATED), st);
+        pending |= st == SL_PENDING;
+        const sl_v4 mod = sel(c1, (sl_v4){0}, ref >> 1);
+        const sl_v4 good = ~c1 & (ref >= 4 * minc);
+        __builtin_memcpy(xs + 4 + i, &x, 16);
+        __builtin_memcpy(ks + 4 + i, &k, 16);
+        __builtin_memcpy(ss + 4 + i, &st, 16);
+        __builtin_memcpy(gs + 4 + i, &good, 16);
+        const sl_v4 lv = splat(L);
+        __builtin_memcpy(ls + 4 + i, &lv, 16);
+        sl_h4 m4 = __builtin_convertvector(mod, sl_h4);
+        __builtin_memcpy(mo + i, &m4, 8);
+    }
+    uint32_t moved = 0; /* valid pixels decoded at a coarser level than L */
+    if ((pending[0] | pending[1] | pending[2] | pending[3]) != 0) {
+        for (int i = 0; i < SL_BLK; i++) {
+            if (ss[4 + i] == SL_PENDING) {
+                const size_t j = i0 + (size_t)i;
+                uint32_t g, weak;
+                bool flag;
+                sl_code_of(f, j, &g, &weak, &flag);
+                int32_t x = 0;
+                int lv = L;
+                int st = sl_gray_level(f, g, weak, &x, &lv);
+                if (st == PDE_SL_VALID && !sl_inside(f, x)) {
+                    st = PDE_SL_OUTSIDE;
+                }
+                if (st == PDE_SL_VALID) {
+                    xs[4 + i] = x;
+                    ks[4 + i] = ks[4 + i] >> (lv - L);
+                    ls[4 + i] = lv;
+                    if (lv != L) {
+                        t->n_level[lv & 15]++;
+                        moved++;
+                        t->n_amb_lit += sl_fallback_counts(f, j, lv);
+                    }
+                }
+                t->n_amb_lit += st == PDE_SL_AMBIGUOUS && sl_amb_counts(f, j, mo[i]);
+                ss[4 + i] = st;
+            }
+        }
+    }
+    /* the order check (sl_order_update) and the level bytes */
+    gs[3] = ord->prev ? -1 : 0;
+    ls[3] = ord->level;
+    const int32_t k3 = ks[3];
+    ks[3] = (int32_t)ord->k;
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_v4 g, s;
+        __builtin_memcpy(&g, gs + 4 + i, 16);
+        __builtin_memcpy(&s, ss + 4 + i, 16);
+        g &= s == PDE_SL_VALID;
+        __builtin_memcpy(gs + 4 + i, &g, 16);
+    }
+    sl_v4 d2 = {0}, n2 = {0}, j0 = {0}, j1 = {0};
+    for (int i = 0; i < SL_BLK; i += 4) {
+        sl_v4 k, kq, l, lq, g, gq, s;
+        __builtin_memcpy(&k, ks + 4 + i, 16);
+        __builtin_memcpy(&kq, ks + 3 + i, 16);
+        __builtin_memcpy(&l, ls + 4 + i, 16);
+        __builtin_memcpy(&lq, ls + 3 + i, 16);
+        __builtin_memcpy(&g, gs + 4 + i, 16);
+        __builtin_memcpy(&gq, gs + 3 + i, 16);
+        __builtin_memcpy(&s, ss + 4 + i, 16);
+        const sl_v4 va = s == PDE_SL_VALID;
+        const sl_v4 c = g & gq & (l == lq) & (k != kq);
+        d2 += c & ((k < kq) - (k > kq));
+        n2 -= c;
+        j0 -= c & (k >= kq + 3);
+        j1 -= c & (kq >= k + 3);
+        if (lo != NULL) {
+            const sl_v4 lb = l & va;
+            for (int h2 = 0; h2 < 4; h2++) {
+                lo[i + h2] = (uint8_t)lb[h2];
+            }
+        }
+    }
+    ord->prev = gs[3 + SL_BLK] != 0;
+    ord->level = ls[3 + SL_BLK];
+    ord->k = (uint32_t)ks[3 + SL_BLK];
+    ks[3] = k3;
+    t->dir2 += d2[0] + d2[1] + d2[2] + d2[3];
+    t->n2 += (uint32_t)(n2[0] + n2[1] + n2[2] + n2[3]);
+    t->n_jump[0] += (uint32_t)(j0[0] + j0[1] + j0[2] + j0[3]);
+    t->n_jump[1] += (uint32_t)(j1[0] + j1[1] + j1[2] + j1[3]);
+    const uint32_t n0 = t->counts[PDE_SL_VALID];
+    (void)fx_block_out(xs, ks, ss, xo, so, t, prev, xp, kp);
+    t->n_level[L & 15] += t->counts[PDE_SL_VALID] - n0 - moved;
 }
 #endif
 
@@ -1238,11 +1530,25 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     sl_order ord = {false, 0, 0};
     size_t i = i0;
     (void)vec;
+    /* temporal sets: each block's angles in vectors first (fx_vat_seqs) */
+    const uint32_t *pa = NULL, *pc = NULL;
 #if SL_SIMD
-    if (vec) {
+    size_t pend = i0;
+    uint32_t ta[3 * SL_BLK], tc[3 * SL_BLK];
+    uint8_t bs[SL_BLK]; /* such a block's status, x and k, tallied at its end */
+    int32_t bx[SL_BLK];
+    uint32_t bk[SL_BLK];
+    const bool tvec = vec && has_phase && f->nstage > 1;
+    if (vec && !tvec) {
         uint16_t m[SL_BLK];
         uint8_t st[SL_BLK];
         for (; i + SL_BLK <= i1; i += SL_BLK) {
+            if (!has_phase) {
+                fx_block_gray(f, i, x_q16 + i, modulation != NULL ? modulation + i : m,
+                              status != NULL ? status + i : st, level != NULL ? level + i : NULL,
+                              t, &prev, &xp, &kp, &ord);
+                continue;
+            }
             fx_block_std(f, i, x_q16 + i, modulation != NULL ? modulation + i : m,
                          status != NULL ? status + i : st, t, &prev, &xp, &kp);
             if (level != NULL) {
@@ -1252,10 +1558,20 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
     }
 #endif
     for (; i < i1; i++) {
+#if SL_SIMD
+        if (tvec) {
+            if (i == pend && i + SL_BLK <= i1) {
+                fx_vat_seqs(f, i, ta, tc);
+                pend = i + SL_BLK;
+            }
+            pa = i < pend ? ta + (i + SL_BLK - pend) : NULL;
+            pc = i < pend ? tc + (i + SL_BLK - pend) : NULL;
+        }
+#endif
         int32_t x = PDE_SL_X_INVALID;
         uint32_t m, k = 0;
         int lv = 0;
-        int st = fx_pixel(f, i, &x, &m, &k, &lv, has_gray, has_phase, compact, even, c16);
+        int st = fx_pixel(f, i, &x, &m, &k, &lv, has_gray, has_phase, compact, even, c16, pa, pc);
         bool ok = st == PDE_SL_VALID;
         x_q16[i] = ok ? x : PDE_SL_X_INVALID;
         if (modulation != NULL) {
@@ -1280,6 +1596,18 @@ SL_INLINE void fx_row(const sl_fin *f, size_t i0, size_t i1, int32_t *restrict x
             sl_order_update(f, t, &ord, i, ok, lv, k);
         }
         uint8_t s8 = (uint8_t)st;
+#if SL_SIMD
+        if (pa != NULL) {
+            const size_t j = i + SL_BLK - pend;
+            bs[j] = s8;
+            bx[j] = x;
+            bk[j] = k;
+            if (i + 1 == pend) {
+                fx_tally(t, bs, bx, bk, SL_BLK, &prev, &xp, &kp);
+            }
+            continue;
+        }
+#endif
         fx_tally(t, &s8, &x, &k, 1, &prev, &xp, &kp);
     }
 }
@@ -1310,7 +1638,7 @@ static void fx_finish_band(const pde_sl_decoder *d, int y0, int y1, int32_t *res
     const bool standard = fin.has_gray && fin.has_phase && fin.compact && fin.even &&
                           fin.code16 != NULL;
 #if SL_SIMD
-    const bool vec = !d->scalar && fx_std(&fin);
+    const bool vec = !d->scalar && (fx_std(&fin) || fx_gray_vec(&fin) || fx_temporal_vec(&fin));
 #else
     const bool vec = false;
 #endif

@@ -17,7 +17,10 @@ typedef struct outputs {
     int32_t x[NPX];
     uint16_t mod[NPX];
     uint8_t st[NPX];
+    uint8_t lv[NPX];              /* the Gray levels (sl.h), where has_lv */
+    bool has_lv;
     uint32_t counts[PDE_SL_NSTATUS];
+    pde_sl_tally tally;           /* every count and check sum behind the verdict */
     int rc;
     pde_sl_verdict v;
     pde_sl_motion_stats ms; /* the motion pass's, when asked for (g_motion) */
@@ -34,7 +37,8 @@ typedef struct capture {
     pde_sl_frame frames[MAXF];
 } capture;
 
-static void render(capture *c, const char *name)
+/* period > 0: every phase pattern's period replaced (a layout no named set has) */
+static void render_period(capture *c, const char *name, double period)
 {
     scene_rig(&c->s, CW, CH, 1280.0 / CW);
     scene_plane(&c->s, 0.25, -0.15, 150);
@@ -46,6 +50,11 @@ static void render(capture *c, const char *name)
     c->s.sat_r = 4;
     scene_truth(&c->s);
     assert_ok(pde_pattern_named_set(name, c->s.pw, c->s.ph, c->pats, MAXF, &c->n));
+    for (int k = 0; k < c->n && period > 0; k++) {
+        if (c->pats[k].kind == PDE_PATTERN_PHASE) {
+            c->pats[k].period = (pde_real)period;
+        }
+    }
     const int stride = (int)pde_sl_row_bytes(PDE_SL_Y16, CW);
     c->buf = malloc((size_t)c->n * CH * (size_t)stride);
     uint16_t *val = malloc(NPX * sizeof *val);
@@ -57,6 +66,11 @@ static void render(capture *c, const char *name)
                    &c->frames[k]);
     }
     free(val);
+}
+
+static void render(capture *c, const char *name)
+{
+    render_period(c, name, 0);
 }
 
 static void release(capture *c)
@@ -117,9 +131,10 @@ static void decode_bands(const capture *c, const pde_sl_config *cfg, bool vector
             free(m);
         }
         for (int i = nbands - 1; i >= 0; i--) {
-            assert_ok(pde_sl_band_fx_finish(dec, &b[i], o->x, o->mod, o->st, NULL));
+            assert_ok(pde_sl_band_fx_finish(dec, &b[i], o->x, o->mod, o->st, o->lv));
         }
         o->rc = pde_sl_band_merge(dec, b, nbands);
+        o->has_lv = true;
     } else if (banded) {
         o->rc = pde_sl_fx_decode(dec, fr, c->pats, c->n, o->x, o->mod, o->st);
     } else {
@@ -134,10 +149,22 @@ static void decode_bands(const capture *c, const pde_sl_config *cfg, bool vector
             assert_ok(pde_sl_motion_compensate(dec, NULL, m, mw, &o->ms));
             free(m);
         }
-        o->rc = pde_sl_fx_finish(dec, o->x, o->mod, o->st);
+        o->rc = pde_sl_fx_finish_levels(dec, o->x, o->mod, o->st, o->lv);
+        o->has_lv = true;
     }
     assert_true(o->rc == 0 || o->rc == PDE_ECORRUPT);
     memcpy(o->counts, dec->counts, sizeof o->counts);
+    memcpy(o->tally.counts, dec->counts, sizeof o->tally.counts);
+    o->tally.dir_in = dec->dir_in;
+    o->tally.dir_cross = dec->dir_cross;
+    o->tally.n_in = dec->n_in;
+    o->tally.n_cross = dec->n_cross;
+    o->tally.n_lowmod = dec->n_lowmod;
+    o->tally.n_amb_lit = dec->n_amb_lit;
+    o->tally.dir2 = dec->dir2;
+    o->tally.n2 = dec->n2;
+    memcpy(o->tally.n_jump, dec->n_jump, sizeof o->tally.n_jump);
+    memcpy(o->tally.n_level, dec->n_level, sizeof o->tally.n_level);
     assert_ok(pde_sl_judge(dec, 0, &o->v));
     free(dec);
     free(work);
@@ -156,8 +183,23 @@ static void assert_same(const outputs *a, const outputs *b, const char *name, co
             fail_msg("%s, %s: pixel %zu differs: x %d / %d, modulation %u / %u, status %u / %u",
                      name, what, i, a->x[i], b->x[i], a->mod[i], b->mod[i], a->st[i], b->st[i]);
         }
+        if (a->has_lv && b->has_lv && a->lv[i] != b->lv[i]) {
+            fail_msg("%s, %s: pixel %zu's level differs: %u / %u", name, what, i, a->lv[i], b->lv[i]);
+        }
     }
     assert_memory_equal(a->counts, b->counts, sizeof a->counts);
+    const pde_sl_tally *p = &a->tally, *q = &b->tally;
+    if (p->dir_in != q->dir_in || p->dir_cross != q->dir_cross || p->n_in != q->n_in ||
+        p->n_cross != q->n_cross || p->n_lowmod != q->n_lowmod || p->n_amb_lit != q->n_amb_lit ||
+        p->dir2 != q->dir2 || p->n2 != q->n2 || p->n_jump[0] != q->n_jump[0] ||
+        p->n_jump[1] != q->n_jump[1] || memcmp(p->n_level, q->n_level, sizeof p->n_level) != 0) {
+        fail_msg("%s, %s: the tallies differ: direction %lld/%lld %u/%u, order %lld/%lld %u/%u, "
+                 "jumps %u,%u/%u,%u, lowmod %u/%u, amb %u/%u, level %u/%u",
+                 name, what, (long long)p->dir_in, (long long)q->dir_in, p->n_in, q->n_in,
+                 (long long)p->dir2, (long long)q->dir2, p->n2, q->n2, p->n_jump[0], p->n_jump[1],
+                 q->n_jump[0], q->n_jump[1], p->n_lowmod, q->n_lowmod, p->n_amb_lit, q->n_amb_lit,
+                 p->n_level[0], q->n_level[0]);
+    }
     assert_int_equal(a->rc, b->rc);
     assert_memory_equal(&a->v, &b->v, sizeof a->v);
 }
@@ -166,13 +208,29 @@ static void test_vector_finish_equals_scalar_on_every_named_set(void **state)
 {
     (void)state;
     static outputs ref, got;
-    int with_valid = 0, with_motion = 0;
-    for (int i = 0; i < pde_pattern_named_set_count(); i++) {
-        const char *name = pde_pattern_named_set_name(i);
+    int with_valid = 0, corrupt = 0, jumps = 0, with_motion = 0;
+    /* and periods that are not a power of two (Gray blocks of 16, 32 and 1 px) */
+    static const char *const odd[3] = {"standard", "short-gray", "opencv46"};
+    static const double odd_period[3] = {48, 96, 24};
+    const int nsets = pde_pattern_named_set_count();
+    for (int i = 0; i < nsets + 3; i++) {
+        const char *set = i < nsets ? pde_pattern_named_set_name(i) : odd[i - nsets];
+        char name[64];
+        snprintf(name, sizeof name, i < nsets ? "%s" : "%s, period %g", set,
+                 i < nsets ? 0.0 : odd_period[i - nsets]);
         capture c;
-        render(&c, name);
-        for (int variant = 0; variant < 2; variant++) {
+        render_period(&c, set, i < nsets ? 0 : odd_period[i - nsets]);
+        for (int variant = 0; variant < 3; variant++) {
             pde_sl_config cfg = scene_config(&c.s, c.pats, c.n);
+            if (variant == 2) {
+                /* a sequence error: frames 2, 3 and 4, 5 swapped (with refs, the top Gray
+                 * bit and the next: the verdicts and the order check's jumps) */
+                pde_sl_frame t2 = c.frames[2], t3 = c.frames[3];
+                c.frames[2] = c.frames[4];
+                c.frames[3] = c.frames[5];
+                c.frames[4] = t2;
+                c.frames[5] = t3;
+            }
             if (variant == 1) {
                 /* thresholds that take the kernels' general arithmetic (a residual
                  * bound that is no power of two, a window and a strong window) */
@@ -200,20 +258,29 @@ static void test_vector_finish_equals_scalar_on_every_named_set(void **state)
                 decode_bands(&c, &cfg, true, false, j % 2 == 1, nb[j], &got);
                 assert_same(&ref, &got, name, what);
             }
-            /* the motion pass over bands is the one decoder's, bit for bit */
-            g_motion = true;
-            decode(&c, &cfg, true, false, false, &ref);
-            decode_bands(&c, &cfg, true, false, false, 3, &got);
-            g_motion = false;
-            assert_same(&ref, &got, name, "motion pass, 3 bands");
-            assert_memory_equal(&ref.ms, &got.ms, sizeof ref.ms);
-            with_motion += ref.ms.tiles > 0;
-            with_valid += ref.counts[PDE_SL_VALID] > NPX / 2;
+            with_valid += variant < 2 && ref.counts[PDE_SL_VALID] > NPX / 2;
+            if (variant == 2) {
+                corrupt += ref.rc == PDE_ECORRUPT;
+                jumps += ref.tally.n_jump[0] + ref.tally.n_jump[1] > 0;
+            }
+            if (variant < 2) {
+                /* the motion pass over bands is the one decoder's, bit for bit */
+                g_motion = true;
+                decode(&c, &cfg, true, false, false, &ref);
+                decode_bands(&c, &cfg, true, false, false, 3, &got);
+                g_motion = false;
+                assert_same(&ref, &got, name, "motion pass, 3 bands");
+                assert_memory_equal(&ref.ms, &got.ms, sizeof ref.ms);
+                with_motion += ref.ms.tiles > 0;
+            }
         }
         release(&c);
     }
     /* the comparison means something: most sets decode most of the view */
-    assert_true(with_valid >= 2 * pde_pattern_named_set_count() - 4);
+    assert_true(with_valid >= 2 * (nsets + 3) - 4);
+    /* the sequence errors reach the checks that judge them */
+    assert_true(corrupt >= 4);
+    assert_true(jumps >= 1);
     /* and the motion pass had tiles to fit on the even-step sets */
     assert_true(with_motion >= 2);
 }
