@@ -264,6 +264,20 @@ static void copy_visits(const char *dst, int n, int bare)
     fw_store_close(b);
 }
 
+/* `woundscan history --json --forecast DATE` of the store db: the parsed output (the
+ * caller frees it) and, in *f, the first wound's forecast object */
+static cJSON *forecast_json(const char *db, const char *date, const cJSON **f)
+{
+    char args[1024], err[512], *out;
+    snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --json --forecast %s", db, date);
+    assert_int_equal(woundscan(args, &out, err, sizeof err), 0);
+    cJSON *h = cJSON_Parse(out);
+    free(out);
+    assert_non_null(h);
+    *f = cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(h, "wounds"), 0), "forecast");
+    return h;
+}
+
 /* The shape forecast one visit ahead (issue 16): from visits 1..5 at visit 6's date, the
  * area within 10% of visit 6's truth, and its band holding it; the volume within 25%;
  * the picture draws it; two visits are refused, saying three are needed. */
@@ -320,12 +334,7 @@ static void test_forecast_one_visit_ahead(void **state)
     free(out);
     /* a visit without its record is left out of the forecast, not of the trend */
     copy_visits(db, NVISITS - 1, 1);
-    snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --json --forecast %s", db,
-             cJSON_GetObjectItem(t6, "date")->valuestring);
-    assert_int_equal(woundscan(args, &out, err, sizeof err), 0);
-    h = cJSON_Parse(out);
-    free(out);
-    f = cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(h, "wounds"), 0), "forecast");
+    h = forecast_json(db, cJSON_GetObjectItem(t6, "date")->valuestring, &f);
     assert_int_equal((int)num(f, "visits_used"), NVISITS - 2);
     assert_rel(num(f, "area_mm2"), ta, 0.10, 0);
     cJSON_Delete(h);
@@ -337,12 +346,7 @@ static void test_forecast_one_visit_ahead(void **state)
              cJSON_GetObjectItem(t6, "date")->valuestring);
     assert_int_equal(woundscan(args, &out, err, sizeof err), 0);
     free(out);
-    snprintf(args, sizeof args, "history --db '%s' --patient P-0001 --json --forecast %s", db,
-             cJSON_GetObjectItem(t6, "date")->valuestring);
-    assert_int_equal(woundscan(args, &out, err, sizeof err), 0);
-    h = cJSON_Parse(out);
-    free(out);
-    f = cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(h, "wounds"), 0), "forecast");
+    h = forecast_json(db, cJSON_GetObjectItem(t6, "date")->valuestring, &f);
     assert_int_equal((int)num(f, "visits_used"), NVISITS - 1);
     cJSON_Delete(h);
     /* two visits: refused, one line naming the three needed; a date before the latest visit */

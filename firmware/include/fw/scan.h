@@ -42,7 +42,7 @@ typedef struct fw_scan_opts {
 
 /* The default of fw_scan_opts.max_motion_px (camera px), and how far from 1 a projector
  * gamma (either way, as a factor) is named as the cause of a sequence error. */
-#define FW_SCAN_MAX_MOTION_PX 6.0
+#define FW_SCAN_MAX_MOTION_PX 7.0
 #define FW_SCAN_GAMMA_OFF 1.3
 
 typedef struct fw_scan {
