@@ -36,8 +36,9 @@ for v in "$out"/series/visit_0*; do
     --aetiology venous --site "left medial malleolus" | grep -E "^  (stored|trend|REVIEW) |^ {16}healing" || true
 done
 echo
-echo "== woundscan history --db $out/records.db --patient demo-01"
-build/bin/woundscan history --db "$out/records.db" --patient demo-01 --png "$out/history.png"
+echo "== woundscan history --db $out/records.db --patient demo-01 --forecast 2026-02-09 (a week after the last visit)"
+build/bin/woundscan history --db "$out/records.db" --patient demo-01 --png "$out/history.png" \
+  --forecast 2026-02-09
 build/bin/woundscan export --db "$out/records.db" --patient demo-01 --fhir "$out/fhir-bundle.json"
 echo
 echo "wrote $out/report.txt, $out/report.json, $out/overlay.png, $out/wound.ply, $out/capture/,"
