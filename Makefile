@@ -345,7 +345,7 @@ A64_CC := aarch64-linux-gnu-gcc
 A64_QEMU := qemu-aarch64 -L /usr/aarch64-linux-gnu
 A64_HOSTED_TESTS := tests/firmware/test_e2e.c
 A64_OBJS := $(call portable_objs,a64)
-A64_PROGRAMS := $(patsubst $(B)/bin/%,$(B)/a64/bin/%,$(PROGRAMS))
+A64_PROGRAMS := $(patsubst $(B)/bin/%,$(B)/a64/bin/%,$(filter-out %/opencv_peer,$(PROGRAMS)))
 A64_HOSTED_TEST_BINS := $(patsubst tests/%.c,$(B)/a64/tests/%,$(A64_HOSTED_TESTS))
 .SECONDARY: $(patsubst %.c,$(B)/hosted/a64/%.o,$(wildcard firmware/woundscan.c host-sim/woundsim.c) $(TOOL_SRC))
 $(B)/hosted/a64/%.o: %.c | deps

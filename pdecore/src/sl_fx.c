@@ -328,6 +328,14 @@ SL_INLINE sl_v8 vpx(const uint8_t *src, int i, int kind, int16_t mask)
     return kind == SRC_U16LE ? v & mask : v;
 }
 
+/* a - b in 16-bit lanes, wrapping (modulo 2^16, as the scalar path's int32 difference is
+ * whenever it fits 16 bits; unsigned lanes, so the wrap is defined behaviour) */
+typedef uint16_t sl_u8v __attribute__((vector_size(16)));
+SL_INLINE sl_v8 vsub(sl_v8 a, sl_v8 b)
+{
+    return (sl_v8)((sl_u8v)a - (sl_u8v)b);
+}
+
 SL_INLINE sl_v8 vload(const void *p)
 {
     sl_v8 v;
@@ -351,10 +359,10 @@ static void v_gray(const uint8_t *restrict src, int kind, uint32_t mask,
     const int16_t bj = (int16_t)(1u << g->j), wj = (int16_t)(1u << (g->j + SL_C16_WS));
     const int16_t fj = (int16_t)(1u << SL_C16_FLAG);
     for (int i = 0; i < SL_BLK; i += 8) {
-        sl_v8 dv = vpx(src, i, kind, m16) - vload(other + i);
-        dv = (dv ^ neg) - neg;
+        sl_v8 dv = vsub(vpx(src, i, kind, m16), vload(other + i));
+        dv = vsub(dv ^ neg, (sl_v8){0} + neg);
         sl_v8 sg = dv >> 15;
-        sl_v8 ad = (dv ^ sg) - sg;
+        sl_v8 ad = vsub(dv ^ sg, sg);
         sl_v8 r = vload(ref + i);
         sl_v8 wl = (r >> wsh) + margin, ol = (r >> o1) + (r >> o2) + slack;
         sl_v8 w = ((dv > 0) & bj) | ((ad < wl) & wj) | ((ad > ol) & fj);
@@ -376,10 +384,10 @@ static void v_gray32(const uint8_t *restrict src, int kind, uint32_t mask,
     const int wsh = (int)g->wsh, o1 = (int)g->o1, o2 = (int)g->o2;
     const int j = (int)g->j;
     for (int i = 0; i < SL_BLK; i += 8) {
-        sl_v8 dv = vpx(src, i, kind, m16) - vload(other + i);
-        dv = (dv ^ neg) - neg;
+        sl_v8 dv = vsub(vpx(src, i, kind, m16), vload(other + i));
+        dv = vsub(dv ^ neg, (sl_v8){0} + neg);
         sl_v8 sg = dv >> 15;
-        sl_v8 ad = (dv ^ sg) - sg;
+        sl_v8 ad = vsub(dv ^ sg, sg);
         sl_v8 r = vload(ref + i);
         r &= ~(r == -1); /* the saturation mark reads as 0, as in k_gray_wide */
         sl_v8 wl = (r >> wsh) + margin, ol = (r >> o1) + (r >> o2) + slack;

@@ -181,7 +181,7 @@ static void assert_same(const outputs *a, const outputs *b, const char *name, co
     for (size_t i = 0; i < NPX; i++) {
         if (a->x[i] != b->x[i] || a->mod[i] != b->mod[i] || a->st[i] != b->st[i]) {
             fail_msg("%s, %s: pixel %zu differs: x %d / %d, modulation %u / %u, status %u / %u",
-                     name, what, i, a->x[i], b->x[i], a->mod[i], b->mod[i], a->st[i], b->st[i]);
+                     name, what, i, (int)a->x[i], (int)b->x[i], a->mod[i], b->mod[i], a->st[i], b->st[i]);
         }
         if (a->has_lv && b->has_lv && a->lv[i] != b->lv[i]) {
             fail_msg("%s, %s: pixel %zu's level differs: %u / %u", name, what, i, a->lv[i], b->lv[i]);
@@ -195,10 +195,10 @@ static void assert_same(const outputs *a, const outputs *b, const char *name, co
         p->n_jump[1] != q->n_jump[1] || memcmp(p->n_level, q->n_level, sizeof p->n_level) != 0) {
         fail_msg("%s, %s: the tallies differ: direction %lld/%lld %u/%u, order %lld/%lld %u/%u, "
                  "jumps %u,%u/%u,%u, lowmod %u/%u, amb %u/%u, level %u/%u",
-                 name, what, (long long)p->dir_in, (long long)q->dir_in, p->n_in, q->n_in,
-                 (long long)p->dir2, (long long)q->dir2, p->n2, q->n2, p->n_jump[0], p->n_jump[1],
-                 q->n_jump[0], q->n_jump[1], p->n_lowmod, q->n_lowmod, p->n_amb_lit, q->n_amb_lit,
-                 p->n_level[0], q->n_level[0]);
+                 name, what, (long long)p->dir_in, (long long)q->dir_in, (unsigned)p->n_in, (unsigned)q->n_in,
+                 (long long)p->dir2, (long long)q->dir2, (unsigned)p->n2, (unsigned)q->n2, (unsigned)p->n_jump[0], (unsigned)p->n_jump[1],
+                 (unsigned)q->n_jump[0], (unsigned)q->n_jump[1], (unsigned)p->n_lowmod, (unsigned)q->n_lowmod, (unsigned)p->n_amb_lit, (unsigned)q->n_amb_lit,
+                 (unsigned)p->n_level[0], (unsigned)q->n_level[0]);
     }
     assert_int_equal(a->rc, b->rc);
     assert_memory_equal(&a->v, &b->v, sizeof a->v);

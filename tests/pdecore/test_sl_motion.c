@@ -140,7 +140,7 @@ static void test_motion_residual_is_compensated(void **state)
     print_message("  without: %.1f%% valid, %.1f%% inconsistent (rc %d); with: %.1f%% valid, "
                   "%.1f%% inconsistent, x rms %.3f px, %u/%u tiles, max coef %.3f\n",
                   100 * a.valid, 100 * frac(&a, PDE_SL_INCONSISTENT, &s), a.rc, 100 * b.valid,
-                  100 * frac(&b, PDE_SL_INCONSISTENT, &s), b.rms, b.ms.corrected, b.ms.tiles,
+                  100 * frac(&b, PDE_SL_INCONSISTENT, &s), b.rms, (unsigned)b.ms.corrected, (unsigned)b.ms.tiles,
                   b.ms.max_coef_q12 / 4096.0);
     assert_true(frac(&a, PDE_SL_INCONSISTENT, &s) > 0.3); /* the motion is seen */
     assert_int_equal(b.rc, 0);
@@ -173,7 +173,7 @@ static void test_repeated_frame_and_gamma_stay_inconsistent(void **state)
     mrun r;
     run(&s, &cfg, NULL, shown, NULL, true, &r);
     print_message("  repeated step: rc %d, %.1f%% inconsistent, %u refused of %u tiles\n", r.rc,
-                  100 * frac(&r, PDE_SL_INCONSISTENT, &s), r.ms.refused, r.ms.tiles);
+                  100 * frac(&r, PDE_SL_INCONSISTENT, &s), (unsigned)r.ms.refused, (unsigned)r.ms.tiles);
     assert_int_equal(r.rc, PDE_ECORRUPT);
     assert_true(r.ms.refused > 0);
     mrun_free(&r);

@@ -220,7 +220,7 @@ static void test_bands_of_rows_give_the_whole_grid(void **state)
             size_t whole;
             assert_ok(pde_tri_points_fx_levels(&c.tri, xq, mod, L, PDE_R(0.05), PDE_R(0.01),
                                                out[0][0], out[0][1], out[0][2], out[0][3], &whole));
-            static const int cuts[] = {0, 1, 7, 8, 13, TH / 2, TH - 1, TH};
+            static const int cuts[] = {0, 1, 7, 8, TH / 2 - 1, TH / 2, TH - 1, TH}; /* increasing for TH >= 18 */
             size_t sum = 0;
             for (size_t j = 0; j + 1 < sizeof cuts / sizeof cuts[0]; j++) {
                 size_t v;
