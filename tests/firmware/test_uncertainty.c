@@ -188,6 +188,8 @@ static void test_image_motion_widens_the_sd(void **state)
     }
     /* the motion term is there only when the frames moved */
     assert_true(r->sd.volume_mm3 > 3 * still.m.report.sd.volume_mm3);
+    fw_measurement_free(&still.m);
+    fw_measurement_free(&moved.m);
 }
 
 static void test_a_trace_far_off_the_edge_is_refused(void **state)
