@@ -1183,6 +1183,26 @@ static bool fx_temporal_vec(const sl_fin *f)
  * (as fx_tally). L (the lowest Gray bit), rsh (the residual's shift, -1: multiply), p
  * (the period is 2^p blocks) and c32 (32-bit Gray words) are constants where the
  * caller can make them so. */
+/* 4 pixels' reference (white - black) and Gray code words from i as int32 lanes */
+SL_INLINE sl_v4 fx_vref(const sl_fin *f, size_t i)
+{
+    sl_h4 h;
+    __builtin_memcpy(&h, f->ref + i, 8);
+    return __builtin_convertvector(h, sl_v4);
+}
+
+SL_INLINE sl_v4 fx_vcode(const sl_fin *f, size_t i, bool c32)
+{
+    sl_v4 w;
+    if (c32) {
+        __builtin_memcpy(&w, f->code32 + i, 16); /* < 2^31 */
+        return w;
+    }
+    sl_h4 h;
+    __builtin_memcpy(&h, f->code16 + i, 8);
+    return __builtin_convertvector(h, sl_v4);
+}
+
 SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
                               uint16_t *restrict mo, uint8_t *restrict so, sl_tally *t,
                               bool *prev, int32_t *xp, uint32_t *kp, const int L, const int rsh,
@@ -1244,17 +1264,8 @@ SL_INLINE void fx_block_std_k(const sl_fin *f, size_t i0, int32_t *restrict xo,
     ss[3] = *prev ? PDE_SL_VALID : PDE_SL_SHADOW;
     sl_v4 pending = {0}, m_lo = {0}, dark = {0};
     for (int i = 0; i < SL_BLK; i += 4) {
-        sl_h4 h;
         sl_s4 q;
-        __builtin_memcpy(&h, f->ref + i0 + (size_t)i, 8);
-        const sl_v4 ref = __builtin_convertvector(h, sl_v4);
-        sl_v4 w;
-        if (c32) {
-            __builtin_memcpy(&w, f->code32 + i0 + (size_t)i, 16); /* < 2^31 */
-        } else {
-            __builtin_memcpy(&h, f->code16 + i0 + (size_t)i, 8);
-            w = __builtin_convertvector(h, sl_v4);
-        }
+        const sl_v4 ref = fx_vref(f, i0 + (size_t)i), w = fx_vcode(f, i0 + (size_t)i, c32);
         sl_v4 r = {0};
         if (!three) {
             __builtin_memcpy(&q, f->r16 + i0 + (size_t)i, 8);
@@ -1413,16 +1424,7 @@ static void fx_block_gray(const sl_fin *f, size_t i0, int32_t *restrict xo, uint
     /* the order check's carry: its block and level, and whether it counts */
     sl_v4 pending = {0};
     for (int i = 0; i < SL_BLK; i += 4) {
-        sl_h4 h;
-        __builtin_memcpy(&h, f->ref + i0 + (size_t)i, 8);
-        const sl_v4 ref = __builtin_convertvector(h, sl_v4);
-        sl_v4 w;
-        if (c32) {
-            __builtin_memcpy(&w, f->code32 + i0 + (size_t)i, 16); /* < 2^31 */
-        } else {
-            __builtin_memcpy(&h, f->code16 + i0 + (size_t)i, 8);
-            w = __builtin_convertvector(h, sl_v4);
-        }
+        const sl_v4 ref = fx_vref(f, i0 + (size_t)i), w = fx_vcode(f, i0 + (size_t)i, c32);
         const sl_v4 g = w & gm, weak = (w >> wsh) & gm, flag = (w >> fsh) & 1;
         sl_v4 k = g;
         k ^= k >> 1;
