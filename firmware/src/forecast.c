@@ -25,36 +25,40 @@ static double dot3(const double *a, const double *b)
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
-/* the margin of a visit's record: its bed patch's u = 0 curve, in camera mm */
+/* the margin of a visit's record: its bed patch's u = 0 curve, in camera mm. Returns 0, or
+ * the fw_forecast_left_out reason the visit cannot be used */
 static int record_margin(const fw_visit *v, double *xyz)
 {
+    if (v->from_template) {
+        return FW_FORECAST_MANUAL; /* a template's margin is no observation of the shape */
+    }
     if (v->record_bytes == 0) {
-        return -1;
+        return FW_FORECAST_NO_RECORD;
     }
     pde_record rec;
     size_t need = 0;
     if (pde_record_decode(v->record, v->record_bytes, &rec, NULL, 0, &need) != PDE_ENOSPC ||
         need == 0) {
-        return -1;
+        return FW_FORECAST_NO_MARGIN;
     }
     pde_real *coef = malloc(need * sizeof *coef);
     pde_bw_patch *patch = malloc(sizeof *patch);
-    int rc = -1;
+    int rc = FW_FORECAST_NO_MARGIN;
     if (coef != NULL && patch != NULL &&
         pde_record_decode(v->record, v->record_bytes, &rec, coef, need, NULL) == 0 &&
-        rec.n_patches >= 1 && !rec.from_template && /* a template's margin is no observation */
+        rec.n_patches >= 1 && !rec.from_template && /* the record's own flag, as the store's */
         pde_model_patch_import(patch, rec.patch[0].a, rec.patch[0].n_modes, rec.patch[0].coef) == 0) {
         rc = 0;
         for (int j = 0; j < RING && rc == 0; j++) {
             pde_bw_point pt;
             int e = pde_bw_eval_grid(patch, 0, j, RING, &pt);
             if (e != 0 && e != PDE_EDEGEN) { /* EDEGEN: no normal there, X is valid */
-                rc = -1;
+                rc = FW_FORECAST_NO_MARGIN;
                 break;
             }
-            for (int k = 0; k < 3; k++) {
+            for (int k = 0; k < 3 && rc == 0; k++) {
                 xyz[3 * j + k] = pt.X[k];
-                rc |= isfinite(pt.X[k]) ? 0 : -1;
+                rc = isfinite(pt.X[k]) ? 0 : FW_FORECAST_NO_MARGIN;
             }
         }
     }
@@ -111,15 +115,20 @@ static int plane_of(const double *xyz, frame *f, pde_real *xy)
     return 0;
 }
 
-/* a visit's radii about its margin's area centroid; the frame moved to that centroid */
+/* a visit's radii about its margin's area centroid; the frame moved to that centroid.
+ * Returns 0 or a fw_forecast_left_out reason */
 static int visit_radii(const fw_visit *v, pde_real *r, frame *f)
 {
     double xyz[3 * RING];
     pde_real xy[2 * RING], cx, cy, area;
-    if (record_margin(v, xyz) != 0 || plane_of(xyz, f, xy) != 0 ||
+    int why = record_margin(v, xyz);
+    if (why != 0) {
+        return why;
+    }
+    if (plane_of(xyz, f, xy) != 0 ||
         pde_forecast_polygon_centroid(xy, RING, &cx, &cy, &area) != 0 ||
         pde_forecast_polar_from_polygon(xy, RING, cx, cy, M, r) != 0) {
-        return -1;
+        return FW_FORECAST_NO_MARGIN;
     }
     for (int k = 0; k < 3; k++) {
         f->c[k] += cx * f->e1[k] + cy * f->e2[k];
@@ -165,7 +174,10 @@ int fw_forecast_compute(const fw_history *h, int64_t date, fw_forecast *out, cha
     for (int i = first; i < h->n; i++) {
         frame f;
         const fw_visit *v = &h->visits[i];
-        if (visit_radii(v, r + (size_t)used * M, &f) != 0) {
+        int why = visit_radii(v, r + (size_t)used * M, &f);
+        if (why != 0) {
+            out->left_out[out->n_left_out].visit = i;
+            out->left_out[out->n_left_out++].why = why;
             continue;
         }
         day[used] = (pde_real)h->points[i].day;
@@ -264,9 +276,17 @@ static void band(cJSON *o, const char *k, double lo, double hi)
     }
 }
 
+const char *fw_forecast_left_out_reason(int why)
+{
+    switch (why) {
+    case FW_FORECAST_MANUAL: return "manual";
+    case FW_FORECAST_NO_RECORD: return "no record";
+    default: return "no margin";
+    }
+}
+
 cJSON *fw_forecast_json(const fw_history *h, const fw_forecast *f)
 {
-    (void)h;
     cJSON *o = cJSON_CreateObject();
     char d[11];
     fw_date_format(f->date, d);
@@ -274,6 +294,13 @@ cJSON *fw_forecast_json(const fw_history *h, const fw_forecast *f)
     cJSON_AddNumberToObject(o, "day", f->day);
     cJSON_AddNumberToObject(o, "horizon_days", f->horizon_days);
     cJSON_AddNumberToObject(o, "visits_used", f->visits_used);
+    cJSON *lo = cJSON_AddArrayToObject(o, "visits_left_out");
+    for (int i = 0; i < f->n_left_out; i++) {
+        cJSON *e = cJSON_CreateObject();
+        cJSON_AddStringToObject(e, "taken_at", h->visits[f->left_out[i].visit].taken_at);
+        cJSON_AddStringToObject(e, "reason", fw_forecast_left_out_reason(f->left_out[i].why));
+        cJSON_AddItemToArray(lo, e);
+    }
     num(o, "area_mm2", f->area_mm2);
     band(o, "area_band_mm2", f->area_lo, f->area_hi);
     num(o, "volume_mm3", f->volume_mm3);
@@ -303,11 +330,15 @@ cJSON *fw_forecast_json(const fw_history *h, const fw_forecast *f)
 
 int fw_forecast_write_text(const fw_history *h, const fw_forecast *f, FILE *out)
 {
-    (void)h;
     char d[11];
     fw_date_format(f->date, d);
-    fprintf(out, "  forecast %s  (%.0f days after the latest visit, from %d visits' margins)\n", d,
+    fprintf(out, "  forecast %s  (%.0f days after the latest visit, from %d visits' margins", d,
             f->horizon_days, f->visits_used);
+    for (int i = 0; i < f->n_left_out; i++) {
+        fprintf(out, "%s %s (%s)", i == 0 ? "; left out:" : ",",
+                h->visits[f->left_out[i].visit].taken_at, fw_forecast_left_out_reason(f->left_out[i].why));
+    }
+    fputs(")\n", out);
     fprintf(out, "    area         %.2f cm² (95%%: %.2f to %.2f)", f->area_mm2 / 100, f->area_lo / 100,
             f->area_hi / 100);
     if (isfinite(f->exp_area_mm2)) {

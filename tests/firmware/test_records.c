@@ -266,6 +266,16 @@ static void copy_visits(const char *dst, int n, int bare)
 
 /* `woundscan history --json --forecast DATE` of the store db: the parsed output (the
  * caller frees it) and, in *f, the first wound's forecast object */
+/* the forecast left exactly one visit out, for this reason */
+static void assert_left_out(const cJSON *f, const char *reason)
+{
+    const cJSON *lo = cJSON_GetObjectItem(f, "visits_left_out");
+    assert_int_equal(cJSON_GetArraySize(lo), 1);
+    const cJSON *r = cJSON_GetObjectItem(cJSON_GetArrayItem(lo, 0), "reason");
+    assert_true(cJSON_IsString(r));
+    assert_string_equal(r->valuestring, reason);
+}
+
 static cJSON *forecast_json(const char *db, const char *date, const cJSON **f)
 {
     char args[1024], err[512], *out;
@@ -337,6 +347,7 @@ static void test_forecast_one_visit_ahead(void **state)
     h = forecast_json(db, cJSON_GetObjectItem(t6, "date")->valuestring, &f);
     assert_int_equal((int)num(f, "visits_used"), NVISITS - 2);
     assert_rel(num(f, "area_mm2"), ta, 0.10, 0);
+    assert_left_out(f, "no record");
     cJSON_Delete(h);
     /* a manual visit (a PDE template, not scanned) on visit 6's date is left out of the
      * forecast too: its margin is an ellipse from a ruler, not an observation */
@@ -348,6 +359,8 @@ static void test_forecast_one_visit_ahead(void **state)
     free(out);
     h = forecast_json(db, cJSON_GetObjectItem(t6, "date")->valuestring, &f);
     assert_int_equal((int)num(f, "visits_used"), NVISITS - 1);
+    /* left out because it is manual, not because its margin failed some other check */
+    assert_left_out(f, "manual");
     cJSON_Delete(h);
     /* two visits: refused, one line naming the three needed; a date before the latest visit */
     copy_visits(db, 2, -1);

@@ -30,6 +30,14 @@
 #define FW_FORECAST_SAMPLES 64
 #define FW_FORECAST_MAX_DAYS 365  /* the furthest date after the latest visit */
 
+/* why a visit is left out of the forecast (fw_forecast.left_out; the JSON's
+ * "visits_left_out", each with its "taken_at" and "reason": "manual", "no record",
+ * "no margin") */
+#define FW_FORECAST_MANUAL 1      /* a manual visit: a template's margin, no observation */
+#define FW_FORECAST_NO_RECORD 2   /* stored without its record */
+#define FW_FORECAST_NO_MARGIN 3   /* its record holds no usable margin (no model, or it does
+                                     not decode, or the margin is seen edge-on) */
+
 struct fw_history;
 
 typedef struct fw_forecast {
@@ -37,6 +45,11 @@ typedef struct fw_forecast {
     double day;                   /* days since the wound's first visit */
     double horizon_days;          /* after the latest visit */
     int visits_used;
+    struct {
+        int visit;                /* index into the history's visits */
+        int why;                  /* FW_FORECAST_MANUAL, _NO_RECORD, _NO_MARGIN */
+    } left_out[PDE_FORECAST_MAX_VISITS];
+    int n_left_out;               /* of the visits considered, those left out */
     double area_mm2, area_lo, area_hi;        /* 95% band (docs/healing.md) */
     double volume_mm3, volume_lo, volume_hi;  /* NaN when the visits carry none */
     double depth_mm, depth_lo, depth_hi;      /* the maximum depth */
@@ -54,6 +67,9 @@ typedef struct fw_forecast {
  * more than FW_FORECAST_MAX_DAYS after it), FW_ENOMEM. */
 int fw_forecast_compute(const struct fw_history *h, int64_t date, fw_forecast *out, char *err,
                         size_t errlen);
+
+/* The word for a left_out reason ("manual", "no record", "no margin"). */
+const char *fw_forecast_left_out_reason(int why);
 
 /* The forecast as the history JSON's "forecast" object (docs/measurements.md). */
 cJSON *fw_forecast_json(const struct fw_history *h, const fw_forecast *f);
