@@ -10,15 +10,15 @@
  *  - measured: within 5% of the truth in area and in volume, and within 3 reported sd;
  *  - refused: with a status code that names the fault's cause, one of the codes listed
  *    for the knob below (fw/status.h: FW_ESTEP for a projector out of step, FW_EDAMAGED
- *    for damaged frames, FW_EGAMMA, FW_EMOVED, FW_ESATURATED, FW_EDARK; the HAL's
- *    HAL_EIO for lost frames and I/O errors, HAL_ENODEV for a camera gone). A coverage
- *    refusal (FW_ECOVERAGE, "too little decoded") counts as the decoder's cause that
- *    fw_measure appends to it (pde_sl_judge's, as fw_scan_cause_code gives it), when
- *    there is one. A generic failure, a timeout or a coverage refusal without a cause
+ *    for damaged frames, FW_ELOST for frames lost (dropped, I/O errors, late) more often
+ *    than the session retakes them, FW_EGAMMA, FW_EMOVED, FW_ESATURATED, FW_EDARK,
+ *    FW_EOFFEDGE for an outline off the wound's edge; the HAL's HAL_ENODEV for a camera
+ *    gone). A coverage refusal (FW_ECOVERAGE, "too little decoded") counts as the
+ *    decoder's cause that fw_measure appends to it (pde_sl_judge's, as
+ *    fw_scan_cause_code gives it), when there is one. A generic failure, a timeout or a coverage refusal without a cause
  *    does not name it.
  * A knob marked known is an open case owned elsewhere: it is run and shown but not
- * judged (the outline trace jitter, whose honest uncertainty is issue 15's uncertainty
- * work).
+ * judged (none is now; the outline trace jitter, once known, is judged like the rest).
  *
  * Static functions in a header: each C file of tools/ is a program of its own.
  */
@@ -49,29 +49,28 @@ typedef struct fm_knob {
 } fm_knob;
 
 static const fm_knob g_fm_knobs[] = {
-    {"sim", "drop", "frames dropped (probability, or every N)", {"0.05", "0.2", "%3"}, {HAL_EIO}, NULL},
+    {"sim", "drop", "frames dropped (probability, or every N)", {"0.05", "0.2", "%3"}, {FW_ELOST}, NULL},
     {"sim", "latency", "projector latency (frames)", {"1", "2", "4"}, {FW_ESTEP}, NULL},
-    {"sim", "late", "frames flagged late", {"0.05", "0.2", "%3"}, {HAL_EIO}, NULL},
+    {"sim", "late", "frames flagged late", {"0.05", "0.2", "%3"}, {FW_ELOST}, NULL},
     {"sim", "drift", "hand drift (mm/s)", {"1/0/0", "5/0/0", "20/0/0"}, {FW_EMOVED}, NULL},
     {"sim", "tremor_rms", "hand tremor (mm RMS, per unit time)", {"0.1", "0.3", "1"}, {FW_EMOVED}, NULL},
     {"sim", "shift", "image shift (px per frame)", {"0.1/0", "0.5/0", "2/0"}, {FW_EMOVED}, NULL},
-    {"sim", "jitter", "outline trace jitter (mm RMS)", {"0.5", "2", "3"}, {0},
-     "the outline's honest uncertainty (issue 15's uncertainty work)"},
+    {"sim", "jitter", "outline trace jitter (mm RMS)", {"0.5", "2", "3"}, {FW_EOFFEDGE}, NULL},
     {"sim", "dup", "frames delivered twice", {"0.05", "0.2", "%3"}, {0}, NULL},
     {"sim", "sync", "frame-to-pattern offset (frames)", {"-1", "1", "2"}, {FW_ESTEP}, NULL},
     {"sim", "corrupt", "frames silently damaged (a band of noise)", {"0.05", "0.2", "%3"}, {FW_EDAMAGED}, NULL},
-    {"sim", "eio", "device I/O errors", {"0.02", "0.1", "@5"}, {HAL_EIO}, NULL},
-    {"sim", "buferr", "buffers flagged corrupt", {"0.05", "0.2", "%3"}, {FW_EDAMAGED, HAL_EIO}, NULL},
+    {"sim", "eio", "device I/O errors", {"0.02", "0.1", "@5"}, {FW_ELOST}, NULL},
+    {"sim", "buferr", "buffers flagged corrupt", {"0.05", "0.2", "%3"}, {FW_EDAMAGED}, NULL},
     {"sim", "gain", "camera gain error", {"0.8", "1.2", "2"}, {FW_ESATURATED}, NULL},
     {"sim", "pgamma", "uncorrected projector gamma", {"1.5", "2.2", "3"}, {FW_EGAMMA}, NULL},
     {"sim", "expo", "exposure factor", {"0.5", "2", "5"}, {FW_ESATURATED, FW_EDARK}, NULL},
-    {"v4l2emu", "drop", "V4L2: frames no buffer received", {"@5", "%7", "%3"}, {HAL_EIO}, NULL},
-    {"v4l2emu", "buferr", "V4L2: V4L2_BUF_FLAG_ERROR", {"@5", "%7", "%3"}, {FW_EDAMAGED, HAL_EIO}, NULL},
-    {"v4l2emu", "short", "V4L2: bytesused half the image", {"@5", "%7", "%3"}, {FW_EDAMAGED, HAL_EIO}, NULL},
-    {"v4l2emu", "eintr", "V4L2: DQBUF fails with EINTR", {"@5", "%7", "%3"}, {HAL_EIO}, NULL},
-    {"v4l2emu", "eagain", "V4L2: DQBUF EAGAIN after poll", {"@5", "%7", "%3"}, {HAL_EIO}, NULL},
-    {"v4l2emu", "pollerr", "V4L2: poll reports POLLERR", {"@5", "%7", "%3"}, {HAL_EIO}, NULL},
-    {"v4l2emu", "eio", "V4L2: DQBUF fails with EIO", {"@5", "%7", "%3"}, {HAL_EIO}, NULL},
+    {"v4l2emu", "drop", "V4L2: frames no buffer received", {"@5", "%7", "%3"}, {FW_ELOST}, NULL},
+    {"v4l2emu", "buferr", "V4L2: V4L2_BUF_FLAG_ERROR", {"@5", "%7", "%3"}, {FW_EDAMAGED}, NULL},
+    {"v4l2emu", "short", "V4L2: bytesused half the image", {"@5", "%7", "%3"}, {FW_EDAMAGED}, NULL},
+    {"v4l2emu", "eintr", "V4L2: DQBUF fails with EINTR", {"@5", "%7", "%3"}, {FW_ELOST}, NULL},
+    {"v4l2emu", "eagain", "V4L2: DQBUF EAGAIN after poll", {"@5", "%7", "%3"}, {FW_ELOST}, NULL},
+    {"v4l2emu", "pollerr", "V4L2: poll reports POLLERR", {"@5", "%7", "%3"}, {FW_ELOST}, NULL},
+    {"v4l2emu", "eio", "V4L2: DQBUF fails with EIO", {"@5", "%7", "%3"}, {FW_ELOST}, NULL},
     {"v4l2emu", "unplug", "V4L2: the device goes away", {"@5", "@12", "@0"}, {HAL_ENODEV}, NULL},
 };
 

@@ -15,16 +15,19 @@ fw_session_opts fw_session_defaults(void)
     o.nbuffers = 4;
     o.timeout_ms = 500;
     o.max_retries = 3;
-    o.max_restarts = 2;
+    o.max_retakes_per_pattern = FW_SESSION_RETAKES_PER_PATTERN;
+    o.max_retakes = FW_SESSION_RETAKES;
     return o;
 }
 
-enum outcome { GOT_FRAME, RETRY_PATTERN, RESTART, FAIL, STEP };
+enum outcome { GOT_FRAME, RETRY_PATTERN, LOST, FAIL, STEP };
+enum lost_cause { LOST_DROPPED, LOST_EIO, LOST_LATE, LOST_NCAUSES };
 
-/* Waits for the frame that shows pattern k. On GOT_FRAME *f is lent (caller requeues). */
+/* Waits for the frame that shows pattern k. On GOT_FRAME *f is lent (caller requeues);
+ * on LOST, *cause says how the frame was lost. */
 static enum outcome take_frame(const hal_camera *cam, int k, const fw_session_opts *o,
                                uint32_t *last_seq, bool *have_seq, hal_frame *f,
-                               fw_session_stats *st, int *rc)
+                               fw_session_stats *st, int *rc, enum lost_cause *cause)
 {
     int stale = 0;
     for (int spins = 0; spins < 64; spins++) {
@@ -38,13 +41,20 @@ static enum outcome take_frame(const hal_camera *cam, int k, const fw_session_op
             return RETRY_PATTERN;
         }
         if (*rc == HAL_EIO) {
-            return RESTART;
+            /* the frame is lost with the error: the next one's gap, or the driver's flag
+             * that frames were lost before it, is this loss */
+            *have_seq = false;
+            *cause = LOST_EIO;
+            return LOST;
         }
         if (*rc != 0) {
             return FAIL;
         }
         bool dup = *have_seq && f->sequence == *last_seq;
         bool gap = *have_seq && f->sequence != *last_seq + 1u && !dup;
+        /* after an I/O error (or at the start) the loss a driver flags is the one
+         * already counted (or none of this scan's) */
+        bool dropped = *have_seq && (f->flags & HAL_FRAME_ERR_DROPPED);
         if (dup) {
             st->duplicates_skipped++;
             cam->ops->requeue(cam->ctx, f);
@@ -70,15 +80,17 @@ static enum outcome take_frame(const hal_camera *cam, int k, const fw_session_op
             stale++;
             continue;
         }
-        if ((f->flags & HAL_FRAME_ERR_DROPPED) || gap) {
-            /* frames were lost: the scene may have moved between the halves */
+        if (dropped || gap) {
+            /* frames were lost before this one: pattern k is taken again, from a frame
+             * the camera starts after it is shown again */
             cam->ops->requeue(cam->ctx, f);
-            return RESTART;
+            *cause = LOST_DROPPED;
+            return LOST;
         }
         if (f->flags & HAL_FRAME_ERR_LATE) {
-            st->late_retried++;
             cam->ops->requeue(cam->ctx, f);
-            return RETRY_PATTERN;
+            *cause = LOST_LATE;
+            return LOST;
         }
         return GOT_FRAME;
     }
@@ -89,11 +101,31 @@ static enum outcome take_frame(const hal_camera *cam, int k, const fw_session_op
     return FAIL;
 }
 
+/* The refusal past the retake bounds: how many patterns lost frames, and how */
+static int lost_fail(const fw_session_stats *st, int n, int k, const fw_session_opts *o, char *err,
+                     size_t errlen)
+{
+    char how[128] = "";
+    size_t used = 0;
+    const int counts[LOST_NCAUSES] = {st->lost_dropped, st->lost_eio, st->lost_late};
+    static const char *const words[LOST_NCAUSES] = {"dropped", "with a device I/O error", "late"};
+    for (int c = 0; c < LOST_NCAUSES; c++) {
+        if (counts[c] > 0 && used < sizeof how) {
+            int m = snprintf(how + used, sizeof how - used, "%s%d %s", used > 0 ? ", " : "", counts[c],
+                             words[c]);
+            used += m > 0 ? (size_t)m : 0;
+        }
+    }
+    bool scan = st->retakes >= o->max_retakes;
+    return fw_fail(err, errlen, FW_ELOST, "frames were lost: %d of %d patterns' frames did not arrive "
+                   "(%s), more than the %d retakes a %s allows (at pattern %d)", st->patterns_lost, n, how,
+                   scan ? o->max_retakes : o->max_retakes_per_pattern, scan ? "scan" : "pattern", k);
+}
+
 static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_pattern *patterns,
                     int n, const fw_session_opts *o, const fw_sink *sink, fw_session_stats *st,
-                    bool *restart, char *err, size_t errlen)
+                    char *err, size_t errlen)
 {
-    *restart = false;
     int rc = sink->begin(sink->ctx, patterns, n);
     if (rc) {
         if (rc == PDE_EUNSUP) {
@@ -112,7 +144,7 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
     uint32_t last_seq = 0;
     bool have_seq = false;
     for (int k = 0; k < n; k++) {
-        int tries = 0;
+        int tries = 0, lost = 0;
         bool damaged = false, noise = false; /* the last try's frame: flagged, or noise */
         if (cam->ops->set_unread != NULL && sink->reads != NULL) {
             cam->ops->set_unread(cam->ctx, !sink->reads(sink->ctx, k));
@@ -124,7 +156,8 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
             }
             hal_frame f;
             int flagged = st->corrupt_retried;
-            enum outcome out = take_frame(cam, k, o, &last_seq, &have_seq, &f, st, &rc);
+            enum lost_cause cause = LOST_DROPPED;
+            enum outcome out = take_frame(cam, k, o, &last_seq, &have_seq, &f, st, &rc, &cause);
             if (out == RETRY_PATTERN || out == GOT_FRAME) {
                 damaged = st->corrupt_retried > flagged; /* this try: a frame flagged corrupt */
                 noise = false;
@@ -160,11 +193,17 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
                                "pattern %d is shown (out of step by %+d frames)", f.pattern_index, k,
                                f.pattern_index - k);
             }
-            if (out == RESTART) {
-                *restart = true;
-                snprintf(err, errlen, "frames were lost at pattern %d (%s)", k,
-                         rc ? fw_status_message(rc) : "a frame was dropped");
-                return rc ? rc : HAL_EIO;
+            if (out == LOST) {
+                int *count[LOST_NCAUSES] = {&st->lost_dropped, &st->lost_eio, &st->lost_late};
+                (*count[cause])++;
+                st->patterns_lost += lost == 0;
+                if (lost >= o->max_retakes_per_pattern || st->retakes >= o->max_retakes) {
+                    return lost_fail(st, n, k, o, err, errlen);
+                }
+                lost++;
+                st->retakes++;
+                rc = 0;
+                continue; /* pattern k shown again */
             }
             if (out == FAIL) {
                 const char *why = cam->ops->why != NULL ? cam->ops->why(cam->ctx) : NULL;
@@ -181,8 +220,8 @@ static int run_once(const hal_camera *cam, const hal_projector *proj, const pde_
                                                      : "flagged corrupt", tries);
                 }
                 snprintf(err, errlen, "the camera stopped delivering frames at pattern %d (%s): scan again",
-                         k, rc ? fw_status_message(rc) : "its frames came late");
-                return rc ? rc : HAL_EIO;
+                         k, fw_status_message(rc ? rc : HAL_ETIMEDOUT));
+                return rc ? rc : HAL_ETIMEDOUT;
             }
         }
     }
@@ -210,18 +249,12 @@ int fw_session_run(const hal_camera *cam, const hal_projector *proj, const pde_p
             return fw_fail(err, errlen, rc, "the camera refused the exposure");
         }
     }
-    for (int attempt = 0;; attempt++) {
-        rc = cam->ops->start(cam->ctx, o.nbuffers);
-        if (rc) {
-            return fw_fail(err, errlen, rc, "the camera did not start");
-        }
-        bool restart = false;
-        rc = run_once(cam, proj, patterns, n, &o, sink, st, &restart, err, errlen);
-        cam->ops->stop(cam->ctx);
-        proj->ops->blank(proj->ctx);
-        if (rc == 0 || !restart || attempt >= o.max_restarts) {
-            return rc;
-        }
-        st->restarts++;
+    rc = cam->ops->start(cam->ctx, o.nbuffers);
+    if (rc) {
+        return fw_fail(err, errlen, rc, "the camera did not start");
     }
+    rc = run_once(cam, proj, patterns, n, &o, sink, st, err, errlen);
+    cam->ops->stop(cam->ctx);
+    proj->ops->blank(proj->ctx);
+    return rc;
 }

@@ -61,6 +61,7 @@ const char *fw_status_message(int code)
     case FW_ESTEP: return "the projector and camera are out of step, check the projector's sync and latency and scan again";
     case FW_EGAMMA: return "the projector's light is not linear (an uncorrected gamma), calibrate the projector and scan again";
     case FW_EDAMAGED: return "the camera's frames came damaged, check the camera's connection and scan again";
+    case FW_ELOST: return "the camera lost frames too often, check the camera's connection and load and scan again";
     default: return "an unexpected internal error occurred";
     }
 }

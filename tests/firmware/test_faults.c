@@ -3,7 +3,8 @@
  * patterns, the fault matrix's rule (tools/fmatrix.h) on made-up cells, and the fault
  * matrix itself at its quick size: every knob at its middle strength through the whole
  * measurement of sim:bowl-plane, each cell measured within 5% and 3 sd of the truth or
- * refused with a code that names its cause.
+ * refused with a code that names its cause; and lost frames, retaken by the session or
+ * refused naming how they were lost.
  */
 #include "testkit.h"
 #include "../../tools/fmatrix.h"
@@ -176,6 +177,113 @@ static void test_the_rule_fails_wrong_numbers_and_unnamed_causes(void **st)
     assert_int_equal(fm_judge(latency, &c), FM_NAMED);
 }
 
+/* ---- lost frames: retaken, or refused naming the cause ------------------------------------ */
+
+/* the session's counts of one scan of spec, and its outcome */
+static int scan_stats(const char *spec, fw_session_stats *st, char *err, size_t errlen)
+{
+    hal_device dev;
+    const hal_backend *b = NULL;
+    int rc = hal_device_open(spec, &dev, &b, err, errlen);
+    if (rc != 0) {
+        fail_msg("%s: %s", spec, err);
+    }
+    static fw_scan s;
+    rc = fw_scan_run(&dev, NULL, &s, err, errlen);
+    *st = s.session;
+    if (rc == 0) {
+        fw_scan_free(&s);
+    }
+    b->close(&dev);
+    return rc;
+}
+
+/* an occasional lost frame (one, at the sixth frame) is retaken and measured right,
+ * whatever lost it: the simulator's drop, late and eio, the V4L2 emulator's drop, eio
+ * and pollerr */
+static void test_an_occasional_lost_frame_is_retaken_and_measured_right(void **st_)
+{
+    (void)st_;
+    static const struct {
+        const char *spec;
+        int dropped, eio, late;
+    } cases[] = {
+        {"sim:bowl-plane,seed=1,drop=@5", 1, 0, 0},
+        {"sim:bowl-plane,seed=1,late=@5", 0, 0, 1},
+        {"sim:bowl-plane,seed=1,eio=@5", 0, 1, 0},
+        {"v4l2emu:bowl-plane,seed=1,drop=@5", 1, 0, 0},
+        {"v4l2emu:bowl-plane,seed=1,eio=@5", 0, 1, 0},
+        {"v4l2emu:bowl-plane,seed=1,pollerr=@5", 0, 1, 0},
+    };
+    /* under valgrind (make valgrind) the first case only */
+    size_t ncases = RUNNING_ON_VALGRIND ? 1 : sizeof cases / sizeof cases[0];
+    for (size_t i = 0; i < ncases; i++) {
+        fw_session_stats st;
+        char err[512] = "";
+        int rc = scan_stats(cases[i].spec, &st, err, sizeof err);
+        if (rc != 0 || st.retakes != 1 || st.lost_dropped != cases[i].dropped || st.lost_eio != cases[i].eio ||
+            st.lost_late != cases[i].late) {
+            fail_msg("%s: rc %d (%s), %d retakes, lost %d dropped, %d eio, %d late", cases[i].spec, rc, err,
+                     st.retakes, st.lost_dropped, st.lost_eio, st.lost_late);
+        }
+        fm_cell c;
+        fm_run(cases[i].spec, &c);
+        if (fm_judge(NULL, &c) != FM_RIGHT) {
+            fail_msg("%s: %s %+.1f%% (%.1f sd) area, %+.1f%% (%.1f sd) volume", cases[i].spec, c.why,
+                     100 * c.area_err, c.area_z, 100 * c.vol_err, c.vol_z);
+        }
+    }
+}
+
+/* frames lost again and again: refused with FW_ELOST, the line naming how many patterns
+ * lost frames and how (before: HAL_EIO, "frames were lost at pattern k") */
+static void test_frames_lost_too_often_are_refused_naming_how(void **st_)
+{
+    (void)st_;
+    static const struct {
+        const char *spec, *how;
+    } cases[] = {
+        {"sim:bowl-plane,seed=1,drop=%3", "dropped)"},
+        {"sim:bowl-plane,seed=1,late=%3", "late)"},
+        {"sim:bowl-plane,seed=1,eio=%3", "with a device I/O error)"},
+        {"v4l2emu:bowl-plane,seed=1,eio=%3", "with a device I/O error)"},
+    };
+    size_t ncases = RUNNING_ON_VALGRIND ? 1 : sizeof cases / sizeof cases[0];
+    for (size_t i = 0; i < ncases; i++) {
+        fw_session_stats st;
+        char err[512] = "";
+        int rc = scan_stats(cases[i].spec, &st, err, sizeof err);
+        char want[64];
+        snprintf(want, sizeof want, "%d of 18 patterns' frames did not arrive (", st.patterns_lost);
+        if (rc != FW_ELOST || st.retakes != FW_SESSION_RETAKES || strstr(err, want) == NULL ||
+            strstr(err, cases[i].how) == NULL || strstr(err, fw_status_message(FW_ELOST)) == NULL) {
+            fail_msg("%s: rc %d, %d retakes: \"%s\"", cases[i].spec, rc, st.retakes, err);
+        }
+    }
+}
+
+/* a retaken frame is later in time: the capture's motion check sees the longer span's
+ * motion, so retakes cannot hide a hand that moved (drift 5 mm/s: 12 px without drops) */
+static void test_retakes_do_not_hide_motion(void **st_)
+{
+    (void)st_;
+    if (RUNNING_ON_VALGRIND) {
+        skip(); /* four scans: minutes under memcheck */
+    }
+    fm_cell plain, retaken;
+    fm_run("sim:bowl-plane,seed=1,drift=5/0/0", &plain);
+    fm_run("sim:bowl-plane,seed=1,drift=5/0/0,drop=%9", &retaken);
+    assert_int_equal(plain.rc, FW_EMOVED);
+    assert_int_equal(retaken.rc, FW_EMOVED);
+    assert_true(retaken.motion_px > plain.motion_px + 1.0);
+    /* a slow drift stays measurable, retakes or not, and the motion seen grows */
+    fm_run("sim:bowl-plane,seed=1,drift=1/0/0", &plain);
+    fm_run("sim:bowl-plane,seed=1,drift=1/0/0,drop=%9", &retaken);
+    assert_int_equal(fm_judge(NULL, &plain), FM_RIGHT);
+    assert_int_equal(fm_judge(NULL, &retaken), FM_RIGHT);
+    assert_true(retaken.motion_px > plain.motion_px);
+}
+
 static void test_the_quick_fault_matrix_keeps_the_rule(void **st)
 {
     (void)st;
@@ -193,10 +301,7 @@ static void test_the_quick_fault_matrix_keeps_the_rule(void **st)
     int run = 0;
     for (int k = 0; k < FM_NKNOBS; k++) {
         const fm_knob *kb = &g_fm_knobs[k];
-        /* known open cases are not judged. The outline trace jitter: its honest outcome,
-         * once issue 15's uncertainty work lands, is within 5% and 3 sd (the sd then
-         * carries the outline's uncertainty) or a refusal or warning that the outline
-         * does not follow the wound's edge; until then it is excluded here. */
+        /* known open cases (none now) are not judged */
         if (kb->known != NULL) {
             continue;
         }
@@ -224,7 +329,7 @@ static void test_the_quick_fault_matrix_keeps_the_rule(void **st)
             used += m > 0 && (size_t)m < sizeof bad - used ? (size_t)m : 0;
         }
     }
-    assert_true(run >= (under_valgrind ? 4 : FM_NKNOBS - 1));
+    assert_true(run >= (under_valgrind ? 4 : FM_NKNOBS));
     if (bad[0] != '\0') {
         fail_msg("fault-matrix cells that break the rule (a right number or a named cause):%s", bad);
     }
@@ -237,6 +342,9 @@ int main(void)
         cmocka_unit_test(test_a_projector_late_by_k_frames_is_found),
         cmocka_unit_test(test_the_projector_gamma_is_read_from_the_phase_frames),
         cmocka_unit_test(test_the_rule_fails_wrong_numbers_and_unnamed_causes),
+        cmocka_unit_test(test_an_occasional_lost_frame_is_retaken_and_measured_right),
+        cmocka_unit_test(test_frames_lost_too_often_are_refused_naming_how),
+        cmocka_unit_test(test_retakes_do_not_hide_motion),
         cmocka_unit_test(test_the_quick_fault_matrix_keeps_the_rule),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -1,7 +1,7 @@
 /*
  * The capture session over the replay device: every frame reaches the sink in order
  * with its pattern, buffers go back, and each field fault is handled by its policy
- * (skipped, retried, restarted or failed with a reason). The faults come from a small
+ * (skipped, retried, retaken or failed with a reason). The faults come from a small
  * camera wrapper in this file that misbehaves at chosen frames, and from a sink that
  * finds a frame damaged.
  */
@@ -42,7 +42,7 @@ static int cs_feed(void *ctx, const hal_frame *f, int k)
 }
 
 /* a wrapper camera: at dequeue number `at`, does `fault` once */
-enum fault { NONE, TIMEOUT, AGAIN, CORRUPT, STALE, DUPLICATE, EIO_ONCE, TIMEOUT_ALWAYS, AHEAD };
+enum fault { NONE, TIMEOUT, AGAIN, CORRUPT, STALE, DUPLICATE, EIO_ONCE, TIMEOUT_ALWAYS, AHEAD, EIO_FROM };
 typedef struct faulty {
     hal_camera inner;
     enum fault fault;
@@ -70,6 +70,9 @@ static int f_dequeue(void *c, hal_frame *fr, int t)
     int n = f->calls++;
     if (f->fault == TIMEOUT_ALWAYS) {
         return HAL_ETIMEDOUT;
+    }
+    if (f->fault == EIO_FROM && n >= f->at) {
+        return HAL_EIO; /* a device that fails from dequeue `at` on */
     }
     if (n == f->at && !f->fired) {
         f->fired = 1;
@@ -223,17 +226,45 @@ static void test_frame_of_another_pattern_is_never_fed(void **state)
     }
 }
 
-static void test_io_error_restarts_the_sequence(void **state)
+/* an I/O error loses a frame: the pattern is shown again and taken, in the same
+ * sequence (before, the whole sequence restarted) */
+static void test_an_io_error_retakes_the_pattern(void **state)
 {
     fixture *fx = *state;
     counting_sink cs;
     fw_session_stats st;
     char err[256];
     assert_int_equal(run(fx, EIO_ONCE, 6, &cs, &st, err, sizeof err), 0);
-    assert_int_equal(st.restarts, 1);
-    assert_int_equal(cs.begins, 2);
-    assert_int_equal(cs.fed, fx->dev.npatterns); /* counted from the restart */
+    assert_int_equal(st.retakes, 1);
+    assert_int_equal(st.lost_eio, 1);
+    assert_int_equal(st.lost_dropped + st.lost_late, 0);
+    assert_int_equal(st.patterns_lost, 1);
+    assert_int_equal(cs.begins, 1);
+    assert_int_equal(cs.fed, fx->dev.npatterns);
     assert_true(cs.order_ok);
+}
+
+/* a device that keeps failing: retaken twice (the bound a pattern), then refused with
+ * the cause counted */
+static void test_lost_frames_past_the_bound_are_refused_naming_the_cause(void **state)
+{
+    fixture *fx = *state;
+    counting_sink cs;
+    fw_session_stats st;
+    char err[256] = "";
+    int rc = run(fx, EIO_FROM, 3, &cs, &st, err, sizeof err);
+    assert_int_equal(rc, FW_ELOST);
+    assert_int_equal(st.retakes, FW_SESSION_RETAKES_PER_PATTERN);
+    assert_int_equal(st.lost_eio, FW_SESSION_RETAKES_PER_PATTERN + 1);
+    assert_int_equal(cs.fed, 3);
+    assert_true(cs.order_ok);
+    char want[128];
+    snprintf(want, sizeof want, "1 of %d patterns' frames did not arrive (%d with a device I/O error)",
+             fx->dev.npatterns, FW_SESSION_RETAKES_PER_PATTERN + 1);
+    if (strstr(err, want) == NULL || strstr(err, "at pattern 3") == NULL ||
+        strstr(err, fw_status_message(FW_ELOST)) == NULL || strchr(err, '\n') != NULL) {
+        fail_msg("reason '%s' does not name the lost frames (want '%s')", err, want);
+    }
 }
 
 static void test_dead_camera_fails_with_a_reason(void **state)
@@ -300,7 +331,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_timeout_and_eagain_are_retried, setup, teardown),
         cmocka_unit_test_setup_teardown(test_duplicate_frame_is_skipped, setup, teardown),
         cmocka_unit_test_setup_teardown(test_frame_of_another_pattern_is_never_fed, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_io_error_restarts_the_sequence, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_an_io_error_retakes_the_pattern, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_lost_frames_past_the_bound_are_refused_naming_the_cause, setup, teardown),
         cmocka_unit_test_setup_teardown(test_dead_camera_fails_with_a_reason, setup, teardown),
         cmocka_unit_test_setup_teardown(test_a_sync_ahead_of_the_projector_is_named_out_of_step, setup, teardown),
         cmocka_unit_test_setup_teardown(test_a_damaged_frame_is_taken_again_or_refused_naming_the_damage, setup, teardown),

@@ -60,7 +60,7 @@ typedef struct run {
     int32_t *x_q16;     /* decoded columns, malloc'ed (NULL when refused) */
     size_t n;
     unsigned long fired[SIM_V4L2EMU_NFAULTS];
-    int restarts, retries, again;
+    int retakes, retries, again;
 } run;
 
 /* Opens spec through fw_hw (the firmware's path: sync, latency), scans and measures. */
@@ -82,7 +82,7 @@ static run measure(const char *spec, double latency_us)
         r.n = (size_t)s.width * (size_t)s.height;
         r.x_q16 = malloc(r.n * sizeof *r.x_q16);
         memcpy(r.x_q16, s.x_q16, r.n * sizeof *r.x_q16);
-        r.restarts = s.session.restarts;
+        r.retakes = s.session.retakes;
         r.retries = s.session.corrupt_retried + s.session.timeouts;
         r.again = s.session.again;
         fw_measure_opts mo = fw_measure_defaults();
@@ -401,9 +401,9 @@ static void test_v4l2emu_fault_table(void **state)
             fail_msg("%s: the fault never fired", table[i].opts);
         }
         if (r.rc == 0) {
-            print_message("  %-14s %-8s area %.3f mm2 (fault-free %.3f), %d restarts, %d retries, %d again\n",
+            print_message("  %-14s %-8s area %.3f mm2 (fault-free %.3f), %d retakes, %d retries, %d again\n",
                           table[i].opts, memcmp(&r.m, &g_emu.m, sizeof r.m) == 0 ? "same" : "within",
-                          r.m.area_mm2, g_emu.m.area_mm2, r.restarts, r.retries, r.again);
+                          r.m.area_mm2, g_emu.m.area_mm2, r.retakes, r.retries, r.again);
         } else {
             print_message("  %-14s %-8s %s\n", table[i].opts, "refused", r.err);
         }

@@ -6,17 +6,30 @@
  * projector sync that reports another pattern than the one asked for.
  *
  * Policy: a frame whose sync names another pattern, or that repeats the previous frame's
- * sequence number, is handed back and the next one taken; a corrupt or late frame, or a
- * timeout, re-shows the same pattern (up to max_retries times per pattern); an I/O error
- * or a dropped-frame gap restarts the whole sequence (the sink is reset), up to
- * max_restarts times. Anything beyond that fails the session with a reason a nurse can
- * act on ("the camera stopped delivering frames: scan again").
- * A sink that returns FW_EDAMAGED from feed (the decode sink's damaged-band check,
- * fw/framecheck.h) has the pattern shown again like a corrupt frame; when every try
- * came damaged the session fails with FW_EDAMAGED. A frame whose sync names a pattern
- * not shown yet, or more than 32 frames of earlier patterns in 64 dequeues (where a
- * timeout was reported before), fails it with FW_ESTEP: the projector and camera out of
- * step, by how many frames.
+ * sequence number, is handed back and the next one taken; a corrupt frame or a timeout
+ * re-shows the same pattern (up to max_retries times per pattern).
+ *
+ * Lost frames are retaken. A frame is lost when the driver dropped frames before it
+ * (HAL_FRAME_ERR_DROPPED, or a gap in the sequence numbers), when its exposure started
+ * late (HAL_FRAME_ERR_LATE), or when the dequeue fails with an I/O error (HAL_EIO, the
+ * frame gone with it). The projector then shows pattern k again and the camera's next
+ * frame of it is taken, up to max_retakes_per_pattern times a pattern (default 2) and
+ * max_retakes times a scan (default 4); past either bound the session fails with
+ * FW_ELOST: "frames were lost: N of M patterns' frames did not arrive (a dropped, b with
+ * a device I/O error, c late), more than the R retakes a pattern (or scan) allows".
+ * What a retake means for the sequence: the frames stay in pattern order, one frame a
+ * pattern, but a retaken frame is later in time than its place in the sequence would
+ * have it (by a frame period or more a retake), so the sequence spans more time. Nothing
+ * compensates for that: the capture's motion checks (fw/framecheck.h: the image's
+ * translation between the first and the last pattern-free images) see whatever moved
+ * over the longer span, and a scan that moved is refused as moved (FW_EMOVED) whether
+ * or not frames were retaken. A recording (a replayed capture) cannot show a pattern
+ * again: its next frame is the next pattern's, which the sync check refuses (FW_ESTEP);
+ * a capture directory that lacks a frame file is refused when it is opened, naming the
+ * file (hal/capture.h).
+ *
+ * Anything beyond these bounds fails the session with a reason a nurse can act on
+ * ("the camera stopped delivering frames: scan again").
  */
 #ifndef WOUNDSCAN_FW_SESSION_H
 #define WOUNDSCAN_FW_SESSION_H
@@ -41,11 +54,15 @@ typedef struct fw_sink {
     bool (*reads)(void *ctx, int k);
 } fw_sink;
 
+#define FW_SESSION_RETAKES_PER_PATTERN 2
+#define FW_SESSION_RETAKES 4
+
 typedef struct fw_session_opts {
     int nbuffers;          /* camera buffers to stream with (default 4) */
     int timeout_ms;        /* per dequeue (default 500) */
-    int max_retries;       /* per pattern (default 3) */
-    int max_restarts;      /* of the whole sequence (default 2) */
+    int max_retries;       /* per pattern, after a timeout or a corrupt frame (default 3) */
+    int max_retakes_per_pattern; /* lost frames retaken, per pattern (default 2) */
+    int max_retakes;       /* lost frames retaken, per scan (default 4) */
     uint32_t exposure_us;  /* 0: leave the camera's setting */
     float gain;
 } fw_session_opts;
@@ -57,8 +74,11 @@ typedef struct fw_session_stats {
     int corrupt_retried;
     int timeouts;
     int again;             /* EAGAIN / EINTR */
-    int restarts;
-    int late_retried;
+    int retakes;           /* lost frames retaken (the patterns shown again) */
+    int lost_dropped;      /* frames lost: dropped by the driver (a flag or a sequence gap) */
+    int lost_eio;          /*   with a device I/O error (HAL_EIO) */
+    int lost_late;         /*   flagged late (HAL_FRAME_ERR_LATE) */
+    int patterns_lost;     /* patterns that lost at least one frame */
     int damaged_retried;   /* the sink found the frame's data damaged (FW_EDAMAGED) */
 } fw_session_stats;
 
@@ -66,8 +86,8 @@ typedef struct fw_session_stats {
 fw_session_opts fw_session_defaults(void);
 
 /* Runs one capture sequence. cam and proj must be opened (cam->ops->open done); the
- * session starts and stops streaming. Returns 0, or a negative HAL_E* code, FW_ESTEP or
- * FW_EDAMAGED (above), or the sink's code (PDE_E* or FW_ENOMEM for the decode sink),
+ * session starts and stops streaming. Returns 0, or a negative HAL_E* code, FW_ESTEP,
+ * FW_EDAMAGED or FW_ELOST (above), or the sink's code (PDE_E* or FW_ENOMEM for the decode sink),
  * with a one-line reason in err,
  * worded by fw_fail (fw/status.h). */
 int fw_session_run(const hal_camera *cam, const hal_projector *proj, const pde_pattern *patterns,

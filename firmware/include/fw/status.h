@@ -10,7 +10,7 @@
  *
  * Who returns what (every int-returning fw_* function returns 0 or one of these):
  *  - fw_session_run (fw/session.h): HAL_E*, FW_ESTEP (a sync out of step), FW_EDAMAGED
- *    (damaged frames at every try), or its sink's code (the decode sink gives PDE_E*
+ *    (damaged frames at every try), FW_ELOST (lost frames past the retakes), or its sink's code (the decode sink gives PDE_E*
  *    and FW_ENOMEM).
  *  - fw_scan_run, fw_scan_run_in (fw/scan.h): all three families; FW_EDEVICE when the
  *    device does not describe itself or its frames do not match its calibration,
@@ -77,13 +77,15 @@ typedef enum fw_status {
                               (a projector latency, or a sync that names another pattern) */
     FW_EGAMMA = -321,      /* the projector's light is not linear in its input (an
                               uncorrected gamma) where the patterns need it linear */
-    FW_EDAMAGED = -322     /* a frame's data came damaged from the camera (flagged by the
+    FW_EDAMAGED = -322,    /* a frame's data came damaged from the camera (flagged by the
                               driver, or a band of rows that reads as noise), again and again */
+    FW_ELOST = -323        /* frames were lost (dropped, a device I/O error, late) more often
+                              than the session retakes them (fw/session.h) */
 } fw_status;
 
 /* The first and last firmware code (FW_STATUS_FIRST >= code >= FW_STATUS_LAST). */
 #define FW_STATUS_FIRST FW_ENOMEM
-#define FW_STATUS_LAST FW_EDAMAGED
+#define FW_STATUS_LAST FW_ELOST
 
 /* The user's words for any code: 0, a PDE_E*, HAL_E* or FW_E* code. A constant
  * sentence fragment in lower case without a final full stop and without any number,
