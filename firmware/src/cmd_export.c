@@ -69,7 +69,9 @@ int fw_cmd_export(int argc, char **argv)
     }
     char err[512];
     fw_store *s = NULL;
-    if (fw_store_open(db, NULL, &s, err, sizeof err) != 0) {
+    /* a damaged row is skipped with a warning; the rest is shown */
+    fw_store_opts so = {.damaged = fw_cmd_store_damaged};
+    if (fw_store_open(db, &so, &s, err, sizeof err) != 0) {
         return fw_cmd_fail(db, err);
     }
     fw_history *h = NULL;

@@ -33,6 +33,12 @@ int fw_cmd_fail(const char *what, const char *why)
     return 1;
 }
 
+void fw_cmd_store_damaged(void *ctx, const char *line)
+{
+    (void)ctx;
+    fprintf(stderr, "woundscan: warning: %s\n", line);
+}
+
 int fw_cmd_usage_error(const char *cmd, const char *msg, const char *arg)
 {
     fprintf(stderr, "woundscan %s: %s%s%s (woundscan --help)\n", cmd, msg, arg != NULL ? " " : "",

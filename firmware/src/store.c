@@ -21,6 +21,9 @@ struct fw_store {
     sqlite3 *db;
     int64_t now;
     char path[FW_STORE_PATH_MAX];
+    void (*damaged)(void *ctx, const char *line);
+    void *damaged_ctx;
+    int damaged_rows;
 };
 
 static const char *const g_aet[FW_AET_COUNT] = {"venous",   "diabetic-foot", "pressure",
@@ -342,6 +345,8 @@ int fw_store_open(const char *path, const fw_store_opts *opts, fw_store **out, c
     }
     snprintf(s->path, sizeof s->path, "%s", path);
     s->now = o.now != 0 ? o.now : (int64_t)time(NULL);
+    s->damaged = o.damaged;
+    s->damaged_ctx = o.damaged_ctx;
     /* a new store is private to the device's user from its first byte (the -wal and
      * -shm files take the database file's mode) */
     int fd = open(path, O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
@@ -419,26 +424,65 @@ int fw_store_schema_version(fw_store *s)
     return (int)query_int(s->db, "PRAGMA user_version", &rc);
 }
 
+/* a line of integrity_check about one row's value, not the file's structure: a row that
+ * breaks a NOT NULL constraint (CHECK constraints are not checked: below) */
+static bool row_level(const char *line)
+{
+    return strncmp(line, "NULL value in ", 14) == 0;
+}
+
 int fw_store_check(fw_store *s, char *err, size_t errlen)
 {
+    /* the rows' values are the readers' to judge (they skip and report a row this store
+     * could not have written); CHECK constraints off for the check only */
+    int r = exec(s->db, "PRAGMA ignore_check_constraints = 1", s->path, err, errlen);
+    if (r != 0) {
+        return r;
+    }
     sqlite3_stmt *st = NULL;
     int rc = sqlite3_prepare_v2(s->db, "PRAGMA integrity_check", -1, &st, NULL);
     if (rc != SQLITE_OK) {
-        return sql_err(s->db, rc, s->path, err, errlen);
+        r = sql_err(s->db, rc, s->path, err, errlen);
     }
-    rc = sqlite3_step(st);
-    int r = 0;
-    if (rc == SQLITE_ROW) {
+    while (r == 0 && (rc = sqlite3_step(st)) == SQLITE_ROW) {
         const char *t = (const char *)sqlite3_column_text(st, 0);
-        if (t == NULL || strcmp(t, "ok") != 0) {
+        if (t == NULL || (strcmp(t, "ok") != 0 && !row_level(t))) {
             r = set_err(err, errlen, FW_STORE_ECORRUPT, "%s: the record store is damaged (%s)",
                         s->path, t != NULL ? t : "?");
         }
-    } else {
+    }
+    if (r == 0 && rc != SQLITE_DONE) {
         r = sql_err(s->db, rc, s->path, err, errlen);
     }
     sqlite3_finalize(st);
-    return r;
+    int back = exec(s->db, "PRAGMA ignore_check_constraints = 0", s->path, r == 0 ? err : NULL,
+                    r == 0 ? errlen : 0);
+    return r != 0 ? r : back;
+}
+
+int fw_store_damaged_rows(const fw_store *s)
+{
+    return s->damaged_rows;
+}
+
+/* A row a reader skips: counted and reported (opts.damaged) as one line. */
+__attribute__((format(printf, 2, 3))) static void report_damaged(fw_store *s, const char *fmt, ...)
+{
+    s->damaged_rows++;
+    if (s->damaged == NULL) {
+        return;
+    }
+    char line[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    for (char *p = line; *p; p++) {
+        if (*p == '\n' || *p == '\r') {
+            *p = ' ';
+        }
+    }
+    s->damaged(s->damaged_ctx, line);
 }
 
 /* ---- ids and text ------------------------------------------------------------------------- */
@@ -919,6 +963,14 @@ int fw_store_wounds(fw_store *s, const char *patient, fw_wound **list, int *n, c
             r = set_err(err, errlen, FW_STORE_ENOMEM, "out of memory");
             break;
         }
+        const char *bad = damaged_wound(st);
+        if (bad != NULL) {
+            const char *id = (const char *)sqlite3_column_text(st, 1);
+            report_damaged(s, "%s: wound '%.63s' of patient '%.63s' cannot be read (its %s is not one this "
+                           "store writes); it and its visits are skipped", s->path, id != NULL ? id : "?",
+                           patient, bad);
+            continue;
+        }
         r = read_wound(s, st, w, err, errlen);
         if (r != 0) {
             break;
@@ -962,6 +1014,8 @@ static const char *damaged_visit(sqlite3_stmt *st)
     for (int i = 25; i < 28; i++) {
         if (!col_figure_ok(st, i, true)) return "projected, bed area or raised volume";
     }
+    const char *kind = col_text_ok(st, 28, 16, false) ? (const char *)sqlite3_column_text(st, 28) : "";
+    if (strcmp(kind, "scan") != 0 && strcmp(kind, "template") != 0) return "source";
     return NULL;
 }
 
@@ -994,10 +1048,10 @@ int fw_store_visits(fw_store *s, const char *patient, const char *wound, fw_visi
         }
         const char *bad = damaged_visit(st);
         if (bad != NULL) {
-            r = set_err(err, errlen, FW_STORE_ECORRUPT,
-                        "%s: visit %lld of wound '%s' is damaged (its %s is not one this store writes)",
-                        s->path, (long long)sqlite3_column_int64(st, 0), wound, bad);
-            break;
+            report_damaged(s, "%s: visit %lld of patient '%.63s', wound '%.63s' cannot be read (its %s is "
+                           "not one this store writes); it is skipped", s->path,
+                           (long long)sqlite3_column_int64(st, 0), patient, wound, bad);
+            continue;
         }
         memset(v, 0, sizeof *v);
         v->id = sqlite3_column_int64(st, 0);

@@ -577,77 +577,121 @@ static void test_corrupt(void **state)
     free(b1);
 }
 
+/* the lines a store reports for the rows it skips */
+typedef struct damage_log {
+    int n;
+    char last[512];
+} damage_log;
+
+static void log_damage(void *ctx, const char *line)
+{
+    damage_log *d = ctx;
+    d->n++;
+    snprintf(d->last, sizeof d->last, "%s", line);
+}
+
 /* A row this store could not have written (another program's, a damaged disk's: values
- * that pass SQLite's own checks) is refused as damaged when read, naming the visit or
- * wound and the column; the other wounds read as before and nothing changes. Found by
- * tests/fuzz/fuzz_store: a date stored as the integer 0 was read back as "0" and trended
- * as 1970-01-01. */
-static void test_damaged_rows_refused_when_read(void **state)
+ * that break the schema's CHECK constraints, written with them off, or values of another
+ * type that pass them) does not refuse the store: the store opens, the row is skipped by
+ * every reader and reported in one line naming the patient, the visit (or wound) and the
+ * column, the other visits read as stored, and nothing in the file changes. Before, a
+ * CHECK-breaking row refused fw_store_open (integrity_check: every visit of every
+ * patient unreadable) and any other damaged row refused its wound's whole list. Found
+ * by tests/fuzz/fuzz_store: a date stored as the integer 0 was read back as "0" and
+ * trended as 1970-01-01. */
+static void test_damaged_rows_skipped_and_reported(void **state)
 {
     (void)state;
     static const struct {
         const char *sql;   /* on P-0001's W1 (its first visit, id 1) */
-        const char *names; /* what the refusal names */
-        bool wound;        /* the wound's row: fw_store_wound refuses too */
+        const char *names; /* what the report names */
+        bool wound;        /* the wound's row: fw_store_wound refuses, the lists skip it */
     } table[] = {
         {"UPDATE visits SET taken_at = 0 WHERE id = 1", "its date", false},
         {"UPDATE visits SET taken_at = '2026-02-30' WHERE id = 1", "its date", false},
         {"UPDATE visits SET area_mm2 = 'x' WHERE id = 1", "its area", false},
-        /* CHECK constraints off: refused at open already (integrity_check) */
+        /* CHECK constraints off, as another program may write */
         {"PRAGMA ignore_check_constraints = 1; UPDATE visits SET volume_mm3 = -1 WHERE id = 1",
-         "CHECK constraint failed", false},
+         "its volume", false},
         {"PRAGMA ignore_check_constraints = 1; UPDATE visits SET margin_source = 'x' WHERE id = 1",
-         "CHECK constraint failed", false},
+         "its margin source", false},
+        {"PRAGMA ignore_check_constraints = 1; UPDATE visits SET source = 'x' WHERE id = 1",
+         "its source", false},
         {"UPDATE visits SET volume_sd = -1 WHERE id = 1", "its volume sd", false},
         {"UPDATE visits SET warnings = 2.5 WHERE id = 1", "its warning count", false},
         {"UPDATE visits SET record = zeroblob(2000) WHERE id = 1", "its record", false},
         {"UPDATE visits SET record = 'text' WHERE id = 1", "its record", false},
         {"UPDATE visits SET note = 'a' || char(0) || 'b' WHERE id = 1", "its note", false},
         {"UPDATE visits SET bed_area_mm2 = -3 WHERE id = 1", "its projected, bed area", false},
-        {"UPDATE wounds SET first_seen = 'yesterday' WHERE patient = 'P-0001'", "first-seen date", true},
-        {"UPDATE wounds SET site = zeroblob(4) WHERE patient = 'P-0001'", "its site", true},
+        {"UPDATE wounds SET first_seen = 'yesterday' WHERE patient = 'P-0001' AND id = 'W1'",
+         "first-seen date", true},
+        {"UPDATE wounds SET site = zeroblob(4) WHERE patient = 'P-0001' AND id = 'W1'", "its site", true},
+        {"PRAGMA ignore_check_constraints = 1;"
+         " UPDATE wounds SET aetiology = 'x' WHERE patient = 'P-0001' AND id = 'W1'", "its aetiology", true},
     };
     char path[128], err[256];
     path_in(path, sizeof path, "rows.db");
     for (size_t i = 0; i < sizeof table / sizeof table[0]; i++) {
         fill_store(path, 4); /* P-0001: visits 1 and 3 of W1; P-0002: visits 2 and 4 */
+        fw_store *s = NULL;
+        fw_visit w2v;
+        fw_wound w2;
+        make_visit(5, "P-0001", "W2", &w2v); /* and P-0001's W2: visit 5 */
+        make_wound("P-0001", "W2", FW_AET_PRESSURE, &w2);
+        assert_int_equal(fw_store_open(path, NULL, &s, err, sizeof err), 0);
+        assert_int_equal(fw_store_add_visit(s, &w2v, &w2, NULL, err, sizeof err), 0);
+        fw_store_close(s);
         sqlite3 *db;
         assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
         assert_int_equal(sqlite3_exec(db, table[i].sql, NULL, NULL, NULL), SQLITE_OK);
         sqlite3_close(db);
         char *before = snapshot(path);
-        fw_store *s = NULL;
-        int orc = fw_store_open(path, NULL, &s, err, sizeof err);
-        if (strstr(table[i].names, "CHECK") != NULL) {
-            if (orc != FW_STORE_ECORRUPT || strstr(err, table[i].names) == NULL) {
-                fail_msg("%s: opened with %d (%s)", table[i].sql, orc, err);
-            }
-            free(before);
-            continue;
-        }
+        damage_log log = {0, ""};
+        fw_store_opts o = {.damaged = log_damage, .damaged_ctx = &log};
+        int orc = fw_store_open(path, &o, &s, err, sizeof err);
         if (orc != 0) {
             fail_msg("%s: the store does not open: %s", table[i].sql, err);
         }
         fw_visit *list = NULL;
+        fw_wound *wl = NULL;
         int n = 0;
-        int rc = fw_store_visits(s, "P-0001", "W1", &list, &n, err, sizeof err);
         if (!table[i].wound) {
-            if (rc != FW_STORE_ECORRUPT || strstr(err, table[i].names) == NULL || strstr(err, "visit 1") == NULL ||
-                strchr(err, '\n') != NULL) {
-                fail_msg("%s: read back with %d (%s)", table[i].sql, rc, err);
+            /* the visit is skipped and reported; the wound's other visit reads as stored */
+            assert_int_equal(fw_store_visits(s, "P-0001", "W1", &list, &n, err, sizeof err), 0);
+            assert_int_equal(n, 1);
+            fw_visit v;
+            make_visit(2, "P-0001", "W1", &v);
+            assert_true(same_visit(&list[0], &v));
+            free(list);
+            if (log.n != 1 || strstr(log.last, table[i].names) == NULL || strstr(log.last, "visit 1 ") == NULL ||
+                strstr(log.last, "patient 'P-0001'") == NULL || strstr(log.last, "wound 'W1'") == NULL ||
+                strchr(log.last, '\n') != NULL) {
+                fail_msg("%s: %d reports, the last \"%s\"", table[i].sql, log.n, log.last);
             }
-            assert_null(list);
-            assert_int_equal(n, 0);
+            assert_int_equal(fw_store_damaged_rows(s), 1);
+            /* both wounds listed */
+            assert_int_equal(fw_store_wounds(s, "P-0001", &wl, &n, err, sizeof err), 0);
+            assert_int_equal(n, 2);
+            free(wl);
         } else {
             fw_wound w;
             assert_int_equal(fw_store_wound(s, "P-0001", "W1", &w, err, sizeof err), FW_STORE_ECORRUPT);
             if (strstr(err, table[i].names) == NULL) {
                 fail_msg("%s: refused with \"%s\"", table[i].sql, err);
             }
-            fw_wound *wl = NULL;
-            assert_int_equal(fw_store_wounds(s, "P-0001", &wl, &n, err, sizeof err), FW_STORE_ECORRUPT);
-            assert_null(wl);
+            /* the list skips it and reports it; W2 reads as stored */
+            assert_int_equal(fw_store_wounds(s, "P-0001", &wl, &n, err, sizeof err), 0);
+            assert_int_equal(n, 1);
+            assert_string_equal(wl[0].wound, "W2");
+            free(wl);
+            if (log.n != 1 || strstr(log.last, table[i].names) == NULL || strstr(log.last, "wound 'W1'") == NULL ||
+                strstr(log.last, "patient 'P-0001'") == NULL) {
+                fail_msg("%s: %d reports, the last \"%s\"", table[i].sql, log.n, log.last);
+            }
         }
+        assert_int_equal(fw_store_visits(s, "P-0001", "W2", &list, &n, err, sizeof err), 0);
+        assert_int_equal(n, 1);
+        assert_true(same_visit(&list[0], &w2v));
         free(list);
         /* the other patient's wound reads as stored */
         assert_int_equal(fw_store_visits(s, "P-0002", "W1", &list, &n, err, sizeof err), 0);
@@ -656,9 +700,17 @@ static void test_damaged_rows_refused_when_read(void **state)
         make_visit(1, "P-0002", "W1", &v);
         assert_true(same_visit(&list[0], &v));
         free(list);
+        /* the store still takes a visit, and its check passes */
+        make_visit(6, "P-0002", "W1", &v);
+        assert_int_equal(fw_store_add_visit(s, &v, NULL, NULL, err, sizeof err), 0);
+        assert_int_equal(fw_store_check(s, err, sizeof err), 0);
         fw_store_close(s);
+        /* nothing stored was deleted or rewritten: the file holds what it held, and the
+         * new visit */
         char *after = snapshot(path);
-        assert_string_equal(before, after);
+        if (strncmp(before, after, strlen(before) - strlen("2\n")) != 0) {
+            fail_msg("%s: the store changed:\n%s\n---\n%s", table[i].sql, before, after);
+        }
         free(before);
         free(after);
     }
@@ -988,7 +1040,7 @@ int main(void)
         cmocka_unit_test(test_disk_full),
         cmocka_unit_test(test_locked),
         cmocka_unit_test(test_corrupt),
-        cmocka_unit_test(test_damaged_rows_refused_when_read),
+        cmocka_unit_test(test_damaged_rows_skipped_and_reported),
         cmocka_unit_test(test_migrations),
         cmocka_unit_test(test_schema_1_store_migrates_keeping_every_visit),
         cmocka_unit_test(test_kill_writer),

@@ -9,8 +9,11 @@
  *                  FK_INT, FK_REAL, FK_TEXT, FK_BLOB, modulo 5) and its bytes.
  * The store is then opened and read as `woundscan history` reads it (the wounds, the
  * visits, the healing figures, the JSON and the text) and each visit's record decoded.
- * Asserts: no crash, leak or hang; a refusal is FW_STORE_ECORRUPT (or, for the open, a
- * store code) with a one-line reason; what is read back is what the store could have
+ * Asserts: no crash, leak or hang; the open's refusal is FW_STORE_ECORRUPT with a
+ * one-line reason; a damaged row does not refuse a list (the wounds', the visits'): it
+ * is skipped and reported (fw_store_opts.damaged, one line each, counted by
+ * fw_store_damaged_rows); a single damaged wound is refused with FW_STORE_ECORRUPT and
+ * one line; what is read back is what the store could have
  * written (real dates, finite non-negative measurements, an sd unknown or >= 0, a known
  * margin source and aetiology, a record that decodes or is refused as corrupt, and
  * whatever decodes encodes again); nothing already stored is lost: wound w1's visits
@@ -205,6 +208,13 @@ static void one_line(const char *what, int rc, const char *err)
              what, rc, err);
 }
 
+/* a skipped row's report: one line */
+static void report_line(void *ctx, const char *line)
+{
+    (void)ctx;
+    fk_check(line[0] != '\0' && strchr(line, '\n') == NULL, "a damaged row reported as \"%s\"", line);
+}
+
 static bool sd_ok(double sd)
 {
     return isnan(sd) || (isfinite(sd) && sd >= 0);
@@ -282,7 +292,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 
     char err[512] = "";
     fw_store *s = NULL;
-    int r = fw_store_open(path, NULL, &s, err, sizeof err);
+    fw_store_opts so = {.damaged = report_line};
+    int r = fw_store_open(path, &so, &s, err, sizeof err);
     if (r != 0) {
         one_line("the open", r, err);
         fk_check(r == FW_STORE_ECORRUPT, "a damaged visit refused at open with %d: %s", r, err);
@@ -292,10 +303,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fw_wound *wl = NULL;
     int nw = 0;
     r = fw_store_wounds(s, "p1", &wl, &nw, err, sizeof err);
-    if (r != 0) {
-        one_line("the wounds", r, err);
-        fk_check(r == FW_STORE_ECORRUPT, "the wounds refused with %d: %s", r, err);
-    }
+    fk_check(r == 0, "the wounds refused with %d: %s", r, err);
     for (int i = 0; i < nw; i++) {
         int64_t day;
         fk_check(fw_aetiology_name(wl[i].aetiology) != NULL && fw_date_parse(wl[i].first_seen, &day) == 0,
@@ -314,13 +322,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fw_visit *vl = NULL;
     int nv = 0;
     r = fw_store_visits(s, "p1", "w2", &vl, &nv, err, sizeof err);
-    if (r == 0) {
-        for (int i = 0; i < nv; i++) {
-            check_visit(&vl[i]);
-        }
-    } else {
-        one_line("w2's visits", r, err);
-        fk_check(r == FW_STORE_ECORRUPT, "w2's visits refused with %d: %s", r, err);
+    fk_check(r == 0, "w2's visits refused with %d: %s", r, err);
+    for (int i = 0; i < nv; i++) {
+        check_visit(&vl[i]);
     }
     free(vl);
 

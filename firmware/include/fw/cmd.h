@@ -68,6 +68,9 @@ int fw_cmd_options(int argc, char **argv, const char *const *names, const char *
 /* Prints "woundscan: WHAT: WHY" and returns 1; usage: "woundscan: MSG (woundscan
  * --help)" and returns 2. */
 int fw_cmd_fail(const char *what, const char *why);
+/* A record store's skipped row (fw_store_opts.damaged): "woundscan: warning: LINE" on
+ * stderr. */
+void fw_cmd_store_damaged(void *ctx, const char *line);
 int fw_cmd_usage_error(const char *cmd, const char *msg, const char *arg);
 
 #endif

@@ -18,11 +18,16 @@
  *
  * Safety: the schema carries a version (PRAGMA user_version) and is migrated from every
  * earlier version on open, in one transaction; a file written by a newer WoundScan, a
- * SQLite file that is not a WoundScan store and a damaged file are refused. Foreign keys
- * are on, the journal is WAL with synchronous=FULL (a visit that fw_store_add_visit
- * reported committed survives a crash or a power cut), a new file is created with mode
- * 0600. A visit is one transaction: it creates the patient and the wound when asked to,
- * and either all of it is stored or nothing.
+ * SQLite file that is not a WoundScan store and a damaged file (its pages, cells or
+ * indexes: PRAGMA integrity_check) are refused. A row that this store could not have
+ * written (a value that breaks the schema's CHECK or NOT NULL constraints or is of
+ * another type, a record that is not a blob or is too long: another program's, a damaged
+ * disk's) does not refuse the store: the readers skip that row and report it, and the
+ * rest reads as stored; nothing is deleted or rewritten. Foreign keys are on, the
+ * journal is WAL with synchronous=FULL (a visit that fw_store_add_visit reported
+ * committed survives a crash or a power cut), a new file is created with mode 0600. A
+ * visit is one transaction: it creates the patient and the wound when asked to, and
+ * either all of it is stored or nothing.
  *
  * Errors: every function returns 0, or a negative FW_STORE_E* code with a one-line
  * reason in err (no newline). A refused call changes nothing in the store.
@@ -83,6 +88,11 @@ typedef struct fw_store_opts {
     int busy_timeout_ms;       /* wait for another writer; 0: 250, < 0: do not wait */
     int64_t now;               /* the time a "future" date is judged against, Unix
                                   seconds; 0: the clock */
+    /* A row the readers skip (see fw_store_visits) is reported here, one line (no
+     * newline) naming the store, the patient, the wound or visit and what is wrong;
+     * NULL: not reported (fw_store_damaged_rows still counts it). */
+    void (*damaged)(void *ctx, const char *line);
+    void *damaged_ctx;
 } fw_store_opts;
 
 typedef struct fw_wound {
@@ -145,10 +155,12 @@ int fw_store_add_visit(fw_store *s, const fw_visit *v, const fw_wound *wound, in
                        char *err, size_t errlen);
 
 /* The wounds of a patient (ordered by id), malloc'ed into *list (free()); *n its length.
- * An unknown patient: FW_STORE_ENOENT. */
+ * An unknown patient: FW_STORE_ENOENT. A damaged wound row (below) is skipped and
+ * reported (opts.damaged), and so, through it, are its visits. */
 int fw_store_wounds(fw_store *s, const char *patient, fw_wound **list, int *n, char *err,
                     size_t errlen);
-/* One wound: FW_STORE_ENOENT when unknown. */
+/* One wound: FW_STORE_ENOENT when unknown, FW_STORE_ECORRUPT (naming the column) when
+ * its row is damaged. */
 int fw_store_wound(fw_store *s, const char *patient, const char *wound, fw_wound *out, char *err,
                    size_t errlen);
 
@@ -157,16 +169,24 @@ int fw_store_wound(fw_store *s, const char *patient, const char *wound, fw_wound
  * Reading back (here, fw_store_wound and fw_store_wounds): a row this store could not
  * have written, left by another program or a damaged disk (a date that is not a real
  * date, a measurement that is not a finite number >= 0, a negative sd, an unknown margin
- * source or aetiology, a warning count that is not a count, text too long for its field
- * or holding a NUL, a value of another type, a record blob over FW_STORE_RECORD_MAX) is
- * refused with FW_STORE_ECORRUPT, naming the visit (or wound) and the column; nothing
- * is changed, and the other wounds read as before. The record blob's bytes are the
- * caller's to check (pde_record_decode refuses a damaged one). */
+ * source, visit source or aetiology, a warning count that is not a count, text too long
+ * for its field or holding a NUL, a value of another type, a record that is not a blob
+ * or is over FW_STORE_RECORD_MAX) is skipped: it is left out of the list, counted
+ * (fw_store_damaged_rows) and reported to opts.damaged in one line naming the patient,
+ * the wound, the visit and the column. Nothing is changed; the other visits and wounds
+ * read as stored (so `woundscan history` and `export` show every readable visit and
+ * warn of the rest). The record blob's bytes are the caller's to check
+ * (pde_record_decode refuses a damaged one). */
 int fw_store_visits(fw_store *s, const char *patient, const char *wound, fw_visit **list, int *n,
                     char *err, size_t errlen);
 
-/* Runs PRAGMA integrity_check: 0 when "ok", FW_STORE_ECORRUPT with its first line. */
+/* Checks the file's structure (PRAGMA integrity_check, with CHECK constraints left to
+ * the readers, and a NOT NULL failure too): 0 when sound, FW_STORE_ECORRUPT with the
+ * first line of damage. fw_store_open runs it. */
 int fw_store_check(fw_store *s, char *err, size_t errlen);
+
+/* The rows the readers skipped as damaged since the store was opened. */
+int fw_store_damaged_rows(const fw_store *s);
 
 /* Calendar dates as days since 1970-01-01 (proleptic Gregorian). fw_date_parse reads
  * "YYYY-MM-DD" (anything after the 10th byte is ignored when it starts with 'T' or ' ')
