@@ -388,9 +388,11 @@ static void test_v4l2emu_fault_table(void **state)
         {"buferr=%4", SIM_V4L2EMU_BUFERR, WITHIN, NULL},
         {"buferr=%1", SIM_V4L2EMU_BUFERR, REFUSED, "flagged corrupt"},
         {"short=%1", SIM_V4L2EMU_SHORT, REFUSED, "flagged corrupt"},
-        {"drop=%6", SIM_V4L2EMU_DROP, REFUSED, "frame was dropped"},
-        {"eio=%5", SIM_V4L2EMU_EIO, REFUSED, "input/output error"},
-        {"pollerr=%4", SIM_V4L2EMU_POLLERR, REFUSED, "input/output error"},
+        /* lost frames are retaken, 4 times a scan at most (fw/session.h) */
+        {"drop=%6", SIM_V4L2EMU_DROP, WITHIN, NULL},
+        {"drop=%3", SIM_V4L2EMU_DROP, REFUSED, "dropped), more than the 4 retakes a scan allows"},
+        {"eio=%3", SIM_V4L2EMU_EIO, REFUSED, "with a device I/O error), more than"},
+        {"pollerr=%3", SIM_V4L2EMU_POLLERR, REFUSED, "with a device I/O error), more than"},
         {"unplug=@9", SIM_V4L2EMU_UNPLUG, REFUSED, "no such device"},
         {"unplug=@0", SIM_V4L2EMU_UNPLUG, REFUSED, "no such device"},
     };

@@ -42,7 +42,8 @@
 #include "pdecore/pattern.h"
 
 typedef struct fw_sink {
-    /* Starts (or restarts) a sequence of n patterns. Returns 0 or a negative code. */
+    /* Starts the sequence of n patterns (once a session: lost frames are retaken within
+     * it). Returns 0 or a negative code. */
     int (*begin)(void *ctx, const pde_pattern *patterns, int n);
     /* Takes frame k (showing patterns[k]); the frame's memory is valid only during the
      * call. Returns 0 or a negative code (which fails the session). */
