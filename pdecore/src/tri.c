@@ -105,6 +105,31 @@ static void polish_rays(const pde_lens *cam, int j, int i0, int i1, pde_real *ox
     }
 }
 
+/* cells (cx x cy flags, 1 = within the bound) next to a failed one fail too: towards a
+ * fold of the lens the error may grow fast (2 marks a failed cell while dilating) */
+static void fail_neighbours(uint8_t *cell_ok, int cx, int cy)
+{
+    for (size_t q = 0; q < (size_t)cx * (size_t)cy; q++) {
+        cell_ok[q] = cell_ok[q] ? 1u : 2u;
+    }
+    for (int r = 0; r < cy; r++) {
+        for (int c = 0; c < cx; c++) {
+            if (cell_ok[(size_t)r * (size_t)cx + (size_t)c] != 2u) {
+                continue;
+            }
+            for (int b = r > 0 ? r - 1 : 0; b <= r + 1 && b < cy; b++) {
+                for (int a = c > 0 ? c - 1 : 0; a <= c + 1 && a < cx; a++) {
+                    uint8_t *o = &cell_ok[(size_t)b * (size_t)cx + (size_t)a];
+                    *o = *o == 1u ? 0u : *o;
+                }
+            }
+        }
+    }
+    for (size_t q = 0; q < (size_t)cx * (size_t)cy; q++) {
+        cell_ok[q] = cell_ok[q] == 1u ? 1u : 0u;
+    }
+}
+
 /* the ray of every camera pixel into rx, ry (NaN: none); mem: node_bytes(rig) */
 static void build_rays(const pde_lens *cam, pde_real *rx, pde_real *ry, void *mem, size_t *fallback)
 {
@@ -166,27 +191,7 @@ static void build_rays(const pde_lens *cam, pde_real *rx, pde_real *ry, void *me
             cell_ok[(size_t)r * (size_t)cx + (size_t)c] = ok ? 1u : 0u;
         }
     }
-    /* next to a failed cell the error may grow fast (towards a fold of the lens): its
-     * neighbours are solved one by one too (2 marks a failed cell while dilating) */
-    for (size_t q = 0; q < (size_t)cx * (size_t)cy; q++) {
-        cell_ok[q] = cell_ok[q] ? 1u : 2u;
-    }
-    for (int r = 0; r < cy; r++) {
-        for (int c = 0; c < cx; c++) {
-            if (cell_ok[(size_t)r * (size_t)cx + (size_t)c] != 2u) {
-                continue;
-            }
-            for (int b = r > 0 ? r - 1 : 0; b <= r + 1 && b < cy; b++) {
-                for (int a = c > 0 ? c - 1 : 0; a <= c + 1 && a < cx; a++) {
-                    uint8_t *o = &cell_ok[(size_t)b * (size_t)cx + (size_t)a];
-                    *o = *o == 1u ? 0u : *o;
-                }
-            }
-        }
-    }
-    for (size_t q = 0; q < (size_t)cx * (size_t)cy; q++) {
-        cell_ok[q] = cell_ok[q] == 1u ? 1u : 0u;
-    }
+    fail_neighbours(cell_ok, cx, cy);
     pde_real wh[TRI_NODE][4];
     for (int s = 0; s < G; s++) {
         cubic_weights((pde_real)s / (pde_real)G, wh[s]);
@@ -234,12 +239,48 @@ static void build_rays(const pde_lens *cam, pde_real *rx, pde_real *ry, void *me
     }
 }
 
+/* A distorting projector's depth table (pdecore/tri.h), in the vector builds only (the
+ * MCUs keep the exact solve): along the ray of a camera pixel the undistorted projector
+ * point moves on a line, pb = m pa + q, and the decoded column fixes pa through
+ * Dx(pa, m pa + q) = xd = (u - cx) / fx. pa(xd) - xd is smooth and small (the lens's
+ * correction), so it is stored as a polynomial of degree TRI_DDEG in s, xd's position in
+ * the projector's columns scaled to [-1, 1] (interpolated at Chebyshev points, stored as
+ * monomials), for every node of a camera grid every dstep px (the cells of the ray
+ * table, rounded to whole vectors). A pixel's coefficients are cubic in its row between
+ * the 4 node rows round it and linear along the row between the 2 node columns; every
+ * cell is checked at its centre at 2 TRI_DDEG + 3 columns against the exact root, and a
+ * cell off by more than TRI_DTAB_TOL_PX is solved exactly instead (depth_fallback_px). */
+#if defined(__SSE2__) || defined(__ARM_NEON)
+#define TRI_DTAB 1
+#else
+#define TRI_DTAB 0
+#endif
+#define TRI_DDEG (PDE_REAL_IS_FLOAT ? 7 : 8)
+#define TRI_DWIDE 2 /* a cell is TRI_DWIDE times as wide as it is high */
+#define TRI_DTAB_TOL_PX (PDE_REAL_IS_FLOAT ? PDE_R(5e-4) : PDE_R(1e-4))
+
+static int dtab_step(const pde_lens *cam)
+{
+    const int g = node_step(cam) & ~3; /* whole vectors of 4 floats or 2 doubles */
+    return g < 4 ? 4 : g;
+}
+
+static size_t dtab_bytes(const pde_rig *rig)
+{
+    if (!TRI_DTAB || pde_lens_is_pinhole(&rig->projector)) {
+        return 0u;
+    }
+    const int g = dtab_step(&rig->camera);
+    const size_t cx = (size_t)node_cells(rig->camera.width, TRI_DWIDE * g), cy = (size_t)node_cells(rig->camera.height, g);
+    return pde_align_up((cx + 1u) * (cy + 3u) * (TRI_DDEG + 1u) * sizeof(pde_real)) + pde_align_up(cx * cy);
+}
+
 size_t pde_tri_workspace_size(const pde_rig *rig)
 {
     if (pde_rig_check(rig) != 0) {
         return 0;
     }
-    return ray_bytes(rig) + node_bytes(rig) + col_bytes(rig);
+    return ray_bytes(rig) + node_bytes(rig) + col_bytes(rig) + dtab_bytes(rig);
 }
 
 /* The normalised projector a with fx Dx(a, b) + cx = u, b fixed (1D Newton). */
@@ -262,6 +303,8 @@ static int column_at(const pde_lens *p, pde_real u, pde_real b, pde_real *a_out)
     }
     return PDE_ECONV;
 }
+
+static void build_dtab(pde_tri *t, void *mem);
 
 int pde_tri_init(pde_tri *t, const pde_rig *rig, void *work, size_t work_bytes)
 {
@@ -352,6 +395,7 @@ int pde_tri_init(pde_tri *t, const pde_rig *rig, void *work, size_t work_bytes)
         }
         q[0] *= PDE_R(0.5);
     }
+    build_dtab(t, (uint8_t *)work + ray_bytes(rig) + node_bytes(rig) + col_bytes(rig));
     return 0;
 }
 
@@ -695,37 +739,143 @@ static size_t general_block(const pde_tri *t, size_t i0, int n, const int32_t *x
                             const uint16_t *mq, const pde_real *mr, pde_real k, pde_real floor_px,
                             pde_real *Z, pde_real *X, pde_real *Y, pde_real *S);
 
+/* The lanes' columns (NaN where invalid, as block_inputs: INT32_MIN * 2^-16 = -32768 px,
+ * where a valid x is >= -1/2) and sigma_u, from n <= TRI_VL pixels of the fx decoder's
+ * output from i (the lanes past n invalid; mq NULL when !use_m). */
+static inline __attribute__((always_inline)) void fx_lanes_in(const int32_t *xq, const uint16_t *mq, size_t i,
+                                                              int n, bool use_m, pde_real k, pde_real floor_px,
+                                                              tri_v vnan, tri_v *uu, tri_v *s)
+{
+    tri_iv xi;
+    tri_hv mh = {0};
+    if (n == TRI_VL) {
+        __builtin_memcpy(&xi, xq + i, sizeof xi);
+        if (use_m) {
+            __builtin_memcpy(&mh, mq + i, sizeof mh);
+        }
+    } else {
+        for (int l = 0; l < TRI_VL; l++) {
+            xi[l] = l < n ? xq[i + (size_t)l] : INT32_MIN;
+            mh[l] = l < n && use_m ? mq[i + (size_t)l] : (uint16_t)1;
+        }
+    }
+    *s = use_m ? floor_px + k / __builtin_convertvector(mh, tri_v) : floor_px - (tri_v){0};
+    tri_v u = __builtin_convertvector(xi, tri_v) * (PDE_R(1) / PDE_R(65536));
+    const tri_m have = u != PDE_R(-32768);
+    *uu = (tri_v)(((tri_m)u & have) | ((tri_m)vnan & ~have));
+}
+
+/* n <= TRI_VL rays from i (the lanes past n NaN) */
+static inline __attribute__((always_inline)) void ray_lanes(const pde_real *rx, const pde_real *ry, int n,
+                                                            tri_v vnan, tri_v *xn, tri_v *yn)
+{
+    if (n == TRI_VL) {
+        __builtin_memcpy(xn, rx, sizeof *xn);
+        __builtin_memcpy(yn, ry, sizeof *yn);
+        return;
+    }
+    *xn = *yn = vnan;
+    for (int l = 0; l < n; l++) {
+        (*xn)[l] = rx[l];
+        (*yn)[l] = ry[l];
+    }
+}
+
+/* The lanes' outputs, n <= TRI_VL of them from i (X, Y, S may be NULL) */
+static inline __attribute__((always_inline)) void fx_lanes_out(size_t i, int n, tri_v zz, tri_v g, tri_m ok,
+                                                               tri_v xn, tri_v yn, tri_v s, tri_v vnan,
+                                                               pde_real *Z, pde_real *X, pde_real *Y,
+                                                               pde_real *S)
+{
+    const tri_v xx = zz * xn, yy = zz * yn;
+    tri_m gm = (tri_m)g & ~(tri_m)((tri_v){0} - (pde_real)-0.0); /* |g| */
+    tri_v sg = (tri_v)gm * s;
+    tri_v ss = (tri_v)(((tri_m)sg & ok) | ((tri_m)vnan & ~ok));
+    if (n == TRI_VL) {
+        __builtin_memcpy(Z + i, &zz, sizeof zz);
+        if (X != NULL) {
+            __builtin_memcpy(X + i, &xx, sizeof xx);
+        }
+        if (Y != NULL) {
+            __builtin_memcpy(Y + i, &yy, sizeof yy);
+        }
+        if (S != NULL) {
+            __builtin_memcpy(S + i, &ss, sizeof ss);
+        }
+        return;
+    }
+    for (int l = 0; l < n; l++) {
+        Z[i + (size_t)l] = zz[l];
+        if (X != NULL) {
+            X[i + (size_t)l] = xx[l];
+        }
+        if (Y != NULL) {
+            Y[i + (size_t)l] = yy[l];
+        }
+        if (S != NULL) {
+            S[i + (size_t)l] = ss[l];
+        }
+    }
+}
+
+/* the lanes a vector solve handed back (redo), through solve(): out of line, so that
+ * the common case (none) keeps its vectors in registers */
+typedef struct tri_lanes {
+    tri_v z, g;
+    tri_m ok;
+} tri_lanes;
+
+static __attribute__((noinline)) tri_lanes redo_solve(const pde_tri *t, tri_v xn, tri_v yn, tri_v uu,
+                                                      tri_m redo, tri_lanes r)
+{
+    for (int l = 0; l < TRI_VL; l++) {
+        pde_real zl, gl;
+        if (redo[l] && solve(t, xn[l], yn[l], uu[l], &zl, &gl)) {
+            r.z[l] = zl;
+            r.g[l] = gl;
+            r.ok[l] = -1;
+        }
+    }
+    return r;
+}
+
+static inline __attribute__((always_inline)) void redo_lanes(const pde_tri *t, tri_v xn, tri_v yn,
+                                                             tri_v uu, tri_m redo, tri_v *zz,
+                                                             tri_v *g, tri_m *ok)
+{
+    uint64_t any[2];
+    __builtin_memcpy(any, &redo, sizeof any);
+    if ((any[0] | any[1]) != 0u) {
+        tri_lanes r = {*zz, *g, *ok};
+        r = redo_solve(t, xn, yn, uu, redo, r);
+        *zz = r.z;
+        *g = r.g;
+        *ok = r.ok;
+    }
+}
+
+static size_t dtab_fx(const pde_tri *t, size_t i_begin, size_t n, const int32_t *xq, const uint16_t *mq,
+                      pde_real k, pde_real floor_px, pde_real *Z, pde_real *X, pde_real *Y, pde_real *S);
+
 static size_t pin_fx(const pde_tri *t, size_t i_begin, size_t n, const int32_t *restrict xq,
                      const uint16_t *restrict mq, pde_real k, pde_real floor_px, pde_real *restrict Z,
                      pde_real *restrict X, pde_real *restrict Y, pde_real *restrict S)
 {
+    if (t->dtab != NULL) {
+        return dtab_fx(t, i_begin, n, xq, mq, k, floor_px, Z, X, Y, S);
+    }
     const size_t np = (size_t)t->width * (size_t)t->height;
     const pde_real *restrict rx = t->rays, *restrict ry = t->rays + np;
     const pin_consts c = pin_consts_of(t);
     const dist_consts dc = dist_consts_of(t);
-    const pde_real q16 = PDE_R(1) / PDE_R(65536);
     const bool use_m = mq != NULL && k > PDE_R(0);
     const tri_v vnan = pde_nan() - (tri_v){0};
     size_t i = i_begin;
     tri_m nvalid = {0};
     for (; i + TRI_VL <= n; i += TRI_VL) {
-        tri_iv xi;
-        tri_v xn, yn, s;
-        __builtin_memcpy(&xi, xq + i, sizeof xi);
-        __builtin_memcpy(&xn, rx + i, sizeof xn);
-        __builtin_memcpy(&yn, ry + i, sizeof yn);
-        if (use_m) {
-            tri_hv mh;
-            __builtin_memcpy(&mh, mq + i, sizeof mh);
-            s = floor_px + k / __builtin_convertvector(mh, tri_v);
-        } else {
-            s = floor_px - (tri_v){0};
-        }
-        /* NaN where invalid, as block_inputs: INT32_MIN * 2^-16 = -32768 px, where a
-         * valid x is >= -1/2 */
-        tri_v uu = __builtin_convertvector(xi, tri_v) * q16;
-        const tri_m have = uu != PDE_R(-32768);
-        uu = (tri_v)(((tri_m)uu & have) | ((tri_m)vnan & ~have));
+        tri_v xn, yn, s, uu;
+        ray_lanes(rx + i, ry + i, TRI_VL, vnan, &xn, &yn);
+        fx_lanes_in(xq, mq, i, TRI_VL, use_m, k, floor_px, vnan, &uu, &s);
         tri_v g, zz;
         tri_m ok;
         if (t->pinhole) {
@@ -733,30 +883,9 @@ static size_t pin_fx(const pde_tri *t, size_t i_begin, size_t n, const int32_t *
         } else {
             tri_m redo;
             ok = dist_lanes(&dc, xn, yn, uu, vnan, &zz, &g, &redo);
-            for (int l = 0; l < TRI_VL; l++) {
-                pde_real zl, gl;
-                if (redo[l] && solve(t, xn[l], yn[l], uu[l], &zl, &gl)) {
-                    zz[l] = zl;
-                    g[l] = gl;
-                    ok[l] = -1;
-                }
-            }
+            redo_lanes(t, xn, yn, uu, redo, &zz, &g, &ok);
         }
-        __builtin_memcpy(Z + i, &zz, sizeof zz);
-        if (X != NULL) {
-            tri_v xx = zz * xn;
-            __builtin_memcpy(X + i, &xx, sizeof xx);
-        }
-        if (Y != NULL) {
-            tri_v yy = zz * yn;
-            __builtin_memcpy(Y + i, &yy, sizeof yy);
-        }
-        if (S != NULL) {
-            tri_m gm = (tri_m)g & ~(tri_m)((tri_v){0} - (pde_real)-0.0); /* |g| */
-            tri_v sg = (tri_v)gm * s;
-            tri_v ss = (tri_v)(((tri_m)sg & ok) | ((tri_m)vnan & ~ok));
-            __builtin_memcpy(S + i, &ss, sizeof ss);
-        }
+        fx_lanes_out(i, TRI_VL, zz, g, ok, xn, yn, s, vnan, Z, X, Y, S);
         nvalid -= ok;
     }
     size_t valid = 0;
@@ -885,6 +1014,294 @@ static size_t general_block(const pde_tri *t, size_t i0, int n, const int32_t *x
     }
     return valid;
 }
+
+/* ---- the distorting projector's depth table (TRI_DTAB, above) ---------------------- */
+
+/* the line pb = m pa + q of the projector's undistorted plane on which it sees the ray
+ * (xn, yn, 1) (the scalar form of dist_lanes' first lines); false when there is none */
+static bool ray_line(const dist_consts *c, pde_real xn, pde_real yn, pde_real *m, pde_real *q)
+{
+    const pde_real *R = c->R, *T = c->T;
+    const pde_real a0 = R[0] * xn + R[1] * yn + R[2];
+    const pde_real a1 = R[3] * xn + R[4] * yn + R[5];
+    const pde_real a2 = R[6] * xn + R[7] * yn + R[8];
+    *m = (a1 * T[2] - T[1] * a2) / (a0 * T[2] - T[0] * a2);
+    *q = c->epipole ? c->e1 - *m * c->e0 : (a1 - *m * a0) / a2;
+    return pde_isfinite(*m) && pde_isfinite(*q);
+}
+
+/* The exact root: pa on the line with Dx(pa, m pa + q) = xd, by Newton from *pa.
+ * Returns dDx/dpa along the line there, or 0 when it does not converge. */
+static pde_real line_root(const pde_lens *p, pde_real m, pde_real q, pde_real xd, pde_real *pa)
+{
+    const pde_real tol = PDE_REAL_IS_FLOAT ? PDE_R(3e-7) : PDE_R(1e-15);
+    pde_real a = *pa;
+    for (int it = 0; it < 16; it++) {
+        pde_real dx, dy, J[4];
+        pde_lens_distort_jac(p, a, m * a + q, &dx, &dy, J);
+        const pde_real d = J[0] + m * J[1], f = dx - xd;
+        if (!(d > PDE_R(0.05))) {
+            return PDE_R(0);
+        }
+        a -= f / d;
+        if (pde_fabs(f) <= tol) {
+            *pa = a;
+            return d;
+        }
+    }
+    return PDE_R(0);
+}
+
+#define TRI_DN (TRI_DDEG + 1)
+
+/* The coefficients (monomials in s) of pa - xd on the ray (xn, yn, 1), from the exact
+ * roots at the TRI_DN Chebyshev points; NaN when a root or the ray is missing. cosk:
+ * cos(pi j (i + 1/2) / TRI_DN). */
+static void dtab_node(const pde_tri *t, const dist_consts *c, pde_real xn, pde_real yn,
+                      const pde_real cosk[TRI_DN][TRI_DN], pde_real *coef)
+{
+    pde_real del[TRI_DN], ch[TRI_DN], m, q, pa = PDE_R(0);
+    bool ok = pde_isfinite(xn) && pde_isfinite(yn) && ray_line(c, xn, yn, &m, &q);
+    for (int i = 0; i < TRI_DN && ok; i++) {
+        const pde_real xd = t->dxm + cosk[1][i] / t->dixh;
+        pa = i == 0 ? xd : pa;
+        ok = line_root(&t->proj, m, q, xd, &pa) > PDE_R(0);
+        del[i] = pa - xd;
+    }
+    for (int j = 0; j < TRI_DN; j++) {
+        coef[j] = pde_nan();
+    }
+    if (!ok) {
+        return;
+    }
+    for (int j = 0; j < TRI_DN; j++) {
+        pde_real sum = PDE_R(0);
+        for (int i = 0; i < TRI_DN; i++) {
+            sum += del[i] * cosk[j][i];
+        }
+        ch[j] = sum * PDE_R(2) / (pde_real)TRI_DN;
+    }
+    ch[0] *= PDE_R(0.5);
+    /* sum ch_j T_j(s) as monomials: T_{j+1} = 2 s T_j - T_{j-1} */
+    pde_real tp[TRI_DN] = {PDE_R(1)}, tc[TRI_DN] = {PDE_R(0), PDE_R(1)};
+    for (int d = 0; d < TRI_DN; d++) {
+        coef[d] = ch[0] * tp[d] + ch[1] * tc[d];
+    }
+    for (int j = 2; j < TRI_DN; j++) {
+        pde_real tn[TRI_DN];
+        for (int d = 0; d < TRI_DN; d++) {
+            tn[d] = (d > 0 ? PDE_R(2) * tc[d - 1] : PDE_R(0)) - tp[d];
+            coef[d] += ch[j] * tn[d];
+        }
+        for (int d = 0; d < TRI_DN; d++) {
+            tp[d] = tc[d];
+            tc[d] = tn[d];
+        }
+    }
+}
+
+/* node column kk's coefficients at a pixel row, cubic between the node rows r..r+3
+ * (pixel rows (r - 1) g .. (r + 2) g) with the weights wv */
+static void dtab_column(const pde_tri *t, int kk, int r, const pde_real wv[4], pde_real *out)
+{
+    for (int d = 0; d < TRI_DN; d++) {
+        out[d] = PDE_R(0);
+    }
+    for (int b = 0; b < 4; b++) {
+        const pde_real *q = t->dtab + ((size_t)(r + b) * (size_t)t->dnx + (size_t)kk) * TRI_DN;
+        for (int d = 0; d < TRI_DN; d++) {
+            out[d] += wv[b] * q[d];
+        }
+    }
+}
+
+/* a cell's coefficients at its left node column (cl) and their change to the right one
+ * (dc), in row j */
+static void dtab_cell(const pde_tri *t, int c, int j, pde_real *cl, pde_real *dc)
+{
+    const int g = t->dstep, r = j / g;
+    pde_real wv[4], cr[TRI_DN];
+    cubic_weights((pde_real)(j - r * g) * (PDE_R(1) / (pde_real)g), wv);
+    dtab_column(t, c, r, wv, cl);
+    dtab_column(t, c + 1, r, wv, cr);
+    for (int d = 0; d < TRI_DN; d++) {
+        dc[d] = cr[d] - cl[d];
+    }
+}
+
+static void build_dtab(pde_tri *t, void *mem)
+{
+#if TRI_DTAB
+    if (t->pinhole) {
+        return;
+    }
+    const int g = dtab_step(&t->cam), W = t->width, H = t->height;
+    const int gx = TRI_DWIDE * g, cx = node_cells(W, gx), cy = node_cells(H, g);
+    t->dstep = g;
+    t->dnx = cx + 1;
+    t->dny = cy + 3;
+    t->dtab = (pde_real *)mem;
+    t->dcell = (uint8_t *)mem + pde_align_up((size_t)t->dnx * (size_t)t->dny * TRI_DN * sizeof(pde_real));
+    const pde_lens *p = &t->proj;
+    const pde_real x0 = (PDE_R(-0.5) - p->cx) / p->fx, x1 = ((pde_real)p->width - PDE_R(0.5) - p->cx) / p->fx;
+    t->dxm = PDE_R(0.5) * (x0 + x1);
+    t->dixh = PDE_R(2) / (x1 - x0);
+    const dist_consts dc = dist_consts_of(t);
+    pde_real cosk[TRI_DN][TRI_DN];
+    for (int j = 0; j < TRI_DN; j++) {
+        for (int i = 0; i < TRI_DN; i++) {
+            cosk[j][i] = pde_cos(PDE_PI * (pde_real)j * ((pde_real)i + PDE_R(0.5)) / (pde_real)TRI_DN);
+        }
+    }
+    /* node (k, l) at camera pixel (k gx, (l - 1) g) */
+    for (int l = 0; l < t->dny; l++) {
+        for (int k = 0; k < t->dnx; k++) {
+            pde_real xn, yn;
+            if (undistort_exact(&t->cam, (pde_real)(k * gx), (pde_real)((l - 1) * g), &xn, &yn) != 0) {
+                xn = yn = pde_nan();
+            }
+            dtab_node(t, &dc, xn, yn, cosk, t->dtab + ((size_t)l * (size_t)t->dnx + (size_t)k) * TRI_DN);
+        }
+    }
+    /* each cell at its centre, at 2 TRI_DDEG + 3 columns from edge to edge, against the
+     * exact root on the exact ray there */
+    const int nchk = 2 * TRI_DDEG + 3;
+    for (int r = 0; r < cy; r++) {
+        const int j = r * g + g / 2;
+        for (int c = 0; c < cx; c++) {
+            const int i = c * gx + gx / 2;
+            pde_real cl[TRI_DN], dcf[TRI_DN], xn, yn, m, q, pa = PDE_R(0);
+            dtab_cell(t, c, j, cl, dcf);
+            const pde_real w = (pde_real)(i - c * gx) * (PDE_R(1) / (pde_real)gx);
+            bool ok = undistort_exact(&t->cam, (pde_real)i, (pde_real)j, &xn, &yn) == 0 &&
+                      ray_line(&dc, xn, yn, &m, &q);
+            for (int e = 0; e < nchk && ok; e++) {
+                const pde_real s = pde_cos(PDE_PI * (pde_real)e / (pde_real)(nchk - 1));
+                const pde_real xd = t->dxm + s / t->dixh;
+                pa = e == 0 ? xd : pa;
+                const pde_real d = line_root(p, m, q, xd, &pa);
+                pde_real v = cl[TRI_DDEG] + w * dcf[TRI_DDEG];
+                for (int o = TRI_DDEG - 1; o >= 0; o--) {
+                    v = v * s + (cl[o] + w * dcf[o]);
+                }
+                ok = d > PDE_R(0) && pde_fabs(xd + v - pa) * p->fx * d <= TRI_DTAB_TOL_PX;
+            }
+            t->dcell[(size_t)r * (size_t)cx + (size_t)c] = ok ? 1u : 0u;
+        }
+    }
+    fail_neighbours(t->dcell, cx, cy);
+    for (int r = 0; r < cy; r++) {
+        for (int c = 0; c < cx; c++) {
+            if (!t->dcell[(size_t)r * (size_t)cx + (size_t)c]) {
+                const int iw = c * gx + gx < W ? gx : W - c * gx, jh = r * g + g < H ? g : H - r * g;
+                t->depth_fallback_px += (size_t)iw * (size_t)jh;
+            }
+        }
+    }
+#else
+    (void)t;
+    (void)mem;
+#endif
+}
+
+#if TRI_SIMD
+/* TRI_VL pixels of a cell that holds its bound: the coefficients cl + w dc (w: the
+ * lanes' positions in the cell), pa = xd + p(s) and dpa/du, then the pinhole's depth
+ * with pa for the column's a. *redo: lanes with a column and a ray that missed a check
+ * (a column outside the projector, the point behind either lens). */
+static inline __attribute__((always_inline)) tri_m dtab_lanes(const pde_tri *t, const dist_consts *c,
+                                                              const tri_v *cl, const tri_v *dc,
+                                                              tri_v w, tri_v xn, tri_v yn, tri_v uu,
+                                                              tri_v vnan, tri_v *zz, tri_v *g,
+                                                              tri_m *redo)
+{
+    const pde_real *R = c->R, *T = c->T;
+    const tri_v a0 = R[0] * xn + R[1] * yn + R[2];
+    const tri_v a2 = R[6] * xn + R[7] * yn + R[8];
+    const tri_v xd = (uu - c->cx) * c->ifx;
+    const tri_v s = (xd - t->dxm) * t->dixh;
+    tri_v p = cl[TRI_DDEG] + w * dc[TRI_DDEG], dp = {0};
+#pragma GCC unroll 16
+    for (int d = TRI_DDEG - 1; d >= 0; d--) {
+        dp = dp * s + p;
+        p = p * s + (cl[d] + w * dc[d]);
+    }
+    const tri_v pa = xd + p;
+    const tri_v den = a0 - pa * a2;
+    const tri_v inv = PDE_R(1) / den;
+    const tri_v z = (pa * T[2] - T[0]) * inv;
+    *g = (T[2] * a0 - T[0] * a2) * inv * inv * (c->ifx * (PDE_R(1) + dp * t->dixh));
+    const tri_v as = (tri_v)((tri_m)s & ~(tri_m)((tri_v){0} - (pde_real)-0.0));
+    const tri_m have = (uu == uu) & (xn == xn);
+    const tri_m ok = (as <= PDE_R(1)) & (z > PDE_R(0)) & (z * a2 + T[2] > PDE_R(0)) &
+                     (den * den > PDE_R(1e-18));
+    *redo = have & ~ok;
+    *zz = (tri_v)(((tri_m)z & ok) | ((tri_m)vnan & ~ok));
+    return ok;
+}
+
+/* pin_fx for a distorting projector with its depth table: row by row, cell by cell (a
+ * pixel's arithmetic depends on its position alone, so any band gives the whole grid's
+ * bits); a cell that missed its bound takes dist_lanes, a lane handed back solve(). */
+static size_t dtab_fx(const pde_tri *t, size_t i_begin, size_t n, const int32_t *xq, const uint16_t *mq,
+                      pde_real k, pde_real floor_px, pde_real *Z, pde_real *X, pde_real *Y, pde_real *S)
+{
+    const size_t W = (size_t)t->width, np = W * (size_t)t->height;
+    const pde_real *rx = t->rays, *ry = t->rays + np;
+    const dist_consts dc = dist_consts_of(t);
+    const bool use_m = mq != NULL && k > PDE_R(0);
+    const tri_v vnan = pde_nan() - (tri_v){0};
+    const int g = t->dstep, gx = TRI_DWIDE * g, cx = t->dnx - 1;
+    const pde_real ig = PDE_R(1) / (pde_real)g, igx = PDE_R(1) / (pde_real)gx;
+    tri_v lane;
+    for (int l = 0; l < TRI_VL; l++) {
+        lane[l] = (pde_real)l;
+    }
+    tri_m nvalid = {0};
+    for (size_t row = i_begin - i_begin % W; row < n; row += W) {
+        const int j = (int)(row / W);
+        const int lo = (int)((i_begin > row ? i_begin : row) - row);
+        const int hi = n - row < W ? (int)(n - row) : (int)W;
+        const int r = j / g;
+        pde_real wv[4], left[TRI_DN], right[TRI_DN];
+        tri_v vcl[TRI_DN], vdc[TRI_DN];
+        cubic_weights((pde_real)(j - r * g) * ig, wv);
+        dtab_column(t, lo / gx, r, wv, left);
+        for (int c = lo / gx; c < cx && c * gx < hi; c++) {
+            const bool tab = t->dcell[(size_t)r * (size_t)cx + (size_t)c] != 0u;
+            dtab_column(t, c + 1, r, wv, right);
+            for (int d = 0; d < TRI_DN; d++) {
+                vcl[d] = left[d] - (tri_v){0};
+                vdc[d] = (right[d] - left[d]) - (tri_v){0};
+                left[d] = right[d];
+            }
+            const int a = c * gx > lo ? c * gx : lo, b = c * gx + gx < hi ? c * gx + gx : hi;
+            for (int i = a; i < b; i += TRI_VL) {
+                const int nl = b - i < TRI_VL ? b - i : TRI_VL;
+                const size_t at = row + (size_t)i;
+                tri_v xn, yn, uu, s, zz, gg;
+                tri_m ok, redo;
+                ray_lanes(rx + at, ry + at, nl, vnan, &xn, &yn);
+                fx_lanes_in(xq, mq, at, nl, use_m, k, floor_px, vnan, &uu, &s);
+                if (tab) {
+                    const tri_v w = ((pde_real)(i - c * gx) + lane) * igx;
+                    ok = dtab_lanes(t, &dc, vcl, vdc, w, xn, yn, uu, vnan, &zz, &gg, &redo);
+                } else {
+                    ok = dist_lanes(&dc, xn, yn, uu, vnan, &zz, &gg, &redo);
+                }
+                redo_lanes(t, xn, yn, uu, redo, &zz, &gg, &ok);
+                fx_lanes_out(at, nl, zz, gg, ok, xn, yn, s, vnan, Z, X, Y, S);
+                nvalid -= ok;
+            }
+        }
+    }
+    size_t valid = 0;
+    for (int l = 0; l < TRI_VL; l++) {
+        valid += (size_t)nvalid[l];
+    }
+    return valid;
+}
+#endif
 
 /* The grid's pixels i_begin..n-1, from either decoder's x (xq or xr) and modulation (mq
  * or mr), block by block through small buffers that are copied to the outputs the

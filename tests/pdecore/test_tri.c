@@ -11,6 +11,16 @@
 #define POINT_TOL 1e-6
 #endif
 
+/* the grid's depth table (pdecore/tri.h): its column bound, px, and the rounding of the
+ * rays and of the depth itself on top (mm) */
+#if defined(PDE_REAL_FLOAT)
+#define DEPTH_BOUND_PX 5e-4
+#define DEPTH_FLOOR_MM 3e-4
+#else
+#define DEPTH_BOUND_PX 1e-4
+#define DEPTH_FLOOR_MM 1e-8
+#endif
+
 #ifdef TESTKIT_MINI
 #define TW 40
 #define TH 24
@@ -158,8 +168,9 @@ static void test_grid_recovers_the_points_of_every_pixel(void **state)
         assert_int_equal(valid, lit);
         for (size_t i = 0; i < n; i++) {
             if (s.lit[i]) {
-                /* 2^-17 px of column times |dZ/du| (sigma_z / 0.1 px) */
-                double tol = POINT_TOL + (double)S[i] / 0.1 * pow(2, -17) * 1.01;
+                /* 2^-17 px of column and the depth table's bound, times |dZ/du|
+                 * (sigma_z / 0.1 px) */
+                double tol = POINT_TOL + (double)S[i] / 0.1 * (pow(2, -17) * 1.01 + DEPTH_BOUND_PX);
                 double e = fabs((double)Z[i] - s.X[3 * i + 2]);
                 worst_q = fmax(worst_q, e);
                 if (!(e <= tol)) {
@@ -332,6 +343,127 @@ static void test_ray_table_is_within_its_bound(void **state)
     memcpy(s.cdist, fold, sizeof fold);
     check_rays(&s, "folding distortion", &fb);
     assert_true(fb > 0);
+}
+
+/* The depth table's bound (pdecore/tri.h): on every pixel of a 1280 x 800 camera, for
+ * planes at 100, 160 and 250 mm, the grid's depth from the Q16 column is within
+ * DEPTH_BOUND_PX x |dZ/du| (+ DEPTH_FLOOR_MM of rounding) of the exact depth for that
+ * column (slscene.h's own double formulas, Newton on the depth), on the issue's weak
+ * projector lens and slscene's strong one, behind the moderate, strong and folding
+ * camera lenses of the ray table's test. Where the table is built (the vector builds)
+ * no cell falls back on the smooth lenses. */
+
+/* the depth along ray d at which the projector sees column u, and dZ/du there */
+static double exact_depth(const scene *s, const double d[3], double u, double z, double *dzdu)
+{
+    for (int it = 0; it < 30; it++) {
+        double X0[3] = {d[0] * z, d[1] * z, z}, h = 1e-5 * z;
+        double X1[3] = {d[0] * (z + h), d[1] * (z + h), z + h}, X2[3] = {d[0] * (z - h), d[1] * (z - h), z - h};
+        double u0, u1, u2, v;
+        if (!scene_project(s, X0, &u0, &v) || !scene_project(s, X1, &u1, &v) || !scene_project(s, X2, &u2, &v)) {
+            return NAN;
+        }
+        double fp = (u1 - u2) / (2 * h), dz = (u0 - u) / fp;
+        *dzdu = 1 / fp;
+        z -= dz;
+        if (fabs(dz) < 1e-12 * z) {
+            break;
+        }
+    }
+    return z;
+}
+
+static void check_depths(scene *s, const char *what, size_t *fallback)
+{
+    trictx c;
+    tri_setup(&c, s);
+    const size_t n = (size_t)s->cw * (size_t)s->ch;
+    int32_t *xq = malloc(n * sizeof *xq);
+    pde_real *Z = malloc(n * sizeof *Z);
+    double *zr = malloc(n * sizeof *zr), *gr = malloc(n * sizeof *gr);
+    assert_non_null(xq);
+    assert_non_null(Z);
+    assert_non_null(zr);
+    assert_non_null(gr);
+    const double depths[3] = {100, 160, 250};
+    double worst = 0, worst_mm = 0;
+    size_t lit = 0;
+    for (int k = 0; k < 3; k++) {
+        for (int j = 0; j < s->ch; j++) {
+            for (int i = 0; i < s->cw; i++) {
+                size_t q = (size_t)j * (size_t)s->cw + (size_t)i;
+                double d[3], u, v;
+                scene_ray(s, i, j, d);
+                double X[3] = {d[0] * depths[k], d[1] * depths[k], depths[k]};
+                xq[q] = PDE_SL_X_INVALID;
+                zr[q] = NAN;
+                /* pixels with a ray that is the exact one (not those next to a fold) */
+                if (isnan((double)c.tri.rays[q]) ||
+                    fabs((double)c.tri.rays[q] - d[0]) * s->cfx > 1e-3 ||
+                    fabs((double)c.tri.rays[n + q] - d[1]) * s->cfy > 1e-3 ||
+                    !scene_project(s, X, &u, &v) || !(u >= 0 && u <= s->pw - 1 && v >= 0 && v <= s->ph - 1)) {
+                    continue;
+                }
+                xq[q] = (int32_t)floor(u * 65536 + 0.5);
+                zr[q] = exact_depth(s, d, xq[q] / 65536.0, depths[k], &gr[q]);
+            }
+        }
+        size_t valid;
+        assert_ok(pde_tri_points_fx(&c.tri, xq, NULL, 0, PDE_R(0.1), NULL, NULL, Z, NULL, &valid));
+        for (size_t q = 0; q < n; q++) {
+            if (xq[q] == PDE_SL_X_INVALID) {
+                continue;
+            }
+            lit++;
+            double e = fabs((double)Z[q] - zr[q]), b = fabs(gr[q]);
+            worst = fmax(worst, (e - DEPTH_FLOOR_MM) / b);
+            worst_mm = fmax(worst_mm, e);
+            if (!(e <= DEPTH_BOUND_PX * b + DEPTH_FLOOR_MM)) {
+                fail_msg("%s: pixel (%d, %d) at %.0f mm: depth %.9f, exact %.9f (off %.3g mm, bound %.3g)",
+                         what, (int)(q % (size_t)s->cw), (int)(q / (size_t)s->cw), depths[k], (double)Z[q],
+                         zr[q], e, DEPTH_BOUND_PX * b + DEPTH_FLOOR_MM);
+            }
+        }
+    }
+    print_message("  depths, %s (%s): %zu points, worst %.2e mm, %.2e px x |dZ/du| beyond the floor, "
+                  "%zu of %zu pixels solved exactly\n", what, TEST_REAL_NAME, lit, worst_mm, worst,
+                  c.tri.depth_fallback_px, n);
+    assert_true(lit > n);
+    *fallback = c.tri.depth_fallback_px;
+    free(xq);
+    free(Z);
+    free(zr);
+    free(gr);
+    free(c.work);
+}
+
+static void test_depth_table_is_within_its_bound(void **state)
+{
+    const double real[5] = {-0.08, 0.05, 0.0005, -0.0003, 0}, fold[5] = {-0.8, 0, 0, 0, 0};
+    const double weak[5] = {0.03, -0.01, 0, 0, 0};
+    for (int pl = 0; pl < 2; pl++) {
+        for (int cl = 0; cl < 3; cl++) {
+            scene s;
+            size_t fb;
+            char what[64];
+            scene_rig(&s, PW, PH, 1.0);
+            scene_distort(&s);
+            if (cl != 1) {
+                memcpy(s.cdist, cl == 0 ? real : fold, sizeof real);
+            }
+            if (pl == 0) {
+                memcpy(s.pdist, weak, sizeof weak);
+            }
+            snprintf(what, sizeof what, "%s camera, %s projector", cl == 0 ? "moderate" : cl == 1 ? "strong" : "folding",
+                     pl == 0 ? "weak" : "strong");
+            check_depths(&s, what, &fb);
+#if defined(__SSE2__) || defined(__ARM_NEON)
+            if (cl < 2) {
+                assert_int_equal(fb, 0);
+            }
+#endif
+        }
+    }
 }
 
 static void test_depth_derivative_matches_finite_differences(void **state)
@@ -563,6 +695,7 @@ int main(void)
         cmocka_unit_test(test_grid_recovers_the_points_of_every_pixel),
         cmocka_unit_test(test_bands_of_rows_give_the_whole_grid),
         cmocka_unit_test(test_ray_table_is_within_its_bound),
+        cmocka_unit_test(test_depth_table_is_within_its_bound),
         cmocka_unit_test(test_depth_derivative_matches_finite_differences),
         cmocka_unit_test(test_tilted_planes_fit_within_the_depth_target),
         cmocka_unit_test(test_invalid_inputs_and_rigs_are_refused),

@@ -75,6 +75,15 @@ typedef struct pde_tri {
      * because their cell of the node grid could not be interpolated (0 for a camera
      * whose distortion is smooth over the image, as every real lens is) */
     size_t ray_fallback_px;
+    /* a distorting projector's depth table (vector builds): per node of a camera grid
+     * every dstep px, the coefficients of pa(u); dcell: 1 where a cell holds its bound */
+    pde_real *dtab;
+    uint8_t *dcell;
+    int dstep, dnx, dny;
+    pde_real dxm, dixh;           /* s = (xd - dxm) * dixh, xd = (u - cx) / fx */
+    /* read-only diagnostic: camera pixels in cells of the depth table that missed their
+     * bound and are solved exactly (0 for the test lenses but the folding one) */
+    size_t depth_fallback_px;
 } pde_tri;
 
 /* Workspace bytes for a rig, or 0 when pde_rig_check refuses it (pde_tri_init then
