@@ -258,6 +258,7 @@ static void build_rays(const pde_lens *cam, pde_real *rx, pde_real *ry, void *me
 #define TRI_DDEG (PDE_REAL_IS_FLOAT ? 7 : 8)
 #define TRI_DWIDE 2 /* a cell is TRI_DWIDE times as wide as it is high */
 #define TRI_DTAB_TOL_PX (PDE_REAL_IS_FLOAT ? PDE_R(5e-4) : PDE_R(1e-4))
+#define TRI_DTAB_CUT (PDE_REAL_IS_FLOAT ? PDE_R(0.5) : PDE_R(0.125))
 
 static int dtab_step(const pde_lens *cam)
 {
@@ -746,7 +747,7 @@ static inline __attribute__((always_inline)) void fx_lanes_in(const int32_t *xq,
                                                               int n, bool use_m, pde_real k, pde_real floor_px,
                                                               tri_v vnan, tri_v *uu, tri_v *s)
 {
-    tri_iv xi;
+    tri_iv xi = {0};
     tri_hv mh = {0};
     if (n == TRI_VL) {
         __builtin_memcpy(&xi, xq + i, sizeof xi);
@@ -1016,6 +1017,7 @@ static size_t general_block(const pde_tri *t, size_t i0, int n, const int32_t *x
 }
 
 /* ---- the distorting projector's depth table (TRI_DTAB, above) ---------------------- */
+#if TRI_DTAB
 
 /* the line pb = m pa + q of the projector's undistorted plane on which it sees the ray
  * (xn, yn, 1) (the scalar form of dist_lanes' first lines); false when there is none */
@@ -1030,12 +1032,15 @@ static bool ray_line(const dist_consts *c, pde_real xn, pde_real yn, pde_real *m
     return pde_isfinite(*m) && pde_isfinite(*q);
 }
 
-/* The exact root: pa on the line with Dx(pa, m pa + q) = xd, by Newton from *pa.
- * Returns dDx/dpa along the line there, or 0 when it does not converge. */
+/* The exact root: pa on the line with Dx(pa, m pa + q) = xd, by Newton from the radial
+ * inverse's guess (dist_lanes'). Returns dDx/dpa along the line there, or 0 when it
+ * does not converge. */
 static pde_real line_root(const pde_lens *p, pde_real m, pde_real q, pde_real xd, pde_real *pa)
 {
-    const pde_real tol = PDE_REAL_IS_FLOAT ? PDE_R(3e-7) : PDE_R(1e-15);
-    pde_real a = *pa;
+    const pde_real tol = PDE_REAL_IS_FLOAT ? PDE_R(3e-7) : PDE_R(1e-15), *k = p->dist;
+    const pde_real yd = m * xd + q, rd2 = xd * xd + yd * yd;
+    const pde_real e = rd2 * (k[0] + rd2 * (k[1] + rd2 * k[4]));
+    pde_real a = xd * (PDE_R(1) - e + e * e);
     for (int it = 0; it < 16; it++) {
         pde_real dx, dy, J[4];
         pde_lens_distort_jac(p, a, m * a + q, &dx, &dy, J);
@@ -1054,40 +1059,38 @@ static pde_real line_root(const pde_lens *p, pde_real m, pde_real q, pde_real xd
 
 #define TRI_DN (TRI_DDEG + 1)
 
-/* The coefficients (monomials in s) of pa - xd on the ray (xn, yn, 1), from the exact
+/* The Chebyshev coefficients in s of pa - xd on the ray (xn, yn, 1), from the exact
  * roots at the TRI_DN Chebyshev points; NaN when a root or the ray is missing. cosk:
  * cos(pi j (i + 1/2) / TRI_DN). */
 static void dtab_node(const pde_tri *t, const dist_consts *c, pde_real xn, pde_real yn,
-                      const pde_real cosk[TRI_DN][TRI_DN], pde_real *coef)
+                      const pde_real cosk[TRI_DN][TRI_DN], pde_real *ch)
 {
-    pde_real del[TRI_DN], ch[TRI_DN], m, q, pa = PDE_R(0);
+    pde_real del[TRI_DN], m, q, pa;
     bool ok = pde_isfinite(xn) && pde_isfinite(yn) && ray_line(c, xn, yn, &m, &q);
     for (int i = 0; i < TRI_DN && ok; i++) {
         const pde_real xd = t->dxm + cosk[1][i] / t->dixh;
-        pa = i == 0 ? xd : pa;
         ok = line_root(&t->proj, m, q, xd, &pa) > PDE_R(0);
         del[i] = pa - xd;
-    }
-    for (int j = 0; j < TRI_DN; j++) {
-        coef[j] = pde_nan();
-    }
-    if (!ok) {
-        return;
     }
     for (int j = 0; j < TRI_DN; j++) {
         pde_real sum = PDE_R(0);
         for (int i = 0; i < TRI_DN; i++) {
             sum += del[i] * cosk[j][i];
         }
-        ch[j] = sum * PDE_R(2) / (pde_real)TRI_DN;
+        ch[j] = ok ? sum * PDE_R(2) / (pde_real)TRI_DN : pde_nan();
     }
     ch[0] *= PDE_R(0.5);
-    /* sum ch_j T_j(s) as monomials: T_{j+1} = 2 s T_j - T_{j-1} */
-    pde_real tp[TRI_DN] = {PDE_R(1)}, tc[TRI_DN] = {PDE_R(0), PDE_R(1)};
+}
+
+/* the Chebyshev series ch (TRI_DN terms) cut after degree deg, as monomials in place
+ * (zero above deg): T_{j+1} = 2 s T_j - T_{j-1} */
+static void dtab_monomials(pde_real *ch, int deg)
+{
+    pde_real coef[TRI_DN], tp[TRI_DN] = {PDE_R(1)}, tc[TRI_DN] = {PDE_R(0), PDE_R(1)};
     for (int d = 0; d < TRI_DN; d++) {
         coef[d] = ch[0] * tp[d] + ch[1] * tc[d];
     }
-    for (int j = 2; j < TRI_DN; j++) {
+    for (int j = 2; j <= deg; j++) {
         pde_real tn[TRI_DN];
         for (int d = 0; d < TRI_DN; d++) {
             tn[d] = (d > 0 ? PDE_R(2) * tc[d - 1] : PDE_R(0)) - tp[d];
@@ -1097,6 +1100,9 @@ static void dtab_node(const pde_tri *t, const dist_consts *c, pde_real xn, pde_r
             tp[d] = tc[d];
             tc[d] = tn[d];
         }
+    }
+    for (int d = 0; d < TRI_DN; d++) {
+        ch[d] = d <= deg ? coef[d] : PDE_R(0);
     }
 }
 
@@ -1129,6 +1135,20 @@ static void dtab_cell(const pde_tri *t, int c, int j, pde_real *cl, pde_real *dc
     }
 }
 
+#endif
+
+/* the ray of camera pixel (i, j): the ray table's inside the image, else exact */
+static bool pixel_ray(const pde_tri *t, int i, int j, pde_real *xn, pde_real *yn)
+{
+    if (i >= 0 && i < t->width && j >= 0 && j < t->height) {
+        const size_t n = (size_t)t->width * (size_t)t->height, k = (size_t)j * (size_t)t->width + (size_t)i;
+        *xn = t->rays[k];
+        *yn = t->rays[n + k];
+        return pde_isfinite(*xn);
+    }
+    return undistort_exact(&t->cam, (pde_real)i, (pde_real)j, xn, yn) == 0;
+}
+
 static void build_dtab(pde_tri *t, void *mem)
 {
 #if TRI_DTAB
@@ -1157,28 +1177,50 @@ static void build_dtab(pde_tri *t, void *mem)
     for (int l = 0; l < t->dny; l++) {
         for (int k = 0; k < t->dnx; k++) {
             pde_real xn, yn;
-            if (undistort_exact(&t->cam, (pde_real)(k * gx), (pde_real)((l - 1) * g), &xn, &yn) != 0) {
+            if (!pixel_ray(t, k * gx, (l - 1) * g, &xn, &yn)) {
                 xn = yn = pde_nan();
             }
             dtab_node(t, &dc, xn, yn, cosk, t->dtab + ((size_t)l * (size_t)t->dnx + (size_t)k) * TRI_DN);
         }
     }
-    /* each cell at its centre, at 2 TRI_DDEG + 3 columns from edge to edge, against the
-     * exact root on the exact ray there */
-    const int nchk = 2 * TRI_DDEG + 3;
+    /* the lowest degree whose cut Chebyshev terms stay below a part of the bound at every
+     * node (they bound the cut's error; the cells' check below then holds the whole
+     * bound): a half in float, an eighth in double, where the interpolation across the
+     * camera's pixels is the larger part of the bound */
+    const size_t nodes = (size_t)t->dnx * (size_t)t->dny;
+    int deg = 2;
+    for (size_t q = 0; q < nodes; q++) {
+        const pde_real *ch = t->dtab + q * TRI_DN;
+        pde_real tail = PDE_R(0);
+        int d = TRI_DDEG;
+        while (d > deg && pde_isfinite(ch[d]) && (tail + pde_fabs(ch[d])) * p->fx <= TRI_DTAB_CUT * TRI_DTAB_TOL_PX) {
+            tail += pde_fabs(ch[d]);
+            d--;
+        }
+        deg = d > deg ? d : deg;
+    }
+    t->ddeg = deg;
+    for (size_t q = 0; q < nodes; q++) {
+        dtab_monomials(t->dtab + q * TRI_DN, deg);
+    }
+    /* each cell at its centre against the exact root on the exact ray there, at the
+     * TRI_DN + 1 columns where the interpolation's error peaks (between its points, and
+     * the two edges) */
+    pde_real chk[TRI_DN + 1];
+    for (int e = 0; e <= TRI_DN; e++) {
+        chk[e] = pde_cos(PDE_PI * (pde_real)e / (pde_real)TRI_DN);
+    }
     for (int r = 0; r < cy; r++) {
         const int j = r * g + g / 2;
         for (int c = 0; c < cx; c++) {
             const int i = c * gx + gx / 2;
-            pde_real cl[TRI_DN], dcf[TRI_DN], xn, yn, m, q, pa = PDE_R(0);
+            pde_real cl[TRI_DN], dcf[TRI_DN], xn, yn, m, q, pa;
             dtab_cell(t, c, j, cl, dcf);
             const pde_real w = (pde_real)(i - c * gx) * (PDE_R(1) / (pde_real)gx);
-            bool ok = undistort_exact(&t->cam, (pde_real)i, (pde_real)j, &xn, &yn) == 0 &&
-                      ray_line(&dc, xn, yn, &m, &q);
-            for (int e = 0; e < nchk && ok; e++) {
-                const pde_real s = pde_cos(PDE_PI * (pde_real)e / (pde_real)(nchk - 1));
+            bool ok = pixel_ray(t, i, j, &xn, &yn) && ray_line(&dc, xn, yn, &m, &q);
+            for (int e = 0; e <= TRI_DN && ok; e++) {
+                const pde_real s = chk[e];
                 const pde_real xd = t->dxm + s / t->dixh;
-                pa = e == 0 ? xd : pa;
                 const pde_real d = line_root(p, m, q, xd, &pa);
                 pde_real v = cl[TRI_DDEG] + w * dcf[TRI_DDEG];
                 for (int o = TRI_DDEG - 1; o >= 0; o--) {
@@ -1213,16 +1255,16 @@ static inline __attribute__((always_inline)) tri_m dtab_lanes(const pde_tri *t, 
                                                               const tri_v *cl, const tri_v *dc,
                                                               tri_v w, tri_v xn, tri_v yn, tri_v uu,
                                                               tri_v vnan, tri_v *zz, tri_v *g,
-                                                              tri_m *redo)
+                                                              tri_m *redo, const int deg)
 {
     const pde_real *R = c->R, *T = c->T;
     const tri_v a0 = R[0] * xn + R[1] * yn + R[2];
     const tri_v a2 = R[6] * xn + R[7] * yn + R[8];
     const tri_v xd = (uu - c->cx) * c->ifx;
     const tri_v s = (xd - t->dxm) * t->dixh;
-    tri_v p = cl[TRI_DDEG] + w * dc[TRI_DDEG], dp = {0};
+    tri_v p = cl[deg] + w * dc[deg], dp = {0};
 #pragma GCC unroll 16
-    for (int d = TRI_DDEG - 1; d >= 0; d--) {
+    for (int d = deg - 1; d >= 0; d--) {
         dp = dp * s + p;
         p = p * s + (cl[d] + w * dc[d]);
     }
@@ -1243,8 +1285,11 @@ static inline __attribute__((always_inline)) tri_m dtab_lanes(const pde_tri *t, 
 /* pin_fx for a distorting projector with its depth table: row by row, cell by cell (a
  * pixel's arithmetic depends on its position alone, so any band gives the whole grid's
  * bits); a cell that missed its bound takes dist_lanes, a lane handed back solve(). */
-static size_t dtab_fx(const pde_tri *t, size_t i_begin, size_t n, const int32_t *xq, const uint16_t *mq,
-                      pde_real k, pde_real floor_px, pde_real *Z, pde_real *X, pde_real *Y, pde_real *S)
+static inline __attribute__((always_inline)) size_t dtab_fx_deg(const pde_tri *t, size_t i_begin, size_t n,
+                                                                 const int32_t *xq, const uint16_t *mq,
+                                                                 pde_real k, pde_real floor_px, pde_real *Z,
+                                                                 pde_real *X, pde_real *Y, pde_real *S,
+                                                                 const int deg)
 {
     const size_t W = (size_t)t->width, np = W * (size_t)t->height;
     const pde_real *rx = t->rays, *ry = t->rays + np;
@@ -1276,23 +1321,39 @@ static size_t dtab_fx(const pde_tri *t, size_t i_begin, size_t n, const int32_t 
                 left[d] = right[d];
             }
             const int a = c * gx > lo ? c * gx : lo, b = c * gx + gx < hi ? c * gx + gx : hi;
-            for (int i = a; i < b; i += TRI_VL) {
-                const int nl = b - i < TRI_VL ? b - i : TRI_VL;
-                const size_t at = row + (size_t)i;
-                tri_v xn, yn, uu, s, zz, gg;
-                tri_m ok, redo;
-                ray_lanes(rx + at, ry + at, nl, vnan, &xn, &yn);
-                fx_lanes_in(xq, mq, at, nl, use_m, k, floor_px, vnan, &uu, &s);
-                if (tab) {
-                    const tri_v w = ((pde_real)(i - c * gx) + lane) * igx;
-                    ok = dtab_lanes(t, &dc, vcl, vdc, w, xn, yn, uu, vnan, &zz, &gg, &redo);
-                } else {
-                    ok = dist_lanes(&dc, xn, yn, uu, vnan, &zz, &gg, &redo);
+            /* whole vectors, then the row's last lanes (constant lane counts and table
+             * choice in each loop) */
+#define DTAB_VEC(TAB, NL)                                                                          \
+    do {                                                                                           \
+        const size_t at = row + (size_t)i;                                                         \
+        tri_v xn, yn, uu, s, zz, gg;                                                               \
+        tri_m ok, redo;                                                                            \
+        ray_lanes(rx + at, ry + at, (NL), vnan, &xn, &yn);                                         \
+        fx_lanes_in(xq, mq, at, (NL), use_m, k, floor_px, vnan, &uu, &s);                          \
+        if (TAB) {                                                                                 \
+            const tri_v w = ((pde_real)(i - c * gx) + lane) * igx;                                 \
+            ok = dtab_lanes(t, &dc, vcl, vdc, w, xn, yn, uu, vnan, &zz, &gg, &redo, deg);          \
+        } else {                                                                                   \
+            ok = dist_lanes(&dc, xn, yn, uu, vnan, &zz, &gg, &redo);                               \
+        }                                                                                          \
+        redo_lanes(t, xn, yn, uu, redo, &zz, &gg, &ok);                                            \
+        fx_lanes_out(at, (NL), zz, gg, ok, xn, yn, s, vnan, Z, X, Y, S);                           \
+        nvalid -= ok;                                                                              \
+    } while (0)
+            int i = a;
+            if (tab) {
+                for (; i + TRI_VL <= b; i += TRI_VL) {
+                    DTAB_VEC(true, TRI_VL);
                 }
-                redo_lanes(t, xn, yn, uu, redo, &zz, &gg, &ok);
-                fx_lanes_out(at, nl, zz, gg, ok, xn, yn, s, vnan, Z, X, Y, S);
-                nvalid -= ok;
+            } else {
+                for (; i + TRI_VL <= b; i += TRI_VL) {
+                    DTAB_VEC(false, TRI_VL);
+                }
             }
+            if (i < b) {
+                DTAB_VEC(tab, b - i);
+            }
+#undef DTAB_VEC
         }
     }
     size_t valid = 0;
@@ -1300,6 +1361,26 @@ static size_t dtab_fx(const pde_tri *t, size_t i_begin, size_t n, const int32_t 
         valid += (size_t)nvalid[l];
     }
     return valid;
+}
+
+/* dtab_fx_deg with the calibration's degree a constant (the Horner steps unrolled) */
+static size_t dtab_fx(const pde_tri *t, size_t i_begin, size_t n, const int32_t *xq, const uint16_t *mq,
+                      pde_real k, pde_real floor_px, pde_real *Z, pde_real *X, pde_real *Y, pde_real *S)
+{
+    switch (t->ddeg) {
+    case 2:
+        return dtab_fx_deg(t, i_begin, n, xq, mq, k, floor_px, Z, X, Y, S, 2);
+    case 3:
+        return dtab_fx_deg(t, i_begin, n, xq, mq, k, floor_px, Z, X, Y, S, 3);
+    case 4:
+        return dtab_fx_deg(t, i_begin, n, xq, mq, k, floor_px, Z, X, Y, S, 4);
+    case 5:
+        return dtab_fx_deg(t, i_begin, n, xq, mq, k, floor_px, Z, X, Y, S, 5);
+    case 6:
+        return dtab_fx_deg(t, i_begin, n, xq, mq, k, floor_px, Z, X, Y, S, 6);
+    default:
+        return dtab_fx_deg(t, i_begin, n, xq, mq, k, floor_px, Z, X, Y, S, TRI_DDEG);
+    }
 }
 #endif
 

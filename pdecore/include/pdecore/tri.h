@@ -21,9 +21,35 @@
  *    projector rays (a, b, 1) whose distorted image lies on column u. For every integer
  *    column the surface is tabulated as a(b), a degree-8 Chebyshev interpolant over the
  *    projector's rows (9 exact points), for pde_tri_point and for the pixels the grid
- *    path below hands back.
- * The grid (pde_tri_points, pde_tri_points_fx) solves a distorting projector without
- * the table: along a camera ray the undistorted projector point moves on the ray's
+ *    path below hands back;
+ *  - when the projector lens distorts, in the vector builds (SSE2, NEON; the MCUs'
+ *    scalar builds solve as below), the depth table of pde_tri_points_fx and its
+ *    _levels and _rows forms. Along a camera pixel's ray the undistorted projector
+ *    point moves on a line, pb = m pa + q, and the decoded column u fixes pa by
+ *    Dx(pa, m pa + q) = (u - cx) / fx; pa(u) is smooth and monotone along each ray and
+ *    smooth across the camera's pixels. So per node of a camera grid (every 16 rows
+ *    and 32 columns at fx = 1400, as the ray table's nodes scale with fx) pa - xd is
+ *    stored as a polynomial in u over the projector's whole width (degree 8 in double,
+ *    7 in float, from the exact roots at its Chebyshev points); a pixel's polynomial is
+ *    cubic in its row between 4 node rows and linear along the row between 2 node
+ *    columns, and its depth is then the pinhole's one division with pa for the
+ *    column's a (dZ/du from the polynomial's derivative). Each cell of the grid is
+ *    checked at its centre at 19 (17) columns from edge to edge against the exact root
+ *    on its exact ray; a cell off by more than 1e-4 px of column in double (5e-4 px in
+ *    float), with a node whose ray or root is missing, or next to such a cell, is
+ *    solved exactly as below (depth_fallback_px counts its pixels: none on the test
+ *    lenses but one that folds). The bound: where the table is used, the depth is the
+ *    exact intersection for a column within 1e-4 px (5e-4 px in float) of the decoded
+ *    one, so it differs from the exact depth by at most that times |dZ/du| (about
+ *    3e-5 mm in double and 1.5e-4 mm in float at 150 mm on the example rig; float's
+ *    own rounding of the rays and the depth adds up to 3e-4 mm): checked on every pixel
+ *    of a 1280 x 800 camera at three depths, for two projector and three camera
+ *    lenses, by tests/pdecore/test_tri.c (measured: 7e-5 px in double, 4e-4 px in
+ *    float on the folding lens's table cells). Memory: (W / 32 + 1) (H / 16 + 3)
+ *    nodes of 9 (8) reals and a byte per cell, 156 KB in double and 70 KB in float for
+ *    1280 x 800; building it takes about ms in float (make bench's tri_init).
+ * Without the table the grid (pde_tri_points, pde_tri_points_fx) solves a distorting
+ * projector along a camera ray the undistorted projector point moves on the ray's
  * image, a straight line pb = m pa + q, so the column fixes pa by one equation in one
  * unknown, fx Dx(pa, m pa + q) + cx = u. From a guess by the radial inverse two chord
  * steps (the derivative at the guess) take it, in vectors, to within (1e-4 px)^2 x
@@ -79,7 +105,7 @@ typedef struct pde_tri {
      * every dstep px, the coefficients of pa(u); dcell: 1 where a cell holds its bound */
     pde_real *dtab;
     uint8_t *dcell;
-    int dstep, dnx, dny;
+    int dstep, dnx, dny, ddeg;
     pde_real dxm, dixh;           /* s = (xd - dxm) * dixh, xd = (u - cx) / fx */
     /* read-only diagnostic: camera pixels in cells of the depth table that missed their
      * bound and are solved exactly (0 for the test lenses but the folding one) */
