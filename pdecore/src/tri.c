@@ -243,13 +243,15 @@ static void build_rays(const pde_lens *cam, pde_real *rx, pde_real *ry, void *me
  * MCUs keep the exact solve): along the ray of a camera pixel the undistorted projector
  * point moves on a line, pb = m pa + q, and the decoded column fixes pa through
  * Dx(pa, m pa + q) = xd = (u - cx) / fx. pa(xd) - xd is smooth and small (the lens's
- * correction), so it is stored as a polynomial of degree TRI_DDEG in s, xd's position in
- * the projector's columns scaled to [-1, 1] (interpolated at Chebyshev points, stored as
- * monomials), for every node of a camera grid every dstep px (the cells of the ray
- * table, rounded to whole vectors). A pixel's coefficients are cubic in its row between
- * the 4 node rows round it and linear along the row between the 2 node columns; every
- * cell is checked at its centre at 2 TRI_DDEG + 3 columns against the exact root, and a
- * cell off by more than TRI_DTAB_TOL_PX is solved exactly instead (depth_fallback_px). */
+ * correction), so it is stored as a polynomial of degree ddeg <= TRI_DDEG in s, xd's
+ * position in the projector's columns scaled to [-1, 1] (interpolated at Chebyshev
+ * points, cut where the dropped terms are below TRI_DTAB_CUT of the bound, stored as
+ * monomials), for every node of a camera grid every dstep rows (the ray table's step,
+ * rounded to whole vectors) and TRI_DWIDE dstep columns. A pixel's coefficients are
+ * cubic in its row between the 4 node rows round it and linear along the row between
+ * the 2 node columns; every cell is checked at its centre at TRI_DN + 1 columns against
+ * the exact root, and a cell off by more than TRI_DTAB_TOL_PX (or next to one) is
+ * solved exactly instead (depth_fallback_px). */
 #if defined(__SSE2__) || defined(__ARM_NEON)
 #define TRI_DTAB 1
 #else
@@ -782,6 +784,24 @@ static inline __attribute__((always_inline)) void ray_lanes(const pde_real *rx, 
     }
 }
 
+/* the last n < TRI_VL outputs from i, from small buffers (X, Y, S may be NULL) */
+static void store_tail(size_t i, int n, const pde_real *zb, const pde_real *xb, const pde_real *yb,
+                       const pde_real *sb, pde_real *Z, pde_real *X, pde_real *Y, pde_real *S)
+{
+    for (int l = 0; l < n; l++) {
+        Z[i + (size_t)l] = zb[l];
+        if (X != NULL) {
+            X[i + (size_t)l] = xb[l];
+        }
+        if (Y != NULL) {
+            Y[i + (size_t)l] = yb[l];
+        }
+        if (S != NULL) {
+            S[i + (size_t)l] = sb[l];
+        }
+    }
+}
+
 /* The lanes' outputs, n <= TRI_VL of them from i (X, Y, S may be NULL) */
 static inline __attribute__((always_inline)) void fx_lanes_out(size_t i, int n, tri_v zz, tri_v g, tri_m ok,
                                                                tri_v xn, tri_v yn, tri_v s, tri_v vnan,
@@ -805,18 +825,12 @@ static inline __attribute__((always_inline)) void fx_lanes_out(size_t i, int n, 
         }
         return;
     }
-    for (int l = 0; l < n; l++) {
-        Z[i + (size_t)l] = zz[l];
-        if (X != NULL) {
-            X[i + (size_t)l] = xx[l];
-        }
-        if (Y != NULL) {
-            Y[i + (size_t)l] = yy[l];
-        }
-        if (S != NULL) {
-            S[i + (size_t)l] = ss[l];
-        }
-    }
+    pde_real zb[TRI_VL], xb[TRI_VL], yb[TRI_VL], sb[TRI_VL];
+    __builtin_memcpy(zb, &zz, sizeof zb);
+    __builtin_memcpy(xb, &xx, sizeof xb);
+    __builtin_memcpy(yb, &yy, sizeof yb);
+    __builtin_memcpy(sb, &ss, sizeof sb);
+    store_tail(i, n, zb, xb, yb, sb, Z, X, Y, S);
 }
 
 /* the lanes a vector solve handed back (redo), through solve(): out of line, so that
@@ -902,18 +916,7 @@ static size_t pin_fx(const pde_tri *t, size_t i_begin, size_t n, const int32_t *
         } else {
             valid += general_block(t, i, m, xq, NULL, mq, NULL, k, floor_px, zb, xb, yb, sb);
         }
-        for (int l = 0; l < m; l++) {
-            Z[i + (size_t)l] = zb[l];
-            if (X != NULL) {
-                X[i + (size_t)l] = xb[l];
-            }
-            if (Y != NULL) {
-                Y[i + (size_t)l] = yb[l];
-            }
-            if (S != NULL) {
-                S[i + (size_t)l] = sb[l];
-            }
-        }
+        store_tail(i, m, zb, xb, yb, sb, Z, X, Y, S);
     }
     return valid;
 }

@@ -28,26 +28,31 @@
  *    point moves on a line, pb = m pa + q, and the decoded column u fixes pa by
  *    Dx(pa, m pa + q) = (u - cx) / fx; pa(u) is smooth and monotone along each ray and
  *    smooth across the camera's pixels. So per node of a camera grid (every 16 rows
- *    and 32 columns at fx = 1400, as the ray table's nodes scale with fx) pa - xd is
- *    stored as a polynomial in u over the projector's whole width (degree 8 in double,
- *    7 in float, from the exact roots at its Chebyshev points); a pixel's polynomial is
+ *    and 32 columns at fx = 1400; the step scales with fx as the ray table's) pa - xd
+ *    is fitted over the projector's whole width by a Chebyshev interpolant (degree 8 in
+ *    double, 7 in float, from the exact roots at its points), cut to the lowest degree
+ *    whose dropped terms stay within a part of the bound at every node (on issue 11's
+ *    lenses: 5 in float, 7 in double) and stored as monomials. A pixel's polynomial is
  *    cubic in its row between 4 node rows and linear along the row between 2 node
- *    columns, and its depth is then the pinhole's one division with pa for the
- *    column's a (dZ/du from the polynomial's derivative). Each cell of the grid is
- *    checked at its centre at 19 (17) columns from edge to edge against the exact root
- *    on its exact ray; a cell off by more than 1e-4 px of column in double (5e-4 px in
- *    float), with a node whose ray or root is missing, or next to such a cell, is
- *    solved exactly as below (depth_fallback_px counts its pixels: none on the test
- *    lenses but one that folds). The bound: where the table is used, the depth is the
- *    exact intersection for a column within 1e-4 px (5e-4 px in float) of the decoded
- *    one, so it differs from the exact depth by at most that times |dZ/du| (about
- *    3e-5 mm in double and 1.5e-4 mm in float at 150 mm on the example rig; float's
- *    own rounding of the rays and the depth adds up to 3e-4 mm): checked on every pixel
- *    of a 1280 x 800 camera at three depths, for two projector and three camera
- *    lenses, by tests/pdecore/test_tri.c (measured: 7e-5 px in double, 4e-4 px in
- *    float on the folding lens's table cells). Memory: (W / 32 + 1) (H / 16 + 3)
- *    nodes of 9 (8) reals and a byte per cell, 156 KB in double and 70 KB in float for
- *    1280 x 800; building it takes about ms in float (make bench's tri_init).
+ *    columns; its depth is then the pinhole's one division with pa for the column's a,
+ *    dZ/du from the polynomial's derivative. Each cell of the grid is checked at its
+ *    centre against the exact root on its ray, at the 10 (9) columns where the
+ *    interpolation's error peaks (both edges included); a cell off by more than 1e-4 px
+ *    of column in double (5e-4 px in float), with a node whose ray or root is missing,
+ *    or next to such a cell is solved as below (depth_fallback_px counts its pixels:
+ *    none on the test lenses but one that folds).
+ *    The bound: where the table is used, the depth is the exact intersection for a
+ *    column within 1e-4 px (5e-4 px in float) of the decoded one, so it is within that
+ *    times |dZ/du| of the exact depth (3e-5 mm in double and 1.5e-4 mm in float at
+ *    150 mm on the example rig, where |dZ/du| = 0.3 mm/px; float's own rounding of the
+ *    rays and the depth adds up to 3e-4 mm, as without the table). Checked on every
+ *    pixel of a 1280 x 800 camera at 100, 160 and 250 mm for two projector and three
+ *    camera lenses by tests/pdecore/test_tri.c (measured: 9e-5 px in double, 4e-4 px
+ *    in float, the most on the folding lens's cells). Memory: (W / 32 + 1) (H / 16 + 3)
+ *    nodes of 9 (8) reals and a byte per 32 x 16 cell, 157 KB in double and 70 KB in
+ *    float for 1280 x 800; building it adds about 1.5 ms (float) and 2.4 ms (double)
+ *    to pde_tri_init. The pixels' depths take about 40% of the solve below in float
+ *    (make bench, docs/results.md).
  * Without the table the grid (pde_tri_points, pde_tri_points_fx) solves a distorting
  * projector along a camera ray the undistorted projector point moves on the ray's
  * image, a straight line pb = m pa + q, so the column fixes pa by one equation in one
@@ -116,7 +121,7 @@ typedef struct pde_tri {
  * returns its code). */
 size_t pde_tri_workspace_size(const pde_rig *rig);
 
-/* Precomputes rays and column surfaces for a rig (3-10 ms for 1280 x 800). work:
+/* Precomputes rays, column surfaces and the depth table for a rig (4-12 ms for 1280 x 800). work:
  * work_bytes bytes aligned to PDE_ALIGN, owned by the caller while t is used.
  * Returns 0; the codes of pde_rig_check; PDE_ENOSPC when work_bytes is too small;
  * PDE_ECONV when the projector's distortion cannot be inverted over its image. Camera
