@@ -1138,8 +1138,6 @@ static void dtab_cell(const pde_tri *t, int c, int j, pde_real *cl, pde_real *dc
     }
 }
 
-#endif
-
 /* the ray of camera pixel (i, j): the ray table's inside the image, else exact */
 static bool pixel_ray(const pde_tri *t, int i, int j, pde_real *xn, pde_real *yn)
 {
@@ -1151,6 +1149,7 @@ static bool pixel_ray(const pde_tri *t, int i, int j, pde_real *xn, pde_real *yn
     }
     return undistort_exact(&t->cam, (pde_real)i, (pde_real)j, xn, yn) == 0;
 }
+#endif
 
 static void build_dtab(pde_tri *t, void *mem)
 {

@@ -47,7 +47,7 @@
  *    150 mm on the example rig, where |dZ/du| = 0.3 mm/px; float's own rounding of the
  *    rays and the depth adds up to 3e-4 mm, as without the table). Checked on every
  *    pixel of a 1280 x 800 camera at 100, 160 and 250 mm for two projector and three
- *    camera lenses by tests/pdecore/test_tri.c (measured: 9e-5 px in double, 4e-4 px
+ *    camera lenses by tests/pdecore/test_tri.c (measured: 7e-5 px in double, 4.1e-4 px
  *    in float, the most on the folding lens's cells). Memory: (W / 32 + 1) (H / 16 + 3)
  *    nodes of 9 (8) reals and a byte per 32 x 16 cell, 157 KB in double and 70 KB in
  *    float for 1280 x 800; building it adds about 1.5 ms (float) and 2.4 ms (double)
