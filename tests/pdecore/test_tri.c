@@ -11,13 +11,16 @@
 #define POINT_TOL 1e-6
 #endif
 
-/* the grid's depth table (pdecore/tri.h): its column bound, px, and the rounding of the
- * rays and of the depth itself on top (mm) */
+/* the grid's depth table (pdecore/tri.h): its column bound, px; the exact solve's, for
+ * the pixels it hands back (and every pixel of a build without the table); the rounding
+ * of the rays and of the depth itself on top (mm) */
 #if defined(PDE_REAL_FLOAT)
 #define DEPTH_BOUND_PX 5e-4
+#define EXACT_BOUND_PX 1e-3
 #define DEPTH_FLOOR_MM 3e-4
 #else
 #define DEPTH_BOUND_PX 1e-4
+#define EXACT_BOUND_PX 1e-9
 #define DEPTH_FLOOR_MM 1e-8
 #endif
 
@@ -347,7 +350,8 @@ static void test_ray_table_is_within_its_bound(void **state)
 
 /* The depth table's bound (pdecore/tri.h): on every pixel of a 1280 x 800 camera, for
  * planes at 100, 160 and 250 mm, the grid's depth from the Q16 column is within
- * DEPTH_BOUND_PX x |dZ/du| (+ DEPTH_FLOOR_MM of rounding) of the exact depth for that
+ * DEPTH_BOUND_PX x |dZ/du| (+ DEPTH_FLOOR_MM of rounding; EXACT_BOUND_PX where some
+ * cells are solved exactly) of the exact depth for that
  * column (slscene.h's own double formulas, Newton on the depth), on the issue's weak
  * projector lens and slscene's strong one, behind the moderate, strong and folding
  * camera lenses of the ray table's test. Where the table is built (the vector builds)
@@ -386,6 +390,9 @@ static void check_depths(scene *s, const char *what, size_t *fallback)
     assert_non_null(zr);
     assert_non_null(gr);
     const double depths[3] = {100, 160, 250};
+    /* the table's bound where every pixel is in its cells, else also the exact solve's */
+    const double bound = c.tri.dtab != NULL && c.tri.depth_fallback_px == 0 ? DEPTH_BOUND_PX
+                         : fmax(DEPTH_BOUND_PX, EXACT_BOUND_PX);
     double worst = 0, worst_mm = 0;
     size_t lit = 0;
     for (int k = 0; k < 3; k++) {
@@ -418,16 +425,16 @@ static void check_depths(scene *s, const char *what, size_t *fallback)
             double e = fabs((double)Z[q] - zr[q]), b = fabs(gr[q]);
             worst = fmax(worst, (e - DEPTH_FLOOR_MM) / b);
             worst_mm = fmax(worst_mm, e);
-            if (!(e <= DEPTH_BOUND_PX * b + DEPTH_FLOOR_MM)) {
+            if (!(e <= bound * b + DEPTH_FLOOR_MM)) {
                 fail_msg("%s: pixel (%d, %d) at %.0f mm: depth %.9f, exact %.9f (off %.3g mm, bound %.3g)",
                          what, (int)(q % (size_t)s->cw), (int)(q / (size_t)s->cw), depths[k], (double)Z[q],
-                         zr[q], e, DEPTH_BOUND_PX * b + DEPTH_FLOOR_MM);
+                         zr[q], e, bound * b + DEPTH_FLOOR_MM);
             }
         }
     }
-    print_message("  depths, %s (%s): %zu points, worst %.2e mm, %.2e px x |dZ/du| beyond the floor, "
-                  "%zu of %zu pixels solved exactly\n", what, TEST_REAL_NAME, lit, worst_mm, worst,
-                  c.tri.depth_fallback_px, n);
+    print_message("  depths, %s (%s): %lu points, worst %.2e mm, %.2e px x |dZ/du| beyond the floor, "
+                  "%lu of %lu pixels solved exactly\n", what, TEST_REAL_NAME, (unsigned long)lit, worst_mm,
+                  worst, (unsigned long)c.tri.depth_fallback_px, (unsigned long)n);
     assert_true(lit > n);
     *fallback = c.tri.depth_fallback_px;
     free(xq);

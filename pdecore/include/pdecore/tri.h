@@ -45,7 +45,8 @@
  *    column within 1e-4 px (5e-4 px in float) of the decoded one, so it is within that
  *    times |dZ/du| of the exact depth (3e-5 mm in double and 1.5e-4 mm in float at
  *    150 mm on the example rig, where |dZ/du| = 0.3 mm/px; float's own rounding of the
- *    rays and the depth adds up to 3e-4 mm, as without the table). Checked on every
+ *    rays and the depth adds up to 3e-4 mm, as without the table); the pixels of the
+ *    cells solved exactly are within that solve's tol_px (1e-9 px, 1e-3 px). Checked on every
  *    pixel of a 1280 x 800 camera at 100, 160 and 250 mm for two projector and three
  *    camera lenses by tests/pdecore/test_tri.c (measured: 7e-5 px in double, 4.1e-4 px
  *    in float, the most on the folding lens's cells). Memory: (W / 32 + 1) (H / 16 + 3)
