@@ -21,9 +21,41 @@
  *    projector rays (a, b, 1) whose distorted image lies on column u. For every integer
  *    column the surface is tabulated as a(b), a degree-8 Chebyshev interpolant over the
  *    projector's rows (9 exact points), for pde_tri_point and for the pixels the grid
- *    path below hands back.
- * The grid (pde_tri_points, pde_tri_points_fx) solves a distorting projector without
- * the table: along a camera ray the undistorted projector point moves on the ray's
+ *    path below hands back;
+ *  - when the projector lens distorts, in the vector builds (SSE2, NEON; the MCUs'
+ *    scalar builds solve as below), the depth table of pde_tri_points_fx and its
+ *    _levels and _rows forms. Along a camera pixel's ray the undistorted projector
+ *    point moves on a line, pb = m pa + q, and the decoded column u fixes pa by
+ *    Dx(pa, m pa + q) = (u - cx) / fx; pa(u) is smooth and monotone along each ray and
+ *    smooth across the camera's pixels. So per node of a camera grid (every 16 rows
+ *    and 32 columns at fx = 1400; the step scales with fx as the ray table's) pa - xd
+ *    is fitted over the projector's whole width by a Chebyshev interpolant (degree 8 in
+ *    double, 7 in float, from the exact roots at its points), cut to the lowest degree
+ *    whose dropped terms stay within a part of the bound at every node (on issue 11's
+ *    lenses: 5 in float, 7 in double) and stored as monomials. A pixel's polynomial is
+ *    cubic in its row between 4 node rows and linear along the row between 2 node
+ *    columns; its depth is then the pinhole's one division with pa for the column's a,
+ *    dZ/du from the polynomial's derivative. Each cell of the grid is checked at its
+ *    centre against the exact root on its ray, at the 10 (9) columns where the
+ *    interpolation's error peaks (both edges included); a cell off by more than 1e-4 px
+ *    of column in double (5e-4 px in float), with a node whose ray or root is missing,
+ *    or next to such a cell is solved as below (depth_fallback_px counts its pixels:
+ *    none on the test lenses but one that folds).
+ *    The bound: where the table is used, the depth is the exact intersection for a
+ *    column within 1e-4 px (5e-4 px in float) of the decoded one, so it is within that
+ *    times |dZ/du| of the exact depth (3e-5 mm in double and 1.5e-4 mm in float at
+ *    150 mm on the example rig, where |dZ/du| = 0.3 mm/px; float's own rounding of the
+ *    rays and the depth adds up to 3e-4 mm, as without the table); the pixels of the
+ *    cells solved exactly are within that solve's tol_px (1e-9 px, 1e-3 px). Checked on every
+ *    pixel of a 1280 x 800 camera at 100, 160 and 250 mm for two projector and three
+ *    camera lenses by tests/pdecore/test_tri.c (measured: 7e-5 px in double, 4.1e-4 px
+ *    in float, the most on the folding lens's cells). Memory: (W / 32 + 1) (H / 16 + 3)
+ *    nodes of 9 (8) reals and a byte per 32 x 16 cell, 157 KB in double and 70 KB in
+ *    float for 1280 x 800; building it adds about 1.5 ms (float) and 2.4 ms (double)
+ *    to pde_tri_init. The pixels' depths take about 40% of the solve below in float
+ *    (make bench, docs/results.md).
+ * Without the table the grid (pde_tri_points, pde_tri_points_fx) solves a distorting
+ * projector along a camera ray the undistorted projector point moves on the ray's
  * image, a straight line pb = m pa + q, so the column fixes pa by one equation in one
  * unknown, fx Dx(pa, m pa + q) + cx = u. From a guess by the radial inverse two chord
  * steps (the derivative at the guess) take it, in vectors, to within (1e-4 px)^2 x
@@ -75,13 +107,22 @@ typedef struct pde_tri {
      * because their cell of the node grid could not be interpolated (0 for a camera
      * whose distortion is smooth over the image, as every real lens is) */
     size_t ray_fallback_px;
+    /* a distorting projector's depth table (vector builds): per node of a camera grid
+     * every dstep px, the coefficients of pa(u); dcell: 1 where a cell holds its bound */
+    pde_real *dtab;
+    uint8_t *dcell;
+    int dstep, dnx, dny, ddeg;
+    pde_real dxm, dixh;           /* s = (xd - dxm) * dixh, xd = (u - cx) / fx */
+    /* read-only diagnostic: camera pixels in cells of the depth table that missed their
+     * bound and are solved exactly (0 for the test lenses but the folding one) */
+    size_t depth_fallback_px;
 } pde_tri;
 
 /* Workspace bytes for a rig, or 0 when pde_rig_check refuses it (pde_tri_init then
  * returns its code). */
 size_t pde_tri_workspace_size(const pde_rig *rig);
 
-/* Precomputes rays and column surfaces for a rig (3-10 ms for 1280 x 800). work:
+/* Precomputes rays, column surfaces and the depth table for a rig (4-12 ms for 1280 x 800). work:
  * work_bytes bytes aligned to PDE_ALIGN, owned by the caller while t is used.
  * Returns 0; the codes of pde_rig_check; PDE_ENOSPC when work_bytes is too small;
  * PDE_ECONV when the projector's distortion cannot be inverted over its image. Camera
