@@ -18,14 +18,46 @@ static void read_row(const hal_frame *f, int y, uint16_t *out)
         }
     } else if (f->format == HAL_PIX_Y16) {
         uint16_t mask = (uint16_t)((1u << f->bit_depth) - 1u);
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+        memcpy(out, row, (size_t)f->width * 2u); /* the samples' own order: no byte assembly */
+        for (int x = 0; x < f->width; x++) {
+            out[x] = (uint16_t)(out[x] & mask);
+        }
+#else
         for (int x = 0; x < f->width; x++) {
             out[x] = (uint16_t)((row[2 * x] | row[2 * x + 1] << 8) & mask);
         }
+#endif
     } else {
         for (int x = 0; x < f->width; x++) {
             out[x] = hal_frame_pixel(f, x, y);
         }
     }
+}
+
+/* the sum of |a[x] - b[x]| over x < n (n <= 8192: the sum fits 32 bits) */
+static uint32_t sad(const uint16_t *a, const uint16_t *b, int n)
+{
+    uint32_t s = 0;
+    for (int x = 0; x < n; x++) {
+        s += a[x] > b[x] ? (uint32_t)(a[x] - b[x]) : (uint32_t)(b[x] - a[x]);
+    }
+    return s;
+}
+
+/* Row y's differences (1 <= y < height): to the right within the row, and to the row
+ * above when the first is over limit (it is not needed otherwise). True when both are. */
+static bool noisy_row(const hal_frame *f, int y, double limit, uint16_t *cur, uint16_t *prev,
+                      bool have_prev)
+{
+    if (!have_prev) {
+        read_row(f, y - 1, prev);
+    }
+    read_row(f, y, cur);
+    if (!((double)sad(cur + 1, cur, f->width - 1) > limit)) {
+        return false;
+    }
+    return (double)sad(cur, prev, f->width - 1) > limit;
 }
 
 bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows)
@@ -36,19 +68,25 @@ bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows)
         return false;
     }
     uint16_t a[MAXW], b[MAXW];
-    uint16_t *prev = a, *cur = b;
     double range = (double)((1u << f->bit_depth) - 1u) - (double)f->black_level;
     double limit = (range > 8 ? range : 8) / 8.0 * (double)(f->width - 1);
+    /* A band is FW_FC_BAND_ROWS (4) consecutive noisy rows, and any 4 consecutive rows hold
+     * one whose index is 3 mod 4: when none of those is noisy there is no band, and the
+     * frame (every clean one) is done after reading half of its rows and comparing a
+     * quarter. Otherwise every row is judged, as the answer's row0 and the count of noisy
+     * rows need. */
+    bool any = false;
+    for (int y = FW_FC_BAND_ROWS - 1; y < f->height && !any; y += FW_FC_BAND_ROWS) {
+        any = noisy_row(f, y, limit, a, b, false);
+    }
+    if (!any) {
+        return false;
+    }
+    uint16_t *prev = a, *cur = b;
     int run = 0, start = 0, noisy = 0, band0 = -1, band = 0;
     read_row(f, 0, prev);
     for (int y = 1; y < f->height; y++) {
-        read_row(f, y, cur);
-        long sx = 0, sy = 0;
-        for (int x = 0; x + 1 < f->width; x++) {
-            sx += labs((long)cur[x + 1] - (long)cur[x]);
-            sy += labs((long)cur[x] - (long)prev[x]);
-        }
-        if ((double)sx > limit && (double)sy > limit) {
+        if (noisy_row(f, y, limit, cur, prev, true)) {
             noisy++;
             if (run++ == 0) {
                 start = y;
@@ -353,6 +391,15 @@ static double sample(const float *img, int w, int h, double x, double y)
            ay * ((1 - ax) * img[(size_t)y1 * w + x0] + ax * img[(size_t)y1 * w + x1]);
 }
 
+/* sample's arithmetic where (x, y) and its right and lower neighbours are inside */
+static inline double bilinear(const float *img, int w, double x, double y)
+{
+    int x0 = (int)x, y0 = (int)y;
+    double ax = x - x0, ay = y - y0;
+    const float *p = img + (size_t)y0 * w + x0;
+    return (1 - ay) * ((1 - ax) * p[0] + ax * p[1]) + ay * ((1 - ax) * p[w] + ax * p[w + 1]);
+}
+
 int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy)
 {
     if (fc->first == NULL || fc->nphase != fc->last_phase.steps || !fc->fed[fc->white] ||
@@ -363,21 +410,27 @@ int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy)
     const float *A = fc->first, *L = fc->last;
     const double sat = 0.9 * 2.0 * (double)((1u << fc->bit_depth) - 1u);
     const int m = 8; /* border (half px) left out: the search's reach */
-    /* integer search on every 4th half pixel, +-6 half px */
+    /* integer search on every 4th half pixel, +-6 half px: each shift's sum over the
+     * samples in the same order as one shift at a time, the 13 shifts of a row of the
+     * search side by side (a sample's neighbours are read once) */
+    enum { R = 6, NS = 2 * R + 1 };
     double best = INFINITY;
     int bx = 0, by = 0;
-    for (int sy = -6; sy <= 6; sy++) {
-        for (int sx = -6; sx <= 6; sx++) {
-            double e = 0;
-            for (int y = m; y < h - m; y += 4) {
-                for (int x = m; x < w - m; x += 4) {
-                    double a = A[(size_t)(y - sy) * w + (x - sx)];
-                    double d = (double)L[(size_t)y * w + x] - a;
-                    e += d * d;
+    for (int sy = -R; sy <= R; sy++) {
+        double e[NS] = {0};
+        for (int y = m; y < h - m; y += 4) {
+            for (int x = m; x < w - m; x += 4) {
+                const float *a = A + (size_t)(y - sy) * w + (x + R); /* a[-(sx + R)]: shift sx */
+                const double l = (double)L[(size_t)y * w + x];
+                for (int i = 0; i < NS; i++) {
+                    double d = l - (double)a[-i];
+                    e[i] += d * d;
                 }
             }
-            if (e < best) {
-                best = e;
+        }
+        for (int sx = -R; sx <= R; sx++) {
+            if (e[sx + R] < best) {
+                best = e[sx + R];
                 bx = sx;
                 by = sy;
             }
@@ -390,24 +443,44 @@ int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy)
     for (int it = 0; it < 8; it++) {
         double M[4][5];
         memset(M, 0, sizeof M);
+        /* every sample inside the image (the shift within the border, less one pixel for
+         * the gradient and one for rounding): the bilinear samples without their clamps,
+         * the same arithmetic */
+        const bool inside = fabs(d0) <= m - 2 && fabs(d1) <= m - 2;
         for (int y = m; y < h - m; y++) {
             for (int x = m; x < w - m; x++) {
                 double ax = x - d0, ay = y - d1;
-                double a = sample(A, w, h, ax, ay);
-                if (a > sat || A[(size_t)y * w + x] > sat) {
-                    continue;
+                double a, gx, gy;
+                if (inside) {
+                    a = bilinear(A, w, ax, ay);
+                    if (a > sat || A[(size_t)y * w + x] > sat) {
+                        continue;
+                    }
+                    gx = 0.5 * (bilinear(A, w, ax + 1, ay) - bilinear(A, w, ax - 1, ay));
+                    gy = 0.5 * (bilinear(A, w, ax, ay + 1) - bilinear(A, w, ax, ay - 1));
+                } else {
+                    a = sample(A, w, h, ax, ay);
+                    if (a > sat || A[(size_t)y * w + x] > sat) {
+                        continue;
+                    }
+                    gx = 0.5 * (sample(A, w, h, ax + 1, ay) - sample(A, w, h, ax - 1, ay));
+                    gy = 0.5 * (sample(A, w, h, ax, ay + 1) - sample(A, w, h, ax, ay - 1));
                 }
-                double gx = 0.5 * (sample(A, w, h, ax + 1, ay) - sample(A, w, h, ax - 1, ay));
-                double gy = 0.5 * (sample(A, w, h, ax, ay + 1) - sample(A, w, h, ax, ay - 1));
                 double r = (double)L[(size_t)y * w + x] - al * a - be;
-                /* r = -alpha g . delta + a dalpha + dbeta */
+                /* r = -alpha g . delta + a dalpha + dbeta; the normal matrix is symmetric
+                 * (J[i] J[j] == J[j] J[i] exactly): its upper triangle, mirrored below */
                 double J[4] = {-al * gx, -al * gy, a, 1.0};
                 for (int i = 0; i < 4; i++) {
-                    for (int j = 0; j < 4; j++) {
+                    for (int j = i; j < 4; j++) {
                         M[i][j] += J[i] * J[j];
                     }
                     M[i][4] += J[i] * r;
                 }
+            }
+        }
+        for (int i = 1; i < 4; i++) {
+            for (int j = 0; j < i; j++) {
+                M[i][j] = M[j][i];
             }
         }
         /* Gauss-Jordan with partial pivoting on the 4 x 4 normal equations */

@@ -68,8 +68,10 @@ typedef struct fw_framecheck {
 } fw_framecheck;
 
 /* True when frame f holds a damaged band (see above); *row0 and *rows say where the first
- * one starts and that FW_FC_BAND_ROWS of it were seen (may be NULL). Reads every pixel
- * once. */
+ * one starts and that FW_FC_BAND_ROWS of it were seen (may be NULL). A clean frame costs
+ * half of its rows read and a quarter compared: every band holds a row whose index is
+ * FW_FC_BAND_ROWS - 1 modulo FW_FC_BAND_ROWS, so when no such row is noisy the frame has
+ * no band; otherwise every row is judged (the same answer as judging every row). */
 bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows);
 
 /* Prepares fc for a sequence of n patterns of frames width x height (fc->ctx may be set
