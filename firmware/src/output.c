@@ -144,16 +144,10 @@ int fw_write_measure_ply(const char *path, const fw_scan *s, const fw_measuremen
 
 int fw_write_scan_pfm(const char *path, const fw_scan *s, char *err, size_t errlen)
 {
-    size_t n = (size_t)s->width * (size_t)s->height;
-    float *z = malloc(n * sizeof *z);
-    if (z == NULL) {
+    int rc = hal_pfm_write_double(path, s->width, s->height, s->Z);
+    if (rc == HAL_ENOMEM) {
         return fw_fail(err, errlen, FW_ENOMEM, "%s", path);
     }
-    for (size_t k = 0; k < n; k++) {
-        z[k] = isfinite(s->Z[k]) ? (float)s->Z[k] : NAN;
-    }
-    int rc = hal_pfm_write(path, s->width, s->height, z);
-    free(z);
     if (rc) {
         snprintf(err, errlen, "%s: could not be written", path);
         return FW_EIO;

@@ -556,25 +556,50 @@ int hal_ppm_write(const char *path, int width, int height, const uint8_t *rgb)
     return write_file(path, header, width, height, 3u * (size_t)width, false, ppm_row, rgb);
 }
 
+/* f's bits at out, little-endian */
+static inline void put_float_le(uint8_t *out, float f)
+{
+    uint32_t u;
+    memcpy(&u, &f, 4);
+    out[0] = (uint8_t)(u & 0xffu);
+    out[1] = (uint8_t)((u >> 8) & 0xffu);
+    out[2] = (uint8_t)((u >> 16) & 0xffu);
+    out[3] = (uint8_t)(u >> 24);
+}
+
 static void pfm_row_le(const void *src, int width, int j, uint8_t *out)
 {
     const float *p = (const float *)src + (size_t)j * (size_t)width;
     for (int i = 0; i < width; i++) {
-        uint32_t u;
-        memcpy(&u, &p[i], 4);
-        out[4 * i] = (uint8_t)(u & 0xffu);
-        out[4 * i + 1] = (uint8_t)((u >> 8) & 0xffu);
-        out[4 * i + 2] = (uint8_t)((u >> 16) & 0xffu);
-        out[4 * i + 3] = (uint8_t)(u >> 24);
+        put_float_le(out + 4 * i, p[i]);
     }
 }
 
-int hal_pfm_write(const char *path, int width, int height, const float *values)
+/* a row of doubles as little-endian floats; NaN and infinities as NaN */
+static void pfm_row_double(const void *src, int width, int j, uint8_t *out)
+{
+    const double *p = (const double *)src + (size_t)j * (size_t)width;
+    for (int i = 0; i < width; i++) {
+        put_float_le(out + 4 * i, isfinite(p[i]) ? (float)p[i] : NAN);
+    }
+}
+
+static int pfm_write(const char *path, int width, int height, row_fn row, const void *values)
 {
     if (path == NULL || values == NULL || !size_ok(width, height)) {
         return HAL_EINVAL;
     }
     char header[64];
     snprintf(header, sizeof header, "Pf\n%d %d\n-1.0\n", width, height);
-    return write_file(path, header, width, height, 4u * (size_t)width, true, pfm_row_le, values);
+    return write_file(path, header, width, height, 4u * (size_t)width, true, row, values);
+}
+
+int hal_pfm_write_double(const char *path, int width, int height, const double *values)
+{
+    return pfm_write(path, width, height, pfm_row_double, values);
+}
+
+int hal_pfm_write(const char *path, int width, int height, const float *values)
+{
+    return pfm_write(path, width, height, pfm_row_le, values);
 }

@@ -286,6 +286,37 @@ static void test_pfm_writes_bottom_up_little_endian_and_round_trips(void **state
     free(got);
 }
 
+/* From doubles: each rounded to float, non-finite values as NaN, the same file as
+ * hal_pfm_write of those floats (fw_write_scan_pfm writes a scan's Z with it). */
+static void test_pfm_from_doubles_is_the_pfm_of_their_floats(void **state)
+{
+    enum { w = 4, h = 3 };
+    const double d[w * h] = {1.5, -2.25, NAN, INFINITY, -INFINITY, 1e-300, 150.1234567891,
+                             1e39, -0.0, 0.1, 123456.789, -7.75};
+    float f[w * h];
+    for (int i = 0; i < w * h; i++) {
+        f[i] = isfinite(d[i]) ? (float)d[i] : NAN;
+    }
+    assert_ok(hal_pfm_write_double(tpath("dd.pfm"), w, h, d));
+    assert_ok(hal_pfm_write(tpath("df.pfm"), w, h, f));
+    size_t na, nb;
+    char *a = fx_read_text(tpath("dd.pfm"), &na), *b = fx_read_text(tpath("df.pfm"), &nb);
+    assert_int_equal(na, nb);
+    assert_memory_equal(a, b, na);
+    free(a);
+    free(b);
+    int rw, rh;
+    float *got = NULL;
+    char err[256];
+    assert_ok(hal_pfm_read(tpath("dd.pfm"), &rw, &rh, &got, err, sizeof err));
+    assert_true(isnan(got[2]) && isnan(got[3]) && isnan(got[4]));
+    assert_true(isinf(got[7])); /* finite in double, beyond float */
+    assert_true(got[6] == (float)150.1234567891);
+    free(got);
+    assert_int_equal(hal_pfm_write_double(tpath("dd.pfm"), 0, h, d), HAL_EINVAL);
+    assert_int_equal(hal_pfm_write_double(tpath("dd.pfm"), w, h, NULL), HAL_EINVAL);
+}
+
 static void test_pfm_big_endian_files_are_read(void **state)
 {
     float v[4] = {3.0f, -0.5f, 1234.5678f, NAN};
@@ -350,6 +381,7 @@ int main(void)
         cmocka_unit_test(test_pgm_writer_refuses_bad_arguments),
         cmocka_unit_test(test_ppm_round_trips_and_probe_reads_headers),
         cmocka_unit_test(test_pfm_writes_bottom_up_little_endian_and_round_trips),
+        cmocka_unit_test(test_pfm_from_doubles_is_the_pfm_of_their_floats),
         cmocka_unit_test(test_pfm_big_endian_files_are_read),
         cmocka_unit_test(test_broken_pfm_files_are_refused),
     };

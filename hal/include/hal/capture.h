@@ -207,6 +207,9 @@ int hal_ppm_read(const char *path, int *width, int *height, int *maxval, uint16_
  * in memory (the file stores them bottom to top, as PFM defines). NaN and infinities
  * are written as they are. */
 int hal_pfm_write(const char *path, int width, int height, const float *values);
+/* The same from doubles, each rounded to float a row at a time (no image-sized copy);
+ * NaN and infinities are written as NaN. */
+int hal_pfm_write_double(const char *path, int width, int height, const double *values);
 /* Reads a "Pf" file of either byte order (scale < 0 little-endian, > 0 big-endian; a
  * zero or non-finite scale is refused); *values, top row first, is malloc'ed. Values
  * are returned as stored (the scale's magnitude is not applied). */
