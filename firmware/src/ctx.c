@@ -175,7 +175,11 @@ int fw_ctx_tri(fw_ctx *c, const pde_rig *rig, const pde_tri **tri)
         return rc;
     }
     size_t need = pde_tri_workspace_size(rig);
-    if (need > c->tri_bytes) {
+    if (need > c->tri_bytes && c->one_shot && c->buf[FW_CTX_DECODER].bytes >= need) {
+        free(c->tri_work);
+        c->tri_bytes = c->buf[FW_CTX_DECODER].bytes;
+        c->tri_work = fw_ctx_take(c, FW_CTX_DECODER); /* the decode is done (fw/ctx.h) */
+    } else if (need > c->tri_bytes) {
         free(c->tri_work);
         size_t got = 0;
         c->tri_work = slot_alloc(need, &got);

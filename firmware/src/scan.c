@@ -358,6 +358,11 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
         return fw_fail(err, errlen, FW_ENOMEM, "a %dx%d scan", meta->width, meta->height);
     }
     s->bit_depth = want.bit_depth;
+    if (c->one_shot) {
+        /* the decoder's workspace large enough to become the triangulator's (fw/ctx.h);
+         * out of memory here only leaves it to the decoder's own size */
+        (void)fw_ctx_buf(c, FW_CTX_DECODER, pde_tri_workspace_size(&s->rig));
+    }
     if (o.threads > 0 && (rc = fw_ctx_threads(c, o.threads)) != 0) {
         return fw_fail(err, errlen, rc, "%d decoder threads", o.threads);
     }
@@ -421,6 +426,7 @@ int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *s, char *err
 {
     fw_ctx c;
     fw_ctx_init(&c);
+    c.one_shot = true;
     int rc = fw_scan_run_in(&c, dev, opts, s, err, errlen);
     if (rc == 0) {
         /* the arrays become the scan's own; the rest of the context goes */

@@ -214,6 +214,65 @@ static void test_triangulator_is_rebuilt_only_for_another_calibration(void **sta
     free(cap);
 }
 
+/* A one-shot context builds its triangulator in the decoder's workspace (already
+ * faulted in, its state stale) when that is large enough, and gets the same points as a
+ * triangulator in fresh memory; a workspace too small is left alone. */
+static void test_one_shot_triangulator_takes_the_decoders_workspace(void **state)
+{
+    (void)state;
+    hal_capture *cap = malloc(sizeof *cap);
+    assert_non_null(cap);
+    char err[512];
+    if (hal_capture_read(g_cap[0], cap, err, sizeof err) != 0) {
+        free(cap);
+        fail_msg("hal_capture_read: %s", err);
+    }
+    const size_t need = pde_tri_workspace_size(&cap->rig);
+    assert_true(need > 0);
+    fw_ctx fresh, once, small;
+    fw_ctx_init(&fresh);
+    fw_ctx_init(&once);
+    fw_ctx_init(&small);
+    once.one_shot = small.one_shot = true;
+    void *dec = fw_ctx_buf(&once, FW_CTX_DECODER, need);
+    assert_non_null(dec);
+    memset(dec, 0xa5, need); /* a finished decoder's state */
+    void *tiny = fw_ctx_buf(&small, FW_CTX_DECODER, need / 2);
+    assert_non_null(tiny);
+    const pde_tri *ta = NULL, *tb = NULL, *tc = NULL;
+    assert_ok(fw_ctx_tri(&fresh, &cap->rig, &ta));
+    assert_ok(fw_ctx_tri(&once, &cap->rig, &tb));
+    assert_ok(fw_ctx_tri(&small, &cap->rig, &tc));
+    assert_true(once.tri_work == dec);
+    assert_null(once.buf[FW_CTX_DECODER].p);
+    assert_true(small.tri_work != tiny);
+    assert_true(small.buf[FW_CTX_DECODER].p == tiny);
+    /* the same points from a decoder-like column map over the whole image */
+    const int w = cap->rig.camera.width, h = cap->rig.camera.height;
+    const size_t n = (size_t)w * (size_t)h;
+    int32_t *x = malloc(n * sizeof *x);
+    pde_real *za = malloc(n * sizeof *za), *zb = malloc(n * sizeof *zb);
+    assert_true(x != NULL && za != NULL && zb != NULL);
+    for (size_t k = 0; k < n; k++) {
+        double col = 0.25 * cap->rig.projector.width + 0.5 * cap->rig.projector.width * (double)(k % (size_t)w) / w;
+        x[k] = (int32_t)(col * 65536.0);
+    }
+    size_t va = 0, vb = 0;
+    assert_ok(pde_tri_points_fx(ta, x, NULL, 0, 0.1, NULL, NULL, za, NULL, &va));
+    assert_ok(pde_tri_points_fx(tb, x, NULL, 0, 0.1, NULL, NULL, zb, NULL, &vb));
+    assert_true(va > n / 2);
+    assert_int_equal(va, vb);
+    assert_memory_equal(za, zb, n * sizeof *za);
+    free(x);
+    free(za);
+    free(zb);
+    fw_ctx_release(&fresh);
+    fw_ctx_release(&once);
+    fw_ctx_release(&small);
+    hal_capture_free(cap);
+    free(cap);
+}
+
 /* The coarse lid (every 2nd pixel, the default) against the fine solve: the lid is a
  * smooth plate, so the figures agree closely (docs/results.md "Speed" has the suite). */
 static void test_coarse_lid_agrees_with_the_fine_solve(void **state)
@@ -239,6 +298,7 @@ int main(void)
         cmocka_unit_test(test_context_measurements_equal_the_one_shot_ones_in_any_order),
         cmocka_unit_test(test_context_memory_is_reused_by_later_measurements),
         cmocka_unit_test(test_triangulator_is_rebuilt_only_for_another_calibration),
+        cmocka_unit_test(test_one_shot_triangulator_takes_the_decoders_workspace),
         cmocka_unit_test(test_coarse_lid_agrees_with_the_fine_solve),
     };
     return cmocka_run_group_tests(tests, setup_group, teardown_group);

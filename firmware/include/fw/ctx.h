@@ -93,6 +93,11 @@ typedef struct fw_ctx {
     void *tri_work;
     size_t tri_bytes;
     bool tri_ready;
+    /* a context for one scan, released after it (fw_scan_run sets it): the scan sizes the
+     * decoder's workspace (FW_CTX_DECODER) for the triangulator too, and fw_ctx_tri,
+     * called when the decode is done, takes that workspace, already faulted in, for the
+     * triangulator instead of fresh memory (a one-shot process touches 14-16 MB less) */
+    bool one_shot;
     /* the box of the lid arrays (FW_CTX_LID_*) the last measurement wrote; outside it
      * they hold NaN (valid when lid_box_valid) */
     int lid_box[4];
@@ -145,7 +150,9 @@ size_t fw_ctx_bytes(const fw_ctx *c, int slot);
 void *fw_ctx_take(fw_ctx *c, int slot);
 
 /* The triangulator for rig: the cached one when the rig is the same as last time, else
- * built now (pde_tri_init). Returns 0 or the codes of pde_rig_check /
+ * built now (pde_tri_init); in a one-shot context (c->one_shot) in the decoder's
+ * workspace when that is large enough (the decoder's state is gone then: call it only
+ * once the decode is finished). Returns 0 or the codes of pde_rig_check /
  * pde_tri_init, or FW_ENOMEM (fw/status.h). */
 int fw_ctx_tri(fw_ctx *c, const pde_rig *rig, const pde_tri **tri);
 
