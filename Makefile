@@ -151,19 +151,25 @@ $(B)/hosted/san/%.o: %.c | deps
 LIBCAMERA_LIBS := $(shell pkg-config --libs libcamera 2>/dev/null)
 ifneq ($(LIBCAMERA_LIBS),)
 LIBCAMERA_CFLAGS := $(shell pkg-config --cflags libcamera)
-HOSTED_CFLAGS += -DHAVE_LIBCAMERA
-HOSTED_LIBS += $(LIBCAMERA_LIBS) -lstdc++ -lpthread
-LIBCAMERA_SRC := hal/src/libcamera/shim.cpp
+# The shim is its own shared object, loaded by hal/src/libcamera_dl.c on the first call of
+# hal/libcamera.h: a program that never opens a libcamera camera does not load libcamera
+# (about 20 ms of CPU a process start). Its place: lib/ beside bin/ (and, for the tests'
+# programs, this build's lib/, HAL_LCSHIM_BUILD_DIR).
+HOSTED_CFLAGS += -DHAVE_LIBCAMERA -DHAL_LCSHIM_BUILD_DIR='"$(abspath $(B))/lib"'
+HOSTED_LIBS += -ldl
+LIBCAMERA_SO := $(B)/lib/libwoundscan-libcamera.so
 CXX_FLAGS := -std=c++17 -Wall -Wextra -Werror $(HOSTED_INC) $(LIBCAMERA_CFLAGS) -MMD -MP
-$(B)/hosted/obj/%.o: %.cpp | deps
+$(B)/hosted/pic/%.o: %.cpp | deps
 	@mkdir -p $(@D)
-	$(call say,CXX [hosted] $<)$(HOSTCXX) -O2 -g $(CXX_FLAGS) -c $< -o $@
-$(B)/hosted/san/%.o: %.cpp | deps
+	$(call say,CXX [hosted-pic] $<)$(HOSTCXX) -O2 -g -fPIC -fvisibility=hidden $(CXX_FLAGS) -c $< -o $@
+$(B)/hosted/pic/%.o: %.c | deps
 	@mkdir -p $(@D)
-	$(call say,CXX [hosted-san] $<)$(HOSTCXX) $(SAN) $(CXX_FLAGS) -c $< -o $@
+	$(call say,CC [hosted-pic] $<)$(HOSTCC) $(HOSTED_CFLAGS) -fPIC -fvisibility=hidden -MMD -MP -c $< -o $@
+$(LIBCAMERA_SO): $(B)/hosted/pic/hal/src/libcamera/shim.o $(B)/hosted/pic/hal/src/hal.o
+	@mkdir -p $(@D)
+	$(call say,LINK $@)$(HOSTCXX) -shared -Wl,--no-undefined -o $@ $^ $(LIBCAMERA_LIBS) -lpthread
 endif
-hosted_objs = $(patsubst %.c,$(B)/hosted/$(1)/%.o,$(FW_SRC) $(SIM_SRC) $(HAL_SRC)) \
-              $(patsubst %.cpp,$(B)/hosted/$(1)/%.o,$(LIBCAMERA_SRC))
+hosted_objs = $(patsubst %.c,$(B)/hosted/$(1)/%.o,$(FW_SRC) $(SIM_SRC) $(HAL_SRC))
 # the same modules without the optional Linux libraries (libcamera's C++ shim, libdrm):
 # the fuzz build (clang) and the aarch64 build (Debian's arm64 libraries) use these
 portable_objs = $(patsubst %.c,$(B)/hosted/$(1)/%.o,$(FW_SRC) $(SIM_SRC) $(HAL_SRC))
@@ -172,6 +178,8 @@ PORTABLE_INC = $(filter-out -DHAVE_LIBDRM $(DRM_CFLAGS),$(HOSTED_INC))
 PORTABLE_LIBS = $(filter-out $(DRM_LIBS) $(LIBCAMERA_LIBS) -lstdc++ -lpthread,$(HOSTED_LIBS))
 HOSTED_OBJS := $(call hosted_objs,obj)
 HOSTED_SAN_OBJS := $(call hosted_objs,san)
+# whatever links the hosted modules finds the libcamera shim built (order only)
+$(HOSTED_OBJS) $(HOSTED_SAN_OBJS): | $(LIBCAMERA_SO)
 
 $(B)/bin/woundscan: $(B)/hosted/obj/firmware/woundscan.o $(HOSTED_OBJS) $(B)/host-double/libpdecore.a
 	@mkdir -p $(@D)

@@ -8,6 +8,8 @@
 #                                                        each other build that exists
 #   include/pdecore/*.h                                  the headers
 #   bin/<program>, share/man/man1/<program>.1            the programs and their pages
+#   lib/libwoundscan-libcamera.so                        the libcamera shim, when built
+#                                                        (the programs load it from ../lib)
 # The .pc files locate the tree from their own place (${pcfiledir}), so a staged tree
 # (DESTDIR) and an installed one work alike.
 set -euo pipefail
@@ -51,6 +53,9 @@ for spec in "$@"; do
   install -m 644 "$lib" "$root/lib/$t/libpdecore.a"
   pc "$root/lib/$t/pkgconfig/pdecore.pc" "../../.." "${flags:+ $flags}" "lib/$t" ", $t"
 done
+if [ -f "$b/lib/libwoundscan-libcamera.so" ]; then
+  install -m 755 "$b/lib/libwoundscan-libcamera.so" "$root/lib/libwoundscan-libcamera.so"
+fi
 for p in "${progs[@]}"; do
   n=$(basename "$p")
   install -m 755 "$p" "$root/bin/$n"

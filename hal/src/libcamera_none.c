@@ -95,5 +95,5 @@ const hal_camera_ops hal_libcamera_ops = {none_open, none_exposure, none_start, 
                                           none_requeue, none_stop, none_close, NULL, NULL};
 
 #else
-typedef int hal_libcamera_none_is_empty; /* the shim is built (hal/src/libcamera/shim.cpp) */
+typedef int hal_libcamera_none_is_empty; /* the shim is built (hal/src/libcamera_dl.c loads it) */
 #endif

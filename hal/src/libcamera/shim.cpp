@@ -3,7 +3,7 @@
  * Completed requests cross from libcamera's thread to dequeue through a mutex-guarded
  * queue of Request pointers; the frame lent is the buffer's mapped plane.
  */
-#include "hal/libcamera.h"
+#include "shim.h"
 
 #include <libcamera/libcamera.h>
 #include <libcamera/version.h>
@@ -391,19 +391,10 @@ void lc_close(void *ctx)
     }
 }
 
-} // namespace
+const hal_camera_ops lcs_ops = {lc_open, lc_set_exposure, lc_start, lc_dequeue,
+                                lc_requeue, lc_stop, lc_close, nullptr, nullptr};
 
-extern "C" {
-
-const hal_camera_ops hal_libcamera_ops = {lc_open, lc_set_exposure, lc_start, lc_dequeue,
-                                          lc_requeue, lc_stop, lc_close, nullptr, nullptr};
-
-bool hal_libcamera_available(void)
-{
-    return true;
-}
-
-int hal_libcamera_list(void (*fn)(void *ctx, const char *id, const char *model), void *ctx,
+int lcs_list(void (*fn)(void *ctx, const char *id, const char *model), void *ctx,
                        char *err, size_t errlen)
 {
     std::unique_ptr<CameraManager> cm;
@@ -418,7 +409,7 @@ int hal_libcamera_list(void (*fn)(void *ctx, const char *id, const char *model),
     return 0;
 }
 
-int hal_libcamera_create(const char *id, hal_libcamera **out, char *err, size_t errlen)
+int lcs_create(const char *id, hal_libcamera **out, char *err, size_t errlen)
 {
     *out = nullptr;
     hal_libcamera *c = new (std::nothrow) hal_libcamera();
@@ -453,7 +444,7 @@ int hal_libcamera_create(const char *id, hal_libcamera **out, char *err, size_t 
     return 0;
 }
 
-void hal_libcamera_destroy(hal_libcamera *c)
+void lcs_destroy(hal_libcamera *c)
 {
     if (c == nullptr) {
         return;
@@ -466,9 +457,17 @@ void hal_libcamera_destroy(hal_libcamera *c)
     delete c;
 }
 
-const char *hal_libcamera_error(const hal_libcamera *c)
+const char *lcs_error(const hal_libcamera *c)
 {
     return c != nullptr ? c->err.c_str() : "";
 }
 
-} // extern "C"
+const hal_lcshim lcs_table = {&lcs_ops, lcs_list, lcs_create, lcs_destroy, lcs_error};
+
+} // namespace
+
+/* the shared object's one export (shim.h) */
+extern "C" __attribute__((visibility("default"))) const hal_lcshim *hal_lcshim_get(void)
+{
+    return &lcs_table;
+}
