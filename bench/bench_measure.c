@@ -14,7 +14,11 @@
  * (cpu_ms: this thread's CPU time, user + system; sys_ms and minor_faults show what the
  * stages' fresh allocations cost in page faults: every stage allocates its workspace per
  * call, where the device would allocate once at start-up)
- * and, from the same real capture loaded in memory, the decode + triangulation alone
+ * Each for the default rig (an ideal pinhole) and, with names ending in "_distorted",
+ * for issue 11's lens distortion on camera and projector (sim_rig_named "opencv46":
+ * camera k1 -0.08, k2 0.05, p1 0.0005, p2 -0.0003; projector 0.03, -0.01; the targets
+ * of <= 50 ms steady and <= 100 ms one-shot are for this rig); "rig" names it.
+ * And, from the same real capture loaded in memory, the decode + triangulation alone
  * ("decode_triangulate_1280x800_sim_capture": pde_sl_fx_decode + fw_scan_triangulate,
  * with ns per pixel per frame and the ratio to a plain read of the frames).
  */
@@ -52,11 +56,14 @@ static void sys_usage(double *sys_ms, double *faults)
 
 
 
-static int render(const char *scene, const char *dir)
+/* scene at level 2 into dir; rig: a named rig (sim_rig_named: "opencv46", issue 11's
+ * lens distortion on camera and projector) or NULL for the scene's own */
+static int render(const char *scene, const char *rig, const char *dir)
 {
     sim_scene sc;
     char err[512];
-    if (sim_scene_builtin(scene, &sc) != 0 || sim_scene_prepare(&sc, err, sizeof err) != 0) {
+    if (sim_scene_builtin(scene, &sc) != 0 || (rig != NULL && sim_rig_named(rig, &sc) != 0) ||
+        sim_scene_prepare(&sc, err, sizeof err) != 0) {
         fprintf(stderr, "bench_measure: scene %s\n", scene);
         return -1;
     }
@@ -141,7 +148,8 @@ static int measure_once(const char *dir, fw_ctx *ctx, double *stage, double *tot
 
 /* RUNS measurements; with steady, all in one context after one to warm it (a device's
  * second and later measurements), else each with the one-shot calls. */
-static int bench_measure(const char *name, const char *scene, const char *dir, bool steady)
+static int bench_measure(const char *name, const char *scene, const char *dir, bool steady,
+                         const char *rig)
 {
     double st[NS][RUNS], tot[RUNS], cpu[RUNS], sys[RUNS], flt[RUNS];
     memset(st, 0, sizeof st);
@@ -165,8 +173,9 @@ static int bench_measure(const char *name, const char *scene, const char *dir, b
         }
     }
     fw_ctx_delete(ctx);
-    printf("{\"bench\": \"%s\", \"scene\": \"%s\", \"median_ms\": %.1f, \"cpu_ms\": %.1f", name,
-           scene, bench_median(tot, RUNS), bench_median(cpu, RUNS));
+    printf("{\"bench\": \"%s\", \"scene\": \"%s\", \"rig\": \"%s\", \"median_ms\": %.1f, "
+           "\"cpu_ms\": %.1f", name, scene, rig != NULL ? rig : "default",
+           bench_median(tot, RUNS), bench_median(cpu, RUNS));
     for (int k = 0; k < NS; k++) {
         printf(", \"%s\": %.2f", stage_key[k], bench_median(st[k], RUNS));
     }
@@ -285,15 +294,24 @@ int main(void)
         fprintf(stderr, "bench_measure: cannot make a scratch directory\n");
         return 1;
     }
-    static const char *const scenes[] = {"bowl-plane", "limb-ulcer"};
+    /* the default rig (an ideal pinhole), then issue 11's lens distortion on both
+     * (rig "opencv46": the target's case; names with the suffix _distorted) */
+    static const char *const scenes[] = {"bowl-plane", "limb-ulcer", "bowl-plane", "limb-ulcer"};
+    static const char *const rigs[] = {NULL, NULL, "opencv46", "opencv46"};
     enum { NSC = sizeof scenes / sizeof scenes[0] };
-    char sub[NSC][128];
+    char sub[NSC][128], name[NSC][3][64];
     int rc = 0;
+    for (int i = 0; i < NSC; i++) {
+        const char *suf = rigs[i] != NULL ? "_distorted" : "";
+        snprintf(name[i][0], sizeof name[i][0], "measure_capture_files%s", suf);
+        snprintf(name[i][1], sizeof name[i][1], "measure_capture_files_steady%s", suf);
+        snprintf(name[i][2], sizeof name[i][2], "measure_capture_files_warm_heap%s", suf);
+    }
     for (int i = 0; i < NSC && rc == 0; i++) {
-        snprintf(sub[i], sizeof sub[i], "%s/%s", dir, scenes[i]);
-        rc = render(scenes[i], sub[i]);
+        snprintf(sub[i], sizeof sub[i], "%s/%s-%s", dir, scenes[i], rigs[i] ? rigs[i] : "default");
+        rc = render(scenes[i], rigs[i], sub[i]);
         if (rc == 0) {
-            rc = bench_measure("measure_capture_files", scenes[i], sub[i], false);
+            rc = bench_measure(name[i][0], scenes[i], sub[i], false, rigs[i]);
         }
         if (rc == 0 && i == 0) {
             rc = bench_decode(sub[i]);
@@ -302,7 +320,7 @@ int main(void)
     /* the steady state after the cold runs, whose figures a heap grown by the steady
      * state's buffers would flatter */
     for (int i = 0; i < NSC && rc == 0; i++) {
-        rc = bench_measure("measure_capture_files_steady", scenes[i], sub[i], true);
+        rc = bench_measure(name[i][1], scenes[i], sub[i], true, rigs[i]);
     }
     /* The same with the heap kept between runs (no mmap, no trimming), as a device that
      * allocates its workspaces once at start-up would run: the difference is the cost
@@ -310,7 +328,7 @@ int main(void)
     mallopt(M_MMAP_MAX, 0);
     mallopt(M_TRIM_THRESHOLD, INT_MAX);
     for (int i = 0; i < NSC && rc == 0; i++) {
-        rc = bench_measure("measure_capture_files_warm_heap", scenes[i], sub[i], false);
+        rc = bench_measure(name[i][2], scenes[i], sub[i], false, rigs[i]);
     }
     char cmd[128];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
