@@ -46,16 +46,17 @@ static uint32_t sad(const uint16_t *a, const uint16_t *b, int n)
 }
 
 /* Row y's differences (1 <= y < height): to the right within the row, and to the row
- * above when the first is over limit (it is not needed otherwise). True when both are. */
+ * above (prev; read here unless have_prev) when the first is over limit (neither is
+ * needed otherwise). True when both are. */
 static bool noisy_row(const hal_frame *f, int y, double limit, uint16_t *cur, uint16_t *prev,
                       bool have_prev)
 {
-    if (!have_prev) {
-        read_row(f, y - 1, prev);
-    }
     read_row(f, y, cur);
     if (!((double)sad(cur + 1, cur, f->width - 1) > limit)) {
         return false;
+    }
+    if (!have_prev) {
+        read_row(f, y - 1, prev);
     }
     return (double)sad(cur, prev, f->width - 1) > limit;
 }
@@ -72,8 +73,8 @@ bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows)
     double limit = (range > 8 ? range : 8) / 8.0 * (double)(f->width - 1);
     /* A band is FW_FC_BAND_ROWS (4) consecutive noisy rows, and any 4 consecutive rows hold
      * one whose index is 3 mod 4: when none of those is noisy there is no band, and the
-     * frame (every clean one) is done after reading half of its rows and comparing a
-     * quarter. Otherwise every row is judged, as the answer's row0 and the count of noisy
+     * frame (every clean one) is done after reading a quarter of its rows (and the row
+     * above each whose differences along it are large). Otherwise every row is judged, as the answer's row0 and the count of noisy
      * rows need. */
     bool any = false;
     for (int y = FW_FC_BAND_ROWS - 1; y < f->height && !any; y += FW_FC_BAND_ROWS) {

@@ -94,6 +94,38 @@ static void test_a_band_of_noise_is_damage_and_the_finest_stripes_are_not(void *
     assert_false(fw_frame_damaged(&f, NULL, NULL));
 }
 
+/* fw_frame_damaged screens every FW_FC_BAND_ROWS-th row first: a band of exactly that
+ * many rows is found wherever it starts, and one row fewer nowhere */
+static void test_the_shortest_band_is_found_at_every_row_offset(void **st)
+{
+    (void)st;
+    pde_pattern ph = {PDE_PATTERN_PHASE, PDE_AXIS_X, 0, false, PDE_R(32), 4, 1};
+    static uint16_t clean[W * H];
+    render(&ph, 1.0, clean);
+    uint64_t r = 777;
+    for (int len = FW_FC_BAND_ROWS - 1; len <= FW_FC_BAND_ROWS; len++) {
+        for (int start = 40; start < 40 + 2 * FW_FC_BAND_ROWS; start++) {
+            memcpy(g_px, clean, sizeof clean);
+            for (int y = start; y < start + len; y++) {
+                for (int x = 0; x < W; x++) {
+                    r = r * 6364136223846793005ull + 1442695040888963407ull;
+                    g_px[y * W + x] = (uint16_t)((r >> 33) % 1024);
+                }
+            }
+            hal_frame f = frame_of(g_px);
+            int row0 = -1, rows = 0;
+            bool found = fw_frame_damaged(&f, &row0, &rows);
+            if (found != (len == FW_FC_BAND_ROWS)) {
+                fail_msg("a band of %d rows from row %d: %s", len, start, found ? "found" : "missed");
+            }
+            if (found) {
+                assert_int_equal(row0, start);
+                assert_int_equal(rows, FW_FC_BAND_ROWS);
+            }
+        }
+    }
+}
+
 /* the standard set through a projector whose image comes lag frames late */
 static void feed_set(fw_framecheck *fc, int lag, double gamma)
 {
@@ -234,6 +266,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_a_band_of_noise_is_damage_and_the_finest_stripes_are_not),
+        cmocka_unit_test(test_the_shortest_band_is_found_at_every_row_offset),
         cmocka_unit_test(test_a_projector_late_by_k_frames_is_found),
         cmocka_unit_test(test_the_projector_gamma_is_read_from_the_phase_frames),
         cmocka_unit_test(test_the_rule_fails_wrong_numbers_and_unnamed_causes),

@@ -69,7 +69,8 @@ typedef struct fw_framecheck {
 
 /* True when frame f holds a damaged band (see above); *row0 and *rows say where the first
  * one starts and that FW_FC_BAND_ROWS of it were seen (may be NULL). A clean frame costs
- * half of its rows read and a quarter compared: every band holds a row whose index is
+ * a quarter of its rows read and compared (and the rows above those whose differences
+ * along the row are large, for the other difference): every band holds a row whose index is
  * FW_FC_BAND_ROWS - 1 modulo FW_FC_BAND_ROWS, so when no such row is noisy the frame has
  * no band; otherwise every row is judged (the same answer as judging every row). */
 bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows);
