@@ -185,16 +185,23 @@ static void test_context_memory_is_reused_by_later_measurements(void **state)
     fw_ctx_delete(c);
 }
 
-static void test_triangulator_is_rebuilt_only_for_another_calibration(void **state)
+/* capture `which`'s manifest (malloc'd; hal_capture_free and free it) */
+static hal_capture *read_capture(int which)
 {
-    (void)state;
     hal_capture *cap = malloc(sizeof *cap);
     assert_non_null(cap);
     char err[512];
-    if (hal_capture_read(g_cap[0], cap, err, sizeof err) != 0) {
+    if (hal_capture_read(g_cap[which], cap, err, sizeof err) != 0) {
         free(cap);
         fail_msg("hal_capture_read: %s", err);
     }
+    return cap;
+}
+
+static void test_triangulator_is_rebuilt_only_for_another_calibration(void **state)
+{
+    (void)state;
+    hal_capture *cap = read_capture(0);
     fw_ctx c;
     fw_ctx_init(&c);
     const pde_tri *t = NULL;
@@ -220,13 +227,7 @@ static void test_triangulator_is_rebuilt_only_for_another_calibration(void **sta
 static void test_one_shot_triangulator_takes_the_decoders_workspace(void **state)
 {
     (void)state;
-    hal_capture *cap = malloc(sizeof *cap);
-    assert_non_null(cap);
-    char err[512];
-    if (hal_capture_read(g_cap[0], cap, err, sizeof err) != 0) {
-        free(cap);
-        fail_msg("hal_capture_read: %s", err);
-    }
+    hal_capture *cap = read_capture(0);
     const size_t need = pde_tri_workspace_size(&cap->rig);
     assert_true(need > 0);
     fw_ctx fresh, once, small;
