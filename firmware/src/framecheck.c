@@ -443,7 +443,11 @@ int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy)
     double d0 = bx, d1 = by, al = 1.0, be = 0.0;
     for (int it = 0; it < 8; it++) {
         double M[4][5];
-        memset(M, 0, sizeof M);
+        /* the normal equations' sums, in registers: each summed over the pixels in the
+         * same order as M[i][j] += J[i] J[j] (the same bits); the lower half mirrors the
+         * upper (J[i] J[j] == J[j] J[i] exactly) */
+        double s00 = 0, s01 = 0, s02 = 0, s03 = 0, s11 = 0, s12 = 0, s13 = 0, s22 = 0, s23 = 0,
+               s33 = 0, q0 = 0, q1 = 0, q2 = 0, q3 = 0;
         /* every sample inside the image (the shift within the border, less one pixel for
          * the gradient and one for rounding): the bilinear samples without their clamps,
          * the same arithmetic */
@@ -468,22 +472,29 @@ int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy)
                     gy = 0.5 * (sample(A, w, h, ax, ay + 1) - sample(A, w, h, ax, ay - 1));
                 }
                 double r = (double)L[(size_t)y * w + x] - al * a - be;
-                /* r = -alpha g . delta + a dalpha + dbeta; the normal matrix is symmetric
-                 * (J[i] J[j] == J[j] J[i] exactly): its upper triangle, mirrored below */
-                double J[4] = {-al * gx, -al * gy, a, 1.0};
-                for (int i = 0; i < 4; i++) {
-                    for (int j = i; j < 4; j++) {
-                        M[i][j] += J[i] * J[j];
-                    }
-                    M[i][4] += J[i] * r;
-                }
+                /* r = -alpha g . delta + a dalpha + dbeta: J = (-alpha gx, -alpha gy, a, 1) */
+                const double j0 = -al * gx, j1 = -al * gy, j2 = a, j3 = 1.0;
+                s00 += j0 * j0;
+                s01 += j0 * j1;
+                s02 += j0 * j2;
+                s03 += j0 * j3;
+                q0 += j0 * r;
+                s11 += j1 * j1;
+                s12 += j1 * j2;
+                s13 += j1 * j3;
+                q1 += j1 * r;
+                s22 += j2 * j2;
+                s23 += j2 * j3;
+                q2 += j2 * r;
+                s33 += j3 * j3;
+                q3 += j3 * r;
             }
         }
-        for (int i = 1; i < 4; i++) {
-            for (int j = 0; j < i; j++) {
-                M[i][j] = M[j][i];
-            }
-        }
+        const double rows[4][5] = {{s00, s01, s02, s03, q0},
+                                   {s01, s11, s12, s13, q1},
+                                   {s02, s12, s22, s23, q2},
+                                   {s03, s13, s23, s33, q3}};
+        memcpy(M, rows, sizeof M);
         /* Gauss-Jordan with partial pivoting on the 4 x 4 normal equations */
         for (int c = 0; c < 4; c++) {
             int piv = c;
