@@ -20,7 +20,13 @@ static void read_row(const hal_frame *f, int y, uint16_t *out)
         uint16_t mask = (uint16_t)((1u << f->bit_depth) - 1u);
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
         memcpy(out, row, (size_t)f->width * 2u); /* the samples' own order: no byte assembly */
-        for (int x = 0; x < f->width; x++) {
+        int x = 0;
+        for (; x + 8 <= f->width; x += 8) { /* blocks of 8: a fixed count, in vectors */
+            for (int k = 0; k < 8; k++) {
+                out[x + k] = (uint16_t)(out[x + k] & mask);
+            }
+        }
+        for (; x < f->width; x++) {
             out[x] = (uint16_t)(out[x] & mask);
         }
 #else
@@ -38,8 +44,19 @@ static void read_row(const hal_frame *f, int y, uint16_t *out)
 /* the sum of |a[x] - b[x]| over x < n (n <= 8192: the sum fits 32 bits) */
 static uint32_t sad(const uint16_t *a, const uint16_t *b, int n)
 {
+    uint32_t lane[8] = {0}; /* blocks of 8 (a fixed count: in vectors), summed at the end */
+    int x = 0;
+    for (; x + 8 <= n; x += 8) {
+        for (int k = 0; k < 8; k++) {
+            uint16_t p = a[x + k], q = b[x + k];
+            lane[k] += (uint32_t)(uint16_t)(p > q ? p - q : q - p);
+        }
+    }
     uint32_t s = 0;
-    for (int x = 0; x < n; x++) {
+    for (int k = 0; k < 8; k++) {
+        s += lane[k];
+    }
+    for (; x < n; x++) {
         s += a[x] > b[x] ? (uint32_t)(a[x] - b[x]) : (uint32_t)(b[x] - a[x]);
     }
     return s;
