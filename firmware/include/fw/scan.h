@@ -101,7 +101,9 @@ fw_scan_opts fw_scan_defaults(void);
  * the capture's own checks find (fw/framecheck.h: FW_ESTEP, a projector out of step;
  * FW_EGAMMA, when the decoder refused the capture and the phase frames show a gamma off
  * by more than FW_SCAN_GAMMA_OFF; FW_EMOVED, image motion beyond max_motion_px), the
- * session's FW_ESTEP and FW_EDAMAGED (fw/session.h), FW_ENOMEM. */
+ * session's FW_ESTEP and FW_EDAMAGED (fw/session.h), FW_ENOMEM. Its private context is
+ * one-shot (fw_ctx.one_shot, fw/ctx.h): the triangulator is built in the decoder's
+ * workspace once the decode is done, the same points in less fresh memory. */
 int fw_scan_run(hal_device *dev, const fw_scan_opts *opts, fw_scan *scan, char *err, size_t errlen);
 
 /* fw_scan_run in a persistent context (fw/ctx.h): the per-pixel arrays, the decoder's
