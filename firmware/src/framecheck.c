@@ -18,14 +18,64 @@ static void read_row(const hal_frame *f, int y, uint16_t *out)
         }
     } else if (f->format == HAL_PIX_Y16) {
         uint16_t mask = (uint16_t)((1u << f->bit_depth) - 1u);
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+        memcpy(out, row, (size_t)f->width * 2u); /* the samples' own order: no byte assembly */
+        int x = 0;
+        for (; x + 8 <= f->width; x += 8) { /* blocks of 8: a fixed count, in vectors */
+            for (int k = 0; k < 8; k++) {
+                out[x + k] = (uint16_t)(out[x + k] & mask);
+            }
+        }
+        for (; x < f->width; x++) {
+            out[x] = (uint16_t)(out[x] & mask);
+        }
+#else
         for (int x = 0; x < f->width; x++) {
             out[x] = (uint16_t)((row[2 * x] | row[2 * x + 1] << 8) & mask);
         }
+#endif
     } else {
         for (int x = 0; x < f->width; x++) {
             out[x] = hal_frame_pixel(f, x, y);
         }
     }
+}
+
+/* the sum of |a[x] - b[x]| over x < n (n <= 8192: the sum fits 32 bits) */
+static uint32_t sad(const uint16_t *a, const uint16_t *b, int n)
+{
+    uint32_t lane[8] = {0}; /* blocks of 8 (a fixed count: in vectors), summed at the end */
+    int x = 0;
+    for (; x + 8 <= n; x += 8) {
+        for (int k = 0; k < 8; k++) {
+            uint16_t p = a[x + k], q = b[x + k];
+            lane[k] += (uint32_t)(uint16_t)(p > q ? p - q : q - p);
+        }
+    }
+    uint32_t s = 0;
+    for (int k = 0; k < 8; k++) {
+        s += lane[k];
+    }
+    for (; x < n; x++) {
+        s += a[x] > b[x] ? (uint32_t)(a[x] - b[x]) : (uint32_t)(b[x] - a[x]);
+    }
+    return s;
+}
+
+/* Row y's differences (1 <= y < height): to the right within the row, and to the row
+ * above (prev; read here unless have_prev) when the first is over limit (neither is
+ * needed otherwise). True when both are. */
+static bool noisy_row(const hal_frame *f, int y, double limit, uint16_t *cur, uint16_t *prev,
+                      bool have_prev)
+{
+    read_row(f, y, cur);
+    if (!((double)sad(cur + 1, cur, f->width - 1) > limit)) {
+        return false;
+    }
+    if (!have_prev) {
+        read_row(f, y - 1, prev);
+    }
+    return (double)sad(cur, prev, f->width - 1) > limit;
 }
 
 bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows)
@@ -36,19 +86,25 @@ bool fw_frame_damaged(const hal_frame *f, int *row0, int *rows)
         return false;
     }
     uint16_t a[MAXW], b[MAXW];
-    uint16_t *prev = a, *cur = b;
     double range = (double)((1u << f->bit_depth) - 1u) - (double)f->black_level;
     double limit = (range > 8 ? range : 8) / 8.0 * (double)(f->width - 1);
+    /* A band is FW_FC_BAND_ROWS (4) consecutive noisy rows, and any 4 consecutive rows hold
+     * one whose index is 3 mod 4: when none of those is noisy there is no band, and the
+     * frame (every clean one) is done after reading a quarter of its rows (and the row
+     * above each whose differences along it are large). Otherwise every row is judged, as the answer's row0 and the count of noisy
+     * rows need. */
+    bool any = false;
+    for (int y = FW_FC_BAND_ROWS - 1; y < f->height && !any; y += FW_FC_BAND_ROWS) {
+        any = noisy_row(f, y, limit, a, b, false);
+    }
+    if (!any) {
+        return false;
+    }
+    uint16_t *prev = a, *cur = b;
     int run = 0, start = 0, noisy = 0, band0 = -1, band = 0;
     read_row(f, 0, prev);
     for (int y = 1; y < f->height; y++) {
-        read_row(f, y, cur);
-        long sx = 0, sy = 0;
-        for (int x = 0; x + 1 < f->width; x++) {
-            sx += labs((long)cur[x + 1] - (long)cur[x]);
-            sy += labs((long)cur[x] - (long)prev[x]);
-        }
-        if ((double)sx > limit && (double)sy > limit) {
+        if (noisy_row(f, y, limit, cur, prev, true)) {
             noisy++;
             if (run++ == 0) {
                 start = y;
@@ -353,6 +409,15 @@ static double sample(const float *img, int w, int h, double x, double y)
            ay * ((1 - ax) * img[(size_t)y1 * w + x0] + ax * img[(size_t)y1 * w + x1]);
 }
 
+/* sample's arithmetic where (x, y) and its right and lower neighbours are inside */
+static inline double bilinear(const float *img, int w, double x, double y)
+{
+    int x0 = (int)x, y0 = (int)y;
+    double ax = x - x0, ay = y - y0;
+    const float *p = img + (size_t)y0 * w + x0;
+    return (1 - ay) * ((1 - ax) * p[0] + ax * p[1]) + ay * ((1 - ax) * p[w] + ax * p[w + 1]);
+}
+
 int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy)
 {
     if (fc->first == NULL || fc->nphase != fc->last_phase.steps || !fc->fed[fc->white] ||
@@ -363,21 +428,27 @@ int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy)
     const float *A = fc->first, *L = fc->last;
     const double sat = 0.9 * 2.0 * (double)((1u << fc->bit_depth) - 1u);
     const int m = 8; /* border (half px) left out: the search's reach */
-    /* integer search on every 4th half pixel, +-6 half px */
+    /* integer search on every 4th half pixel, +-6 half px: each shift's sum over the
+     * samples in the same order as one shift at a time, the 13 shifts of a row of the
+     * search side by side (a sample's neighbours are read once) */
+    enum { R = 6, NS = 2 * R + 1 };
     double best = INFINITY;
     int bx = 0, by = 0;
-    for (int sy = -6; sy <= 6; sy++) {
-        for (int sx = -6; sx <= 6; sx++) {
-            double e = 0;
-            for (int y = m; y < h - m; y += 4) {
-                for (int x = m; x < w - m; x += 4) {
-                    double a = A[(size_t)(y - sy) * w + (x - sx)];
-                    double d = (double)L[(size_t)y * w + x] - a;
-                    e += d * d;
+    for (int sy = -R; sy <= R; sy++) {
+        double e[NS] = {0};
+        for (int y = m; y < h - m; y += 4) {
+            for (int x = m; x < w - m; x += 4) {
+                const float *a = A + (size_t)(y - sy) * w + (x + R); /* a[-(sx + R)]: shift sx */
+                const double l = (double)L[(size_t)y * w + x];
+                for (int i = 0; i < NS; i++) {
+                    double d = l - (double)a[-i];
+                    e[i] += d * d;
                 }
             }
-            if (e < best) {
-                best = e;
+        }
+        for (int sx = -R; sx <= R; sx++) {
+            if (e[sx + R] < best) {
+                best = e[sx + R];
                 bx = sx;
                 by = sy;
             }
@@ -389,27 +460,58 @@ int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy)
     double d0 = bx, d1 = by, al = 1.0, be = 0.0;
     for (int it = 0; it < 8; it++) {
         double M[4][5];
-        memset(M, 0, sizeof M);
+        /* the normal equations' sums, in registers: each summed over the pixels in the
+         * same order as M[i][j] += J[i] J[j] (the same bits); the lower half mirrors the
+         * upper (J[i] J[j] == J[j] J[i] exactly) */
+        double s00 = 0, s01 = 0, s02 = 0, s03 = 0, s11 = 0, s12 = 0, s13 = 0, s22 = 0, s23 = 0,
+               s33 = 0, q0 = 0, q1 = 0, q2 = 0, q3 = 0;
+        /* every sample inside the image (the shift within the border, less one pixel for
+         * the gradient and one for rounding): the bilinear samples without their clamps,
+         * the same arithmetic */
+        const bool inside = fabs(d0) <= m - 2 && fabs(d1) <= m - 2;
         for (int y = m; y < h - m; y++) {
             for (int x = m; x < w - m; x++) {
                 double ax = x - d0, ay = y - d1;
-                double a = sample(A, w, h, ax, ay);
-                if (a > sat || A[(size_t)y * w + x] > sat) {
-                    continue;
-                }
-                double gx = 0.5 * (sample(A, w, h, ax + 1, ay) - sample(A, w, h, ax - 1, ay));
-                double gy = 0.5 * (sample(A, w, h, ax, ay + 1) - sample(A, w, h, ax, ay - 1));
-                double r = (double)L[(size_t)y * w + x] - al * a - be;
-                /* r = -alpha g . delta + a dalpha + dbeta */
-                double J[4] = {-al * gx, -al * gy, a, 1.0};
-                for (int i = 0; i < 4; i++) {
-                    for (int j = 0; j < 4; j++) {
-                        M[i][j] += J[i] * J[j];
+                double a, gx, gy;
+                if (inside) {
+                    a = bilinear(A, w, ax, ay);
+                    if (a > sat || A[(size_t)y * w + x] > sat) {
+                        continue;
                     }
-                    M[i][4] += J[i] * r;
+                    gx = 0.5 * (bilinear(A, w, ax + 1, ay) - bilinear(A, w, ax - 1, ay));
+                    gy = 0.5 * (bilinear(A, w, ax, ay + 1) - bilinear(A, w, ax, ay - 1));
+                } else {
+                    a = sample(A, w, h, ax, ay);
+                    if (a > sat || A[(size_t)y * w + x] > sat) {
+                        continue;
+                    }
+                    gx = 0.5 * (sample(A, w, h, ax + 1, ay) - sample(A, w, h, ax - 1, ay));
+                    gy = 0.5 * (sample(A, w, h, ax, ay + 1) - sample(A, w, h, ax, ay - 1));
                 }
+                double r = (double)L[(size_t)y * w + x] - al * a - be;
+                /* r = -alpha g . delta + a dalpha + dbeta: J = (-alpha gx, -alpha gy, a, 1) */
+                const double j0 = -al * gx, j1 = -al * gy, j2 = a, j3 = 1.0;
+                s00 += j0 * j0;
+                s01 += j0 * j1;
+                s02 += j0 * j2;
+                s03 += j0 * j3;
+                q0 += j0 * r;
+                s11 += j1 * j1;
+                s12 += j1 * j2;
+                s13 += j1 * j3;
+                q1 += j1 * r;
+                s22 += j2 * j2;
+                s23 += j2 * j3;
+                q2 += j2 * r;
+                s33 += j3 * j3;
+                q3 += j3 * r;
             }
         }
+        const double rows[4][5] = {{s00, s01, s02, s03, q0},
+                                   {s01, s11, s12, s13, q1},
+                                   {s02, s12, s22, s23, q2},
+                                   {s03, s13, s23, s33, q3}};
+        memcpy(M, rows, sizeof M);
         /* Gauss-Jordan with partial pivoting on the 4 x 4 normal equations */
         for (int c = 0; c < 4; c++) {
             int piv = c;
