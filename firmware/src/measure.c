@@ -406,6 +406,17 @@ static int measure_with(fw_ctx *c, fw_scan *s, const fw_measure_opts *o, pde_lid
             fw_fail(err, errlen, rc, "the bed could not be smoothed");
         }
     }
+    if (rc == 0 && s->status != NULL) {
+        /* the fill in a wall's shadow, moved behind the shadow line (fw/measure.h), after the
+         * smoothing, which would lift it again */
+        pde_lid_shadow_info shi;
+        rc = pde_lid_shadow_bound(ls, raw, s->status, m->mask, &s->rig, FW_MEASURE_SHADOW_REACH_PX, &shi);
+        if (rc) {
+            fw_fail(err, errlen, rc, "the shadow's bound failed");
+        }
+        m->shadow_px = shi.shadowed;
+        m->shadow_deepened_px = shi.deepened;
+    }
     pde_lid_info li;
     memset(&li, 0, sizeof li);
     if (rc == 0) {

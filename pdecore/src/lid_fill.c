@@ -7,6 +7,7 @@
 #include "pdecore/lid.h"
 #include "pdecore/grid.h"
 #include "pdecore/pdmath.h"
+#include "pdecore/sl.h"
 
 enum { FILL_PAD = 3 };       /* the 13-point stencil reaches 2 samples */
 enum { FILL_PENDING = 255 }; /* an invalid pixel not yet labelled */
@@ -218,4 +219,99 @@ int pde_lid_fill_holes(pde_lid_scan *s, int max_px, const uint8_t *within, void 
     }
     (void)patches;
     return rc;
+}
+
+/* The camera-frame centre of the projector, O = -R^T t (X_p = R X_c + t). */
+static void projector_centre(const pde_rig *rig, pde_real o[3])
+{
+    for (int a = 0; a < 3; a++) {
+        o[a] = -(rig->R[a] * rig->t[0] + rig->R[3 + a] * rig->t[1] + rig->R[6 + a] * rig->t[2]);
+    }
+}
+
+/* The depth along ray r (z = 1 on it) where the projector ray from o through q, beyond q,
+ * crosses it (the closest approach of the two lines); 0 when it does not (parallel, or
+ * only before q). */
+static pde_real shadow_line_depth(const pde_real r[3], const pde_real o[3], const pde_real q[3])
+{
+    pde_real d[3] = {q[0] - o[0], q[1] - o[1], q[2] - o[2]};
+    /* t r = o + l d in the least-squares sense */
+    pde_real a11 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+    pde_real a12 = -(r[0] * d[0] + r[1] * d[1] + r[2] * d[2]);
+    pde_real a22 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    pde_real b1 = r[0] * o[0] + r[1] * o[1] + r[2] * o[2];
+    pde_real b2 = -(d[0] * o[0] + d[1] * o[1] + d[2] * o[2]);
+    pde_real det = a11 * a22 - a12 * a12;
+    if (!(pde_fabs(det) > PDE_R(1e-12) * a11 * a22)) {
+        return PDE_R(0);
+    }
+    pde_real t = (b1 * a22 - a12 * b2) / det, l = (a11 * b2 - a12 * b1) / det;
+    return l > PDE_R(1) && t > PDE_R(0) ? t : PDE_R(0);
+}
+
+int pde_lid_shadow_bound(pde_lid_scan *s, const uint8_t *raw, const uint8_t *status,
+                         const uint8_t *mask, const pde_rig *rig, int reach_px,
+                         pde_lid_shadow_info *info)
+{
+    pde_lid_shadow_info local;
+    if (info == NULL) {
+        info = &local;
+    }
+    pde_memset(info, 0, sizeof(*info));
+    if (s == NULL || s->x == NULL || s->y == NULL || s->z == NULL || raw == NULL ||
+        status == NULL || mask == NULL || rig == NULL || s->width < 2 || s->height < 2 ||
+        reach_px < 1 || reach_px > 16384) {
+        return PDE_EINVAL;
+    }
+    const int w = s->width, h = s->height;
+    pde_real o[3];
+    projector_centre(rig, o);
+    const pde_real fx = rig->camera.fx, fy = rig->camera.fy;
+    for (int j = 0; j < h; j++) {
+        for (int i = 0; i < w; i++) {
+            size_t k = (size_t)j * (size_t)w + (size_t)i;
+            if (mask[k] != PDE_WOUND_INSIDE || raw[k] || status[k] != PDE_SL_SHADOW ||
+                !pde_isfinite(s->z[k]) || !(s->z[k] > 0)) {
+                continue;
+            }
+            info->shadowed++;
+            const pde_real r[3] = {s->x[k] / s->z[k], s->y[k] / s->z[k], PDE_R(1)};
+            /* towards the projector in the image: the image motion of r's point moved
+             * towards o (pinhole; each candidate's test below is exact in 3D) */
+            pde_real dx = fx * (o[0] - r[0] * o[2]), dy = fy * (o[1] - r[1] * o[2]);
+            pde_real dl = pde_sqrt(dx * dx + dy * dy);
+            if (!(dl > 0)) {
+                continue;
+            }
+            dx /= dl;
+            dy /= dl;
+            pde_real bound = PDE_R(0);
+            int tested = 0;
+            for (int st = 1; st <= reach_px && tested < PDE_LID_SHADOW_OCCLUDERS; st++) {
+                int qi = (int)pde_floor((pde_real)i + dx * (pde_real)st + PDE_R(0.5));
+                int qj = (int)pde_floor((pde_real)j + dy * (pde_real)st + PDE_R(0.5));
+                if (qi < 0 || qj < 0 || qi >= w || qj >= h) {
+                    break;
+                }
+                size_t q = (size_t)qj * (size_t)w + (size_t)qi;
+                if (!raw[q] || !pde_isfinite(s->z[q])) {
+                    continue;
+                }
+                tested++;
+                const pde_real qp[3] = {s->x[q], s->y[q], s->z[q]};
+                pde_real t = shadow_line_depth(r, o, qp);
+                if (t > 0 && (bound == 0 || t < bound)) {
+                    bound = t;
+                }
+            }
+            if (bound > s->z[k]) {
+                info->deepened++;
+                info->added_mm += bound - s->z[k];
+                s->x[k] = r[0] * bound;
+                s->y[k] = r[1] * bound;
+                s->z[k] = bound;
+            }
+        }
+    }
+    return 0;
 }

@@ -38,6 +38,15 @@
  * so) when no wound is found round the aim point or the skin is too rough for the edge
  * to be traced within 0.3 mm of depth of the rim.
  *
+ * Shadows: the fill within the margin interpolates across a wall's shadow from the rim to
+ * the lit floor, which puts the shadowed floor too shallow (deep-crater: -1.5% of the
+ * volume, bowl-plane -0.06%). Every filled inside pixel the decoder found without light
+ * (PDE_SL_SHADOW) is then moved behind its shadow line (pde_lid_shadow_bound, the
+ * decoded points within FW_MEASURE_SHADOW_REACH_PX towards the projector): where the
+ * projector's light would have reached a point as shallow as the fill, the fill is wrong.
+ * fw_measurement.shadow_px and shadow_deepened_px count them (docs/measurements.md,
+ * "The shadow's bound").
+ *
  * Image motion (fw_scan.motion_px, the capture's own estimate between the first and the
  * last pattern-free images, fw/framecheck.h): the frames do not all see the wound where
  * the outline and the mean pose put it, so the area's sd gets FW_MEASURE_MOTION_AREA and
@@ -63,6 +72,10 @@
 #include "fw/report.h"
 #include "fw/scan.h"
 #include "hal/capture.h"
+
+/* how far (camera px) a shadowed pixel's walk towards the projector looks for the
+ * decoded points that cast its shadow (pde_lid_shadow_bound; above, "Shadows") */
+#define FW_MEASURE_SHADOW_REACH_PX 256
 
 /* the sd's motion terms: relative sd per px of image motion (above) */
 #define FW_MEASURE_MOTION_AREA 0.002
@@ -107,6 +120,9 @@ typedef struct fw_measurement {
     bool has_aim;
     double aim[2];
     int filled_px;                     /* invalid pixels filled before measuring */
+    int shadow_px;                     /* of the inside's filled pixels, those in the
+                                          projector's shadow (PDE_SL_SHADOW) */
+    int shadow_deepened_px;            /* of them, moved behind their shadow line */
     uint8_t record[1024];
     size_t record_bytes;
     /* in-process stage times, ms */

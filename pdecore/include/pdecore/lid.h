@@ -11,6 +11,7 @@
  *     pde_lid_masks_make   the margin's masks (inside, clamping ring, the gap next to it)
  *     pde_lid_coverage     refuse a scan too little decoded inside or round the margin
  *     pde_lid_fill_holes   every hole inside the margin and its ring (within = the mask)
+ *     pde_lid_shadow_bound a filled pixel in the projector's shadow: behind the shadow line
  *     pde_lid_smooth_bed   damp the bed's pixel noise
  *     pde_lid_build        the lid
  *     pde_wound_measure    the figures (max_depth_smooth_px for the robust max depth)
@@ -127,6 +128,38 @@ size_t pde_lid_fill_workspace_size(int width, int height);
  *   a pde_grid_inpaint refusal (nothing more is filled then). */
 int pde_lid_fill_holes(pde_lid_scan *s, int max_px, const uint8_t *within, void *work,
                        size_t work_bytes, pde_lid_fill_info *info);
+
+/* ---- the shadow's bound on a filled pixel ------------------------------------------------- */
+
+typedef struct pde_lid_shadow_info {
+    int shadowed;        /* inside pixels not decoded for want of light (PDE_SL_SHADOW) */
+    int deepened;        /* of them, filled shallower than their shadow line and moved onto it */
+    pde_real added_mm;   /* the sum of the depth (camera Z) added, mm */
+} pde_lid_shadow_info;
+
+/* the decoded pixels tried as occluders along each shadowed pixel's walk */
+#define PDE_LID_SHADOW_OCCLUDERS 32
+
+/* A pixel the projector's light did not reach lies behind the surface as the projector
+ * sees it: its point is deeper along its camera ray than where the projector ray that
+ * passes a decoded point q, beyond q, crosses that ray, for some q between it and the
+ * projector. The hole filling (an interpolation between the shadow's two sides) puts the
+ * floor of a wall's shadow too shallow: -1.5% of the volume on host-sim's deep-crater,
+ * -0.06% on bowl-plane (docs/measurements.md, "The shadow's bound"). This moves every
+ * filled pixel (raw 0) inside the margin (mask PDE_WOUND_INSIDE) whose decoder status is
+ * PDE_SL_SHADOW and whose filled point lies in front of its shadow line onto that line
+ * (x, y along its ray): the least, over the first PDE_LID_SHADOW_OCCLUDERS decoded
+ * pixels met walking from it towards the projector in the image (at most reach_px
+ * steps), of the depth where the projector ray past that pixel's point crosses its ray.
+ * The bound is a lower bound: the floor beyond it is not seen and stays as deep as the
+ * line. A dark but lit pixel (PDE_SL_SHADOW too) would be put behind the surface by about
+ * its distance to the nearest decoded pixel times the triangulation angle's cotangent.
+ * raw: pde_lid_decoded's before filling; status: the decoder's per pixel (pde_sl_status);
+ * rig: its projector centre is -R^T t. info may be NULL.
+ * Returns 0, or PDE_EINVAL (a NULL array, a bad size, reach_px outside 1..16384). */
+int pde_lid_shadow_bound(pde_lid_scan *s, const uint8_t *raw, const uint8_t *status,
+                         const uint8_t *mask, const pde_rig *rig, int reach_px,
+                         pde_lid_shadow_info *info);
 
 /* ---- the margin's masks ----------------------------------------------------------------- */
 
