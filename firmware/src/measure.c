@@ -525,7 +525,9 @@ static int find_edge(fw_ctx *c, const fw_scan *s, const hal_capture *meta, fw_me
         *rough = true;
         return 0;
     }
-    size_t room = 2 * ((size_t)nv + (size_t)m->margin_n);
+    /* the edge, the pulled outline, and inward_volume's offsets, fully pulled outline and
+     * inward outline */
+    size_t room = 2 * (size_t)nv + 7 * (size_t)m->margin_n;
     pde_real *e = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_PULLED, room * sizeof *e);
     m->proposed = fw_ctx_scratch(c, FW_STAGE_MEASURE, FW_CTX_EDGE, 2 * (size_t)nv * sizeof *m->proposed);
     if (e == NULL || m->proposed == NULL) {
@@ -594,6 +596,47 @@ static int compare_trace(fw_ctx *c, fw_scan *s, const fw_measure_opts *o, pde_li
     m->filled_px = filled;
     fw_ctx_end(c, FW_STAGE_EDGE);
     return rc == FW_ENOMEM ? rc : rc != 0 ? 1 : 0;
+}
+
+/* The wall the trace cuts off (fw/measure.h, "The trace's inward excursions"): the
+ * outline with every vertex that lies inside the detected edge moved onto it, measured
+ * over the same bed and lid; returns its volume less wm's (0 when it cannot be measured
+ * or is not larger). The edge's buffer has room after the pulled outline (find_edge). */
+static double inward_volume(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const pde_real *xy,
+                            pde_real *edge, int ne, const pde_wound_metrics *wm)
+{
+    int w = s->width, h = s->height, nv = m->margin_n;
+    pde_real *off = edge + 2 * (size_t)ne + 2 * (size_t)nv;
+    pde_real *onto = off + nv, *in = onto + 2 * (size_t)nv;
+    pde_wound_surface bed = {s->X, s->Y, s->Z, w, h, w, 1};
+    pde_wound_trace_info ti;
+    if (pde_wound_trace_offsets(&bed, xy, nv, edge, ne, 0, off, onto, &ti) != 0) {
+        return 0;
+    }
+    int moved = 0;
+    for (int i = 0; i < nv; i++) {
+        bool inside = off[i] < 0;
+        moved += inside;
+        in[2 * i] = inside ? onto[2 * i] : xy[2 * i];
+        in[2 * i + 1] = inside ? onto[2 * i + 1] : xy[2 * i + 1];
+    }
+    if (moved == 0 || pde_wound_margin_check(in, nv, w, h, NULL) != 0) {
+        return 0;
+    }
+    pde_wound_input wi;
+    memset(&wi, 0, sizeof wi);
+    pde_wound_surface lid = {m->lid_X, m->lid_Y, m->lid_Z, w, h, w, 1};
+    wi.bed = bed;
+    wi.lid = lid;
+    wi.margin_xy = in;
+    wi.margin_n = nv;
+    size_t bytes = pde_wound_workspace_size(&wi);
+    void *work = bytes > 0 ? fw_ctx_scratch(c, FW_STAGE_METRICS, FW_CTX_MODEL, bytes) : NULL;
+    pde_wound_metrics im;
+    int rc = work != NULL ? pde_wound_measure(&wi, work, bytes, &im) : PDE_ENOSPC;
+    fw_ctx_end(c, FW_STAGE_METRICS);
+    double dv = rc == 0 ? (double)im.value.volume_mm3 - (double)wm->value.volume_mm3 : 0;
+    return dv > 0 && isfinite(dv) ? dv : 0;
 }
 
 /* The outline's sensitivity: every figure's sd gets, in quadrature, how much it changes
@@ -740,6 +783,8 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
         return rc;
     }
     raw = NULL;
+    /* the wall the trace's inward excursions cut off, added back (fw/measure.h) */
+    double inward_dv = edge != NULL && r->margin.checked ? inward_volume(c, s, m, xy, edge, ne, &wm) : 0;
     bool off_edge = false;
     if (cmp_rc == 0) {
         rc = weigh_trace(&wm, &cwm, &ti, r, &off_edge, err, errlen);
@@ -747,6 +792,8 @@ int fw_measure_in(fw_ctx *c, fw_scan *s, const hal_capture *meta, const fw_measu
             return rc;
         }
     }
+    m->inward_mm3 = inward_dv;
+    wm.value.volume_mm3 = (pde_real)((double)wm.value.volume_mm3 + inward_dv);
     r->m = wm.value;
     if (cmp_rc != 0) {
         r->sd = wm.sd;

@@ -123,6 +123,8 @@ typedef struct fw_measurement {
     int shadow_px;                     /* of the inside's filled pixels, those in the
                                           projector's shadow (PDE_SL_SHADOW) */
     int shadow_deepened_px;            /* of them, moved behind their shadow line */
+    double inward_mm3;                 /* the wall volume the trace's inward excursions cut
+                                          off, added to the volume (above) */
     uint8_t record[1024];
     size_t record_bytes;
     /* in-process stage times, ms */
