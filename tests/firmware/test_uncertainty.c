@@ -14,6 +14,7 @@
 #include "hal/capture.h"
 
 #include <cjson/cJSON.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -224,6 +225,53 @@ static void test_a_trace_far_off_the_edge_is_refused(void **state)
     be->close(&dev);
 }
 
+/* The fault-free capture with the true outline: the volume within 2 sd of the truth. The
+ * hole filling alone put bowl-plane's shadowed upper wall too shallow (-0.14%, 2.3 sd on
+ * seed 1); the shadow's bound (pde_lid_shadow_bound) moves it behind its shadow line. */
+static void test_the_fault_free_volume_is_within_2_sd(void **state)
+{
+    (void)state;
+    for (int seed = 1; seed <= 3; seed++) {
+        char spec[128];
+        snprintf(spec, sizeof spec, "sim:bowl-plane,seed=%d", seed);
+        shot sh;
+        measure(spec, 0, &sh);
+        if (sh.rc != 0) {
+            fail_msg("%s: refused: %s", spec, sh.err);
+        }
+        const fw_report *r = &sh.m.report;
+        double e = r->m.volume_mm3 - sh.truth.volume_mm3;
+        if (!(fabs(e) <= 2 * r->sd.volume_mm3)) {
+            fail_msg("%s: volume %.2f mm3 against %.2f: %.2f sd (sd %.3f), expected within 2 sd", spec,
+                     (double)r->m.volume_mm3, (double)sh.truth.volume_mm3, e / r->sd.volume_mm3,
+                     (double)r->sd.volume_mm3);
+        }
+        fw_measurement_free(&sh.m);
+    }
+}
+
+/* deep-crater's walls cast wide shadows on its floor: the fill between the rim and the lit
+ * floor left the volume 1.5% short; behind the shadow line it is under 1.2% short, and
+ * the shadowed pixels moved are counted */
+static void test_a_shadowed_floor_is_put_behind_its_shadow_line(void **state)
+{
+    (void)state;
+    shot sh;
+    measure("sim:deep-crater,noise=2,seed=1", 0, &sh);
+    if (sh.rc != 0) {
+        fail_msg("deep-crater: refused: %s", sh.err);
+    }
+    const fw_report *r = &sh.m.report;
+    double e = (r->m.volume_mm3 - sh.truth.volume_mm3) / sh.truth.volume_mm3;
+    assert_true(sh.m.shadow_px > 1000);
+    assert_true(sh.m.shadow_deepened_px > 0 && sh.m.shadow_deepened_px <= sh.m.shadow_px);
+    if (!(fabs(e) < 0.012)) {
+        fail_msg("deep-crater: volume %+.2f%% off (sd %.1f mm3), expected within 1.2%%", 100 * e,
+                 (double)r->sd.volume_mm3);
+    }
+    fw_measurement_free(&sh.m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -231,6 +279,8 @@ int main(void)
         cmocka_unit_test(test_image_motion_widens_the_sd),
         cmocka_unit_test(test_a_stray_trace_warns_proposes_the_edge_and_widens_the_sd),
         cmocka_unit_test(test_a_careful_trace_gets_a_sharp_sd),
+        cmocka_unit_test(test_the_fault_free_volume_is_within_2_sd),
+        cmocka_unit_test(test_a_shadowed_floor_is_put_behind_its_shadow_line),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

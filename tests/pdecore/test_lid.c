@@ -6,7 +6,10 @@
 #include "testkit.h"
 #include "pdecore/fit.h"
 #include "pdecore/lid.h"
+#include "pdecore/sl.h"
 
+#include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -539,6 +542,117 @@ static void test_lid_refuses_a_ring_mostly_invalid(void **state)
     scene_free(&s);
 }
 
+
+/* ---- the shadow's bound ------------------------------------------------------------------ */
+
+#define PIT_R 4.0       /* mm: a round pit with vertical walls in the plane Z = 150 */
+#define PIT_FLOOR 160.0 /* mm: its flat floor */
+
+/* The pit's camera Z on pixel (i, j)'s ray (the lens of scene_make: 600 px focal length,
+ * no distortion), and whether the projector at o lights it (its segment to o leaves the
+ * pit through the opening: the pit is convex, nothing else occludes). */
+static double pit_z(int i, int j, const double o[3], bool *lit)
+{
+    double xn = (i - CX) / 600.0, yn = (j - CY) / 600.0, rr = hypot(xn, yn);
+    *lit = true;
+    if (150.0 * rr >= PIT_R) {
+        return 150.0;
+    }
+    double z = PIT_FLOOR * rr <= PIT_R ? PIT_FLOOR : PIT_R / rr;
+    double P[3] = {xn * z, yn * z, z}, sp = (z - 150.0) / (z - o[2]);
+    *lit = hypot(P[0] + sp * (o[0] - P[0]), P[1] + sp * (o[1] - P[1])) < PIT_R;
+    return z;
+}
+
+/* A pit whose wall shadows its floor (projector 60 mm to the camera's right): the hole
+ * filling interpolates from the rim to the lit floor, too shallow; the bound moves every
+ * shadowed pixel deeper, never past its true depth (but for the rim pixels' sampling),
+ * and removes part of the filled depth's deficit (the floor under the wall stays unseen). A pixel undecoded for another reason
+ * (not PDE_SL_SHADOW) is left as filled. */
+static void test_the_shadow_bound_deepens_a_shadowed_floor(void **state)
+{
+    (void)state;
+    scene sc;
+    scene_make(&sc, skin_plane, 0);
+    size_t n = (size_t)W * H;
+    uint8_t *status = calloc(n, 1);
+    pde_real *fz = malloc(n * sizeof *fz);
+    double *tz = malloc(n * sizeof *tz);
+    assert_non_null(status);
+    assert_non_null(fz);
+    assert_non_null(tz);
+    const double o[3] = {60.0, 0.0, 0.0};
+    pde_rig rig;
+    memset(&rig, 0, sizeof rig);
+    rig.camera = sc.lens;
+    rig.projector = sc.lens;
+    rig.R[0] = rig.R[4] = rig.R[8] = 1;
+    rig.t[0] = (pde_real)-o[0]; /* X_p = X_c + t: the projector's centre at o */
+    int shadowed = 0, other = -1;
+    for (int j = 0; j < H; j++) {
+        for (int i = 0; i < W; i++) {
+            size_t k = (size_t)j * W + (size_t)i;
+            bool lit;
+            double z = pit_z(i, j, o, &lit);
+            tz[k] = z;
+            sc.z[k] = (pde_real)z;
+            sc.x[k] = (pde_real)((i - CX) / 600.0 * z);
+            sc.y[k] = (pde_real)((j - CY) / 600.0 * z);
+            double rr = hypot(i - CX, j - CY) / 600.0 * 150.0;
+            sc.mask[k] = rr < PIT_R + 1.0 ? PDE_WOUND_INSIDE : PDE_WOUND_OUTSIDE;
+            if (!lit) {
+                knock_out(&sc, k);
+                status[k] = PDE_SL_SHADOW;
+                shadowed++;
+            }
+        }
+    }
+    /* a lit floor pixel lost to another cause */
+    other = (int)((size_t)(int)(CY + 0.5) * W + (size_t)(int)(CX - 8));
+    assert_true(status[other] == PDE_SL_VALID && tz[other] == PIT_FLOOR);
+    knock_out(&sc, (size_t)other);
+    status[other] = PDE_SL_AMBIGUOUS;
+    assert_true(shadowed > 50);
+    pde_lid_scan ls = scan_of(&sc);
+    pde_lid_decoded(&ls, sc.raw);
+    fill(&ls, 0, sc.mask);
+    memcpy(fz, sc.z, n * sizeof *fz);
+    pde_lid_shadow_info si;
+    assert_int_equal(pde_lid_shadow_bound(&ls, sc.raw, status, sc.mask, &rig, 200, &si), 0);
+    assert_int_equal(si.shadowed, shadowed);
+    assert_true(si.deepened > shadowed / 2);
+    double before = 0, after = 0;
+    for (size_t k = 0; k < n; k++) {
+        if (status[k] != PDE_SL_SHADOW) {
+            assert_true(sc.z[k] == fz[k] || (pde_isfinite(sc.z[k]) == 0 && pde_isfinite(fz[k]) == 0));
+            continue;
+        }
+        assert_true(sc.z[k] >= fz[k]);
+        /* a lower bound, up to the rim pixels' sampling: one pixel (0.25 mm) past the rim
+         * lowers the grazing ray by 0.25 x 150 / 56 mm per mm it travels */
+        if (!((double)sc.z[k] <= tz[k] + 0.75 * TOL_SCALE)) {
+            fail_msg("pixel %d, %d: bound %.3f past the true depth %.3f", (int)(k % W), (int)(k / W),
+                     (double)sc.z[k], tz[k]);
+        }
+        assert_true(fabs((double)sc.x[k] / (double)sc.z[k] - ((double)(k % W) - CX) / 600.0) < 1e-4);
+        before += tz[k] - (double)fz[k];
+        after += fabs(tz[k] - (double)sc.z[k]);
+    }
+    /* the floor under the wall stays unseen: the bound is the grazing ray's, not the floor */
+    print_message("shadowed pit [%s]: %d px, %d deepened, depth deficit %.1f mm filled, %.1f mm bounded\n",
+                  TEST_REAL_NAME, shadowed, si.deepened, before, after);
+    if (!(before > 0 && after < 0.9 * before)) {
+        fail_msg("the shadowed depth's deficit: %.1f mm filled, %.1f mm bounded", before, after);
+    }
+    /* refusals */
+    assert_int_equal(pde_lid_shadow_bound(&ls, NULL, status, sc.mask, &rig, 200, NULL), PDE_EINVAL);
+    assert_int_equal(pde_lid_shadow_bound(&ls, sc.raw, status, sc.mask, &rig, 0, NULL), PDE_EINVAL);
+    free(status);
+    free(fz);
+    free(tz);
+    scene_free(&sc);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -553,6 +667,7 @@ int main(void)
         cmocka_unit_test(test_an_undecoded_sector_falls_back_to_local_planes),
         cmocka_unit_test(test_the_skin_fit_averages_out_striped_noise),
         cmocka_unit_test(test_lid_refuses_a_ring_mostly_invalid),
+        cmocka_unit_test(test_the_shadow_bound_deepens_a_shadowed_floor),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
