@@ -416,6 +416,7 @@ static int measure_with(fw_ctx *c, fw_scan *s, const fw_measure_opts *o, pde_lid
         }
         m->shadow_px = shi.shadowed;
         m->shadow_deepened_px = shi.deepened;
+        m->shadow_unseen_mm3 = (double)shi.unseen_mm3;
     }
     pde_lid_info li;
     memset(&li, 0, sizeof li);
@@ -466,6 +467,10 @@ static int measure_with(fw_ctx *c, fw_scan *s, const fw_measure_opts *o, pde_lid
     }
     if (rc == 0) {
         rc = pde_wound_measure(&in, work, wbytes, wm);
+    }
+    if (rc == 0 && m->shadow_unseen_mm3 > 0) {
+        /* the shadowed floor's range, a uniform spread (fw/measure.h, "Shadows") */
+        wm->sd.volume_mm3 = (pde_real)hypot((double)wm->sd.volume_mm3, m->shadow_unseen_mm3 / sqrt(12.0));
     }
     fw_ctx_end(c, FW_STAGE_METRICS);
     m->t_metrics = fw_now_ms() - t0;

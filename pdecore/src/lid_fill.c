@@ -249,6 +249,46 @@ static pde_real shadow_line_depth(const pde_real r[3], const pde_real o[3], cons
     return l > PDE_R(1) && t > PDE_R(0) ? t : PDE_R(0);
 }
 
+
+/* The lit surface beyond pixel (i, j)'s shadow, away from the projector (direction
+ * -dx, -dy), continued back to it: the first PDE_LID_SHADOW_FAR consecutive decoded
+ * pixels met within reach steps, their two halves' means giving the slope per step,
+ * extrapolated to (i, j) and kept no deeper than the deepest of them. 0 when the walk
+ * finds no such run. */
+static pde_real far_side_depth(const pde_lid_scan *s, const uint8_t *raw, int i, int j, pde_real dx,
+                               pde_real dy, int reach)
+{
+    const int w = s->width, h = s->height, half = PDE_LID_SHADOW_FAR / 2;
+    pde_real sum[2] = {0, 0}, deepest = 0;
+    int first = 0, got = 0;
+    for (int st = 1; st <= reach && got < PDE_LID_SHADOW_FAR; st++) {
+        int qi = (int)pde_floor((pde_real)i - dx * (pde_real)st + PDE_R(0.5));
+        int qj = (int)pde_floor((pde_real)j - dy * (pde_real)st + PDE_R(0.5));
+        if (qi < 0 || qj < 0 || qi >= w || qj >= h) {
+            return 0;
+        }
+        size_t q = (size_t)qj * (size_t)w + (size_t)qi;
+        bool ok = raw[q] && pde_isfinite(s->z[q]);
+        if (first == 0 && !ok) {
+            continue;
+        }
+        if (!ok) {
+            return 0; /* the run is broken: no surface to continue */
+        }
+        first = first == 0 ? st : first;
+        sum[got / half] += s->z[q];
+        deepest = pde_fmax(deepest, s->z[q]);
+        got++;
+    }
+    if (got < PDE_LID_SHADOW_FAR) {
+        return 0;
+    }
+    pde_real m0 = sum[0] / (pde_real)half, m1 = sum[1] / (pde_real)half;
+    pde_real slope = (m0 - m1) / (pde_real)half; /* per step towards (i, j) */
+    pde_real z = m0 + slope * ((pde_real)first + (pde_real)(half - 1) / PDE_R(2));
+    return pde_fmin(z, deepest);
+}
+
 int pde_lid_shadow_bound(pde_lid_scan *s, const uint8_t *raw, const uint8_t *status,
                          const uint8_t *mask, const pde_rig *rig, int reach_px,
                          pde_lid_shadow_info *info)
@@ -304,12 +344,25 @@ int pde_lid_shadow_bound(pde_lid_scan *s, const uint8_t *raw, const uint8_t *sta
                     bound = t;
                 }
             }
-            if (bound > s->z[k]) {
+            pde_real z0 = s->z[k], z = z0;
+            if (bound > z) {
                 info->deepened++;
-                info->added_mm += bound - s->z[k];
-                s->x[k] = r[0] * bound;
-                s->y[k] = r[1] * bound;
-                s->z[k] = bound;
+                z = bound;
+            }
+            /* the unseen part: between the grazing ray and the lit far side continued */
+            pde_real far = far_side_depth(s, raw, i, j, dx, dy, reach_px);
+            if (far > z) {
+                pde_real c2 = PDE_R(1) / (r[0] * r[0] + r[1] * r[1] + PDE_R(1));
+                pde_real sa = c2 * pde_sqrt(c2) / (fx * fy);
+                info->continued++;
+                info->unseen_mm3 += (far * far * far - z * z * z) / PDE_R(3) * sa;
+                z += (far - z) / PDE_R(2);
+            }
+            if (z != z0) {
+                info->added_mm += z - z0;
+                s->x[k] = r[0] * z;
+                s->y[k] = r[1] * z;
+                s->z[k] = z;
             }
         }
     }

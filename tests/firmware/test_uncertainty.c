@@ -251,8 +251,9 @@ static void test_the_fault_free_volume_is_within_2_sd(void **state)
 }
 
 /* deep-crater's walls cast wide shadows on its floor: the fill between the rim and the lit
- * floor left the volume 1.5% short; behind the shadow line it is under 1.2% short, and
- * the shadowed pixels moved are counted */
+ * floor left the volume 1.5% short (38 sd). Behind the shadow line and halfway to the lit
+ * floor continued under the wall, it is within 0.5% and within 2 sd, the sd holding the
+ * unseen floor's range; the shadowed pixels moved are counted */
 static void test_a_shadowed_floor_is_put_behind_its_shadow_line(void **state)
 {
     (void)state;
@@ -265,9 +266,11 @@ static void test_a_shadowed_floor_is_put_behind_its_shadow_line(void **state)
     double e = (r->m.volume_mm3 - sh.truth.volume_mm3) / sh.truth.volume_mm3;
     assert_true(sh.m.shadow_px > 1000);
     assert_true(sh.m.shadow_deepened_px > 0 && sh.m.shadow_deepened_px <= sh.m.shadow_px);
-    if (!(fabs(e) < 0.012)) {
-        fail_msg("deep-crater: volume %+.2f%% off (sd %.1f mm3), expected within 1.2%%", 100 * e,
-                 (double)r->sd.volume_mm3);
+    assert_true(sh.m.shadow_unseen_mm3 > 0);
+    double ev = r->m.volume_mm3 - sh.truth.volume_mm3;
+    if (!(fabs(e) < 0.005 && fabs(ev) <= 2 * r->sd.volume_mm3)) {
+        fail_msg("deep-crater: volume %+.2f%% off (%.1f sd, sd %.1f mm3), expected within 0.5%% and 2 sd",
+                 100 * e, ev / r->sd.volume_mm3, (double)r->sd.volume_mm3);
     }
     fw_measurement_free(&sh.m);
 }

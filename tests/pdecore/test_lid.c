@@ -566,8 +566,8 @@ static double pit_z(int i, int j, const double o[3], bool *lit)
 
 /* A pit whose wall shadows its floor (projector 60 mm to the camera's right): the hole
  * filling interpolates from the rim to the lit floor, too shallow; the bound moves every
- * shadowed pixel deeper, never past its true depth (but for the rim pixels' sampling),
- * and removes part of the filled depth's deficit (the floor under the wall stays unseen). A pixel undecoded for another reason
+ * shadowed pixel deeper (behind the grazing ray, then halfway to the lit floor continued
+ * under the wall), never below that floor, and removes most of the filled depth's deficit. A pixel undecoded for another reason
  * (not PDE_SL_SHADOW) is left as filled. */
 static void test_the_shadow_bound_deepens_a_shadowed_floor(void **state)
 {
@@ -621,27 +621,35 @@ static void test_the_shadow_bound_deepens_a_shadowed_floor(void **state)
     assert_int_equal(pde_lid_shadow_bound(&ls, sc.raw, status, sc.mask, &rig, 200, &si), 0);
     assert_int_equal(si.shadowed, shadowed);
     assert_true(si.deepened > shadowed / 2);
-    double before = 0, after = 0;
+    double before = 0, after = 0, after_mm3 = 0;
     for (size_t k = 0; k < n; k++) {
         if (status[k] != PDE_SL_SHADOW) {
             assert_true(sc.z[k] == fz[k] || (pde_isfinite(sc.z[k]) == 0 && pde_isfinite(fz[k]) == 0));
             continue;
         }
         assert_true(sc.z[k] >= fz[k]);
-        /* a lower bound, up to the rim pixels' sampling: one pixel (0.25 mm) past the rim
-         * lowers the grazing ray by 0.25 x 150 / 56 mm per mm it travels */
-        if (!((double)sc.z[k] <= tz[k] + 0.75 * TOL_SCALE)) {
-            fail_msg("pixel %d, %d: bound %.3f past the true depth %.3f", (int)(k % W), (int)(k / W),
-                     (double)sc.z[k], tz[k]);
+        /* never below the floor the lit side continues to */
+        if (!((double)sc.z[k] <= PIT_FLOOR + 0.01 * TOL_SCALE)) {
+            fail_msg("pixel %d, %d: put at %.3f, below the floor %.1f", (int)(k % W), (int)(k / W),
+                     (double)sc.z[k], PIT_FLOOR);
         }
         assert_true(fabs((double)sc.x[k] / (double)sc.z[k] - ((double)(k % W) - CX) / 600.0) < 1e-4);
         before += tz[k] - (double)fz[k];
-        after += fabs(tz[k] - (double)sc.z[k]);
+        after += tz[k] - (double)sc.z[k];
+        after_mm3 += (tz[k] - (double)sc.z[k]) * tz[k] * tz[k] / (600.0 * 600.0);
     }
-    /* the floor under the wall stays unseen: the bound is the grazing ray's, not the floor */
-    print_message("shadowed pit [%s]: %d px, %d deepened, depth deficit %.1f mm filled, %.1f mm bounded\n",
-                  TEST_REAL_NAME, shadowed, si.deepened, before, after);
-    if (!(before > 0 && after < 0.9 * before)) {
+    /* the floor under the wall is unseen: halfway between the grazing ray and the lit floor
+     * continued, the range counted */
+    print_message("shadowed pit [%s]: %d px, %d deepened, %d continued, depth deficit %.1f mm "
+                  "filled, %.1f mm after, unseen %.2f mm3\n", TEST_REAL_NAME, shadowed, si.deepened,
+                  si.continued, before, after, (double)si.unseen_mm3);
+    assert_true(si.continued > 0 && si.unseen_mm3 > 0);
+    /* the volume left: within 2 sd of the range's uniform spread */
+    if (!(fabs(after_mm3) <= 2 * (double)si.unseen_mm3 / sqrt(12.0))) {
+        fail_msg("the shadowed volume left %.1f mm3, the range's sd %.1f mm3", after_mm3,
+                 (double)si.unseen_mm3 / sqrt(12.0));
+    }
+    if (!(before > 0 && fabs(after) < 0.5 * before)) {
         fail_msg("the shadowed depth's deficit: %.1f mm filled, %.1f mm bounded", before, after);
     }
     /* refusals */

@@ -44,8 +44,11 @@
  * (PDE_SL_SHADOW) is then moved behind its shadow line (pde_lid_shadow_bound, the
  * decoded points within FW_MEASURE_SHADOW_REACH_PX towards the projector): where the
  * projector's light would have reached a point as shallow as the fill, the fill is wrong.
- * fw_measurement.shadow_px and shadow_deepened_px count them (docs/measurements.md,
- * "The shadow's bound").
+ * Where the lit floor beyond the shadow, continued back under it, lies deeper still, the
+ * pixel is put halfway and the volume's sd gets that range's volume / sqrt(12) in
+ * quadrature (fw_measurement.shadow_unseen_mm3: the floor under a wall that no light
+ * reached; deep-crater 254 mm3, bowl-plane 1.8). fw_measurement.shadow_px and
+ * shadow_deepened_px count the pixels (docs/measurements.md, "The shadow's bound").
  *
  * Image motion (fw_scan.motion_px, the capture's own estimate between the first and the
  * last pattern-free images, fw/framecheck.h): the frames do not all see the wound where
@@ -123,6 +126,7 @@ typedef struct fw_measurement {
     int shadow_px;                     /* of the inside's filled pixels, those in the
                                           projector's shadow (PDE_SL_SHADOW) */
     int shadow_deepened_px;            /* of them, moved behind their shadow line */
+    double shadow_unseen_mm3;          /* the range of the shadowed floor's volume (above) */
     double inward_mm3;                 /* the wall volume the trace's inward excursions cut
                                           off, added to the volume (above) */
     uint8_t record[1024];

@@ -134,11 +134,17 @@ int pde_lid_fill_holes(pde_lid_scan *s, int max_px, const uint8_t *within, void 
 typedef struct pde_lid_shadow_info {
     int shadowed;        /* inside pixels not decoded for want of light (PDE_SL_SHADOW) */
     int deepened;        /* of them, filled shallower than their shadow line and moved onto it */
+    int continued;       /* of them, lying above the lit far side continued (put halfway) */
     pde_real added_mm;   /* the sum of the depth (camera Z) added, mm */
+    pde_real unseen_mm3; /* the volume between the shadow line and the continued far side
+                          * over those pixels (along their rays): the range the shadowed
+                          * surface can lie in */
 } pde_lid_shadow_info;
 
 /* the decoded pixels tried as occluders along each shadowed pixel's walk */
 #define PDE_LID_SHADOW_OCCLUDERS 32
+/* the decoded pixels beyond the shadow whose slope continues the far side (even) */
+#define PDE_LID_SHADOW_FAR 8
 
 /* A pixel the projector's light did not reach lies behind the surface as the projector
  * sees it: its point is deeper along its camera ray than where the projector ray that
@@ -151,8 +157,17 @@ typedef struct pde_lid_shadow_info {
  * (x, y along its ray): the least, over the first PDE_LID_SHADOW_OCCLUDERS decoded
  * pixels met walking from it towards the projector in the image (at most reach_px
  * steps), of the depth where the projector ray past that pixel's point crosses its ray.
- * The bound is a lower bound: the floor beyond it is not seen and stays as deep as the
- * line. A dark but lit pixel (PDE_SL_SHADOW too) would be put behind the surface by about
+ * The bound is a lower bound: a wall's cast shadow hides the floor under it, which may
+ * lie as deep as the lit floor beyond the shadow continued back under the wall (a
+ * vertical wall). That upper estimate: walking away from the projector, the first
+ * PDE_LID_SHADOW_FAR consecutive decoded pixels (within reach_px steps), the slope
+ * between their two halves' means extrapolated back to the pixel, no deeper than the
+ * deepest of them. Where it lies deeper than the bound, the pixel is put halfway between
+ * (the middle of what the data allow: deep-crater's volume -0.95% -> +0.1%) and
+ * info->unseen_mm3 adds the volume of that range along the pixel's ray, for the caller's
+ * sd (a uniform spread over the range: unseen_mm3 / sqrt(12)). On a smooth bowl the lit
+ * side beyond a self-shadow continues close to the shadow line and the range is small
+ * (bowl-plane: 1.8 mm3 over 646 px). A dark but lit pixel (PDE_SL_SHADOW too) would be put behind the surface by about
  * its distance to the nearest decoded pixel times the triangulation angle's cotangent.
  * raw: pde_lid_decoded's before filling; status: the decoder's per pixel (pde_sl_status);
  * rig: its projector centre is -R^T t. info may be NULL.
