@@ -8,8 +8,9 @@
  * then makes the same pdecore calls, in the same order, as the Linux firmware's
  * fw_scan_run and fw_measure: pde_sl_feed / pde_sl_fx_finish, pde_tri_points_fx,
  * pde_lid_fill_holes, pde_wound_margin_check, pde_lid_masks_make, pde_lid_coverage,
- * pde_lid_fill_holes within the margin, pde_lid_smooth_bed, pde_lid_build,
- * pde_wound_measure. It prints
+ * pde_lid_fill_holes within the margin, pde_lid_smooth_bed, pde_lid_shadow_bound,
+ * pde_lid_build, pde_wound_measure (the outline is the capture's: no edge check, so no
+ * inward excursions' term). It prints
  *   m4f measurement: area A mm2 volume V mm3 max_depth D mm; host area A2 volume V2;
  *   text T B, ram R B, stack S B
  * (one line) and fails (exit 1) when the area is more than 0.5% or the volume more than
@@ -43,7 +44,7 @@
 #endif
 
 /* the same settings as the Linux firmware's defaults (firmware/src/measure.c) */
-enum { MAX_HOLE_PX = 2500, SMOOTH_STEPS = 8, MAX_DEPTH_SMOOTH_PX = 4 };
+enum { MAX_HOLE_PX = 2500, SMOOTH_STEPS = 8, MAX_DEPTH_SMOOTH_PX = 4, SHADOW_REACH_PX = 256 };
 #define MARGIN_SD_MM PDE_R(0.2)
 #define AREA_TOL 0.005
 #define VOLUME_TOL 0.01
@@ -297,9 +298,10 @@ typedef struct result {
     double valid_fraction;
 } result;
 
-/* frames -> decoder -> points: x, y, z, sigma (the arena's, kept); the rest given back */
+/* frames -> decoder -> points: x, y, z, sigma and the decoder's status (the arena's,
+ * kept); the rest given back */
 static int scan(const job *j, pde_real *x, pde_real *y, pde_real *z, pde_real *sigma,
-                double *valid_fraction)
+                uint8_t *status, double *valid_fraction)
 {
     size_t n = (size_t)j->width * (size_t)j->height, mark = arena_top;
     pde_sl_config cfg;
@@ -319,7 +321,6 @@ static int scan(const job *j, pde_real *x, pde_real *y, pde_real *z, pde_real *s
     static pde_sl_decoder dec; /* about 5 KiB: not on the stack */
     int32_t *xq = take(n * sizeof *xq);
     uint16_t *mod = take(n * sizeof *mod);
-    uint8_t *status = take(n);
     size_t decoded = arena_top; /* the decoder's state and the frame buffer go after it */
     void *work = take(wbytes);
     uint8_t *frame = take(2 * n);
@@ -396,11 +397,12 @@ static int measure(const job *j, result *out)
     size_t n = (size_t)w * (size_t)h;
     pde_real *x = take(n * sizeof *x), *y = take(n * sizeof *y), *z = take(n * sizeof *z);
     pde_real *sigma = take(n * sizeof *sigma);
-    if (!x || !y || !z || !sigma) {
+    uint8_t *status = take(n);
+    if (!x || !y || !z || !sigma || !status) {
         printf("m4f: the arena is too small for a %dx%d scan\n", w, h);
         return 1;
     }
-    if (scan(j, x, y, z, sigma, &out->valid_fraction) != 0) {
+    if (scan(j, x, y, z, sigma, status, &out->valid_fraction) != 0) {
         return 1;
     }
     if (out->valid_fraction < 0.5) {
@@ -455,6 +457,12 @@ static int measure(const job *j, result *out)
     arena_top = mark;
     if (rc) {
         return refused("the bed's smoothing", rc);
+    }
+    /* the fill in a wall's shadow: behind its shadow line (pdecore/lid.h) */
+    pde_lid_shadow_info shi;
+    rc = pde_lid_shadow_bound(&s, raw, status, mask, &j->rig, SHADOW_REACH_PX, &shi);
+    if (rc) {
+        return refused("the shadow's bound", rc);
     }
     const pde_real nan = pde_nan();
     for (size_t i = 0; i < n; i++) {

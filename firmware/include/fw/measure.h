@@ -7,7 +7,8 @@
  *
  * Every computation is pdecore's (docs/pdecore-lid.md gives the sequence as pdecore
  * calls): pde_lid_fill_holes, the margin, pde_lid_masks_make, pde_lid_coverage, the fill
- * within the margin, pde_lid_smooth_bed, pde_lid_build, pde_wound_measure, pde_model_fit,
+ * within the margin, pde_lid_smooth_bed, pde_lid_shadow_bound, pde_lid_build,
+ * pde_wound_measure (again for the inward excursions), pde_model_fit,
  * pde_record_encode and pde_record_bed_rms. This file sequences them, takes each stage's
  * workspace from the context (fw/ctx.h: no allocation in a steady state) and words their
  * refusals.
@@ -37,6 +38,16 @@
  * (fw_measurement.proposed, the report's margin.proposed). Not checked (a warning says
  * so) when no wound is found round the aim point or the skin is too rough for the edge
  * to be traced within 0.3 mm of depth of the rim.
+ *
+ * The trace's inward excursions: where a clinician's trace runs inside the detected edge
+ * it cuts the wound's wall off, and where it runs outside it adds skin, which holds no
+ * volume, so a trace's random wander loses volume on average (bowl-plane's steep wall,
+ * a 0.2 mm RMS trace: -0.22% with the true bed and lid, 3.6 sd). The outline with every
+ * vertex inside the edge moved onto its nearest edge point is measured over the same bed
+ * and lid (pde_wound_measure alone) and the volume it gains is added
+ * (fw_measurement.inward_mm3); the area, perimeter and the rest stay the trace's (a
+ * wander moves them both ways). With the true outline the edge lies about 0.07 mm
+ * outside it, on skin, and the gain is under 0.05%.
  *
  * Shadows: the fill within the margin interpolates across a wall's shadow from the rim to
  * the lit floor, which puts the shadowed floor too shallow (deep-crater: -1.5% of the
