@@ -250,6 +250,33 @@ static void test_the_fault_free_volume_is_within_2_sd(void **state)
     }
 }
 
+/* A careful trace (0.2 mm RMS) wanders across the edge: inside it cuts bowl-plane's
+ * vertical wall off, outside it adds skin with no volume, so it lost 0.28% on average
+ * (3.6 sd on seed 1, 4.7 on seed 3). With the wall it cut off added back (the outline's
+ * inward vertices moved onto the edge) the volume is within 2 sd of the truth. */
+static void test_a_careful_trace_keeps_the_wall_it_cuts(void **state)
+{
+    (void)state;
+    for (int seed = 1; seed <= 3; seed++) {
+        char spec[128];
+        snprintf(spec, sizeof spec, "sim:bowl-plane,seed=%d,jitter=0.2", seed);
+        shot sh;
+        measure(spec, 0, &sh);
+        if (sh.rc != 0) {
+            fail_msg("%s: refused: %s", spec, sh.err);
+        }
+        const fw_report *r = &sh.m.report;
+        double e = r->m.volume_mm3 - sh.truth.volume_mm3;
+        assert_true(sh.m.inward_mm3 > 0 && sh.m.inward_mm3 < 0.01 * sh.truth.volume_mm3);
+        if (!(fabs(e) <= 2 * r->sd.volume_mm3)) {
+            fail_msg("%s: volume %.2f mm3 against %.2f: %.2f sd (sd %.3f, inward %.2f mm3), expected "
+                     "within 2 sd", spec, (double)r->m.volume_mm3, (double)sh.truth.volume_mm3,
+                     e / r->sd.volume_mm3, (double)r->sd.volume_mm3, sh.m.inward_mm3);
+        }
+        fw_measurement_free(&sh.m);
+    }
+}
+
 /* deep-crater's walls cast wide shadows on its floor: the fill between the rim and the lit
  * floor left the volume 1.5% short (38 sd). Behind the shadow line and halfway to the lit
  * floor continued under the wall, it is within 0.5% and within 2 sd, the sd holding the
@@ -283,6 +310,7 @@ int main(void)
         cmocka_unit_test(test_a_stray_trace_warns_proposes_the_edge_and_widens_the_sd),
         cmocka_unit_test(test_a_careful_trace_gets_a_sharp_sd),
         cmocka_unit_test(test_the_fault_free_volume_is_within_2_sd),
+        cmocka_unit_test(test_a_careful_trace_keeps_the_wall_it_cuts),
         cmocka_unit_test(test_a_shadowed_floor_is_put_behind_its_shadow_line),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
