@@ -605,8 +605,8 @@ static int compare_trace(fw_ctx *c, fw_scan *s, const fw_measure_opts *o, pde_li
 
 /* The wall the trace cuts off (fw/measure.h, "The trace's inward excursions"): the
  * outline with every vertex that lies inside the detected edge moved onto it, measured
- * over the same bed and lid; returns its volume less wm's (0 when it cannot be measured
- * or is not larger). The edge's buffer has room after the pulled outline (find_edge). */
+ * over the same bed and lid; returns its volume less wm's, each net of its raised volume
+ * (0 when it cannot be measured or is not larger). The edge's buffer has room after the pulled outline (find_edge). */
 static double inward_volume(fw_ctx *c, const fw_scan *s, const fw_measurement *m, const pde_real *xy,
                             pde_real *edge, int ne, const pde_wound_metrics *wm)
 {
@@ -640,7 +640,11 @@ static double inward_volume(fw_ctx *c, const fw_scan *s, const fw_measurement *m
     pde_wound_metrics im;
     int rc = work != NULL ? pde_wound_measure(&wi, work, bytes, &im) : PDE_ENOSPC;
     fw_ctx_end(c, FW_STAGE_METRICS);
-    double dv = rc == 0 ? (double)im.value.volume_mm3 - (double)wm->value.volume_mm3 : 0;
+    /* net of the raised volume: over skin the bed's noise lies as much in front of the lid
+     * as behind it, and the volume alone (behind) would count half of it */
+    double dv = rc == 0 ? ((double)im.value.volume_mm3 - (double)im.value.raised_volume_mm3) -
+                              ((double)wm->value.volume_mm3 - (double)wm->value.raised_volume_mm3)
+                        : 0;
     return dv > 0 && isfinite(dv) ? dv : 0;
 }
 
