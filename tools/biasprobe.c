@@ -1,7 +1,7 @@
 /*
  * biasprobe: where a capture's volume error comes from, by putting the simulator's true
  * surfaces in place of the measured ones (issue 15, "Honest uncertainty";
- * docs/results.md, "Where the bias came from").
+ * docs/results.md, "Honest uncertainty").
  *
  *   biasprobe SPEC [--smooth STEPS]
  *
