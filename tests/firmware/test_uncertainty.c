@@ -225,15 +225,14 @@ static void test_a_trace_far_off_the_edge_is_refused(void **state)
     be->close(&dev);
 }
 
-/* The fault-free capture with the true outline: the volume within 2 sd of the truth. The
- * hole filling alone put bowl-plane's shadowed upper wall too shallow (-0.14%, 2.3 sd on
- * seed 1); the shadow's bound (pde_lid_shadow_bound) moves it behind its shadow line. */
-static void test_the_fault_free_volume_is_within_2_sd(void **state)
+/* Bowl-plane, seeds 1 to 3 ("sim:bowl-plane,seed=S" + opts), each measured with its own
+ * outline: refused or a volume more than 2 sd off the truth fails. With inward set, the
+ * inward excursions' gain must also be there (positive, under 1% of the volume). */
+static void volumes_within_2_sd(const char *opts, bool inward)
 {
-    (void)state;
     for (int seed = 1; seed <= 3; seed++) {
         char spec[128];
-        snprintf(spec, sizeof spec, "sim:bowl-plane,seed=%d", seed);
+        snprintf(spec, sizeof spec, "sim:bowl-plane,seed=%d%s", seed, opts);
         shot sh;
         measure(spec, 0, &sh);
         if (sh.rc != 0) {
@@ -241,33 +240,9 @@ static void test_the_fault_free_volume_is_within_2_sd(void **state)
         }
         const fw_report *r = &sh.m.report;
         double e = r->m.volume_mm3 - sh.truth.volume_mm3;
-        if (!(fabs(e) <= 2 * r->sd.volume_mm3)) {
-            fail_msg("%s: volume %.2f mm3 against %.2f: %.2f sd (sd %.3f), expected within 2 sd", spec,
-                     (double)r->m.volume_mm3, (double)sh.truth.volume_mm3, e / r->sd.volume_mm3,
-                     (double)r->sd.volume_mm3);
+        if (inward) {
+            assert_true(sh.m.inward_mm3 > 0 && sh.m.inward_mm3 < 0.01 * sh.truth.volume_mm3);
         }
-        fw_measurement_free(&sh.m);
-    }
-}
-
-/* A careful trace (0.2 mm RMS) wanders across the edge: inside it cuts bowl-plane's
- * vertical wall off, outside it adds skin with no volume, so it lost 0.28% on average
- * (3.6 sd on seed 1, 4.7 on seed 3). With the wall it cut off added back (the outline's
- * inward vertices moved onto the edge) the volume is within 2 sd of the truth. */
-static void test_a_careful_trace_keeps_the_wall_it_cuts(void **state)
-{
-    (void)state;
-    for (int seed = 1; seed <= 3; seed++) {
-        char spec[128];
-        snprintf(spec, sizeof spec, "sim:bowl-plane,seed=%d,jitter=0.2", seed);
-        shot sh;
-        measure(spec, 0, &sh);
-        if (sh.rc != 0) {
-            fail_msg("%s: refused: %s", spec, sh.err);
-        }
-        const fw_report *r = &sh.m.report;
-        double e = r->m.volume_mm3 - sh.truth.volume_mm3;
-        assert_true(sh.m.inward_mm3 > 0 && sh.m.inward_mm3 < 0.01 * sh.truth.volume_mm3);
         if (!(fabs(e) <= 2 * r->sd.volume_mm3)) {
             fail_msg("%s: volume %.2f mm3 against %.2f: %.2f sd (sd %.3f, inward %.2f mm3), expected "
                      "within 2 sd", spec, (double)r->m.volume_mm3, (double)sh.truth.volume_mm3,
@@ -275,6 +250,25 @@ static void test_a_careful_trace_keeps_the_wall_it_cuts(void **state)
         }
         fw_measurement_free(&sh.m);
     }
+}
+
+/* The fault-free capture with the true outline: the volume within 2 sd of the truth. The
+ * hole filling alone put bowl-plane's shadowed upper wall too shallow (-0.14%, 2.3 sd on
+ * seed 1); the shadow's bound (pde_lid_shadow_bound) moves it behind its shadow line. */
+static void test_the_fault_free_volume_is_within_2_sd(void **state)
+{
+    (void)state;
+    volumes_within_2_sd("", false);
+}
+
+/* A careful trace (0.2 mm RMS) wanders across the edge: inside it cuts bowl-plane's
+ * vertical wall off, outside it adds skin with no volume, so it lost 0.28% on average
+ * (4.4 sd on seed 1 on main). With the wall it cut off added back (the outline's inward
+ * vertices moved onto the edge) the volume is within 2 sd of the truth. */
+static void test_a_careful_trace_keeps_the_wall_it_cuts(void **state)
+{
+    (void)state;
+    volumes_within_2_sd(",jitter=0.2", true);
 }
 
 /* deep-crater's walls cast wide shadows on its floor: the fill between the rim and the lit
