@@ -7,6 +7,7 @@
 #include "pdecore/lid.h"
 #include "pdecore/grid.h"
 #include "pdecore/pdmath.h"
+#include "pdecore/sl.h"
 
 enum { FILL_PAD = 3 };       /* the 13-point stencil reaches 2 samples */
 enum { FILL_PENDING = 255 }; /* an invalid pixel not yet labelled */
@@ -218,4 +219,152 @@ int pde_lid_fill_holes(pde_lid_scan *s, int max_px, const uint8_t *within, void 
     }
     (void)patches;
     return rc;
+}
+
+/* The camera-frame centre of the projector, O = -R^T t (X_p = R X_c + t). */
+static void projector_centre(const pde_rig *rig, pde_real o[3])
+{
+    for (int a = 0; a < 3; a++) {
+        o[a] = -(rig->R[a] * rig->t[0] + rig->R[3 + a] * rig->t[1] + rig->R[6 + a] * rig->t[2]);
+    }
+}
+
+/* The depth along ray r (z = 1 on it) where the projector ray from o through q, beyond q,
+ * crosses it (the closest approach of the two lines); 0 when it does not (parallel, or
+ * only before q). */
+static pde_real shadow_line_depth(const pde_real r[3], const pde_real o[3], const pde_real q[3])
+{
+    pde_real d[3] = {q[0] - o[0], q[1] - o[1], q[2] - o[2]};
+    /* t r = o + l d in the least-squares sense */
+    pde_real a11 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+    pde_real a12 = -(r[0] * d[0] + r[1] * d[1] + r[2] * d[2]);
+    pde_real a22 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    pde_real b1 = r[0] * o[0] + r[1] * o[1] + r[2] * o[2];
+    pde_real b2 = -(d[0] * o[0] + d[1] * o[1] + d[2] * o[2]);
+    pde_real det = a11 * a22 - a12 * a12;
+    if (!(pde_fabs(det) > PDE_R(1e-12) * a11 * a22)) {
+        return PDE_R(0);
+    }
+    pde_real t = (b1 * a22 - a12 * b2) / det, l = (a11 * b2 - a12 * b1) / det;
+    return l > PDE_R(1) && t > PDE_R(0) ? t : PDE_R(0);
+}
+
+
+/* The lit surface beyond pixel (i, j)'s shadow, away from the projector (direction
+ * -dx, -dy), continued back to it: the first PDE_LID_SHADOW_FAR consecutive decoded
+ * pixels met within reach steps, their two halves' means giving the slope per step,
+ * extrapolated to (i, j) and kept no deeper than the deepest of them. 0 when the walk
+ * finds no such run. */
+static pde_real far_side_depth(const pde_lid_scan *s, const uint8_t *raw, int i, int j, pde_real dx,
+                               pde_real dy, int reach)
+{
+    const int w = s->width, h = s->height, half = PDE_LID_SHADOW_FAR / 2;
+    pde_real sum[2] = {0, 0}, deepest = 0;
+    int first = 0, got = 0;
+    for (int st = 1; st <= reach && got < PDE_LID_SHADOW_FAR; st++) {
+        int qi = (int)pde_floor((pde_real)i - dx * (pde_real)st + PDE_R(0.5));
+        int qj = (int)pde_floor((pde_real)j - dy * (pde_real)st + PDE_R(0.5));
+        if (qi < 0 || qj < 0 || qi >= w || qj >= h) {
+            return 0;
+        }
+        size_t q = (size_t)qj * (size_t)w + (size_t)qi;
+        bool ok = raw[q] && pde_isfinite(s->z[q]);
+        if (first == 0 && !ok) {
+            continue;
+        }
+        if (!ok) {
+            return 0; /* the run is broken: no surface to continue */
+        }
+        first = first == 0 ? st : first;
+        sum[got / half] += s->z[q];
+        deepest = pde_fmax(deepest, s->z[q]);
+        got++;
+    }
+    if (got < PDE_LID_SHADOW_FAR) {
+        return 0;
+    }
+    pde_real m0 = sum[0] / (pde_real)half, m1 = sum[1] / (pde_real)half;
+    pde_real slope = (m0 - m1) / (pde_real)half; /* per step towards (i, j) */
+    pde_real z = m0 + slope * ((pde_real)first + (pde_real)(half - 1) / PDE_R(2));
+    return pde_fmin(z, deepest);
+}
+
+int pde_lid_shadow_bound(pde_lid_scan *s, const uint8_t *raw, const uint8_t *status,
+                         const uint8_t *mask, const pde_rig *rig, int reach_px,
+                         pde_lid_shadow_info *info)
+{
+    pde_lid_shadow_info local;
+    if (info == NULL) {
+        info = &local;
+    }
+    pde_memset(info, 0, sizeof(*info));
+    if (s == NULL || s->x == NULL || s->y == NULL || s->z == NULL || raw == NULL ||
+        status == NULL || mask == NULL || rig == NULL || s->width < 2 || s->height < 2 ||
+        reach_px < 1 || reach_px > 16384) {
+        return PDE_EINVAL;
+    }
+    const int w = s->width, h = s->height;
+    pde_real o[3];
+    projector_centre(rig, o);
+    const pde_real fx = rig->camera.fx, fy = rig->camera.fy;
+    for (int j = 0; j < h; j++) {
+        for (int i = 0; i < w; i++) {
+            size_t k = (size_t)j * (size_t)w + (size_t)i;
+            if (mask[k] != PDE_WOUND_INSIDE || raw[k] || status[k] != PDE_SL_SHADOW ||
+                !pde_isfinite(s->z[k]) || !(s->z[k] > 0)) {
+                continue;
+            }
+            info->shadowed++;
+            const pde_real r[3] = {s->x[k] / s->z[k], s->y[k] / s->z[k], PDE_R(1)};
+            /* towards the projector in the image: the image motion of r's point moved
+             * towards o (pinhole; each candidate's test below is exact in 3D) */
+            pde_real dx = fx * (o[0] - r[0] * o[2]), dy = fy * (o[1] - r[1] * o[2]);
+            pde_real dl = pde_sqrt(dx * dx + dy * dy);
+            if (!(dl > 0)) {
+                continue;
+            }
+            dx /= dl;
+            dy /= dl;
+            pde_real bound = PDE_R(0);
+            int tested = 0;
+            for (int st = 1; st <= reach_px && tested < PDE_LID_SHADOW_OCCLUDERS; st++) {
+                int qi = (int)pde_floor((pde_real)i + dx * (pde_real)st + PDE_R(0.5));
+                int qj = (int)pde_floor((pde_real)j + dy * (pde_real)st + PDE_R(0.5));
+                if (qi < 0 || qj < 0 || qi >= w || qj >= h) {
+                    break;
+                }
+                size_t q = (size_t)qj * (size_t)w + (size_t)qi;
+                if (!raw[q] || !pde_isfinite(s->z[q])) {
+                    continue;
+                }
+                tested++;
+                const pde_real qp[3] = {s->x[q], s->y[q], s->z[q]};
+                pde_real t = shadow_line_depth(r, o, qp);
+                if (t > 0 && (bound == 0 || t < bound)) {
+                    bound = t;
+                }
+            }
+            pde_real z0 = s->z[k], z = z0;
+            if (bound > z) {
+                info->deepened++;
+                z = bound;
+            }
+            /* the unseen part: between the grazing ray and the lit far side continued */
+            pde_real far = far_side_depth(s, raw, i, j, dx, dy, reach_px);
+            if (far > z) {
+                pde_real c2 = PDE_R(1) / (r[0] * r[0] + r[1] * r[1] + PDE_R(1));
+                pde_real sa = c2 * pde_sqrt(c2) / (fx * fy);
+                info->continued++;
+                info->unseen_mm3 += (far * far * far - z * z * z) / PDE_R(3) * sa;
+                z += (far - z) / PDE_R(2);
+            }
+            if (z != z0) {
+                info->added_mm += z - z0;
+                s->x[k] = r[0] * z;
+                s->y[k] = r[1] * z;
+                s->z[k] = z;
+            }
+        }
+    }
+    return 0;
 }

@@ -14,6 +14,7 @@
 #include "hal/capture.h"
 
 #include <cjson/cJSON.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -224,6 +225,77 @@ static void test_a_trace_far_off_the_edge_is_refused(void **state)
     be->close(&dev);
 }
 
+/* Bowl-plane, seeds 1 to 3 ("sim:bowl-plane,seed=S" + opts), each measured with its own
+ * outline: refused or a volume more than 2 sd off the truth fails. With inward set, the
+ * inward excursions' gain must also be there (positive, under 1% of the volume). */
+static void volumes_within_2_sd(const char *opts, bool inward)
+{
+    for (int seed = 1; seed <= 3; seed++) {
+        char spec[128];
+        snprintf(spec, sizeof spec, "sim:bowl-plane,seed=%d%s", seed, opts);
+        shot sh;
+        measure(spec, 0, &sh);
+        if (sh.rc != 0) {
+            fail_msg("%s: refused: %s", spec, sh.err);
+        }
+        const fw_report *r = &sh.m.report;
+        double e = r->m.volume_mm3 - sh.truth.volume_mm3;
+        if (inward) {
+            assert_true(sh.m.inward_mm3 > 0 && sh.m.inward_mm3 < 0.01 * sh.truth.volume_mm3);
+        }
+        if (!(fabs(e) <= 2 * r->sd.volume_mm3)) {
+            fail_msg("%s: volume %.2f mm3 against %.2f: %.2f sd (sd %.3f, inward %.2f mm3), expected "
+                     "within 2 sd", spec, (double)r->m.volume_mm3, (double)sh.truth.volume_mm3,
+                     e / r->sd.volume_mm3, (double)r->sd.volume_mm3, sh.m.inward_mm3);
+        }
+        fw_measurement_free(&sh.m);
+    }
+}
+
+/* The fault-free capture with the true outline: the volume within 2 sd of the truth. The
+ * hole filling alone put bowl-plane's shadowed upper wall too shallow (-0.14%, 2.3 sd on
+ * seed 1); the shadow's bound (pde_lid_shadow_bound) moves it behind its shadow line. */
+static void test_the_fault_free_volume_is_within_2_sd(void **state)
+{
+    (void)state;
+    volumes_within_2_sd("", false);
+}
+
+/* A careful trace (0.2 mm RMS) wanders across the edge: inside it cuts bowl-plane's
+ * vertical wall off, outside it adds skin with no volume, so it lost 0.28% on average
+ * (4.4 sd on seed 1 on main). With the wall it cut off added back (the outline's inward
+ * vertices moved onto the edge) the volume is within 2 sd of the truth. */
+static void test_a_careful_trace_keeps_the_wall_it_cuts(void **state)
+{
+    (void)state;
+    volumes_within_2_sd(",jitter=0.2", true);
+}
+
+/* deep-crater's walls cast wide shadows on its floor: the fill between the rim and the lit
+ * floor left the volume 1.5% short (38 sd). Behind the shadow line and halfway to the lit
+ * floor continued under the wall, it is within 0.5% and within 2 sd, the sd holding the
+ * unseen floor's range; the shadowed pixels moved are counted */
+static void test_a_shadowed_floor_is_put_behind_its_shadow_line(void **state)
+{
+    (void)state;
+    shot sh;
+    measure("sim:deep-crater,noise=2,seed=1", 0, &sh);
+    if (sh.rc != 0) {
+        fail_msg("deep-crater: refused: %s", sh.err);
+    }
+    const fw_report *r = &sh.m.report;
+    double e = (r->m.volume_mm3 - sh.truth.volume_mm3) / sh.truth.volume_mm3;
+    assert_true(sh.m.shadow_px > 1000);
+    assert_true(sh.m.shadow_deepened_px > 0 && sh.m.shadow_deepened_px <= sh.m.shadow_px);
+    assert_true(sh.m.shadow_unseen_mm3 > 0);
+    double ev = r->m.volume_mm3 - sh.truth.volume_mm3;
+    if (!(fabs(e) < 0.005 && fabs(ev) <= 2 * r->sd.volume_mm3)) {
+        fail_msg("deep-crater: volume %+.2f%% off (%.1f sd, sd %.1f mm3), expected within 0.5%% and 2 sd",
+                 100 * e, ev / r->sd.volume_mm3, (double)r->sd.volume_mm3);
+    }
+    fw_measurement_free(&sh.m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -231,6 +303,9 @@ int main(void)
         cmocka_unit_test(test_image_motion_widens_the_sd),
         cmocka_unit_test(test_a_stray_trace_warns_proposes_the_edge_and_widens_the_sd),
         cmocka_unit_test(test_a_careful_trace_gets_a_sharp_sd),
+        cmocka_unit_test(test_the_fault_free_volume_is_within_2_sd),
+        cmocka_unit_test(test_a_careful_trace_keeps_the_wall_it_cuts),
+        cmocka_unit_test(test_a_shadowed_floor_is_put_behind_its_shadow_line),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

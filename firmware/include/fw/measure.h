@@ -7,7 +7,8 @@
  *
  * Every computation is pdecore's (docs/pdecore-lid.md gives the sequence as pdecore
  * calls): pde_lid_fill_holes, the margin, pde_lid_masks_make, pde_lid_coverage, the fill
- * within the margin, pde_lid_smooth_bed, pde_lid_build, pde_wound_measure, pde_model_fit,
+ * within the margin, pde_lid_smooth_bed, pde_lid_shadow_bound, pde_lid_build,
+ * pde_wound_measure (again for the inward excursions), pde_model_fit,
  * pde_record_encode and pde_record_bed_rms. This file sequences them, takes each stage's
  * workspace from the context (fw/ctx.h: no allocation in a steady state) and words their
  * refusals.
@@ -38,6 +39,28 @@
  * so) when no wound is found round the aim point or the skin is too rough for the edge
  * to be traced within 0.3 mm of depth of the rim.
  *
+ * The trace's inward excursions: where a clinician's trace runs inside the detected edge
+ * it cuts the wound's wall off, and where it runs outside it adds skin, which holds no
+ * volume, so a trace's random wander loses volume on average (bowl-plane's steep wall,
+ * a 0.2 mm RMS trace: -0.22% with the true bed and lid, 3.6 sd). The outline with every
+ * vertex inside the edge moved onto its nearest edge point is measured over the same bed
+ * and lid (pde_wound_measure alone) and the volume it gains is added
+ * (fw_measurement.inward_mm3); the area, perimeter and the rest stay the trace's (a
+ * wander moves them both ways). With the true outline the edge lies about 0.07 mm
+ * outside it, on skin, and the gain is under 0.05%.
+ *
+ * Shadows: the fill within the margin interpolates across a wall's shadow from the rim to
+ * the lit floor, which puts the shadowed floor too shallow (deep-crater: -1.5% of the
+ * volume, bowl-plane -0.06%). Every filled inside pixel the decoder found without light
+ * (PDE_SL_SHADOW) is then moved behind its shadow line (pde_lid_shadow_bound, the
+ * decoded points within FW_MEASURE_SHADOW_REACH_PX towards the projector): where the
+ * projector's light would have reached a point as shallow as the fill, the fill is wrong.
+ * Where the lit floor beyond the shadow, continued back under it, lies deeper still, the
+ * pixel is put halfway and the volume's sd gets that range's volume / sqrt(12) in
+ * quadrature (fw_measurement.shadow_unseen_mm3: the floor under a wall that no light
+ * reached; deep-crater 254 mm3, bowl-plane 1.8). fw_measurement.shadow_px and
+ * shadow_deepened_px count the pixels (docs/measurements.md, "The shadow's bound").
+ *
  * Image motion (fw_scan.motion_px, the capture's own estimate between the first and the
  * last pattern-free images, fw/framecheck.h): the frames do not all see the wound where
  * the outline and the mean pose put it, so the area's sd gets FW_MEASURE_MOTION_AREA and
@@ -63,6 +86,10 @@
 #include "fw/report.h"
 #include "fw/scan.h"
 #include "hal/capture.h"
+
+/* how far (camera px) a shadowed pixel's walk towards the projector looks for the
+ * decoded points that cast its shadow (pde_lid_shadow_bound; above, "Shadows") */
+#define FW_MEASURE_SHADOW_REACH_PX 256
 
 /* the sd's motion terms: relative sd per px of image motion (above) */
 #define FW_MEASURE_MOTION_AREA 0.002
@@ -107,6 +134,12 @@ typedef struct fw_measurement {
     bool has_aim;
     double aim[2];
     int filled_px;                     /* invalid pixels filled before measuring */
+    int shadow_px;                     /* of the inside's filled pixels, those in the
+                                          projector's shadow (PDE_SL_SHADOW) */
+    int shadow_deepened_px;            /* of them, moved behind their shadow line */
+    double shadow_unseen_mm3;          /* the range of the shadowed floor's volume (above) */
+    double inward_mm3;                 /* the wall volume the trace's inward excursions cut
+                                          off, added to the volume (above) */
     uint8_t record[1024];
     size_t record_bytes;
     /* in-process stage times, ms */
