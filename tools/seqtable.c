@@ -50,8 +50,14 @@ static const condition g_conds[] = {
 
 static void progress(const sr_cell *c, const sr_result *r)
 {
-    fprintf(stderr, "seqtable: %s level %d %s: %s (%.1f s)\n", c->patterns, c->level, c->scene,
-            r->measured ? "measured" : r->why, r->seconds);
+    if (r->measured) {
+        fprintf(stderr, "seqtable: %s level %d %s: measured, %.1f%% valid, area %+.2f%%, volume %+.2f%% (%.1f s)\n",
+                c->patterns, c->level, c->scene, 100.0 * r->valid_margin, r->area_pct, r->volume_pct,
+                r->seconds);
+    } else {
+        fprintf(stderr, "seqtable: %s level %d %s: %s (%.1f s)\n", c->patterns, c->level, c->scene, r->why,
+                r->seconds);
+    }
 }
 
 static double median(double *v, int n)

@@ -3,6 +3,7 @@
  */
 #include "fw/framecheck.h"
 #include "fw/status.h"
+#include "pdecore/sl.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -102,21 +103,35 @@ int fw_framecheck_begin(fw_framecheck *fc, const pde_pattern *patterns, int n, i
     fc->proj_width = proj_width;
     fc->proj_height = proj_height;
     fc->white = fc->black = -1;
-    fc->nphase = -1;
-    int last = -1;
+    fc->nphase = fc->nfirst = -1;
+    int last = -1, first = -1;
     for (int k = 0; k < fc->npatterns; k++) {
         if (patterns[k].kind == PDE_PATTERN_WHITE) fc->white = k;
         if (patterns[k].kind == PDE_PATTERN_BLACK) fc->black = k;
         if (patterns[k].kind == PDE_PATTERN_PHASE) last = k;
     }
-    if (last >= 0 && fc->white >= 0 && fc->black >= 0 && width >= 16 && height >= 16) {
+    /* the first phase sequence on the last one's axis that is not the last one: a
+     * temporal set's (fine and cue) two pattern-free images at different times */
+    for (int k = 0; last >= 0 && k < fc->npatterns; k++) {
+        if (patterns[k].kind == PDE_PATTERN_PHASE && patterns[k].axis == patterns[last].axis &&
+            !same_sequence(&patterns[k], &patterns[last])) {
+            first = k;
+            break;
+        }
+    }
+    bool refs = fc->white >= 0 && fc->black >= 0;
+    if (last >= 0 && (refs || first >= 0) && width >= 16 && height >= 16) {
         fc->last_phase = patterns[last];
         fc->nphase = 0;
+        if (first >= 0) {
+            fc->first_phase = patterns[first];
+            fc->nfirst = 0;
+        }
     }
     fc->hw = width / 2;
     fc->hh = height / 2;
     size_t half = fc->nphase >= 0 ? (size_t)fc->hw * (size_t)fc->hh : 0;
-    size_t nimg = 2;
+    size_t nimg = refs && fc->nfirst >= 0 ? 3 : 2;
     size_t need = sizeof(uint16_t) * (size_t)fc->npatterns * FW_FC_GX * FW_FC_GY;
     need = (need + 15) / 16 * 16 + nimg * half * sizeof(float);
     if (ctx != NULL) {
@@ -134,6 +149,8 @@ int fw_framecheck_begin(fw_framecheck *fc, const pde_pattern *patterns, int n, i
     size_t off = (sizeof(uint16_t) * (size_t)fc->npatterns * FW_FC_GX * FW_FC_GY + 15) / 16 * 16;
     fc->first = half ? (float *)((char *)fc->buf + off) : NULL;
     fc->last = half ? fc->first + half : NULL;
+    /* with references the first phase sequence gets its own image, else it is the first */
+    fc->seq0 = half && fc->nfirst >= 0 ? (nimg == 3 ? fc->last + half : fc->first) : NULL;
     if (half) {
         memset(fc->first, 0, nimg * half * sizeof(float));
     }
@@ -167,6 +184,10 @@ void fw_framecheck_add(fw_framecheck *fc, const hal_frame *f, int k)
         img = fc->last;
         w = 2.0f / (float)p->steps;
         fc->nphase++;
+    } else if (fc->nfirst >= 0 && same_sequence(p, &fc->first_phase)) {
+        img = fc->seq0;
+        w = 2.0f / (float)p->steps;
+        fc->nfirst++;
     }
     if (img == NULL || fc->width > 8192) {
         return;
@@ -355,8 +376,9 @@ static double sample(const float *img, int w, int h, double x, double y)
 
 int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy)
 {
-    if (fc->first == NULL || fc->nphase != fc->last_phase.steps || !fc->fed[fc->white] ||
-        !fc->fed[fc->black]) {
+    bool refs = fc->white >= 0 && fc->black >= 0;
+    if (fc->first == NULL || fc->nphase != fc->last_phase.steps ||
+        (refs ? !fc->fed[fc->white] || !fc->fed[fc->black] : fc->nfirst != fc->first_phase.steps)) {
         return -1;
     }
     const int w = fc->hw, h = fc->hh;
@@ -449,6 +471,49 @@ int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy)
     return 0;
 }
 
+int fw_framecheck_dc_reject(const fw_framecheck *fc, double noise_dn, int32_t *x_q16,
+                            uint8_t *status, uint32_t *rejected, uint32_t *compared)
+{
+    if (fc->seq0 == NULL || fc->nfirst != fc->first_phase.steps ||
+        fc->nphase != fc->last_phase.steps) {
+        return -1;
+    }
+    const int w = fc->width, h = fc->height, hw = fc->hw, hh = fc->hh;
+    /* each image: 2 / N times the sum of N frames of 4 pixels, sigma noise / sqrt(N) */
+    double sd = noise_dn * sqrt(1.0 / fc->first_phase.steps + 1.0 / fc->last_phase.steps);
+    double floor_dn = FW_FC_DC_SIGMA * sd;
+    const double rel = FW_FC_DC_REL;
+    double sat = 0.9 * 2.0 * (double)((1u << fc->bit_depth) - 1u);
+    uint32_t nrej = 0, ncmp = 0;
+    for (int y = 0; y < h; y++) {
+        int j = y / 2 < hh ? y / 2 : hh - 1;
+        for (int x = 0; x < w; x++) {
+            size_t i = (size_t)y * (size_t)w + (size_t)x;
+            if (status[i] != PDE_SL_VALID) {
+                continue;
+            }
+            int ii = x / 2 < hw ? x / 2 : hw - 1;
+            double a = fc->seq0[(size_t)j * hw + ii], b = fc->last[(size_t)j * hw + ii];
+            if (a > sat || b > sat) {
+                continue;
+            }
+            ncmp++;
+            if (fabs(a - b) > floor_dn + rel * 0.5 * (a + b)) {
+                status[i] = PDE_SL_INCONSISTENT;
+                x_q16[i] = PDE_SL_X_INVALID;
+                nrej++;
+            }
+        }
+    }
+    if (rejected != NULL) {
+        *rejected = nrej;
+    }
+    if (compared != NULL) {
+        *compared = ncmp;
+    }
+    return 0;
+}
+
 void fw_framecheck_free(fw_framecheck *fc)
 {
     if (fc->ctx == NULL) {
@@ -457,5 +522,5 @@ void fw_framecheck_free(fw_framecheck *fc)
     fc->buf = NULL;
     fc->buf_bytes = 0;
     fc->samples = NULL;
-    fc->first = fc->last = NULL;
+    fc->first = fc->last = fc->seq0 = NULL;
 }

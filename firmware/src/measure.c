@@ -258,18 +258,29 @@ static void nan_box(pde_real *a, int w, const int box[4])
 
 
 /* Appends the decoder's own reason, when it has one, to a "...: scan again" refusal:
- * "...; too dark: 97% of the image saw too little projector light: scan again"; when it
- * has none, motion: with the decoded image's signature (fw_scan.motion_q16) when at
+ * "...; too dark: 97% of the image saw too little projector light: scan again" (and
+ * motion after it when the decoded image's signature is at least FW_MEASURE_MOTION_Q16:
+ * both lost pixels); when it has none, motion: with the decoded image's signature (fw_scan.motion_q16) when at
  * least FW_MEASURE_MOTION_Q16, else with local_q16, the signature where the coverage
  * fell short, when at least a quarter. */
 #define FW_MEASURE_MOTION_Q16 3277 /* 5% */
 static void append_cause(const pde_sl_verdict *sv, uint32_t motion_q16, uint32_t local_q16, char *err,
                          size_t errlen)
 {
-    char why[200];
+    char why[400];
     why[0] = '\0';
     if (sv->cause != PDE_SL_CAUSE_NONE) {
         fw_scan_cause_text(sv, why, sizeof why);
+        if (sv->cause != PDE_SL_CAUSE_MOVED && motion_q16 >= FW_MEASURE_MOTION_Q16) {
+            /* blur or dim light, and motion too: both lost pixels */
+            pde_sl_verdict mv = *sv;
+            mv.cause = PDE_SL_CAUSE_MOVED;
+            mv.fraction_q16 = motion_q16;
+            size_t used = strlen(why);
+            why[used++] = ';';
+            why[used++] = ' ';
+            fw_scan_cause_text(&mv, why + used, sizeof why - used);
+        }
     } else if (motion_q16 >= FW_MEASURE_MOTION_Q16) {
         pde_sl_verdict mv = *sv;
         mv.cause = PDE_SL_CAUSE_MOVED;

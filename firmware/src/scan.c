@@ -258,17 +258,17 @@ static void motion_compensate(fw_scan *s, fw_decode_sink *ds)
  * jump of 4 projector px (or a quarter of the finest period when smaller) breaking a
  * region (a wrong period jumps by a whole one; a surface's neighbours differ by about
  * 1 px; a steep wall's strips stay joined down the columns), regions below
- * FW_SCAN_ISLAND_PX pixels dropped. Fills
- * s->motion_q16 and the counts; returns FW_SCAN_EMOVED with the reason when more than
- * an eighth of the decoded pixels were islands and the decoder named no other cause,
- * else 0. */
+ * FW_SCAN_ISLAND_PX pixels dropped. moved: the pixels motion_dc rejected before, which
+ * count with the islands. Adds to s->motion_q16, fills the counts; returns
+ * FW_SCAN_EMOVED with the reason when more than an eighth of the decoded pixels were
+ * rejected so and the decoder named no other cause, else 0. */
 #define FW_SCAN_ISLAND_PX 64
-static int motion_islands(fw_scan *s, const pde_sl_decoder *dec, char *err, size_t errlen)
+static int motion_islands(fw_scan *s, const pde_sl_decoder *dec, uint32_t moved, char *err,
+                          size_t errlen)
 {
     uint32_t rejected = 0, regions = 0;
     size_t bytes = (size_t)s->width * (size_t)s->height * sizeof *s->X;
     size_t need = pde_sl_islands_workspace_size(s->width, s->height);
-    s->motion_q16 = s->verdict.sequence_q16;
     if (!dec->has_phase || need == 0 || need > bytes) {
         return 0;
     }
@@ -276,9 +276,10 @@ static int motion_islands(fw_scan *s, const pde_sl_decoder *dec, char *err, size
     (void)pde_sl_islands(s->width, s->height, s->x_q16, s->status, jump, FW_SCAN_ISLAND_PX, s->X,
                          bytes, &rejected, &regions);
     rejected = rejected < s->counts[PDE_SL_VALID] ? rejected : s->counts[PDE_SL_VALID];
-    uint32_t decoded = s->counts[PDE_SL_VALID];
+    uint32_t decoded = s->counts[PDE_SL_VALID] + moved;
     s->counts[PDE_SL_VALID] -= rejected;
     s->counts[PDE_SL_MISMATCH] += rejected;
+    rejected += moved;
     uint32_t isl_q16 = decoded ? (uint32_t)(((uint64_t)rejected << 16) / decoded) : 0;
     s->motion_q16 += isl_q16;
     /* a dark or blurred capture falls apart into islands of noise: its own cause stands */
@@ -291,6 +292,24 @@ static int motion_islands(fw_scan *s, const pde_sl_decoder *dec, char *err, size
         return FW_SCAN_EMOVED;
     }
     return 0;
+}
+
+/* After the finish (temporal sets): the valid pixels whose fine and cue sequences saw
+ * different light (the texture moved under them, fw_framecheck_dc_reject) made
+ * inconsistent; returns how many (they join the islands in the motion signature). */
+static uint32_t motion_dc(fw_scan *s, const fw_framecheck *fc, double noise_dn)
+{
+    if (noise_dn <= 0) {
+        noise_dn = 3.0 * pow(2.0, (s->bit_depth > 10 ? s->bit_depth : 10) - 10);
+    }
+    uint32_t rejected = 0;
+    if (fw_framecheck_dc_reject(fc, noise_dn, s->x_q16, s->status, &rejected, NULL) != 0) {
+        return 0;
+    }
+    rejected = rejected < s->counts[PDE_SL_VALID] ? rejected : s->counts[PDE_SL_VALID];
+    s->counts[PDE_SL_VALID] -= rejected;
+    s->counts[PDE_SL_INCONSISTENT] += rejected;
+    return rejected;
 }
 
 /* The capture's own checks after a complete sequence (fw/framecheck.h): a lag between
@@ -382,6 +401,14 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
         if (rc == 0) {
             rc = check_sequence(&ds.check, &o, s, err, errlen);
         }
+        pde_sl_repeat rp;
+        if (rc == 0 && pde_sl_gray_repeat(&ds.dec, ds.nbands > 0 ? ds.bands : NULL, ds.nbands, &rp) == 0 &&
+            rp.frame >= 0) {
+            /* single Gray patterns: two frames show one pattern (pdecore/sl_motion.h) */
+            rc = fw_fail(err, errlen, FW_ESTEP, "projector out of step from frame %d (it shows "
+                         "frame %d's pattern again: the projector a frame behind or ahead)",
+                         rp.frame, rp.frame - 1);
+        }
         if (rc == 0) {
             motion_compensate(s, &ds);
             rc = fw_decode_sink_finish(&ds, s->x_q16, s->modulation, s->status, s->level);
@@ -403,8 +430,11 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
         }
         s->decode_ms = fw_now_ms() - t0;
         memcpy(s->counts, ds.dec.counts, sizeof s->counts);
+        s->motion_q16 = s->verdict.sequence_q16;
+        uint32_t moved = 0;
         if (rc == 0) {
-            rc = motion_islands(s, &ds.dec, err, errlen);
+            moved = s->moved_px = motion_dc(s, &ds.check, o.noise_dn);
+            rc = motion_islands(s, &ds.dec, moved, err, errlen);
         }
         if (rc == 0) {
             rc = fw_scan_triangulate_in(c, s, &ds.dec, o.noise_dn, err, errlen);

@@ -405,3 +405,80 @@ bool pde_sl__degenerate(const pde_sl_decoder *d)
     }
     return false;
 }
+
+/* ---- a repeated Gray frame (single patterns) ---------------------------------------- */
+
+int pde_sl_gray_repeat(const pde_sl_decoder *dec, const pde_sl_band *bands, int nbands,
+                       pde_sl_repeat *out)
+{
+    if (dec == NULL || out == NULL || (bands == NULL && nbands != 0) || nbands < 0) {
+        return PDE_EINVAL;
+    }
+    for (int i = 0; i < nbands; i++) {
+        if (bands[i].nbands != nbands || bands[i].index != i || bands[i].finished) {
+            return PDE_EINVAL;
+        }
+        if (dec->next + bands[i].next != dec->count) {
+            return PDE_EORDER;
+        }
+    }
+    if (nbands == 0 && dec->next != dec->count) {
+        return PDE_EORDER;
+    }
+    out->frame = -1;
+    out->pixels = out->differ = 0;
+    /* the pairs: consecutive single Gray frames of adjacent bits (axis-y frames between
+     * them passed over) */
+    int16_t pk[16];
+    uint8_t pa[16], pb[16];
+    int np = 0, prev = -1;
+    for (int k = 0; k < dec->count && dec->has_singles; k++) {
+        if (dec->op[k] == SL_OP_SKIP) {
+            continue;
+        }
+        if (dec->op[k] == SL_OP_SINGLE && prev >= 0 && dec->op[prev] == SL_OP_SINGLE &&
+            (dec->arg[k] == dec->arg[prev] + 1 || dec->arg[k] + 1 == dec->arg[prev]) && np < 16) {
+            pk[np] = (int16_t)k;
+            pa[np] = dec->arg[prev];
+            pb[np] = dec->arg[k];
+            np++;
+        }
+        prev = k;
+    }
+    if (np == 0) {
+        return 0;
+    }
+    uint32_t n[16] = {0}, ones[16] = {0}, differ[16] = {0};
+    const uint32_t gmask = (1u << (unsigned)dec->gray_bits) - 1u;
+    const size_t npx = (size_t)dec->width * (size_t)dec->height;
+    for (size_t i = 0; i < npx; i++) {
+        uint32_t ref = dec->ref[i];
+        if (ref == SL_REF_SAT || ref < (uint32_t)dec->min_contrast) {
+            continue;
+        }
+        uint32_t w = dec->code16 != NULL ? dec->code16[i] : dec->code32[i];
+        unsigned ws = dec->code16 != NULL ? SL_C16_WS : SL_C32_WS;
+        uint32_t g = w & gmask, weak = (w >> ws) & gmask;
+        for (int p = 0; p < np; p++) {
+            uint32_t a = 1u << (unsigned)pa[p], b = 1u << (unsigned)pb[p];
+            if ((weak & (a | b)) != 0u) {
+                continue;
+            }
+            n[p]++;
+            ones[p] += (g & a) != 0u;
+            differ[p] += ((g & a) != 0u) != ((g & b) != 0u);
+        }
+    }
+    for (int p = 0; p < np; p++) {
+        /* two bits of one Gray code differ near every transition of the coarser one: where
+         * it takes both values they differ in a good part of the view */
+        if (n[p] >= 256u && ones[p] >= n[p] / 10u && n[p] - ones[p] >= n[p] / 10u &&
+            (uint64_t)differ[p] * 64u < n[p]) {
+            out->frame = pk[p];
+            out->pixels = n[p];
+            out->differ = differ[p];
+            return 0;
+        }
+    }
+    return 0;
+}

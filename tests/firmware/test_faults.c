@@ -143,6 +143,72 @@ static void test_the_projector_gamma_is_read_from_the_phase_frames(void **st)
     fw_framecheck_free(&fc);
 }
 
+/* a temporal set (fine + cue, no references) on a textured scene: the texture moved by
+ * shift camera px between the two sequences; the pixels where the light differs
+ * between them beyond the noise are rejected, the image motion is measured */
+static void render_textured(const pde_pattern *p, double shift, uint16_t *px)
+{
+    for (int y = 0; y < H; y++) {
+        for (int x = 0; x < W; x++) {
+            double v = (double)pde_pattern_value(p, 2 * x);
+            double u = x - shift;
+            double albedo = 0.6 + 0.35 * sin(0.25 * u) * cos(0.2 * y);
+            px[y * W + x] = (uint16_t)(BLACK + (WHITE - BLACK) * albedo * v + 0.5);
+        }
+    }
+}
+
+static void test_light_that_moved_between_a_temporal_sets_sequences_is_rejected(void **st)
+{
+    (void)st;
+    static pde_pattern set[16];
+    int n = 0;
+    assert_int_equal(pde_pattern_named_set("fine-cue", PW, PH, set, 16, &n), 0);
+    assert_int_equal(n, 6);
+    static int32_t xq[W * H];
+    static uint8_t status[W * H];
+    fw_framecheck fc;
+    memset(&fc, 0, sizeof fc);
+    const double shifts[] = {0.0, 2.0};
+    uint32_t rej[2] = {0, 0}, cmp[2] = {0, 0};
+    double motion[2] = {0, 0};
+    for (int i = 0; i < 2; i++) {
+        fc.ctx = NULL;
+        assert_int_equal(fw_framecheck_begin(&fc, set, n, W, H, BITS, PW, PH), 0);
+        for (int k = 0; k < n; k++) {
+            render_textured(&set[k], k < 3 ? 0.0 : shifts[i], g_px);
+            hal_frame f = frame_of(g_px);
+            fw_framecheck_add(&fc, &f, k);
+        }
+        for (int j = 0; j < W * H; j++) {
+            xq[j] = 65536;
+            status[j] = PDE_SL_VALID;
+        }
+        assert_int_equal(fw_framecheck_dc_reject(&fc, 3.0, xq, status, &rej[i], &cmp[i]), 0);
+        uint32_t marked = 0;
+        for (int j = 0; j < W * H; j++) {
+            marked += status[j] == PDE_SL_INCONSISTENT && xq[j] == PDE_SL_X_INVALID;
+        }
+        assert_int_equal(marked, rej[i]);
+        double dx = 0, dy = 0;
+        assert_int_equal(fw_framecheck_motion(&fc, &dx, &dy), 0);
+        motion[i] = dx;
+    }
+    print_message("  fine-cue: still %u of %u rejected, moved 2 px %u of %u (motion %.2f px)\n",
+                  (unsigned)rej[0], (unsigned)cmp[0], (unsigned)rej[1], (unsigned)cmp[1], motion[1]);
+    assert_int_equal(rej[0], 0);
+    assert_true(cmp[1] > W * H / 2);
+    assert_true(rej[1] > cmp[1] / 10);
+    assert_near(motion[0], 0.0, 0.1);
+    assert_near(motion[1], 2.0, 0.3);
+    /* a set with one phase sequence (the standard set) has no such pair */
+    static pde_pattern std[64];
+    assert_int_equal(pde_pattern_standard_set(PW, std, 64, &n), 0);
+    assert_int_equal(fw_framecheck_begin(&fc, std, n, W, H, BITS, PW, PH), 0);
+    assert_int_equal(fw_framecheck_dc_reject(&fc, 3.0, xq, status, NULL, NULL), -1);
+    fw_framecheck_free(&fc);
+}
+
 /* the rule can fail: cells made up here */
 static void test_the_rule_fails_wrong_numbers_and_unnamed_causes(void **st)
 {
@@ -236,6 +302,7 @@ int main(void)
         cmocka_unit_test(test_a_band_of_noise_is_damage_and_the_finest_stripes_are_not),
         cmocka_unit_test(test_a_projector_late_by_k_frames_is_found),
         cmocka_unit_test(test_the_projector_gamma_is_read_from_the_phase_frames),
+        cmocka_unit_test(test_light_that_moved_between_a_temporal_sets_sequences_is_rejected),
         cmocka_unit_test(test_the_rule_fails_wrong_numbers_and_unnamed_causes),
         cmocka_unit_test(test_the_quick_fault_matrix_keeps_the_rule),
     };

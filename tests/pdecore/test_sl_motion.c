@@ -412,6 +412,105 @@ static void test_an_exact_beat_is_accepted_in_every_precision(void **state)
 }
 
 /* the compensation's own refusals */
+/* Feeds cfg's sequence with frame k showing pats[order[k]] (in nbands bands when > 0)
+ * and asks for a repeated Gray frame. */
+static int repeat_of(const scene *s, const pde_sl_config *cfg, const int *order, int nbands)
+{
+    size_t n = (size_t)s->cw * (size_t)s->ch;
+    size_t ws = pde_sl_workspace_size(cfg);
+    void *work = malloc(ws);
+    pde_sl_decoder *dec = malloc(sizeof *dec);
+    assert_int_equal(pde_sl_init(dec, cfg, work, ws), 0);
+    uint16_t *val = malloc(n * sizeof *val);
+    int stride = (int)pde_sl_row_bytes(PDE_SL_Y16, s->cw);
+    uint8_t *buf = malloc((size_t)s->ch * (size_t)stride);
+    pde_sl_band bands[3];
+    for (int b = 0; b < nbands; b++) {
+        assert_int_equal(pde_sl_band_init(dec, b, nbands, &bands[b]), 0);
+    }
+    pde_sl_repeat r;
+    for (int k = 0; k < cfg->count; k++) {
+        if (k == cfg->count - 1) { /* not every frame fed yet */
+            assert_int_equal(pde_sl_gray_repeat(dec, nbands ? bands : NULL, nbands, &r), PDE_EORDER);
+        }
+        scene_render(s, &cfg->patterns[order[k]], val, 91u + (uint64_t)k);
+        pde_sl_frame f;
+        scene_pack(s, val, PDE_SL_Y16, stride, buf, &f);
+        if (nbands == 0) {
+            assert_int_equal(pde_sl_feed(dec, &f, &cfg->patterns[k]), 0);
+        }
+        for (int b = 0; b < nbands; b++) {
+            assert_int_equal(pde_sl_band_feed(dec, &bands[b], &f, &cfg->patterns[k]), 0);
+        }
+    }
+    assert_int_equal(pde_sl_gray_repeat(dec, nbands ? bands : NULL, nbands, &r), 0);
+    assert_true(r.frame < 0 || r.differ * 64u < r.pixels);
+    free(buf);
+    free(val);
+    free(dec);
+    free(work);
+    return r.frame;
+}
+
+/* The real-like layout (white, black, Gray 9..1 single patterns) with the projector a
+ * frame behind from frame m (m - 1 shown twice) or ahead from m (the last pattern shown
+ * twice): the repeat is found at the frame that repeats, on one decoder and in bands;
+ * in step, and on the sets with pairs or no Gray code, none is. */
+static void test_a_repeated_gray_frame_is_found(void **state)
+{
+    (void)state;
+    scene g;
+#ifdef TESTKIT_MINI
+    scene_rig(&g, 480, 4, 0.6);
+#else
+    scene_rig(&g, 1024, 6, 1.2);
+#endif
+    g.continuous = 1;
+    g.noise = 1;
+    g.blur = 1.0;
+    scene_truth(&g);
+    pde_pattern p[64];
+    int n = scene_sequence(p, 1024, 1, 0, 0, 0), order[64];
+    pde_sl_config cfg = scene_config(&g, p, n);
+    for (int k = 0; k < n; k++) {
+        order[k] = k;
+    }
+    assert_int_equal(repeat_of(&g, &cfg, order, 0), -1);
+    int cases = 0, found = 0;
+    for (int m = 3; m < n; m++) { /* behind from m, a Gray frame shown twice */
+        for (int k = 0; k < n; k++) {
+            order[k] = k < m ? k : k - 1;
+        }
+        int r = repeat_of(&g, &cfg, order, m % 2 ? 0 : 3);
+        if (r != m) {
+            fail_msg("the projector a frame behind from frame %d: repeat at %d", m, r);
+        }
+        cases++;
+        found++;
+    }
+    for (int m = 2; m < n - 1; m++) { /* ahead from m: the last pattern shown twice */
+        for (int k = 0; k < n; k++) {
+            order[k] = k < m ? k : (k + 1 < n ? k + 1 : k);
+        }
+        int r = repeat_of(&g, &cfg, order, m % 2 ? 3 : 0);
+        if (r != n - 1) {
+            fail_msg("the projector a frame ahead from frame %d: repeat at %d", m, r);
+        }
+        cases++;
+        found++;
+    }
+    print_message("  Gray 9..1 singles: %d of %d sync slips through the Gray frames found\n", found, cases);
+    /* pairs: the decoder compares them, nothing to find here */
+    n = scene_sequence(p, 1024, 0, 1, 0, 0);
+    cfg = scene_config(&g, p, n);
+    for (int k = 0; k < n; k++) {
+        order[k] = k;
+    }
+    order[5] = 4; /* a pair's first frame shown twice: the pair's business */
+    assert_int_equal(repeat_of(&g, &cfg, order, 0), -1);
+    scene_free(&g);
+}
+
 static void test_motion_arguments(void **state)
 {
     (void)state;
@@ -449,6 +548,7 @@ int main(void)
         cmocka_unit_test(test_repeated_frame_and_gamma_stay_inconsistent),
         cmocka_unit_test(test_hand_held_gray_tolerance),
         cmocka_unit_test(test_islands_of_another_period_are_rejected),
+        cmocka_unit_test(test_a_repeated_gray_frame_is_found),
         cmocka_unit_test(test_motion_arguments),
         cmocka_unit_test(test_a_repeated_frame_in_three_steps_is_out_of_sync),
         cmocka_unit_test(test_an_exact_beat_is_accepted_in_every_precision),

@@ -867,7 +867,8 @@ static void test_sequence_faults_on_every_set(void **state)
     k = add_gray(p, add_ref(p, add_ref(p, 0, PDE_PATTERN_WHITE), PDE_PATTERN_BLACK), 1024, 1, 0);
     /* single patterns: swapped and repeated frames. The projector a frame behind or
      * ahead through the Gray frames shifts the code by a bit, a valid code of a
-     * projector half or twice as wide, which no image can tell (docs/pdecore-sl.md) */
+     * projector half or twice as wide, which no pixel can tell; the frame shown twice
+     * is found by pde_sl_gray_repeat (test_sl_motion; docs/pdecore-sl.md) */
     check_faults(&g, p, k, 1, 3, "Gray 9..1 singles");
     /* phase alone (one period over the projector) */
     k = add_phase(p, add_ref(p, add_ref(p, 0, PDE_PATTERN_WHITE), PDE_PATTERN_BLACK), 1100, 4);

@@ -27,9 +27,13 @@
  *    inverted for g. Gray codes with inverses are immune to a gamma (a pair is
  *    compared); phase shifting is not (the sinusoid's harmonics move its phase).
  *  - Image motion (fw_framecheck_motion): the translation between the first
- *    pattern-free image (white + black) and the last (the last phase sequence's mean,
- *    times 2), at half resolution: an integer search, then Lucas-Kanade. It needs white,
- *    black and a phase sequence; otherwise it is not measured.
+ *    pattern-free image (white + black; without references the first phase sequence's
+ *    mean, times 2) and the last (the last phase sequence's mean, times 2), at half
+ *    resolution: an integer search, then Lucas-Kanade. It needs white and black or a
+ *    second phase sequence on the last one's axis, and a phase sequence; otherwise it is
+ *    not measured.
+ *  - Light that moved (fw_framecheck_dc_reject): temporal sets, the first and the last
+ *    phase sequence's pattern-free images compared per pixel (below).
  * Memory: one buffer (fw_ctx slot FW_CTX_SCAN_CHECK when a context is given, else
  * malloc'd once), a 48 x 36 sample grid per frame and two half-resolution images.
  */
@@ -58,10 +62,13 @@ typedef struct fw_framecheck {
     double mean[FW_FC_MAX_FRAMES];   /* per frame: the sample grid's mean (DN) */
     uint16_t *samples;               /* npatterns x FW_FC_GX x FW_FC_GY */
     int hw, hh;                      /* half-resolution size */
-    float *first, *last;             /* white + black; the last phase sequence x 2 / N */
+    float *first, *last;             /* white + black (else the first phase sequence x 2 / N);
+                                        the last phase sequence x 2 / N */
+    float *seq0;                     /* the first phase sequence x 2 / N (a temporal set), or NULL */
     int white, black;                /* their pattern indices, -1 none */
     int nphase;                      /* frames of the last phase sequence, -1: no motion check */
-    pde_pattern last_phase;
+    int nfirst;                      /* frames of the first phase sequence, -1: none */
+    pde_pattern last_phase, first_phase;
     void *buf;
     size_t buf_bytes;
     fw_ctx *ctx;                     /* NULL: buf is malloc'd */
@@ -92,6 +99,20 @@ int fw_framecheck_gamma(const fw_framecheck *fc, double *gamma);
  * Returns 0, or -1 when not measured (see above). */
 int fw_framecheck_motion(const fw_framecheck *fc, double *dx, double *dy);
 
+
+/* Temporal sets (two or more phase sequences on one axis, no Gray code): per pixel, the
+ * first and the last phase sequence's pattern-free images (2 / N times their sums, at half
+ * resolution) are two estimates of the same light taken at different times. Where the
+ * texture moved under the pixel between them they disagree beyond the noise: such a
+ * valid pixel's phase was bent by the motion too (3 steps have no residual to show it),
+ * so it becomes INCONSISTENT (x invalid). The limit: FW_FC_DC_SIGMA sigma of the
+ * difference (noise_dn per frame) plus FW_FC_DC_REL of the pixel's light; pixels near
+ * saturation are not compared. Fills *rejected and *compared (the valid pixels compared;
+ * either may be NULL). Returns 0, or -1 when the set has no such pair (nothing changed). */
+#define FW_FC_DC_SIGMA 4.0
+#define FW_FC_DC_REL 0.2
+int fw_framecheck_dc_reject(const fw_framecheck *fc, double noise_dn, int32_t *x_q16,
+                            uint8_t *status, uint32_t *rejected, uint32_t *compared);
 
 void fw_framecheck_free(fw_framecheck *fc);
 

@@ -67,8 +67,12 @@ typedef struct fw_scan {
     double decode_ms, triangulate_ms;  /* in-process, this scan */
     bool borrowed;           /* the arrays belong to a context (fw_scan_run_in) */
     uint32_t motion_q16;     /* the motion's signature (Q16 of the decoded image): the
-                                decoder's sequence signature plus the islands of another
-                                period rejected after it (pdecore/sl_motion.h) */
+                                decoder's sequence signature plus the pixels rejected
+                                after it as moved: the islands of another period
+                                (pdecore/sl_motion.h) and moved_px */
+    uint32_t moved_px;       /* temporal sets: decoded pixels whose first and last phase
+                                sequences saw different light (the texture moved under
+                                them; fw_framecheck_dc_reject), made inconsistent */
 } fw_scan;
 
 /* fw_scan_run's refusals of a capture, one code per cause (pde_sl_judge), each with a
@@ -98,7 +102,8 @@ fw_scan_opts fw_scan_defaults(void);
  * HAL_E* (the camera or projector failed), PDE_E* (decoding or triangulation refused),
  * FW_EDEVICE (the device does not say what it is, or its frames do not match its
  * calibration), FW_ESYNC (the frames do not fit the patterns: scan again), the causes
- * the capture's own checks find (fw/framecheck.h: FW_ESTEP, a projector out of step;
+ * the capture's own checks find (fw/framecheck.h: FW_ESTEP, a projector out of step,
+ * and also a Gray frame of single patterns shown twice, pde_sl_gray_repeat;
  * FW_EGAMMA, when the decoder refused the capture and the phase frames show a gamma off
  * by more than FW_SCAN_GAMMA_OFF; FW_EMOVED, image motion beyond max_motion_px), the
  * session's FW_ESTEP and FW_EDAMAGED (fw/session.h), FW_ENOMEM. */

@@ -4,6 +4,7 @@
  * the sequence, and keep it from giving wrong numbers when it moved a lot.
  *
  *   feed every frame (pde_sl_feed) ...
+ *   pde_sl_gray_repeat(&dec, NULL, 0, &rep);     single Gray patterns: a frame shown twice?
  *   pde_sl_motion_compensate(&dec, work, pde_sl_motion_workspace_size(&dec), &ms);
  *   pde_sl_fx_finish_levels(&dec, x_q16, modulation, status, level);
  *   pde_sl_islands(w, h, x_q16, status, jump_q16, min_px, work2, bytes2, &rejected);
@@ -41,8 +42,8 @@
  * wrong (a fragmented but correct decode on a bowl's wall). *rejected counts them and
  * *regions the regions kept; the caller judges a large rejected fraction as motion.
  *
- * Both allocate nothing and keep no state; the islands are integer only, the
- * compensation solves each tile's 2 x 2 least squares in pde_real (double or float).
+ * All three allocate nothing and keep no state; the islands and the repeat check are
+ * integer only, the compensation solves each tile's 2 x 2 least squares in pde_real (double or float).
  *
  * Stack bound: 512 bytes for any function declared here, on Cortex-M0+ and M4F (`make
  * size` lists each chain; make test checks the bound, scripts/stack.py).
@@ -102,6 +103,36 @@ size_t pde_sl_islands_workspace_size(int width, int height);
 int pde_sl_islands(int width, int height, int32_t *x_q16, uint8_t *status, int32_t jump_q16,
                    int min_px, void *work, size_t work_bytes, uint32_t *rejected,
                    uint32_t *regions);
+
+/* ---- A repeated Gray frame (single patterns) ------------------------------------------
+ * A Gray code of single patterns (no inverses: the real-like Gray-only set, short-gray)
+ * has no pair to compare, so the projector a frame behind through its Gray frames (frame
+ * m shows pattern m - 1) or ahead (the last pattern shown twice) shifts the code by one
+ * bit: a valid code of a projector half or twice as wide, which no pixel can question.
+ * But two frames then show the same pattern, and two adjacent bits of one Gray code never
+ * read alike over an image: the finer changes half-way between the coarser's
+ * transitions, so where the coarser takes both values they differ on a good part of the
+ * view (half of it when the view spans many stripes). So for every two consecutive single
+ * Gray frames of adjacent bits (axis-y frames between them passed over), over the pixels
+ * with adequate white - black contrast where neither bit is weak: when the earlier bit
+ * takes each value on at least a tenth of at least 256 such pixels and the two differ on
+ * fewer than 1/64 of them, the later frame is a repeat: out->frame is its index (the
+ * projector out of step from there), with the pixels compared and those differing.
+ * A slip at the first Gray frame (it shows the black reference) leaves no repeat of two
+ * Gray frames and stays out of reach (docs/pdecore-sl.md).
+ * dec: every frame fed (on the decoder, or with bands != NULL on its nbands bands, none
+ * finished); reads the decoder's state, changes nothing, before or after the finish.
+ * Returns 0 (out->frame -1: no repeat, or no such pair in the set), PDE_EINVAL (NULL
+ * dec or out, bands that are not the decoder's in order or one finished) or PDE_EORDER
+ * (frames still to feed). */
+typedef struct pde_sl_repeat {
+    int frame;           /* the repeating frame's index, -1 none */
+    uint32_t pixels;     /* pixels compared for that pair */
+    uint32_t differ;     /* of them, reading the two bits differently */
+} pde_sl_repeat;
+
+int pde_sl_gray_repeat(const pde_sl_decoder *dec, const pde_sl_band *bands, int nbands,
+                       pde_sl_repeat *out);
 
 #ifdef __cplusplus
 }
