@@ -1,7 +1,8 @@
 /*
  * Hand motion in structured-light decoding (issue 10, item 6): two passes around
  * pde_sl's finish that keep a capture measurable when the scanner moved a little during
- * the sequence, and keep it from giving wrong numbers when it moved a lot.
+ * the sequence, and keep it from giving wrong numbers when it moved a lot; and one check
+ * of the fed state for a sequence fault no pixel shows (a Gray frame shown twice).
  *
  *   feed every frame (pde_sl_feed) ...
  *   pde_sl_gray_repeat(&dec, NULL, 0, &rep);     single Gray patterns: a frame shown twice?
