@@ -30,6 +30,37 @@ static scene motion_scene(void)
     return s;
 }
 
+/* A decoder initialised for cfg on s, with a frame's values and its packed buffer. */
+typedef struct feeder {
+    void *work;
+    pde_sl_decoder *dec;
+    uint16_t *val;
+    uint8_t *buf;
+    int stride;
+    size_t n;
+} feeder;
+
+static void feeder_open(feeder *f, const scene *s, const pde_sl_config *cfg)
+{
+    f->n = (size_t)s->cw * (size_t)s->ch;
+    size_t ws = pde_sl_workspace_size(cfg);
+    assert_true(ws > 0);
+    f->work = malloc(ws);
+    f->dec = malloc(sizeof *f->dec);
+    assert_int_equal(pde_sl_init(f->dec, cfg, f->work, ws), 0);
+    f->val = malloc(f->n * sizeof *f->val);
+    f->stride = (int)pde_sl_row_bytes(PDE_SL_Y16, s->cw);
+    f->buf = malloc((size_t)s->ch * (size_t)f->stride);
+}
+
+static void feeder_close(feeder *f)
+{
+    free(f->buf);
+    free(f->val);
+    free(f->dec);
+    free(f->work);
+}
+
 /* Renders pats on s with frame k's column shifted by shift[k] (NULL: none), frame k
  * showing shown[k] (NULL: pats[k]), albedo times gain[k] (NULL: 1); feeds, compensates
  * when comp, finishes. */
@@ -37,15 +68,13 @@ static void run(scene *s, const pde_sl_config *cfg, const double *shift, const p
                 const double *gain, bool comp, mrun *out)
 {
     memset(out, 0, sizeof *out);
-    size_t n = (size_t)s->cw * (size_t)s->ch;
-    size_t ws = pde_sl_workspace_size(cfg);
-    assert_true(ws > 0);
-    void *work = malloc(ws);
-    pde_sl_decoder *dec = malloc(sizeof *dec);
-    assert_int_equal(pde_sl_init(dec, cfg, work, ws), 0);
-    uint16_t *val = malloc(n * sizeof *val);
-    int stride = (int)pde_sl_row_bytes(PDE_SL_Y16, s->cw);
-    uint8_t *buf = malloc((size_t)s->ch * (size_t)stride);
+    feeder fd;
+    feeder_open(&fd, s, cfg);
+    const size_t n = fd.n;
+    pde_sl_decoder *dec = fd.dec;
+    uint16_t *val = fd.val;
+    uint8_t *buf = fd.buf;
+    const int stride = fd.stride;
     double mean = 0;
     int nphase = 0;
     const double albedo = s->albedo;
@@ -96,10 +125,7 @@ static void run(scene *s, const pde_sl_config *cfg, const double *shift, const p
     }
     out->valid = lit ? (double)valid / (double)lit : 0;
     out->rms = valid ? sqrt(se / (double)valid) : 0;
-    free(buf);
-    free(val);
-    free(dec);
-    free(work);
+    feeder_close(&fd);
 }
 
 static void mrun_free(mrun *r)
@@ -416,14 +442,9 @@ static void test_an_exact_beat_is_accepted_in_every_precision(void **state)
  * and asks for a repeated Gray frame. */
 static int repeat_of(const scene *s, const pde_sl_config *cfg, const int *order, int nbands)
 {
-    size_t n = (size_t)s->cw * (size_t)s->ch;
-    size_t ws = pde_sl_workspace_size(cfg);
-    void *work = malloc(ws);
-    pde_sl_decoder *dec = malloc(sizeof *dec);
-    assert_int_equal(pde_sl_init(dec, cfg, work, ws), 0);
-    uint16_t *val = malloc(n * sizeof *val);
-    int stride = (int)pde_sl_row_bytes(PDE_SL_Y16, s->cw);
-    uint8_t *buf = malloc((size_t)s->ch * (size_t)stride);
+    feeder fd;
+    feeder_open(&fd, s, cfg);
+    pde_sl_decoder *dec = fd.dec;
     pde_sl_band bands[3];
     for (int b = 0; b < nbands; b++) {
         assert_int_equal(pde_sl_band_init(dec, b, nbands, &bands[b]), 0);
@@ -433,9 +454,9 @@ static int repeat_of(const scene *s, const pde_sl_config *cfg, const int *order,
         if (k == cfg->count - 1) { /* not every frame fed yet */
             assert_int_equal(pde_sl_gray_repeat(dec, nbands ? bands : NULL, nbands, &r), PDE_EORDER);
         }
-        scene_render(s, &cfg->patterns[order[k]], val, 91u + (uint64_t)k);
+        scene_render(s, &cfg->patterns[order[k]], fd.val, 91u + (uint64_t)k);
         pde_sl_frame f;
-        scene_pack(s, val, PDE_SL_Y16, stride, buf, &f);
+        scene_pack(s, fd.val, PDE_SL_Y16, fd.stride, fd.buf, &f);
         if (nbands == 0) {
             assert_int_equal(pde_sl_feed(dec, &f, &cfg->patterns[k]), 0);
         }
@@ -445,10 +466,7 @@ static int repeat_of(const scene *s, const pde_sl_config *cfg, const int *order,
     }
     assert_int_equal(pde_sl_gray_repeat(dec, nbands ? bands : NULL, nbands, &r), 0);
     assert_true(r.frame < 0 || r.differ * 64u < r.pixels);
-    free(buf);
-    free(val);
-    free(dec);
-    free(work);
+    feeder_close(&fd);
     return r.frame;
 }
 
