@@ -35,7 +35,8 @@
  *  - Light that moved (fw_framecheck_dc_reject): temporal sets, the first and the last
  *    phase sequence's pattern-free images compared per pixel (below).
  * Memory: one buffer (fw_ctx slot FW_CTX_SCAN_CHECK when a context is given, else
- * malloc'd once), a 48 x 36 sample grid per frame and two half-resolution images.
+ * malloc'd once), a 48 x 36 sample grid per frame and two half-resolution images (three
+ * for a temporal set with references: white + black, the first and the last sequence).
  */
 #ifndef WOUNDSCAN_FW_FRAMECHECK_H
 #define WOUNDSCAN_FW_FRAMECHECK_H
