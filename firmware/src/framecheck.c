@@ -175,6 +175,7 @@ int fw_framecheck_begin(fw_framecheck *fc, const pde_pattern *patterns, int n, i
             break;
         }
     }
+    fc->temporal = first >= 0;
     bool refs = fc->white >= 0 && fc->black >= 0;
     if (last >= 0 && (refs || first >= 0) && width >= 16 && height >= 16) {
         fc->last_phase = patterns[last];

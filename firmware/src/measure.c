@@ -417,9 +417,10 @@ static int measure_with(fw_ctx *c, fw_scan *s, const fw_measure_opts *o, pde_lid
             fw_fail(err, errlen, rc, "the bed could not be smoothed");
         }
     }
-    if (rc == 0 && s->status != NULL) {
+    if (rc == 0 && s->status != NULL && !s->faint_is_shadow) {
         /* the fill in a wall's shadow, moved behind the shadow line (fw/measure.h), after the
-         * smoothing, which would lift it again */
+         * smoothing, which would lift it again; not for a temporal set, whose SHADOW also
+         * marks lit pixels (fw_scan.faint_is_shadow) */
         pde_lid_shadow_info shi;
         rc = pde_lid_shadow_bound(ls, raw, s->status, m->mask, &s->rig, FW_MEASURE_SHADOW_REACH_PX, &shi);
         if (rc) {

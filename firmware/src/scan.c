@@ -436,6 +436,7 @@ int fw_scan_run_in(fw_ctx *c, hal_device *dev, const fw_scan_opts *opts, fw_scan
         s->decode_ms = fw_now_ms() - t0;
         memcpy(s->counts, ds.dec.counts, sizeof s->counts);
         s->motion_q16 = s->verdict.sequence_q16;
+        s->faint_is_shadow = ds.check.temporal;
         uint32_t moved = 0;
         if (rc == 0) {
             moved = s->moved_px = motion_dc(s, &ds.check, o.noise_dn);

@@ -296,6 +296,34 @@ static void test_a_shadowed_floor_is_put_behind_its_shadow_line(void **state)
     fw_measurement_free(&sh.m);
 }
 
+/* A temporal set's decoder marks SHADOW also where the light is there but too faint for
+ * the cue to unwrap the next period (pdecore/sl.h): the shadow's bound is not applied to
+ * it (fw_scan.faint_is_shadow), since it moved those lit pixels behind the surface
+ * (granulating with fine-cue at level 2: +55% volume, heel-ulcer with wb-fine-cue +49%).
+ * Still captures of both are measured within 3% and the bound leaves their pixels alone. */
+static void test_a_temporal_sets_faint_pixels_stay_where_the_fill_puts_them(void **state)
+{
+    (void)state;
+    static const char *const specs[] = {"sim:granulating,noise=2,seed=1,patterns=fine-cue",
+                                        "sim:heel-ulcer,noise=2,seed=1,patterns=wb-fine-cue"};
+    for (int i = 0; i < 2; i++) {
+        shot sh;
+        measure(specs[i], 0, &sh);
+        if (sh.rc != 0) {
+            fail_msg("%s: refused: %s", specs[i], sh.err);
+        }
+        const fw_report *r = &sh.m.report;
+        double e = (r->m.volume_mm3 - sh.truth.volume_mm3) / sh.truth.volume_mm3;
+        print_message("%s: volume %+.2f%%, %d shadowed pixels moved\n", specs[i], 100 * e,
+                      sh.m.shadow_deepened_px);
+        assert_int_equal(sh.m.shadow_deepened_px, 0);
+        if (!(fabs(e) < 0.03)) {
+            fail_msg("%s: volume %+.2f%% off, expected within 3%%", specs[i], 100 * e);
+        }
+        fw_measurement_free(&sh.m);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -306,6 +334,7 @@ int main(void)
         cmocka_unit_test(test_the_fault_free_volume_is_within_2_sd),
         cmocka_unit_test(test_a_careful_trace_keeps_the_wall_it_cuts),
         cmocka_unit_test(test_a_shadowed_floor_is_put_behind_its_shadow_line),
+        cmocka_unit_test(test_a_temporal_sets_faint_pixels_stay_where_the_fill_puts_them),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

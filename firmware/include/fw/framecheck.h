@@ -70,6 +70,7 @@ typedef struct fw_framecheck {
     int nphase;                      /* frames of the last phase sequence, -1: no motion check */
     int nfirst;                      /* frames of the first phase sequence, -1: none */
     pde_pattern last_phase, first_phase;
+    bool temporal;                   /* two or more phase sequences on one axis (a temporal set) */
     void *buf;
     size_t buf_bytes;
     fw_ctx *ctx;                     /* NULL: buf is malloc'd */

@@ -60,6 +60,10 @@
  * quadrature (fw_measurement.shadow_unseen_mm3: the floor under a wall that no light
  * reached; deep-crater 254 mm3, bowl-plane 1.8). fw_measurement.shadow_px and
  * shadow_deepened_px count the pixels (docs/measurements.md, "The shadow's bound").
+ * Not for a temporal set (fw_scan.faint_is_shadow): its decoder marks SHADOW also where
+ * the light is there but too faint for the cue to unwrap the next period (pdecore/sl.h),
+ * and moving those lit pixels behind the surface gave volumes 20-80% too large on
+ * seqtable's still (level 2) captures of fine-cue, wb-fine-cue, fine-cue4 and tri-freq.
  *
  * Image motion (fw_scan.motion_px, the capture's own estimate between the first and the
  * last pattern-free images, fw/framecheck.h): the frames do not all see the wound where

@@ -12,6 +12,7 @@
 #ifndef WOUNDSCAN_FW_SCAN_H
 #define WOUNDSCAN_FW_SCAN_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -70,6 +71,10 @@ typedef struct fw_scan {
                                 decoder's sequence signature plus the pixels rejected
                                 after it as moved: the islands of another period
                                 (pdecore/sl_motion.h) and moved_px */
+    bool faint_is_shadow;    /* a temporal set: the decoder's SHADOW also marks lit pixels
+                                too faint for the cue to unwrap (pdecore/sl.h), so a
+                                shadowed pixel is not known to be unlit (fw/measure.h,
+                                "Shadows": the shadow's bound is not applied) */
     uint32_t moved_px;       /* temporal sets: decoded pixels whose first and last phase
                                 sequences saw different light (the texture moved under
                                 them; fw_framecheck_dc_reject), made inconsistent */
