@@ -28,6 +28,7 @@ fw_scan_opts fw_scan_defaults(void)
 int fw_scan_alloc(fw_scan *s, int width, int height, bool keep_white)
 {
     size_t n = (size_t)width * (size_t)height;
+    memset(s, 0, sizeof *s); /* every field but the arrays: zero (a still, plain scan) */
     s->width = width;
     s->height = height;
     s->borrowed = false;

@@ -131,7 +131,9 @@ int fw_scan_triangulate(fw_scan *scan, const pde_sl_decoder *dec, double noise_d
 int fw_scan_triangulate_in(fw_ctx *c, fw_scan *scan, const pde_sl_decoder *dec,
                            double noise_dn, char *err, size_t errlen);
 
-/* Allocates the per-pixel arrays of a width x height scan. Returns 0 or FW_ENOMEM. */
+/* Allocates the per-pixel arrays of a width x height scan; every other field of scan is
+ * zeroed first (the caller fills the rig, bit depth and so on after). Returns 0 or
+ * FW_ENOMEM. */
 int fw_scan_alloc(fw_scan *scan, int width, int height, bool keep_white);
 
 /* Frees the arrays the scan owns (none when they are a context's). */
