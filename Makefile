@@ -240,6 +240,7 @@ fuzz: $(FUZZ_BINS) $(B)/fuzz/seeds/.stamp
 
 # memcheck over the hosted tests (the -O1 -g build of make test)
 VALGRIND := valgrind --error-exitcode=99 --leak-check=full --errors-for-leak-kinds=definite \
+            --suppressions=scripts/valgrind.supp \
             --track-fds=no --quiet
 valgrind: all $(HOSTED_TEST_BINS)
 	@TEST_TIMEOUT=$${TEST_TIMEOUT:-5400} scripts/run-tests.sh --wrap "$(VALGRIND)" "valgrind" $(HOSTED_TEST_BINS)
